@@ -1,0 +1,198 @@
+//! The controller family of MODEL.md section 4: one implementation of the backstepping/DSC/MLP
+//! pattern, parameterised by the barrier and by which terms are switched on, plus an open-loop
+//! controller for plant checks.
+
+pub mod barrier;
+pub mod channel;
+pub mod presets;
+
+pub use barrier::{Barrier, BarrierEval};
+pub use channel::{channel_law, virtual_law, ChannelInput, ChannelOutput, LawFlags};
+
+use crate::model::Vehicle;
+use crate::Real;
+
+/// The most RBF levels per axis (the grid has `levels^2` centres).
+pub const MAX_RBF_LEVELS: usize = 7;
+
+/// Gains of one channel (rho, theta or psi). Symbols as in MODEL.md; all are dimensionless rates
+/// in 1/s unless said.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ChannelGains<T = f64> {
+    /// `k`: linear gain of the virtual law (k_rho, k_theta, k_psi).
+    pub k: T,
+    /// `k1`: finite-time gain of the virtual law.
+    pub k1: T,
+    /// `k_c`: linear gain of the actual law (k_u, k_q, k_r).
+    pub kc: T,
+    /// `k_c1`: finite-time gain of the actual law.
+    pub kc1: T,
+    /// `kappa` [s]: DSC filter time constant.
+    pub kappa: T,
+    /// `kappa_1`: gain of the injected `|e1|^(3/2)` term.
+    pub kappa1: T,
+    /// `k_lambda`, `k_lambda1`: leakage of the MLP weight-norm estimate.
+    pub k_lambda: T,
+    pub k_lambda1: T,
+    /// `k_h`, `k_h1`: leakage of the robust-term estimate.
+    pub k_h: T,
+    pub k_h1: T,
+    /// `l`: width of `tanh(e/l)` (unit of the channel's velocity).
+    pub l: T,
+    /// `b`: the MLP normalisation in `D = |phi|^2 / (2 b)`.
+    pub mlp_b: T,
+    /// `eps`: regularisation of `|e1|^(3/2)/e` as `|e1|^(3/2) e/(e^2 + eps^2)`.
+    pub eps: T,
+    /// Initial `lambda_hat(0)` and `h_hat(0)`.
+    pub lambda0: T,
+    pub h0: T,
+}
+
+impl<T: Real> ChannelGains<T> {
+    pub fn cast<U: Real>(&self) -> ChannelGains<U> {
+        let c = |x: T| U::c(x.to_f64());
+        ChannelGains {
+            k: c(self.k),
+            k1: c(self.k1),
+            kc: c(self.kc),
+            kc1: c(self.kc1),
+            kappa: c(self.kappa),
+            kappa1: c(self.kappa1),
+            k_lambda: c(self.k_lambda),
+            k_lambda1: c(self.k_lambda1),
+            k_h: c(self.k_h),
+            k_h1: c(self.k_h1),
+            l: c(self.l),
+            mlp_b: c(self.mlp_b),
+            eps: c(self.eps),
+            lambda0: c(self.lambda0),
+            h0: c(self.h0),
+        }
+    }
+}
+
+/// The RBF network of the MLP term: centres on the grid `levels x levels` of `(c, alpha_c_dot)`,
+/// one common width `width` (`phi_i(x) = exp(-|x - mu_i|^2 / width^2)`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Rbf<T = f64> {
+    /// Number of used entries of `levels`.
+    pub n_levels: u32,
+    pub levels: [T; MAX_RBF_LEVELS],
+    pub width: T,
+}
+
+impl Rbf<f64> {
+    /// The default grid `{-2,-1,0,1,2}^2`, width 2.
+    pub fn paper() -> Self {
+        let mut levels = [0.0; MAX_RBF_LEVELS];
+        levels[..5].copy_from_slice(&[-2.0, -1.0, 0.0, 1.0, 2.0]);
+        Rbf { n_levels: 5, levels, width: 2.0 }
+    }
+}
+
+impl<T: Real> Rbf<T> {
+    pub fn cast<U: Real>(&self) -> Rbf<U> {
+        Rbf { n_levels: self.n_levels, levels: self.levels.map(|x| U::c(x.to_f64())), width: U::c(self.width.to_f64()) }
+    }
+
+    /// `|phi(x)|^2` for `x = (c, cd)`. The grid is separable, so
+    /// `sum_ij exp(-2((c-a_i)^2 + (cd-a_j)^2)/s^2) = (sum_i exp(-2(c-a_i)^2/s^2)) (sum_j exp(-2(cd-a_j)^2/s^2))`:
+    /// `2 n` exponentials instead of `n^2`.
+    #[inline]
+    pub fn phi_norm2(&self, c: T, cd: T) -> T {
+        let k = T::c(-2.0) / (self.width * self.width);
+        let (mut sc, mut sd) = (T::zero(), T::zero());
+        for &a in &self.levels[..self.n_levels as usize] {
+            sc += (k * (c - a) * (c - a)).exp();
+            sd += (k * (cd - a) * (cd - a)).exp();
+        }
+        sc * sd
+    }
+}
+
+/// What a controller is.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Law<T = f64> {
+    /// The MODEL.md pattern.
+    Pattern,
+    /// Constant inputs `(tau_u [N], tau_q [N m], tau_r [N m])`, for plant checks.
+    OpenLoop { tau: [T; 3] },
+}
+
+/// A fully resolved controller: the law, its switches, its gains and the nominal model it uses.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Controller<T = f64> {
+    pub law: Law<T>,
+    pub barrier: Barrier,
+    /// The finite-time terms (`k1, k_c1, kappa_1, k_lambda1, k_h1`); off zeroes them.
+    pub finite_time: bool,
+    /// The MLP adaptive compensation (`lambda_hat D e` and `tanh(e/l) h_hat`).
+    pub mlp: bool,
+    /// The nominal-model compensation `-f` in the actual law.
+    pub nominal_compensation: bool,
+    /// Use the exact, singular `|e1|^(3/2)/e` instead of the regularised form.
+    pub exact_e1: bool,
+    /// Gains of (rho, theta, psi).
+    pub channels: [ChannelGains<T>; 3],
+    pub rbf: Rbf<T>,
+    /// The model the controller believes in (never the sampled truth).
+    pub nominal: Vehicle<T>,
+}
+
+impl<T: Real> Controller<T> {
+    pub fn cast<U: Real>(&self) -> Controller<U> {
+        Controller {
+            law: match self.law {
+                Law::Pattern => Law::Pattern,
+                Law::OpenLoop { tau } => Law::OpenLoop { tau: tau.map(|x| U::c(x.to_f64())) },
+            },
+            barrier: self.barrier,
+            finite_time: self.finite_time,
+            mlp: self.mlp,
+            nominal_compensation: self.nominal_compensation,
+            exact_e1: self.exact_e1,
+            channels: self.channels.map(|g| g.cast()),
+            rbf: self.rbf.cast(),
+            nominal: self.nominal.cast(),
+        }
+    }
+
+    /// The gains actually applied: the finite-time gains zeroed when `finite_time` is off.
+    pub fn effective_gains(&self, ch: usize) -> ChannelGains<T> {
+        let mut g = self.channels[ch];
+        if !self.finite_time {
+            g.k1 = T::zero();
+            g.kc1 = T::zero();
+            g.kappa1 = T::zero();
+            g.k_lambda1 = T::zero();
+            g.k_h1 = T::zero();
+        }
+        g
+    }
+
+    /// Whether `|z| >= beta` stops the run (the controller is undefined there).
+    pub fn has_barrier(&self) -> bool {
+        matches!(self.law, Law::Pattern) && self.barrier.constrains()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn separable_rbf_equals_direct_sum() {
+        let rbf = Rbf::paper();
+        for &(c, cd) in &[(0.3, -1.7), (4.0, 0.0), (-2.5, 2.5)] {
+            let mut direct = 0.0f64;
+            for &a in &rbf.levels[..5] {
+                for &bb in &rbf.levels[..5] {
+                    let phi: f64 = (-((c - a) * (c - a) + (cd - bb) * (cd - bb)) / 4.0).exp();
+                    direct += phi * phi;
+                }
+            }
+            assert!((direct - rbf.phi_norm2(c, cd)).abs() < 1e-12 * direct.max(1.0));
+        }
+    }
+}

@@ -1,0 +1,134 @@
+//! Tracking errors (eqs. 3-6) and their kinematics `zdot = g c + R` (MODEL.md section 2).
+
+use crate::Real;
+
+/// Which way the error vector points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Convention {
+    /// The paper's: error = vehicle minus target. `psi_e = theta_e = 0` puts the target dead
+    /// astern, so the controller drives the vehicle backwards (u < 0) onto the path.
+    #[default]
+    Paper,
+    /// Error = target minus vehicle: `psi_e = theta_e = 0` puts the target dead ahead. Its
+    /// kinematics are the paper's with the translational velocities `(u, v, w)` and the target
+    /// velocity negated (the rotational terms are linear in the error vector and keep their form).
+    Mirrored,
+}
+
+impl Convention {
+    /// `+1` for the paper's convention, `-1` for the mirrored one.
+    #[inline]
+    pub fn sign<T: Real>(self) -> T {
+        match self {
+            Convention::Paper => T::one(),
+            Convention::Mirrored => -T::one(),
+        }
+    }
+}
+
+/// The tracking errors of one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackingErrors<T> {
+    /// Body-frame error vector `(xe, ye, ze)` [m].
+    pub body: [T; 3],
+    /// Distance `rho_e` [m].
+    pub rho_e: T,
+    /// Elevation `theta_e` [rad].
+    pub theta_e: T,
+    /// Azimuth `psi_e` [rad].
+    pub psi_e: T,
+}
+
+impl<T: Real> TrackingErrors<T> {
+    /// The errors `(rho_e, theta_e, psi_e)` as the three controlled channels.
+    pub fn channels(&self) -> [T; 3] {
+        [self.rho_e, self.theta_e, self.psi_e]
+    }
+}
+
+/// The errors of pose `eta = (x, y, z, theta, psi)` against target position `pd` (eq. 3).
+#[inline]
+pub fn tracking_errors<T: Real>(eta: &[T; 5], pd: &[T; 3], conv: Convention) -> TrackingErrors<T> {
+    let s: T = conv.sign();
+    let [x, y, z, th, psi] = *eta;
+    let d = nalgebra::Vector3::new(x - pd[0], y - pd[1], z - pd[2]) * s;
+    let (sth, cth) = th.sin_cos();
+    let (sps, cps) = psi.sin_cos();
+    // Earth-to-body rotation of the 5-DOF vehicle (roll = 0).
+    #[rustfmt::skip]
+    let rot = nalgebra::Matrix3::new(
+        cth * cps, cth * sps, -sth,
+        -sps,      cps,       T::zero(),
+        sth * cps, sth * sps, cth,
+    );
+    let e = rot * d;
+    let (xe, ye, ze) = (e[0], e[1], e[2]);
+    let horiz = (xe * xe + ye * ye).sqrt();
+    TrackingErrors { body: [xe, ye, ze], rho_e: e.norm(), theta_e: ze.atan2(horiz), psi_e: ye.atan2(xe) }
+}
+
+/// `(g, R)` of the three channels: `zdot_j = g_j c_j + R_j` with `c = (u, q, r)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ErrorKinematics<T> {
+    pub g: [T; 3],
+    pub r: [T; 3],
+}
+
+/// The error kinematics of MODEL.md section 2 at pose `eta`, velocities `nu`, target velocity
+/// `pd_dot` [m/s] and current errors `err`.
+#[inline]
+pub fn error_kinematics<T: Real>(
+    eta: &[T; 5],
+    nu: &[T; 5],
+    pd_dot: &[T; 3],
+    err: &TrackingErrors<T>,
+    conv: Convention,
+) -> ErrorKinematics<T> {
+    let s: T = conv.sign();
+    let th = eta[3];
+    let psi = eta[4];
+    let (u, v, w, q, r) = (s * nu[0], s * nu[1], s * nu[2], nu[3], nu[4]);
+    let (xdd, ydd, zdd) = (s * pd_dot[0], s * pd_dot[1], s * pd_dot[2]);
+    let (sth, cth) = th.sin_cos();
+    let (sps, cps) = psi.sin_cos();
+    let tth = sth / cth;
+    // Target velocity in the body frame, with the paper's sign grouping.
+    let tx = -xdd * cth * cps - ydd * cth * sps + zdd * sth;
+    let ty = xdd * sps - ydd * cps;
+    let tz = -xdd * sth * cps - ydd * sth * sps - zdd * cth;
+    let (s_te, c_te) = err.theta_e.sin_cos();
+    let (s_pe, c_pe) = err.psi_e.sin_cos();
+    let rho = err.rho_e;
+
+    let g_rho = s * c_te * c_pe;
+    let r_rho = v * c_te * s_pe + w * s_te + c_te * c_pe * tx + c_te * s_pe * ty + s_te * tz;
+
+    let g_th = c_pe;
+    let r_th = r * tth * s_pe + (c_te * (w + tz) - s_te * c_pe * (u + tx) - s_te * s_pe * (v + ty)) / rho;
+
+    let t_te = s_te / c_te;
+    let g_ps = -(T::one() + tth * t_te * c_pe);
+    let r_ps = q * t_te * s_pe + ((v + ty) * c_pe - (u + tx) * s_pe) / (rho * c_te);
+
+    ErrorKinematics { g: [g_rho, g_th, g_ps], r: [r_rho, r_th, r_ps] }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_initial_errors() {
+        use std::f64::consts::PI;
+        let eta = [15.0, 10.0, -5.0, -PI / 10.0, -PI / 7.0];
+        let pd = [5.0, 5.0, -10.0];
+        let e = tracking_errors(&eta, &pd, Convention::Paper);
+        assert!((e.rho_e - 12.247).abs() < 1e-3, "{}", e.rho_e);
+        assert!((e.theta_e - 0.218).abs() < 1e-3, "{}", e.theta_e);
+        assert!((e.psi_e - 0.832).abs() < 1e-3, "{}", e.psi_e);
+        let m = tracking_errors(&eta, &pd, Convention::Mirrored);
+        assert!((m.rho_e - e.rho_e).abs() < 1e-12);
+        assert!((m.theta_e + e.theta_e).abs() < 1e-12);
+    }
+}

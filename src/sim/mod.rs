@@ -1,0 +1,425 @@
+//! Fixed-step RK4 over the augmented state, the controller evaluated at every stage, with the
+//! outcome accumulated online and an optional decimated trace.
+//!
+//! The numerics only step ([`Simulation::step`]); [`simulate`] is the driver that owns the loop.
+//! Everything is generic over [`Real`] so that the CPU can run in `f64` (the reference) or mirror
+//! the GPU's `f32`.
+
+pub mod outcome;
+pub mod state;
+
+pub use outcome::{Accumulator, ChannelOutcome, DivergeCause, End, InputOutcome, Outcome, Status};
+pub use state::State;
+
+use crate::control::channel::{channel_law, virtual_law, ChannelInput, ChannelOutput, LawFlags};
+use crate::control::{Controller, Law};
+use crate::model::{error_kinematics, tracking_errors, Convention, Disturbance, Funnels, GaussMarkov, Reference, TrackingErrors, Vehicle};
+use crate::Real;
+
+/// Limits past which a run counts as diverged.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Limits<T = f64> {
+    /// Largest `|x|`, `|y|`, `|z|` [m].
+    pub max_abs_position_m: T,
+    /// Largest `|u|`, `|v|`, `|w|` [m/s].
+    pub max_speed_mps: T,
+    /// Largest `|q|`, `|r|` [rad/s].
+    pub max_rate_radps: T,
+    /// Largest `|theta|` [rad]: the 5-DOF model is singular at pi/2.
+    pub max_abs_pitch_rad: T,
+}
+
+impl Default for Limits<f64> {
+    fn default() -> Self {
+        Limits { max_abs_position_m: 1e4, max_speed_mps: 50.0, max_rate_radps: 50.0, max_abs_pitch_rad: 1.45 }
+    }
+}
+
+impl<T: Real> Limits<T> {
+    pub fn cast<U: Real>(&self) -> Limits<U> {
+        Limits {
+            max_abs_position_m: U::c(self.max_abs_position_m.to_f64()),
+            max_speed_mps: U::c(self.max_speed_mps.to_f64()),
+            max_rate_radps: U::c(self.max_rate_radps.to_f64()),
+            max_abs_pitch_rad: U::c(self.max_abs_pitch_rad.to_f64()),
+        }
+    }
+}
+
+/// What every instance of a (study, controller) pair shares.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Setup<T> {
+    pub reference: Reference<T>,
+    pub funnels: Funnels<T>,
+    pub controller: Controller<T>,
+    pub convention: Convention,
+    /// Step [s].
+    pub dt: T,
+    /// Number of RK4 steps (horizon = steps * dt).
+    pub steps: u32,
+    pub limits: Limits<T>,
+    /// Study seed (keys the Gauss-Markov noise).
+    pub seed: u64,
+}
+
+impl<T: Real> Setup<T> {
+    pub fn cast<U: Real>(&self) -> Setup<U> {
+        Setup {
+            reference: self.reference.cast(),
+            funnels: self.funnels.cast(),
+            controller: self.controller.cast(),
+            convention: self.convention,
+            dt: U::c(self.dt.to_f64()),
+            steps: self.steps,
+            limits: self.limits.cast(),
+            seed: self.seed,
+        }
+    }
+
+    /// `steps` for a horizon [s] and step [s] (the horizon rounded to a whole number of steps).
+    pub fn steps_for(horizon_s: f64, dt_s: f64) -> u32 {
+        (horizon_s / dt_s).round().max(1.0) as u32
+    }
+}
+
+/// What varies per sample: the true vehicle, the start and the sea.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Instance<T = f64> {
+    /// Sample index (keys the Gauss-Markov noise).
+    pub sample: u32,
+    /// The true (sampled) vehicle that the plant integrates.
+    pub vehicle: Vehicle<T>,
+    /// Initial pose `(x, y, z, theta, psi)` [m, m, m, rad, rad].
+    pub eta0: [T; 5],
+    /// Initial body velocities `(u, v, w, q, r)` [m/s, rad/s].
+    pub nu0: [T; 5],
+    pub disturbance: Disturbance<T>,
+}
+
+impl<T: Real> Instance<T> {
+    pub fn cast<U: Real>(&self) -> Instance<U> {
+        Instance {
+            sample: self.sample,
+            vehicle: self.vehicle.cast(),
+            eta0: self.eta0.map(|x| U::c(x.to_f64())),
+            nu0: self.nu0.map(|x| U::c(x.to_f64())),
+            disturbance: self.disturbance.cast(),
+        }
+    }
+}
+
+/// One evaluation of the closed loop at `(t, x)`.
+#[derive(Debug, Clone, Copy)]
+pub struct Eval<T: Real> {
+    pub dx: State<T>,
+    pub errors: TrackingErrors<T>,
+    pub pd: [T; 3],
+    pub beta: [T; 3],
+    pub tau: [T; 3],
+    /// Bit `j` set: a barrier controller found `|z_j| >= beta_j` (0: no breach).
+    pub breached: u32,
+    /// The three channel laws (closed-loop controllers only).
+    pub channels: Option<[ChannelOutput<T>; 3]>,
+}
+
+fn law_flags<T: Real>(c: &Controller<T>) -> LawFlags {
+    LawFlags { barrier: c.barrier, mlp: c.mlp, nominal_compensation: c.nominal_compensation, exact_e1: c.exact_e1 }
+}
+
+/// The closed-loop right-hand side at time `t` [s] with the Gauss-Markov currents `gm` held.
+pub fn dynamics<T: Real>(setup: &Setup<T>, vehicle: &Vehicle<T>, dist: &Disturbance<T>, gm: &[T; 5], t: T, x: &State<T>) -> Eval<T> {
+    let eta = state::eta(x);
+    let nu = state::nu(x);
+    let (pd, pd_dot) = setup.reference.eval(t);
+    let errors = tracking_errors(&eta, &pd, setup.convention);
+    let z = errors.channels();
+    let mut beta = [T::zero(); 3];
+    let mut beta_dot = [T::zero(); 3];
+    for j in 0..3 {
+        (beta[j], beta_dot[j]) = setup.funnels.channels[j].eval(t);
+    }
+    let mut dx = State::<T>::zeros();
+    let mut tau = [T::zero(); 3];
+    let mut breached = 0u32;
+    let mut channels = None;
+    let ctrl = &setup.controller;
+    match ctrl.law {
+        Law::OpenLoop { tau: tau_ol } => tau = tau_ol,
+        Law::Pattern => {
+            let kin = error_kinematics(&eta, &nu, &pd_dot, &errors, setup.convention);
+            let f = ctrl.nominal.drift_actuated(eta[3], &nu);
+            let m = ctrl.nominal.inertia_actuated();
+            let c = [nu[0], nu[3], nu[4]];
+            let flags = law_flags(ctrl);
+            let mut outs = [None; 3];
+            for j in 0..3 {
+                let gains = ctrl.effective_gains(j);
+                let input = ChannelInput {
+                    z: z[j],
+                    beta: beta[j],
+                    beta_dot: beta_dot[j],
+                    g: kin.g[j],
+                    r: kin.r[j],
+                    c: c[j],
+                    alpha_c: x[state::ALPHA_C + j],
+                    lambda_hat: x[state::LAMBDA + j],
+                    h_hat: x[state::H_HAT + j],
+                    f: f[j],
+                    m: m[j],
+                };
+                let out = channel_law(flags, &gains, &ctrl.rbf, &input);
+                breached |= (out.barrier.breached as u32) << j;
+                tau[j] = out.tau;
+                dx[state::ALPHA_C + j] = out.alpha_c_dot;
+                dx[state::LAMBDA + j] = out.lambda_dot;
+                dx[state::H_HAT + j] = out.h_dot;
+                outs[j] = Some(out);
+            }
+            if !ctrl.has_barrier() {
+                breached = 0;
+            }
+            channels = Some(outs.map(|o| o.expect("all three channels evaluated")));
+        }
+    }
+    let mut d = dist.deterministic(t);
+    for k in 0..5 {
+        d[k] += gm[k];
+    }
+    let (eta_dot, nu_dot) = vehicle.derivatives(&eta, &nu, &tau, &d);
+    for k in 0..5 {
+        dx[state::ETA + k] = eta_dot[k];
+        dx[state::NU + k] = nu_dot[k];
+    }
+    Eval { dx, errors, pd, beta, tau, breached, channels }
+}
+
+/// The augmented state at t = 0: the plant's start, `alpha_c(0) = alpha_m(0)`, and the adaptive
+/// estimates at their initial values.
+pub fn initial_state<T: Real>(setup: &Setup<T>, inst: &Instance<T>) -> State<T> {
+    let mut x = State::<T>::zeros();
+    for k in 0..5 {
+        x[state::ETA + k] = inst.eta0[k];
+        x[state::NU + k] = inst.nu0[k];
+    }
+    let ctrl = &setup.controller;
+    if let Law::Pattern = ctrl.law {
+        let (pd, pd_dot) = setup.reference.eval(T::zero());
+        let errors = tracking_errors(&inst.eta0, &pd, setup.convention);
+        let kin = error_kinematics(&inst.eta0, &inst.nu0, &pd_dot, &errors, setup.convention);
+        let z = errors.channels();
+        for j in 0..3 {
+            let gains = ctrl.effective_gains(j);
+            let (beta, beta_dot) = setup.funnels.channels[j].eval(T::zero());
+            let (alpha, gamma, _) = virtual_law(ctrl.barrier, &gains, z[j], beta, beta_dot, kin.g[j], kin.r[j]);
+            x[state::ALPHA_C + j] = alpha - gains.kappa * gamma;
+            x[state::LAMBDA + j] = gains.lambda0;
+            x[state::H_HAT + j] = gains.h0;
+        }
+    }
+    x
+}
+
+/// Why the state `x` counts as diverged, or `None` when it is finite and inside `limits`.
+pub fn divergence<T: Real>(x: &State<T>, limits: &Limits<T>) -> Option<DivergeCause> {
+    if !x.iter().all(|v| v.is_finite()) {
+        return Some(DivergeCause::NonFinite);
+    }
+    let p = limits.max_abs_position_m;
+    let s = limits.max_speed_mps;
+    let w = limits.max_rate_radps;
+    if x[0].abs() > p || x[1].abs() > p || x[2].abs() > p {
+        Some(DivergeCause::Position)
+    } else if x[3].abs() > limits.max_abs_pitch_rad {
+        Some(DivergeCause::Pitch)
+    } else if x[5].abs() > s || x[6].abs() > s || x[7].abs() > s {
+        Some(DivergeCause::Speed)
+    } else if x[8].abs() > w || x[9].abs() > w {
+        Some(DivergeCause::Rate)
+    } else {
+        None
+    }
+}
+
+/// One classical RK4 step of `f` from `(t, x)` with `k1 = f(t, x)` already known. `f` returns
+/// `Err` where the vector field is undefined; the step then stops and returns the fraction of `dt`
+/// at which that stage sits, with the error.
+pub fn rk4_step<T: Real, const M: usize, E>(
+    mut f: impl FnMut(T, &nalgebra::SVector<T, M>) -> Result<nalgebra::SVector<T, M>, E>,
+    t: T,
+    x: &nalgebra::SVector<T, M>,
+    k1: nalgebra::SVector<T, M>,
+    dt: T,
+) -> Result<nalgebra::SVector<T, M>, (T, E)> {
+    let half = dt / T::c(2.0);
+    let k2 = f(t + half, &(x + k1 * half)).map_err(|e| (T::c(0.5), e))?;
+    let k3 = f(t + half, &(x + k2 * half)).map_err(|e| (T::c(0.5), e))?;
+    let k4 = f(t + dt, &(x + k3 * dt)).map_err(|e| (T::one(), e))?;
+    Ok(x + (k1 + (k2 + k3) * T::c(2.0) + k4) * (dt / T::c(6.0)))
+}
+
+/// One row of a trace, at a step point (SI units, radians).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct TraceRow {
+    pub t: f64,
+    /// The augmented state, in the order of [`state::NAMES`].
+    pub state: [f64; state::N],
+    /// `(tau_u, tau_q, tau_r)`.
+    pub tau: [f64; 3],
+    /// `(rho_e, theta_e, psi_e)`.
+    pub errors: [f64; 3],
+    /// `(beta_u, beta_q, beta_r)`.
+    pub beta: [f64; 3],
+    /// Target position `(xd, yd, zd)`.
+    pub reference: [f64; 3],
+    /// Disturbance accelerations `(d_u, d_v, d_w, d_q, d_r)`.
+    pub disturbance: [f64; 5],
+}
+
+/// What one step did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Flow {
+    /// Continue with the next step.
+    Continue,
+    /// The run is over.
+    Done(Outcome),
+}
+
+/// The state of one run between steps.
+pub struct Simulation<'a, T: Real> {
+    setup: &'a Setup<T>,
+    inst: &'a Instance<T>,
+    /// Augmented state at step point `k`.
+    pub x: State<T>,
+    /// Current step index.
+    pub k: u32,
+    gm: GaussMarkov<T>,
+    acc: Accumulator<T>,
+    band: [T; 3],
+}
+
+impl<'a, T: Real> Simulation<'a, T> {
+    pub fn new(setup: &'a Setup<T>, inst: &'a Instance<T>) -> Self {
+        let x = initial_state(setup, inst);
+        let gm = GaussMarkov::new(&inst.disturbance, setup.dt, setup.seed, inst.sample);
+        let band = std::array::from_fn(|j| setup.funnels.channels[j].settle_band);
+        Simulation { setup, inst, x, k: 0, gm, acc: Accumulator::new(), band }
+    }
+
+    /// Time of step point `k` [s], computed from `k` (no accumulated rounding).
+    #[inline]
+    pub fn time(&self, k: u32) -> T {
+        T::of_u32(k) * self.setup.dt
+    }
+
+    #[inline]
+    fn eval(&self, t: T, x: &State<T>) -> Eval<T> {
+        dynamics(self.setup, &self.inst.vehicle, &self.inst.disturbance, &self.gm.x, t, x)
+    }
+
+    /// The closed loop at the current step point (for traces).
+    pub fn observe(&self) -> Eval<T> {
+        self.eval(self.time(self.k), &self.x)
+    }
+
+    /// A trace row for the current step point.
+    pub fn trace_row(&self, ev: &Eval<T>) -> TraceRow {
+        let f = |a: &[T]| -> Vec<f64> { a.iter().map(|v| v.to_f64()).collect() };
+        let t = self.time(self.k);
+        let mut d = self.inst.disturbance.deterministic(t);
+        for k in 0..5 {
+            d[k] += self.gm.x[k];
+        }
+        TraceRow {
+            t: t.to_f64(),
+            state: std::array::from_fn(|i| self.x[i].to_f64()),
+            tau: f(&ev.tau).try_into().unwrap(),
+            errors: f(&ev.errors.channels()).try_into().unwrap(),
+            beta: f(&ev.beta).try_into().unwrap(),
+            reference: f(&ev.pd).try_into().unwrap(),
+            disturbance: f(&d).try_into().unwrap(),
+        }
+    }
+
+    fn done(&self, end: End, event_k: Option<(u32, f64)>) -> Flow {
+        let dt = self.setup.dt.to_f64();
+        let event = event_k.map(|(k, frac)| (k as f64 + frac) * dt);
+        Flow::Done(self.acc.finish(end, event, self.k, self.setup.steps, dt))
+    }
+
+    /// Observes the current step point and, unless the run ends there, advances one RK4 step.
+    /// `ev` is the closed loop at the current step point (from [`Simulation::observe`]).
+    pub fn step(&mut self, ev: &Eval<T>) -> Flow {
+        let k = self.k;
+        let setup = self.setup;
+        let z = ev.errors.channels();
+        if k == 0 && (0..3).any(|j| !(z[j].abs() < ev.beta[j])) {
+            // Not integrated: record only the errors (the inputs there are meaningless).
+            self.acc.observe(k, z, ev.beta, self.band, [T::zero(); 3], setup.dt, false);
+            return self.done(End::Infeasible, Some((0, 0.0)));
+        }
+        let cause = divergence(&self.x, &setup.limits).or((!ev.tau.iter().all(|t| t.is_finite())).then_some(DivergeCause::NonFinite));
+        if let Some(cause) = cause {
+            return self.done(End::Diverged(cause), Some((k, 0.0)));
+        }
+        let last = k == setup.steps;
+        self.acc.observe(k, z, ev.beta, self.band, ev.tau, setup.dt, !last);
+        if ev.breached != 0 {
+            return self.done(End::Breach(ev.breached), Some((k, 0.0)));
+        }
+        if last {
+            let violated = self.acc.first_violation.iter().any(|v| v.is_some());
+            return self.done(if violated { End::BoundViolated } else { End::Ok }, None);
+        }
+        // RK4; a barrier breach at an inner stage stops the run at that stage's time.
+        let t = self.time(k);
+        let stepped = rk4_step(
+            |ts, xs| {
+                let e = self.eval(ts, xs);
+                if e.breached == 0 {
+                    Ok(e.dx)
+                } else {
+                    Err(e.breached)
+                }
+            },
+            t,
+            &self.x,
+            ev.dx,
+            setup.dt,
+        );
+        match stepped {
+            Ok(x) => self.x = x,
+            Err((frac, mask)) => return self.done(End::Breach(mask), Some((k, frac.to_f64()))),
+        }
+        self.gm.advance(k);
+        self.k += 1;
+        Flow::Continue
+    }
+}
+
+/// Runs one instance to its end. With `trace_every = Some(n)`, records a trace row every `n` steps
+/// and at the last step point.
+pub fn simulate<T: Real>(setup: &Setup<T>, inst: &Instance<T>, trace_every: Option<u32>) -> (Outcome, Option<Vec<TraceRow>>) {
+    let mut sim = Simulation::new(setup, inst);
+    let mut trace = trace_every.map(|_| Vec::new());
+    loop {
+        let ev = sim.observe();
+        if let (Some(rows), Some(n)) = (trace.as_mut(), trace_every) {
+            if sim.k % n.max(1) == 0 || sim.k == setup.steps {
+                rows.push(sim.trace_row(&ev));
+            }
+        }
+        let before = sim.k;
+        match sim.step(&ev) {
+            Flow::Continue => {}
+            Flow::Done(outcome) => {
+                if let (Some(rows), Some(n)) = (trace.as_mut(), trace_every) {
+                    // The stop point of an early end is always in the trace.
+                    if before % n.max(1) != 0 && before != setup.steps {
+                        rows.push(sim.trace_row(&ev));
+                    }
+                }
+                return (outcome, trace);
+            }
+        }
+    }
+}

@@ -1,0 +1,267 @@
+//! The per-run outcome, accumulated online while integrating (no stored trajectory).
+
+use crate::Real;
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Ran to the horizon inside every funnel.
+    Ok,
+    /// Ran to the horizon but left a funnel at some time (only possible without a barrier).
+    BoundViolated,
+    /// A barrier controller reached `|z| >= beta`, where it is undefined; stopped there.
+    BarrierBreached,
+    /// NaN/Inf, or a state past a study limit; stopped there.
+    Diverged,
+    /// The start is already outside a funnel; not integrated.
+    InfeasibleAtT0,
+}
+
+impl Status {
+    pub const ALL: [Status; 5] =
+        [Status::Ok, Status::BoundViolated, Status::BarrierBreached, Status::Diverged, Status::InfeasibleAtT0];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::BoundViolated => "bound_violated",
+            Status::BarrierBreached => "barrier_breached",
+            Status::Diverged => "diverged",
+            Status::InfeasibleAtT0 => "infeasible_at_t0",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Status> {
+        Status::ALL.into_iter().find(|x| x.name() == s)
+    }
+
+    /// Numeric code shared with the shaders (the index in [`Status::ALL`]).
+    pub fn code(self) -> u32 {
+        Status::ALL.iter().position(|&x| x == self).unwrap() as u32
+    }
+
+    pub fn from_code(c: u32) -> Option<Status> {
+        Status::ALL.get(c as usize).copied()
+    }
+
+    /// Whether the run left a funnel (every status but `Ok`).
+    pub fn left_funnel(self) -> bool {
+        self != Status::Ok
+    }
+}
+
+/// Why a run counts as diverged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DivergeCause {
+    /// NaN or Inf in the state or the inputs.
+    NonFinite,
+    /// `|x|`, `|y|` or `|z|` past `max_abs_position_m`.
+    Position,
+    /// `|theta|` past `max_abs_pitch_rad` (the model's pole at pi/2).
+    Pitch,
+    /// A linear speed past `max_speed_mps`.
+    Speed,
+    /// An angular rate past `max_rate_radps`.
+    Rate,
+}
+
+impl DivergeCause {
+    pub const ALL: [DivergeCause; 5] = [DivergeCause::NonFinite, DivergeCause::Position, DivergeCause::Pitch, DivergeCause::Speed, DivergeCause::Rate];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            DivergeCause::NonFinite => "non_finite",
+            DivergeCause::Position => "position",
+            DivergeCause::Pitch => "pitch",
+            DivergeCause::Speed => "speed",
+            DivergeCause::Rate => "rate",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|x| x.name() == s)
+    }
+
+    /// Numeric code shared with the shaders (index in [`DivergeCause::ALL`]).
+    pub fn code(self) -> u32 {
+        Self::ALL.iter().position(|&x| x == self).unwrap() as u32
+    }
+
+    pub fn from_code(c: u32) -> Option<Self> {
+        Self::ALL.get(c as usize).copied()
+    }
+}
+
+/// How the integration loop ended, before it becomes a [`Status`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum End {
+    Ok,
+    BoundViolated,
+    /// Barrier breach in the channels of the bit mask.
+    Breach(u32),
+    Diverged(DivergeCause),
+    Infeasible,
+}
+
+/// Outcome of one error channel (rho_e [m], theta_e [rad], psi_e [rad]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ChannelOutcome {
+    /// First time [s] after which `|z|` stays inside the settling band to the horizon; `None` when
+    /// it is outside at the horizon or the run stopped early.
+    pub settling_time_s: Option<f64>,
+    /// `max_t |z|/beta` (the robustness margin is `1 - peak_ratio`).
+    pub peak_ratio: f64,
+    /// First time [s] with `|z| >= beta`.
+    pub first_violation_s: Option<f64>,
+    /// Time [s] spent with `|z| >= beta`.
+    pub time_outside_s: f64,
+    /// Integral of `|z|` [unit s].
+    pub iae: f64,
+}
+
+impl ChannelOutcome {
+    pub fn margin(&self) -> f64 {
+        1.0 - self.peak_ratio
+    }
+}
+
+/// Outcome of one input (tau_u [N], tau_q [N m], tau_r [N m]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct InputOutcome {
+    pub peak_abs: f64,
+    pub rms: f64,
+}
+
+/// Outcome of one run.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Outcome {
+    pub status: Status,
+    /// Time [s] of the breach, divergence or infeasibility; `None` for runs that reached the horizon.
+    pub event_time_s: Option<f64>,
+    /// Time [s] the run reached.
+    pub t_end_s: f64,
+    /// RK4 steps taken.
+    pub steps: u32,
+    pub channels: [ChannelOutcome; 3],
+    pub inputs: [InputOutcome; 3],
+    /// Smallest `rho_e` [m] seen (the theta and psi channels divide by it).
+    pub min_rho_e_m: f64,
+    /// Why the run diverged (only for `Status::Diverged`).
+    pub diverge_cause: Option<DivergeCause>,
+}
+
+impl Outcome {
+    /// Smallest robustness margin over the three channels.
+    pub fn margin(&self) -> f64 {
+        self.channels.iter().map(|c| c.margin()).fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// Online accumulator in the integration's float type, mirrored by the shader.
+#[derive(Debug, Clone, Copy)]
+pub struct Accumulator<T> {
+    pub peak_ratio: [T; 3],
+    pub first_violation: [Option<u32>; 3],
+    pub outside_steps: [u32; 3],
+    pub last_outside_band: [Option<u32>; 3],
+    pub iae: [T; 3],
+    pub tau_peak: [T; 3],
+    pub tau_sq: [T; 3],
+    pub min_rho: T,
+}
+
+impl<T: Real> Accumulator<T> {
+    pub fn new() -> Self {
+        Accumulator {
+            peak_ratio: [T::zero(); 3],
+            first_violation: [None; 3],
+            outside_steps: [0; 3],
+            last_outside_band: [None; 3],
+            iae: [T::zero(); 3],
+            tau_peak: [T::zero(); 3],
+            tau_sq: [T::zero(); 3],
+            min_rho: T::c(f64::INFINITY),
+        }
+    }
+
+    /// Records step point `k` with errors `z`, bounds `beta`, settling bands `band` and inputs `tau`.
+    /// `integrate` says whether the interval `[t_k, t_k + dt]` counts for the integrals (left
+    /// Riemann sums: every step point but the last).
+    #[inline]
+    pub fn observe(&mut self, k: u32, z: [T; 3], beta: [T; 3], band: [T; 3], tau: [T; 3], dt: T, integrate: bool) {
+        for j in 0..3 {
+            let a = z[j].abs();
+            let ratio = a / beta[j];
+            if ratio > self.peak_ratio[j] {
+                self.peak_ratio[j] = ratio;
+            }
+            if ratio >= T::one() {
+                self.first_violation[j].get_or_insert(k);
+                if integrate {
+                    self.outside_steps[j] += 1;
+                }
+            }
+            if a > band[j] {
+                self.last_outside_band[j] = Some(k);
+            }
+            let ta = tau[j].abs();
+            if ta > self.tau_peak[j] {
+                self.tau_peak[j] = ta;
+            }
+            if integrate {
+                self.iae[j] += a * dt;
+                self.tau_sq[j] += tau[j] * tau[j] * dt;
+            }
+        }
+        if z[0] < self.min_rho {
+            self.min_rho = z[0];
+        }
+    }
+
+    /// The outcome of a run that reached step `k_end` at time `t_end` with `status`.
+    /// A breach marks the first violation of the breached channels at the breach time, even when
+    /// it happened at an inner RK4 stage between step points.
+    pub fn finish(&self, end: End, event_time_s: Option<f64>, k_end: u32, steps_total: u32, dt: f64) -> Outcome {
+        let (status, diverge_cause, breach_mask) = match end {
+            End::Ok => (Status::Ok, None, 0),
+            End::BoundViolated => (Status::BoundViolated, None, 0),
+            End::Breach(mask) => (Status::BarrierBreached, None, mask),
+            End::Diverged(c) => (Status::Diverged, Some(c), 0),
+            End::Infeasible => (Status::InfeasibleAtT0, None, 0),
+        };
+        let completed = matches!(status, Status::Ok | Status::BoundViolated);
+        let t_end = k_end as f64 * dt;
+        let channels = std::array::from_fn(|j| ChannelOutcome {
+            settling_time_s: if !completed {
+                None
+            } else {
+                match self.last_outside_band[j] {
+                    None => Some(0.0),
+                    Some(k) if k < steps_total => Some((k + 1) as f64 * dt),
+                    Some(_) => None,
+                }
+            },
+            peak_ratio: self.peak_ratio[j].to_f64(),
+            first_violation_s: match (self.first_violation[j], breach_mask >> j & 1 == 1) {
+                (Some(k), _) => Some(k as f64 * dt),
+                (None, true) => event_time_s,
+                (None, false) => None,
+            },
+            time_outside_s: self.outside_steps[j] as f64 * dt,
+            iae: self.iae[j].to_f64(),
+        });
+        let inputs = std::array::from_fn(|j| InputOutcome {
+            peak_abs: self.tau_peak[j].to_f64(),
+            rms: if t_end > 0.0 { (self.tau_sq[j].to_f64() / t_end).sqrt() } else { self.tau_peak[j].to_f64() },
+        });
+        Outcome { status, event_time_s, t_end_s: t_end, steps: k_end, channels, inputs, min_rho_e_m: self.min_rho.to_f64(), diverge_cause }
+    }
+}
+
+impl<T: Real> Default for Accumulator<T> {
+    fn default() -> Self {
+        Self::new()
+    }
+}

@@ -1,0 +1,150 @@
+//! The simulator as a whole: DSC filter and adaptive laws against closed forms, classification of
+//! runs that leave their funnel, determinism, and the f32 mirror.
+
+use auvmc::control::channel::{channel_law, ChannelInput, LawFlags};
+use auvmc::control::Barrier;
+use auvmc::scenario::{paper_instance, paper_setup};
+use auvmc::sim::{rk4_step, simulate, Status};
+use nalgebra::SVector;
+
+/// With `z = 0` (so `Gamma = 0` and `alpha_m = -R/g` is constant) the DSC filter is the linear
+/// lag `kappa alpha_c' = alpha_m - alpha_c`, and with `e` frozen the leakage-only adaptive laws are
+/// linear too: all three have closed forms.
+#[test]
+fn dsc_filter_and_adaptive_laws_integrate_as_written() {
+    let setup = paper_setup("tblf");
+    let mut gains = setup.controller.effective_gains(2);
+    gains.kappa = 0.5;
+    gains.k_lambda1 = 0.0;
+    gains.k_h1 = 0.0;
+    gains.k_lambda = 0.3;
+    gains.k_h = 0.2;
+    let rbf = setup.controller.rbf;
+    let flags = LawFlags { barrier: Barrier::Tan, mlp: true, nominal_compensation: true, exact_e1: false };
+    let (g, r) = (-1.1, 0.33);
+    let alpha_m = -r / g;
+    let input = |alpha_c: f64, lambda_hat: f64, h_hat: f64, c: f64| ChannelInput { z: 0.0, beta: 1.0, beta_dot: 0.0, g, r, c, alpha_c, lambda_hat, h_hat, f: 0.0, m: 15.0 };
+
+    // Filter: alpha_c(t) = alpha_m + (alpha_c0 - alpha_m) exp(-t/kappa).
+    let field = |_t: f64, x: &SVector<f64, 1>| Ok::<_, ()>(SVector::<f64, 1>::new(channel_law(flags, &gains, &rbf, &input(x[0], 0.0, 0.0, 0.0)).alpha_c_dot));
+    let (dt, mut x, a0) = (0.01, SVector::<f64, 1>::new(2.0), 2.0);
+    for k in 0..300 {
+        let t = k as f64 * dt;
+        let k1 = field(t, &x).unwrap();
+        x = rk4_step(field, t, &x, k1, dt).unwrap();
+        let t1 = t + dt;
+        let exact = alpha_m + (a0 - alpha_m) * (-t1 / gains.kappa).exp();
+        assert!((x[0] - exact).abs() < 1e-9, "alpha_c at t={t1}: {} vs {exact}", x[0]);
+    }
+
+    // Adaptive laws with alpha_c = alpha_m (so the filter rests and e = c - alpha_m is constant):
+    // lambda' = D e^2 - k_lambda lambda, h' = e tanh(e/l) - k_h h.
+    let c = 0.9;
+    let e = c - alpha_m;
+    let probe = channel_law(flags, &gains, &rbf, &input(alpha_m, 0.0, 0.0, c));
+    assert_eq!(probe.alpha_c_dot, 0.0);
+    let d = probe.d_mlp;
+    assert!(d > 0.0);
+    let field2 = |_t: f64, x: &SVector<f64, 2>| {
+        let o = channel_law(flags, &gains, &rbf, &input(alpha_m, x[0], x[1], c));
+        Ok::<_, ()>(SVector::<f64, 2>::new(o.lambda_dot, o.h_dot))
+    };
+    let mut y = SVector::<f64, 2>::new(0.0, 0.5);
+    for k in 0..500 {
+        let t = k as f64 * dt;
+        let k1 = field2(t, &y).unwrap();
+        y = rk4_step(field2, t, &y, k1, dt).unwrap();
+        let t1 = t + dt;
+        let lam = d * e * e / gains.k_lambda * (1.0 - (-gains.k_lambda * t1).exp());
+        let a = e * (e / gains.l).tanh() / gains.k_h;
+        let h = a + (0.5 - a) * (-gains.k_h * t1).exp();
+        assert!((y[0] - lam).abs() < 1e-10 && (y[1] - h).abs() < 1e-10, "t={t1}: {y:?} vs ({lam}, {h})");
+    }
+}
+
+#[test]
+fn a_run_that_breaches_its_barrier_is_stopped_and_classified() {
+    // A psi funnel that closes faster than the vehicle can turn.
+    let mut setup = paper_setup("tblf");
+    setup.funnels.channels[2].beta_inf = 0.005;
+    setup.funnels.channels[2].rate = 5.0;
+    let (out, trace) = simulate(&setup, &paper_instance(), Some(1));
+    assert_eq!(out.status, Status::BarrierBreached, "{out:?}");
+    let t_event = out.event_time_s.expect("breach time");
+    assert!(t_event < 60.0 && (t_event - out.t_end_s).abs() <= setup.dt);
+    assert_eq!(out.channels[2].first_violation_s, Some(t_event), "the breached channel records the breach");
+    assert_eq!(out.channels[0].first_violation_s, None);
+    assert!(out.steps < setup.steps);
+    let trace = trace.unwrap();
+    assert!((trace.last().unwrap().t - out.t_end_s).abs() < 1e-12, "trace ends where the run stopped");
+    for row in &trace {
+        assert!(row.state.iter().all(|x| x.is_finite()));
+    }
+    assert_outcome_finite(&out);
+    assert!(out.channels.iter().all(|c| c.settling_time_s.is_none()), "a stopped run has not settled");
+}
+
+#[test]
+fn a_run_without_barrier_that_leaves_its_funnel_is_classified_not_stopped_or_diverges() {
+    // Backstepping overshoots the rho funnel early (|rho_e| > beta_u near t = 1.3 s) and, with a
+    // surge bias that happens to keep its pitch away from the pole, still reaches the horizon.
+    let setup = paper_setup("backstepping");
+    let mut inst = paper_instance();
+    inst.disturbance.channels[0].bias = 5.0;
+    let (out, _) = simulate(&setup, &inst, None);
+    assert_eq!(out.status, Status::BoundViolated, "{out:?}");
+    assert_eq!(out.t_end_s, 60.0);
+    let fv = out.channels[0].first_violation_s.expect("rho funnel left");
+    assert!(fv > 0.0 && out.channels[0].time_outside_s > 0.0 && out.channels[0].peak_ratio > 1.0);
+    assert_outcome_finite(&out);
+}
+
+#[test]
+fn a_state_past_a_limit_is_diverged_at_that_time() {
+    let mut setup = paper_setup("tblf");
+    setup.limits.max_speed_mps = 0.05;
+    let (out, _) = simulate(&setup, &paper_instance(), None);
+    assert_eq!(out.status, Status::Diverged);
+    assert_eq!(out.diverge_cause, Some(auvmc::sim::DivergeCause::Speed));
+    let t = out.event_time_s.unwrap();
+    assert!(t > 0.0 && t < 60.0);
+    assert_outcome_finite(&out);
+}
+
+#[test]
+fn a_start_outside_the_funnel_is_infeasible_and_not_integrated() {
+    let setup = paper_setup("tblf");
+    let mut inst = paper_instance();
+    inst.eta0[0] = 40.0;
+    let (out, _) = simulate(&setup, &inst, None);
+    assert_eq!(out.status, Status::InfeasibleAtT0);
+    assert_eq!((out.steps, out.event_time_s), (0, Some(0.0)));
+    assert!(out.channels[0].peak_ratio >= 1.0);
+}
+
+#[test]
+fn reruns_are_bit_identical_in_f64_and_f32() {
+    let setup = paper_setup("tblf");
+    let mut inst = paper_instance();
+    for c in &mut inst.disturbance.channels {
+        c.gm_sigma = 0.05;
+        c.gm_tau = 5.0;
+    }
+    let a = simulate(&setup, &inst, Some(10));
+    let b = simulate(&setup, &inst, Some(10));
+    assert_eq!(a.0, b.0);
+    assert_eq!(a.1, b.1);
+    let s32 = setup.cast::<f32>();
+    let i32_ = inst.cast::<f32>();
+    assert_eq!(simulate(&s32, &i32_, Some(10)).1, simulate(&s32, &i32_, Some(10)).1);
+}
+
+fn assert_outcome_finite(out: &auvmc::sim::Outcome) {
+    for c in &out.channels {
+        assert!(c.peak_ratio.is_finite() && c.iae.is_finite() && c.time_outside_s.is_finite());
+    }
+    for i in &out.inputs {
+        assert!(i.peak_abs.is_finite() && i.rms.is_finite());
+    }
+    assert!(out.min_rho_e_m.is_finite());
+}
