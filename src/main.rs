@@ -95,6 +95,12 @@ impl From<anyhow::Error> for Failure {
     }
 }
 
+impl From<StudyError> for Failure {
+    fn from(e: StudyError) -> Self {
+        Failure { code: 2, error: e.into() }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -151,7 +157,21 @@ fn select_backend(choice: BackendChoice, threads: Option<usize>) -> Result<Box<d
 fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
     let resume = args.resume.clone();
     let study_path = args.study.clone().context("a study file is required")?;
-    let study = load(&study_path, args.samples, args.seed)?;
+    let mut study = load(&study_path, args.samples, args.seed)?;
+    if let Some(dir) = &resume {
+        // Resume the study the run started with; refuse if the file (with the flags) changed since.
+        let saved_path = dir.join("study.resolved.toml");
+        let saved = std::fs::read_to_string(&saved_path).with_context(|| format!("{} is not a run directory (no study.resolved.toml)", dir.display()))?;
+        let saved_study = auvmc::study::parse_study(&saved, &saved_path.display().to_string())?;
+        let body = |s: &str| s.lines().filter(|l| !l.starts_with('#')).collect::<Vec<_>>().join("\n");
+        if body(&saved_study.resolved_toml()) != body(&study.resolved_toml()) {
+            return Err(Failure {
+                code: 2,
+                error: anyhow::anyhow!("{} (with these flags) is not the study that {} was started with; pass the same --samples/--seed, or start a new run", study_path.display(), dir.display()),
+            });
+        }
+        study = saved_study;
+    }
     let backend = select_backend(args.backend, args.threads)?;
     let interrupt = Arc::new(AtomicBool::new(false));
     {
@@ -208,7 +228,7 @@ fn cmd_verify(path: PathBuf, samples: Option<u32>, seed: Option<u64>) -> Result<
     let sampler = study.sampler();
     let instances: Vec<_> = (0..study.samples).map(|i| sampler.draw(&study, i).instance).collect();
     let setups: Vec<_> = study.controllers.iter().enumerate().map(|(c, nc)| (nc.name.clone(), study.setup(c))).collect();
-    let report = auvmc::verify::verify(&setups, &instances, &gpu);
+    let report = auvmc::verify::verify(&setups, &instances, &gpu).context("verify")?;
     println!("{report}");
     Ok(if report.passed() { 0 } else { 1 })
 }

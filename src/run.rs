@@ -177,6 +177,7 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
     };
     run_meta("running", serde_json::json!({}), serde_json::json!({}))?;
 
+    let mut resilient = Resilient::new(backend, opts.quiet);
     let sampler = study.sampler();
     let (mut t_draw, mut t_integrate, mut t_save) = (0.0f64, 0.0f64, 0.0f64);
     let mut interrupted = false;
@@ -201,9 +202,9 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         let mut traces = Vec::new();
         let mut per_ctrl = Vec::with_capacity(controllers.len());
         for (c, setup) in setups.iter().enumerate() {
-            let res = backend
+            let res = resilient
                 .run(setup, &instances, &trace_reqs)
-                .with_context(|| format!("integrating samples {start}..{end} of controller {} on {}", controllers[c], backend.name()))?;
+                .with_context(|| format!("integrating samples {start}..{end} of controller {}", controllers[c]))?;
             pb.inc(instances.len() as u64);
             per_ctrl.push(res);
         }
@@ -233,7 +234,7 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
     };
     if interrupted {
         let done_now = saved_ranges(&dir)?.iter().map(|&(a, b)| b - a).sum();
-        run_meta("interrupted", timings(0.0), serde_json::json!({ "samples_done": done_now, "resume": format!("auvmc run STUDY --resume {}", dir.display()) }))?;
+        run_meta("interrupted", timings(0.0), serde_json::json!({ "samples_done": done_now, "resume": format!("auvmc run STUDY --resume {}", dir.display()), "backend_events": resilient.events }))?;
         return Ok(RunResult { dir, interrupted: true, samples_done: done_now, requirements: Vec::new(), summary_md: String::new() });
     }
 
@@ -252,8 +253,61 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
     output::atomic_write(&dir.join("summary.md"), summary_md.as_bytes())?;
     let t_agg = t3.elapsed().as_secs_f64();
     let pass = (!requirements.is_empty()).then(|| requirements.iter().all(|r| r.pass));
-    run_meta("complete", timings(t_agg), serde_json::json!({ "requirements_pass": pass, "requirements": requirements }))?;
+    run_meta("complete", timings(t_agg), serde_json::json!({ "requirements_pass": pass, "requirements": requirements, "backend_events": resilient.events }))?;
     Ok(RunResult { dir, interrupted: false, samples_done: study.samples, requirements, summary_md })
+}
+
+/// A backend with the recovery rules of a long study: a batch that does not fit the device is
+/// split in halves and retried; any other device failure moves this batch and every later one to
+/// the CPU reference path. Every such event is said once on stderr and kept for run.json.
+pub struct Resilient<'a> {
+    primary: &'a dyn Backend,
+    cpu: crate::backend::cpu::CpuBackend,
+    on_cpu: bool,
+    quiet: bool,
+    /// What happened, in words.
+    pub events: Vec<String>,
+}
+
+impl<'a> Resilient<'a> {
+    pub fn new(primary: &'a dyn Backend, quiet: bool) -> Self {
+        Resilient { primary, cpu: crate::backend::cpu::CpuBackend::new(crate::backend::cpu::Precision::F64), on_cpu: primary.name() == "cpu", quiet, events: Vec::new() }
+    }
+
+    fn say(&mut self, msg: String) {
+        if !self.quiet {
+            eprintln!("{msg}");
+        }
+        self.events.push(msg);
+    }
+
+    /// Runs one batch, recovering as described above.
+    pub fn run(&mut self, setup: &crate::sim::Setup<f64>, instances: &[crate::sim::Instance<f64>], traces: &[TraceRequest]) -> Result<crate::backend::BatchResult> {
+        use crate::backend::BackendError;
+        if self.on_cpu {
+            return Ok(self.cpu.run(setup, instances, traces)?);
+        }
+        match self.primary.run(setup, instances, traces) {
+            Ok(r) => Ok(r),
+            Err(BackendError::OutOfMemory(m)) if instances.len() > 1 => {
+                let half = instances.len() / 2;
+                self.say(format!("{}: a batch of {} instances does not fit ({m}); retrying as two of {} and {}", self.primary.name(), instances.len(), half, instances.len() - half));
+                let (ta, tb): (Vec<TraceRequest>, Vec<TraceRequest>) = traces.iter().partition(|t| t.index < half);
+                let tb: Vec<_> = tb.into_iter().map(|t: TraceRequest| TraceRequest { index: t.index - half, ..t }).collect();
+                let mut a = self.run(setup, &instances[..half], &ta)?;
+                let b = self.run(setup, &instances[half..], &tb)?;
+                a.outcomes.extend(b.outcomes);
+                a.traces.extend(b.traces.into_iter().map(|(i, r)| (i + half, r)));
+                Ok(a)
+            }
+            Err(BackendError::Interrupted) => Err(BackendError::Interrupted.into()),
+            Err(e) => {
+                self.say(format!("{} failed ({e}); this batch and the rest run on the CPU reference path", self.primary.name()));
+                self.on_cpu = true;
+                Ok(self.cpu.run(setup, instances, traces)?)
+            }
+        }
+    }
 }
 
 /// Concatenates the saved batches of a run directory into the samples and traces tables,
@@ -277,6 +331,8 @@ pub fn gather(dir: &Path) -> Result<(polars::prelude::DataFrame, polars::prelude
         for df in it {
             first.vstack_mut(&df)?;
         }
+        // One chunk per column, so the written file does not depend on how the run was batched.
+        first.rechunk_mut();
         Ok(Some(first))
     };
     let samples = concat(samples)?.context("no completed batch in the run directory")?;

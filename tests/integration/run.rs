@@ -66,7 +66,8 @@ fn run_directory_has_every_output_and_refuses_reuse() {
     // The resolved study re-parses to the same study.
     let resolved = std::fs::read_to_string(d.join("study.resolved.toml")).unwrap();
     let again = auvmc::study::parse_study(&resolved, "study.resolved.toml").unwrap();
-    assert_eq!(again.resolved_toml(), resolved);
+    let body = |s: &str| s.lines().filter(|l| !l.starts_with('#')).collect::<Vec<_>>().join("\n");
+    assert_eq!(body(&again.resolved_toml()), body(&resolved));
     // A second run into the same non-empty directory is refused.
     let err = run_study(&study, &CpuBackend::new(Precision::F64), &opts(&d, 8)).unwrap_err();
     assert!(format!("{err:#}").contains("not empty"), "{err:#}");
@@ -110,4 +111,103 @@ fn an_interrupted_run_resumes_to_identical_data() {
     for d in [full, part] {
         let _ = std::fs::remove_dir_all(d);
     }
+}
+
+/// A backend that injects device faults: out of memory above `max_batch` instances, and the device
+/// lost from call `lose_at` on. It integrates on the CPU f64 path, so correct results are known.
+struct FaultyBackend {
+    max_batch: usize,
+    lose_at: usize,
+    calls: std::sync::atomic::AtomicUsize,
+    inner: CpuBackend,
+}
+
+impl auvmc::backend::Backend for FaultyBackend {
+    fn name(&self) -> &'static str {
+        "gpu"
+    }
+    fn device(&self) -> String {
+        "fault injector".into()
+    }
+    fn run(&self, setup: &auvmc::sim::Setup<f64>, instances: &[auvmc::sim::Instance<f64>], traces: &[auvmc::backend::TraceRequest]) -> Result<auvmc::backend::BatchResult, auvmc::backend::BackendError> {
+        let n = self.calls.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        if n >= self.lose_at {
+            return Err(auvmc::backend::BackendError::DeviceLost("injected".into()));
+        }
+        if instances.len() > self.max_batch {
+            return Err(auvmc::backend::BackendError::OutOfMemory(format!("injected: {} > {}", instances.len(), self.max_batch)));
+        }
+        self.inner.run(setup, instances, traces)
+    }
+}
+
+#[test]
+fn device_faults_split_batches_or_fall_back_and_results_stay_correct() {
+    let study = small_quick();
+    let reference = temp_dir("fault-ref");
+    run_study(&study, &CpuBackend::new(Precision::F64), &opts(&reference, 6)).unwrap();
+    for (tag, max_batch, lose_at) in [("oom", 2, usize::MAX), ("lost", usize::MAX, 1), ("both", 4, 5)] {
+        let d = temp_dir(tag);
+        let faulty = FaultyBackend { max_batch, lose_at, calls: Default::default(), inner: CpuBackend::new(Precision::F64) };
+        let r = run_study(&study, &faulty, &RunOptions { quiet: true, ..opts(&d, 6) }).unwrap();
+        assert!(!r.interrupted);
+        assert_eq!(bytes(&reference.join("samples.parquet")), bytes(&d.join("samples.parquet")), "{tag}: results differ");
+        assert_eq!(bytes(&reference.join("traces.parquet")), bytes(&d.join("traces.parquet")), "{tag}: traces differ");
+        let meta: serde_json::Value = serde_json::from_slice(&bytes(&d.join("run.json"))).unwrap();
+        let events = meta["extra"]["backend_events"].as_array().unwrap();
+        assert!(!events.is_empty(), "{tag}: the recovery must be recorded");
+        let _ = std::fs::remove_dir_all(d);
+    }
+    let _ = std::fs::remove_dir_all(reference);
+}
+
+/// The real binary, killed with SIGKILL in the middle of a study and resumed, gives the same data
+/// as an uninterrupted run; SIGTERM stops it cleanly with exit code 130.
+#[test]
+fn a_killed_study_resumes_to_identical_data() {
+    use std::process::Command;
+    let exe = env!("CARGO_BIN_EXE_auvmc");
+    let args = |out: &Path, extra: &[&str]| {
+        let mut v: Vec<String> = ["run", "studies/quick.toml", "--samples", "60", "--batch-size", "3", "--backend", "cpu", "--threads", "1", "--quiet"].iter().map(|s| s.to_string()).collect();
+        v.extend(extra.iter().map(|s| s.to_string()));
+        let _ = out;
+        v
+    };
+    let full = temp_dir("bin-full");
+    // Exit code 0 or 1: done, with the study's requirements holding or not.
+    let done = |st: std::process::ExitStatus| matches!(st.code(), Some(0) | Some(1));
+    let st = Command::new(exe).args(args(&full, &["--out", full.to_str().unwrap()])).status().unwrap();
+    assert!(done(st), "uninterrupted run failed: {st}");
+
+    for signal in ["KILL", "TERM"] {
+        let part = temp_dir(&format!("bin-{signal}"));
+        let mut child = Command::new(exe).args(args(&part, &["--out", part.to_str().unwrap()])).spawn().unwrap();
+        let batches = part.join("batches");
+        let t0 = std::time::Instant::now();
+        loop {
+            let n = std::fs::read_dir(&batches).map(|d| d.filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().starts_with("samples-")).count()).unwrap_or(0);
+            if n >= 2 {
+                break;
+            }
+            if let Some(st) = child.try_wait().unwrap() {
+                panic!("the run ended ({st}) before it could be interrupted; make the study longer");
+            }
+            assert!(t0.elapsed().as_secs() < 120, "no batch written in 120 s");
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        Command::new("kill").args([&format!("-{signal}"), &child.id().to_string()]).status().unwrap();
+        let st = child.wait().unwrap();
+        if signal == "TERM" {
+            assert_eq!(st.code(), Some(130), "SIGTERM must stop cleanly with 130");
+            let meta: serde_json::Value = serde_json::from_slice(&bytes(&part.join("run.json"))).unwrap();
+            assert_eq!(meta["status"], "interrupted");
+        }
+        assert!(!part.join("samples.parquet").exists(), "an interrupted run must not look complete");
+        let st = Command::new(exe).args(args(&part, &["--resume", part.to_str().unwrap()])).status().unwrap();
+        assert!(done(st), "resume failed: {st}");
+        assert_eq!(bytes(&full.join("samples.parquet")), bytes(&part.join("samples.parquet")), "{signal}: resumed data differ");
+        assert_eq!(bytes(&full.join("traces.parquet")), bytes(&part.join("traces.parquet")), "{signal}: resumed traces differ");
+        let _ = std::fs::remove_dir_all(part);
+    }
+    let _ = std::fs::remove_dir_all(full);
 }
