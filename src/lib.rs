@@ -3,13 +3,18 @@
 //! The numerics (`model`, `control`, `sim`, `rng`) are pure: no files, no GPU, no CLI.
 
 pub mod backend;
+pub mod bench;
 pub mod control;
 pub mod model;
+pub mod output;
 pub mod real;
 pub mod rng;
+pub mod run;
 pub mod sim;
 pub mod scenario;
 pub mod stats;
 pub mod study;
+pub mod summary;
+pub mod verify;
 
 pub use real::Real;

@@ -32,6 +32,8 @@ enum Command {
         /// The study file.
         study: PathBuf,
     },
+    /// Measure throughput (sample-steps per second) of every backend.
+    Bench(BenchArgs),
     /// Run the same samples on the GPU and CPU paths and compare them.
     Verify {
         study: PathBuf,
@@ -41,6 +43,31 @@ enum Command {
         #[arg(long)]
         seed: Option<u64>,
     },
+}
+
+#[derive(Args, Debug, Clone)]
+struct BenchArgs {
+    /// The study whose first controller and draws are measured.
+    #[arg(long, default_value = "studies/paper.toml")]
+    study: PathBuf,
+    /// RK4 steps per instance.
+    #[arg(long, default_value_t = 200)]
+    steps: u32,
+    /// Largest instance count (counts go 10^2, 10^3, ... up to this).
+    #[arg(long, default_value_t = 1_000_000)]
+    max_instances: u32,
+    /// Skip a measurement predicted to take longer than this [s].
+    #[arg(long, default_value_t = 20.0)]
+    budget_s: f64,
+    /// Skip the GPU adapters.
+    #[arg(long)]
+    no_gpu: bool,
+    /// Also time the NumPy yardstick (bench/numpy/auv_numpy.py) with python3.
+    #[arg(long)]
+    numpy: bool,
+    /// Where to write the JSON (default: reports/bench-<UTC stamp>.json).
+    #[arg(long)]
+    json: Option<PathBuf>,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -107,6 +134,7 @@ fn main() -> ExitCode {
         Some(Command::Run(args)) => cmd_run(args),
         Some(Command::Validate { study }) => cmd_validate(study),
         Some(Command::Verify { study, samples, seed }) => cmd_verify(study, samples, seed),
+        Some(Command::Bench(args)) => cmd_bench(args),
         None => cmd_run(cli.run),
     };
     match result {
@@ -231,4 +259,100 @@ fn cmd_verify(path: PathBuf, samples: Option<u32>, seed: Option<u64>) -> Result<
     let report = auvmc::verify::verify(&setups, &instances, &gpu).context("verify")?;
     println!("{report}");
     Ok(if report.passed() { 0 } else { 1 })
+}
+
+fn cmd_bench(args: BenchArgs) -> Result<u8, Failure> {
+    use auvmc::bench::{self, BenchConfig, BenchRow};
+    let study = load(&args.study, None, None)?;
+    let mut counts = Vec::new();
+    let mut n = 100u32;
+    while n <= args.max_instances {
+        counts.push(n);
+        n = n.saturating_mul(10);
+    }
+    let cfg = BenchConfig { counts, steps: args.steps, budget_s: args.budget_s, controller: 0 };
+    println!("bench: controller {} of {}, {} steps of {} s per instance", study.controllers[0].name, args.study.display(), cfg.steps, study.dt_s);
+    println!("{:<8} {:<48} {:>10} {:>14} {:>9} {:>16}", "backend", "device", "instances", "sample-steps", "wall [s]", "sample-steps/s");
+    let print = |r: &BenchRow| println!("{:<8} {:<48} {:>10} {:>14} {:>9.3} {:>16.0}", r.backend, r.device, r.instances, r.sample_steps, r.wall_s, r.sample_steps_per_s);
+    let mut rows = Vec::new();
+    for b in bench::cpu_backends() {
+        rows.extend(bench::measure(&b, &study, &cfg, print));
+    }
+    let mut gpu_bytes = None;
+    if !args.no_gpu {
+        for name in auvmc::backend::gpu::device::list_adapters() {
+            let adapter = name.split(" (").next().unwrap_or(&name).to_string();
+            let req = auvmc::backend::gpu::device::AdapterRequest { name: Some(adapter.clone()), allow_software: true };
+            match auvmc::backend::gpu::GpuBackend::with_request(&req, auvmc::backend::gpu::DispatchConfig::from_env()) {
+                Ok(g) => {
+                    gpu_bytes = Some(gpu_bytes_per_instance());
+                    rows.extend(bench::measure(&g, &study, &cfg, print));
+                }
+                Err(e) => eprintln!("bench: adapter {adapter}: {e}"),
+            }
+        }
+    }
+    // Time grows linearly with the horizon: the fastest CPU backend at 1000 instances.
+    let all = CpuBackend::with_threads(Precision::F32, std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let mut horizon = Vec::new();
+    for steps in [100u32, 200, 400, 800] {
+        let c = BenchConfig { counts: vec![1000], steps, budget_s: f64::INFINITY, controller: 0 };
+        for r in bench::measure(&all, &study, &c, |_| {}) {
+            println!("horizon scaling: {} steps x 1000 instances: {:.3} s ({:.0} sample-steps/s)", steps, r.wall_s, r.sample_steps_per_s);
+            horizon.push(r);
+        }
+    }
+    // A whole small study, start-up included.
+    let exe = std::env::current_exe().context("locating the auvmc binary")?;
+    let tmp = std::env::temp_dir().join(format!("auvmc-bench-{}", std::process::id()));
+    let t0 = std::time::Instant::now();
+    let st = std::process::Command::new(&exe).args(["run", "studies/quick.toml", "--backend", "cpu", "--quiet", "--out"]).arg(&tmp).stdout(std::process::Stdio::null()).status();
+    let quick_wall = t0.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(&tmp);
+    match st {
+        Ok(s) if matches!(s.code(), Some(0) | Some(1)) => println!("whole study studies/quick.toml on the CPU path, start-up included: {quick_wall:.2} s"),
+        other => eprintln!("bench: studies/quick.toml did not run: {other:?}"),
+    }
+    let numpy = if args.numpy { run_numpy(args.steps) } else { None };
+    if let Some(np) = &numpy {
+        let rate = np["sample_steps_per_s"].as_f64().unwrap_or(f64::NAN);
+        let best_cpu = rows.iter().filter(|r| r.backend == "cpu").map(|r| r.sample_steps_per_s).fold(0.0, f64::max);
+        println!("NumPy yardstick: {rate:.0} sample-steps/s; best CPU path / NumPy = {:.2}", best_cpu / rate);
+    }
+    let cpu_bytes = bench::cpu_bytes_per_instance();
+    println!("memory per instance without traces: CPU path {cpu_bytes} B{}", gpu_bytes.map(|b| format!(", GPU path {b} B on the device")).unwrap_or_default());
+    let json = serde_json::json!({
+        "study": args.study, "steps_per_instance": args.steps, "rows": rows, "horizon_scaling": horizon,
+        "quick_study_wall_s": quick_wall, "numpy": numpy, "bytes_per_instance": { "cpu": cpu_bytes, "gpu": gpu_bytes },
+    });
+    let path = args.json.unwrap_or_else(|| PathBuf::from("reports").join(format!("bench-{}.json", auvmc::output::utc_stamp())));
+    if let Some(parent) = path.parent() {
+        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+    }
+    auvmc::output::atomic_write(&path, serde_json::to_string_pretty(&json).context("bench JSON")?.as_bytes())?;
+    println!("bench results: {}", path.display());
+    Ok(0)
+}
+
+/// Runs the NumPy yardstick on 10^4 instances; `None` (with a line) when python3 or numpy is missing.
+fn run_numpy(steps: u32) -> Option<serde_json::Value> {
+    let out = std::process::Command::new("python3").args(["bench/numpy/auv_numpy.py", "--instances", "10000", "--steps"]).arg(steps.to_string()).output();
+    match out {
+        Ok(o) if o.status.success() => serde_json::from_slice(&o.stdout).ok(),
+        Ok(o) => {
+            eprintln!("bench: NumPy yardstick failed: {}", String::from_utf8_lossy(&o.stderr).lines().last().unwrap_or(""));
+            None
+        }
+        Err(e) => {
+            eprintln!("bench: python3 not found ({e})");
+            None
+        }
+    }
+}
+
+/// Device bytes per instance on the GPU path without traces: its parameters, its state, its
+/// outcome and the staging copy of the outcome read back.
+fn gpu_bytes_per_instance() -> usize {
+    use auvmc::backend::gpu::layout::{InstanceGpu, OutcomeGpu, StateGpu};
+    std::mem::size_of::<InstanceGpu>() + std::mem::size_of::<StateGpu>() + 2 * std::mem::size_of::<OutcomeGpu>()
 }
