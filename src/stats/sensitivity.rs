@@ -1,0 +1,261 @@
+//! Sensitivity of key metrics to the sampled quantities: Spearman rank correlations per
+//! controller.
+//!
+//! Spearman's rho is the Pearson correlation of the average ranks (ties share the mean of the
+//! ranks they span). It is computed here directly (not with polars' `pearson_corr`) so that a
+//! monotone transform gives exactly 1 and a reversed one exactly -1: the ranks and their mean are
+//! exact in floating point, and `r = s_xy / sqrt(s_xx s_yy)`.
+
+use std::collections::HashMap;
+
+use polars::prelude::*;
+
+use super::frame::columns;
+
+/// The metrics correlated against every `q:` column, in output order.
+pub const SENSITIVITY_METRICS: [&str; 11] = [
+    "margin",
+    "peak_ratio_rho",
+    "peak_ratio_theta",
+    "peak_ratio_psi",
+    "settle_rho_s",
+    "settle_theta_s",
+    "settle_psi_s",
+    "peak_tau_u",
+    "peak_tau_q",
+    "peak_tau_r",
+    "iae_rho",
+];
+
+/// Fewest pairs for which a correlation is reported.
+pub const MIN_PAIRS: usize = 3;
+
+/// Average ranks (1-based) of `x`: tied values get the mean of the ranks they span. NaN sorts
+/// last (callers drop NaN first).
+pub fn average_ranks(x: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    let mut idx: Vec<usize> = (0..n).collect();
+    idx.sort_by(|&a, &b| x[a].total_cmp(&x[b]));
+    let mut ranks = vec![0.0; n];
+    let mut i = 0;
+    while i < n {
+        let mut j = i + 1;
+        while j < n && x[idx[j]] == x[idx[i]] {
+            j += 1;
+        }
+        // Positions i..j hold ranks i+1 ..= j.
+        let r = (i + 1 + j) as f64 / 2.0;
+        for &k in &idx[i..j] {
+            ranks[k] = r;
+        }
+        i = j;
+    }
+    ranks
+}
+
+/// Whether each value is present (not null and not NaN).
+fn present(v: &[Option<f64>]) -> Vec<bool> {
+    v.iter()
+        .map(|x| matches!(x, Some(a) if !a.is_nan()))
+        .collect()
+}
+
+/// Average ranks of the values of `v` at the rows where `mask` holds (all present there).
+fn ranks_at(v: &[Option<f64>], mask: &[bool]) -> Vec<f64> {
+    let xs: Vec<f64> = v
+        .iter()
+        .zip(mask)
+        .filter(|(_, &m)| m)
+        .map(|(x, _)| x.expect("masked rows are present"))
+        .collect();
+    average_ranks(&xs)
+}
+
+/// Pearson correlation of two vectors of average ranks of the same `n` items; `None` when either
+/// is constant.
+fn rank_correlation(rx: &[f64], ry: &[f64]) -> Option<f64> {
+    debug_assert_eq!(rx.len(), ry.len());
+    // The ranks sum to n (n + 1) / 2 exactly, so the mean is exact.
+    let mean = (rx.len() as f64 + 1.0) / 2.0;
+    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+    for (a, b) in rx.iter().zip(ry) {
+        let (dx, dy) = (a - mean, b - mean);
+        sxx += dx * dx;
+        syy += dy * dy;
+        sxy += dx * dy;
+    }
+    if sxx == 0.0 || syy == 0.0 {
+        return None;
+    }
+    Some((sxy / (sxx * syy).sqrt()).clamp(-1.0, 1.0))
+}
+
+/// Spearman's rho of the pairs where both values are present (not null and not NaN), and the
+/// number of such pairs. `None` with fewer than [`MIN_PAIRS`] pairs or when either side is
+/// constant over them.
+pub fn spearman(x: &[Option<f64>], y: &[Option<f64>]) -> (Option<f64>, u64) {
+    assert_eq!(x.len(), y.len(), "spearman: lengths differ");
+    let mask: Vec<bool> = present(x)
+        .into_iter()
+        .zip(present(y))
+        .map(|(a, b)| a && b)
+        .collect();
+    let n = mask.iter().filter(|&&m| m).count();
+    if n < MIN_PAIRS {
+        return (None, n as u64);
+    }
+    (
+        rank_correlation(&ranks_at(x, &mask), &ranks_at(y, &mask)),
+        n as u64,
+    )
+}
+
+fn opt_f64(df: &DataFrame, name: &str) -> PolarsResult<Vec<Option<f64>>> {
+    let c = df.column(name)?.strict_cast(&DataType::Float64)?;
+    Ok(c.f64()?.iter().collect())
+}
+
+/// Spearman rank correlation of every `q:` column of `samples` with every metric of
+/// [`SENSITIVITY_METRICS`], per controller (in the order of `controllers`), in long format:
+/// `controller` (str), `quantity` (str, without `q:`), `metric` (str), `spearman` (f64, null with
+/// fewer than [`MIN_PAIRS`] pairs or a constant side), `n` (u64, the pairs used: rows where either
+/// value is null or NaN are dropped). Rows are ordered by controller, quantity (column order),
+/// metric.
+pub fn sensitivity(samples: &DataFrame, controllers: &[String]) -> PolarsResult<DataFrame> {
+    let quantities = super::frame::quantities_of(samples);
+    let mut out_c: Vec<&str> = Vec::new();
+    let mut out_q: Vec<&str> = Vec::new();
+    let mut out_m: Vec<&str> = Vec::new();
+    let mut out_r: Vec<Option<f64>> = Vec::new();
+    let mut out_n: Vec<u64> = Vec::new();
+    let mut needed: Vec<Expr> = quantities
+        .iter()
+        .map(|q| col(columns::quantity(q).as_str()))
+        .collect();
+    needed.extend(SENSITIVITY_METRICS.iter().map(|m| col(*m)));
+    for c in controllers {
+        let sub = samples
+            .clone()
+            .lazy()
+            .filter(
+                col(columns::CONTROLLER)
+                    .strict_cast(DataType::String)
+                    .eq(lit(c.as_str())),
+            )
+            .select(needed.clone())
+            .collect()?;
+        let metrics: Vec<Vec<Option<f64>>> = SENSITIVITY_METRICS
+            .iter()
+            .map(|m| opt_f64(&sub, m))
+            .collect::<PolarsResult<_>>()?;
+        let metric_present: Vec<Vec<bool>> = metrics.iter().map(|m| present(m)).collect();
+        // Ranks are cached by the set of rows used, so that each metric and each quantity is
+        // ranked once per distinct null pattern (typically: all rows, or the settled ones).
+        let mut metric_ranks: Vec<HashMap<Vec<bool>, Vec<f64>>> =
+            vec![HashMap::new(); metrics.len()];
+        for q in &quantities {
+            let x = opt_f64(&sub, &columns::quantity(q))?;
+            let x_present = present(&x);
+            let mut x_ranks: HashMap<Vec<bool>, Vec<f64>> = HashMap::new();
+            for (j, m) in SENSITIVITY_METRICS.iter().enumerate() {
+                let mask: Vec<bool> = x_present
+                    .iter()
+                    .zip(&metric_present[j])
+                    .map(|(a, b)| *a && *b)
+                    .collect();
+                let n = mask.iter().filter(|&&v| v).count();
+                let r = if n < MIN_PAIRS {
+                    None
+                } else {
+                    let rx = x_ranks
+                        .entry(mask.clone())
+                        .or_insert_with(|| ranks_at(&x, &mask));
+                    let ry = metric_ranks[j]
+                        .entry(mask.clone())
+                        .or_insert_with(|| ranks_at(&metrics[j], &mask));
+                    rank_correlation(rx, ry)
+                };
+                out_c.push(c.as_str());
+                out_q.push(q.as_str());
+                out_m.push(m);
+                out_r.push(r);
+                out_n.push(n as u64);
+            }
+        }
+    }
+    DataFrame::new(
+        out_c.len(),
+        vec![
+            Column::new(columns::CONTROLLER.into(), out_c),
+            Column::new("quantity".into(), out_q),
+            Column::new("metric".into(), out_m),
+            Column::new("spearman".into(), out_r),
+            Column::new("n".into(), out_n),
+        ],
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn some(v: &[f64]) -> Vec<Option<f64>> {
+        v.iter().copied().map(Some).collect()
+    }
+
+    #[test]
+    fn metric_names_are_sample_columns() {
+        let all = columns::all(&[]);
+        for m in SENSITIVITY_METRICS {
+            assert!(all.iter().any(|c| c == m), "{m}");
+        }
+    }
+
+    #[test]
+    fn ranks_with_ties() {
+        assert_eq!(
+            average_ranks(&[10.0, 30.0, 20.0, 20.0, 5.0]),
+            [2.0, 5.0, 3.5, 3.5, 1.0]
+        );
+        assert_eq!(average_ranks(&[1.0, 1.0, 1.0]), [2.0, 2.0, 2.0]);
+        assert!(average_ranks(&[]).is_empty());
+    }
+
+    #[test]
+    fn spearman_exact_cases() {
+        let x = [0.3, -1.2, 5.0, 2.2, 0.0, 7.5, 1e-9];
+        let up: Vec<f64> = x.iter().map(|v: &f64| v.exp() * 3.0 + 1.0).collect();
+        let down: Vec<f64> = x.iter().map(|v: &f64| -v.powi(3)).collect();
+        assert_eq!(spearman(&some(&x), &some(&up)), (Some(1.0), 7));
+        assert_eq!(spearman(&some(&x), &some(&down)), (Some(-1.0), 7));
+        // Ties: ranks x = [1, 2.5, 2.5, 4, 5], y = [1, 3, 2, 5, 4]:
+        // s_xy = 8.5, s_xx = 9.5, s_yy = 10 -> 8.5 / sqrt(95)
+        let (r, n) = spearman(
+            &some(&[1.0, 2.0, 2.0, 3.0, 4.0]),
+            &some(&[1.0, 3.0, 2.0, 5.0, 4.0]),
+        );
+        assert_eq!(n, 5);
+        assert!((r.unwrap() - 8.5 / 95f64.sqrt()).abs() < 1e-15);
+        assert!((r.unwrap() - 0.872_081_599_3).abs() < 1e-9);
+        // Constant side, too few pairs, nulls and NaN dropped.
+        assert_eq!(
+            spearman(&some(&[2.0; 5]), &some(&[1.0, 2.0, 3.0, 4.0, 5.0])),
+            (None, 5)
+        );
+        assert_eq!(spearman(&some(&[1.0, 2.0]), &some(&[1.0, 2.0])), (None, 2));
+        let x = [
+            Some(1.0),
+            None,
+            Some(2.0),
+            Some(3.0),
+            Some(f64::NAN),
+            Some(4.0),
+        ];
+        let y = [Some(1.0), Some(9.0), None, Some(3.0), Some(0.0), Some(2.0)];
+        // Pairs (1,1), (3,3), (4,2): ranks x = [1,2,3], y = [1,3,2]; deviations [-1,0,1] and
+        // [-1,1,0]: s_xy = 1, s_xx = s_yy = 2 -> 0.5
+        let (r, n) = spearman(&x, &y);
+        assert_eq!(n, 3);
+        assert!((r.unwrap() - 0.5).abs() < 1e-15);
+    }
+}
