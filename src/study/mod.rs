@@ -1,1 +1,376 @@
 //! Study files: schema, validation, sampling.
+//!
+//! A study file (TOML, documented key by key in `studies/README.md`) becomes a typed, validated
+//! [`Study`]; [`Study::sampler`] then gives the instances to simulate. Sample 0 is always the
+//! nominal instance; the draw of sample `i >= 1` depends only on `(seed, i)` (and, for a Latin
+//! hypercube, on `samples`), never on threads, batches or backend. Every controller of a study
+//! sees the same draws (common random numbers).
+//!
+//! Errors are [`StudyError`]s with the file, line, column and a hint; nothing here panics on a
+//! bad file.
+
+pub mod dist;
+pub mod error;
+pub mod quantity;
+mod resolve;
+pub mod sampler;
+pub mod schema;
+mod validate;
+mod write;
+
+use std::path::{Path as FsPath, PathBuf};
+
+pub use dist::{normal_cdf, normal_quantile, Distribution};
+pub use error::{ErrorKind, StudyError};
+pub use quantity::{catalogue_names, quantity_id, QuantityRef};
+pub use sampler::{Draw, Sampler};
+
+use crate::control::Controller;
+use crate::model::{Convention, Disturbance, Funnels, Reference, Vehicle};
+use crate::sim::{Instance, Limits, Setup};
+use error::{Issue, Locator, Path};
+
+/// How samples `1..samples` are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Design {
+    /// Independent uniforms per (sample, quantity).
+    #[default]
+    #[serde(alias = "mc")]
+    MonteCarlo,
+    /// One draw per stratum `[k, k+1)/(samples-1)` of every quantity, strata paired at random.
+    #[serde(alias = "lhs")]
+    LatinHypercube,
+}
+
+impl Design {
+    pub fn name(self) -> &'static str {
+        match self {
+            Design::MonteCarlo => "monte_carlo",
+            Design::LatinHypercube => "latin_hypercube",
+        }
+    }
+}
+
+/// A controller of the comparison under its study name.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct NamedController {
+    pub name: String,
+    pub controller: Controller<f64>,
+}
+
+/// An uncertain quantity: its catalogue name (`vehicle.m11`, `initial.x`,
+/// `disturbance.u.sines.0.amp`, `disturbance.r.gm_sigma`...), nominal value and distribution.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Quantity {
+    pub name: String,
+    pub nominal: f64,
+    pub dist: Distribution,
+}
+
+impl Quantity {
+    /// The catalogue entry (`None` only for a name not in the catalogue, which validation rejects).
+    pub fn quantity_ref(&self) -> Option<QuantityRef> {
+        QuantityRef::parse(&self.name)
+    }
+
+    /// The catalogue id that keys this quantity's random numbers.
+    pub fn id(&self) -> Option<u32> {
+        self.quantity_ref().map(|q| q.id())
+    }
+}
+
+/// Pass/fail criteria of a study (all optional); the run's exit code says whether they hold.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Requirements {
+    /// Confidence level of the upper confidence limits (default 0.95).
+    pub confidence: f64,
+    /// Upper confidence limit of P(status != ok) must be below this.
+    pub max_p_leave_funnel: Option<f64>,
+    /// Upper confidence limit of P(barrier_breached or diverged) must be below this.
+    pub max_p_breach_or_diverge: Option<f64>,
+    /// 95th percentile of the settling time [s] of (rho, theta, psi) must be below these.
+    pub max_settling_p95_s: [Option<f64>; 3],
+    /// The controllers the requirements apply to (default: all).
+    pub controllers: Vec<String>,
+}
+
+impl Requirements {
+    /// Whether any criterion is set.
+    pub fn any(&self) -> bool {
+        self.max_p_leave_funnel.is_some()
+            || self.max_p_breach_or_diverge.is_some()
+            || self.max_settling_p95_s.iter().any(|x| x.is_some())
+    }
+}
+
+/// What to write and trace.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct OutputSpec {
+    /// Parent directory of run directories (default `reports`), relative to the working directory.
+    pub dir: PathBuf,
+    /// Samples whose trajectories are traced (default `[0]`), sorted, without repeats. Indices at
+    /// or above `samples` are ignored.
+    pub trace_samples: Vec<u32>,
+    /// Interval between trace rows [s] (default 0.1), rounded to whole steps.
+    pub trace_interval_s: f64,
+    /// How many worst samples the report details (default 5).
+    pub worst_cases: u32,
+}
+
+/// A validated study with every default filled in.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Study {
+    pub name: String,
+    pub seed: u64,
+    pub samples: u32,
+    pub design: Design,
+    pub dt_s: f64,
+    pub horizon_s: f64,
+    pub convention: Convention,
+    pub limits: Limits<f64>,
+    pub nominal_vehicle: Vehicle<f64>,
+    pub eta0: [f64; 5],
+    pub nu0: [f64; 5],
+    pub disturbance: Disturbance<f64>,
+    pub reference: Reference<f64>,
+    pub funnels: Funnels<f64>,
+    pub controllers: Vec<NamedController>,
+    /// Uncertain quantities in catalogue-id order.
+    pub quantities: Vec<Quantity>,
+    pub requirements: Requirements,
+    pub output: OutputSpec,
+    /// The file name the study came from (as given to [`load_study`] / [`parse_study`]).
+    pub source_name: String,
+}
+
+impl Study {
+    /// The setup of controller `controller` (an index into [`Study::controllers`]).
+    pub fn setup(&self, controller: usize) -> Setup<f64> {
+        Setup {
+            reference: self.reference,
+            funnels: self.funnels,
+            controller: self.controllers[controller].controller,
+            convention: self.convention,
+            dt: self.dt_s,
+            steps: self.steps(),
+            limits: self.limits,
+            seed: self.seed,
+        }
+    }
+
+    /// Number of RK4 steps: the horizon rounded to whole steps.
+    pub fn steps(&self) -> u32 {
+        Setup::<f64>::steps_for(self.horizon_s, self.dt_s)
+    }
+
+    /// Steps between trace rows (`trace_interval_s / dt_s` rounded, at least 1).
+    pub fn trace_every(&self) -> u32 {
+        ((self.output.trace_interval_s / self.dt_s).round().max(1.0)).min(u32::MAX as f64) as u32
+    }
+
+    /// The traced samples that exist (`< samples`).
+    pub fn traced_samples(&self) -> Vec<u32> {
+        self.output
+            .trace_samples
+            .iter()
+            .copied()
+            .filter(|&s| s < self.samples)
+            .collect()
+    }
+
+    /// The index of the controller named `name`.
+    pub fn controller_index(&self, name: &str) -> Option<usize> {
+        self.controllers.iter().position(|c| c.name == name)
+    }
+
+    /// The nominal instance (sample 0).
+    pub fn nominal_instance(&self) -> Instance<f64> {
+        quantity::nominal_instance(self.nominal_vehicle, self.eta0, self.nu0, self.disturbance)
+    }
+
+    pub fn sampler(&self) -> Sampler {
+        Sampler::new(self)
+    }
+
+    /// The study with every default filled in, as TOML that [`parse_study`] reads back to an
+    /// equal `Study` (given the same file name).
+    pub fn resolved_toml(&self) -> String {
+        write::resolved_toml(self)
+    }
+
+    /// The semantic checks (also run by [`parse_study`]); errors carry no line or column.
+    pub fn validate(&self) -> Result<(), StudyError> {
+        validate::validate(self).map_err(|i| i.into_error(&self.source_name))
+    }
+
+    /// Things that are legal but probably not meant, one line each (e.g. requirements that the
+    /// sample count cannot demonstrate even with zero failures).
+    pub fn warnings(&self) -> Vec<String> {
+        validate::warnings(self)
+    }
+}
+
+/// Reads and parses a study file. A missing or unreadable file is a [`StudyError`] too.
+pub fn load_study(path: &FsPath) -> Result<Study, StudyError> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| {
+        StudyError::new(ErrorKind::Io, &name, format!("cannot read the study file: {e}"))
+            .with_hint(Some("check the path; shipped studies live in studies/ (paper.toml, quick.toml, template.toml)".into()))
+    })?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let off = e.utf8_error().valid_up_to();
+        let text = String::from_utf8_lossy(e.as_bytes()).into_owned();
+        StudyError::new(
+            ErrorKind::Syntax,
+            &name,
+            "the study file is not valid UTF-8",
+        )
+        .at_offset(&text, off)
+    })?;
+    parse_study(&text, &name)
+}
+
+/// Parses and validates a study from its text; `file_name` is used in messages and as the default
+/// study name (its stem).
+pub fn parse_study(text: &str, file_name: &str) -> Result<Study, StudyError> {
+    let doc = toml::de::DeTable::parse(text)
+        .map_err(|e| from_toml_error(&e, None, text, file_name, None))?;
+    let locator = Locator {
+        root: doc.get_ref(),
+    };
+    let file: schema::StudyFile =
+        serde::Deserialize::deserialize(toml::de::Deserializer::from(doc.clone()))
+            .map_err(|e| from_toml_error(&e, None, text, file_name, Some(&locator)))?;
+    let raw_quantities = match doc.get_ref().get("uncertainty") {
+        Some(v) => resolve::walk_uncertainty(v, text, file_name, &locator)?,
+        None => Vec::new(),
+    };
+    let located = |issue: Issue| -> StudyError {
+        let span = locator.locate(&issue);
+        let mut err = issue.into_error(file_name);
+        if let Some(s) = span {
+            err = err.at_offset(text, s.start);
+        }
+        err
+    };
+    let study = resolve::resolve(&file, raw_quantities, file_name).map_err(located)?;
+    validate::validate(&study).map_err(located)?;
+    Ok(study)
+}
+
+/// A toml / serde error as a [`StudyError`], with a "did you mean" for unknown keys and names.
+fn from_toml_error(
+    e: &toml::de::Error,
+    fallback_span: Option<std::ops::Range<usize>>,
+    text: &str,
+    file: &str,
+    locator: Option<&Locator>,
+) -> StudyError {
+    let msg = e.message().trim().to_string();
+    let mut span = e.span().or(fallback_span);
+    let (kind, message, hint) =
+        if let Some((name, expected)) = parse_unknown(&msg, "unknown field `") {
+            // Point at the key itself when serde reported the whole table.
+            if let (Some(l), Some(s)) = (locator, span.clone()) {
+                if let Some(k) = l.key_inside(&s, &name) {
+                    span = Some(k);
+                }
+            }
+            let table = match (locator, span.clone()) {
+                (Some(l), Some(s)) => l.path_of(&s).map(|mut p| {
+                    p.0.pop();
+                    p
+                }),
+                _ => None,
+            };
+            let place = match table {
+                Some(p) if !p.0.is_empty() => format!(" in [{}]", display_table(&p)),
+                Some(_) => " at the top level".to_string(),
+                None => String::new(),
+            };
+            let hint = if expected.is_empty() {
+                None
+            } else {
+                Some(error::suggest(&name, expected.iter().map(|s| s.as_str())))
+            };
+            (
+                ErrorKind::UnknownKey,
+                format!("unknown key `{name}`{place}"),
+                hint,
+            )
+        } else if let Some((name, expected)) = parse_unknown(&msg, "unknown variant `") {
+            let hint = if expected.is_empty() {
+                None
+            } else {
+                Some(error::suggest(&name, expected.iter().map(|s| s.as_str())))
+            };
+            let key = match (locator, span.clone()) {
+                (Some(l), Some(s)) => l
+                    .path_of(&s)
+                    .map(|k| format!(" for {k}"))
+                    .unwrap_or_default(),
+                _ => String::new(),
+            };
+            (
+                ErrorKind::UnknownName,
+                format!("unknown value `{name}`{key}"),
+                hint,
+            )
+        } else if msg.starts_with("invalid type")
+            || msg.starts_with("invalid value")
+            || msg.starts_with("invalid length")
+        {
+            let msg = msg
+                .replace("expected f64", "expected a number")
+                .replace("expected u32", "expected a non-negative integer");
+            // Name the key whose value this is.
+            let key = match (locator, span.clone()) {
+                (Some(l), Some(s)) => l.path_of(&s),
+                _ => None,
+            };
+            let msg = match key {
+                Some(k) => format!("{k}: {msg}"),
+                None => msg,
+            };
+            (ErrorKind::WrongType, msg, None)
+        } else if msg.starts_with("missing field") {
+            let mut msg = msg.replacen("missing field", "missing key", 1);
+            if let (Some(l), Some(s)) = (locator, span.clone()) {
+                if let Some(p) = l.path_of(&s) {
+                    msg = format!("{msg} in [{p}]");
+                }
+            }
+            (ErrorKind::MissingKey, msg, None)
+        } else if locator.is_none() {
+            (ErrorKind::Syntax, format!("TOML syntax error: {msg}"), None)
+        } else {
+            (ErrorKind::Invalid, msg, None)
+        };
+    let mut err = StudyError::new(kind, file, message).with_hint(hint);
+    if let Some(s) = span {
+        err = err.at_offset(text, s.start);
+    }
+    err
+}
+
+/// `[controller[1].rho]` style.
+fn display_table(p: &Path) -> String {
+    p.to_string()
+}
+
+/// From serde's "unknown field `x`, expected one of `a`, `b`" (or "expected `a` or `b`", "there
+/// are no fields"): the name and the expected names.
+fn parse_unknown(msg: &str, prefix: &str) -> Option<(String, Vec<String>)> {
+    let rest = msg.strip_prefix(prefix)?;
+    let end = rest.find('`')?;
+    let name = rest[..end].to_string();
+    let tail = &rest[end + 1..];
+    let expected: Vec<String> = tail
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .map(|s| s.to_string())
+        .collect();
+    Some((name, expected))
+}

@@ -1,1 +1,1188 @@
-//! Study-file tests.
+//! Study-file tests: the shipped studies, every kind of bad file (with its line), the sampler's
+//! determinism and stratification, the distributions' quantiles and the resolved-TOML round trip.
+
+use std::path::{Path, PathBuf};
+
+use auvmc::control::{presets, Barrier, Law};
+use auvmc::model::{Convention, Disturbance, Funnels, Reference, Vehicle};
+use auvmc::rng::{self, Stream};
+use auvmc::scenario::{paper_instance, paper_setup};
+use auvmc::study::{
+    load_study, normal_cdf, normal_quantile, parse_study, quantity_id, Design, Distribution,
+    ErrorKind, Study, StudyError,
+};
+
+fn studies_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("studies")
+}
+
+fn shipped(name: &str) -> Study {
+    let path = studies_dir().join(name);
+    load_study(&path).unwrap_or_else(|e| panic!("{name} does not load:\n{e}"))
+}
+
+fn parse(text: &str) -> Study {
+    parse_study(text, "t.toml")
+        .unwrap_or_else(|e| panic!("should parse:\n{e}\n--- text ---\n{text}"))
+}
+
+fn parse_err(text: &str) -> StudyError {
+    match parse_study(text, "bad.toml") {
+        Ok(_) => panic!("should be rejected:\n{text}"),
+        Err(e) => e,
+    }
+}
+
+/// Asserts the error kind and line, that the display starts with `bad.toml:LINE:COL:` and that
+/// the message (or hint) contains `needle`.
+#[track_caller]
+fn assert_bad(text: &str, kind: ErrorKind, line: usize, needle: &str) -> StudyError {
+    let e = parse_err(text);
+    let shown = e.to_string();
+    assert_eq!(e.kind(), kind, "kind of\n{shown}\n--- text ---\n{text}");
+    assert_eq!(
+        e.line(),
+        Some(line),
+        "line of\n{shown}\n--- text ---\n{text}"
+    );
+    let col = e.column().expect("a column");
+    assert!(
+        shown.starts_with(&format!("bad.toml:{line}:{col}: ")),
+        "{shown}"
+    );
+    assert!(shown.contains(needle), "`{needle}` not in\n{shown}");
+    e
+}
+
+// ---------------------------------------------------------------------------------------------
+// Shipped studies
+
+#[test]
+fn shipped_studies_parse_validate_and_have_no_warnings() {
+    let mut names: Vec<String> = std::fs::read_dir(studies_dir())
+        .expect("studies/ exists")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".toml"))
+        .collect();
+    names.sort();
+    for must in ["paper.toml", "quick.toml", "template.toml"] {
+        assert!(names.iter().any(|n| n == must), "studies/{must} is shipped");
+    }
+    for name in &names {
+        let s = shipped(name);
+        s.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(s.warnings().is_empty(), "{name}: {:?}", s.warnings());
+        assert_eq!(
+            s.source_name,
+            studies_dir().join(name).display().to_string()
+        );
+    }
+}
+
+#[test]
+fn paper_study_is_the_papers_scenario_with_four_controllers() {
+    let s = shipped("paper.toml");
+    assert_eq!(s.nominal_instance(), paper_instance());
+    assert_eq!(
+        (s.dt_s, s.horizon_s, s.convention),
+        (0.01, 60.0, Convention::Paper)
+    );
+    let names: Vec<&str> = s.controllers.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, ["tblf", "log_blf", "ft_quadratic", "backstepping"]);
+    for (i, n) in names.iter().enumerate() {
+        let mut want = paper_setup(n);
+        want.seed = s.seed;
+        assert_eq!(s.setup(i), want, "{n}");
+    }
+    // Masses and damping +-20 %, disturbance amplitude and phase, start position and heading.
+    for p in [
+        "m11", "m22", "m33", "m55", "m66", "d11", "d22", "d33", "d55", "d66",
+    ] {
+        let q = s
+            .quantities
+            .iter()
+            .find(|q| q.name == format!("vehicle.{p}"))
+            .expect(p);
+        assert_eq!(q.dist, Distribution::UniformPct { pct: 20.0 });
+    }
+    for ch in ["u", "v", "w", "q", "r"] {
+        for f in [
+            "sines.0.amp",
+            "sines.0.phase",
+            "sines.1.amp",
+            "sines.1.phase",
+        ] {
+            assert!(
+                s.quantities
+                    .iter()
+                    .any(|q| q.name == format!("disturbance.{ch}.{f}")),
+                "{ch}.{f}"
+            );
+        }
+    }
+    for f in ["x", "y", "z", "psi"] {
+        assert!(s
+            .quantities
+            .iter()
+            .any(|q| q.name == format!("initial.{f}")));
+    }
+    assert_eq!(s.requirements.max_p_leave_funnel, Some(0.01));
+    assert_eq!(s.requirements.confidence, 0.95);
+}
+
+#[test]
+fn quick_study_is_small() {
+    let s = shipped("quick.toml");
+    assert!(s.samples <= 32 && s.horizon_s <= 20.0 && s.dt_s == 0.01);
+    assert!((2..=3).contains(&s.controllers.len()));
+    assert_eq!(s.output.trace_samples, [0, 1, 2, 3]);
+    assert!(s.requirements.any());
+}
+
+#[test]
+fn quick_study_nominal_runs_of_every_controller_complete() {
+    let s = shipped("quick.toml");
+    let draw = s.sampler().draw(&s, 0);
+    for i in 0..s.controllers.len() {
+        let (out, _) = auvmc::sim::simulate(&s.setup(i), &draw.instance, None);
+        assert!(
+            out.t_end_s > 0.0 && out.channels.iter().all(|c| c.peak_ratio.is_finite()),
+            "{}: {out:?}",
+            s.controllers[i].name
+        );
+    }
+}
+
+#[test]
+fn an_empty_file_is_the_paper_scenario_with_documented_defaults() {
+    let s = parse_study("", "studies/my-run.toml").unwrap();
+    assert_eq!(s.name, "my-run");
+    assert_eq!((s.seed, s.samples, s.design), (1, 100, Design::MonteCarlo));
+    assert_eq!((s.dt_s, s.horizon_s), (0.01, 60.0));
+    assert_eq!(s.nominal_vehicle, Vehicle::PAPER);
+    assert_eq!(s.disturbance, Disturbance::paper());
+    assert_eq!(s.reference, Reference::paper());
+    assert_eq!(s.funnels, Funnels::paper());
+    assert_eq!(s.nominal_instance(), paper_instance());
+    assert_eq!(s.controllers.len(), 1);
+    assert_eq!(s.controllers[0].name, "tblf");
+    let mut want = paper_setup("tblf");
+    want.seed = 1;
+    assert_eq!(s.setup(0), want);
+    assert!(s.quantities.is_empty());
+    assert_eq!(s.requirements.confidence, 0.95);
+    assert!(!s.requirements.any());
+    assert_eq!(s.requirements.controllers, ["tblf"]);
+    assert_eq!(s.output.dir, PathBuf::from("reports"));
+    assert_eq!(s.output.trace_samples, [0]);
+    assert_eq!((s.output.trace_interval_s, s.output.worst_cases), (0.1, 5));
+    assert_eq!(s.trace_every(), 10);
+    assert_eq!(s.steps(), 6000);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Overrides
+
+#[test]
+fn controller_overrides_take_precedence_per_channel() {
+    let s = parse(
+        r#"
+[[controller]]
+name = "mine"
+preset = "log_blf"
+finite_time = false
+exact_e1 = true
+[controller.gains]
+kappa = 0.02
+k = 1.5
+[controller.theta]
+k = 9.0
+[controller.rbf]
+levels = [-1.0, 0.0, 1.0]
+width = 1.5
+
+[[controller]]
+preset = "open_loop"
+open_loop_tau = [10.0, 0.0, -1.0]
+"#,
+    );
+    let c = &s.controllers[0].controller;
+    assert_eq!(s.controllers[0].name, "mine");
+    assert_eq!(c.barrier, Barrier::Log);
+    assert!(!c.finite_time && c.exact_e1 && c.mlp && c.nominal_compensation);
+    assert_eq!(
+        [c.channels[0].k, c.channels[1].k, c.channels[2].k],
+        [1.5, 9.0, 1.5]
+    );
+    assert!(c.channels.iter().all(|g| g.kappa == 0.02));
+    // Untouched gains keep the preset's values.
+    assert_eq!(c.channels[2].kc, presets::paper_gains()[2].kc);
+    assert_eq!((c.rbf.n_levels, c.rbf.width), (3, 1.5));
+    assert_eq!(&c.rbf.levels[..4], &[-1.0, 0.0, 1.0, 0.0]);
+    assert_eq!(s.controllers[1].name, "open_loop");
+    assert_eq!(
+        s.controllers[1].controller.law,
+        Law::OpenLoop {
+            tau: [10.0, 0.0, -1.0]
+        }
+    );
+}
+
+#[test]
+fn nominal_overrides_and_settle_band_default() {
+    let s = parse(
+        r#"
+[vehicle]
+m11 = 30
+[initial]
+x = 14.0
+u = 0.2
+[disturbance.all]
+gm_sigma = 0.05
+[disturbance.r]
+bias = 0.1
+sines = []
+[funnel.rho]
+beta_inf = 2.0
+[reference.z]
+offset = -12.0
+"#,
+    );
+    assert_eq!(s.nominal_vehicle.m11, 30.0);
+    assert_eq!(
+        s.controllers[0].controller.nominal, s.nominal_vehicle,
+        "the controller believes the nominal vehicle"
+    );
+    assert_eq!((s.eta0[0], s.nu0[0]), (14.0, 0.2));
+    assert!(s.disturbance.channels.iter().all(|c| c.gm_sigma == 0.05));
+    assert_eq!(s.disturbance.channels[4].bias, 0.1);
+    assert!(s.disturbance.channels[4].sines.iter().all(|x| x.amp == 0.0));
+    assert_eq!(
+        s.disturbance.channels[0].sines,
+        Disturbance::paper().channels[0].sines
+    );
+    assert_eq!(
+        s.funnels.channels[0].settle_band, 2.0,
+        "settle_band follows beta_inf"
+    );
+    assert_eq!(s.reference.axes[2].offset, -12.0);
+    assert_eq!(s.reference.axes[2].slope, -0.1);
+}
+
+#[test]
+fn uncertainty_names_wildcards_and_nested_tables() {
+    let s = parse(
+        r#"
+[uncertainty]
+"disturbance.*.sines.0.phase" = { dist = "uniform", low = -3.0, high = 3.0 }
+"disturbance.q.sines.0.phase" = { dist = "normal", std = 0.5 }
+"vehicle.m11" = { dist = "uniform_pct", pct = 20 }
+"disturbance.u.gm_tau_s" = { dist = "log_normal", sigma = 0.2 }
+[uncertainty.initial]
+psi = { dist = "truncated_normal", std = 0.1, low = -0.6, high = -0.3 }
+"#,
+    );
+    let names: Vec<&str> = s.quantities.iter().map(|q| q.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "vehicle.m11",
+            "initial.psi",
+            "disturbance.u.gm_tau_s",
+            "disturbance.u.sines.0.phase",
+            "disturbance.v.sines.0.phase",
+            "disturbance.w.sines.0.phase",
+            "disturbance.q.sines.0.phase",
+            "disturbance.r.sines.0.phase",
+        ],
+        "catalogue order"
+    );
+    let get = |n: &str| s.quantities.iter().find(|q| q.name == n).unwrap();
+    assert_eq!(
+        get("disturbance.q.sines.0.phase").dist,
+        Distribution::Normal {
+            mean: 0.0,
+            std: 0.5
+        },
+        "explicit beats wildcard"
+    );
+    assert_eq!(
+        get("disturbance.r.sines.0.phase").dist,
+        Distribution::Uniform {
+            low: -3.0,
+            high: 3.0
+        }
+    );
+    assert_eq!(
+        get("disturbance.u.gm_tau_s").dist,
+        Distribution::LogNormal {
+            mu: 10.0f64.ln(),
+            sigma: 0.2
+        }
+    );
+    let psi = get("initial.psi");
+    assert_eq!(psi.nominal, -std::f64::consts::PI / 7.0);
+    assert_eq!(
+        psi.dist,
+        Distribution::TruncatedNormal {
+            mean: psi.nominal,
+            std: 0.1,
+            low: -0.6,
+            high: -0.3
+        }
+    );
+    // Nested and quoted spellings are the same quantity.
+    let nested = parse("[uncertainty.vehicle]\nm11 = { dist = \"uniform_pct\", pct = 20 }\n");
+    let quoted = parse("[uncertainty]\n\"vehicle.m11\" = { dist = \"uniform_pct\", pct = 20 }\n");
+    assert_eq!(nested.quantities, quoted.quantities);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bad files: every kind, with its line
+
+#[test]
+fn unknown_keys_get_line_and_did_you_mean() {
+    let e = assert_bad(
+        "[vehicle]\nm11 = 25.0\nm111 = 3.0\n",
+        ErrorKind::UnknownKey,
+        3,
+        "did you mean `m11`?",
+    );
+    assert_eq!(
+        e.to_string(),
+        format!("bad.toml:3:1: unknown key `m111` in [vehicle]\n  hint: did you mean `m11`?")
+    );
+    assert_bad(
+        "# comment\n[vehical]\nm11 = 1\n",
+        ErrorKind::UnknownKey,
+        2,
+        "did you mean `vehicle`?",
+    );
+    assert_bad(
+        "[study]\nsamples = 3\nhorizon = 20\n",
+        ErrorKind::UnknownKey,
+        3,
+        "did you mean `horizon_s`?",
+    );
+    assert_bad(
+        "[[controller]]\npreset = \"tblf\"\n\n[controller.rho]\nkapa = 0.02\n",
+        ErrorKind::UnknownKey,
+        5,
+        "did you mean `kappa`?",
+    );
+    assert_bad(
+        "[funnel]\nrho = { beta_0 = 15, beta_infinity = 1 }\n",
+        ErrorKind::UnknownKey,
+        2,
+        "did you mean `beta_inf`?",
+    );
+    assert_bad(
+        "[uncertainty]\n\n\"vehicle.m11\" = { dist = \"uniform_pct\", pcd = 20 }\n",
+        ErrorKind::UnknownKey,
+        3,
+        "did you mean `pct`?",
+    );
+    assert_bad(
+        "[output]\ntrace_sample = [0]\n",
+        ErrorKind::UnknownKey,
+        2,
+        "did you mean `trace_samples`?",
+    );
+}
+
+#[test]
+fn wrong_types_and_syntax_errors_get_lines() {
+    assert_bad(
+        "[study]\nsamples = 10\ndt_s = \"fast\"\n",
+        ErrorKind::WrongType,
+        3,
+        "expected a number",
+    );
+    assert_bad(
+        "[study]\nsamples = -4\n",
+        ErrorKind::WrongType,
+        2,
+        "non-negative integer",
+    );
+    assert_bad(
+        "[study]\nsamples = 2.5\n",
+        ErrorKind::WrongType,
+        2,
+        "samples",
+    );
+    assert_bad("[study]\nseed = -1\n", ErrorKind::WrongType, 2, "seed");
+    assert_bad(
+        "\n[vehicle]\nm11 = [1, 2]\n",
+        ErrorKind::WrongType,
+        3,
+        "expected a number",
+    );
+    assert_bad(
+        "[study]\ndesign = \"latin_hypercub\"\n",
+        ErrorKind::UnknownName,
+        2,
+        "did you mean `latin_hypercube`?",
+    );
+    assert_bad(
+        "[[controller]]\npreset = \"tblf\"\nbarrier = \"tangent\"\n",
+        ErrorKind::UnknownName,
+        3,
+        "barrier",
+    );
+    assert_bad(
+        "[uncertainty]\n\"vehicle.m11\" = { dist = \"gaussian\", std = 1 }\n",
+        ErrorKind::UnknownName,
+        2,
+        "normal",
+    );
+    assert_bad(
+        "[uncertainty]\n\"vehicle.m11\" = { dist = \"uniform\", low = 1 }\n",
+        ErrorKind::MissingKey,
+        2,
+        "high",
+    );
+    assert_bad(
+        "[uncertainty]\n\"vehicle.m11\" = { pct = 20 }\n",
+        ErrorKind::MissingKey,
+        2,
+        "dist",
+    );
+    assert_bad(
+        "[uncertainty]\n\"vehicle.m11\" = 20\n",
+        ErrorKind::WrongType,
+        2,
+        "distribution table",
+    );
+    assert_bad(
+        "[[controller]]\nname = \"x\"\n",
+        ErrorKind::MissingKey,
+        1,
+        "preset",
+    );
+    assert_bad("[study\nseed = 1\n", ErrorKind::Syntax, 1, "TOML");
+    assert_bad(
+        "[study]\nseed = 1\nseed = 2\n",
+        ErrorKind::Syntax,
+        3,
+        "TOML",
+    );
+}
+
+#[test]
+fn out_of_range_values_get_lines() {
+    assert_bad(
+        "[vehicle]\nm11 = 25.0\n\nm22 = -17.5\n",
+        ErrorKind::Invalid,
+        4,
+        "vehicle.m22 = -17.5 must be positive",
+    );
+    assert_bad(
+        "[vehicle]\nd55 = 0\n",
+        ErrorKind::Invalid,
+        2,
+        "must be positive",
+    );
+    assert_bad("[vehicle]\nm11 = nan\n", ErrorKind::Invalid, 2, "finite");
+    assert_bad(
+        "[study]\nname = \"x\"\ndt_s = 0\n",
+        ErrorKind::Invalid,
+        3,
+        "dt_s",
+    );
+    assert_bad("[study]\ndt_s = -0.01\n", ErrorKind::Invalid, 2, "positive");
+    assert_bad(
+        "[study]\nname = \"x\"\nsamples = 0\n",
+        ErrorKind::Invalid,
+        3,
+        "at least one sample",
+    );
+    assert_bad(
+        "[study]\nhorizon_s = 0.001\n",
+        ErrorKind::Invalid,
+        2,
+        "shorter than one step",
+    );
+    assert_bad(
+        "[study]\nhorizon_s = 0.001\ndt_s = 0.005\n",
+        ErrorKind::Invalid,
+        2,
+        "shorter than one step",
+    );
+    assert_bad(
+        "[funnel.theta]\nbeta_inf = 0.05\nbeta_0 = 0.04\n",
+        ErrorKind::Invalid,
+        3,
+        "must exceed beta_inf",
+    );
+    assert_bad(
+        "[funnel.psi]\nbeta_0 = 1.0\nbeta_inf = 1.0\n",
+        ErrorKind::Invalid,
+        2,
+        "must exceed beta_inf",
+    );
+    assert_bad(
+        "[funnel]\nrho = { rate = 0 }\n",
+        ErrorKind::Invalid,
+        2,
+        "rate",
+    );
+    assert_bad(
+        "[limits]\nmax_abs_pitch_rad = 1.6\n",
+        ErrorKind::Invalid,
+        2,
+        "pi/2",
+    );
+    assert_bad(
+        "[output]\ntrace_interval_s = 0.001\n",
+        ErrorKind::Invalid,
+        2,
+        "shorter than one step",
+    );
+    assert_bad("[output]\ndir = \"\"\n", ErrorKind::Invalid, 2, "dir");
+    assert_bad(
+        "[requirements]\nconfidence = 1.0\n",
+        ErrorKind::Invalid,
+        2,
+        "(0, 1)",
+    );
+    assert_bad(
+        "[requirements]\nmax_p_leave_funnel = 0\n",
+        ErrorKind::Invalid,
+        2,
+        "(0, 1]",
+    );
+    assert_bad(
+        "[requirements]\nmax_settling_p95_s = { psi = -1 }\n",
+        ErrorKind::Invalid,
+        2,
+        "positive",
+    );
+    assert_bad(
+        "[disturbance.v]\ngm_sigma = -0.1\n",
+        ErrorKind::Invalid,
+        2,
+        "gm_sigma",
+    );
+    assert_bad(
+        "[disturbance.all]\ngm_tau_s = 0\n",
+        ErrorKind::Invalid,
+        2,
+        "gm_tau_s",
+    );
+    assert_bad(
+        "[reference.x]\nsines = [{ amp = 1, freq = 1 }, { amp = 1, freq = 1 }, { amp = 1, freq = 1 }, { amp = 1, freq = 1 }, { amp = 1, freq = 1 }]\n",
+        ErrorKind::Invalid,
+        2,
+        "at most 4",
+    );
+    assert_bad(
+        "[[controller]]\npreset = \"tblf\"\n[controller.rho]\nkappa = 0\n",
+        ErrorKind::Invalid,
+        4,
+        "must be positive",
+    );
+    assert_bad(
+        "[[controller]]\npreset = \"tblf\"\n[controller.gains]\nk = -1\n",
+        ErrorKind::Invalid,
+        4,
+        ">= 0",
+    );
+    assert_bad(
+        "[[controller]]\npreset = \"tblf\"\nrbf = { levels = [1, 2, 3, 4, 5, 6, 7, 8] }\n",
+        ErrorKind::Invalid,
+        3,
+        "RBF levels",
+    );
+    assert_bad(
+        "[[controller]]\npreset = \"tblf\"\nopen_loop_tau = [1, 0, 0]\n",
+        ErrorKind::Invalid,
+        3,
+        "open_loop",
+    );
+}
+
+#[test]
+fn a_funnel_the_nominal_start_violates_is_rejected() {
+    // The paper's rho_e(0) = 12.25 m: the OCR's beta_u0 = 11 puts its own start outside.
+    let e = assert_bad(
+        "[funnel.rho]\nbeta_0 = 11.0\n",
+        ErrorKind::Invalid,
+        2,
+        "nominal start is outside the rho funnel",
+    );
+    assert!(e.to_string().contains("12.24"), "{e}");
+    assert_bad(
+        "[funnel]\ntheta = { beta_0 = 0.2 }\n",
+        ErrorKind::Invalid,
+        2,
+        "theta_e",
+    );
+    // A start moved away from a default funnel points at [initial].
+    assert_bad(
+        "# far away\n[initial]\nx = 40.0\n",
+        ErrorKind::Invalid,
+        2,
+        "rho funnel",
+    );
+    // ...and the whole start is checked against the limits.
+    assert_bad(
+        "[initial]\ntheta = 1.5\n",
+        ErrorKind::Invalid,
+        2,
+        "max_abs_pitch_rad",
+    );
+}
+
+#[test]
+fn a_step_too_large_for_the_fastest_dsc_filter_is_rejected() {
+    let e = assert_bad("[study]\ndt_s = 0.05\n", ErrorKind::Invalid, 2, "2.78");
+    assert!(e.hint().unwrap().contains("dt_s <= 0.02"), "{e}");
+    assert_bad("[study]\ndt_s = 0.01\n[[controller]]\npreset = \"tblf\"\n[controller.psi]\nkappa = 0.004\n", ErrorKind::Invalid, 6, "(psi)");
+    // dt = 2 kappa is allowed; open-loop controllers have no filter.
+    parse("[study]\ndt_s = 0.02\nhorizon_s = 1\n");
+    parse("[study]\ndt_s = 0.1\nhorizon_s = 1\n[[controller]]\npreset = \"open_loop\"\n");
+}
+
+#[test]
+fn unknown_names_get_did_you_mean() {
+    assert_bad(
+        "[[controller]]\npreset = \"tblff\"\n",
+        ErrorKind::UnknownName,
+        2,
+        "did you mean `tblf`?",
+    );
+    assert_bad(
+        "[[controller]]\npreset = \"xyz\"\n",
+        ErrorKind::UnknownName,
+        2,
+        "backstepping",
+    );
+    assert_bad(
+        "[uncertainty]\n\"vehicle.m111\" = { dist = \"uniform_pct\", pct = 20 }\n",
+        ErrorKind::UnknownName,
+        2,
+        "did you mean `vehicle.m11`?",
+    );
+    assert_bad(
+        "[uncertainty]\n\n\"initial.yaw\" = { dist = \"normal\", std = 0.1 }\n",
+        ErrorKind::UnknownName,
+        3,
+        "unknown uncertain quantity",
+    );
+    assert_bad(
+        "[uncertainty]\n\"disturbance.*.sines.0.phaze\" = { dist = \"uniform\", low = 0, high = 1 }\n",
+        ErrorKind::UnknownName,
+        2,
+        "did you mean `disturbance.*.sines.0.phase`?",
+    );
+    assert_bad(
+        "[uncertainty]\n\"vehicle.*\" = { dist = \"uniform_pct\", pct = 20 }\n",
+        ErrorKind::UnknownName,
+        2,
+        "wildcard",
+    );
+    assert_bad(
+        "[[controller]]\npreset = \"tblf\"\n[requirements]\nmax_p_leave_funnel = 0.1\ncontrollers = [\"tbfl\"]\n",
+        ErrorKind::UnknownName,
+        5,
+        "did you mean `tblf`?",
+    );
+    assert_bad(
+        "[[controller]]\npreset = \"tblf\"\n\n[[controller]]\npreset = \"tblf\"\n",
+        ErrorKind::Duplicate,
+        5,
+        "used twice",
+    );
+    assert_bad(
+        "[uncertainty]\n\"vehicle.m11\" = { dist = \"uniform_pct\", pct = 20 }\n[uncertainty.vehicle]\nm11 = { dist = \"uniform_pct\", pct = 10 }\n",
+        ErrorKind::Duplicate,
+        4,
+        "twice",
+    );
+}
+
+#[test]
+fn inconsistent_distributions_are_rejected() {
+    let u = |d: &str| format!("[uncertainty]\n# a comment\n\"initial.x\" = {d}\n");
+    assert_bad(
+        &u("{ dist = \"uniform\", low = 16, high = 14 }"),
+        ErrorKind::Invalid,
+        3,
+        "low < high",
+    );
+    assert_bad(
+        &u("{ dist = \"uniform\", low = 15, high = 15 }"),
+        ErrorKind::Invalid,
+        3,
+        "low < high",
+    );
+    assert_bad(
+        &u("{ dist = \"normal\", std = 0 }"),
+        ErrorKind::Invalid,
+        3,
+        "std = 0 must be positive",
+    );
+    assert_bad(
+        &u("{ dist = \"normal\", mean = 15, std = -1 }"),
+        ErrorKind::Invalid,
+        3,
+        "positive",
+    );
+    assert_bad(
+        &u("{ dist = \"truncated_normal\", std = 1, low = 16, high = 15 }"),
+        ErrorKind::Invalid,
+        3,
+        "low < high",
+    );
+    assert_bad(
+        &u("{ dist = \"truncated_normal\", std = 0.001, low = 40, high = 41 }"),
+        ErrorKind::Invalid,
+        3,
+        "no probability",
+    );
+    assert_bad(
+        &u("{ dist = \"uniform_pct\", pct = 120 }"),
+        ErrorKind::Invalid,
+        3,
+        "(0, 100)",
+    );
+    assert_bad(
+        &u("{ dist = \"uniform_pct\", pct = 0 }"),
+        ErrorKind::Invalid,
+        3,
+        "(0, 100)",
+    );
+    assert_bad(
+        &u("{ dist = \"uniform_pct\", pct = -5 }"),
+        ErrorKind::Invalid,
+        3,
+        "(0, 100)",
+    );
+    assert_bad(
+        "[uncertainty]\n\"initial.z\" = { dist = \"log_normal\", sigma = 0.1 }\n",
+        ErrorKind::Invalid,
+        2,
+        "mu",
+    );
+    assert_bad(
+        &u("{ dist = \"fixed\", value = 3 }"),
+        ErrorKind::Invalid,
+        3,
+        "differs from the nominal",
+    );
+    let v = |d: &str| format!("[uncertainty]\n\"vehicle.m11\" = {d}\n");
+    assert_bad(
+        &v("{ dist = \"normal\", std = 10 }"),
+        ErrorKind::Invalid,
+        2,
+        "truncated_normal",
+    );
+    assert_bad(
+        &v("{ dist = \"uniform\", low = -1, high = 30 }"),
+        ErrorKind::Invalid,
+        2,
+        "positive",
+    );
+    assert_bad(
+        &v("{ dist = \"log_normal\", sigma = 0 }"),
+        ErrorKind::Invalid,
+        2,
+        "sigma",
+    );
+    assert_bad(
+        "[uncertainty]\n\"initial.u\" = { dist = \"uniform_pct\", pct = 10 }\n",
+        ErrorKind::Invalid,
+        2,
+        "zero nominal",
+    );
+    assert_bad(
+        "[uncertainty]\n\"disturbance.*.gm_sigma\" = { dist = \"uniform\", low = -1, high = 1 }\n",
+        ErrorKind::Invalid,
+        2,
+        "negative",
+    );
+    // A narrow normal on a mass is fine: its draws stay positive.
+    parse(&v("{ dist = \"normal\", std = 2 }"));
+    parse(&v("{ dist = \"fixed\" }"));
+}
+
+#[test]
+fn missing_file_and_validate_after_overrides_give_errors_without_panicking() {
+    let e = load_study(Path::new("/nonexistent/study.toml")).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Io);
+    assert!(
+        e.to_string()
+            .starts_with("/nonexistent/study.toml: cannot read"),
+        "{e}"
+    );
+    assert_eq!(e.line(), None);
+
+    let mut s = shipped("quick.toml");
+    s.samples = 0;
+    let e = s.validate().unwrap_err();
+    assert_eq!((e.line(), e.column()), (None, None));
+    assert!(e.to_string().contains("study.samples = 0"), "{e}");
+    s.samples = 5000;
+    s.seed = u64::MAX;
+    s.validate().unwrap();
+    s.dt_s = 0.03;
+    assert!(s.validate().unwrap_err().to_string().contains("2.78"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Sampler
+
+const UNIFORM_STUDY: &str = r#"
+[study]
+seed = 99
+samples = 40
+design = "DESIGN"
+[uncertainty]
+"vehicle.m11" = { dist = "uniform", low = 0.5, high = 1.5 }
+"initial.x" = { dist = "uniform", low = 0.0, high = 1.0 }
+"disturbance.*.sines.0.phase" = { dist = "uniform", low = 0.0, high = 1.0 }
+"vehicle.d66" = { dist = "normal", std = 1.0 }
+"#;
+
+fn uniform_study(design: &str, samples: u32) -> Study {
+    let text = UNIFORM_STUDY
+        .replace("DESIGN", design)
+        .replace("samples = 40", &format!("samples = {samples}"));
+    // initial.x = 0..1 puts the start far from the default funnel; widen it.
+    parse(&format!("{text}[funnel.rho]\nbeta_0 = 40\n"))
+}
+
+#[test]
+fn sample_zero_is_the_nominal_instance() {
+    for s in [
+        shipped("paper.toml"),
+        shipped("quick.toml"),
+        uniform_study("latin_hypercube", 7),
+    ] {
+        let d = s.sampler().draw(&s, 0);
+        assert_eq!(d.instance, s.nominal_instance());
+        assert_eq!(d.instance.sample, 0);
+        let nominal: Vec<f64> = s.quantities.iter().map(|q| q.nominal).collect();
+        assert_eq!(d.values, nominal);
+    }
+    let s = shipped("paper.toml");
+    assert_eq!(s.sampler().draw(&s, 0).instance, paper_instance());
+}
+
+#[test]
+fn draws_depend_only_on_seed_and_index() {
+    for design in ["monte_carlo", "latin_hypercube"] {
+        let s = uniform_study(design, 40);
+        let a = s.sampler();
+        let forward: Vec<_> = (0..40).map(|i| a.draw(&s, i)).collect();
+        let backward: Vec<_> = (0..40).rev().map(|i| s.sampler().draw(&s, i)).collect();
+        for (i, d) in forward.iter().enumerate() {
+            assert_eq!(*d, backward[39 - i], "{design} sample {i}");
+            assert_eq!(d.instance.sample, i as u32);
+            assert_eq!(d.values.len(), s.quantities.len());
+        }
+        // Values land in the instance.
+        let d = &forward[5];
+        let m11 = s
+            .quantities
+            .iter()
+            .position(|q| q.name == "vehicle.m11")
+            .unwrap();
+        assert_eq!(d.instance.vehicle.m11, d.values[m11]);
+        let x = s
+            .quantities
+            .iter()
+            .position(|q| q.name == "initial.x")
+            .unwrap();
+        assert_eq!(d.instance.eta0[0], d.values[x]);
+        assert_ne!(forward[1].values, forward[2].values);
+        // Another seed, other draws.
+        let mut other = s.clone();
+        other.seed = 100;
+        assert_ne!(other.sampler().draw(&other, 3).values, forward[3].values);
+    }
+}
+
+#[test]
+fn monte_carlo_uses_the_documented_counter_and_quantity_ids() {
+    let s = uniform_study("monte_carlo", 40);
+    let sampler = s.sampler();
+    let x = s
+        .quantities
+        .iter()
+        .position(|q| q.name == "initial.x")
+        .unwrap();
+    let id = quantity_id("initial.x").unwrap();
+    for i in 1..40 {
+        let u: f64 = rng::unit_open(rng::words(99, Stream::Sampler, i, id)[0]);
+        assert_eq!(sampler.draw(&s, i).values[x], u);
+    }
+    // A quantity's draws do not change when other quantities become uncertain (MC).
+    let alone = parse("[study]\nseed = 99\nsamples = 40\n[funnel.rho]\nbeta_0 = 40\n[uncertainty]\n\"initial.x\" = { dist = \"uniform\", low = 0.0, high = 1.0 }\n");
+    for i in 0..40 {
+        assert_eq!(
+            alone.sampler().draw(&alone, i).values[0],
+            sampler.draw(&s, i).values[x]
+        );
+    }
+}
+
+#[test]
+fn latin_hypercube_puts_one_draw_in_each_stratum() {
+    for n in [2u32, 3, 5, 17, 40, 257, 1000] {
+        let s = uniform_study("latin_hypercube", n);
+        let sampler = s.sampler();
+        let strata = (n - 1) as usize;
+        for (q, quantity) in s.quantities.iter().enumerate() {
+            if !matches!(
+                quantity.dist,
+                Distribution::Uniform {
+                    low: 0.0,
+                    high: 1.0
+                }
+            ) {
+                continue;
+            }
+            let mut seen = vec![0u32; strata];
+            for i in 1..n {
+                let u = sampler.draw(&s, i).values[q];
+                assert!(u > 0.0 && u < 1.0);
+                assert_eq!(sampler.unit(i, q), u);
+                seen[(u * strata as f64).floor() as usize] += 1;
+            }
+            assert!(
+                seen.iter().all(|&c| c == 1),
+                "n {n}, {}: {seen:?}",
+                quantity.name
+            );
+        }
+        // Different quantities are paired differently.
+        if n > 5 {
+            let a: Vec<u32> = (1..n).map(|i| sampler.stratum(0, i - 1)).collect();
+            let b: Vec<u32> = (1..n).map(|i| sampler.stratum(1, i - 1)).collect();
+            assert_ne!(a, b);
+        }
+    }
+}
+
+#[test]
+fn every_controller_sees_the_same_draws() {
+    let s = shipped("paper.toml");
+    let sampler = s.sampler();
+    let d = sampler.draw(&s, 17);
+    // The instance does not depend on the controller; the setups differ only in the controller.
+    for i in 0..s.controllers.len() {
+        let mut a = s.setup(i);
+        let b = s.setup(0);
+        a.controller = b.controller;
+        assert_eq!(a, b);
+    }
+    assert_eq!(sampler.draw(&s, 17), d);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Distributions
+
+#[test]
+fn normal_quantiles_match_known_values() {
+    let cases = [
+        (0.975, 1.959963984540054),
+        (0.5, 0.0),
+        (0.841344746068543, 1.0),
+        (0.001, -3.090232306167813),
+        (0.02425, -1.972961051311885),
+        (1e-10, -6.361340902404056),
+        (1e-300, -37.0470962993612),
+        (0.9999, 3.719016485455709),
+    ];
+    for (p, want) in cases {
+        let got = normal_quantile(p);
+        assert!(
+            (got - want).abs() < 1e-12 * want.abs().max(1.0),
+            "quantile({p}) = {got}, want {want}"
+        );
+    }
+    assert!((normal_cdf(-10.0) / 7.619853024160527e-24 - 1.0).abs() < 1e-12);
+    assert!((normal_cdf(1.959963984540054) - 0.975).abs() < 1e-15);
+    let n = Distribution::Normal {
+        mean: 2.0,
+        std: 3.0,
+    };
+    assert!((n.quantile(0.0, 0.975) - (2.0 + 3.0 * 1.959963984540054)).abs() < 1e-12);
+}
+
+#[test]
+fn uniform_pct_and_other_distributions_have_the_right_bounds_and_medians() {
+    let d = Distribution::UniformPct { pct: 20.0 };
+    assert_eq!(d.quantile(25.0, 0.5), 25.0);
+    assert!(
+        (d.quantile(25.0, 1e-12) - 20.0).abs() < 1e-9
+            && (d.quantile(25.0, 1.0 - 1e-12) - 30.0).abs() < 1e-9
+    );
+    assert!(
+        (d.quantile(-5.0, 1e-12) + 6.0).abs() < 1e-9
+            && (d.quantile(-5.0, 1.0 - 1e-12) + 4.0).abs() < 1e-9
+    );
+    let u = Distribution::Uniform {
+        low: -1.0,
+        high: 3.0,
+    };
+    assert_eq!(u.quantile(7.0, 0.25), 0.0);
+    assert_eq!(Distribution::Fixed { value: 4.0 }.quantile(4.0, 0.3), 4.0);
+    let ln = Distribution::LogNormal {
+        mu: 2.0,
+        sigma: 0.5,
+    };
+    assert!((ln.quantile(0.0, 0.5) - 2.0f64.exp()).abs() < 1e-12);
+    assert!((ln.quantile(0.0, 0.975) - (2.0 + 0.5 * 1.959963984540054f64).exp()).abs() < 1e-10);
+    // Truncated normal: inside the bounds, monotone, and the CDF identity holds.
+    for (mean, std, low, high) in [
+        (0.0, 1.0, -1.0, 1.0),
+        (0.0, 1.0, 2.0, 3.0),
+        (5.0, 2.0, -10.0, 4.0),
+        (0.0, 1.0, 8.0, 9.0),
+    ] {
+        let t = Distribution::TruncatedNormal {
+            mean,
+            std,
+            low,
+            high,
+        };
+        let (a, b) = ((low - mean) / std, (high - mean) / std);
+        let mut last = f64::NEG_INFINITY;
+        for k in 1..100 {
+            let p = k as f64 / 100.0;
+            let x = t.quantile(mean, p);
+            assert!(x >= low && x <= high && x >= last, "{t:?} at {p}: {x}");
+            last = x;
+            let z = (x - mean) / std;
+            let back = if a > 0.0 {
+                (normal_cdf(-a) - normal_cdf(-z)) / (normal_cdf(-a) - normal_cdf(-b))
+            } else {
+                (normal_cdf(z) - normal_cdf(a)) / (normal_cdf(b) - normal_cdf(a))
+            };
+            assert!((back - p).abs() < 1e-9, "{t:?} at {p}: back {back}");
+        }
+    }
+    let sym = Distribution::TruncatedNormal {
+        mean: 0.0,
+        std: 1.0,
+        low: -1.0,
+        high: 1.0,
+    };
+    assert!(sym.quantile(0.0, 0.5).abs() < 1e-15);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Resolved TOML
+
+#[test]
+fn resolved_toml_round_trips_to_an_equal_study() {
+    let mut studies: Vec<Study> = ["paper.toml", "quick.toml", "template.toml"]
+        .iter()
+        .map(|n| shipped(n))
+        .collect();
+    studies.push(parse(
+        r#"
+[study]
+seed = 5
+samples = 12
+design = "lhs"
+convention = "mirrored"
+[funnel.theta]
+beta_0 = 0.6
+[funnel.psi]
+beta_0 = 3.0
+[disturbance.w]
+gm_sigma = 0.02
+gm_tau_s = 3.5
+sines = [{ amp = 0.1, freq = 2.0, phase = 0.3 }]
+[[controller]]
+name = "a"
+preset = "backstepping"
+exact_e1 = true
+[controller.rho]
+k = 0.123456789012345
+[[controller]]
+preset = "open_loop"
+open_loop_tau = [1.0, 0.0, 0.5]
+[uncertainty]
+"vehicle.rho_g_gml" = { dist = "normal", mean = 5.0, std = 1.0 }
+"disturbance.*.bias" = { dist = "truncated_normal", std = 0.1, low = -0.2, high = 0.2 }
+"initial.r" = { dist = "uniform", low = -0.01, high = 0.01 }
+"vehicle.m33" = { dist = "fixed" }
+"vehicle.m55" = { dist = "log_normal", sigma = 0.1 }
+[requirements]
+confidence = 0.9
+max_p_breach_or_diverge = 0.5
+max_settling_p95_s = { rho = 30, psi = 10 }
+controllers = ["a"]
+[output]
+dir = "out/runs"
+trace_samples = [3, 0, 3, 1]
+trace_interval_s = 0.5
+worst_cases = 2
+"#,
+    ));
+    let mut big_seed = shipped("quick.toml");
+    big_seed.seed = u64::MAX;
+    studies.push(big_seed);
+    for s in &studies {
+        let text = s.resolved_toml();
+        let back = parse_study(&text, &s.source_name)
+            .unwrap_or_else(|e| panic!("resolved TOML of {} does not parse:\n{e}\n{text}", s.name));
+        assert_eq!(&back, s, "{}:\n{text}", s.name);
+        assert_eq!(back.resolved_toml(), text, "resolving is idempotent");
+    }
+}
+
+/// Every single-line corruption of the shipped studies is either accepted or rejected with a
+/// line number: never a panic, never an error without a position.
+#[test]
+fn corrupted_shipped_studies_never_panic_and_always_locate_the_error() {
+    let junk = [
+        "-1",
+        "0",
+        "\"x\"",
+        "1e300",
+        "nan",
+        "-inf",
+        "[]",
+        "{}",
+        "[1, 2, 3, 4, 5, 6, 7, 8]",
+        "true",
+        "{ dist = \"uniform\" }",
+    ];
+    for name in ["paper.toml", "quick.toml", "template.toml"] {
+        let text = std::fs::read_to_string(studies_dir().join(name)).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let mut rejected = 0;
+        for (n, line) in lines.iter().enumerate() {
+            let mut variants = vec![String::new()];
+            if let Some((key, _)) = line.split_once(" = ") {
+                variants.extend(junk.iter().map(|j| format!("{key} = {j}")));
+            }
+            for v in variants {
+                let mut corrupted = lines.clone();
+                corrupted[n] = &v;
+                let corrupted = corrupted.join("\n");
+                let result = std::panic::catch_unwind(|| parse_study(&corrupted, name));
+                let result =
+                    result.unwrap_or_else(|_| panic!("{name}: line {} as `{v}` panics", n + 1));
+                if let Err(e) = result {
+                    rejected += 1;
+                    assert!(
+                        e.line().is_some() && e.column().is_some(),
+                        "{name}: line {} as `{v}`: no position in\n{e}",
+                        n + 1
+                    );
+                }
+            }
+        }
+        assert!(
+            rejected > 100,
+            "{name}: only {rejected} corruptions rejected"
+        );
+    }
+}

@@ -1,0 +1,609 @@
+//! From the file as written ([`StudyFile`]) to a [`Study`] with every default filled in: the paper
+//! scenario of MODEL.md section 5 wherever the file is silent.
+
+use super::error::{suggest, ErrorKind, Issue, Locator, Path, StudyError};
+use super::quantity::{catalogue_names, QuantityRef};
+use super::schema::{
+    ChannelSpec, DistSpec, GainsSpec, SignalSpec, SineSpec, StudyFile, DIST_KINDS,
+};
+use super::{Design, Distribution, NamedController, OutputSpec, Quantity, Requirements, Study};
+use crate::control::{presets, ChannelGains, MAX_RBF_LEVELS};
+use crate::model::disturbance::CHANNEL_NAMES;
+use crate::model::{
+    Convention, Disturbance, DisturbanceChannel, Funnels, Reference, Signal, Sine, Vehicle,
+    MAX_SINES,
+};
+use crate::scenario::{paper_eta0, PAPER_DT_S, PAPER_HORIZON_S};
+use crate::sim::Limits;
+
+/// Defaults of `[study]`.
+pub const DEFAULT_SEED: u64 = 1;
+pub const DEFAULT_SAMPLES: u32 = 100;
+pub const DEFAULT_CONFIDENCE: f64 = 0.95;
+pub const DEFAULT_OUTPUT_DIR: &str = "reports";
+pub const DEFAULT_TRACE_INTERVAL_S: f64 = 0.1;
+pub const DEFAULT_WORST_CASES: u32 = 5;
+/// The controller of a study without `[[controller]]`.
+pub const DEFAULT_PRESET: &str = "tblf";
+
+/// One `[uncertainty]` entry as written, with the key path it came from.
+pub(crate) struct RawQuantity {
+    pub name: String,
+    pub path: Path,
+    pub spec: DistSpec,
+    /// Byte offset of its key in the file.
+    pub offset: usize,
+}
+
+/// Collects the `[uncertainty]` entries. A table with a `dist` key is a distribution; any other
+/// table groups entries, so `"vehicle.m11" = {...}` and `[uncertainty.vehicle] m11 = {...}` name
+/// the same quantity.
+pub(crate) fn walk_uncertainty(
+    v: &toml::Spanned<toml::de::DeValue<'_>>,
+    text: &str,
+    file: &str,
+    locator: &Locator,
+) -> Result<Vec<RawQuantity>, StudyError> {
+    let mut out = Vec::new();
+    if let Some(t) = v.get_ref().as_table() {
+        walk(
+            t,
+            "",
+            Path::of(&["uncertainty"]),
+            &mut out,
+            text,
+            file,
+            locator,
+        )?;
+    }
+    Ok(out)
+}
+
+const DIST_EXAMPLE: &str = "write it as `\"vehicle.m11\" = { dist = \"uniform_pct\", pct = 20 }`";
+
+fn walk(
+    t: &toml::de::DeTable<'_>,
+    prefix: &str,
+    path: Path,
+    out: &mut Vec<RawQuantity>,
+    text: &str,
+    file: &str,
+    locator: &Locator,
+) -> Result<(), StudyError> {
+    for (k, v) in t.iter() {
+        let key = k.get_ref().as_ref();
+        let name = if prefix.is_empty() {
+            key.to_string()
+        } else {
+            format!("{prefix}.{key}")
+        };
+        let p = path.clone().k(key);
+        match v.get_ref() {
+            toml::de::DeValue::Table(inner) if inner.contains_key("dist") => {
+                let spec: DistSpec =
+                    serde::Deserialize::deserialize(toml::de::ValueDeserializer::from(v.clone()))
+                        // Errors of a top-level value deserializer carry no span: fall back on the table's.
+                        .map_err(|e| {
+                            super::from_toml_error(&e, Some(v.span()), text, file, Some(locator))
+                        })?;
+                out.push(RawQuantity {
+                    name,
+                    path: p,
+                    spec,
+                    offset: k.span().start,
+                });
+            }
+            toml::de::DeValue::Table(inner)
+                if inner.is_empty() || inner.values().any(|x| x.get_ref().is_table()) =>
+            {
+                walk(inner, &name, p, out, text, file, locator)?;
+            }
+            toml::de::DeValue::Table(_) => {
+                return Err(StudyError::new(
+                    ErrorKind::MissingKey,
+                    file,
+                    format!("missing key `dist` in the distribution of `{name}`"),
+                )
+                .with_hint(Some(format!(
+                    "one of: {}; e.g. {{ dist = \"uniform_pct\", pct = 20 }}",
+                    DIST_KINDS.join(", ")
+                )))
+                .at_offset(text, v.span().start));
+            }
+            other => {
+                return Err(StudyError::new(
+                    ErrorKind::WrongType,
+                    file,
+                    format!(
+                        "`{name}` in [uncertainty] must be a distribution table, found a {}",
+                        other.type_str()
+                    ),
+                )
+                .with_hint(Some(DIST_EXAMPLE.into()))
+                .at_offset(text, v.span().start));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn sines(spec: &[SineSpec], at: Path) -> Result<[Sine<f64>; MAX_SINES], Issue> {
+    if spec.len() > MAX_SINES {
+        return Err(Issue::invalid(
+            at,
+            format!(
+                "{} sinusoids given, at most {MAX_SINES} are allowed",
+                spec.len()
+            ),
+        )
+        .hint("the GPU layout holds a fixed number of sinusoids per signal (MAX_SINES)"));
+    }
+    let mut out = [Sine::default(); MAX_SINES];
+    for (o, s) in out.iter_mut().zip(spec) {
+        *o = Sine {
+            amp: s.amp,
+            freq: s.freq,
+            phase: s.phase,
+        };
+    }
+    Ok(out)
+}
+
+fn apply_signal(sig: &mut Signal<f64>, spec: &SignalSpec, at: Path) -> Result<(), Issue> {
+    if let Some(x) = spec.offset {
+        sig.offset = x;
+    }
+    if let Some(x) = spec.slope {
+        sig.slope = x;
+    }
+    if let Some(s) = &spec.sines {
+        sig.sines = sines(s, at.k("sines"))?;
+    }
+    Ok(())
+}
+
+fn apply_channel(
+    ch: &mut DisturbanceChannel<f64>,
+    spec: &ChannelSpec,
+    at: Path,
+) -> Result<(), Issue> {
+    if let Some(x) = spec.bias {
+        ch.bias = x;
+    }
+    if let Some(s) = &spec.sines {
+        ch.sines = sines(s, at.k("sines"))?;
+    }
+    if let Some(x) = spec.gm_sigma {
+        ch.gm_sigma = x;
+    }
+    if let Some(x) = spec.gm_tau_s {
+        ch.gm_tau = x;
+    }
+    Ok(())
+}
+
+fn apply_gains(g: &mut ChannelGains<f64>, spec: &GainsSpec) {
+    let mut a = super::schema::gains_to_array(g);
+    for (slot, v) in a.iter_mut().zip(spec.fields()) {
+        if let Some(v) = v {
+            *slot = v;
+        }
+    }
+    *g = super::schema::gains_from_array(a);
+}
+
+/// The wildcard forms accepted in `[uncertainty]` (for "did you mean").
+fn wildcard_names() -> Vec<String> {
+    catalogue_names()
+        .into_iter()
+        .filter(|n| n.starts_with("disturbance.u."))
+        .map(|n| n.replacen("disturbance.u.", "disturbance.*.", 1))
+        .collect()
+}
+
+pub(crate) fn resolve(
+    f: &StudyFile,
+    raw: Vec<RawQuantity>,
+    file_name: &str,
+) -> Result<Study, Issue> {
+    // [study]
+    let s = f.study.clone().unwrap_or_default();
+    let default_name = std::path::Path::new(file_name)
+        .file_stem()
+        .and_then(|x| x.to_str())
+        .filter(|x| !x.is_empty())
+        .unwrap_or("study");
+    let name = s.name.clone().unwrap_or_else(|| default_name.to_string());
+
+    // [vehicle]
+    let mut va = Vehicle::PAPER.to_array();
+    if let Some(v) = &f.vehicle {
+        for (slot, x) in va.iter_mut().zip(v.to_array()) {
+            if let Some(x) = x {
+                *slot = x;
+            }
+        }
+    }
+    let nominal_vehicle = Vehicle::from_array(va);
+
+    // [initial]
+    let mut init = [0.0; 10];
+    init[..5].copy_from_slice(&paper_eta0());
+    if let Some(i) = &f.initial {
+        for (slot, x) in init.iter_mut().zip(i.to_array()) {
+            if let Some(x) = x {
+                *slot = x;
+            }
+        }
+    }
+    let eta0: [f64; 5] = init[..5].try_into().expect("5 pose components");
+    let nu0: [f64; 5] = init[5..].try_into().expect("5 velocity components");
+
+    // [reference]
+    let mut reference = Reference::paper();
+    if let Some(r) = &f.reference {
+        for (a, (axis, spec)) in [("x", &r.x), ("y", &r.y), ("z", &r.z)]
+            .into_iter()
+            .enumerate()
+        {
+            if let Some(spec) = spec {
+                apply_signal(&mut reference.axes[a], spec, Path::of(&["reference", axis]))?;
+            }
+        }
+    }
+
+    // [disturbance]
+    let mut disturbance = Disturbance::paper();
+    if let Some(d) = &f.disturbance {
+        if let Some(all) = &d.all {
+            for ch in disturbance.channels.iter_mut() {
+                apply_channel(ch, all, Path::of(&["disturbance", "all"]))?;
+            }
+        }
+        for (c, spec) in d.channels().into_iter().enumerate() {
+            if let Some(spec) = spec {
+                apply_channel(
+                    &mut disturbance.channels[c],
+                    spec,
+                    Path::of(&["disturbance", CHANNEL_NAMES[c]]),
+                )?;
+            }
+        }
+    }
+
+    // [funnel]
+    let mut funnels = Funnels::paper();
+    if let Some(fs) = &f.funnel {
+        for (j, spec) in [fs.rho, fs.theta, fs.psi].into_iter().enumerate() {
+            let ch = &mut funnels.channels[j];
+            if let Some(spec) = spec {
+                if let Some(x) = spec.beta_0 {
+                    ch.beta_0 = x;
+                }
+                if let Some(x) = spec.beta_inf {
+                    ch.beta_inf = x;
+                }
+                if let Some(x) = spec.rate {
+                    ch.rate = x;
+                }
+                // The settling band follows beta_inf unless given.
+                ch.settle_band = spec.settle_band.unwrap_or(ch.beta_inf);
+            }
+        }
+    }
+
+    // [limits]
+    let mut limits = Limits::default();
+    if let Some(l) = &f.limits {
+        if let Some(x) = l.max_abs_position_m {
+            limits.max_abs_position_m = x;
+        }
+        if let Some(x) = l.max_speed_mps {
+            limits.max_speed_mps = x;
+        }
+        if let Some(x) = l.max_rate_radps {
+            limits.max_rate_radps = x;
+        }
+        if let Some(x) = l.max_abs_pitch_rad {
+            limits.max_abs_pitch_rad = x;
+        }
+    }
+
+    // [[controller]]
+    let mut controllers = Vec::new();
+    match &f.controller {
+        None => controllers.push(NamedController {
+            name: DEFAULT_PRESET.to_string(),
+            controller: presets::preset(DEFAULT_PRESET, nominal_vehicle)
+                .expect("the default preset exists"),
+        }),
+        Some(list) => {
+            for (i, c) in list.iter().enumerate() {
+                let at = Path::of(&["controller"]).i(i);
+                let Some(mut ctrl) = presets::preset(&c.preset, nominal_vehicle) else {
+                    let names: Vec<&str> = presets::PRESETS.iter().map(|p| p.0).collect();
+                    return Err(Issue::invalid(
+                        at.k("preset"),
+                        format!("unknown controller preset `{}`", c.preset),
+                    )
+                    .kind(ErrorKind::UnknownName)
+                    .hint(suggest(&c.preset, names.iter().copied())));
+                };
+                if let Some(b) = c.barrier {
+                    ctrl.barrier = b;
+                }
+                if let Some(x) = c.finite_time {
+                    ctrl.finite_time = x;
+                }
+                if let Some(x) = c.mlp {
+                    ctrl.mlp = x;
+                }
+                if let Some(x) = c.nominal_compensation {
+                    ctrl.nominal_compensation = x;
+                }
+                if let Some(x) = c.exact_e1 {
+                    ctrl.exact_e1 = x;
+                }
+                if let Some(tau) = c.open_loop_tau {
+                    match &mut ctrl.law {
+                        crate::control::Law::OpenLoop { tau: t } => *t = tau,
+                        crate::control::Law::Pattern => {
+                            return Err(Issue::invalid(
+                                at.k("open_loop_tau"),
+                                format!(
+                                "open_loop_tau applies only to the preset `open_loop`, not `{}`",
+                                c.preset
+                            ),
+                            )
+                            .hint("remove open_loop_tau, or set preset = \"open_loop\""))
+                        }
+                    }
+                }
+                if let Some(g) = &c.gains {
+                    for ch in ctrl.channels.iter_mut() {
+                        apply_gains(ch, g);
+                    }
+                }
+                for (j, spec) in [&c.rho, &c.theta, &c.psi].into_iter().enumerate() {
+                    if let Some(g) = spec {
+                        apply_gains(&mut ctrl.channels[j], g);
+                    }
+                }
+                if let Some(rbf) = &c.rbf {
+                    if let Some(levels) = &rbf.levels {
+                        if levels.is_empty() || levels.len() > MAX_RBF_LEVELS {
+                            return Err(Issue::invalid(
+                                at.k("rbf").k("levels"),
+                                format!(
+                                    "{} RBF levels given, 1 to {MAX_RBF_LEVELS} are allowed",
+                                    levels.len()
+                                ),
+                            ));
+                        }
+                        ctrl.rbf.levels = [0.0; MAX_RBF_LEVELS];
+                        ctrl.rbf.levels[..levels.len()].copy_from_slice(levels);
+                        ctrl.rbf.n_levels = levels.len() as u32;
+                    }
+                    if let Some(w) = rbf.width {
+                        ctrl.rbf.width = w;
+                    }
+                }
+                controllers.push(NamedController {
+                    name: c.name.clone().unwrap_or_else(|| c.preset.clone()),
+                    controller: ctrl,
+                });
+            }
+        }
+    }
+
+    // [uncertainty]: explicit names first, then wildcards fill the channels not given explicitly.
+    let nominal = super::quantity::nominal_instance(nominal_vehicle, eta0, nu0, disturbance);
+    let mut quantities: Vec<(QuantityRef, Quantity, Path, usize)> = Vec::new();
+    let mut wild: Vec<&RawQuantity> = Vec::new();
+    for rq in &raw {
+        if rq.name.split('.').any(|p| p == "*") {
+            wild.push(rq);
+            continue;
+        }
+        let q = parse_name(&rq.name, &rq.path)?;
+        if let Some((_, _, other, off)) = quantities.iter().find(|(r, _, _, _)| *r == q) {
+            // Point at the later of the two.
+            let (here, there) = if *off > rq.offset {
+                (other.clone(), rq.path.clone())
+            } else {
+                (rq.path.clone(), other.clone())
+            };
+            return Err(Issue::invalid(
+                here,
+                format!("`{}` is given twice (also as {there})", q.name()),
+            )
+            .kind(ErrorKind::Duplicate)
+            .on_key());
+        }
+        let dist = resolve_dist(&rq.spec, q.get(&nominal), &rq.name, &rq.path)?;
+        quantities.push((
+            q,
+            Quantity {
+                name: q.name(),
+                nominal: q.get(&nominal),
+                dist,
+            },
+            rq.path.clone(),
+            rq.offset,
+        ));
+    }
+    let mut from_wildcard: Vec<(QuantityRef, Path, usize)> = Vec::new();
+    for rq in wild {
+        let parts: Vec<&str> = rq.name.split('.').collect();
+        if parts.len() < 3
+            || parts[0] != "disturbance"
+            || parts[1] != "*"
+            || parts[2..].contains(&"*")
+        {
+            return Err(Issue::invalid(
+                rq.path.clone(),
+                format!(
+                    "`{}`: the wildcard `*` is allowed only as the disturbance channel",
+                    rq.name
+                ),
+            )
+            .kind(ErrorKind::UnknownName)
+            .hint("e.g. \"disturbance.*.sines.0.phase\" (expands to the channels u, v, w, q, r)")
+            .on_key());
+        }
+        let tail = parts[2..].join(".");
+        for ch in CHANNEL_NAMES {
+            let name = format!("disturbance.{ch}.{tail}");
+            let q = parse_name(&name, &rq.path).map_err(|mut i| {
+                i.message = format!("unknown uncertain quantity `{}`", rq.name);
+                i.hint = Some(suggest(
+                    &rq.name,
+                    wildcard_names().iter().map(|s| s.as_str()),
+                ));
+                i
+            })?;
+            if let Some((_, other, off)) = from_wildcard.iter().find(|(r, _, _)| *r == q) {
+                let (here, there) = if *off > rq.offset {
+                    (other.clone(), rq.path.clone())
+                } else {
+                    (rq.path.clone(), other.clone())
+                };
+                return Err(Issue::invalid(
+                    here,
+                    format!("`{}` is given twice (also as {there})", rq.name),
+                )
+                .kind(ErrorKind::Duplicate)
+                .on_key());
+            }
+            from_wildcard.push((q, rq.path.clone(), rq.offset));
+            if quantities.iter().any(|(r, _, _, _)| *r == q) {
+                continue; // the explicit entry wins
+            }
+            let dist = resolve_dist(&rq.spec, q.get(&nominal), &name, &rq.path)?;
+            quantities.push((
+                q,
+                Quantity {
+                    name: q.name(),
+                    nominal: q.get(&nominal),
+                    dist,
+                },
+                rq.path.clone(),
+                rq.offset,
+            ));
+        }
+    }
+    quantities.sort_by_key(|(q, _, _, _)| q.id());
+    let quantities = quantities.into_iter().map(|(_, q, _, _)| q).collect();
+
+    // [requirements]
+    let r = f.requirements.clone().unwrap_or_default();
+    let settle = r.max_settling_p95_s.unwrap_or_default();
+    let requirements = Requirements {
+        confidence: r.confidence.unwrap_or(DEFAULT_CONFIDENCE),
+        max_p_leave_funnel: r.max_p_leave_funnel,
+        max_p_breach_or_diverge: r.max_p_breach_or_diverge,
+        max_settling_p95_s: [settle.rho, settle.theta, settle.psi],
+        controllers: r.controllers.unwrap_or_else(|| {
+            controllers
+                .iter()
+                .map(|c: &NamedController| c.name.clone())
+                .collect()
+        }),
+    };
+
+    // [output]
+    let o = f.output.clone().unwrap_or_default();
+    let mut trace_samples = o.trace_samples.unwrap_or_else(|| vec![0]);
+    trace_samples.sort_unstable();
+    trace_samples.dedup();
+    let output = OutputSpec {
+        dir: o
+            .dir
+            .unwrap_or_else(|| DEFAULT_OUTPUT_DIR.to_string())
+            .into(),
+        trace_samples,
+        trace_interval_s: o.trace_interval_s.unwrap_or(DEFAULT_TRACE_INTERVAL_S),
+        worst_cases: o.worst_cases.unwrap_or(DEFAULT_WORST_CASES),
+    };
+
+    Ok(Study {
+        name,
+        seed: s.seed.map_or(DEFAULT_SEED, |x| x.0),
+        samples: s.samples.unwrap_or(DEFAULT_SAMPLES),
+        design: s.design.unwrap_or(Design::MonteCarlo),
+        dt_s: s.dt_s.unwrap_or(PAPER_DT_S),
+        horizon_s: s.horizon_s.unwrap_or(PAPER_HORIZON_S),
+        convention: s.convention.unwrap_or(Convention::Paper),
+        limits,
+        nominal_vehicle,
+        eta0,
+        nu0,
+        disturbance,
+        reference,
+        funnels,
+        controllers,
+        quantities,
+        requirements,
+        output,
+        source_name: file_name.to_string(),
+    })
+}
+
+fn parse_name(name: &str, at: &Path) -> Result<QuantityRef, Issue> {
+    QuantityRef::parse(name).ok_or_else(|| {
+        let mut names = catalogue_names();
+        names.extend(wildcard_names());
+        let hint = match super::error::closest(name, names.iter().map(|s| s.as_str())) {
+            Some(c) => format!("did you mean `{c}`?"),
+            None => "names are vehicle.<m11..rho_g_gml>, initial.<x y z theta psi u v w q r>, \
+                     disturbance.<u v w q r | *>.<bias | gm_sigma | gm_tau_s | sines.<0-3>.<amp freq phase>> (see studies/README.md)"
+                .to_string(),
+        };
+        Issue::invalid(at.clone(), format!("unknown uncertain quantity `{name}`")).kind(ErrorKind::UnknownName).hint(hint).on_key()
+    })
+}
+
+/// The distribution with the values taken from the nominal filled in.
+fn resolve_dist(
+    spec: &DistSpec,
+    nominal: f64,
+    name: &str,
+    at: &Path,
+) -> Result<Distribution, Issue> {
+    Ok(match *spec {
+        DistSpec::Fixed { value } => Distribution::Fixed {
+            value: value.unwrap_or(nominal),
+        },
+        DistSpec::Uniform { low, high } => Distribution::Uniform { low, high },
+        DistSpec::UniformPct { pct } => Distribution::UniformPct { pct },
+        DistSpec::Normal { mean, std } => Distribution::Normal {
+            mean: mean.unwrap_or(nominal),
+            std,
+        },
+        DistSpec::TruncatedNormal {
+            mean,
+            std,
+            low,
+            high,
+        } => Distribution::TruncatedNormal {
+            mean: mean.unwrap_or(nominal),
+            std,
+            low,
+            high,
+        },
+        DistSpec::LogNormal { mu, sigma } => {
+            let mu = match mu {
+                Some(mu) => mu,
+                None if nominal > 0.0 => nominal.ln(),
+                None => {
+                    return Err(Issue::invalid(
+                        at.clone(),
+                        format!("`{name}`: log_normal without mu needs a positive nominal value, the nominal is {nominal}"),
+                    )
+                    .hint("give mu (the mean of ln x) explicitly, or use normal / uniform"))
+                }
+            };
+            Distribution::LogNormal { mu, sigma }
+        }
+    })
+}
