@@ -155,6 +155,9 @@ fn load(path: &PathBuf, samples: Option<u32>, seed: Option<u64>) -> Result<Study
         study.seed = s;
     }
     study.validate()?;
+    for w in study.warnings() {
+        eprintln!("warning: {w}");
+    }
     Ok(study)
 }
 

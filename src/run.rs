@@ -248,7 +248,7 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
     output::write_parquet(&dir.join("sensitivity.parquet"), &sensitivity)?;
     output::write_parquet(&dir.join("traces.parquet"), &traces_df)?;
     let all_rows = stats::outcomes_from_frame(&samples_df)?;
-    let requirements = check_requirements(study, &summary, &all_rows)?;
+    let requirements = check_requirements(study, &all_rows);
     let summary_md = crate::summary::summary_markdown(study, backend, &summary, &requirements)?;
     output::atomic_write(&dir.join("summary.md"), summary_md.as_bytes())?;
     let t_agg = t3.elapsed().as_secs_f64();
@@ -343,38 +343,40 @@ pub fn gather(dir: &Path) -> Result<(polars::prelude::DataFrame, polars::prelude
     Ok((samples, traces))
 }
 
-/// The study's requirements against the summary (probabilities: upper Clopper-Pearson limits) and
-/// the raw rows (settling quantiles count unsettled runs as infinitely slow).
-pub fn check_requirements(study: &Study, summary: &polars::prelude::DataFrame, rows: &[SampleRow]) -> Result<Vec<RequirementCheck>> {
+/// The study's requirements against the outcomes. Probabilities are judged by their one-sided
+/// upper Clopper-Pearson limit at the study's confidence (the two-sided interval at `2c - 1`);
+/// settling quantiles count unsettled runs as infinitely slow.
+pub fn check_requirements(study: &Study, rows: &[SampleRow]) -> Vec<RequirementCheck> {
+    use crate::sim::Status;
     let req = &study.requirements;
     let applies: Vec<&str> = if req.controllers.is_empty() { study.controllers.iter().map(|c| c.name.as_str()).collect() } else { req.controllers.iter().map(String::as_str).collect() };
-    let ctrl_col = output::str_column(summary, "controller")?;
-    let get = |name: &str, row: usize| -> Result<f64> { Ok(summary.column(name)?.f64()?.get(row).unwrap_or(f64::NAN)) };
-    let conf = (req.confidence * 100.0).round();
+    let conf = req.confidence;
+    let upper = |k: u64, n: u64| stats::clopper_pearson(k, n, 2.0 * conf - 1.0).1;
+    let pct = (conf * 100.0).round();
     let mut out = Vec::new();
-    for (row, ctrl) in ctrl_col.into_iter().enumerate() {
-        let ctrl = ctrl.as_str();
-        if !applies.contains(&ctrl) {
-            continue;
-        }
+    for ctrl in study.controllers.iter().map(|c| c.name.as_str()).filter(|c| applies.contains(c)) {
+        let mine: Vec<&SampleRow> = rows.iter().filter(|r| r.controller == ctrl).collect();
+        let n = mine.len() as u64;
+        let left = mine.iter().filter(|r| r.outcome.status.left_funnel()).count() as u64;
+        let failed = mine.iter().filter(|r| matches!(r.outcome.status, Status::BarrierBreached | Status::Diverged)).count() as u64;
         if let Some(limit) = req.max_p_leave_funnel {
-            let v = get("p_leave_funnel_hi", row)?;
-            out.push(RequirementCheck { controller: ctrl.into(), requirement: format!("P(leave funnel) upper {conf}% limit < {limit}"), value: v, limit, pass: v < limit });
+            let v = upper(left, n);
+            out.push(RequirementCheck { controller: ctrl.into(), requirement: format!("P(leave funnel) < {limit} at {pct}% confidence ({left} of {n} left; one-sided upper limit)"), value: v, limit, pass: v < limit });
         }
         if let Some(limit) = req.max_p_breach_or_diverge {
-            let v = get("p_breach_or_diverge_hi", row)?;
-            out.push(RequirementCheck { controller: ctrl.into(), requirement: format!("P(breach or diverge) upper {conf}% limit < {limit}"), value: v, limit, pass: v < limit });
+            let v = upper(failed, n);
+            out.push(RequirementCheck { controller: ctrl.into(), requirement: format!("P(breach or diverge) < {limit} at {pct}% confidence ({failed} of {n}; one-sided upper limit)"), value: v, limit, pass: v < limit });
         }
         for (j, ch) in ["rho", "theta", "psi"].iter().enumerate() {
             if let Some(limit) = req.max_settling_p95_s[j] {
-                let mut t: Vec<f64> = rows.iter().filter(|r| r.controller == ctrl).map(|r| r.outcome.channels[j].settling_time_s.unwrap_or(f64::INFINITY)).collect();
+                let mut t: Vec<f64> = mine.iter().map(|r| r.outcome.channels[j].settling_time_s.unwrap_or(f64::INFINITY)).collect();
                 t.sort_by(f64::total_cmp);
                 let v = quantile_linear(&t, 0.95);
                 out.push(RequirementCheck { controller: ctrl.into(), requirement: format!("settling time of {ch}_e, 95th percentile (unsettled = inf) <= {limit} s"), value: v, limit, pass: v <= limit });
             }
         }
     }
-    Ok(out)
+    out
 }
 
 /// Linear-interpolation quantile of sorted data (NaN for no data; infinities propagate).

@@ -577,9 +577,9 @@ pub(crate) fn warnings(s: &Study) -> Vec<String> {
     let mut out = Vec::new();
     let r = &s.requirements;
     let n = s.samples as f64;
-    // The requirement is checked against the upper end of the two-sided Clopper-Pearson interval
-    // at `confidence`; with zero failures in n samples that is 1 - ((1-c)/2)^(1/n).
-    let alpha_half = (1.0 - r.confidence) / 2.0;
+    // The requirement is checked against the one-sided upper Clopper-Pearson limit at
+    // `confidence`; with zero failures in n samples that is 1 - (1-c)^(1/n).
+    let alpha_half = 1.0 - r.confidence;
     let best_ucl = 1.0 - alpha_half.powf(1.0 / n);
     for (k, v) in [
         ("max_p_leave_funnel", r.max_p_leave_funnel),
@@ -589,8 +589,8 @@ pub(crate) fn warnings(s: &Study) -> Vec<String> {
             if best_ucl >= x {
                 let need = (alpha_half.ln() / (1.0 - x).ln()).ceil();
                 out.push(format!(
-                    "requirements.{k} = {x} cannot hold with {} samples: even with no failure the upper limit of the {:.0} % Clopper-Pearson \
-                     interval is {best_ucl:.4}; at least {need:.0} samples are needed",
+                    "requirements.{k} = {x} cannot hold with {} samples: even with no failure the one-sided {:.0} % upper Clopper-Pearson \
+                     limit is {best_ucl:.4}; at least {need:.0} samples are needed",
                     s.samples,
                     100.0 * r.confidence
                 ));
