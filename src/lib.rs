@@ -8,6 +8,7 @@ pub mod control;
 pub mod model;
 pub mod output;
 pub mod real;
+pub mod report;
 pub mod rng;
 pub mod run;
 pub mod sim;

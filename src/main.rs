@@ -32,6 +32,22 @@ enum Command {
         /// The study file.
         study: PathBuf,
     },
+    /// Regenerate report.html of a run directory from its saved data (no re-simulation).
+    Report {
+        /// The run directory.
+        run_dir: PathBuf,
+    },
+    /// Replay one sample of a run alone on the CPU reference path, with a full trace.
+    Replay {
+        run_dir: PathBuf,
+        #[arg(long)]
+        sample: u32,
+        #[arg(long)]
+        controller: String,
+        /// Write the trace (every step) as CSV here.
+        #[arg(long)]
+        trace_csv: Option<PathBuf>,
+    },
     /// Measure throughput (sample-steps per second) of every backend.
     Bench(BenchArgs),
     /// Run the same samples on the GPU and CPU paths and compare them.
@@ -135,6 +151,8 @@ fn main() -> ExitCode {
         Some(Command::Validate { study }) => cmd_validate(study),
         Some(Command::Verify { study, samples, seed }) => cmd_verify(study, samples, seed),
         Some(Command::Bench(args)) => cmd_bench(args),
+        Some(Command::Report { run_dir }) => cmd_report(run_dir),
+        Some(Command::Replay { run_dir, sample, controller, trace_csv }) => cmd_replay(run_dir, sample, controller, trace_csv),
         None => cmd_run(cli.run),
     };
     match result {
@@ -358,4 +376,22 @@ fn run_numpy(steps: u32) -> Option<serde_json::Value> {
 fn gpu_bytes_per_instance() -> usize {
     use auvmc::backend::gpu::layout::{InstanceGpu, OutcomeGpu, StateGpu};
     std::mem::size_of::<InstanceGpu>() + std::mem::size_of::<StateGpu>() + 2 * std::mem::size_of::<OutcomeGpu>()
+}
+
+fn cmd_report(run_dir: PathBuf) -> Result<u8, Failure> {
+    let path = auvmc::report::render(&run_dir).with_context(|| format!("rendering the report of {}", run_dir.display()))?;
+    println!("report: {}", path.display());
+    Ok(0)
+}
+
+fn cmd_replay(run_dir: PathBuf, sample: u32, controller: String, trace_csv: Option<PathBuf>) -> Result<u8, Failure> {
+    let (outcome, rows) = auvmc::report::replay(&run_dir, sample, &controller).with_context(|| format!("replaying sample {sample} of {controller} from {}", run_dir.display()))?;
+    println!("sample {sample}, controller {controller}: {}", serde_json::to_string_pretty(&outcome).context("outcome")?);
+    if let Some(path) = trace_csv {
+        let trace = auvmc::output::traces::SampleTrace { sample, controller, rows };
+        let df = auvmc::output::traces::traces_frame(std::slice::from_ref(&trace)).context("trace table")?;
+        auvmc::output::write_csv(&path, &df)?;
+        println!("trace: {}", path.display());
+    }
+    Ok(0)
 }

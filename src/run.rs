@@ -254,6 +254,10 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
     let t_agg = t3.elapsed().as_secs_f64();
     let pass = (!requirements.is_empty()).then(|| requirements.iter().all(|r| r.pass));
     run_meta("complete", timings(t_agg), serde_json::json!({ "requirements_pass": pass, "requirements": requirements, "backend_events": resilient.events }))?;
+    // The report is derived from the saved data: a failure to render loses nothing computed.
+    if let Err(e) = crate::report::render(&dir) {
+        eprintln!("warning: report.html not written: {e:#} (retry with: auvmc report {})", dir.display());
+    }
     Ok(RunResult { dir, interrupted: false, samples_done: study.samples, requirements, summary_md })
 }
 

@@ -6,5 +6,8 @@ mod core_kinematics;
 mod core_lyapunov;
 mod core_plant;
 mod core_sim;
+mod gpu;
 mod stats;
 mod study;
+mod run;
+mod report;
