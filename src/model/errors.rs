@@ -50,11 +50,16 @@ impl<T: Real> TrackingErrors<T> {
 /// The errors of pose `eta = (x, y, z, theta, psi)` against target position `pd` (eq. 3).
 #[inline]
 pub fn tracking_errors<T: Real>(eta: &[T; 5], pd: &[T; 3], conv: Convention) -> TrackingErrors<T> {
+    tracking_errors_at(eta, &super::Attitude::of(eta[3], eta[4]), pd, conv)
+}
+
+/// [`tracking_errors`] with the attitude's sines and cosines already known.
+#[inline]
+pub fn tracking_errors_at<T: Real>(eta: &[T; 5], att: &super::Attitude<T>, pd: &[T; 3], conv: Convention) -> TrackingErrors<T> {
     let s: T = conv.sign();
-    let [x, y, z, th, psi] = *eta;
+    let [x, y, z, _, _] = *eta;
     let d = nalgebra::Vector3::new(x - pd[0], y - pd[1], z - pd[2]) * s;
-    let (sth, cth) = th.sin_cos();
-    let (sps, cps) = psi.sin_cos();
+    let super::Attitude { sth, cth, sps, cps } = *att;
     // Earth-to-body rotation of the 5-DOF vehicle (roll = 0).
     #[rustfmt::skip]
     let rot = nalgebra::Matrix3::new(
@@ -85,13 +90,22 @@ pub fn error_kinematics<T: Real>(
     err: &TrackingErrors<T>,
     conv: Convention,
 ) -> ErrorKinematics<T> {
+    error_kinematics_at(&super::Attitude::of(eta[3], eta[4]), nu, pd_dot, err, conv)
+}
+
+/// [`error_kinematics`] with the attitude's sines and cosines already known.
+#[inline]
+pub fn error_kinematics_at<T: Real>(
+    att: &super::Attitude<T>,
+    nu: &[T; 5],
+    pd_dot: &[T; 3],
+    err: &TrackingErrors<T>,
+    conv: Convention,
+) -> ErrorKinematics<T> {
     let s: T = conv.sign();
-    let th = eta[3];
-    let psi = eta[4];
     let (u, v, w, q, r) = (s * nu[0], s * nu[1], s * nu[2], nu[3], nu[4]);
     let (xdd, ydd, zdd) = (s * pd_dot[0], s * pd_dot[1], s * pd_dot[2]);
-    let (sth, cth) = th.sin_cos();
-    let (sps, cps) = psi.sin_cos();
+    let super::Attitude { sth, cth, sps, cps } = *att;
     let tth = sth / cth;
     // Target velocity in the body frame, with the paper's sign grouping.
     let tx = -xdd * cth * cps - ydd * cth * sps + zdd * sth;

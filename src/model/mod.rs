@@ -12,3 +12,22 @@ pub use errors::{error_kinematics, tracking_errors, Convention, ErrorKinematics,
 pub use funnel::{Funnel, Funnels};
 pub use reference::{Reference, Signal, Sine, MAX_SINES};
 pub use vehicle::{Vehicle, VEHICLE_PARAMS};
+
+/// `sin` and `cos` of the pitch and yaw angles, computed once per evaluation and shared by the
+/// kinematics, the errors and the plant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Attitude<T> {
+    pub sth: T,
+    pub cth: T,
+    pub sps: T,
+    pub cps: T,
+}
+
+impl<T: crate::Real> Attitude<T> {
+    #[inline]
+    pub fn of(theta: T, psi: T) -> Self {
+        let (sth, cth) = theta.sin_cos();
+        let (sps, cps) = psi.sin_cos();
+        Attitude { sth, cth, sps, cps }
+    }
+}

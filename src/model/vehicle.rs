@@ -94,11 +94,17 @@ impl<T: Real> Vehicle<T> {
     /// `udot, qdot, rdot` but the input and the disturbance (MODEL.md section 4). Units m/s^2 and
     /// rad/s^2.
     pub fn drift_actuated(&self, theta: T, nu: &[T; 5]) -> [T; 3] {
+        self.drift_actuated_at(theta.sin(), nu)
+    }
+
+    /// [`Vehicle::drift_actuated`] with `sin(theta)` already known.
+    #[inline]
+    pub fn drift_actuated_at(&self, sin_theta: T, nu: &[T; 5]) -> [T; 3] {
         let [u, v, w, q, r] = *nu;
         let f_u = self.m22 / self.m11 * v * r - self.m33 / self.m11 * w * q - self.d11 / self.m11 * u;
         let f_q = (self.m33 - self.m11) / self.m55 * u * w
             - self.d55 / self.m55 * q
-            - self.rho_g_gml / self.m55 * theta.sin();
+            - self.rho_g_gml / self.m55 * sin_theta;
         let f_r = (self.m11 - self.m22) / self.m66 * u * v - self.d66 / self.m66 * r;
         [f_u, f_q, f_r]
     }
@@ -113,10 +119,14 @@ impl<T: Real> Vehicle<T> {
     /// `tau = (tau_u [N], tau_q [N m], tau_r [N m])` and disturbance accelerations
     /// `d = (d_u, d_v, d_w, d_q, d_r)` [m/s^2, rad/s^2].
     pub fn derivatives(&self, eta: &[T; 5], nu: &[T; 5], tau: &[T; 3], d: &[T; 5]) -> ([T; 5], [T; 5]) {
-        let [_, _, _, th, psi] = *eta;
+        self.derivatives_at(&super::Attitude::of(eta[3], eta[4]), nu, tau, d)
+    }
+
+    /// [`Vehicle::derivatives`] with the attitude's sines and cosines already known.
+    #[inline]
+    pub fn derivatives_at(&self, att: &super::Attitude<T>, nu: &[T; 5], tau: &[T; 3], d: &[T; 5]) -> ([T; 5], [T; 5]) {
         let [u, v, w, q, r] = *nu;
-        let (sth, cth) = th.sin_cos();
-        let (sps, cps) = psi.sin_cos();
+        let super::Attitude { sth, cth, sps, cps } = *att;
         let eta_dot = [
             u * cps * cth - v * sps + w * sth * cps,
             u * sps * cth + v * cps + w * sth * sps,
@@ -124,7 +134,7 @@ impl<T: Real> Vehicle<T> {
             q,
             r / cth,
         ];
-        let [f_u, f_q, f_r] = self.drift_actuated(th, nu);
+        let [f_u, f_q, f_r] = self.drift_actuated_at(sth, nu);
         let nu_dot = [
             f_u + tau[0] / self.m11 + d[0],
             -self.m11 / self.m22 * u * r - self.d22 / self.m22 * v + d[1],

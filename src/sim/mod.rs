@@ -13,7 +13,8 @@ pub use state::State;
 
 use crate::control::channel::{channel_law, virtual_law, ChannelInput, ChannelOutput, LawFlags};
 use crate::control::{Controller, Law};
-use crate::model::{error_kinematics, tracking_errors, Convention, Disturbance, Funnels, GaussMarkov, Reference, TrackingErrors, Vehicle};
+use crate::model::errors::{error_kinematics_at, tracking_errors_at};
+use crate::model::{error_kinematics, tracking_errors, Attitude, Convention, Disturbance, Funnels, GaussMarkov, Reference, TrackingErrors, Vehicle};
 use crate::Real;
 
 /// Limits past which a run counts as diverged.
@@ -126,18 +127,46 @@ fn law_flags<T: Real>(c: &Controller<T>) -> LawFlags {
     LawFlags { barrier: c.barrier, mlp: c.mlp, nominal_compensation: c.nominal_compensation, exact_e1: c.exact_e1 }
 }
 
+/// Everything of the closed loop that depends on time alone: the target, the funnels and the
+/// deterministic disturbance. RK4's two middle stages share one; a step's last stage is the next
+/// step's first.
+#[derive(Debug, Clone, Copy)]
+pub struct TimeTerms<T> {
+    pub t: T,
+    pub pd: [T; 3],
+    pub pd_dot: [T; 3],
+    pub beta: [T; 3],
+    pub beta_dot: [T; 3],
+    /// Bias and sinusoids of the disturbance (the Gauss-Markov part is added per step).
+    pub d_det: [T; 5],
+}
+
+impl<T: Real> TimeTerms<T> {
+    #[inline]
+    pub fn at(setup: &Setup<T>, dist: &Disturbance<T>, t: T) -> Self {
+        let (pd, pd_dot) = setup.reference.eval(t);
+        let mut beta = [T::zero(); 3];
+        let mut beta_dot = [T::zero(); 3];
+        for j in 0..3 {
+            (beta[j], beta_dot[j]) = setup.funnels.channels[j].eval(t);
+        }
+        TimeTerms { t, pd, pd_dot, beta, beta_dot, d_det: dist.deterministic(t) }
+    }
+}
+
 /// The closed-loop right-hand side at time `t` [s] with the Gauss-Markov currents `gm` held.
 pub fn dynamics<T: Real>(setup: &Setup<T>, vehicle: &Vehicle<T>, dist: &Disturbance<T>, gm: &[T; 5], t: T, x: &State<T>) -> Eval<T> {
+    dynamics_at(setup, vehicle, &TimeTerms::at(setup, dist, t), gm, x)
+}
+
+/// [`dynamics`] with the time-dependent terms already evaluated.
+pub fn dynamics_at<T: Real>(setup: &Setup<T>, vehicle: &Vehicle<T>, tt: &TimeTerms<T>, gm: &[T; 5], x: &State<T>) -> Eval<T> {
     let eta = state::eta(x);
     let nu = state::nu(x);
-    let (pd, pd_dot) = setup.reference.eval(t);
-    let errors = tracking_errors(&eta, &pd, setup.convention);
+    let att = Attitude::of(eta[3], eta[4]);
+    let (pd, pd_dot, beta, beta_dot) = (tt.pd, tt.pd_dot, tt.beta, tt.beta_dot);
+    let errors = tracking_errors_at(&eta, &att, &pd, setup.convention);
     let z = errors.channels();
-    let mut beta = [T::zero(); 3];
-    let mut beta_dot = [T::zero(); 3];
-    for j in 0..3 {
-        (beta[j], beta_dot[j]) = setup.funnels.channels[j].eval(t);
-    }
     let mut dx = State::<T>::zeros();
     let mut tau = [T::zero(); 3];
     let mut breached = 0u32;
@@ -146,8 +175,8 @@ pub fn dynamics<T: Real>(setup: &Setup<T>, vehicle: &Vehicle<T>, dist: &Disturba
     match ctrl.law {
         Law::OpenLoop { tau: tau_ol } => tau = tau_ol,
         Law::Pattern => {
-            let kin = error_kinematics(&eta, &nu, &pd_dot, &errors, setup.convention);
-            let f = ctrl.nominal.drift_actuated(eta[3], &nu);
+            let kin = error_kinematics_at(&att, &nu, &pd_dot, &errors, setup.convention);
+            let f = ctrl.nominal.drift_actuated_at(att.sth, &nu);
             let m = ctrl.nominal.inertia_actuated();
             let c = [nu[0], nu[3], nu[4]];
             let flags = law_flags(ctrl);
@@ -181,11 +210,11 @@ pub fn dynamics<T: Real>(setup: &Setup<T>, vehicle: &Vehicle<T>, dist: &Disturba
             channels = Some(outs.map(|o| o.expect("all three channels evaluated")));
         }
     }
-    let mut d = dist.deterministic(t);
+    let mut d = tt.d_det;
     for k in 0..5 {
         d[k] += gm[k];
     }
-    let (eta_dot, nu_dot) = vehicle.derivatives(&eta, &nu, &tau, &d);
+    let (eta_dot, nu_dot) = vehicle.derivatives_at(&att, &nu, &tau, &d);
     for k in 0..5 {
         dx[state::ETA + k] = eta_dot[k];
         dx[state::NU + k] = nu_dot[k];
@@ -295,6 +324,8 @@ pub struct Simulation<'a, T: Real> {
     gm: GaussMarkov<T>,
     acc: Accumulator<T>,
     band: [T; 3],
+    /// Time terms at the current step point.
+    now: TimeTerms<T>,
 }
 
 impl<'a, T: Real> Simulation<'a, T> {
@@ -302,7 +333,8 @@ impl<'a, T: Real> Simulation<'a, T> {
         let x = initial_state(setup, inst);
         let gm = GaussMarkov::new(&inst.disturbance, setup.dt, setup.seed, inst.sample);
         let band = std::array::from_fn(|j| setup.funnels.channels[j].settle_band);
-        Simulation { setup, inst, x, k: 0, gm, acc: Accumulator::new(), band }
+        let now = TimeTerms::at(setup, &inst.disturbance, T::zero());
+        Simulation { setup, inst, x, k: 0, gm, acc: Accumulator::new(), band, now }
     }
 
     /// Time of step point `k` [s], computed from `k` (no accumulated rounding).
@@ -312,20 +344,20 @@ impl<'a, T: Real> Simulation<'a, T> {
     }
 
     #[inline]
-    fn eval(&self, t: T, x: &State<T>) -> Eval<T> {
-        dynamics(self.setup, &self.inst.vehicle, &self.inst.disturbance, &self.gm.x, t, x)
+    fn eval(&self, tt: &TimeTerms<T>, x: &State<T>) -> Eval<T> {
+        dynamics_at(self.setup, &self.inst.vehicle, tt, &self.gm.x, x)
     }
 
-    /// The closed loop at the current step point (for traces).
+    /// The closed loop at the current step point.
     pub fn observe(&self) -> Eval<T> {
-        self.eval(self.time(self.k), &self.x)
+        self.eval(&self.now, &self.x)
     }
 
     /// A trace row for the current step point.
     pub fn trace_row(&self, ev: &Eval<T>) -> TraceRow {
         let f = |a: &[T]| -> Vec<f64> { a.iter().map(|v| v.to_f64()).collect() };
         let t = self.time(self.k);
-        let mut d = self.inst.disturbance.deterministic(t);
+        let mut d = self.now.d_det;
         for k in 0..5 {
             d[k] += self.gm.x[k];
         }
@@ -372,9 +404,14 @@ impl<'a, T: Real> Simulation<'a, T> {
         }
         // RK4; a barrier breach at an inner stage stops the run at that stage's time.
         let t = self.time(k);
+        let mid = TimeTerms::at(setup, &self.inst.disturbance, t + setup.dt / T::c(2.0));
+        // Stage 4 sits at t + dt, the next step point at (k + 1) dt: equal but for rounding, and
+        // both are kept as they are so that results do not depend on this caching.
+        let end = TimeTerms::at(setup, &self.inst.disturbance, t + setup.dt);
         let stepped = rk4_step(
             |ts, xs| {
-                let e = self.eval(ts, xs);
+                let tt = if ts == end.t { &end } else { &mid };
+                let e = self.eval(tt, xs);
                 if e.breached == 0 {
                     Ok(e.dx)
                 } else {
@@ -392,6 +429,8 @@ impl<'a, T: Real> Simulation<'a, T> {
         }
         self.gm.advance(k);
         self.k += 1;
+        let t_next = self.time(self.k);
+        self.now = if t_next == end.t { end } else { TimeTerms::at(setup, &self.inst.disturbance, t_next) };
         Flow::Continue
     }
 }
