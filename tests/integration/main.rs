@@ -11,3 +11,4 @@ mod stats;
 mod study;
 mod run;
 mod report;
+mod study_fuzz;
