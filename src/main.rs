@@ -145,6 +145,12 @@ impl From<StudyError> for Failure {
 }
 
 fn main() -> ExitCode {
+    // Mesa's Vulkan device-select layer connects to a display server only to rank GPUs for
+    // presentation, and prints "XDG_RUNTIME_DIR is invalid" on headless machines; compute does not
+    // need it. Set before any thread starts, and only if the user has not chosen.
+    if std::env::var_os("NODEVICE_SELECT").is_none() {
+        std::env::set_var("NODEVICE_SELECT", "1");
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Run(args)) => cmd_run(args),
@@ -190,13 +196,18 @@ fn select_backend(choice: BackendChoice, threads: Option<usize>) -> Result<Box<d
     match choice {
         BackendChoice::Cpu => Ok(Box::new(cpu_backend(threads))),
         BackendChoice::Gpu => Ok(Box::new(auvmc::backend::gpu::GpuBackend::new().context("--backend gpu")?)),
-        BackendChoice::Auto => match auvmc::backend::gpu::GpuBackend::new() {
+        // A software adapter (lavapipe) is slower than the CPU path: auto takes hardware only,
+        // unless AUVMC_ADAPTER names one.
+        BackendChoice::Auto => match auvmc::backend::gpu::GpuBackend::with_request(
+            &auvmc::backend::gpu::device::AdapterRequest::hardware_from_env(),
+            auvmc::backend::gpu::DispatchConfig::from_env(),
+        ) {
             Ok(g) => {
                 eprintln!("backend: GPU, {}", g.device());
                 Ok(Box::new(g))
             }
             Err(e) => {
-                eprintln!("backend: no usable GPU adapter ({e}); running on the CPU path");
+                eprintln!("backend: CPU path ({e})");
                 Ok(Box::new(cpu_backend(threads)))
             }
         },
