@@ -2,6 +2,10 @@
 //!
 //! The numerics (`model`, `control`, `sim`, `rng`) are pure: no files, no GPU, no CLI.
 
+// `!(a < b)` is deliberate throughout: it is true for NaN, which must count as a breach or a
+// violation, never as inside.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod backend;
 pub mod bench;
 pub mod control;

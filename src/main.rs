@@ -170,7 +170,7 @@ fn main() -> ExitCode {
     }
 }
 
-fn load(path: &PathBuf, samples: Option<u32>, seed: Option<u64>) -> Result<Study> {
+fn load(path: &std::path::Path, samples: Option<u32>, seed: Option<u64>) -> Result<Study> {
     let mut study = load_study(path)?;
     if let Some(n) = samples {
         study.samples = n;

@@ -37,7 +37,7 @@ pub fn traces_frame(traces: &[SampleTrace]) -> PolarsResult<DataFrame> {
     let mut sample = Vec::with_capacity(n);
     let mut controller = Vec::with_capacity(n);
     let mut t = Vec::with_capacity(n);
-    let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(n); 36];
+    let mut cols: Vec<Vec<f64>> = (0..36).map(|_| Vec::with_capacity(n)).collect();
     for tr in traces {
         for r in &tr.rows {
             sample.push(tr.sample);

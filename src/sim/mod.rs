@@ -306,6 +306,7 @@ pub struct TraceRow {
 
 /// What one step did.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[allow(clippy::large_enum_variant)] // returned once per step by value; boxing would allocate at the end of every run
 pub enum Flow {
     /// Continue with the next step.
     Continue,
@@ -358,8 +359,8 @@ impl<'a, T: Real> Simulation<'a, T> {
         let f = |a: &[T]| -> Vec<f64> { a.iter().map(|v| v.to_f64()).collect() };
         let t = self.time(self.k);
         let mut d = self.now.d_det;
-        for k in 0..5 {
-            d[k] += self.gm.x[k];
+        for (dk, g) in d.iter_mut().zip(self.gm.x) {
+            *dk += g;
         }
         TraceRow {
             t: t.to_f64(),
@@ -443,7 +444,7 @@ pub fn simulate<T: Real>(setup: &Setup<T>, inst: &Instance<T>, trace_every: Opti
     loop {
         let ev = sim.observe();
         if let (Some(rows), Some(n)) = (trace.as_mut(), trace_every) {
-            if sim.k % n.max(1) == 0 || sim.k == setup.steps {
+            if sim.k.is_multiple_of(n.max(1)) || sim.k == setup.steps {
                 rows.push(sim.trace_row(&ev));
             }
         }
@@ -453,7 +454,7 @@ pub fn simulate<T: Real>(setup: &Setup<T>, inst: &Instance<T>, trace_every: Opti
             Flow::Done(outcome) => {
                 if let (Some(rows), Some(n)) = (trace.as_mut(), trace_every) {
                     // The stop point of an early end is always in the trace.
-                    if before % n.max(1) != 0 && before != setup.steps {
+                    if !before.is_multiple_of(n.max(1)) && before != setup.steps {
                         rows.push(sim.trace_row(&ev));
                     }
                 }

@@ -190,6 +190,7 @@ impl<T: Real> Accumulator<T> {
     /// `integrate` says whether the interval `[t_k, t_k + dt]` counts for the integrals (left
     /// Riemann sums: every step point but the last).
     #[inline]
+    #[allow(clippy::too_many_arguments)] // the shader's twin takes the same scalars; a struct would only rename them
     pub fn observe(&mut self, k: u32, z: [T; 3], beta: [T; 3], band: [T; 3], tau: [T; 3], dt: T, integrate: bool) {
         for j in 0..3 {
             let a = z[j].abs();

@@ -46,9 +46,8 @@ fn lyapunov_identity_holds_for_every_barrier_and_convention() {
                     let (bs, _) = setup.funnels.channels[j].eval(t + s);
                     barrier.eval(zs, bs).v
                 };
-                for j in 0..3 {
+                for (j, o) in outs.iter().enumerate() {
                     let g = setup.controller.effective_gains(j);
-                    let o = &outs[j];
                     let v = o.barrier.v;
                     let vdot_fd = (v_at(h, j) - v_at(-h, j)) / (2.0 * h);
                     let vdot = -g.k * v - g.k1 * v.powf(0.75) + o.gamma * (o.e + o.e1);
