@@ -2,6 +2,7 @@
 //! (rayon) and the GPU path (wgpu compute shaders), behind one interface.
 
 pub mod cpu;
+pub mod gpu;
 
 use crate::sim::{Instance, Outcome, Setup, TraceRow};
 

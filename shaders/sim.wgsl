@@ -1,0 +1,443 @@
+// The simulator: the twin of src/sim (mod.rs, outcome.rs). One invocation integrates one
+// (sample, controller) instance; the state stays in `states` between dispatches, the outcome
+// accumulates in `outcomes`, and an instance that ends stops itself.
+
+@group(0) @binding(0) var<storage, read> setup: SetupGpu;
+@group(0) @binding(1) var<storage, read> instances: array<InstanceGpu>;
+@group(0) @binding(2) var<storage, read_write> states: array<StateGpu>;
+@group(0) @binding(3) var<storage, read_write> outcomes: array<OutcomeGpu>;
+@group(0) @binding(4) var<storage, read_write> traces: array<f32>;
+@group(0) @binding(5) var<storage, read_write> control: ControlGpu;
+
+// `Eval`: one evaluation of the closed loop at `(t, x)`.
+struct Eval {
+    dx: array<f32, STATE_N>,
+    // `errors.channels()`: (rho_e, theta_e, psi_e).
+    z: array<f32, 3>,
+    pd: array<f32, 3>,
+    beta: array<f32, 3>,
+    tau: array<f32, 3>,
+    // Bit j: a barrier controller found |z_j| >= beta_j.
+    breached: u32,
+}
+
+fn state_eta(x: array<f32, STATE_N>) -> array<f32, 5> {
+    return array<f32, 5>(x[STATE_ETA], x[STATE_ETA + 1u], x[STATE_ETA + 2u], x[STATE_ETA + 3u], x[STATE_ETA + 4u]);
+}
+
+fn state_nu(x: array<f32, STATE_N>) -> array<f32, 5> {
+    return array<f32, 5>(x[STATE_NU], x[STATE_NU + 1u], x[STATE_NU + 2u], x[STATE_NU + 3u], x[STATE_NU + 4u]);
+}
+
+// `TimeTerms`: everything of the closed loop that depends on time alone: the target, the funnels
+// and the deterministic disturbance. RK4's two middle stages share one; a step's last stage is
+// the next step's first.
+struct TimeTerms {
+    t: f32,
+    pd: array<f32, 3>,
+    pd_dot: array<f32, 3>,
+    beta: array<f32, 3>,
+    beta_dot: array<f32, 3>,
+    // Bias and sinusoids of the disturbance (the Gauss-Markov part is added per step).
+    d_det: array<f32, DIST_CHANNELS>,
+}
+
+// `TimeTerms::at` for instance `inst`.
+fn time_terms_at(inst: u32, t: f32) -> TimeTerms {
+    var tt: TimeTerms;
+    tt.t = t;
+    let re = reference_eval(t);
+    tt.pd = re.pd;
+    tt.pd_dot = re.pd_dot;
+    for (var j = 0u; j < 3u; j = j + 1u) {
+        let fb = funnel_eval(setup.funnels[j], t);
+        tt.beta[j] = fb.x;
+        tt.beta_dot[j] = fb.y;
+    }
+    tt.d_det = disturbance_deterministic(inst, t);
+    return tt;
+}
+
+// `dynamics`: the closed-loop right-hand side at time `t` with the Gauss-Markov currents `gm` held.
+fn dynamics(inst: u32, gm: array<f32, DIST_CHANNELS>, t: f32, x: array<f32, STATE_N>) -> Eval {
+    return dynamics_at(inst, time_terms_at(inst, t), gm, x);
+}
+
+// `dynamics_at`: `dynamics` with the time-dependent terms already evaluated.
+fn dynamics_at(inst: u32, tt: TimeTerms, gm: array<f32, DIST_CHANNELS>, x: array<f32, STATE_N>) -> Eval {
+    let eta = state_eta(x);
+    let nu = state_nu(x);
+    let att = attitude_of(eta[3], eta[4]);
+    let errors = tracking_errors_at(eta, att, tt.pd, setup.sign);
+    let z = error_channels(errors);
+    var ev: Eval;
+    var tau = array<f32, 3>(0.0, 0.0, 0.0);
+    var breached = 0u;
+    if (setup.law == LAW_OPEN_LOOP) {
+        tau = setup.open_loop_tau;
+    } else {
+        let kin = error_kinematics_at(att, nu, tt.pd_dot, errors, setup.sign);
+        let f = drift_actuated_at(setup.nominal, att.sth, nu);
+        let m = inertia_actuated(setup.nominal);
+        let c = array<f32, 3>(nu[0], nu[3], nu[4]);
+        for (var j = 0u; j < 3u; j = j + 1u) {
+            var input: ChannelInput;
+            input.z = z[j];
+            input.beta = tt.beta[j];
+            input.beta_dot = tt.beta_dot[j];
+            input.g = kin.g[j];
+            input.r = kin.r[j];
+            input.c = c[j];
+            input.alpha_c = x[STATE_ALPHA_C + j];
+            input.lambda_hat = x[STATE_LAMBDA + j];
+            input.h_hat = x[STATE_H_HAT + j];
+            input.f = f[j];
+            input.m = m[j];
+            let out = channel_law(setup.gains[j], input);
+            breached = breached | (select(0u, 1u, out.breached) << j);
+            tau[j] = out.tau;
+            ev.dx[STATE_ALPHA_C + j] = out.alpha_c_dot;
+            ev.dx[STATE_LAMBDA + j] = out.lambda_dot;
+            ev.dx[STATE_H_HAT + j] = out.h_dot;
+        }
+        if (setup.has_barrier == 0u) {
+            breached = 0u;
+        }
+    }
+    var d = tt.d_det;
+    for (var k = 0u; k < DIST_CHANNELS; k = k + 1u) {
+        d[k] = d[k] + gm[k];
+    }
+    let der = derivatives_at(instances[inst].vehicle, att, nu, tau, d);
+    for (var k = 0u; k < 5u; k = k + 1u) {
+        ev.dx[STATE_ETA + k] = der.eta_dot[k];
+        ev.dx[STATE_NU + k] = der.nu_dot[k];
+    }
+    ev.z = z;
+    ev.pd = tt.pd;
+    ev.beta = tt.beta;
+    ev.tau = tau;
+    ev.breached = breached;
+    return ev;
+}
+
+// `initial_state`: the plant's start, alpha_c(0) = alpha_m(0), the adaptive estimates at their
+// initial values.
+fn initial_state(inst: u32) -> array<f32, STATE_N> {
+    var x: array<f32, STATE_N>;
+    let eta0 = instances[inst].eta0;
+    let nu0 = instances[inst].nu0;
+    for (var k = 0u; k < 5u; k = k + 1u) {
+        x[STATE_ETA + k] = eta0[k];
+        x[STATE_NU + k] = nu0[k];
+    }
+    if (setup.law == LAW_PATTERN) {
+        let re = reference_eval(0.0);
+        let errors = tracking_errors(eta0, re.pd, setup.sign);
+        let kin = error_kinematics(eta0, nu0, re.pd_dot, errors, setup.sign);
+        let z = error_channels(errors);
+        for (var j = 0u; j < 3u; j = j + 1u) {
+            let gains = setup.gains[j];
+            let fb = funnel_eval(setup.funnels[j], 0.0);
+            let vl = virtual_law(setup.barrier, gains, z[j], fb.x, fb.y, kin.g[j], kin.r[j]);
+            x[STATE_ALPHA_C + j] = vl.alpha - gains.kappa * vl.gamma;
+            x[STATE_LAMBDA + j] = gains.lambda0;
+            x[STATE_H_HAT + j] = gains.h0;
+        }
+    }
+    return x;
+}
+
+// `divergence`: why the state counts as diverged, or NONE_U32.
+fn divergence(x: array<f32, STATE_N>) -> u32 {
+    for (var i = 0u; i < STATE_N; i = i + 1u) {
+        if (!is_finite(x[i])) {
+            return DIVERGE_NON_FINITE;
+        }
+    }
+    let p = setup.limits.max_abs_position_m;
+    let s = setup.limits.max_speed_mps;
+    let w = setup.limits.max_rate_radps;
+    if (abs(x[0]) > p || abs(x[1]) > p || abs(x[2]) > p) {
+        return DIVERGE_POSITION;
+    } else if (abs(x[3]) > setup.limits.max_abs_pitch_rad) {
+        return DIVERGE_PITCH;
+    } else if (abs(x[5]) > s || abs(x[6]) > s || abs(x[7]) > s) {
+        return DIVERGE_SPEED;
+    } else if (abs(x[8]) > w || abs(x[9]) > w) {
+        return DIVERGE_RATE;
+    }
+    return NONE_U32;
+}
+
+// `GaussMarkov::new`: the process at step 0, drawn from its stationary law.
+fn gm_new(inst: u32, st: ptr<function, StateGpu>) {
+    let sample = instances[inst].sample;
+    for (var k = 0u; k < DIST_CHANNELS; k = k + 1u) {
+        let c = instances[inst].disturbance[k];
+        (*st).gm[k] = 0.0;
+        (*st).gm_a[k] = 0.0;
+        (*st).gm_b[k] = 0.0;
+        if (c.gm_sigma != 0.0) {
+            let a = exp_(-setup.dt / c.gm_tau);
+            (*st).gm_a[k] = a;
+            (*st).gm_b[k] = c.gm_sigma * sqrt(1.0 - a * a);
+            (*st).gm[k] = c.gm_sigma * gm_noise(sample, 0u, k);
+        }
+    }
+}
+
+// `GaussMarkov::advance`: from step `step` to `step + 1`.
+fn gm_advance(inst: u32, st: ptr<function, StateGpu>, step: u32) {
+    let sample = instances[inst].sample;
+    for (var k = 0u; k < DIST_CHANNELS; k = k + 1u) {
+        if ((*st).gm_b[k] != 0.0) {
+            (*st).gm[k] = (*st).gm_a[k] * (*st).gm[k] + (*st).gm_b[k] * gm_noise(sample, step + 1u, k);
+        }
+    }
+}
+
+// `Accumulator::observe`: records step point `k`.
+fn acc_observe(o: ptr<function, OutcomeGpu>, k: u32, z: array<f32, 3>, beta: array<f32, 3>, band: array<f32, 3>, tau: array<f32, 3>, dt: f32, integrate: bool) {
+    for (var j = 0u; j < 3u; j = j + 1u) {
+        let a = abs(z[j]);
+        let ratio = a / beta[j];
+        if (ratio > (*o).peak_ratio[j]) {
+            (*o).peak_ratio[j] = ratio;
+        }
+        if (ratio >= 1.0) {
+            if ((*o).first_violation[j] == NONE_U32) {
+                (*o).first_violation[j] = k;
+            }
+            if (integrate) {
+                (*o).outside_steps[j] = (*o).outside_steps[j] + 1u;
+            }
+        }
+        if (a > band[j]) {
+            (*o).last_outside_band[j] = k;
+        }
+        let ta = abs(tau[j]);
+        if (ta > (*o).tau_peak[j]) {
+            (*o).tau_peak[j] = ta;
+        }
+        if (integrate) {
+            (*o).iae[j] = (*o).iae[j] + a * dt;
+            (*o).tau_sq[j] = (*o).tau_sq[j] + tau[j] * tau[j] * dt;
+        }
+    }
+    if (z[0] < (*o).min_rho) {
+        (*o).min_rho = z[0];
+    }
+}
+
+// `Simulation::done`: the run ended at step `k` with `status` (the host turns this into the
+// `Outcome` by `Accumulator::finish`).
+fn sim_done(o: ptr<function, OutcomeGpu>, status: u32, detail: u32, event_k: u32, event_frac: f32, k: u32) {
+    (*o).status = status;
+    (*o).detail = detail;
+    (*o).event_k = event_k;
+    (*o).event_frac = event_frac;
+    (*o).k_end = k;
+}
+
+// `Simulation::step`: observes step point k (closed loop `ev`, time terms `now`) and, unless the
+// run ends there, advances one RK4 step and `now` with it. Returns true when the run is over.
+fn sim_step(inst: u32, st: ptr<function, StateGpu>, o: ptr<function, OutcomeGpu>, now: ptr<function, TimeTerms>, ev: Eval) -> bool {
+    let k = (*st).k;
+    let dt = setup.dt;
+    let z = ev.z;
+    let band = array<f32, 3>(setup.funnels[0].settle_band, setup.funnels[1].settle_band, setup.funnels[2].settle_band);
+    if (k == 0u && (!(abs(z[0]) < ev.beta[0]) || !(abs(z[1]) < ev.beta[1]) || !(abs(z[2]) < ev.beta[2]))) {
+        // Not integrated: record only the errors (the inputs there are meaningless).
+        acc_observe(o, k, z, ev.beta, band, array<f32, 3>(0.0, 0.0, 0.0), dt, false);
+        sim_done(o, STATUS_INFEASIBLE_AT_T0, 0u, 0u, 0.0, k);
+        return true;
+    }
+    var cause = divergence((*st).x);
+    if (cause == NONE_U32 && !(is_finite(ev.tau[0]) && is_finite(ev.tau[1]) && is_finite(ev.tau[2]))) {
+        cause = DIVERGE_NON_FINITE;
+    }
+    if (cause != NONE_U32) {
+        sim_done(o, STATUS_DIVERGED, cause, k, 0.0, k);
+        return true;
+    }
+    let last = k == setup.steps;
+    acc_observe(o, k, z, ev.beta, band, ev.tau, dt, !last);
+    if (ev.breached != 0u) {
+        sim_done(o, STATUS_BARRIER_BREACHED, ev.breached, k, 0.0, k);
+        return true;
+    }
+    if (last) {
+        let violated = (*o).first_violation[0] != NONE_U32 || (*o).first_violation[1] != NONE_U32 || (*o).first_violation[2] != NONE_U32;
+        sim_done(o, select(STATUS_OK, STATUS_BOUND_VIOLATED, violated), 0u, NONE_U32, 0.0, k);
+        return true;
+    }
+    // `rk4_step`; a barrier breach at an inner stage stops the run at that stage's time.
+    let t = f32(k) * dt;
+    let mid = time_terms_at(inst, t + dt / 2.0);
+    // Stage 4 sits at t + dt, the next step point at (k + 1) dt: equal but for rounding, and both
+    // are kept as they are (as on the CPU).
+    let end = time_terms_at(inst, t + dt);
+    let x = (*st).x;
+    let gm = (*st).gm;
+    let half = dt / 2.0;
+    var xs: array<f32, STATE_N>;
+    for (var i = 0u; i < STATE_N; i = i + 1u) {
+        xs[i] = x[i] + ev.dx[i] * half;
+    }
+    let e2 = dynamics_at(inst, mid, gm, xs);
+    if (e2.breached != 0u) {
+        sim_done(o, STATUS_BARRIER_BREACHED, e2.breached, k, 0.5, k);
+        return true;
+    }
+    for (var i = 0u; i < STATE_N; i = i + 1u) {
+        xs[i] = x[i] + e2.dx[i] * half;
+    }
+    let e3 = dynamics_at(inst, mid, gm, xs);
+    if (e3.breached != 0u) {
+        sim_done(o, STATUS_BARRIER_BREACHED, e3.breached, k, 0.5, k);
+        return true;
+    }
+    for (var i = 0u; i < STATE_N; i = i + 1u) {
+        xs[i] = x[i] + e3.dx[i] * dt;
+    }
+    let e4 = dynamics_at(inst, end, gm, xs);
+    if (e4.breached != 0u) {
+        sim_done(o, STATUS_BARRIER_BREACHED, e4.breached, k, 1.0, k);
+        return true;
+    }
+    let w6 = dt / 6.0;
+    for (var i = 0u; i < STATE_N; i = i + 1u) {
+        (*st).x[i] = x[i] + (ev.dx[i] + (e2.dx[i] + e3.dx[i]) * 2.0 + e4.dx[i]) * w6;
+    }
+    gm_advance(inst, st, k);
+    (*st).k = k + 1u;
+    let t_next = f32(k + 1u) * dt;
+    if (t_next == end.t) {
+        *now = end;
+    } else {
+        *now = time_terms_at(inst, t_next);
+    }
+    return false;
+}
+
+// `Simulation::trace_row`: one row of TRACE_ROW floats at the current step point:
+// t, state[STATE_N], tau[3], errors[3], beta[3], reference[3], disturbance[5].
+fn write_trace_row(inst: u32, st: ptr<function, StateGpu>, o: ptr<function, OutcomeGpu>, now: TimeTerms, ev: Eval) {
+    let row = (*o).trace_len;
+    if (row >= setup.trace_cap) {
+        return;
+    }
+    let t = f32((*st).k) * setup.dt;
+    var p = (instances[inst].trace_slot * setup.trace_cap + row) * TRACE_ROW;
+    traces[p] = t;
+    p = p + 1u;
+    for (var i = 0u; i < STATE_N; i = i + 1u) {
+        traces[p + i] = (*st).x[i];
+    }
+    p = p + STATE_N;
+    for (var j = 0u; j < 3u; j = j + 1u) {
+        traces[p + j] = ev.tau[j];
+        traces[p + 3u + j] = ev.z[j];
+        traces[p + 6u + j] = ev.beta[j];
+        traces[p + 9u + j] = ev.pd[j];
+    }
+    p = p + 12u;
+    for (var k = 0u; k < DIST_CHANNELS; k = k + 1u) {
+        traces[p + k] = now.d_det[k] + (*st).gm[k];
+    }
+    (*o).trace_len = row + 1u;
+}
+
+// `Simulation::new` for every instance of the batch.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn init(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= setup.n_instances) {
+        return;
+    }
+    var st: StateGpu;
+    st.x = initial_state(i);
+    gm_new(i, &st);
+    st.k = 0u;
+    var o: OutcomeGpu;
+    o.status = NONE_U32;
+    o.detail = 0u;
+    o.event_k = NONE_U32;
+    o.event_frac = 0.0;
+    o.k_end = 0u;
+    o.trace_len = 0u;
+    for (var j = 0u; j < 3u; j = j + 1u) {
+        o.peak_ratio[j] = 0.0;
+        o.first_violation[j] = NONE_U32;
+        o.outside_steps[j] = 0u;
+        o.last_outside_band[j] = NONE_U32;
+        o.iae[j] = 0.0;
+        o.tau_peak[j] = 0.0;
+        o.tau_sq[j] = 0.0;
+    }
+    o.min_rho = f32_inf();
+    states[i] = st;
+    outcomes[i] = o;
+}
+
+// The loop of `simulate` for `setup.chunk_steps` steps of every running instance; counts the
+// instances still running in `control.running`.
+//
+// Some drivers cut loops that run long: llvmpipe (lavapipe) gives each invocation a budget of
+// 65535 loop iterations, all loops together, and once it is spent every loop runs its body once
+// and exits, silently, leaving half-computed steps. Two checks catch that: the step loop can only
+// reach its top again after a complete iteration with budget left (`completed`), and a loop of
+// `setup.loop_check` (= 2) iterations after it runs only once when the budget is spent (this one
+// also covers a budget spent in the last step, which the compiler's loop rotation can hide from
+// the first check). A cut invocation reports itself in `control.truncated`; the host then reruns
+// the chunk, shorter, from its copy of the state.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn step_chunk(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= setup.n_instances) {
+        return;
+    }
+    var o = outcomes[i];
+    if (o.status != NONE_U32) {
+        return;
+    }
+    var st = states[i];
+    let traced = instances[i].trace_slot != NONE_U32;
+    let every = max(instances[i].trace_every, 1u);
+    // The time terms of the current step point (what the CPU's `Simulation::now` holds).
+    var now = time_terms_at(i, f32(st.k) * setup.dt);
+    var over = false;
+    var completed = false;
+    for (var c = 0u; ; c = c + 1u) {
+        if (over || c == setup.chunk_steps) {
+            completed = true;
+            break;
+        }
+        let ev = dynamics_at(i, now, st.gm, st.x);
+        let periodic = traced && (st.k % every == 0u || st.k == setup.steps);
+        if (periodic) {
+            write_trace_row(i, &st, &o, now, ev);
+        }
+        let at_k = now;
+        over = sim_step(i, &st, &o, &now, ev);
+        // The stop point of an early end is always in the trace.
+        if (over && traced && !periodic) {
+            write_trace_row(i, &st, &o, at_k, ev);
+        }
+    }
+    var turns = 0u;
+    loop {
+        turns = turns + 1u;
+        if (turns >= setup.loop_check) {
+            break;
+        }
+    }
+    states[i] = st;
+    outcomes[i] = o;
+    if (!completed || turns != setup.loop_check) {
+        atomicAdd(&control.truncated, 1u);
+    } else if (!over) {
+        atomicAdd(&control.running, 1u);
+    }
+}

@@ -1,0 +1,500 @@
+//! The structs shared with the shaders: `#[repr(C)]` bytemuck twins of the WGSL structs of
+//! `shaders/layout.wgsl` (a test reflects those with naga and checks every size and offset against
+//! these), the packers from the CPU path's types and the unpacker to [`Outcome`].
+//!
+//! Only `f32`/`u32` scalars and fixed arrays of them: alignment 4 everywhere, so a WGSL struct in
+//! the storage address space has exactly the C layout (no `vec3` padding). Booleans are `u32`
+//! (0/1) and [`NONE_U32`] stands for `None`. Every float is the `f32` rounding of the `f64` value,
+//! exactly what `Setup::cast::<f32>()` and `Instance::cast::<f32>()` give the CPU `f32` path, so
+//! both paths integrate the same vehicles.
+
+use crate::control::{ChannelGains, Law, Rbf, MAX_RBF_LEVELS};
+use crate::model::disturbance::CHANNELS;
+use crate::model::{DisturbanceChannel, Funnel, Signal, Sine, Vehicle, MAX_SINES};
+use crate::sim::{
+    state, Accumulator, DivergeCause, End, Instance, Limits, Outcome, Setup, Status, TraceRow,
+};
+use bytemuck::{Pod, Zeroable};
+
+/// `None` of an `Option<u32>` in the shared structs.
+pub const NONE_U32: u32 = u32::MAX;
+/// `SetupGpu::law` of [`Law::Pattern`].
+pub const LAW_PATTERN: u32 = 0;
+/// `SetupGpu::law` of [`Law::OpenLoop`].
+pub const LAW_OPEN_LOOP: u32 = 1;
+/// `SetupGpu::loop_check`: a loop of this many iterations runs once on a driver that has cut the
+/// invocation's loops (see `step_chunk` in `shaders/sim.wgsl`). Read from the buffer so that no
+/// compiler can fold the loop away.
+pub const LOOP_CHECK: u32 = 2;
+/// Floats per trace row: t, state, tau, errors, beta, reference, disturbance.
+pub const TRACE_ROW: usize = 1 + state::N + 3 + 3 + 3 + 3 + CHANNELS;
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct SineGpu {
+    pub amp: f32,
+    pub freq: f32,
+    pub phase: f32,
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct SignalGpu {
+    pub offset: f32,
+    pub slope: f32,
+    pub sines: [SineGpu; MAX_SINES],
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct FunnelGpu {
+    pub beta_0: f32,
+    pub beta_inf: f32,
+    pub rate: f32,
+    pub settle_band: f32,
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GainsGpu {
+    pub k: f32,
+    pub k1: f32,
+    pub kc: f32,
+    pub kc1: f32,
+    pub kappa: f32,
+    pub kappa1: f32,
+    pub k_lambda: f32,
+    pub k_lambda1: f32,
+    pub k_h: f32,
+    pub k_h1: f32,
+    pub l: f32,
+    pub mlp_b: f32,
+    pub eps: f32,
+    pub lambda0: f32,
+    pub h0: f32,
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct RbfGpu {
+    pub n_levels: u32,
+    pub levels: [f32; MAX_RBF_LEVELS],
+    pub width: f32,
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct VehicleGpu {
+    pub m11: f32,
+    pub m22: f32,
+    pub m33: f32,
+    pub m55: f32,
+    pub m66: f32,
+    pub d11: f32,
+    pub d22: f32,
+    pub d33: f32,
+    pub d55: f32,
+    pub d66: f32,
+    pub rho_g_gml: f32,
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct LimitsGpu {
+    pub max_abs_position_m: f32,
+    pub max_speed_mps: f32,
+    pub max_rate_radps: f32,
+    pub max_abs_pitch_rad: f32,
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct DisturbanceChannelGpu {
+    pub bias: f32,
+    pub sines: [SineGpu; MAX_SINES],
+    pub gm_sigma: f32,
+    pub gm_tau: f32,
+}
+
+/// What every instance of a batch shares (`Setup<f32>`), plus the batch's dispatch parameters.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct SetupGpu {
+    pub reference: [SignalGpu; 3],
+    pub funnels: [FunnelGpu; 3],
+    /// `Controller::effective_gains` of (rho, theta, psi).
+    pub gains: [GainsGpu; 3],
+    pub rbf: RbfGpu,
+    pub nominal: VehicleGpu,
+    pub limits: LimitsGpu,
+    pub open_loop_tau: [f32; 3],
+    pub dt: f32,
+    pub steps: u32,
+    pub seed_lo: u32,
+    pub seed_hi: u32,
+    /// `Convention::sign`.
+    pub sign: f32,
+    pub law: u32,
+    /// `Barrier::code`.
+    pub barrier: u32,
+    pub finite_time: u32,
+    pub mlp: u32,
+    pub nominal_compensation: u32,
+    pub exact_e1: u32,
+    pub has_barrier: u32,
+    pub n_instances: u32,
+    pub trace_cap: u32,
+    pub chunk_steps: u32,
+    /// Iterations of the loop-budget check of `step_chunk`: [`LOOP_CHECK`].
+    pub loop_check: u32,
+}
+
+/// What varies per instance (`Instance<f32>`), plus where its trace goes.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct InstanceGpu {
+    pub sample: u32,
+    /// Trace slot or [`NONE_U32`].
+    pub trace_slot: u32,
+    pub trace_every: u32,
+    pub vehicle: VehicleGpu,
+    pub eta0: [f32; 5],
+    pub nu0: [f32; 5],
+    pub disturbance: [DisturbanceChannelGpu; CHANNELS],
+}
+
+/// The integration state of one instance between dispatches (stays on the device).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct StateGpu {
+    pub x: [f32; state::N],
+    pub gm: [f32; CHANNELS],
+    pub gm_a: [f32; CHANNELS],
+    pub gm_b: [f32; CHANNELS],
+    pub k: u32,
+}
+
+/// The outcome of one instance as the shader leaves it: the end and the `Accumulator<f32>`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct OutcomeGpu {
+    /// `Status::code`, or [`NONE_U32`] while running.
+    pub status: u32,
+    /// Breach mask or `DivergeCause::code`.
+    pub detail: u32,
+    /// Step of the event or [`NONE_U32`].
+    pub event_k: u32,
+    /// Fraction of dt of the event inside its step (0, 0.5 or 1).
+    pub event_frac: f32,
+    pub k_end: u32,
+    pub trace_len: u32,
+    pub peak_ratio: [f32; 3],
+    pub first_violation: [u32; 3],
+    pub outside_steps: [u32; 3],
+    pub last_outside_band: [u32; 3],
+    pub iae: [f32; 3],
+    pub tau_peak: [f32; 3],
+    pub tau_sq: [f32; 3],
+    pub min_rho: f32,
+}
+
+/// The control words of a batch, cleared before each `step_chunk`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct ControlGpu {
+    /// Instances still running after the dispatch.
+    pub running: u32,
+    /// Invocations whose loops the driver cut short (the chunk must be rerun, shorter).
+    pub truncated: u32,
+}
+
+fn b(x: bool) -> u32 {
+    x as u32
+}
+
+impl SineGpu {
+    pub fn from_sine(s: &Sine<f32>) -> Self {
+        SineGpu {
+            amp: s.amp,
+            freq: s.freq,
+            phase: s.phase,
+        }
+    }
+}
+
+impl SignalGpu {
+    pub fn from_signal(s: &Signal<f32>) -> Self {
+        SignalGpu {
+            offset: s.offset,
+            slope: s.slope,
+            sines: s.sines.map(|x| SineGpu::from_sine(&x)),
+        }
+    }
+}
+
+impl FunnelGpu {
+    pub fn from_funnel(x: &Funnel<f32>) -> Self {
+        FunnelGpu {
+            beta_0: x.beta_0,
+            beta_inf: x.beta_inf,
+            rate: x.rate,
+            settle_band: x.settle_band,
+        }
+    }
+}
+
+impl GainsGpu {
+    pub fn from_gains(g: &ChannelGains<f32>) -> Self {
+        GainsGpu {
+            k: g.k,
+            k1: g.k1,
+            kc: g.kc,
+            kc1: g.kc1,
+            kappa: g.kappa,
+            kappa1: g.kappa1,
+            k_lambda: g.k_lambda,
+            k_lambda1: g.k_lambda1,
+            k_h: g.k_h,
+            k_h1: g.k_h1,
+            l: g.l,
+            mlp_b: g.mlp_b,
+            eps: g.eps,
+            lambda0: g.lambda0,
+            h0: g.h0,
+        }
+    }
+}
+
+impl RbfGpu {
+    pub fn from_rbf(r: &Rbf<f32>) -> Self {
+        RbfGpu {
+            n_levels: r.n_levels.min(MAX_RBF_LEVELS as u32),
+            levels: r.levels,
+            width: r.width,
+        }
+    }
+}
+
+impl VehicleGpu {
+    pub fn from_vehicle(v: &Vehicle<f32>) -> Self {
+        let a = v.to_array();
+        VehicleGpu {
+            m11: a[0],
+            m22: a[1],
+            m33: a[2],
+            m55: a[3],
+            m66: a[4],
+            d11: a[5],
+            d22: a[6],
+            d33: a[7],
+            d55: a[8],
+            d66: a[9],
+            rho_g_gml: a[10],
+        }
+    }
+}
+
+impl LimitsGpu {
+    pub fn from_limits(l: &Limits<f32>) -> Self {
+        LimitsGpu {
+            max_abs_position_m: l.max_abs_position_m,
+            max_speed_mps: l.max_speed_mps,
+            max_rate_radps: l.max_rate_radps,
+            max_abs_pitch_rad: l.max_abs_pitch_rad,
+        }
+    }
+}
+
+impl DisturbanceChannelGpu {
+    pub fn from_channel(c: &DisturbanceChannel<f32>) -> Self {
+        DisturbanceChannelGpu {
+            bias: c.bias,
+            sines: c.sines.map(|s| SineGpu::from_sine(&s)),
+            gm_sigma: c.gm_sigma,
+            gm_tau: c.gm_tau,
+        }
+    }
+}
+
+impl SetupGpu {
+    /// The setup as the shader reads it: `setup.cast::<f32>()`, the effective gains, the codes of
+    /// law, barrier and convention. The batch fields (`n_instances`, `trace_cap`, `chunk_steps`)
+    /// are left 0 for the caller.
+    pub fn from_setup(setup: &Setup<f64>) -> Self {
+        let s = setup.cast::<f32>();
+        let c = &s.controller;
+        let (law, open_loop_tau) = match c.law {
+            Law::Pattern => (LAW_PATTERN, [0.0; 3]),
+            Law::OpenLoop { tau } => (LAW_OPEN_LOOP, tau),
+        };
+        SetupGpu {
+            reference: s.reference.axes.map(|a| SignalGpu::from_signal(&a)),
+            funnels: s.funnels.channels.map(|x| FunnelGpu::from_funnel(&x)),
+            gains: std::array::from_fn(|j| GainsGpu::from_gains(&c.effective_gains(j))),
+            rbf: RbfGpu::from_rbf(&c.rbf),
+            nominal: VehicleGpu::from_vehicle(&c.nominal),
+            limits: LimitsGpu::from_limits(&s.limits),
+            open_loop_tau,
+            dt: s.dt,
+            steps: s.steps,
+            seed_lo: s.seed as u32,
+            seed_hi: (s.seed >> 32) as u32,
+            sign: s.convention.sign::<f32>(),
+            law,
+            barrier: c.barrier.code(),
+            finite_time: b(c.finite_time),
+            mlp: b(c.mlp),
+            nominal_compensation: b(c.nominal_compensation),
+            exact_e1: b(c.exact_e1),
+            has_barrier: b(c.has_barrier()),
+            n_instances: 0,
+            trace_cap: 0,
+            chunk_steps: 0,
+            loop_check: LOOP_CHECK,
+        }
+    }
+}
+
+impl InstanceGpu {
+    /// The instance as the shader reads it (`inst.cast::<f32>()`), untraced.
+    pub fn from_instance(inst: &Instance<f64>) -> Self {
+        let i = inst.cast::<f32>();
+        InstanceGpu {
+            sample: i.sample,
+            trace_slot: NONE_U32,
+            trace_every: 0,
+            vehicle: VehicleGpu::from_vehicle(&i.vehicle),
+            eta0: i.eta0,
+            nu0: i.nu0,
+            disturbance: i
+                .disturbance
+                .channels
+                .map(|c| DisturbanceChannelGpu::from_channel(&c)),
+        }
+    }
+}
+
+/// Why an [`OutcomeGpu`] cannot be read as an outcome.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum UnpackError {
+    #[error("the run has not ended (step {0})")]
+    Running(u32),
+    #[error("unknown status code {0}")]
+    Status(u32),
+    #[error("unknown divergence cause {0}")]
+    Cause(u32),
+}
+
+fn opt(x: u32) -> Option<u32> {
+    (x != NONE_U32).then_some(x)
+}
+
+impl OutcomeGpu {
+    /// The accumulator the shader left.
+    pub fn accumulator(&self) -> Accumulator<f32> {
+        Accumulator {
+            peak_ratio: self.peak_ratio,
+            first_violation: self.first_violation.map(opt),
+            outside_steps: self.outside_steps,
+            last_outside_band: self.last_outside_band.map(opt),
+            iae: self.iae,
+            tau_peak: self.tau_peak,
+            tau_sq: self.tau_sq,
+            min_rho: self.min_rho,
+        }
+    }
+
+    /// How the run ended.
+    pub fn end(&self) -> Result<End, UnpackError> {
+        Ok(match Status::from_code(self.status) {
+            None if self.status == NONE_U32 => return Err(UnpackError::Running(self.k_end)),
+            None => return Err(UnpackError::Status(self.status)),
+            Some(Status::Ok) => End::Ok,
+            Some(Status::BoundViolated) => End::BoundViolated,
+            Some(Status::BarrierBreached) => End::Breach(self.detail),
+            Some(Status::Diverged) => End::Diverged(
+                DivergeCause::from_code(self.detail).ok_or(UnpackError::Cause(self.detail))?,
+            ),
+            Some(Status::InfeasibleAtT0) => End::Infeasible,
+        })
+    }
+
+    /// The [`Outcome`], by `Accumulator::finish` exactly as `Simulation` finishes a CPU run: times
+    /// in `f64` from step counts and the `f32` step widened (what the CPU `f32` path uses).
+    pub fn to_outcome(&self, setup: &SetupGpu) -> Result<Outcome, UnpackError> {
+        let end = self.end()?;
+        let dt = setup.dt as f64;
+        let event = opt(self.event_k).map(|k| (k as f64 + self.event_frac as f64) * dt);
+        Ok(self
+            .accumulator()
+            .finish(end, event, self.k_end, setup.steps, dt))
+    }
+}
+
+/// A trace row from its [`TRACE_ROW`] floats (the order of `shaders/sim.wgsl` `write_trace_row`).
+pub fn trace_row(r: &[f32]) -> TraceRow {
+    let w = |a: usize, n: usize| -> Vec<f64> { r[a..a + n].iter().map(|&v| v as f64).collect() };
+    let s = 1 + state::N;
+    TraceRow {
+        t: r[0] as f64,
+        state: std::array::from_fn(|i| r[1 + i] as f64),
+        tau: w(s, 3).try_into().unwrap(),
+        errors: w(s + 3, 3).try_into().unwrap(),
+        beta: w(s + 6, 3).try_into().unwrap(),
+        reference: w(s + 9, 3).try_into().unwrap(),
+        disturbance: w(s + 12, CHANNELS).try_into().unwrap(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::{paper_instance, paper_setup};
+
+    #[test]
+    fn layouts_are_plain_words() {
+        assert_eq!(std::mem::size_of::<SetupGpu>() % 4, 0);
+        assert_eq!(std::mem::align_of::<SetupGpu>(), 4);
+        assert_eq!(std::mem::align_of::<InstanceGpu>(), 4);
+        assert_eq!(std::mem::align_of::<OutcomeGpu>(), 4);
+        assert_eq!(TRACE_ROW, 37);
+    }
+
+    #[test]
+    fn packers_round_like_the_f32_path() {
+        let s = SetupGpu::from_setup(&paper_setup("tblf"));
+        assert_eq!(s.dt, 0.01f32);
+        assert_eq!(s.steps, 6000);
+        assert_eq!(s.gains[1].k, 8.6f32);
+        assert_eq!(s.has_barrier, 1);
+        let i = InstanceGpu::from_instance(&paper_instance());
+        assert_eq!(i.eta0[3], (-std::f64::consts::PI / 10.0) as f32);
+        assert_eq!(i.trace_slot, NONE_U32);
+        let bs = SetupGpu::from_setup(&paper_setup("backstepping"));
+        assert_eq!(
+            (bs.gains[0].k1, bs.has_barrier, bs.finite_time),
+            (0.0, 0, 0)
+        );
+    }
+
+    #[test]
+    fn unpacker_is_accumulator_finish() {
+        let mut o = OutcomeGpu::zeroed();
+        o.status = NONE_U32;
+        let s = SetupGpu::from_setup(&paper_setup("tblf"));
+        assert!(matches!(o.to_outcome(&s), Err(UnpackError::Running(_))));
+        o.status = Status::BarrierBreached.code();
+        o.detail = 0b010;
+        o.event_k = 10;
+        o.event_frac = 0.5;
+        o.k_end = 10;
+        o.first_violation = [NONE_U32; 3];
+        o.last_outside_band = [NONE_U32; 3];
+        let out = o.to_outcome(&s).unwrap();
+        let dt = 0.01f32 as f64;
+        assert_eq!(out.status, Status::BarrierBreached);
+        assert_eq!(out.event_time_s, Some(10.5 * dt));
+        assert_eq!(out.channels[1].first_violation_s, Some(10.5 * dt));
+        assert_eq!(out.channels[0].first_violation_s, None);
+    }
+}

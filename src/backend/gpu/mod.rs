@@ -1,0 +1,782 @@
+//! The GPU path: WGSL compute shaders (`shaders/`) integrate every instance of a batch in lockstep,
+//! one invocation per (sample, controller) instance, in `f32`.
+//!
+//! The host packs the same `Setup`/`Instance` values the CPU path integrates (drawn by the same
+//! sampler upstream) into the `#[repr(C)]` structs of [`layout`], uploads them once per batch, and
+//! dispatches `step_chunk` repeatedly: each dispatch advances every running instance by a chunk of
+//! steps (adapted so that one dispatch stays well under a watchdog's limit), the state stays on the
+//! device, and an instance that ends stops itself. Only the outcomes (and requested traces) come
+//! back, through one readback helper. The outcome is made by the CPU's own
+//! `Accumulator::finish`, so both paths mean the same by every field.
+//!
+//! Each chunk first copies the states and outcomes aside. A driver may cut the loops of a long
+//! invocation (llvmpipe, the software driver CI runs on, ends every loop once an invocation has
+//! iterated 65535 times in all, silently): `step_chunk` detects that, and the chunk is rerun from
+//! the copy with half the steps, the learnt cap kept for later chunks. Results do not depend on
+//! how a run is cut into chunks or batches (tested bit for bit).
+
+pub mod device;
+pub mod layout;
+pub mod shader;
+
+use self::device::{AdapterRequest, Gpu};
+use self::layout::{trace_row, ControlGpu, InstanceGpu, OutcomeGpu, SetupGpu, StateGpu, TRACE_ROW};
+use crate::backend::cpu::{CpuBackend, Precision};
+use crate::backend::{Backend, BackendError, BatchResult, TraceRequest};
+use crate::sim::{Instance, Setup};
+use std::ops::Range;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::{Mutex, OnceLock};
+use std::time::{Duration, Instant};
+use wgpu::util::DeviceExt;
+
+/// Environment variable fixing the steps per `step_chunk` dispatch (default: adaptive).
+pub const STEPS_PER_DISPATCH_ENV: &str = "AUVMC_GPU_STEPS_PER_DISPATCH";
+/// Environment variable capping the instances per batch.
+pub const BATCH_ENV: &str = "AUVMC_GPU_BATCH";
+
+/// The most steps one dispatch may take, whatever the measured speed.
+pub const MAX_STEPS_PER_DISPATCH: u32 = 1000;
+/// Steps of the first dispatch of a batch; later ones adapt to [`DispatchConfig::target`].
+pub const FIRST_STEPS_PER_DISPATCH: u32 = 16;
+/// Device memory one batch may take by default (instances, states, outcomes and their copies;
+/// traces apart).
+pub const BATCH_MEMORY_BYTES: u64 = 256 << 20;
+
+/// How a batch is cut into dispatches.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DispatchConfig {
+    /// Wall time aimed at per dispatch: far under the ~2 s watchdog of desktop drivers.
+    pub target: Duration,
+    /// Fixed steps per dispatch instead of the adaptive choice (a chunk whose loops the driver
+    /// cuts is still rerun in halves).
+    pub fixed_steps: Option<u32>,
+    /// Most instances per batch (after the device limits).
+    pub max_batch: Option<usize>,
+}
+
+impl Default for DispatchConfig {
+    fn default() -> Self {
+        DispatchConfig {
+            target: Duration::from_millis(200),
+            fixed_steps: None,
+            max_batch: None,
+        }
+    }
+}
+
+impl DispatchConfig {
+    /// The defaults, overridden by [`STEPS_PER_DISPATCH_ENV`] and [`BATCH_ENV`].
+    pub fn from_env() -> Self {
+        let num = |k: &str| {
+            std::env::var(k)
+                .ok()
+                .and_then(|v| v.trim().parse::<u64>().ok())
+                .filter(|&v| v > 0)
+        };
+        DispatchConfig {
+            fixed_steps: num(STEPS_PER_DISPATCH_ENV)
+                .map(|v| v.min(MAX_STEPS_PER_DISPATCH as u64) as u32),
+            max_batch: num(BATCH_ENV).map(|v| v as usize),
+            ..Default::default()
+        }
+    }
+}
+
+struct Probe {
+    layout: wgpu::BindGroupLayout,
+    rng: wgpu::ComputePipeline,
+    math: wgpu::ComputePipeline,
+}
+
+/// The wgpu backend.
+pub struct GpuBackend {
+    gpu: Gpu,
+    layout: wgpu::BindGroupLayout,
+    init: wgpu::ComputePipeline,
+    step: wgpu::ComputePipeline,
+    probe: OnceLock<Result<Probe, String>>,
+    config: DispatchConfig,
+    /// Most steps per dispatch that the driver runs without cutting loops (learnt, only shrinks).
+    loop_cap: AtomicU32,
+    /// One batch at a time (error scopes are per thread; the queue is shared).
+    lock: Mutex<()>,
+}
+
+fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+fn scope_error(e: Option<wgpu::Error>) -> Result<(), BackendError> {
+    match e {
+        None => Ok(()),
+        Some(wgpu::Error::OutOfMemory { .. }) => {
+            Err(BackendError::OutOfMemory("device allocation failed".into()))
+        }
+        Some(e) => Err(BackendError::Gpu(e.to_string())),
+    }
+}
+
+/// Runs `f` inside out-of-memory and validation error scopes and maps what they catch.
+fn scoped<R>(
+    device: &wgpu::Device,
+    f: impl FnOnce() -> Result<R, BackendError>,
+) -> Result<R, BackendError> {
+    let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+    let val = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let r = f();
+    let v = pollster::block_on(val.pop());
+    let o = pollster::block_on(oom.pop());
+    scope_error(o)?;
+    scope_error(v)?;
+    r
+}
+
+/// Rows a trace of `steps` steps with a row every `every` needs: the multiples of `every`, the
+/// last step point and an early stop point.
+pub fn trace_rows(steps: u32, every: u32) -> u32 {
+    steps / every.max(1) + 3
+}
+
+impl GpuBackend {
+    /// The backend on the adapter of [`AdapterRequest::from_env`] (any adapter, software
+    /// included; [`device::ADAPTER_ENV`] picks one by name). [`BackendError::NoAdapter`] when
+    /// there is none.
+    pub fn new() -> Result<GpuBackend, BackendError> {
+        Self::with_request(&AdapterRequest::from_env(), DispatchConfig::from_env())
+    }
+
+    /// The backend on the adapter `request` asks for.
+    pub fn with_request(
+        request: &AdapterRequest,
+        config: DispatchConfig,
+    ) -> Result<GpuBackend, BackendError> {
+        let gpu = device::open(request)?;
+        let d = &gpu.device;
+        let (layout, init, step) = scoped(d, || {
+            let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("auvmc sim"),
+                source: wgpu::ShaderSource::Wgsl(shader::source().into()),
+            });
+            let layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("auvmc sim"),
+                entries: &[
+                    storage_entry(0, true),
+                    storage_entry(1, true),
+                    storage_entry(2, false),
+                    storage_entry(3, false),
+                    storage_entry(4, false),
+                    storage_entry(5, false),
+                ],
+            });
+            let pl = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("auvmc sim"),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+            let pipe = |entry: &str| {
+                d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(entry),
+                    layout: Some(&pl),
+                    module: &module,
+                    entry_point: Some(entry),
+                    compilation_options: Default::default(),
+                    cache: None,
+                })
+            };
+            let init = pipe("init");
+            let step = pipe("step_chunk");
+            Ok((layout, init, step))
+        })?;
+        gpu.faults.check()?;
+        Ok(GpuBackend {
+            gpu,
+            layout,
+            init,
+            step,
+            probe: OnceLock::new(),
+            config,
+            loop_cap: AtomicU32::new(MAX_STEPS_PER_DISPATCH),
+            lock: Mutex::new(()),
+        })
+    }
+
+    /// The same device and pipelines with another dispatch configuration (and a fresh loop cap).
+    pub fn with_dispatch(&self, config: DispatchConfig) -> GpuBackend {
+        GpuBackend {
+            gpu: self.gpu.clone(),
+            layout: self.layout.clone(),
+            init: self.init.clone(),
+            step: self.step.clone(),
+            probe: OnceLock::new(),
+            config,
+            loop_cap: AtomicU32::new(MAX_STEPS_PER_DISPATCH),
+            lock: Mutex::new(()),
+        }
+    }
+
+    /// The adapter in use.
+    pub fn adapter_info(&self) -> &wgpu::AdapterInfo {
+        &self.gpu.info
+    }
+
+    /// Whether the adapter is a software rasteriser (lavapipe/llvmpipe, WARP, SwiftShader).
+    pub fn is_software(&self) -> bool {
+        self.gpu.info.device_type == wgpu::DeviceType::Cpu
+    }
+
+    /// The most steps per dispatch that the driver has run without cutting loops so far (starts
+    /// at [`MAX_STEPS_PER_DISPATCH`]; llvmpipe settles at a few hundred).
+    pub fn steps_per_dispatch_cap(&self) -> u32 {
+        self.loop_cap.load(Ordering::Relaxed)
+    }
+
+    /// The device limits in use.
+    pub fn limits(&self) -> &wgpu::Limits {
+        &self.gpu.limits
+    }
+
+    /// The most instances one batch takes: the storage-binding and buffer-size limits, the
+    /// dispatch-size limit and the memory budget (or [`DispatchConfig::max_batch`]).
+    pub fn max_batch(&self) -> usize {
+        let l = &self.gpu.limits;
+        let (inst, state, outcome) = (
+            std::mem::size_of::<InstanceGpu>() as u64,
+            std::mem::size_of::<StateGpu>() as u64,
+            std::mem::size_of::<OutcomeGpu>() as u64,
+        );
+        let largest = inst.max(state).max(outcome);
+        // Instances; states and their per-chunk copy; outcomes, their copy and the readback.
+        let total = inst + 2 * state + 3 * outcome;
+        let by_binding = l.max_storage_buffer_binding_size.min(l.max_buffer_size) / largest;
+        let by_dispatch =
+            l.max_compute_workgroups_per_dimension as u64 * shader::WORKGROUP_SIZE as u64;
+        let by_memory = BATCH_MEMORY_BYTES / total;
+        let n = by_binding.min(by_dispatch).min(by_memory).max(1) as usize;
+        self.config.max_batch.map_or(n, |m| m.min(n).max(1))
+    }
+
+    /// Cuts `n` instances into batches that fit [`GpuBackend::max_batch`] and whose trace buffer
+    /// fits the binding limit.
+    fn plan(
+        &self,
+        n: usize,
+        steps: u32,
+        trace_of: &[Option<u32>],
+    ) -> Result<Vec<Range<usize>>, BackendError> {
+        let max_batch = self.max_batch();
+        let limit = self
+            .gpu
+            .limits
+            .max_storage_buffer_binding_size
+            .min(self.gpu.limits.max_buffer_size);
+        let row_bytes = (TRACE_ROW * 4) as u64;
+        let mut out = Vec::new();
+        let mut start = 0;
+        while start < n {
+            let (mut end, mut slots, mut cap) = (start, 0u64, 0u64);
+            while end < n && end - start < max_batch {
+                let (s, c) = match trace_of[end] {
+                    Some(every) => (slots + 1, cap.max(trace_rows(steps, every) as u64)),
+                    None => (slots, cap),
+                };
+                if s * c * row_bytes > limit {
+                    if end == start {
+                        return Err(BackendError::OutOfMemory(format!(
+                            "one trace of {c} rows ({} bytes) exceeds the storage binding limit of {limit} bytes: record it less often",
+                            c * row_bytes
+                        )));
+                    }
+                    break;
+                }
+                (slots, cap) = (s, c);
+                end += 1;
+            }
+            out.push(start..end);
+            start = end;
+        }
+        Ok(out)
+    }
+
+    /// Copies `size` bytes of `src` to a mappable buffer after the commands of `encoder`, submits,
+    /// waits and returns the bytes: the one readback path (outcomes, traces, the control word).
+    fn submit_and_read(
+        &self,
+        mut encoder: wgpu::CommandEncoder,
+        src: &wgpu::Buffer,
+        size: u64,
+    ) -> Result<Vec<u8>, BackendError> {
+        let d = &self.gpu.device;
+        let staging = d.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("auvmc readback"),
+            size,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        encoder.copy_buffer_to_buffer(src, 0, &staging, 0, size);
+        self.gpu.queue.submit([encoder.finish()]);
+        let (tx, rx) = std::sync::mpsc::channel();
+        staging.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        d.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| {
+            self.gpu
+                .faults
+                .check()
+                .err()
+                .unwrap_or_else(|| BackendError::DeviceLost(format!("waiting for the device: {e}")))
+        })?;
+        self.gpu.faults.check()?;
+        match rx.recv_timeout(Duration::from_secs(5)) {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => {
+                return Err(self
+                    .gpu
+                    .faults
+                    .check()
+                    .err()
+                    .unwrap_or_else(|| BackendError::Gpu(format!("readback failed: {e}"))))
+            }
+            Err(_) => return Err(BackendError::DeviceLost("readback never completed".into())),
+        }
+        let bytes = staging
+            .slice(..)
+            .get_mapped_range()
+            .map_err(|e| BackendError::Gpu(format!("readback mapping: {e}")))?
+            .to_vec();
+        staging.unmap();
+        Ok(bytes)
+    }
+
+    fn storage(&self, label: &str, contents: &[u8], extra: wgpu::BufferUsages) -> wgpu::Buffer {
+        self.gpu
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage: wgpu::BufferUsages::STORAGE | extra,
+            })
+    }
+
+    fn run_batch(
+        &self,
+        setup: &SetupGpu,
+        instances: &[Instance<f64>],
+        trace_of: &[Option<u32>],
+        out: &mut BatchResult,
+        offset: usize,
+    ) -> Result<(), BackendError> {
+        let d = &self.gpu.device;
+        let q = &self.gpu.queue;
+        let n = instances.len();
+        let mut setup = *setup;
+        let mut slots = Vec::new();
+        let packed: Vec<InstanceGpu> = instances
+            .iter()
+            .zip(trace_of)
+            .enumerate()
+            .map(|(i, (inst, tr))| {
+                let mut g = InstanceGpu::from_instance(inst);
+                if let Some(every) = tr {
+                    g.trace_slot = slots.len() as u32;
+                    g.trace_every = (*every).max(1);
+                    slots.push(i);
+                }
+                g
+            })
+            .collect();
+        setup.n_instances = n as u32;
+        setup.trace_cap = trace_of
+            .iter()
+            .flatten()
+            .map(|&e| trace_rows(setup.steps, e))
+            .max()
+            .unwrap_or(1);
+        setup.chunk_steps = 0;
+        let trace_len = (slots.len().max(1) * setup.trace_cap as usize * TRACE_ROW) as u64 * 4;
+        let copy = wgpu::BufferUsages::COPY_SRC;
+        let (setup_buf, outcomes, traces, control) = scoped(d, || {
+            let setup_buf = self.storage(
+                "auvmc setup",
+                bytemuck::bytes_of(&setup),
+                wgpu::BufferUsages::COPY_DST,
+            );
+            let inst_buf = self.storage(
+                "auvmc instances",
+                bytemuck::cast_slice(&packed),
+                wgpu::BufferUsages::empty(),
+            );
+            let mk = |label: &str, size: u64, usage: wgpu::BufferUsages| {
+                d.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some(label),
+                    size,
+                    usage: wgpu::BufferUsages::STORAGE | usage,
+                    mapped_at_creation: false,
+                })
+            };
+            let states = mk(
+                "auvmc states",
+                (n * std::mem::size_of::<StateGpu>()) as u64,
+                copy | wgpu::BufferUsages::COPY_DST,
+            );
+            let outcomes = mk(
+                "auvmc outcomes",
+                (n * std::mem::size_of::<OutcomeGpu>()) as u64,
+                copy | wgpu::BufferUsages::COPY_DST,
+            );
+            let traces = mk("auvmc traces", trace_len, copy);
+            let control = mk(
+                "auvmc control",
+                std::mem::size_of::<ControlGpu>() as u64,
+                copy | wgpu::BufferUsages::COPY_DST,
+            );
+            let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("auvmc batch"),
+                layout: &self.layout,
+                entries: &[&setup_buf, &inst_buf, &states, &outcomes, &traces, &control]
+                    .iter()
+                    .enumerate()
+                    .map(|(i, b)| wgpu::BindGroupEntry {
+                        binding: i as u32,
+                        resource: b.as_entire_binding(),
+                    })
+                    .collect::<Vec<_>>(),
+            });
+            let groups = (n as u32).div_ceil(shader::WORKGROUP_SIZE);
+            let mut enc = d.create_command_encoder(&Default::default());
+            {
+                let mut pass = enc.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&self.init);
+                pass.set_bind_group(0, &bind, &[]);
+                pass.dispatch_workgroups(groups, 1, 1);
+            }
+            q.submit([enc.finish()]);
+            Ok((setup_buf, outcomes, traces, (control, bind, groups, states)))
+        })?;
+        let (control, bind, groups, states) = control;
+
+        // Step chunks until every instance has stopped (at most steps + 1 step points each). Each
+        // chunk first copies states and outcomes aside, so that a chunk whose loops the driver cut
+        // (see `step_chunk`) is rerun, shorter, from where it began.
+        let (state_bytes, outcome_bytes) = (
+            (n * std::mem::size_of::<StateGpu>()) as u64,
+            (n * std::mem::size_of::<OutcomeGpu>()) as u64,
+        );
+        let (states_copy, outcomes_copy) = scoped(d, || {
+            let mk = |label: &str, size: u64| {
+                d.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some(label),
+                    size,
+                    usage: wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                })
+            };
+            Ok((
+                mk("auvmc states copy", state_bytes),
+                mk("auvmc outcomes copy", outcome_bytes),
+            ))
+        })?;
+        let chunk_offset = std::mem::offset_of!(SetupGpu, chunk_steps) as u64;
+        let total = setup.steps as u64 + 1;
+        let mut done = 0u64;
+        let mut chunk = self.config.fixed_steps.unwrap_or(FIRST_STEPS_PER_DISPATCH);
+        let mut retry: Option<u32> = None;
+        loop {
+            // Adaptive chunks stay under the learnt cap; a fixed chunk is only shortened for the
+            // retry of a cut one.
+            let cap = if self.config.fixed_steps.is_some() {
+                retry.unwrap_or(u32::MAX)
+            } else {
+                self.loop_cap.load(Ordering::Relaxed).max(1)
+            };
+            let steps = (chunk.min(cap) as u64).min(total - done).max(1) as u32;
+            q.write_buffer(&setup_buf, chunk_offset, bytemuck::bytes_of(&steps));
+            let mut enc = d.create_command_encoder(&Default::default());
+            enc.copy_buffer_to_buffer(&states, 0, &states_copy, 0, state_bytes);
+            enc.copy_buffer_to_buffer(&outcomes, 0, &outcomes_copy, 0, outcome_bytes);
+            enc.clear_buffer(&control, 0, None);
+            {
+                let mut pass = enc.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&self.step);
+                pass.set_bind_group(0, &bind, &[]);
+                pass.dispatch_workgroups(groups, 1, 1);
+            }
+            let t0 = Instant::now();
+            let words = scoped(d, || {
+                self.submit_and_read(enc, &control, std::mem::size_of::<ControlGpu>() as u64)
+            })?;
+            let wall = t0.elapsed();
+            let ctl: ControlGpu = bytemuck::pod_read_unaligned(&words);
+            if ctl.truncated > 0 {
+                if steps == 1 {
+                    return Err(BackendError::Gpu(format!(
+                        "the driver cuts the loops of a single step ({} invocations)",
+                        ctl.truncated
+                    )));
+                }
+                let mut enc = d.create_command_encoder(&Default::default());
+                enc.copy_buffer_to_buffer(&states_copy, 0, &states, 0, state_bytes);
+                enc.copy_buffer_to_buffer(&outcomes_copy, 0, &outcomes, 0, outcome_bytes);
+                q.submit([enc.finish()]);
+                self.loop_cap.fetch_min(steps / 2, Ordering::Relaxed);
+                retry = Some(steps / 2);
+                if self.config.fixed_steps.is_none() {
+                    chunk = steps / 2;
+                }
+                continue;
+            }
+            retry = None;
+            done += steps as u64;
+            if ctl.running == 0 {
+                break;
+            }
+            if done >= total {
+                // Cannot happen (every run stops at step `steps`): say where they are.
+                let bytes = self.submit_and_read(
+                    d.create_command_encoder(&Default::default()),
+                    &states,
+                    state_bytes,
+                )?;
+                let st: Vec<StateGpu> = bytemuck::pod_collect_to_vec(&bytes);
+                let ks: Vec<String> = st
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, s)| s.k < setup.steps)
+                    .take(5)
+                    .map(|(i, s)| format!("#{} at step {}", offset + i, s.k))
+                    .collect();
+                return Err(BackendError::Gpu(format!(
+                    "{} instances still running after {done} step points ({})",
+                    ctl.running,
+                    ks.join(", ")
+                )));
+            }
+            if self.config.fixed_steps.is_none() {
+                let per_step = wall.as_secs_f64() / steps as f64;
+                let want = (self.config.target.as_secs_f64() / per_step.max(1e-9)) as u64;
+                chunk = want.clamp(1, (chunk as u64 * 4).min(MAX_STEPS_PER_DISPATCH as u64)) as u32;
+            }
+        }
+
+        let bytes = self.submit_and_read(
+            d.create_command_encoder(&Default::default()),
+            &outcomes,
+            outcome_bytes,
+        )?;
+        let raw: Vec<OutcomeGpu> = bytemuck::pod_collect_to_vec(&bytes);
+        for (i, o) in raw.iter().enumerate() {
+            let outcome = o
+                .to_outcome(&setup)
+                .map_err(|e| BackendError::Gpu(format!("instance {}: {e}", offset + i)))?;
+            out.outcomes.push(outcome);
+        }
+        if !slots.is_empty() {
+            let bytes = self.submit_and_read(
+                d.create_command_encoder(&Default::default()),
+                &traces,
+                trace_len,
+            )?;
+            let floats: Vec<f32> = bytemuck::pod_collect_to_vec(&bytes);
+            let cap = setup.trace_cap as usize;
+            for (slot, &i) in slots.iter().enumerate() {
+                let rows = raw[i].trace_len as usize;
+                let base = slot * cap * TRACE_ROW;
+                let trace = (0..rows.min(cap))
+                    .map(|r| trace_row(&floats[base + r * TRACE_ROW..base + (r + 1) * TRACE_ROW]))
+                    .collect();
+                out.traces.push((offset + i, trace));
+            }
+        }
+        Ok(())
+    }
+
+    fn probe(&self) -> Result<&Probe, BackendError> {
+        let d = &self.gpu.device;
+        let p = self.probe.get_or_init(|| {
+            scoped(d, || {
+                let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some("auvmc probe"),
+                    source: wgpu::ShaderSource::Wgsl(shader::probe_source().into()),
+                });
+                let layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some("auvmc probe"),
+                    entries: &[storage_entry(6, true), storage_entry(7, false)],
+                });
+                let pl = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some("auvmc probe"),
+                    bind_group_layouts: &[Some(&layout)],
+                    immediate_size: 0,
+                });
+                let pipe = |entry: &str| {
+                    d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                        label: Some(entry),
+                        layout: Some(&pl),
+                        module: &module,
+                        entry_point: Some(entry),
+                        compilation_options: Default::default(),
+                        cache: None,
+                    })
+                };
+                Ok(Probe {
+                    rng: pipe("probe_rng"),
+                    math: pipe("probe_math"),
+                    layout,
+                })
+            })
+            .map_err(|e| e.to_string())
+        });
+        p.as_ref().map_err(|e| BackendError::Gpu(e.clone()))
+    }
+
+    fn run_probe(&self, rng: bool, input: &[[u32; 4]]) -> Result<Vec<[u32; 4]>, BackendError> {
+        let _guard = self.lock.lock().unwrap_or_else(|e| e.into_inner());
+        if input.is_empty() {
+            return Ok(Vec::new());
+        }
+        let p = self.probe()?;
+        let d = &self.gpu.device;
+        let size = (input.len() * 16) as u64;
+        let (enc, out) = scoped(d, || {
+            let inp = self.storage(
+                "auvmc probe in",
+                bytemuck::cast_slice(input),
+                wgpu::BufferUsages::empty(),
+            );
+            let out = d.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("auvmc probe out"),
+                size,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            });
+            let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("auvmc probe"),
+                layout: &p.layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 6,
+                        resource: inp.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 7,
+                        resource: out.as_entire_binding(),
+                    },
+                ],
+            });
+            let mut enc = d.create_command_encoder(&Default::default());
+            {
+                let mut pass = enc.begin_compute_pass(&Default::default());
+                pass.set_pipeline(if rng { &p.rng } else { &p.math });
+                pass.set_bind_group(0, &bind, &[]);
+                pass.dispatch_workgroups(
+                    (input.len() as u32).div_ceil(shader::WORKGROUP_SIZE),
+                    1,
+                    1,
+                );
+            }
+            Ok((enc, out))
+        })?;
+        let bytes = self.submit_and_read(enc, &out, size)?;
+        Ok(bytemuck::pod_collect_to_vec(&bytes))
+    }
+
+    /// Self-test: Threefry-2x32-20 on the device. Each input is `(key0, key1, counter0,
+    /// counter1)`; each output `(word0, word1, bits of unit_open(word0), bits of normal(words))`.
+    pub fn probe_rng(&self, input: &[[u32; 4]]) -> Result<Vec<[u32; 4]>, BackendError> {
+        self.run_probe(true, input)
+    }
+
+    /// Self-test: scalar function `f` of `shaders/probe.wgsl` (0 sin, 1 cos, 2 tan, 3 exp, 4 ln,
+    /// 5 ln_1p, 6 atan2, 7 tanh, 8 powf, 9 sqrt, 10 builtin tanh, 11 builtin pow, 12 sinc,
+    /// 13 tanc, 14 neg_log1m_over) at each `(f, x, y)`.
+    pub fn probe_math(&self, input: &[(u32, f32, f32)]) -> Result<Vec<f32>, BackendError> {
+        let raw: Vec<[u32; 4]> = input
+            .iter()
+            .map(|&(f, x, y)| [f, x.to_bits(), y.to_bits(), 0])
+            .collect();
+        Ok(self
+            .run_probe(false, &raw)?
+            .iter()
+            .map(|w| f32::from_bits(w[0]))
+            .collect())
+    }
+}
+
+impl Backend for GpuBackend {
+    fn name(&self) -> &'static str {
+        "gpu"
+    }
+
+    fn device(&self) -> String {
+        device::describe(&self.gpu.info)
+    }
+
+    fn run(
+        &self,
+        setup: &Setup<f64>,
+        instances: &[Instance<f64>],
+        traces: &[TraceRequest],
+    ) -> Result<BatchResult, BackendError> {
+        let _guard = self.lock.lock().unwrap_or_else(|e| e.into_inner());
+        self.gpu.faults.check()?;
+        let mut out = BatchResult::default();
+        if instances.is_empty() {
+            return Ok(out);
+        }
+        let packed = SetupGpu::from_setup(setup);
+        // The first request of an index counts, as on the CPU path.
+        let trace_of: Vec<Option<u32>> = (0..instances.len())
+            .map(|i| {
+                traces
+                    .iter()
+                    .find(|t| t.index == i)
+                    .map(|t| t.every_steps.max(1))
+            })
+            .collect();
+        for r in self.plan(instances.len(), packed.steps, &trace_of)? {
+            self.run_batch(
+                &packed,
+                &instances[r.clone()],
+                &trace_of[r.clone()],
+                &mut out,
+                r.start,
+            )?;
+        }
+        self.gpu.faults.check()?;
+        Ok(out)
+    }
+}
+
+/// `--backend auto`: the GPU path on a hardware adapter (or the one [`device::ADAPTER_ENV`]
+/// names), else the CPU path in `precision`. The line says which, for the user.
+pub fn auto(precision: Precision) -> (Box<dyn Backend>, String) {
+    match GpuBackend::with_request(
+        &AdapterRequest::hardware_from_env(),
+        DispatchConfig::from_env(),
+    ) {
+        Ok(g) => {
+            let line = format!("backend: gpu on {}", g.device());
+            (Box::new(g), line)
+        }
+        Err(e) => {
+            let cpu = CpuBackend::new(precision);
+            let line = format!("backend: cpu ({}), because {e}", cpu.device());
+            (Box::new(cpu), line)
+        }
+    }
+}
+
+/// `--backend gpu`: the GPU path on any adapter (software included), or the error.
+pub fn gpu() -> Result<(Box<dyn Backend>, String), BackendError> {
+    let g = GpuBackend::new()?;
+    let line = format!("backend: gpu on {}", g.device());
+    Ok((Box::new(g), line))
+}

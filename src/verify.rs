@@ -1,0 +1,590 @@
+//! `auvmc verify`: the same instances on the CPU `f64` path (the reference), the CPU `f32` path
+//! (the mirror of the GPU's arithmetic) and a third backend (the GPU), compared metric by metric.
+//!
+//! Why not bit-identical: the shader computes `sin`, `cos`, `tan`, `exp`, `ln`, `atan2`, `tanh`,
+//! `ln_1p` and `powf` itself, to a few ulp of Rust's libm (not to the ulp), and the device rounds
+//! `sqrt` and division its own way and may fuse multiply-adds, so GPU `f32` and CPU `f32` differ
+//! in the last bits from the first step. In a well-behaved closed loop these differences stay at the `f32` noise level. Near
+//! a barrier, or where the loop blows up, they are amplified without bound: a run that grazes the
+//! barrier can breach on one path and not on the other, and the input peaks of a run that
+//! diverges are whatever the last steps before the blow-up gave. So the pass rule has three parts:
+//!
+//! 1. the run *statuses* agree for nearly every sample;
+//! 2. for the samples that agree in status, every metric agrees within a tolerance for nearly
+//!    every sample;
+//! 3. except that for runs that stopped early (breach, divergence) the metrics measured *at* the
+//!    stop, peak ratios and input peaks and RMS, are reported but not judged (see
+//!    [`judged_when_stopped`]).
+//!
+//! Measured on lavapipe (llvmpipe 15, Mesa 22.3) with `studies/paper.toml` (60 s, four
+//! controllers; nearly every run of that study breaches or diverges), 1000 samples:
+//! - statuses: GPU against CPU `f32` agree for 3996/4000 runs, GPU against CPU `f64` for
+//!   3994/4000, CPU `f32` against CPU `f64` for 3992/4000. Almost every disagreement is one run
+//!   that breached on one path and "diverged (non-finite)" on the other within a step (a breach
+//!   found at a step point yields NaN inputs, and `Simulation::step` checks divergence first);
+//! - among status-agreeing runs, GPU against CPU `f32`: event times within 4 steps (CPU `f32`
+//!   against `f64`: the same), IAE within 3e-3 relative (1 sample in 1000 beyond 1e-3), min rho_e
+//!   within 1e-3 relative, first-violation times present on one path only for at most 4 of 1000
+//!   samples (a run breaching in another channel first);
+//! - the peak ratios and input peaks of runs that stopped differ by up to 50-90 % relative, between
+//!   GPU and CPU `f32` as much as between CPU `f32` and CPU `f64`.
+//!
+//! The report prints CPU `f32` against CPU `f64` beside the two judged comparisons, for scale.
+
+use crate::backend::cpu::{CpuBackend, Precision};
+use crate::backend::{Backend, BackendError};
+use crate::sim::{Instance, Outcome, Setup, Status};
+use std::fmt;
+
+/// How close two paths must be.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerance {
+    /// Least fraction of samples whose status agrees.
+    pub status_agreement: f64,
+    /// Least fraction of the status-agreeing samples on which each metric agrees.
+    pub metric_agreement: f64,
+    /// A metric agrees when `|a - b| <= abs + rel * max(|a|, |b|)` (`abs_time_s` for times).
+    pub rel: f64,
+    pub abs: f64,
+    pub abs_time_s: f64,
+}
+
+/// GPU `f32` against CPU `f32`: the same arithmetic up to a few ulp in the transcendental
+/// functions, the device's `sqrt` and division, and multiply-add fusion.
+///
+/// Measured (lavapipe): on the short-horizon tests (5 s, 32 perturbed instances, four
+/// controllers) every status agrees, and the metrics agree to 1e-7 - 5e-5 relative (peak ratios
+/// 1e-7 - 8e-6, IAE 1e-6 - 3e-6, input peaks and RMS 3e-5 - 5e-5, event times exactly); on the
+/// paper study see the module documentation. Settling and first-violation times are
+/// step-quantised and discontinuous, and a run that grazes its barrier may stop on one path only,
+/// hence agreement fractions rather than all-samples rules: 1 % of the samples may miss, in status
+/// and per metric.
+pub const TOL_VS_F32: Tolerance = Tolerance {
+    status_agreement: 0.99,
+    metric_agreement: 0.99,
+    rel: 1e-3,
+    abs: 1e-4,
+    abs_time_s: 0.05,
+};
+
+/// GPU `f32` against CPU `f64`: `f32` rounding against `f64` over thousands of steps. CPU `f32`
+/// differs from CPU `f64` by as much (measured on the paper study: statuses 3992/4000, event times
+/// up to 0.8 s on a 41 s run, IAE 2e-2 relative), so these bound the precision of `f32` itself, not
+/// the GPU.
+pub const TOL_VS_F64: Tolerance = Tolerance {
+    status_agreement: 0.97,
+    metric_agreement: 0.97,
+    rel: 2e-2,
+    abs: 1e-3,
+    abs_time_s: 0.5,
+};
+
+/// Whether metric `name` is judged for a run that stopped early (breach, divergence,
+/// infeasibility). Peak ratios and input peaks and RMS of such a run are taken at the stop, where
+/// the barrier or the blow-up amplifies last-bit differences without bound (measured: CPU `f32`
+/// against CPU `f64` differ by up to 90 % there), so they are reported but not judged; event time,
+/// first violations, time outside, IAE and min rho_e are judged.
+pub fn judged_when_stopped(name: &str) -> bool {
+    !(name.ends_with(".peak_ratio") || name.ends_with(".peak_abs") || name.ends_with(".rms"))
+}
+
+/// Whether a metric is a time (step-quantised; `abs_time_s` applies).
+fn is_time(name: &str) -> bool {
+    name.ends_with("_s")
+}
+
+/// Every metric of an outcome, in a fixed order, `None` where the outcome has none.
+pub fn metrics(o: &Outcome) -> Vec<(String, Option<f64>)> {
+    let mut m = vec![
+        ("event_time_s".to_string(), o.event_time_s),
+        ("t_end_s".to_string(), Some(o.t_end_s)),
+    ];
+    for (name, c) in ["rho_e", "theta_e", "psi_e"].iter().zip(&o.channels) {
+        m.push((format!("{name}.settling_time_s"), c.settling_time_s));
+        m.push((format!("{name}.peak_ratio"), Some(c.peak_ratio)));
+        m.push((format!("{name}.first_violation_s"), c.first_violation_s));
+        m.push((format!("{name}.time_outside_s"), Some(c.time_outside_s)));
+        m.push((format!("{name}.iae"), Some(c.iae)));
+    }
+    for (name, i) in ["tau_u", "tau_q", "tau_r"].iter().zip(&o.inputs) {
+        m.push((format!("{name}.peak_abs"), Some(i.peak_abs)));
+        m.push((format!("{name}.rms"), Some(i.rms)));
+    }
+    m.push(("min_rho_e_m".to_string(), Some(o.min_rho_e_m)));
+    m
+}
+
+/// The largest disagreement of one metric over the status-agreeing samples.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MetricDiff {
+    pub name: String,
+    /// Samples where both have a value.
+    pub compared: usize,
+    /// Samples where one has a value and the other none.
+    pub presence_mismatch: usize,
+    /// Samples on which the metric is judged (see [`judged_when_stopped`]).
+    pub judged: usize,
+    /// Judged samples outside the tolerance (presence mismatches included).
+    pub beyond: usize,
+    pub max_abs: f64,
+    pub max_rel: f64,
+    /// Sample index of `max_abs`.
+    pub worst_sample: Option<u32>,
+}
+
+/// A sample whose status differs between the two paths.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StatusDisagreement {
+    /// Position in the instance list and the instance's sample index.
+    pub index: usize,
+    pub sample: u32,
+    pub gpu: Status,
+    pub reference: Status,
+    pub gpu_event_s: Option<f64>,
+    pub reference_event_s: Option<f64>,
+    pub gpu_cause: Option<crate::sim::DivergeCause>,
+    pub reference_cause: Option<crate::sim::DivergeCause>,
+}
+
+/// The backend against one reference path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Comparison {
+    pub reference: String,
+    pub tolerance: Tolerance,
+    pub samples: usize,
+    pub status_agree: usize,
+    /// `counts[gpu status code][reference status code]`.
+    pub counts: [[usize; 5]; 5],
+    pub disagreements: Vec<StatusDisagreement>,
+    pub metrics: Vec<MetricDiff>,
+}
+
+impl Comparison {
+    fn new(
+        reference: &str,
+        tolerance: Tolerance,
+        gpu: &[Outcome],
+        reference_out: &[Outcome],
+        instances: &[Instance<f64>],
+    ) -> Self {
+        let mut c = Comparison {
+            reference: reference.to_string(),
+            tolerance,
+            samples: gpu.len(),
+            status_agree: 0,
+            counts: [[0; 5]; 5],
+            disagreements: Vec::new(),
+            metrics: metrics(&gpu[0])
+                .into_iter()
+                .map(|(name, _)| MetricDiff {
+                    name,
+                    ..Default::default()
+                })
+                .collect(),
+        };
+        for (i, (g, r)) in gpu.iter().zip(reference_out).enumerate() {
+            c.counts[g.status.code() as usize][r.status.code() as usize] += 1;
+            if g.status != r.status {
+                c.disagreements.push(StatusDisagreement {
+                    index: i,
+                    sample: instances[i].sample,
+                    gpu: g.status,
+                    reference: r.status,
+                    gpu_event_s: g.event_time_s,
+                    reference_event_s: r.event_time_s,
+                    gpu_cause: g.diverge_cause,
+                    reference_cause: r.diverge_cause,
+                });
+                continue;
+            }
+            c.status_agree += 1;
+            let completed = matches!(g.status, Status::Ok | Status::BoundViolated);
+            for (m, ((name, a), (_, b))) in c
+                .metrics
+                .iter_mut()
+                .zip(metrics(g).into_iter().zip(metrics(r)))
+            {
+                let judged = completed || judged_when_stopped(&name);
+                m.judged += judged as usize;
+                match (a, b) {
+                    (None, None) => {}
+                    (Some(_), None) | (None, Some(_)) => {
+                        m.presence_mismatch += 1;
+                        m.beyond += judged as usize;
+                    }
+                    (Some(a), Some(b)) => {
+                        m.compared += 1;
+                        let (d, scale) = if a == b {
+                            (0.0, a.abs())
+                        } else {
+                            ((a - b).abs(), a.abs().max(b.abs()))
+                        };
+                        let d = if d.is_nan() { f64::INFINITY } else { d };
+                        let rel = if d == 0.0 { 0.0 } else { d / scale };
+                        let abs_tol = if is_time(&name) {
+                            tolerance.abs_time_s
+                        } else {
+                            tolerance.abs
+                        };
+                        if judged && !(d <= abs_tol + tolerance.rel * scale) {
+                            m.beyond += 1;
+                        }
+                        if d > m.max_abs || m.worst_sample.is_none() {
+                            if d > m.max_abs {
+                                m.max_abs = d;
+                            }
+                            m.worst_sample = Some(instances[i].sample);
+                        }
+                        m.max_rel = m.max_rel.max(rel);
+                    }
+                }
+            }
+        }
+        c
+    }
+
+    /// Status agreement as a fraction.
+    pub fn status_fraction(&self) -> f64 {
+        if self.samples == 0 {
+            1.0
+        } else {
+            self.status_agree as f64 / self.samples as f64
+        }
+    }
+
+    /// Most samples allowed to miss for a fraction `f` of `n`: `(1 - f) n` rounded to the
+    /// nearest (0 of 32 and 3 of 256 at 99 %, 1 of 32 and 8 of 256 at 97 %).
+    pub fn allowance(f: f64, n: usize) -> usize {
+        ((1.0 - f).max(0.0) * n as f64 + 1e-9).round() as usize
+    }
+
+    /// What fails the tolerance, in words (empty: it passes).
+    pub fn failures(&self) -> Vec<String> {
+        let mut f = Vec::new();
+        let miss = self.samples - self.status_agree;
+        if miss > Self::allowance(self.tolerance.status_agreement, self.samples) {
+            f.push(format!(
+                "status agrees with {} for {}/{} samples, under {:.1} %",
+                self.reference,
+                self.status_agree,
+                self.samples,
+                100.0 * self.tolerance.status_agreement
+            ));
+        }
+        for m in &self.metrics {
+            // A fraction of the status-agreeing samples (an unjudged sample makes no claim).
+            if m.beyond > Self::allowance(self.tolerance.metric_agreement, self.status_agree) {
+                f.push(format!(
+                    "{} differs from {} beyond tolerance on {} of {} samples (max abs {:.3e}, max rel {:.3e})",
+                    m.name, self.reference, m.beyond, self.status_agree, m.max_abs, m.max_rel
+                ));
+            }
+        }
+        f
+    }
+}
+
+/// One controller's comparisons.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerReport {
+    pub controller: String,
+    pub vs_f32: Comparison,
+    pub vs_f64: Comparison,
+    /// CPU `f32` against CPU `f64`, for scale (what `f32` rounding alone does; not judged).
+    pub f32_vs_f64: Comparison,
+    /// Status counts of the backend, CPU f32 and CPU f64 (by `Status::code`).
+    pub status_counts: [[usize; 5]; 3],
+}
+
+/// The whole verification.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VerifyReport {
+    pub backend: String,
+    pub samples: usize,
+    pub controllers: Vec<ControllerReport>,
+}
+
+impl VerifyReport {
+    /// Every failed rule, in words.
+    pub fn failures(&self) -> Vec<String> {
+        self.controllers
+            .iter()
+            .flat_map(|c| {
+                c.vs_f32
+                    .failures()
+                    .into_iter()
+                    .chain(c.vs_f64.failures())
+                    .map(move |f| format!("{}: {f}", c.controller))
+            })
+            .collect()
+    }
+
+    /// Whether every controller passes [`TOL_VS_F32`] and [`TOL_VS_F64`].
+    pub fn passed(&self) -> bool {
+        self.failures().is_empty()
+    }
+}
+
+/// Runs `instances` under every setup on CPU `f64`, CPU `f32` and `backend`, and compares.
+pub fn verify(
+    setups: &[(String, Setup<f64>)],
+    instances: &[Instance<f64>],
+    backend: &dyn Backend,
+) -> Result<VerifyReport, BackendError> {
+    let f64_path = CpuBackend::new(Precision::F64);
+    let f32_path = CpuBackend::new(Precision::F32);
+    let mut report = VerifyReport {
+        backend: format!("{} ({})", backend.name(), backend.device()),
+        samples: instances.len(),
+        controllers: Vec::new(),
+    };
+    if instances.is_empty() {
+        return Ok(report);
+    }
+    for (name, setup) in setups {
+        let g = backend.run(setup, instances, &[])?.outcomes;
+        let c32 = f32_path.run(setup, instances, &[])?.outcomes;
+        let c64 = f64_path.run(setup, instances, &[])?.outcomes;
+        let mut status_counts = [[0usize; 5]; 3];
+        for (k, outs) in [&g, &c32, &c64].iter().enumerate() {
+            for o in outs.iter() {
+                status_counts[k][o.status.code() as usize] += 1;
+            }
+        }
+        report.controllers.push(ControllerReport {
+            controller: name.clone(),
+            vs_f32: Comparison::new("cpu f32", TOL_VS_F32, &g, &c32, instances),
+            vs_f64: Comparison::new("cpu f64", TOL_VS_F64, &g, &c64, instances),
+            f32_vs_f64: Comparison::new("cpu f64", TOL_VS_F64, &c32, &c64, instances),
+            status_counts,
+        });
+    }
+    Ok(report)
+}
+
+fn opt_s(x: Option<f64>) -> String {
+    x.map_or("-".to_string(), |v| format!("{v:.3} s"))
+}
+
+fn status_text(s: Status, c: Option<crate::sim::DivergeCause>) -> String {
+    match c {
+        Some(c) => format!("{} ({})", s.name(), c.name()),
+        None => s.name().to_string(),
+    }
+}
+
+impl fmt::Display for VerifyReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "verify: {} samples on {} against cpu f32 and cpu f64",
+            self.samples, self.backend
+        )?;
+        let t = |t: &Tolerance| {
+            format!(
+                "status >= {:.1} %, metrics within {:.0e} rel + {:.0e} abs ({} s for times) on >= {:.1} %",
+                100.0 * t.status_agreement,
+                t.rel,
+                t.abs,
+                t.abs_time_s,
+                100.0 * t.metric_agreement
+            )
+        };
+        writeln!(f, "tolerance vs cpu f32: {}", t(&TOL_VS_F32))?;
+        writeln!(f, "tolerance vs cpu f64: {}", t(&TOL_VS_F64))?;
+        for c in &self.controllers {
+            writeln!(f)?;
+            writeln!(f, "controller {}", c.controller)?;
+            for (label, counts) in ["gpu", "cpu f32", "cpu f64"].iter().zip(&c.status_counts) {
+                let parts: Vec<String> = Status::ALL
+                    .iter()
+                    .zip(counts)
+                    .filter(|(_, &n)| n > 0)
+                    .map(|(s, n)| format!("{} {n}", s.name()))
+                    .collect();
+                writeln!(f, "  {label:8} {}", parts.join(", "))?;
+            }
+            for cmp in [&c.vs_f32, &c.vs_f64] {
+                writeln!(
+                    f,
+                    "  status agreement with {}: {}/{} ({:.2} %)",
+                    cmp.reference,
+                    cmp.status_agree,
+                    cmp.samples,
+                    100.0 * cmp.status_fraction()
+                )?;
+                for d in &cmp.disagreements {
+                    writeln!(
+                        f,
+                        "    sample {} (#{}): gpu {} at {}, {} {} at {}",
+                        d.sample,
+                        d.index,
+                        status_text(d.gpu, d.gpu_cause),
+                        opt_s(d.gpu_event_s),
+                        cmp.reference,
+                        status_text(d.reference, d.reference_cause),
+                        opt_s(d.reference_event_s)
+                    )?;
+                }
+            }
+            writeln!(
+                f,
+                "  (cpu f32 itself agrees in status with cpu f64 for {}/{})",
+                c.f32_vs_f64.status_agree, c.f32_vs_f64.samples
+            )?;
+            writeln!(
+                f,
+                "  {:<26} | {:^30} | {:^30} | {:^21}",
+                "", "gpu vs cpu f32", "gpu vs cpu f64", "cpu f32 vs cpu f64"
+            )?;
+            writeln!(
+                f,
+                "  {:<26} | {:>9} {:>9} {:>10} | {:>9} {:>9} {:>10} | {:>9} {:>11}",
+                "metric",
+                "max abs",
+                "max rel",
+                "beyond",
+                "max abs",
+                "max rel",
+                "beyond",
+                "max abs",
+                "max rel"
+            )?;
+            let ms = c
+                .vs_f32
+                .metrics
+                .iter()
+                .zip(&c.vs_f64.metrics)
+                .zip(&c.f32_vs_f64.metrics);
+            for ((a, b), r) in ms {
+                writeln!(
+                    f,
+                    "  {:<26} | {:>9.2e} {:>9.2e} {:>10} | {:>9.2e} {:>9.2e} {:>10} | {:>9.2e} {:>11.2e}",
+                    a.name,
+                    a.max_abs,
+                    a.max_rel,
+                    format!("{}/{}", a.beyond, a.judged),
+                    b.max_abs,
+                    b.max_rel,
+                    format!("{}/{}", b.beyond, b.judged),
+                    r.max_abs,
+                    r.max_rel
+                )?;
+            }
+            writeln!(
+                f,
+                "  (max abs/rel over every status-agreeing sample; beyond/judged: the peak ratios and input peaks and RMS of runs that stopped early are not judged)"
+            )?;
+        }
+        let failures = self.failures();
+        writeln!(f)?;
+        if failures.is_empty() {
+            writeln!(f, "result: PASS")
+        } else {
+            writeln!(f, "result: FAIL")?;
+            for x in failures {
+                writeln!(f, "  {x}")?;
+            }
+            Ok(())
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::backend::{BatchResult, TraceRequest};
+    use crate::scenario::{paper_instance, paper_setup};
+
+    /// The CPU f32 path with the status of one instance changed.
+    struct Flip(usize);
+
+    impl Backend for Flip {
+        fn name(&self) -> &'static str {
+            "flip"
+        }
+        fn device(&self) -> String {
+            "test".into()
+        }
+        fn run(
+            &self,
+            setup: &Setup<f64>,
+            instances: &[Instance<f64>],
+            traces: &[TraceRequest],
+        ) -> Result<BatchResult, BackendError> {
+            let mut r = CpuBackend::new(Precision::F32).run(setup, instances, traces)?;
+            let o = &mut r.outcomes[self.0];
+            o.status = if o.status == Status::Diverged {
+                Status::Ok
+            } else {
+                Status::Diverged
+            };
+            Ok(r)
+        }
+    }
+
+    fn instances(n: u32) -> Vec<Instance<f64>> {
+        (0..n)
+            .map(|i| {
+                let mut inst = paper_instance();
+                inst.sample = i;
+                inst.eta0[0] += 0.01 * i as f64;
+                inst
+            })
+            .collect()
+    }
+
+    #[test]
+    fn verify_the_f32_path_against_itself_passes_and_lists_nothing() {
+        let mut setup = paper_setup("tblf");
+        setup.steps = 100;
+        let r = verify(
+            &[("tblf".into(), setup)],
+            &instances(4),
+            &CpuBackend::new(Precision::F32),
+        )
+        .unwrap();
+        assert!(r.passed(), "{r}");
+        let c = &r.controllers[0];
+        assert_eq!(c.vs_f32.status_agree, 4);
+        assert!(c
+            .vs_f32
+            .metrics
+            .iter()
+            .all(|m| m.max_abs == 0.0 && m.beyond == 0));
+        assert_eq!(c.vs_f32.metrics.len(), 24);
+        assert!(format!("{r}").contains("result: PASS"));
+    }
+
+    #[test]
+    fn verify_lists_a_sample_that_fails_on_one_path_only_and_fails() {
+        let mut setup = paper_setup("tblf");
+        setup.steps = 100;
+        let r = verify(&[("tblf".into(), setup)], &instances(5), &Flip(3)).unwrap();
+        let c = &r.controllers[0];
+        assert_eq!(c.vs_f32.disagreements.len(), 1);
+        assert_eq!(
+            (
+                c.vs_f32.disagreements[0].index,
+                c.vs_f32.disagreements[0].sample
+            ),
+            (3, 3)
+        );
+        assert_eq!(c.vs_f64.disagreements.len(), 1);
+        assert!(!r.passed());
+        let text = format!("{r}");
+        assert!(
+            text.contains("sample 3 (#3)") && text.contains("result: FAIL"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn allowance_rounds_the_fraction() {
+        assert_eq!(Comparison::allowance(0.99, 1), 0);
+        assert_eq!(Comparison::allowance(0.99, 32), 0);
+        assert_eq!(Comparison::allowance(0.99, 256), 3);
+        assert_eq!(Comparison::allowance(0.97, 32), 1);
+        assert_eq!(Comparison::allowance(1.0, 1000), 0);
+    }
+}

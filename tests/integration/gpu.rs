@@ -1,0 +1,1017 @@
+//! The GPU path, run for real (on CI: the lavapipe software Vulkan driver): shader validation and
+//! struct reflection with naga, the RNG twin, agreement with the CPU f32 and f64 paths,
+//! classification of breaches and divergences, repeatability, traces, batching.
+//!
+//! Without an adapter these tests print a line and pass, except under `CI=true`, where they fail.
+
+use crate::common::Points;
+use auvmc::backend::cpu::{CpuBackend, Precision};
+use auvmc::backend::gpu::layout::*;
+use auvmc::backend::gpu::{shader, DispatchConfig, GpuBackend, MAX_STEPS_PER_DISPATCH};
+use auvmc::backend::{Backend, BackendError, TraceRequest};
+use auvmc::rng;
+use auvmc::scenario::{paper_instance, paper_setup};
+use auvmc::sim::{DivergeCause, Instance, Outcome, Setup, Status};
+use auvmc::verify::{metrics, verify, TOL_VS_F64};
+use std::mem::{offset_of, size_of};
+use std::sync::OnceLock;
+
+static GPU: OnceLock<Option<GpuBackend>> = OnceLock::new();
+
+/// The shared backend, or `None` (skip) without an adapter; under `CI=true` no adapter fails.
+fn gpu() -> Option<&'static GpuBackend> {
+    GPU.get_or_init(|| match GpuBackend::new() {
+        Ok(g) => {
+            eprintln!("gpu tests on {}", g.device());
+            Some(g)
+        }
+        Err(e @ BackendError::NoAdapter(_)) => {
+            if std::env::var("CI").is_ok_and(|v| v == "true") {
+                panic!("CI=true and no GPU adapter: {e}");
+            }
+            eprintln!("skipping GPU test: {e}");
+            None
+        }
+        Err(e) => panic!("the GPU backend failed to start: {e}"),
+    })
+    .as_ref()
+}
+
+fn short(name: &str, horizon_s: f64) -> Setup<f64> {
+    let mut s = paper_setup(name);
+    s.steps = Setup::<f64>::steps_for(horizon_s, s.dt);
+    s.seed = 0x1234_5678_9abc_def0;
+    s
+}
+
+/// `n` instances around the paper's: vehicle parameters within +-20 %, start pose and velocity
+/// perturbed, Gauss-Markov currents on every other sample.
+fn varied(n: usize, seed: u64) -> Vec<Instance<f64>> {
+    let mut p = Points(seed);
+    (0..n)
+        .map(|i| {
+            let mut inst = paper_instance();
+            inst.sample = i as u32;
+            let mut v = inst.vehicle.to_array();
+            for x in &mut v {
+                *x *= p.uniform(0.8, 1.2);
+            }
+            inst.vehicle = auvmc::model::Vehicle::from_array(v);
+            for k in 0..3 {
+                inst.eta0[k] += p.uniform(-1.5, 1.5);
+            }
+            inst.eta0[3] += p.uniform(-0.1, 0.1);
+            inst.eta0[4] += p.uniform(-0.2, 0.2);
+            inst.nu0[0] = p.uniform(-0.3, 0.3);
+            inst.nu0[4] = p.uniform(-0.05, 0.05);
+            if i % 2 == 1 {
+                for c in &mut inst.disturbance.channels {
+                    c.gm_sigma = 0.1;
+                    c.gm_tau = 4.0;
+                }
+            }
+            inst
+        })
+        .collect()
+}
+
+fn cpu32() -> CpuBackend {
+    CpuBackend::new(Precision::F32)
+}
+
+/// Outcomes as exact bit patterns (NaN-safe equality).
+fn bits(o: &[Outcome]) -> Vec<Vec<Option<u64>>> {
+    o.iter().map(bits_of).collect()
+}
+
+fn bits_of(o: &Outcome) -> Vec<Option<u64>> {
+    let mut v: Vec<Option<u64>> = metrics(o)
+        .into_iter()
+        .map(|(_, x)| x.map(f64::to_bits))
+        .collect();
+    v.push(Some(o.status.code() as u64));
+    v.push(Some(o.steps as u64));
+    v.push(o.diverge_cause.map(|c| c.code() as u64));
+    v
+}
+
+#[test]
+fn gpu_shader_validates_with_naga() {
+    for (what, src) in [
+        ("simulator", shader::source()),
+        ("probe", shader::probe_source()),
+    ] {
+        let module = naga::front::wgsl::parse_str(&src)
+            .unwrap_or_else(|e| panic!("{what}: {}", e.emit_to_string(&src)));
+        let info = naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::default(),
+        )
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{what}: {}", e.emit_to_string(&src)));
+        let entries: Vec<&str> = module
+            .entry_points
+            .iter()
+            .map(|e| e.name.as_str())
+            .collect();
+        assert!(
+            entries.contains(&"init") && entries.contains(&"step_chunk"),
+            "{entries:?}"
+        );
+        for e in &module.entry_points {
+            assert_eq!(
+                e.workgroup_size,
+                [shader::WORKGROUP_SIZE, 1, 1],
+                "{}",
+                e.name
+            );
+        }
+        drop(info);
+    }
+}
+
+macro_rules! rust_layout {
+    ($t:ty { $($f:ident),* $(,)? }) => {
+        (stringify!($t), size_of::<$t>(), vec![$((stringify!($f), offset_of!($t, $f))),*])
+    };
+}
+
+#[test]
+fn gpu_struct_layouts_match_wgsl() {
+    let rust = vec![
+        rust_layout!(SineGpu { amp, freq, phase }),
+        rust_layout!(SignalGpu {
+            offset,
+            slope,
+            sines
+        }),
+        rust_layout!(FunnelGpu {
+            beta_0,
+            beta_inf,
+            rate,
+            settle_band
+        }),
+        rust_layout!(GainsGpu {
+            k,
+            k1,
+            kc,
+            kc1,
+            kappa,
+            kappa1,
+            k_lambda,
+            k_lambda1,
+            k_h,
+            k_h1,
+            l,
+            mlp_b,
+            eps,
+            lambda0,
+            h0
+        }),
+        rust_layout!(RbfGpu {
+            n_levels,
+            levels,
+            width
+        }),
+        rust_layout!(VehicleGpu {
+            m11,
+            m22,
+            m33,
+            m55,
+            m66,
+            d11,
+            d22,
+            d33,
+            d55,
+            d66,
+            rho_g_gml
+        }),
+        rust_layout!(LimitsGpu {
+            max_abs_position_m,
+            max_speed_mps,
+            max_rate_radps,
+            max_abs_pitch_rad
+        }),
+        rust_layout!(DisturbanceChannelGpu {
+            bias,
+            sines,
+            gm_sigma,
+            gm_tau
+        }),
+        rust_layout!(SetupGpu {
+            reference,
+            funnels,
+            gains,
+            rbf,
+            nominal,
+            limits,
+            open_loop_tau,
+            dt,
+            steps,
+            seed_lo,
+            seed_hi,
+            sign,
+            law,
+            barrier,
+            finite_time,
+            mlp,
+            nominal_compensation,
+            exact_e1,
+            has_barrier,
+            n_instances,
+            trace_cap,
+            chunk_steps,
+            loop_check
+        }),
+        rust_layout!(InstanceGpu {
+            sample,
+            trace_slot,
+            trace_every,
+            vehicle,
+            eta0,
+            nu0,
+            disturbance
+        }),
+        rust_layout!(StateGpu {
+            x,
+            gm,
+            gm_a,
+            gm_b,
+            k
+        }),
+        rust_layout!(OutcomeGpu {
+            status,
+            detail,
+            event_k,
+            event_frac,
+            k_end,
+            trace_len,
+            peak_ratio,
+            first_violation,
+            outside_steps,
+            last_outside_band,
+            iae,
+            tau_peak,
+            tau_sq,
+            min_rho
+        }),
+        rust_layout!(ControlGpu { running, truncated }),
+    ];
+    let src = shader::source();
+    let module = naga::front::wgsl::parse_str(&src).unwrap();
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(module.to_ctx()).unwrap();
+    for (name, size, fields) in rust {
+        let (handle, ty) = module
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("no WGSL struct {name}"));
+        let naga::TypeInner::Struct { members, span } = &ty.inner else {
+            panic!("{name} is no struct")
+        };
+        assert_eq!(
+            *span as usize, size,
+            "{name}: WGSL size {span}, Rust {size}"
+        );
+        assert_eq!(
+            layouter[handle].size as usize, size,
+            "{name}: layouter size"
+        );
+        assert_eq!(
+            layouter[handle].alignment * 1u32,
+            naga::proc::Alignment::FOUR * 1u32,
+            "{name}: alignment"
+        );
+        let wgsl: Vec<(&str, usize)> = members
+            .iter()
+            .map(|m| (m.name.as_deref().unwrap(), m.offset as usize))
+            .collect();
+        assert_eq!(wgsl, fields, "{name}: members and offsets");
+        // Arrays: element stride equals the element's size (no padding between elements).
+        for m in members {
+            if let naga::TypeInner::Array { base, stride, .. } = module.types[m.ty].inner {
+                assert_eq!(
+                    stride, layouter[base].size,
+                    "{name}.{:?}: array stride",
+                    m.name
+                );
+            }
+        }
+    }
+}
+
+/// Adapter choice apart from the work: by name, hardware before software, and errors that list
+/// what was seen. `auto` falls back to the CPU path when only software adapters exist.
+#[test]
+fn gpu_adapter_selection() {
+    let Some(g) = gpu() else { return };
+    use auvmc::backend::gpu::device::{adapters, instance, select_adapter, AdapterRequest};
+    let inst = instance();
+    let all: Vec<wgpu::AdapterInfo> = adapters(&inst).iter().map(|a| a.get_info()).collect();
+    assert!(!all.is_empty());
+    let name = g.adapter_info().name.clone();
+    // By a case-insensitive substring of the name, software or not.
+    let want = AdapterRequest {
+        name: Some(name[..name.len().min(6)].to_uppercase()),
+        allow_software: false,
+    };
+    assert_eq!(select_adapter(&inst, &want).unwrap().get_info().name, name);
+    // A name that matches nothing: NoAdapter, listing the adapters seen.
+    let none = AdapterRequest {
+        name: Some("no such adapter xyz".into()),
+        allow_software: true,
+    };
+    match select_adapter(&inst, &none) {
+        Err(BackendError::NoAdapter(m)) => assert!(m.contains(&name), "{m}"),
+        other => panic!("{:?}", other.map(|a| a.get_info())),
+    }
+    let hardware = all.iter().any(|a| a.device_type != wgpu::DeviceType::Cpu);
+    let hw = select_adapter(
+        &inst,
+        &AdapterRequest {
+            name: None,
+            allow_software: false,
+        },
+    );
+    assert_eq!(hw.is_ok(), hardware);
+    if std::env::var(auvmc::backend::gpu::device::ADAPTER_ENV).is_err() {
+        let (b, line) = auvmc::backend::gpu::auto(Precision::F32);
+        eprintln!("{line}");
+        assert_eq!(b.name(), if hardware { "gpu" } else { "cpu" }, "{line}");
+        assert!(line.starts_with("backend: "));
+    }
+}
+
+#[test]
+fn gpu_rng_is_the_cpu_rng_bit_for_bit() {
+    let Some(g) = gpu() else { return };
+    let mut input = vec![
+        [0, 0, 0, 0],
+        [u32::MAX, u32::MAX, u32::MAX, u32::MAX],
+        [0x1319_8a2e, 0x0370_7344, 0x243f_6a88, 0x85a3_08d3],
+    ];
+    let mut p = Points(99);
+    for _ in 0..4093 {
+        let w = p.next_u64();
+        let c = p.next_u64();
+        input.push([w as u32, (w >> 32) as u32, c as u32, (c >> 32) as u32]);
+    }
+    // The keys and counters the Gauss-Markov noise uses.
+    for i in 0..1000u32 {
+        let k = rng::key(0x1234_5678_9abc_def0, rng::Stream::Current);
+        input.push([k[0], k[1], i % 7, i.wrapping_mul(5).wrapping_add(3)]);
+    }
+    let out = g.probe_rng(&input).unwrap();
+    let mut worst_normal = 0.0f64;
+    for (i, o) in input.iter().zip(&out) {
+        let w = rng::threefry2x32([i[0], i[1]], [i[2], i[3]]);
+        assert_eq!([o[0], o[1]], w, "threefry of {i:?}");
+        assert_eq!(
+            f32::from_bits(o[2]),
+            rng::unit_open::<f32>(w[0]),
+            "unit_open"
+        );
+        let n_gpu = f32::from_bits(o[3]) as f64;
+        let n_cpu = rng::normal::<f32>(w) as f64;
+        worst_normal = worst_normal.max((n_gpu - n_cpu).abs());
+    }
+    assert_eq!(&out[0][..2], &[0x6b20_0159, 0x99ba_4efe]);
+    eprintln!(
+        "normal(): largest |GPU - CPU f32| = {worst_normal:.3e} over {} draws",
+        input.len()
+    );
+    assert!(worst_normal < 1e-5, "{worst_normal}");
+}
+
+/// The device's scalar functions against Rust's f32 and f64 (informational, with loose bounds on
+/// the functions written in WGSL here).
+#[test]
+fn gpu_scalar_functions_are_close_to_rust() {
+    let Some(g) = gpu() else { return };
+    let mut p = Points(5);
+    type F = fn(f64, f64) -> f64;
+    type Case = (u32, &'static str, F, (f64, f64), (f64, f64));
+    let cases: [Case; 20] = [
+        (0, "sin_", |x, _| x.sin(), (-70.0, 70.0), (0.0, 0.0)),
+        (1, "cos_", |x, _| x.cos(), (-70.0, 70.0), (0.0, 0.0)),
+        (2, "tan_", |x, _| x.tan(), (-1.5, 1.5), (0.0, 0.0)),
+        (3, "exp_", |x, _| x.exp(), (-30.0, 10.0), (0.0, 0.0)),
+        (4, "ln_", |x, _| x.ln(), (1e-6, 50.0), (0.0, 0.0)),
+        (5, "ln_1p", |x, _| x.ln_1p(), (-0.999, 0.999), (0.0, 0.0)),
+        (6, "atan2_", |x, y| x.atan2(y), (-20.0, 20.0), (-20.0, 20.0)),
+        (7, "tanh_", |x, _| x.tanh(), (-3.0, 3.0), (0.0, 0.0)),
+        (
+            8,
+            "powf_(x, 0.75)",
+            |x, _| x.powf(0.75),
+            (0.0, 20.0),
+            (0.75, 0.75),
+        ),
+        (9, "sqrt", |x, _| x.sqrt(), (0.0, 100.0), (0.0, 0.0)),
+        (
+            10,
+            "tanh (builtin)",
+            |x, _| x.tanh(),
+            (-3.0, 3.0),
+            (0.0, 0.0),
+        ),
+        (
+            11,
+            "pow (builtin, 0.75)",
+            |x, _| x.powf(0.75),
+            (0.0, 20.0),
+            (0.75, 0.75),
+        ),
+        (
+            12,
+            "sinc",
+            |x, _| if x == 0.0 { 1.0 } else { x.sin() / x },
+            (-3.0, 3.0),
+            (0.0, 0.0),
+        ),
+        (
+            13,
+            "tanc",
+            |x, _| if x == 0.0 { 1.0 } else { x.tan() / x },
+            (-1.5, 1.5),
+            (0.0, 0.0),
+        ),
+        (
+            14,
+            "neg_log1m_over",
+            |s, _| if s == 0.0 { 1.0 } else { -(-s).ln_1p() / s },
+            (0.0, 0.999),
+            (0.0, 0.0),
+        ),
+        (
+            15,
+            "exp (builtin)",
+            |x, _| x.exp(),
+            (-30.0, 10.0),
+            (0.0, 0.0),
+        ),
+        (16, "log (builtin)", |x, _| x.ln(), (1e-6, 50.0), (0.0, 0.0)),
+        (
+            17,
+            "atan2 (builtin)",
+            |x, y| x.atan2(y),
+            (-20.0, 20.0),
+            (-20.0, 20.0),
+        ),
+        (
+            18,
+            "sin (builtin)",
+            |x, _| x.sin(),
+            (-70.0, 70.0),
+            (0.0, 0.0),
+        ),
+        (
+            19,
+            "cos (builtin)",
+            |x, _| x.cos(),
+            (-70.0, 70.0),
+            (0.0, 0.0),
+        ),
+    ];
+    for (f, name, exact, (lo, hi), (ylo, yhi)) in cases {
+        let mut input = Vec::new();
+        for i in 0..2000 {
+            // Uniform points plus small ones, where relative accuracy is hardest.
+            let x = if i % 4 == 0 {
+                p.uniform(lo, hi) * 1e-3
+            } else {
+                p.uniform(lo, hi)
+            };
+            input.push((f, x as f32, p.uniform(ylo, yhi) as f32));
+        }
+        let out = g.probe_math(&input).unwrap();
+        let (mut worst_rel, mut worst_abs) = (0.0f64, 0.0f64);
+        for ((_, x, y), r) in input.iter().zip(&out) {
+            let e = exact(*x as f64, *y as f64);
+            let d = (*r as f64 - e).abs();
+            worst_abs = worst_abs.max(d);
+            if e.abs() > 1e-30 {
+                worst_rel = worst_rel.max(d / e.abs());
+            }
+        }
+        eprintln!(
+            "{name:22} max abs err {worst_abs:.2e}  max rel err {worst_rel:.2e}  (f32 ulp 6.0e-8)"
+        );
+        // The functions written in WGSL here: a few ulp of the exact value.
+        if matches!(f, 0..=8 | 12..=14) {
+            assert!(worst_rel < 1e-6, "{name}: {worst_rel}");
+        }
+    }
+    // The helpers give Rust's special values where WGSL leaves them undefined.
+    let special = g
+        .probe_math(&[
+            (4, 0.0, 0.0),
+            (4, -1.0, 0.0),
+            (5, -1.0, 0.0),
+            (5, -1.5, 0.0),
+            (8, -2.0, 0.75),
+            (14, 1.0, 0.0),
+            (14, 1.2, 0.0),
+        ])
+        .unwrap();
+    // atan2 at the signed zeros and axes, exp at its ends, as Rust's.
+    let edges: Vec<(u32, f32, f32)> = vec![
+        (6, 0.0, 1.0),
+        (6, -0.0, 1.0),
+        (6, 0.0, -1.0),
+        (6, -0.0, -1.0),
+        (6, 1.0, 0.0),
+        (6, -1.0, 0.0),
+        (6, 2.0, -3.0),
+        (6, -2.0, -3.0),
+        (3, 100.0, 0.0),
+        (3, -200.0, 0.0),
+        (3, 0.0, 0.0),
+    ];
+    let got = g.probe_math(&edges).unwrap();
+    for ((f, x, y), r) in edges.iter().zip(&got) {
+        let want = if *f == 6 { x.atan2(*y) } else { x.exp() };
+        assert!(
+            r.to_bits() == want.to_bits() || (r - want).abs() <= 2e-7 * want.abs(),
+            "f{f}({x}, {y}): gpu {r} rust {want}"
+        );
+    }
+    assert_eq!(special[0], f32::NEG_INFINITY);
+    assert!(
+        special[1].is_nan() && special[3].is_nan() && special[4].is_nan() && special[6].is_nan(),
+        "{special:?}"
+    );
+    assert_eq!(special[2], f32::NEG_INFINITY);
+    assert_eq!(special[5], f32::INFINITY);
+    for (f, x, y) in [
+        (14u32, 1.0f32, 0.0f32),
+        (14, 1.2, 0.0),
+        (8, -2.0, 0.75),
+        (4, -1.0, 0.0),
+    ] {
+        let cpu = match f {
+            14 => -(-x).ln_1p() / x,
+            8 => x.powf(y),
+            _ => x.ln(),
+        };
+        let gpu = g.probe_math(&[(f, x, y)]).unwrap()[0];
+        assert!(
+            cpu.to_bits() == gpu.to_bits() || (cpu.is_nan() && gpu.is_nan()),
+            "f{f}({x}): cpu {cpu} gpu {gpu}"
+        );
+    }
+}
+
+/// The report of GPU against CPU f32 on `n` varied instances must show full status agreement and
+/// metrics within the f32 tolerance.
+fn agree(name: &str, n: usize, horizon_s: f64) {
+    let Some(g) = gpu() else { return };
+    let setup = short(name, horizon_s);
+    let instances = varied(n, 11);
+    let report = verify(&[(name.to_string(), setup)], &instances, g).unwrap();
+    eprintln!("{report}");
+    let c = &report.controllers[0];
+    assert_eq!(
+        c.vs_f32.status_agree, n,
+        "status disagreement with CPU f32:\n{report}"
+    );
+    assert!(c.vs_f32.failures().is_empty(), "{:?}", c.vs_f32.failures());
+    assert!(c.vs_f64.failures().is_empty(), "{:?}", c.vs_f64.failures());
+    for m in &c.vs_f32.metrics {
+        assert_eq!(m.presence_mismatch, 0, "{}", m.name);
+        if !m.name.ends_with("_s") {
+            assert!(m.max_rel < 1e-3, "{}: max rel {}", m.name, m.max_rel);
+        }
+    }
+}
+
+#[test]
+fn gpu_agrees_with_cpu_f32_tblf() {
+    agree("tblf", 32, 5.0);
+}
+
+#[test]
+fn gpu_agrees_with_cpu_f32_log_blf() {
+    agree("log_blf", 32, 5.0);
+}
+
+#[test]
+fn gpu_agrees_with_cpu_f32_backstepping() {
+    agree("backstepping", 32, 5.0);
+}
+
+#[test]
+fn gpu_agrees_with_cpu_f32_open_loop() {
+    let Some(g) = gpu() else { return };
+    let mut setup = short("open_loop", 5.0);
+    setup.controller.law = auvmc::control::Law::OpenLoop {
+        tau: [20.0, 1.0, -2.0],
+    };
+    let instances = varied(32, 12);
+    let report = verify(&[("open_loop".to_string(), setup)], &instances, g).unwrap();
+    eprintln!("{report}");
+    assert!(report.passed(), "{report}");
+    assert_eq!(report.controllers[0].vs_f32.status_agree, 32);
+}
+
+fn same_class(a: &Outcome, b: &Outcome) {
+    assert_eq!(a.status, b.status, "\n{a:?}\n{b:?}");
+    assert_eq!(a.diverge_cause, b.diverge_cause);
+    assert_eq!(a.steps, b.steps, "stop step");
+    assert_eq!(a.event_time_s, b.event_time_s, "event time");
+    for j in 0..3 {
+        assert_eq!(
+            a.channels[j].first_violation_s, b.channels[j].first_violation_s,
+            "first violation of channel {j}"
+        );
+    }
+}
+
+#[test]
+fn gpu_classifies_breach_divergence_and_infeasibility_like_cpu() {
+    let Some(g) = gpu() else { return };
+    let c32 = cpu32();
+    // A psi funnel that closes faster than the vehicle can turn: breach.
+    let mut breach = short("tblf", 10.0);
+    breach.funnels.channels[2].beta_inf = 0.005;
+    breach.funnels.channels[2].rate = 5.0;
+    // Log barrier, same funnel.
+    let mut breach_log = breach;
+    breach_log.controller =
+        auvmc::control::presets::preset("log_blf", auvmc::model::Vehicle::PAPER).unwrap();
+    // A speed limit that the first metres exceed: divergence by speed.
+    let mut speed = short("tblf", 10.0);
+    speed.limits.max_speed_mps = 0.05;
+    // Open-loop pitch torque past the pitch limit.
+    let mut pitch = short("open_loop", 10.0);
+    pitch.controller.law = auvmc::control::Law::OpenLoop {
+        tau: [0.0, 60.0, 0.0],
+    };
+    // Backstepping leaves the rho funnel but reaches the horizon.
+    let bound = short("backstepping", 10.0);
+    let mut bound_inst = paper_instance();
+    bound_inst.disturbance.channels[0].bias = 5.0;
+    let mut infeasible = paper_instance();
+    infeasible.eta0[0] = 40.0;
+    type Case = (&'static str, Setup<f64>, Instance<f64>, Option<Status>);
+    let cases: Vec<Case> = vec![
+        (
+            "tan breach",
+            breach,
+            paper_instance(),
+            Some(Status::BarrierBreached),
+        ),
+        ("log breach", breach_log, paper_instance(), None),
+        ("speed", speed, paper_instance(), Some(Status::Diverged)),
+        ("pitch", pitch, paper_instance(), Some(Status::Diverged)),
+        (
+            "bound violated",
+            bound,
+            bound_inst,
+            Some(Status::BoundViolated),
+        ),
+        (
+            "infeasible",
+            short("tblf", 10.0),
+            infeasible,
+            Some(Status::InfeasibleAtT0),
+        ),
+    ];
+    for (what, setup, inst, expect) in cases {
+        let a = g.run(&setup, &[inst], &[]).unwrap().outcomes[0];
+        let b = c32.run(&setup, &[inst], &[]).unwrap().outcomes[0];
+        eprintln!(
+            "{what:15} gpu {} {:?} at {:?}; cpu f32 {} {:?} at {:?}",
+            a.status.name(),
+            a.diverge_cause,
+            a.event_time_s,
+            b.status.name(),
+            b.diverge_cause,
+            b.event_time_s
+        );
+        if let Some(s) = expect {
+            assert_eq!(b.status, s, "{what}: the case is not what it should test");
+        }
+        same_class(&a, &b);
+    }
+    let a = g
+        .run(&short("open_loop", 1.0), &[paper_instance()], &[])
+        .unwrap()
+        .outcomes[0];
+    assert_eq!(a.diverge_cause, None);
+    let mut pitch = short("open_loop", 10.0);
+    pitch.controller.law = auvmc::control::Law::OpenLoop {
+        tau: [0.0, 60.0, 0.0],
+    };
+    assert_eq!(
+        g.run(&pitch, &[paper_instance()], &[]).unwrap().outcomes[0].diverge_cause,
+        Some(DivergeCause::Pitch)
+    );
+}
+
+#[test]
+fn gpu_runs_are_bit_identical_and_do_not_depend_on_batching_or_chunking() {
+    let Some(g) = gpu() else { return };
+    let setup = short("tblf", 3.0);
+    let instances = varied(100, 21);
+    let a = g.run(&setup, &instances, &[]).unwrap().outcomes;
+    let b = g.run(&setup, &instances, &[]).unwrap().outcomes;
+    assert_eq!(bits(&a), bits(&b));
+    let other = g.with_dispatch(DispatchConfig {
+        fixed_steps: Some(7),
+        max_batch: Some(30),
+        ..Default::default()
+    });
+    assert_eq!(other.max_batch(), 30);
+    let c = other
+        .run(
+            &setup,
+            &instances,
+            &[TraceRequest {
+                index: 45,
+                every_steps: 10,
+            }],
+        )
+        .unwrap();
+    assert_eq!(
+        bits(&a),
+        bits(&c.outcomes),
+        "4 batches of <= 30, 7 steps per dispatch"
+    );
+    assert_eq!(c.traces.len(), 1);
+    assert_eq!(c.traces[0].0, 45);
+    // Many lanes, some ending inside a chunk, with chunks far past llvmpipe's loop budget (cut and
+    // rerun) and far under it.
+    let setup = short("log_blf", 6.0);
+    let instances = varied(64, 22);
+    let want = bits(
+        &g.with_dispatch(DispatchConfig {
+            fixed_steps: Some(5),
+            ..Default::default()
+        })
+        .run(&setup, &instances, &[])
+        .unwrap()
+        .outcomes,
+    );
+    for n in [1000, 333, 97] {
+        let got = bits(
+            &g.with_dispatch(DispatchConfig {
+                fixed_steps: Some(n),
+                ..Default::default()
+            })
+            .run(&setup, &instances, &[])
+            .unwrap()
+            .outcomes,
+        );
+        assert_eq!(got, want, "{n} steps per dispatch");
+    }
+    assert_eq!(
+        bits(&g.run(&setup, &instances, &[]).unwrap().outcomes),
+        want,
+        "adaptive"
+    );
+}
+
+/// Chunks around the driver's loop budget (llvmpipe cuts an invocation's loops after 65535
+/// iterations, about 330 steps of one instance here): every chunk size gives the same bits, the
+/// cut chunks being detected and rerun.
+#[test]
+fn gpu_chunks_around_the_drivers_loop_budget_give_the_same_bits() {
+    let Some(g) = gpu() else { return };
+    let mut setup = paper_setup("log_blf");
+    setup.steps = 700;
+    let inst = paper_instance();
+    let want = bits(&g.run(&setup, &[inst], &[]).unwrap().outcomes);
+    let cpu = cpu32().run(&setup, &[inst], &[]).unwrap().outcomes;
+    assert_eq!(
+        want[0][..2],
+        bits(&cpu)[0][..2],
+        "event and end times as on the CPU"
+    );
+    let mut sizes: Vec<u32> = (300..=345).collect();
+    sizes.extend([1, 2, 64, 163, 164, 165, 166, 500, 699, 700, 701, 1000]);
+    let mut cut = 0;
+    for n in sizes {
+        let b = g.with_dispatch(DispatchConfig {
+            fixed_steps: Some(n),
+            ..Default::default()
+        });
+        let got = bits(&b.run(&setup, &[inst], &[]).unwrap().outcomes);
+        assert_eq!(got, want, "{n} steps per dispatch");
+        cut += (b.steps_per_dispatch_cap() < MAX_STEPS_PER_DISPATCH) as usize;
+    }
+    eprintln!("{cut} of the chunk sizes were cut by the driver and rerun");
+}
+
+#[test]
+fn gpu_trace_matches_cpu_f32_trace() {
+    let Some(g) = gpu() else { return };
+    let c32 = cpu32();
+    let mut breach = short("tblf", 10.0);
+    breach.funnels.channels[2].beta_inf = 0.005;
+    breach.funnels.channels[2].rate = 5.0;
+    // Well-behaved runs (a diverging run's last rows differ as much as chaos makes them): the
+    // paper's instance, one with Gauss-Markov currents, one with a heavier vehicle.
+    let mut noisy = paper_instance();
+    for c in &mut noisy.disturbance.channels {
+        c.gm_sigma = 0.1;
+        c.gm_tau = 4.0;
+    }
+    noisy.sample = 1;
+    let mut heavy = paper_instance();
+    heavy.vehicle = auvmc::model::Vehicle::from_array(heavy.vehicle.to_array().map(|x| x * 1.1));
+    heavy.sample = 2;
+    let insts = [paper_instance(), noisy, heavy];
+    for (setup, every) in [
+        (short("tblf", 4.0), 7u32),
+        (breach, 25),
+        (short("log_blf", 2.0), 1),
+    ] {
+        let traces = [
+            TraceRequest {
+                index: 1,
+                every_steps: every,
+            },
+            TraceRequest {
+                index: 2,
+                every_steps: every + 1,
+            },
+        ];
+        let a = g.run(&setup, &insts, &traces).unwrap();
+        let b = c32.run(&setup, &insts, &traces).unwrap();
+        assert_eq!(a.traces.len(), 2);
+        for ((ia, ta), (ib, tb)) in a.traces.iter().zip(&b.traces) {
+            assert_eq!(ia, ib);
+            assert_eq!(ta.len(), tb.len(), "rows of instance {ia}");
+            let mut worst = (0.0f64, 0usize, 0usize);
+            let early = !matches!(b.outcomes[*ib].status, Status::Ok | Status::BoundViolated);
+            assert_eq!(a.outcomes[*ia].status, b.outcomes[*ib].status);
+            for (r, (ra, rb)) in ta.iter().zip(tb).enumerate() {
+                assert_eq!(ra.t, rb.t, "row times are the same f32 step times");
+                if early && r + 1 == ta.len() {
+                    // The stop point of a run that breached or diverged comes after steps taken at
+                    // the barrier, where the controller amplifies last-bit differences without
+                    // bound (measured: r differs by 20 % at the stop row, 2e-4 a row before).
+                    continue;
+                }
+                // The inputs only away from the barrier: there tau grows like sec^2 of the barrier
+                // angle and amplifies the last-bit differences of the state (measured: 2e-2 at
+                // |z|/beta = 0.987, while the state agrees to 1e-5).
+                let near = (0..3).any(|j| rb.errors[j].abs() / rb.beta[j] > 0.9);
+                let tau: Vec<(&f64, &f64)> = if near {
+                    Vec::new()
+                } else {
+                    ra.tau.iter().zip(&rb.tau).collect()
+                };
+                let pairs = ra
+                    .state
+                    .iter()
+                    .zip(&rb.state)
+                    .chain(tau)
+                    .chain(ra.errors.iter().zip(&rb.errors))
+                    .chain(ra.beta.iter().zip(&rb.beta))
+                    .chain(ra.reference.iter().zip(&rb.reference))
+                    .chain(ra.disturbance.iter().zip(&rb.disturbance));
+                // tau is a difference of large terms (tau_q of 0.25 from terms of 100s): scaled by
+                // the row's largest input.
+                let tau_scale = rb.tau.iter().fold(0.0f64, |m, t| m.max(t.abs()));
+                for (c, (x, y)) in pairs.enumerate() {
+                    let scale = if !near && (19..22).contains(&c) {
+                        tau_scale
+                    } else {
+                        x.abs().max(y.abs())
+                    };
+                    let d = (x - y).abs() / (1.0 + scale);
+                    if d > worst.0 {
+                        worst = (d, r, c);
+                    }
+                }
+            }
+            let (worst, wr, wc) = worst;
+            eprintln!("trace of instance {ia}: {} rows, largest scaled difference {worst:.2e} (row {wr}, column {wc} after t, tau excluded near the barrier)", ta.len());
+            if worst > 1e-3 {
+                eprintln!("gpu {:?}\ncpu {:?}", ta[wr], tb[wr]);
+            }
+            assert!(worst < 1e-3, "{worst}");
+        }
+    }
+}
+
+#[test]
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must count as a disagreement
+fn gpu_paper_nominal_60s_against_cpu_f64() {
+    let Some(g) = gpu() else { return };
+    let mut lines = Vec::new();
+    let mut bad = Vec::new();
+    for name in ["tblf", "log_blf", "ft_quadratic", "backstepping"] {
+        let setup = paper_setup(name);
+        let inst = paper_instance();
+        let t0 = std::time::Instant::now();
+        let a = g.run(&setup, &[inst], &[]).unwrap().outcomes[0];
+        let wall = t0.elapsed().as_secs_f64();
+        let b = CpuBackend::new(Precision::F64)
+            .run(&setup, &[inst], &[])
+            .unwrap()
+            .outcomes[0];
+        let c = cpu32().run(&setup, &[inst], &[]).unwrap().outcomes[0];
+        lines.push(format!(
+            "{name}: gpu {} ({wall:.2} s wall), cpu f32 {}, cpu f64 {}",
+            a.status.name(),
+            c.status.name(),
+            b.status.name()
+        ));
+        for ((n, x), ((_, y), (_, z))) in metrics(&a)
+            .into_iter()
+            .zip(metrics(&b).into_iter().zip(metrics(&c)))
+        {
+            lines.push(format!(
+                "  {n:26} gpu {:>12}  cpu f32 {:>12}  cpu f64 {:>12}",
+                fmt(x),
+                fmt(z),
+                fmt(y)
+            ));
+            if a.status == b.status {
+                if let (Some(x), Some(y)) = (x, y) {
+                    if !n.ends_with("settling_time_s") {
+                        let tol = if n.ends_with("_s") {
+                            TOL_VS_F64.abs_time_s
+                        } else {
+                            TOL_VS_F64.abs
+                        };
+                        if !((x - y).abs() <= tol + TOL_VS_F64.rel * x.abs().max(y.abs())) {
+                            bad.push(format!("{name} {n}: gpu {x} vs f64 {y}"));
+                        }
+                    }
+                }
+            }
+        }
+        if a.status != c.status {
+            bad.push(format!(
+                "{name}: status gpu {} vs cpu f32 {}",
+                a.status.name(),
+                c.status.name()
+            ));
+        }
+    }
+    eprintln!("{}", lines.join("\n"));
+    assert!(bad.is_empty(), "{bad:#?}");
+}
+
+fn fmt(x: Option<f64>) -> String {
+    x.map_or("-".into(), |v| format!("{v:.6}"))
+}
+
+/// Throughput of the GPU path against the CPU path (all threads), in sample-steps per second
+/// (instances x steps / wall), on instances that all run to the horizon.
+/// `cargo test --release --test integration gpu_throughput -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn gpu_throughput() {
+    let Some(g) = gpu() else { return };
+    let mut p = Points(41);
+    let mild = |n: usize, p: &mut Points| -> Vec<Instance<f64>> {
+        (0..n)
+            .map(|i| {
+                let mut inst = paper_instance();
+                inst.sample = i as u32;
+                inst.vehicle = auvmc::model::Vehicle::from_array(
+                    inst.vehicle.to_array().map(|x| x * p.uniform(0.95, 1.05)),
+                );
+                inst.eta0[0] += p.uniform(-0.5, 0.5);
+                for c in &mut inst.disturbance.channels {
+                    c.gm_sigma = 0.05;
+                }
+                inst
+            })
+            .collect()
+    };
+    let cpu32 = CpuBackend::new(Precision::F32);
+    let cpu64 = CpuBackend::new(Precision::F64);
+    eprintln!("gpu: {}; cpu: {}", g.device(), cpu32.device());
+    for name in ["tblf", "log_blf"] {
+        let setup = short(name, 4.0);
+        let steps = setup.steps as f64;
+        for n in [256usize, 1024, 4096] {
+            let instances = mild(n, &mut p);
+            let mut line = format!("{name:8} {n:5} instances x {} steps:", setup.steps);
+            let backends: [(&str, &dyn Backend); 3] =
+                [("gpu", g), ("cpu f32", &cpu32), ("cpu f64", &cpu64)];
+            for (label, b) in backends {
+                let t0 = std::time::Instant::now();
+                let out = b.run(&setup, &instances, &[]).unwrap().outcomes;
+                let wall = t0.elapsed().as_secs_f64();
+                let full = out.iter().filter(|o| o.steps == setup.steps).count();
+                line.push_str(&format!(
+                    "  {label} {:.2e}/s ({wall:.2} s, {full} full)",
+                    n as f64 * steps / wall
+                ));
+            }
+            eprintln!("{line}");
+        }
+    }
+    eprintln!(
+        "steps per dispatch cap learnt: {}",
+        g.steps_per_dispatch_cap()
+    );
+}
