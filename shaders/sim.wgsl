@@ -253,20 +253,24 @@ fn sim_step(inst: u32, st: ptr<function, StateGpu>, o: ptr<function, OutcomeGpu>
         sim_done(o, STATUS_INFEASIBLE_AT_T0, 0u, 0u, 0.0, k);
         return true;
     }
-    var cause = divergence((*st).x);
-    if (cause == NONE_U32 && !(is_finite(ev.tau[0]) && is_finite(ev.tau[1]) && is_finite(ev.tau[2]))) {
-        cause = DIVERGE_NON_FINITE;
-    }
+    let cause = divergence((*st).x);
     if (cause != NONE_U32) {
         sim_done(o, STATUS_DIVERGED, cause, k, 0.0, k);
         return true;
     }
-    let last = k == setup.steps;
-    acc_observe(o, k, z, ev.beta, band, ev.tau, dt, !last);
+    // A breach before the inputs are looked at (past its barrier the law is undefined); only the
+    // errors are recorded.
     if (ev.breached != 0u) {
+        acc_observe(o, k, z, ev.beta, band, array<f32, 3>(0.0, 0.0, 0.0), dt, false);
         sim_done(o, STATUS_BARRIER_BREACHED, ev.breached, k, 0.0, k);
         return true;
     }
+    if (!(is_finite(ev.tau[0]) && is_finite(ev.tau[1]) && is_finite(ev.tau[2]))) {
+        sim_done(o, STATUS_DIVERGED, DIVERGE_NON_FINITE, k, 0.0, k);
+        return true;
+    }
+    let last = k == setup.steps;
+    acc_observe(o, k, z, ev.beta, band, ev.tau, dt, !last);
     if (last) {
         let violated = (*o).first_violation[0] != NONE_U32 || (*o).first_violation[1] != NONE_U32 || (*o).first_violation[2] != NONE_U32;
         sim_done(o, select(STATUS_OK, STATUS_BOUND_VIOLATED, violated), 0u, NONE_U32, 0.0, k);

@@ -5,7 +5,7 @@ use crate::Real;
 
 /// The most sinusoids a reference axis or a disturbance channel may carry (fixed so that the GPU
 /// layout is fixed).
-pub const MAX_SINES: usize = 4;
+pub const MAX_SINES: usize = 3;
 
 /// One sinusoid `amp sin(freq t + phase)`: `amp` in the unit of the signal, `freq` in rad/s, `phase`
 /// in rad.
@@ -66,8 +66,8 @@ impl Reference<f64> {
         let z = Sine::default();
         Reference {
             axes: [
-                Signal { offset: 0.0, slope: 0.0, sines: [s(5.0, 0.2, 0.0), s(5.0, 0.1, h), z, z] },
-                Signal { offset: 0.0, slope: 0.0, sines: [s(5.0, 0.1, 0.0), s(5.0, 0.2, h), z, z] },
+                Signal { offset: 0.0, slope: 0.0, sines: [s(5.0, 0.2, 0.0), s(5.0, 0.1, h), z] },
+                Signal { offset: 0.0, slope: 0.0, sines: [s(5.0, 0.1, 0.0), s(5.0, 0.2, h), z] },
                 Signal { offset: -10.0, slope: -0.1, sines: [z; MAX_SINES] },
             ],
         }

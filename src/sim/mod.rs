@@ -390,15 +390,20 @@ impl<'a, T: Real> Simulation<'a, T> {
             self.acc.observe(k, z, ev.beta, self.band, [T::zero(); 3], setup.dt, false);
             return self.done(End::Infeasible, Some((0, 0.0)));
         }
-        let cause = divergence(&self.x, &setup.limits).or((!ev.tau.iter().all(|t| t.is_finite())).then_some(DivergeCause::NonFinite));
-        if let Some(cause) = cause {
+        if let Some(cause) = divergence(&self.x, &setup.limits) {
             return self.done(End::Diverged(cause), Some((k, 0.0)));
+        }
+        // A breach before the inputs are looked at: past its barrier the law is undefined (NaN
+        // inputs there are the breach, not a divergence). Only the errors are recorded.
+        if ev.breached != 0 {
+            self.acc.observe(k, z, ev.beta, self.band, [T::zero(); 3], setup.dt, false);
+            return self.done(End::Breach(ev.breached), Some((k, 0.0)));
+        }
+        if !ev.tau.iter().all(|t| t.is_finite()) {
+            return self.done(End::Diverged(DivergeCause::NonFinite), Some((k, 0.0)));
         }
         let last = k == setup.steps;
         self.acc.observe(k, z, ev.beta, self.band, ev.tau, setup.dt, !last);
-        if ev.breached != 0 {
-            return self.done(End::Breach(ev.breached), Some((k, 0.0)));
-        }
         if last {
             let violated = self.acc.first_violation.iter().any(|v| v.is_some());
             return self.done(if violated { End::BoundViolated } else { End::Ok }, None);

@@ -574,7 +574,7 @@ fn out_of_range_values_get_lines() {
         "[reference.x]\nsines = [{ amp = 1, freq = 1 }, { amp = 1, freq = 1 }, { amp = 1, freq = 1 }, { amp = 1, freq = 1 }, { amp = 1, freq = 1 }]\n",
         ErrorKind::Invalid,
         2,
-        "at most 4",
+        &format!("at most {}", auvmc::model::MAX_SINES),
     );
     assert_bad(
         "[[controller]]\npreset = \"tblf\"\n[controller.rho]\nkappa = 0\n",
