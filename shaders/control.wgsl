@@ -12,22 +12,20 @@ struct BarrierEval {
     breached: bool,
 }
 
-// `sinc`: sin_(x)/x, by its series near 0.
-fn sinc(x: f32) -> f32 {
-    let x2 = x * x;
-    if (x2 < 1e-4) {
-        return 1.0 - x2 / 6.0 + x2 * x2 / 120.0;
+// `sinc2_tanc`: sin(2a)/(2a) and tan(a)/a from sin(a), cos(a), by their series near 0.
+fn sinc2_tanc(a: f32, sa: f32, ca: f32) -> vec2<f32> {
+    let a2 = a * a;
+    if (a2 < 2.5e-5) {
+        let x2 = 4.0 * a2;
+        return vec2<f32>(1.0 - x2 / 6.0 + x2 * x2 / 120.0, 1.0 + a2 / 3.0 + (2.0 / 15.0) * a2 * a2);
     }
-    return sin_(x) / x;
+    return vec2<f32>(sa * ca / a, sa / (ca * a));
 }
 
-// `tanc`: tan_(x)/x, by its series near 0.
-fn tanc(x: f32) -> f32 {
-    let x2 = x * x;
-    if (x2 < 1e-4) {
-        return 1.0 + x2 / 3.0 + (2.0 / 15.0) * x2 * x2;
-    }
-    return tan_(x) / x;
+// `pow34`: x^(3/4) as sqrt(x) sqrt(sqrt(x)).
+fn pow34(x: f32) -> f32 {
+    let r = sqrt(x);
+    return r * sqrt(r);
 }
 
 // `neg_log1m_over`: -ln(1 - s)/s, by its series near 0.
@@ -49,12 +47,13 @@ fn barrier_eval(barrier: u32, z: f32, b: f32) -> BarrierEval {
         let ca = cos_(a);
         let ta = sa / ca;
         let sec2 = 1.0 / (ca * ca);
-        let s2 = sinc(a + a);
+        let st = sinc2_tanc(a, sa, ca);
+        let s2 = st.x;
         o.v = b * b / PI * ta;
         o.vz = z * sec2;
         o.vb = 2.0 * b / PI * ta - z * ratio * sec2;
         o.v_over_vz = z / 2.0 * s2;
-        o.v34_over_vz = TWO_M34 * sig_sqrt(z) * powf_(tanc(a), 0.75) * ca * ca;
+        o.v34_over_vz = TWO_M34 * sig_sqrt(z) * pow34(st.y) * ca * ca;
         o.vb_over_vz = ratio * (s2 - 1.0);
     } else if (barrier == BARRIER_LOG) {
         let ratio = z / b;
@@ -66,7 +65,7 @@ fn barrier_eval(barrier: u32, z: f32, b: f32) -> BarrierEval {
         o.vz = z / (b * b * one_m_s);
         o.vb = -s / (b * one_m_s);
         o.v_over_vz = z / 2.0 * one_m_s * l;
-        o.v34_over_vz = TWO_M34 * sig_sqrt(z) * sqrt(b) * one_m_s * powf_(l, 0.75);
+        o.v34_over_vz = TWO_M34 * sig_sqrt(z) * sqrt(b) * one_m_s * pow34(l);
         o.vb_over_vz = -ratio;
     } else {
         o.v = z * z / 2.0;
@@ -167,8 +166,8 @@ fn channel_law(gains: GainsGpu, x: ChannelInput) -> ChannelOutput {
         d_mlp = phi_norm2(setup.rbf, x.c, alpha_c_dot) / (2.0 * gains.mlp_b);
         let th = tanh_(e / gains.l);
         u = u - (x.lambda_hat * d_mlp * e + th * x.h_hat);
-        lambda_dot = d_mlp * e * e - gains.k_lambda * x.lambda_hat - gains.k_lambda1 * sig(x.lambda_hat, 0.5);
-        h_dot = e * th - gains.k_h * x.h_hat - gains.k_h1 * sig(x.h_hat, 0.5);
+        lambda_dot = d_mlp * e * e - gains.k_lambda * x.lambda_hat - gains.k_lambda1 * sig_sqrt(x.lambda_hat);
+        h_dot = e * th - gains.k_h * x.h_hat - gains.k_h1 * sig_sqrt(x.h_hat);
     }
     var o: ChannelOutput;
     o.breached = vl.barrier.breached;

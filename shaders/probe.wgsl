@@ -41,8 +41,8 @@ fn probe_math(@builtin(global_invocation_id) gid: vec3<u32>) {
         case 9u: { r = sqrt(x); }
         case 10u: { r = tanh(x); }
         case 11u: { r = pow(x, y); }
-        case 12u: { r = sinc(x); }
-        case 13u: { r = tanc(x); }
+        case 12u: { let h = 0.5 * x; r = sinc2_tanc(h, sin_(h), cos_(h)).x; }
+        case 13u: { r = sinc2_tanc(x, sin_(x), cos_(x)).y; }
         case 14u: { r = neg_log1m_over(x); }
         case 15u: { r = exp(x); }
         case 16u: { r = log(x); }

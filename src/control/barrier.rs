@@ -53,26 +53,25 @@ pub struct BarrierEval<T> {
     pub breached: bool,
 }
 
-/// `sin(x)/x`, by its series near 0.
+/// `sin(2a)/(2a)` and `tan(a)/a` from `sin(a)`, `cos(a)` (no further transcendental), by their
+/// series near 0.
 #[inline]
-fn sinc<T: Real>(x: T) -> T {
-    let x2 = x * x;
-    if x2 < T::c(1e-4) {
-        T::one() - x2 / T::c(6.0) + x2 * x2 / T::c(120.0)
+fn sinc2_tanc<T: Real>(a: T, sa: T, ca: T) -> (T, T) {
+    let a2 = a * a;
+    if a2 < T::c(2.5e-5) {
+        // sinc(2a) = 1 - (2a)^2/6 + (2a)^4/120; tan(a)/a = 1 + a^2/3 + 2 a^4/15.
+        let x2 = T::c(4.0) * a2;
+        (T::one() - x2 / T::c(6.0) + x2 * x2 / T::c(120.0), T::one() + a2 / T::c(3.0) + T::c(2.0 / 15.0) * a2 * a2)
     } else {
-        x.sin() / x
+        (sa * ca / a, sa / (ca * a))
     }
 }
 
-/// `tan(x)/x`, by its series near 0.
+/// `x^(3/4)` for `x >= 0` as `sqrt(x) sqrt(sqrt(x))` (two square roots instead of a `powf`).
 #[inline]
-fn tanc<T: Real>(x: T) -> T {
-    let x2 = x * x;
-    if x2 < T::c(1e-4) {
-        T::one() + x2 / T::c(3.0) + T::c(2.0 / 15.0) * x2 * x2
-    } else {
-        x.tan() / x
-    }
+pub fn pow34<T: Real>(x: T) -> T {
+    let r = x.sqrt();
+    r * r.sqrt()
 }
 
 /// `-ln(1 - s)/s`, by its series near 0.
@@ -107,13 +106,13 @@ impl Barrier {
                 let (sa, ca) = a.sin_cos();
                 let ta = sa / ca;
                 let sec2 = T::one() / (ca * ca);
-                let s2 = sinc(a + a);
+                let (s2, tc) = sinc2_tanc(a, sa, ca);
                 BarrierEval {
                     v: b * b / T::pi() * ta,
                     vz: z * sec2,
                     vb: T::c(2.0) * b / T::pi() * ta - z * ratio * sec2,
                     v_over_vz: z / T::c(2.0) * s2,
-                    v34_over_vz: two_m34 * sig_sqrt(z) * tanc(a).powf(T::c(0.75)) * ca * ca,
+                    v34_over_vz: two_m34 * sig_sqrt(z) * pow34(tc) * ca * ca,
                     vb_over_vz: ratio * (s2 - T::one()),
                     breached,
                 }
@@ -129,7 +128,7 @@ impl Barrier {
                     vz: z / (b * b * one_m_s),
                     vb: -s / (b * one_m_s),
                     v_over_vz: z / T::c(2.0) * one_m_s * l,
-                    v34_over_vz: two_m34 * sig_sqrt(z) * b.sqrt() * one_m_s * l.powf(T::c(0.75)),
+                    v34_over_vz: two_m34 * sig_sqrt(z) * b.sqrt() * one_m_s * pow34(l),
                     vb_over_vz: -ratio,
                     breached,
                 }

@@ -2,7 +2,7 @@
 //! (MODEL.md section 4, eqs. 15-56).
 
 use super::{Barrier, BarrierEval, ChannelGains, Rbf};
-use crate::real::{sig, sig_sqrt};
+use crate::real::sig_sqrt;
 use crate::Real;
 
 /// What one channel's law reads.
@@ -86,8 +86,8 @@ pub fn channel_law<T: Real>(flags: LawFlags, gains: &ChannelGains<T>, rbf: &Rbf<
         d_mlp = rbf.phi_norm2(x.c, alpha_c_dot) / (T::c(2.0) * gains.mlp_b);
         let th = (e / gains.l).tanh();
         u -= x.lambda_hat * d_mlp * e + th * x.h_hat;
-        lambda_dot = d_mlp * e * e - gains.k_lambda * x.lambda_hat - gains.k_lambda1 * sig(x.lambda_hat, T::c(0.5));
-        h_dot = e * th - gains.k_h * x.h_hat - gains.k_h1 * sig(x.h_hat, T::c(0.5));
+        lambda_dot = d_mlp * e * e - gains.k_lambda * x.lambda_hat - gains.k_lambda1 * sig_sqrt(x.lambda_hat);
+        h_dot = e * th - gains.k_h * x.h_hat - gains.k_h1 * sig_sqrt(x.h_hat);
     }
     ChannelOutput { barrier, alpha, alpha_m, alpha_c_dot, gamma, e, e1, d_mlp, tau: x.m * u, lambda_dot, h_dot }
 }

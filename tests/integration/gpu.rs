@@ -425,14 +425,14 @@ fn gpu_scalar_functions_are_close_to_rust() {
         ),
         (
             12,
-            "sinc",
+            "sinc (sinc2_tanc at x/2)",
             |x, _| if x == 0.0 { 1.0 } else { x.sin() / x },
             (-3.0, 3.0),
             (0.0, 0.0),
         ),
         (
             13,
-            "tanc",
+            "tanc (sinc2_tanc)",
             |x, _| if x == 0.0 { 1.0 } else { x.tan() / x },
             (-1.5, 1.5),
             (0.0, 0.0),
