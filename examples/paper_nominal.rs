@@ -9,7 +9,12 @@ fn main() {
     let setup = paper_setup(&preset);
     let inst = paper_instance();
     let (out, trace) = simulate(&setup, &inst, Some(100));
-    println!("controller {preset}: status {} at t_end {:.2} s, event {:?}", out.status.name(), out.t_end_s, out.event_time_s);
+    println!(
+        "controller {preset}: status {} at t_end {:.2} s, event {:?}",
+        out.status.name(),
+        out.t_end_s,
+        out.event_time_s
+    );
     for (name, c) in ["rho_e", "theta_e", "psi_e"].iter().zip(&out.channels) {
         println!(
             "  {name:8} settle {:?} s  peak|z|/beta {:.3}  first violation {:?}  IAE {:.3}",

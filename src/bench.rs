@@ -22,7 +22,12 @@ pub struct BenchConfig {
 
 impl Default for BenchConfig {
     fn default() -> Self {
-        BenchConfig { counts: vec![100, 1_000, 10_000, 100_000, 1_000_000], steps: 200, budget_s: 20.0, controller: 0 }
+        BenchConfig {
+            counts: vec![100, 1_000, 10_000, 100_000, 1_000_000],
+            steps: 200,
+            budget_s: 20.0,
+            controller: 0,
+        }
     }
 }
 
@@ -56,7 +61,12 @@ pub fn setup(study: &Study, cfg: &BenchConfig) -> Setup<f64> {
 
 /// Measures one backend over the configured instance counts (largest first skipped when over
 /// budget, predicted from the last rate). `report` is called after each measurement.
-pub fn measure(backend: &dyn Backend, study: &Study, cfg: &BenchConfig, mut report: impl FnMut(&BenchRow)) -> Vec<BenchRow> {
+pub fn measure(
+    backend: &dyn Backend,
+    study: &Study,
+    cfg: &BenchConfig,
+    mut report: impl FnMut(&BenchRow),
+) -> Vec<BenchRow> {
     let setup = setup(study, cfg);
     let mut rows: Vec<BenchRow> = Vec::new();
     // Warm-up (pipelines, thread pool, caches) on a small batch, not recorded.
@@ -97,7 +107,9 @@ pub fn measure(backend: &dyn Backend, study: &Study, cfg: &BenchConfig, mut repo
 
 /// The CPU backends a bench measures: one thread and all threads, f64 and f32.
 pub fn cpu_backends() -> Vec<CpuBackend> {
-    let all = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let all = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
     let mut v = Vec::new();
     for p in [Precision::F64, Precision::F32] {
         v.push(CpuBackend::with_threads(p, 1));
@@ -118,6 +130,10 @@ pub fn cpu_bytes_per_instance() -> usize {
 mod tests {
     #[test]
     fn cpu_instance_memory_is_below_one_kib() {
-        assert!(super::cpu_bytes_per_instance() < 1024, "{}", super::cpu_bytes_per_instance());
+        assert!(
+            super::cpu_bytes_per_instance() < 1024,
+            "{}",
+            super::cpu_bytes_per_instance()
+        );
     }
 }

@@ -14,7 +14,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 #[derive(Parser, Debug)]
-#[command(name = "auvmc", version, about = "Monte Carlo robustness analysis of AUV trajectory-tracking controllers")]
+#[command(
+    name = "auvmc",
+    version,
+    about = "Monte Carlo robustness analysis of AUV trajectory-tracking controllers"
+)]
 #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 struct Cli {
     #[command(subcommand)]
@@ -133,14 +137,21 @@ struct Failure {
 
 impl From<anyhow::Error> for Failure {
     fn from(error: anyhow::Error) -> Self {
-        let code = if error.downcast_ref::<StudyError>().is_some() { 2 } else { 3 };
+        let code = if error.downcast_ref::<StudyError>().is_some() {
+            2
+        } else {
+            3
+        };
         Failure { code, error }
     }
 }
 
 impl From<StudyError> for Failure {
     fn from(e: StudyError) -> Self {
-        Failure { code: 2, error: e.into() }
+        Failure {
+            code: 2,
+            error: e.into(),
+        }
     }
 }
 
@@ -155,10 +166,19 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Run(args)) => cmd_run(args),
         Some(Command::Validate { study }) => cmd_validate(study),
-        Some(Command::Verify { study, samples, seed }) => cmd_verify(study, samples, seed),
+        Some(Command::Verify {
+            study,
+            samples,
+            seed,
+        }) => cmd_verify(study, samples, seed),
         Some(Command::Bench(args)) => cmd_bench(args),
         Some(Command::Report { run_dir }) => cmd_report(run_dir),
-        Some(Command::Replay { run_dir, sample, controller, trace_csv }) => cmd_replay(run_dir, sample, controller, trace_csv),
+        Some(Command::Replay {
+            run_dir,
+            sample,
+            controller,
+            trace_csv,
+        }) => cmd_replay(run_dir, sample, controller, trace_csv),
         None => cmd_run(cli.run),
     };
     match result {
@@ -195,7 +215,9 @@ fn cpu_backend(threads: Option<usize>) -> CpuBackend {
 fn select_backend(choice: BackendChoice, threads: Option<usize>) -> Result<Box<dyn Backend>> {
     match choice {
         BackendChoice::Cpu => Ok(Box::new(cpu_backend(threads))),
-        BackendChoice::Gpu => Ok(Box::new(auvmc::backend::gpu::GpuBackend::new().context("--backend gpu")?)),
+        BackendChoice::Gpu => Ok(Box::new(
+            auvmc::backend::gpu::GpuBackend::new().context("--backend gpu")?,
+        )),
         // A software adapter (lavapipe) is slower than the CPU path: auto takes hardware only,
         // unless AUVMC_ADAPTER names one.
         BackendChoice::Auto => match auvmc::backend::gpu::GpuBackend::with_request(
@@ -221,9 +243,19 @@ fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
     if let Some(dir) = &resume {
         // Resume the study the run started with; refuse if the file (with the flags) changed since.
         let saved_path = dir.join("study.resolved.toml");
-        let saved = std::fs::read_to_string(&saved_path).with_context(|| format!("{} is not a run directory (no study.resolved.toml)", dir.display()))?;
+        let saved = std::fs::read_to_string(&saved_path).with_context(|| {
+            format!(
+                "{} is not a run directory (no study.resolved.toml)",
+                dir.display()
+            )
+        })?;
         let saved_study = auvmc::study::parse_study(&saved, &saved_path.display().to_string())?;
-        let body = |s: &str| s.lines().filter(|l| !l.starts_with('#')).collect::<Vec<_>>().join("\n");
+        let body = |s: &str| {
+            s.lines()
+                .filter(|l| !l.starts_with('#'))
+                .collect::<Vec<_>>()
+                .join("\n")
+        };
         if body(&saved_study.resolved_toml()) != body(&study.resolved_toml()) {
             return Err(Failure {
                 code: 2,
@@ -254,7 +286,13 @@ fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
     };
     let res = run_study(&study, backend.as_ref(), &opts)?;
     if res.interrupted {
-        eprintln!("interrupted after {} of {} samples; resume with: auvmc run {} --resume {}", res.samples_done, study.samples, study_path.display(), res.dir.display());
+        eprintln!(
+            "interrupted after {} of {} samples; resume with: auvmc run {} --resume {}",
+            res.samples_done,
+            study.samples,
+            study_path.display(),
+            res.dir.display()
+        );
         return Ok(130);
     }
     println!("{}", res.summary_md);
@@ -283,11 +321,23 @@ fn cmd_verify(path: PathBuf, samples: Option<u32>, seed: Option<u64>) -> Result<
     let mut study = load(&path, None, seed)?;
     study.samples = samples.unwrap_or(study.samples.min(256));
     study.validate()?;
-    let gpu = auvmc::backend::gpu::GpuBackend::new().context("verify needs a GPU adapter (none found)")?;
-    eprintln!("verify: {} samples on {} against the CPU path (f32 and f64)", study.samples, gpu.device());
+    let gpu = auvmc::backend::gpu::GpuBackend::new()
+        .context("verify needs a GPU adapter (none found)")?;
+    eprintln!(
+        "verify: {} samples on {} against the CPU path (f32 and f64)",
+        study.samples,
+        gpu.device()
+    );
     let sampler = study.sampler();
-    let instances: Vec<_> = (0..study.samples).map(|i| sampler.draw(&study, i).instance).collect();
-    let setups: Vec<_> = study.controllers.iter().enumerate().map(|(c, nc)| (nc.name.clone(), study.setup(c))).collect();
+    let instances: Vec<_> = (0..study.samples)
+        .map(|i| sampler.draw(&study, i).instance)
+        .collect();
+    let setups: Vec<_> = study
+        .controllers
+        .iter()
+        .enumerate()
+        .map(|(c, nc)| (nc.name.clone(), study.setup(c)))
+        .collect();
     let report = auvmc::verify::verify(&setups, &instances, &gpu).context("verify")?;
     println!("{report}");
     Ok(if report.passed() { 0 } else { 1 })
@@ -302,10 +352,29 @@ fn cmd_bench(args: BenchArgs) -> Result<u8, Failure> {
         counts.push(n);
         n = n.saturating_mul(10);
     }
-    let cfg = BenchConfig { counts, steps: args.steps, budget_s: args.budget_s, controller: 0 };
-    println!("bench: controller {} of {}, {} steps of {} s per instance", study.controllers[0].name, args.study.display(), cfg.steps, study.dt_s);
-    println!("{:<8} {:<48} {:>10} {:>14} {:>9} {:>16}", "backend", "device", "instances", "sample-steps", "wall [s]", "sample-steps/s");
-    let print = |r: &BenchRow| println!("{:<8} {:<48} {:>10} {:>14} {:>9.3} {:>16.0}", r.backend, r.device, r.instances, r.sample_steps, r.wall_s, r.sample_steps_per_s);
+    let cfg = BenchConfig {
+        counts,
+        steps: args.steps,
+        budget_s: args.budget_s,
+        controller: 0,
+    };
+    println!(
+        "bench: controller {} of {}, {} steps of {} s per instance",
+        study.controllers[0].name,
+        args.study.display(),
+        cfg.steps,
+        study.dt_s
+    );
+    println!(
+        "{:<8} {:<48} {:>10} {:>14} {:>9} {:>16}",
+        "backend", "device", "instances", "sample-steps", "wall [s]", "sample-steps/s"
+    );
+    let print = |r: &BenchRow| {
+        println!(
+            "{:<8} {:<48} {:>10} {:>14} {:>9.3} {:>16.0}",
+            r.backend, r.device, r.instances, r.sample_steps, r.wall_s, r.sample_steps_per_s
+        )
+    };
     let mut rows = Vec::new();
     for b in bench::cpu_backends() {
         rows.extend(bench::measure(&b, &study, &cfg, print));
@@ -314,8 +383,14 @@ fn cmd_bench(args: BenchArgs) -> Result<u8, Failure> {
     if !args.no_gpu {
         for name in auvmc::backend::gpu::device::list_adapters() {
             let adapter = name.split(" (").next().unwrap_or(&name).to_string();
-            let req = auvmc::backend::gpu::device::AdapterRequest { name: Some(adapter.clone()), allow_software: true };
-            match auvmc::backend::gpu::GpuBackend::with_request(&req, auvmc::backend::gpu::DispatchConfig::from_env()) {
+            let req = auvmc::backend::gpu::device::AdapterRequest {
+                name: Some(adapter.clone()),
+                allow_software: true,
+            };
+            match auvmc::backend::gpu::GpuBackend::with_request(
+                &req,
+                auvmc::backend::gpu::DispatchConfig::from_env(),
+            ) {
                 Ok(g) => {
                     gpu_bytes = Some(gpu_bytes_per_instance());
                     rows.extend(bench::measure(&g, &study, &cfg, print));
@@ -325,12 +400,25 @@ fn cmd_bench(args: BenchArgs) -> Result<u8, Failure> {
         }
     }
     // Time grows linearly with the horizon: the fastest CPU backend at 1000 instances.
-    let all = CpuBackend::with_threads(Precision::F32, std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let all = CpuBackend::with_threads(
+        Precision::F32,
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1),
+    );
     let mut horizon = Vec::new();
     for steps in [100u32, 200, 400, 800] {
-        let c = BenchConfig { counts: vec![1000], steps, budget_s: f64::INFINITY, controller: 0 };
+        let c = BenchConfig {
+            counts: vec![1000],
+            steps,
+            budget_s: f64::INFINITY,
+            controller: 0,
+        };
         for r in bench::measure(&all, &study, &c, |_| {}) {
-            println!("horizon scaling: {} steps x 1000 instances: {:.3} s ({:.0} sample-steps/s)", steps, r.wall_s, r.sample_steps_per_s);
+            println!(
+                "horizon scaling: {} steps x 1000 instances: {:.3} s ({:.0} sample-steps/s)",
+                steps, r.wall_s, r.sample_steps_per_s
+            );
             horizon.push(r);
         }
     }
@@ -338,41 +426,92 @@ fn cmd_bench(args: BenchArgs) -> Result<u8, Failure> {
     let exe = std::env::current_exe().context("locating the auvmc binary")?;
     let tmp = std::env::temp_dir().join(format!("auvmc-bench-{}", std::process::id()));
     let t0 = std::time::Instant::now();
-    let st = std::process::Command::new(&exe).args(["run", "studies/quick.toml", "--backend", "cpu", "--quiet", "--out"]).arg(&tmp).stdout(std::process::Stdio::null()).status();
+    let st = std::process::Command::new(&exe)
+        .args([
+            "run",
+            "studies/quick.toml",
+            "--backend",
+            "cpu",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&tmp)
+        .stdout(std::process::Stdio::null())
+        .status();
     let quick_wall = t0.elapsed().as_secs_f64();
     let _ = std::fs::remove_dir_all(&tmp);
     match st {
-        Ok(s) if matches!(s.code(), Some(0) | Some(1)) => println!("whole study studies/quick.toml on the CPU path, start-up included: {quick_wall:.2} s"),
+        Ok(s) if matches!(s.code(), Some(0) | Some(1)) => println!(
+            "whole study studies/quick.toml on the CPU path, start-up included: {quick_wall:.2} s"
+        ),
         other => eprintln!("bench: studies/quick.toml did not run: {other:?}"),
     }
-    let numpy = if args.numpy { run_numpy(args.steps) } else { None };
+    let numpy = if args.numpy {
+        run_numpy(args.steps)
+    } else {
+        None
+    };
     if let Some(np) = &numpy {
         let rate = np["sample_steps_per_s"].as_f64().unwrap_or(f64::NAN);
-        let best_cpu = rows.iter().filter(|r| r.backend == "cpu").map(|r| r.sample_steps_per_s).fold(0.0, f64::max);
-        println!("NumPy yardstick: {rate:.0} sample-steps/s; best CPU path / NumPy = {:.2}", best_cpu / rate);
+        let best_cpu = rows
+            .iter()
+            .filter(|r| r.backend == "cpu")
+            .map(|r| r.sample_steps_per_s)
+            .fold(0.0, f64::max);
+        println!(
+            "NumPy yardstick: {rate:.0} sample-steps/s; best CPU path / NumPy = {:.2}",
+            best_cpu / rate
+        );
     }
     let cpu_bytes = bench::cpu_bytes_per_instance();
-    println!("memory per instance without traces: CPU path {cpu_bytes} B{}", gpu_bytes.map(|b| format!(", GPU path {b} B on the device")).unwrap_or_default());
+    println!(
+        "memory per instance without traces: CPU path {cpu_bytes} B{}",
+        gpu_bytes
+            .map(|b| format!(", GPU path {b} B on the device"))
+            .unwrap_or_default()
+    );
     let json = serde_json::json!({
         "study": args.study, "steps_per_instance": args.steps, "rows": rows, "horizon_scaling": horizon,
         "quick_study_wall_s": quick_wall, "numpy": numpy, "bytes_per_instance": { "cpu": cpu_bytes, "gpu": gpu_bytes },
     });
-    let path = args.json.unwrap_or_else(|| PathBuf::from("reports").join(format!("bench-{}.json", auvmc::output::utc_stamp())));
+    let path = args.json.unwrap_or_else(|| {
+        PathBuf::from("reports").join(format!("bench-{}.json", auvmc::output::utc_stamp()))
+    });
     if let Some(parent) = path.parent() {
-        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("creating {}", parent.display()))?;
     }
-    auvmc::output::atomic_write(&path, serde_json::to_string_pretty(&json).context("bench JSON")?.as_bytes())?;
+    auvmc::output::atomic_write(
+        &path,
+        serde_json::to_string_pretty(&json)
+            .context("bench JSON")?
+            .as_bytes(),
+    )?;
     println!("bench results: {}", path.display());
     Ok(0)
 }
 
 /// Runs the NumPy yardstick on 10^4 instances; `None` (with a line) when python3 or numpy is missing.
 fn run_numpy(steps: u32) -> Option<serde_json::Value> {
-    let out = std::process::Command::new("python3").args(["bench/numpy/auv_numpy.py", "--instances", "10000", "--steps"]).arg(steps.to_string()).output();
+    let out = std::process::Command::new("python3")
+        .args([
+            "bench/numpy/auv_numpy.py",
+            "--instances",
+            "10000",
+            "--steps",
+        ])
+        .arg(steps.to_string())
+        .output();
     match out {
         Ok(o) if o.status.success() => serde_json::from_slice(&o.stdout).ok(),
         Ok(o) => {
-            eprintln!("bench: NumPy yardstick failed: {}", String::from_utf8_lossy(&o.stderr).lines().last().unwrap_or(""));
+            eprintln!(
+                "bench: NumPy yardstick failed: {}",
+                String::from_utf8_lossy(&o.stderr)
+                    .lines()
+                    .last()
+                    .unwrap_or("")
+            );
             None
         }
         Err(e) => {
@@ -386,21 +525,43 @@ fn run_numpy(steps: u32) -> Option<serde_json::Value> {
 /// outcome and the staging copy of the outcome read back.
 fn gpu_bytes_per_instance() -> usize {
     use auvmc::backend::gpu::layout::{InstanceGpu, OutcomeGpu, StateGpu};
-    std::mem::size_of::<InstanceGpu>() + std::mem::size_of::<StateGpu>() + 2 * std::mem::size_of::<OutcomeGpu>()
+    std::mem::size_of::<InstanceGpu>()
+        + std::mem::size_of::<StateGpu>()
+        + 2 * std::mem::size_of::<OutcomeGpu>()
 }
 
 fn cmd_report(run_dir: PathBuf) -> Result<u8, Failure> {
-    let path = auvmc::report::render(&run_dir).with_context(|| format!("rendering the report of {}", run_dir.display()))?;
+    let path = auvmc::report::render(&run_dir)
+        .with_context(|| format!("rendering the report of {}", run_dir.display()))?;
     println!("report: {}", path.display());
     Ok(0)
 }
 
-fn cmd_replay(run_dir: PathBuf, sample: u32, controller: String, trace_csv: Option<PathBuf>) -> Result<u8, Failure> {
-    let (outcome, rows) = auvmc::report::replay(&run_dir, sample, &controller).with_context(|| format!("replaying sample {sample} of {controller} from {}", run_dir.display()))?;
-    println!("sample {sample}, controller {controller}: {}", serde_json::to_string_pretty(&outcome).context("outcome")?);
+fn cmd_replay(
+    run_dir: PathBuf,
+    sample: u32,
+    controller: String,
+    trace_csv: Option<PathBuf>,
+) -> Result<u8, Failure> {
+    let (outcome, rows) =
+        auvmc::report::replay(&run_dir, sample, &controller).with_context(|| {
+            format!(
+                "replaying sample {sample} of {controller} from {}",
+                run_dir.display()
+            )
+        })?;
+    println!(
+        "sample {sample}, controller {controller}: {}",
+        serde_json::to_string_pretty(&outcome).context("outcome")?
+    );
     if let Some(path) = trace_csv {
-        let trace = auvmc::output::traces::SampleTrace { sample, controller, rows };
-        let df = auvmc::output::traces::traces_frame(std::slice::from_ref(&trace)).context("trace table")?;
+        let trace = auvmc::output::traces::SampleTrace {
+            sample,
+            controller,
+            rows,
+        };
+        let df = auvmc::output::traces::traces_frame(std::slice::from_ref(&trace))
+            .context("trace table")?;
         auvmc::output::write_csv(&path, &df)?;
         println!("trace: {}", path.display());
     }

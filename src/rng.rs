@@ -97,7 +97,10 @@ mod tests {
         let var = s2 / n as f64 - mean * mean;
         // 5-sigma bounds of the sample mean and variance of N(0,1).
         assert!(mean.abs() < 5.0 / (n as f64).sqrt(), "mean {mean}");
-        assert!((var - 1.0).abs() < 5.0 * (2.0 / n as f64).sqrt(), "var {var}");
+        assert!(
+            (var - 1.0).abs() < 5.0 * (2.0 / n as f64).sqrt(),
+            "var {var}"
+        );
     }
 
     #[test]

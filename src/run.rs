@@ -33,7 +33,14 @@ pub struct RunOptions {
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { out: None, resume: None, quiet: true, batch_size: 4096, interrupt: Arc::new(AtomicBool::new(false)), command_line: Vec::new() }
+        RunOptions {
+            out: None,
+            resume: None,
+            quiet: true,
+            batch_size: 4096,
+            interrupt: Arc::new(AtomicBool::new(false)),
+            command_line: Vec::new(),
+        }
     }
 }
 
@@ -86,7 +93,10 @@ fn saved_ranges(dir: &Path) -> Result<Vec<(u32, u32)>> {
     }
     for e in std::fs::read_dir(&bd).with_context(|| format!("reading {}", bd.display()))? {
         let name = e?.file_name().to_string_lossy().into_owned();
-        if let Some(rest) = name.strip_prefix("samples-").and_then(|r| r.strip_suffix(".parquet")) {
+        if let Some(rest) = name
+            .strip_prefix("samples-")
+            .and_then(|r| r.strip_suffix(".parquet"))
+        {
             if let Some((a, b)) = rest.split_once('-') {
                 if let (Ok(a), Ok(b)) = (a.parse(), b.parse()) {
                     out.push((a, b));
@@ -129,8 +139,10 @@ fn progress_bar(total: u64, quiet: bool) -> indicatif::ProgressBar {
     }
     let pb = indicatif::ProgressBar::new(total);
     pb.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs  {per_sec}  ETA {eta}  {msg}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} runs  {per_sec}  ETA {eta}  {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     pb
 }
@@ -142,9 +154,13 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         Some(d) => d.clone(),
         None => output::create_run_dir(opts.out.as_deref(), &study.output.dir, &study.name)?,
     };
-    std::fs::create_dir_all(dir.join(BATCH_DIR)).with_context(|| format!("creating {}", dir.join(BATCH_DIR).display()))?;
+    std::fs::create_dir_all(dir.join(BATCH_DIR))
+        .with_context(|| format!("creating {}", dir.join(BATCH_DIR).display()))?;
     if opts.resume.is_none() {
-        output::atomic_write(&dir.join("study.resolved.toml"), study.resolved_toml().as_bytes())?;
+        output::atomic_write(
+            &dir.join("study.resolved.toml"),
+            study.resolved_toml().as_bytes(),
+        )?;
     }
     let controllers: Vec<String> = study.controllers.iter().map(|c| c.name.clone()).collect();
     let quantities: Vec<String> = study.quantities.iter().map(|q| q.name.clone()).collect();
@@ -154,27 +170,35 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
     let done = saved_ranges(&dir)?;
     let pending = pending_ranges(study.samples, opts.batch_size.max(1), &done);
     let total_runs = study.samples as u64 * controllers.len() as u64;
-    let already: u64 = done.iter().map(|&(a, b)| (b.min(study.samples) - a.min(study.samples)) as u64).sum::<u64>() * controllers.len() as u64;
+    let already: u64 = done
+        .iter()
+        .map(|&(a, b)| (b.min(study.samples) - a.min(study.samples)) as u64)
+        .sum::<u64>()
+        * controllers.len() as u64;
     let pb = progress_bar(total_runs, opts.quiet);
     pb.set_position(already);
     pb.set_message(format!("{} on {}", backend.name(), backend.device()));
-    let run_meta = |status: &str, timings: serde_json::Value, extra: serde_json::Value| -> Result<()> {
-        let meta = serde_json::json!({
-            "auvmc_version": env!("CARGO_PKG_VERSION"),
-            "study": study.name,
-            "source": study.source_name,
-            "status": status,
-            "backend": backend.name(),
-            "device": backend.device(),
-            "samples": study.samples,
-            "controllers": controllers,
-            "seed": study.seed,
-            "command_line": opts.command_line,
-            "timings_s": timings,
-            "extra": extra,
-        });
-        output::atomic_write(&dir.join("run.json"), serde_json::to_string_pretty(&meta)?.as_bytes())
-    };
+    let run_meta =
+        |status: &str, timings: serde_json::Value, extra: serde_json::Value| -> Result<()> {
+            let meta = serde_json::json!({
+                "auvmc_version": env!("CARGO_PKG_VERSION"),
+                "study": study.name,
+                "source": study.source_name,
+                "status": status,
+                "backend": backend.name(),
+                "device": backend.device(),
+                "samples": study.samples,
+                "controllers": controllers,
+                "seed": study.seed,
+                "command_line": opts.command_line,
+                "timings_s": timings,
+                "extra": extra,
+            });
+            output::atomic_write(
+                &dir.join("run.json"),
+                serde_json::to_string_pretty(&meta)?.as_bytes(),
+            )
+        };
     run_meta("running", serde_json::json!({}), serde_json::json!({}))?;
 
     let mut resilient = Resilient::new(backend, opts.quiet);
@@ -187,14 +211,20 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
             break;
         }
         let t0 = Instant::now();
-        let draws: Vec<_> = (start..end).into_par_iter().map(|i| sampler.draw(study, i)).collect();
+        let draws: Vec<_> = (start..end)
+            .into_par_iter()
+            .map(|i| sampler.draw(study, i))
+            .collect();
         let instances: Vec<_> = draws.iter().map(|d| d.instance).collect();
         let trace_reqs: Vec<TraceRequest> = study
             .output
             .trace_samples
             .iter()
             .filter(|&&s| s >= start && s < end)
-            .map(|&s| TraceRequest { index: (s - start) as usize, every_steps })
+            .map(|&s| TraceRequest {
+                index: (s - start) as usize,
+                every_steps,
+            })
             .collect();
         t_draw += t0.elapsed().as_secs_f64();
         let t1 = Instant::now();
@@ -204,38 +234,66 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         for (c, setup) in setups.iter().enumerate() {
             let res = resilient
                 .run(setup, &instances, &trace_reqs)
-                .with_context(|| format!("integrating samples {start}..{end} of controller {}", controllers[c]))?;
+                .with_context(|| {
+                    format!(
+                        "integrating samples {start}..{end} of controller {}",
+                        controllers[c]
+                    )
+                })?;
             pb.inc(instances.len() as u64);
             per_ctrl.push(res);
         }
         for (i, d) in draws.iter().enumerate() {
             for (c, res) in per_ctrl.iter().enumerate() {
-                rows.push(SampleRow { sample: start + i as u32, controller: controllers[c].clone(), values: d.values.clone(), outcome: res.outcomes[i] });
+                rows.push(SampleRow {
+                    sample: start + i as u32,
+                    controller: controllers[c].clone(),
+                    values: d.values.clone(),
+                    outcome: res.outcomes[i],
+                });
             }
         }
         for (c, res) in per_ctrl.into_iter().enumerate() {
             for (i, trace_rows) in res.traces {
-                traces.push(SampleTrace { sample: start + i as u32, controller: controllers[c].clone(), rows: trace_rows });
+                traces.push(SampleTrace {
+                    sample: start + i as u32,
+                    controller: controllers[c].clone(),
+                    rows: trace_rows,
+                });
             }
         }
         t_integrate += t1.elapsed().as_secs_f64();
         let t2 = Instant::now();
         let bd = dir.join(BATCH_DIR);
         if !traces.is_empty() {
-            output::write_parquet(&bd.join(traces_name(start, end)), &output::traces::traces_frame(&traces)?)?;
+            output::write_parquet(
+                &bd.join(traces_name(start, end)),
+                &output::traces::traces_frame(&traces)?,
+            )?;
         }
         // The samples file last: its presence marks the batch complete.
-        output::write_parquet(&bd.join(batch_name(start, end)), &stats::samples_frame(&quantities, &rows)?)?;
+        output::write_parquet(
+            &bd.join(batch_name(start, end)),
+            &stats::samples_frame(&quantities, &rows)?,
+        )?;
         t_save += t2.elapsed().as_secs_f64();
     }
     pb.finish_and_clear();
-    let timings = |t_agg: f64| {
-        serde_json::json!({ "draw": t_draw, "integrate": t_integrate, "save_batches": t_save, "aggregate_and_write": t_agg, "total": t_start.elapsed().as_secs_f64() })
-    };
+    let timings = |t_agg: f64| serde_json::json!({ "draw": t_draw, "integrate": t_integrate, "save_batches": t_save, "aggregate_and_write": t_agg, "total": t_start.elapsed().as_secs_f64() });
     if interrupted {
         let done_now = saved_ranges(&dir)?.iter().map(|&(a, b)| b - a).sum();
-        run_meta("interrupted", timings(0.0), serde_json::json!({ "samples_done": done_now, "resume": format!("auvmc run STUDY --resume {}", dir.display()), "backend_events": resilient.events }))?;
-        return Ok(RunResult { dir, interrupted: true, samples_done: done_now, requirements: Vec::new(), summary_md: String::new() });
+        run_meta(
+            "interrupted",
+            timings(0.0),
+            serde_json::json!({ "samples_done": done_now, "resume": format!("auvmc run STUDY --resume {}", dir.display()), "backend_events": resilient.events }),
+        )?;
+        return Ok(RunResult {
+            dir,
+            interrupted: true,
+            samples_done: done_now,
+            requirements: Vec::new(),
+            summary_md: String::new(),
+        });
     }
 
     let t3 = Instant::now();
@@ -253,12 +311,25 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
     output::atomic_write(&dir.join("summary.md"), summary_md.as_bytes())?;
     let t_agg = t3.elapsed().as_secs_f64();
     let pass = (!requirements.is_empty()).then(|| requirements.iter().all(|r| r.pass));
-    run_meta("complete", timings(t_agg), serde_json::json!({ "requirements_pass": pass, "requirements": requirements, "backend_events": resilient.events }))?;
+    run_meta(
+        "complete",
+        timings(t_agg),
+        serde_json::json!({ "requirements_pass": pass, "requirements": requirements, "backend_events": resilient.events }),
+    )?;
     // The report is derived from the saved data: a failure to render loses nothing computed.
     if let Err(e) = crate::report::render(&dir) {
-        eprintln!("warning: report.html not written: {e:#} (retry with: auvmc report {})", dir.display());
+        eprintln!(
+            "warning: report.html not written: {e:#} (retry with: auvmc report {})",
+            dir.display()
+        );
     }
-    Ok(RunResult { dir, interrupted: false, samples_done: study.samples, requirements, summary_md })
+    Ok(RunResult {
+        dir,
+        interrupted: false,
+        samples_done: study.samples,
+        requirements,
+        summary_md,
+    })
 }
 
 /// A backend with the recovery rules of a long study: a batch that does not fit the device is
@@ -275,7 +346,13 @@ pub struct Resilient<'a> {
 
 impl<'a> Resilient<'a> {
     pub fn new(primary: &'a dyn Backend, quiet: bool) -> Self {
-        Resilient { primary, cpu: crate::backend::cpu::CpuBackend::new(crate::backend::cpu::Precision::F64), on_cpu: primary.name() == "cpu", quiet, events: Vec::new() }
+        Resilient {
+            primary,
+            cpu: crate::backend::cpu::CpuBackend::new(crate::backend::cpu::Precision::F64),
+            on_cpu: primary.name() == "cpu",
+            quiet,
+            events: Vec::new(),
+        }
     }
 
     fn say(&mut self, msg: String) {
@@ -286,7 +363,12 @@ impl<'a> Resilient<'a> {
     }
 
     /// Runs one batch, recovering as described above.
-    pub fn run(&mut self, setup: &crate::sim::Setup<f64>, instances: &[crate::sim::Instance<f64>], traces: &[TraceRequest]) -> Result<crate::backend::BatchResult> {
+    pub fn run(
+        &mut self,
+        setup: &crate::sim::Setup<f64>,
+        instances: &[crate::sim::Instance<f64>],
+        traces: &[TraceRequest],
+    ) -> Result<crate::backend::BatchResult> {
         use crate::backend::BackendError;
         if self.on_cpu {
             return Ok(self.cpu.run(setup, instances, traces)?);
@@ -295,18 +377,35 @@ impl<'a> Resilient<'a> {
             Ok(r) => Ok(r),
             Err(BackendError::OutOfMemory(m)) if instances.len() > 1 => {
                 let half = instances.len() / 2;
-                self.say(format!("{}: a batch of {} instances does not fit ({m}); retrying as two of {} and {}", self.primary.name(), instances.len(), half, instances.len() - half));
-                let (ta, tb): (Vec<TraceRequest>, Vec<TraceRequest>) = traces.iter().partition(|t| t.index < half);
-                let tb: Vec<_> = tb.into_iter().map(|t: TraceRequest| TraceRequest { index: t.index - half, ..t }).collect();
+                self.say(format!(
+                    "{}: a batch of {} instances does not fit ({m}); retrying as two of {} and {}",
+                    self.primary.name(),
+                    instances.len(),
+                    half,
+                    instances.len() - half
+                ));
+                let (ta, tb): (Vec<TraceRequest>, Vec<TraceRequest>) =
+                    traces.iter().partition(|t| t.index < half);
+                let tb: Vec<_> = tb
+                    .into_iter()
+                    .map(|t: TraceRequest| TraceRequest {
+                        index: t.index - half,
+                        ..t
+                    })
+                    .collect();
                 let mut a = self.run(setup, &instances[..half], &ta)?;
                 let b = self.run(setup, &instances[half..], &tb)?;
                 a.outcomes.extend(b.outcomes);
-                a.traces.extend(b.traces.into_iter().map(|(i, r)| (i + half, r)));
+                a.traces
+                    .extend(b.traces.into_iter().map(|(i, r)| (i + half, r)));
                 Ok(a)
             }
             Err(BackendError::Interrupted) => Err(BackendError::Interrupted.into()),
             Err(e) => {
-                self.say(format!("{} failed ({e}); this batch and the rest run on the CPU reference path", self.primary.name()));
+                self.say(format!(
+                    "{} failed ({e}); this batch and the rest run on the CPU reference path",
+                    self.primary.name()
+                ));
                 self.on_cpu = true;
                 Ok(self.cpu.run(setup, instances, traces)?)
             }
@@ -331,7 +430,9 @@ pub fn gather(dir: &Path) -> Result<(polars::prelude::DataFrame, polars::prelude
     }
     let concat = |dfs: Vec<DataFrame>| -> Result<Option<DataFrame>> {
         let mut it = dfs.into_iter();
-        let Some(mut first) = it.next() else { return Ok(None) };
+        let Some(mut first) = it.next() else {
+            return Ok(None);
+        };
         for df in it {
             first.vstack_mut(&df)?;
         }
@@ -353,16 +454,31 @@ pub fn gather(dir: &Path) -> Result<(polars::prelude::DataFrame, polars::prelude
 pub fn check_requirements(study: &Study, rows: &[SampleRow]) -> Vec<RequirementCheck> {
     use crate::sim::Status;
     let req = &study.requirements;
-    let applies: Vec<&str> = if req.controllers.is_empty() { study.controllers.iter().map(|c| c.name.as_str()).collect() } else { req.controllers.iter().map(String::as_str).collect() };
+    let applies: Vec<&str> = if req.controllers.is_empty() {
+        study.controllers.iter().map(|c| c.name.as_str()).collect()
+    } else {
+        req.controllers.iter().map(String::as_str).collect()
+    };
     let conf = req.confidence;
     let upper = |k: u64, n: u64| stats::clopper_pearson(k, n, 2.0 * conf - 1.0).1;
     let pct = (conf * 100.0).round();
     let mut out = Vec::new();
-    for ctrl in study.controllers.iter().map(|c| c.name.as_str()).filter(|c| applies.contains(c)) {
+    for ctrl in study
+        .controllers
+        .iter()
+        .map(|c| c.name.as_str())
+        .filter(|c| applies.contains(c))
+    {
         let mine: Vec<&SampleRow> = rows.iter().filter(|r| r.controller == ctrl).collect();
         let n = mine.len() as u64;
-        let left = mine.iter().filter(|r| r.outcome.status.left_funnel()).count() as u64;
-        let failed = mine.iter().filter(|r| matches!(r.outcome.status, Status::BarrierBreached | Status::Diverged)).count() as u64;
+        let left = mine
+            .iter()
+            .filter(|r| r.outcome.status.left_funnel())
+            .count() as u64;
+        let failed = mine
+            .iter()
+            .filter(|r| matches!(r.outcome.status, Status::BarrierBreached | Status::Diverged))
+            .count() as u64;
         if let Some(limit) = req.max_p_leave_funnel {
             let v = upper(left, n);
             out.push(RequirementCheck { controller: ctrl.into(), requirement: format!("P(leave funnel) < {limit} at {pct}% confidence ({left} of {n} left; one-sided upper limit)"), value: v, limit, pass: v < limit });
@@ -373,10 +489,25 @@ pub fn check_requirements(study: &Study, rows: &[SampleRow]) -> Vec<RequirementC
         }
         for (j, ch) in ["rho", "theta", "psi"].iter().enumerate() {
             if let Some(limit) = req.max_settling_p95_s[j] {
-                let mut t: Vec<f64> = mine.iter().map(|r| r.outcome.channels[j].settling_time_s.unwrap_or(f64::INFINITY)).collect();
+                let mut t: Vec<f64> = mine
+                    .iter()
+                    .map(|r| {
+                        r.outcome.channels[j]
+                            .settling_time_s
+                            .unwrap_or(f64::INFINITY)
+                    })
+                    .collect();
                 t.sort_by(f64::total_cmp);
                 let v = quantile_linear(&t, 0.95);
-                out.push(RequirementCheck { controller: ctrl.into(), requirement: format!("settling time of {ch}_e, 95th percentile (unsettled = inf) <= {limit} s"), value: v, limit, pass: v <= limit });
+                out.push(RequirementCheck {
+                    controller: ctrl.into(),
+                    requirement: format!(
+                        "settling time of {ch}_e, 95th percentile (unsettled = inf) <= {limit} s"
+                    ),
+                    value: v,
+                    limit,
+                    pass: v <= limit,
+                });
             }
         }
     }
@@ -405,7 +536,10 @@ mod tests {
     fn pending_ranges_cover_exactly_what_is_missing() {
         assert_eq!(pending_ranges(10, 4, &[]), vec![(0, 4), (4, 8), (8, 10)]);
         assert_eq!(pending_ranges(10, 4, &[(0, 4), (8, 10)]), vec![(4, 8)]);
-        assert_eq!(pending_ranges(10, 3, &[(2, 5)]), vec![(0, 2), (5, 8), (8, 10)]);
+        assert_eq!(
+            pending_ranges(10, 3, &[(2, 5)]),
+            vec![(0, 2), (5, 8), (8, 10)]
+        );
         assert!(pending_ranges(5, 8, &[(0, 5)]).is_empty());
     }
 

@@ -31,5 +31,11 @@ pub fn paper_setup(controller: &str) -> Setup<f64> {
 
 /// The paper's nominal instance: nominal vehicle, start at rest, the paper's disturbance.
 pub fn paper_instance() -> Instance<f64> {
-    Instance { sample: 0, vehicle: Vehicle::PAPER, eta0: paper_eta0(), nu0: [0.0; 5], disturbance: Disturbance::paper() }
+    Instance {
+        sample: 0,
+        vehicle: Vehicle::PAPER,
+        eta0: paper_eta0(),
+        nu0: [0.0; 5],
+        disturbance: Disturbance::paper(),
+    }
 }

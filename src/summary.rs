@@ -23,21 +23,50 @@ fn fmt_opt(v: Option<f64>, prec: usize) -> String {
 }
 
 /// The summary as Markdown.
-pub fn summary_markdown(study: &Study, backend: &dyn Backend, summary: &DataFrame, requirements: &[RequirementCheck]) -> Result<String> {
+pub fn summary_markdown(
+    study: &Study,
+    backend: &dyn Backend,
+    summary: &DataFrame,
+    requirements: &[RequirementCheck],
+) -> Result<String> {
     let mut s = String::new();
     let conf = study.requirements.confidence * 100.0;
-    writeln!(s, "# {}: {} samples x {} controllers", study.name, study.samples, study.controllers.len())?;
+    writeln!(
+        s,
+        "# {}: {} samples x {} controllers",
+        study.name,
+        study.samples,
+        study.controllers.len()
+    )?;
     writeln!(s)?;
-    writeln!(s, "Backend: {} ({}). Horizon {} s, dt {} s, seed {}, design {:?}.", backend.name(), backend.device(), study.horizon_s, study.dt_s, study.seed, study.design)?;
-    writeln!(s, "Sample 0 is the nominal instance. Intervals are exact (Clopper-Pearson) at {conf:.0} %.")?;
+    writeln!(
+        s,
+        "Backend: {} ({}). Horizon {} s, dt {} s, seed {}, design {:?}.",
+        backend.name(),
+        backend.device(),
+        study.horizon_s,
+        study.dt_s,
+        study.seed,
+        study.design
+    )?;
+    writeln!(
+        s,
+        "Sample 0 is the nominal instance. Intervals are exact (Clopper-Pearson) at {conf:.0} %."
+    )?;
     writeln!(s)?;
     let ctrls = crate::output::str_column(summary, "controller")?;
     writeln!(s, "| controller | runs | ok | bound violated | barrier breached | diverged | infeasible at t0 | P(leave funnel) [{conf:.0} % CI] | P(breach or diverge) [{conf:.0} % CI] |")?;
     writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---|---|")?;
     for (row, c) in ctrls.into_iter().enumerate() {
-
         let n = |k: &str| fmt_opt(num(summary, k, row), 0);
-        let p = |k: &str| format!("{} [{}, {}]", fmt_opt(num(summary, k, row), 4), fmt_opt(num(summary, &format!("{k}_lo"), row), 4), fmt_opt(num(summary, &format!("{k}_hi"), row), 4));
+        let p = |k: &str| {
+            format!(
+                "{} [{}, {}]",
+                fmt_opt(num(summary, k, row), 4),
+                fmt_opt(num(summary, &format!("{k}_lo"), row), 4),
+                fmt_opt(num(summary, &format!("{k}_hi"), row), 4)
+            )
+        };
         writeln!(
             s,
             "| {c} | {} | {} | {} | {} | {} | {} | {} | {} |",
@@ -58,7 +87,6 @@ pub fn summary_markdown(study: &Study, backend: &dyn Backend, summary: &DataFram
     writeln!(s, "|---|---|---|---|---:|---:|---:|---:|---:|---:|")?;
     let ctrls = crate::output::str_column(summary, "controller")?;
     for (row, c) in ctrls.into_iter().enumerate() {
-
         let settle = |ch: &str| {
             format!(
                 "{}/{}: {} / {} / {}",
@@ -100,7 +128,14 @@ pub fn summary_markdown(study: &Study, backend: &dyn Backend, summary: &DataFram
         writeln!(s, "Requirements: {}", if pass { "PASS" } else { "FAIL" })?;
         writeln!(s)?;
         for r in requirements {
-            writeln!(s, "- [{}] {}: {} (measured {})", if r.pass { "pass" } else { "FAIL" }, r.controller, r.requirement, fmt_opt(Some(r.value), 4))?;
+            writeln!(
+                s,
+                "- [{}] {}: {} (measured {})",
+                if r.pass { "pass" } else { "FAIL" },
+                r.controller,
+                r.requirement,
+                fmt_opt(Some(r.value), 4)
+            )?;
         }
     }
     Ok(s)

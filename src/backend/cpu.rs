@@ -24,20 +24,35 @@ pub struct CpuBackend {
 
 impl CpuBackend {
     pub fn new(precision: Precision) -> Self {
-        CpuBackend { precision, pool: None }
+        CpuBackend {
+            precision,
+            pool: None,
+        }
     }
 
     /// A backend with its own pool of `threads` threads.
     pub fn with_threads(precision: Precision, threads: usize) -> Self {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
-        CpuBackend { precision, pool: Some(std::sync::Arc::new(pool)) }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("thread pool");
+        CpuBackend {
+            precision,
+            pool: Some(std::sync::Arc::new(pool)),
+        }
     }
 
     fn threads(&self) -> usize {
-        self.pool.as_ref().map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
+        self.pool
+            .as_ref()
+            .map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
     }
 
-    fn run_typed<T: Real>(setup: &Setup<f64>, instances: &[Instance<f64>], traces: &[TraceRequest]) -> BatchResult {
+    fn run_typed<T: Real>(
+        setup: &Setup<f64>,
+        instances: &[Instance<f64>],
+        traces: &[TraceRequest],
+    ) -> BatchResult {
         let setup_t = setup.cast::<T>();
         let results: Vec<_> = instances
             .par_iter()
@@ -71,7 +86,12 @@ impl Backend for CpuBackend {
         format!("CPU, {} threads, {p}", self.threads())
     }
 
-    fn run(&self, setup: &Setup<f64>, instances: &[Instance<f64>], traces: &[TraceRequest]) -> Result<BatchResult, BackendError> {
+    fn run(
+        &self,
+        setup: &Setup<f64>,
+        instances: &[Instance<f64>],
+        traces: &[TraceRequest],
+    ) -> Result<BatchResult, BackendError> {
         let go = || match self.precision {
             Precision::F64 => Self::run_typed::<f64>(setup, instances, traces),
             Precision::F32 => Self::run_typed::<f32>(setup, instances, traces),

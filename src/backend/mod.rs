@@ -42,5 +42,10 @@ pub trait Backend: Sync {
     /// What it runs on, in words (CPU model and threads, or the GPU adapter).
     fn device(&self) -> String;
     /// Integrates `instances` under `setup`.
-    fn run(&self, setup: &Setup<f64>, instances: &[Instance<f64>], traces: &[TraceRequest]) -> Result<BatchResult, BackendError>;
+    fn run(
+        &self,
+        setup: &Setup<f64>,
+        instances: &[Instance<f64>],
+        traces: &[TraceRequest],
+    ) -> Result<BatchResult, BackendError>;
 }

@@ -61,7 +61,10 @@ fn sinc2_tanc<T: Real>(a: T, sa: T, ca: T) -> (T, T) {
     if a2 < T::c(2.5e-5) {
         // sinc(2a) = 1 - (2a)^2/6 + (2a)^4/120; tan(a)/a = 1 + a^2/3 + 2 a^4/15.
         let x2 = T::c(4.0) * a2;
-        (T::one() - x2 / T::c(6.0) + x2 * x2 / T::c(120.0), T::one() + a2 / T::c(3.0) + T::c(2.0 / 15.0) * a2 * a2)
+        (
+            T::one() - x2 / T::c(6.0) + x2 * x2 / T::c(120.0),
+            T::one() + a2 / T::c(3.0) + T::c(2.0 / 15.0) * a2 * a2,
+        )
     } else {
         (sa * ca / a, sa / (ca * a))
     }
@@ -148,17 +151,34 @@ mod tests {
     #[test]
     fn partials_and_ratios_match_definitions() {
         for barrier in ALL {
-            for &(z, b) in &[(0.3f64, 1.0f64), (-0.7, 1.2), (2.0, 15.0), (-0.04, 0.05), (0.9, 1.0)] {
+            for &(z, b) in &[
+                (0.3f64, 1.0f64),
+                (-0.7, 1.2),
+                (2.0, 15.0),
+                (-0.04, 0.05),
+                (0.9, 1.0),
+            ] {
                 let e = barrier.eval(z, b);
                 let h = 1e-6 * b;
                 let vz_fd = (barrier.eval(z + h, b).v - barrier.eval(z - h, b).v) / (2.0 * h);
                 let vb_fd = (barrier.eval(z, b + h).v - barrier.eval(z, b - h).v) / (2.0 * h);
                 let tol = 1e-6 * (1.0 + e.vz.abs() + e.vb.abs());
-                assert!((vz_fd - e.vz).abs() < tol, "{barrier:?} Vz at {z},{b}: {vz_fd} vs {}", e.vz);
-                assert!((vb_fd - e.vb).abs() < tol, "{barrier:?} Vb at {z},{b}: {vb_fd} vs {}", e.vb);
+                assert!(
+                    (vz_fd - e.vz).abs() < tol,
+                    "{barrier:?} Vz at {z},{b}: {vz_fd} vs {}",
+                    e.vz
+                );
+                assert!(
+                    (vb_fd - e.vb).abs() < tol,
+                    "{barrier:?} Vb at {z},{b}: {vb_fd} vs {}",
+                    e.vb
+                );
                 let rel = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + a.abs().max(b.abs()));
                 assert!(rel(e.v_over_vz, e.v / e.vz), "{barrier:?} V/Vz");
-                assert!(rel(e.v34_over_vz, e.v.powf(0.75) / e.vz), "{barrier:?} V^3/4/Vz");
+                assert!(
+                    rel(e.v34_over_vz, e.v.powf(0.75) / e.vz),
+                    "{barrier:?} V^3/4/Vz"
+                );
                 assert!(rel(e.vb_over_vz, e.vb / e.vz), "{barrier:?} Vb/Vz");
                 assert!(!e.breached);
             }

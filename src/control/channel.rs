@@ -58,26 +58,46 @@ pub struct LawFlags {
 /// The virtual law alone: `(alpha, Gamma, barrier)`. Used at t = 0 to start the filter at
 /// `alpha_c(0) = alpha_m(0)`.
 #[inline]
-pub fn virtual_law<T: Real>(barrier: Barrier, gains: &ChannelGains<T>, z: T, beta: T, beta_dot: T, g: T, r: T) -> (T, T, BarrierEval<T>) {
+pub fn virtual_law<T: Real>(
+    barrier: Barrier,
+    gains: &ChannelGains<T>,
+    z: T,
+    beta: T,
+    beta_dot: T,
+    g: T,
+    r: T,
+) -> (T, T, BarrierEval<T>) {
     let b = barrier.eval(z, beta);
     // alpha = ((-k V - k1 V^(3/4) - Vb beta_dot)/Vz - R)/g, through the closed-form ratios.
-    let alpha = (-gains.k * b.v_over_vz - gains.k1 * b.v34_over_vz - b.vb_over_vz * beta_dot - r) / g;
+    let alpha =
+        (-gains.k * b.v_over_vz - gains.k1 * b.v34_over_vz - b.vb_over_vz * beta_dot - r) / g;
     let gamma = b.vz * g;
     (alpha, gamma, b)
 }
 
 /// The full channel law.
 #[inline]
-pub fn channel_law<T: Real>(flags: LawFlags, gains: &ChannelGains<T>, rbf: &Rbf<T>, x: &ChannelInput<T>) -> ChannelOutput<T> {
-    let (alpha, gamma, barrier) = virtual_law(flags.barrier, gains, x.z, x.beta, x.beta_dot, x.g, x.r);
+pub fn channel_law<T: Real>(
+    flags: LawFlags,
+    gains: &ChannelGains<T>,
+    rbf: &Rbf<T>,
+    x: &ChannelInput<T>,
+) -> ChannelOutput<T> {
+    let (alpha, gamma, barrier) =
+        virtual_law(flags.barrier, gains, x.z, x.beta, x.beta_dot, x.g, x.r);
     let alpha_m = alpha - gains.kappa * gamma;
     let alpha_c_dot = (alpha_m - x.alpha_c) / gains.kappa;
     let e = x.c - x.alpha_c;
     let e1 = x.alpha_c - alpha;
 
     let e1_32 = e1.abs() * e1.abs().sqrt();
-    let inject = if flags.exact_e1 { e1_32 / e } else { e1_32 * e / (e * e + gains.eps * gains.eps) };
-    let mut u = -gains.kc * e - gains.kc1 * sig_sqrt(e) - gains.kappa1 * inject + alpha_c_dot - gamma;
+    let inject = if flags.exact_e1 {
+        e1_32 / e
+    } else {
+        e1_32 * e / (e * e + gains.eps * gains.eps)
+    };
+    let mut u =
+        -gains.kc * e - gains.kc1 * sig_sqrt(e) - gains.kappa1 * inject + alpha_c_dot - gamma;
     if flags.nominal_compensation {
         u -= x.f;
     }
@@ -86,8 +106,22 @@ pub fn channel_law<T: Real>(flags: LawFlags, gains: &ChannelGains<T>, rbf: &Rbf<
         d_mlp = rbf.phi_norm2(x.c, alpha_c_dot) / (T::c(2.0) * gains.mlp_b);
         let th = (e / gains.l).tanh();
         u -= x.lambda_hat * d_mlp * e + th * x.h_hat;
-        lambda_dot = d_mlp * e * e - gains.k_lambda * x.lambda_hat - gains.k_lambda1 * sig_sqrt(x.lambda_hat);
+        lambda_dot = d_mlp * e * e
+            - gains.k_lambda * x.lambda_hat
+            - gains.k_lambda1 * sig_sqrt(x.lambda_hat);
         h_dot = e * th - gains.k_h * x.h_hat - gains.k_h1 * sig_sqrt(x.h_hat);
     }
-    ChannelOutput { barrier, alpha, alpha_m, alpha_c_dot, gamma, e, e1, d_mlp, tau: x.m * u, lambda_dot, h_dot }
+    ChannelOutput {
+        barrier,
+        alpha,
+        alpha_m,
+        alpha_c_dot,
+        gamma,
+        e,
+        e1,
+        d_mlp,
+        tau: x.m * u,
+        lambda_dot,
+        h_dot,
+    }
 }

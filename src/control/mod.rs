@@ -86,13 +86,21 @@ impl Rbf<f64> {
     pub fn paper() -> Self {
         let mut levels = [0.0; MAX_RBF_LEVELS];
         levels[..5].copy_from_slice(&[-2.0, -1.0, 0.0, 1.0, 2.0]);
-        Rbf { n_levels: 5, levels, width: 2.0 }
+        Rbf {
+            n_levels: 5,
+            levels,
+            width: 2.0,
+        }
     }
 }
 
 impl<T: Real> Rbf<T> {
     pub fn cast<U: Real>(&self) -> Rbf<U> {
-        Rbf { n_levels: self.n_levels, levels: self.levels.map(|x| U::c(x.to_f64())), width: U::c(self.width.to_f64()) }
+        Rbf {
+            n_levels: self.n_levels,
+            levels: self.levels.map(|x| U::c(x.to_f64())),
+            width: U::c(self.width.to_f64()),
+        }
     }
 
     /// `|phi(x)|^2` for `x = (c, cd)`. The grid is separable, so
@@ -145,7 +153,9 @@ impl<T: Real> Controller<T> {
         Controller {
             law: match self.law {
                 Law::Pattern => Law::Pattern,
-                Law::OpenLoop { tau } => Law::OpenLoop { tau: tau.map(|x| U::c(x.to_f64())) },
+                Law::OpenLoop { tau } => Law::OpenLoop {
+                    tau: tau.map(|x| U::c(x.to_f64())),
+                },
             },
             barrier: self.barrier,
             finite_time: self.finite_time,

@@ -11,11 +11,26 @@ use crate::model::Vehicle;
 
 /// A preset's name and one line about it.
 pub const PRESETS: [(&str, &str); 5] = [
-    ("tblf", "the proposed controller: tan-type barrier, finite-time terms, MLP compensation"),
-    ("log_blf", "log-type barrier (the paper's ref. [22]), finite-time terms, MLP compensation"),
-    ("ft_quadratic", "finite-time backstepping without a barrier (quadratic V)"),
-    ("backstepping", "traditional backstepping: quadratic V, no finite-time terms"),
-    ("open_loop", "constant inputs (tau_u, tau_q, tau_r), zero by default: for plant checks"),
+    (
+        "tblf",
+        "the proposed controller: tan-type barrier, finite-time terms, MLP compensation",
+    ),
+    (
+        "log_blf",
+        "log-type barrier (the paper's ref. [22]), finite-time terms, MLP compensation",
+    ),
+    (
+        "ft_quadratic",
+        "finite-time backstepping without a barrier (quadratic V)",
+    ),
+    (
+        "backstepping",
+        "traditional backstepping: quadratic V, no finite-time terms",
+    ),
+    (
+        "open_loop",
+        "constant inputs (tau_u, tau_q, tau_r), zero by default: for plant checks",
+    ),
 ];
 
 /// The paper's gains for (rho, theta, psi).
@@ -38,9 +53,21 @@ pub fn paper_gains() -> [ChannelGains<f64>; 3] {
         h0: 0.0,
     };
     [
-        ChannelGains { k: 0.1, kc: 2.0, ..base },
-        ChannelGains { k: 8.6, kc: 5.0, ..base },
-        ChannelGains { k: 2.8, kc: 8.0, ..base },
+        ChannelGains {
+            k: 0.1,
+            kc: 2.0,
+            ..base
+        },
+        ChannelGains {
+            k: 8.6,
+            kc: 5.0,
+            ..base
+        },
+        ChannelGains {
+            k: 2.8,
+            kc: 8.0,
+            ..base
+        },
     ]
 }
 
@@ -59,10 +86,23 @@ pub fn preset(name: &str, nominal: Vehicle<f64>) -> Option<Controller<f64>> {
     };
     Some(match name {
         "tblf" => base,
-        "log_blf" => Controller { barrier: Barrier::Log, ..base },
-        "ft_quadratic" => Controller { barrier: Barrier::Quadratic, ..base },
-        "backstepping" => Controller { barrier: Barrier::Quadratic, finite_time: false, ..base },
-        "open_loop" => Controller { law: Law::OpenLoop { tau: [0.0; 3] }, ..base },
+        "log_blf" => Controller {
+            barrier: Barrier::Log,
+            ..base
+        },
+        "ft_quadratic" => Controller {
+            barrier: Barrier::Quadratic,
+            ..base
+        },
+        "backstepping" => Controller {
+            barrier: Barrier::Quadratic,
+            finite_time: false,
+            ..base
+        },
+        "open_loop" => Controller {
+            law: Law::OpenLoop { tau: [0.0; 3] },
+            ..base
+        },
         _ => return None,
     })
 }

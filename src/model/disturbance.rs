@@ -31,7 +31,12 @@ pub struct DisturbanceChannel<T = f64> {
 
 impl Default for DisturbanceChannel<f64> {
     fn default() -> Self {
-        DisturbanceChannel { bias: 0.0, sines: [Sine::default(); MAX_SINES], gm_sigma: 0.0, gm_tau: 10.0 }
+        DisturbanceChannel {
+            bias: 0.0,
+            sines: [Sine::default(); MAX_SINES],
+            gm_sigma: 0.0,
+            gm_tau: 10.0,
+        }
     }
 }
 
@@ -46,14 +51,26 @@ impl Disturbance<f64> {
     /// OCR prints "0.5 sign(k) + 0.5 sin(t/10)"; see docs/errata.md).
     pub fn paper() -> Self {
         let mut c = DisturbanceChannel::default();
-        c.sines[0] = Sine { amp: 0.5, freq: 1.0, phase: 0.0 };
-        c.sines[1] = Sine { amp: 0.5, freq: 0.1, phase: 0.0 };
-        Disturbance { channels: [c; CHANNELS] }
+        c.sines[0] = Sine {
+            amp: 0.5,
+            freq: 1.0,
+            phase: 0.0,
+        };
+        c.sines[1] = Sine {
+            amp: 0.5,
+            freq: 0.1,
+            phase: 0.0,
+        };
+        Disturbance {
+            channels: [c; CHANNELS],
+        }
     }
 
     /// No disturbance at all.
     pub fn none() -> Self {
-        Disturbance { channels: [DisturbanceChannel::default(); CHANNELS] }
+        Disturbance {
+            channels: [DisturbanceChannel::default(); CHANNELS],
+        }
     }
 }
 
@@ -109,7 +126,13 @@ pub fn current_counter(step: u32, ch: usize) -> u32 {
 impl<T: Real> GaussMarkov<T> {
     /// The process at step 0, drawn from its stationary law.
     pub fn new(dist: &Disturbance<T>, dt: T, seed: u64, sample: u32) -> Self {
-        let mut gm = GaussMarkov { x: [T::zero(); CHANNELS], a: [T::zero(); CHANNELS], b: [T::zero(); CHANNELS], seed, sample };
+        let mut gm = GaussMarkov {
+            x: [T::zero(); CHANNELS],
+            a: [T::zero(); CHANNELS],
+            b: [T::zero(); CHANNELS],
+            seed,
+            sample,
+        };
         for (k, c) in dist.channels.iter().enumerate() {
             if c.gm_sigma != T::zero() {
                 let a = (-dt / c.gm_tau).exp();
@@ -123,7 +146,12 @@ impl<T: Real> GaussMarkov<T> {
 
     #[inline]
     fn noise(&self, step: u32, ch: usize) -> T {
-        rng::normal(rng::words(self.seed, Stream::Current, self.sample, current_counter(step, ch)))
+        rng::normal(rng::words(
+            self.seed,
+            Stream::Current,
+            self.sample,
+            current_counter(step, ch),
+        ))
     }
 
     /// Advances from step `step` to `step + 1`.
@@ -172,7 +200,10 @@ mod tests {
             assert!((var0 - 0.09).abs() < 5.0 * se_var, "dt {dt}: var0 {var0}");
             assert!((var1 - 0.09).abs() < 5.0 * se_var, "dt {dt}: var1 {var1}");
             let expect = (-lag_s / 2.0f64).exp();
-            assert!((rho - expect).abs() < 5.0 * (1.0 - expect * expect) / (n as f64).sqrt(), "dt {dt}: rho {rho} vs {expect}");
+            assert!(
+                (rho - expect).abs() < 5.0 * (1.0 - expect * expect) / (n as f64).sqrt(),
+                "dt {dt}: rho {rho} vs {expect}"
+            );
         }
     }
 

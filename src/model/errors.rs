@@ -55,7 +55,12 @@ pub fn tracking_errors<T: Real>(eta: &[T; 5], pd: &[T; 3], conv: Convention) -> 
 
 /// [`tracking_errors`] with the attitude's sines and cosines already known.
 #[inline]
-pub fn tracking_errors_at<T: Real>(eta: &[T; 5], att: &super::Attitude<T>, pd: &[T; 3], conv: Convention) -> TrackingErrors<T> {
+pub fn tracking_errors_at<T: Real>(
+    eta: &[T; 5],
+    att: &super::Attitude<T>,
+    pd: &[T; 3],
+    conv: Convention,
+) -> TrackingErrors<T> {
     let s: T = conv.sign();
     let [x, y, z, _, _] = *eta;
     let d = nalgebra::Vector3::new(x - pd[0], y - pd[1], z - pd[2]) * s;
@@ -70,7 +75,12 @@ pub fn tracking_errors_at<T: Real>(eta: &[T; 5], att: &super::Attitude<T>, pd: &
     let e = rot * d;
     let (xe, ye, ze) = (e[0], e[1], e[2]);
     let horiz = (xe * xe + ye * ye).sqrt();
-    TrackingErrors { body: [xe, ye, ze], rho_e: e.norm(), theta_e: ze.atan2(horiz), psi_e: ye.atan2(xe) }
+    TrackingErrors {
+        body: [xe, ye, ze],
+        rho_e: e.norm(),
+        theta_e: ze.atan2(horiz),
+        psi_e: ye.atan2(xe),
+    }
 }
 
 /// `(g, R)` of the three channels: `zdot_j = g_j c_j + R_j` with `c = (u, q, r)`.
@@ -119,13 +129,17 @@ pub fn error_kinematics_at<T: Real>(
     let r_rho = v * c_te * s_pe + w * s_te + c_te * c_pe * tx + c_te * s_pe * ty + s_te * tz;
 
     let g_th = c_pe;
-    let r_th = r * tth * s_pe + (c_te * (w + tz) - s_te * c_pe * (u + tx) - s_te * s_pe * (v + ty)) / rho;
+    let r_th =
+        r * tth * s_pe + (c_te * (w + tz) - s_te * c_pe * (u + tx) - s_te * s_pe * (v + ty)) / rho;
 
     let t_te = s_te / c_te;
     let g_ps = -(T::one() + tth * t_te * c_pe);
     let r_ps = q * t_te * s_pe + ((v + ty) * c_pe - (u + tx) * s_pe) / (rho * c_te);
 
-    ErrorKinematics { g: [g_rho, g_th, g_ps], r: [r_rho, r_th, r_ps] }
+    ErrorKinematics {
+        g: [g_rho, g_th, g_ps],
+        r: [r_rho, r_th, r_ps],
+    }
 }
 
 #[cfg(test)]

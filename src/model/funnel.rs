@@ -44,9 +44,24 @@ impl Funnels<f64> {
         use std::f64::consts::PI;
         Funnels {
             channels: [
-                Funnel { beta_0: 15.0, beta_inf: 1.25, rate: 0.3, settle_band: 1.25 },
-                Funnel { beta_0: PI / 6.0, beta_inf: 0.05, rate: 0.5, settle_band: 0.05 },
-                Funnel { beta_0: PI / 2.0, beta_inf: 0.05, rate: 0.5, settle_band: 0.05 },
+                Funnel {
+                    beta_0: 15.0,
+                    beta_inf: 1.25,
+                    rate: 0.3,
+                    settle_band: 1.25,
+                },
+                Funnel {
+                    beta_0: PI / 6.0,
+                    beta_inf: 0.05,
+                    rate: 0.5,
+                    settle_band: 0.05,
+                },
+                Funnel {
+                    beta_0: PI / 2.0,
+                    beta_inf: 0.05,
+                    rate: 0.5,
+                    settle_band: 0.05,
+                },
             ],
         }
     }
@@ -54,7 +69,9 @@ impl Funnels<f64> {
 
 impl<T: Real> Funnels<T> {
     pub fn cast<U: Real>(&self) -> Funnels<U> {
-        Funnels { channels: self.channels.map(|f| f.cast()) }
+        Funnels {
+            channels: self.channels.map(|f| f.cast()),
+        }
     }
 }
 

@@ -18,7 +18,11 @@ pub struct Sine<T = f64> {
 
 impl<T: Real> Sine<T> {
     pub fn cast<U: Real>(&self) -> Sine<U> {
-        Sine { amp: U::c(self.amp.to_f64()), freq: U::c(self.freq.to_f64()), phase: U::c(self.phase.to_f64()) }
+        Sine {
+            amp: U::c(self.amp.to_f64()),
+            freq: U::c(self.freq.to_f64()),
+            phase: U::c(self.phase.to_f64()),
+        }
     }
 }
 
@@ -47,7 +51,11 @@ impl<T: Real> Signal<T> {
     }
 
     pub fn cast<U: Real>(&self) -> Signal<U> {
-        Signal { offset: U::c(self.offset.to_f64()), slope: U::c(self.slope.to_f64()), sines: self.sines.map(|s| s.cast()) }
+        Signal {
+            offset: U::c(self.offset.to_f64()),
+            slope: U::c(self.slope.to_f64()),
+            sines: self.sines.map(|s| s.cast()),
+        }
     }
 }
 
@@ -66,9 +74,21 @@ impl Reference<f64> {
         let z = Sine::default();
         Reference {
             axes: [
-                Signal { offset: 0.0, slope: 0.0, sines: [s(5.0, 0.2, 0.0), s(5.0, 0.1, h), z] },
-                Signal { offset: 0.0, slope: 0.0, sines: [s(5.0, 0.1, 0.0), s(5.0, 0.2, h), z] },
-                Signal { offset: -10.0, slope: -0.1, sines: [z; MAX_SINES] },
+                Signal {
+                    offset: 0.0,
+                    slope: 0.0,
+                    sines: [s(5.0, 0.2, 0.0), s(5.0, 0.1, h), z],
+                },
+                Signal {
+                    offset: 0.0,
+                    slope: 0.0,
+                    sines: [s(5.0, 0.1, 0.0), s(5.0, 0.2, h), z],
+                },
+                Signal {
+                    offset: -10.0,
+                    slope: -0.1,
+                    sines: [z; MAX_SINES],
+                },
             ],
         }
     }
@@ -85,7 +105,9 @@ impl<T: Real> Reference<T> {
     }
 
     pub fn cast<U: Real>(&self) -> Reference<U> {
-        Reference { axes: self.axes.map(|a| a.cast()) }
+        Reference {
+            axes: self.axes.map(|a| a.cast()),
+        }
     }
 }
 

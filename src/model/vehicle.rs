@@ -24,7 +24,17 @@ pub struct Vehicle<T = f64> {
 
 /// Names of the vehicle parameters in field order (the order of [`Vehicle::to_array`]).
 pub const VEHICLE_PARAMS: [&str; 11] = [
-    "m11", "m22", "m33", "m55", "m66", "d11", "d22", "d33", "d55", "d66", "rho_g_gml",
+    "m11",
+    "m22",
+    "m33",
+    "m55",
+    "m66",
+    "d11",
+    "d22",
+    "d33",
+    "d55",
+    "d66",
+    "rho_g_gml",
 ];
 
 impl Vehicle<f64> {
@@ -101,7 +111,8 @@ impl<T: Real> Vehicle<T> {
     #[inline]
     pub fn drift_actuated_at(&self, sin_theta: T, nu: &[T; 5]) -> [T; 3] {
         let [u, v, w, q, r] = *nu;
-        let f_u = self.m22 / self.m11 * v * r - self.m33 / self.m11 * w * q - self.d11 / self.m11 * u;
+        let f_u =
+            self.m22 / self.m11 * v * r - self.m33 / self.m11 * w * q - self.d11 / self.m11 * u;
         let f_q = (self.m33 - self.m11) / self.m55 * u * w
             - self.d55 / self.m55 * q
             - self.rho_g_gml / self.m55 * sin_theta;
@@ -118,13 +129,25 @@ impl<T: Real> Vehicle<T> {
     /// body velocities `nu = (u, v, w, q, r)` [m/s, m/s, m/s, rad/s, rad/s], inputs
     /// `tau = (tau_u [N], tau_q [N m], tau_r [N m])` and disturbance accelerations
     /// `d = (d_u, d_v, d_w, d_q, d_r)` [m/s^2, rad/s^2].
-    pub fn derivatives(&self, eta: &[T; 5], nu: &[T; 5], tau: &[T; 3], d: &[T; 5]) -> ([T; 5], [T; 5]) {
+    pub fn derivatives(
+        &self,
+        eta: &[T; 5],
+        nu: &[T; 5],
+        tau: &[T; 3],
+        d: &[T; 5],
+    ) -> ([T; 5], [T; 5]) {
         self.derivatives_at(&super::Attitude::of(eta[3], eta[4]), nu, tau, d)
     }
 
     /// [`Vehicle::derivatives`] with the attitude's sines and cosines already known.
     #[inline]
-    pub fn derivatives_at(&self, att: &super::Attitude<T>, nu: &[T; 5], tau: &[T; 3], d: &[T; 5]) -> ([T; 5], [T; 5]) {
+    pub fn derivatives_at(
+        &self,
+        att: &super::Attitude<T>,
+        nu: &[T; 5],
+        tau: &[T; 3],
+        d: &[T; 5],
+    ) -> ([T; 5], [T; 5]) {
         let [u, v, w, q, r] = *nu;
         let super::Attitude { sth, cth, sps, cps } = *att;
         let eta_dot = [

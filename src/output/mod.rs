@@ -12,7 +12,10 @@ use std::path::{Path, PathBuf};
 /// renamed over `path`. A reader never sees a half-written file under the final name.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path.file_name().context("atomic_write needs a file name")?.to_string_lossy();
+    let name = path
+        .file_name()
+        .context("atomic_write needs a file name")?
+        .to_string_lossy();
     let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
     let write = || -> std::io::Result<()> {
         let mut f = std::fs::File::create(&tmp)?;
@@ -20,22 +23,32 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
         f.sync_all()?;
         std::fs::rename(&tmp, path)
     };
-    write().with_context(|| format!("writing {}", path.display())).inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
-    })
+    write()
+        .with_context(|| format!("writing {}", path.display()))
+        .inspect_err(|_| {
+            let _ = std::fs::remove_file(&tmp);
+        })
 }
 
 /// A DataFrame as Parquet bytes.
 pub fn parquet_bytes(df: &DataFrame) -> Result<Vec<u8>> {
     let mut buf = Vec::new();
-    anyhow::Context::context(ParquetWriter::new(&mut buf).finish(&mut df.clone()), "encoding Parquet")?;
+    anyhow::Context::context(
+        ParquetWriter::new(&mut buf).finish(&mut df.clone()),
+        "encoding Parquet",
+    )?;
     Ok(buf)
 }
 
 /// A DataFrame as CSV bytes (with header).
 pub fn csv_bytes(df: &DataFrame) -> Result<Vec<u8>> {
     let mut buf = Vec::new();
-    anyhow::Context::context(CsvWriter::new(&mut buf).include_header(true).finish(&mut df.clone()), "encoding CSV")?;
+    anyhow::Context::context(
+        CsvWriter::new(&mut buf)
+            .include_header(true)
+            .finish(&mut df.clone()),
+        "encoding CSV",
+    )?;
     Ok(buf)
 }
 
@@ -52,18 +65,26 @@ pub fn write_csv(path: &Path, df: &DataFrame) -> Result<()> {
 /// Reads a Parquet file.
 pub fn read_parquet(path: &Path) -> Result<DataFrame> {
     let f = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
-    anyhow::Context::with_context(ParquetReader::new(f).finish(), || format!("reading {}", path.display()))
+    anyhow::Context::with_context(ParquetReader::new(f).finish(), || {
+        format!("reading {}", path.display())
+    })
 }
 
 /// The values of a string column (nulls as empty strings).
 pub fn str_column(df: &DataFrame, name: &str) -> Result<Vec<String>> {
     let c = df.column(name)?;
-    Ok(c.str()?.iter().map(|v| v.unwrap_or_default().to_string()).collect())
+    Ok(c.str()?
+        .iter()
+        .map(|v| v.unwrap_or_default().to_string())
+        .collect())
 }
 
 /// The current UTC time as `YYYYmmdd-HHMMSS` (no time-zone database needed).
 pub fn utc_stamp() -> String {
-    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
     let (days, rem) = (secs / 86_400, secs % 86_400);
     // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
     let z = days as i64 + 719_468;
@@ -75,7 +96,12 @@ pub fn utc_stamp() -> String {
     let d = doy - (153 * mp + 2) / 5 + 1;
     let m = if mp < 10 { mp + 3 } else { mp - 9 };
     let y = yoe + era * 400 + i64::from(m <= 2);
-    format!("{y:04}{m:02}{d:02}-{:02}{:02}{:02}", rem / 3600, rem % 3600 / 60, rem % 60)
+    format!(
+        "{y:04}{m:02}{d:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
 }
 
 /// Creates the run directory. With `explicit`, that directory itself (refused when it exists and
@@ -83,7 +109,8 @@ pub fn utc_stamp() -> String {
 pub fn create_run_dir(explicit: Option<&Path>, parent: &Path, name: &str) -> Result<PathBuf> {
     if let Some(dir) = explicit {
         if dir.exists() {
-            let mut entries = std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))?;
+            let mut entries =
+                std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))?;
             if entries.next().is_some() {
                 bail!("{} exists and is not empty: refusing to overwrite an earlier run (choose another --out)", dir.display());
             }
@@ -93,10 +120,23 @@ pub fn create_run_dir(explicit: Option<&Path>, parent: &Path, name: &str) -> Res
         return Ok(dir.to_path_buf());
     }
     std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
-    let safe: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
+    let safe: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
     let base = format!("{safe}-{}", utc_stamp());
     for n in 1.. {
-        let dir = if n == 1 { parent.join(&base) } else { parent.join(format!("{base}-{n}")) };
+        let dir = if n == 1 {
+            parent.join(&base)
+        } else {
+            parent.join(format!("{base}-{n}"))
+        };
         match std::fs::create_dir(&dir) {
             Ok(()) => return Ok(dir),
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,

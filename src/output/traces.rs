@@ -14,9 +14,41 @@ pub struct SampleTrace {
 /// Column names after `sample`, `controller`, `t`: the plant state, inputs, errors, bounds, target,
 /// the controller states and the disturbance (SI units, radians).
 pub const TRACE_COLUMNS: [&str; 35] = [
-    "x", "y", "z", "theta", "psi", "u", "v", "w", "q", "r", "tau_u", "tau_q", "tau_r", "rho_e", "theta_e", "psi_e",
-    "beta_u", "beta_q", "beta_r", "xd", "yd", "zd", "alpha_c_rho", "alpha_c_theta", "alpha_c_psi", "lambda_rho",
-    "lambda_theta", "lambda_psi", "h_rho", "h_theta", "h_psi", "d_u", "d_v", "d_w", "d_q",
+    "x",
+    "y",
+    "z",
+    "theta",
+    "psi",
+    "u",
+    "v",
+    "w",
+    "q",
+    "r",
+    "tau_u",
+    "tau_q",
+    "tau_r",
+    "rho_e",
+    "theta_e",
+    "psi_e",
+    "beta_u",
+    "beta_q",
+    "beta_r",
+    "xd",
+    "yd",
+    "zd",
+    "alpha_c_rho",
+    "alpha_c_theta",
+    "alpha_c_psi",
+    "lambda_rho",
+    "lambda_theta",
+    "lambda_psi",
+    "h_rho",
+    "h_theta",
+    "h_psi",
+    "d_u",
+    "d_v",
+    "d_w",
+    "d_q",
 ];
 
 fn row_values(r: &TraceRow) -> [f64; 36] {
@@ -48,7 +80,11 @@ pub fn traces_frame(traces: &[SampleTrace]) -> PolarsResult<DataFrame> {
             }
         }
     }
-    let mut columns = vec![Column::new("sample".into(), sample), Column::new("controller".into(), controller), Column::new("t".into(), t)];
+    let mut columns = vec![
+        Column::new("sample".into(), sample),
+        Column::new("controller".into(), controller),
+        Column::new("t".into(), t),
+    ];
     let names = TRACE_COLUMNS.iter().copied().chain(std::iter::once("d_r"));
     for (name, c) in names.zip(cols) {
         columns.push(Column::new(name.into(), c));

@@ -14,7 +14,10 @@ pub use state::State;
 use crate::control::channel::{channel_law, virtual_law, ChannelInput, ChannelOutput, LawFlags};
 use crate::control::{Controller, Law};
 use crate::model::errors::{error_kinematics_at, tracking_errors_at};
-use crate::model::{error_kinematics, tracking_errors, Attitude, Convention, Disturbance, Funnels, GaussMarkov, Reference, TrackingErrors, Vehicle};
+use crate::model::{
+    error_kinematics, tracking_errors, Attitude, Convention, Disturbance, Funnels, GaussMarkov,
+    Reference, TrackingErrors, Vehicle,
+};
 use crate::Real;
 
 /// Limits past which a run counts as diverged.
@@ -32,7 +35,12 @@ pub struct Limits<T = f64> {
 
 impl Default for Limits<f64> {
     fn default() -> Self {
-        Limits { max_abs_position_m: 1e4, max_speed_mps: 50.0, max_rate_radps: 50.0, max_abs_pitch_rad: 1.45 }
+        Limits {
+            max_abs_position_m: 1e4,
+            max_speed_mps: 50.0,
+            max_rate_radps: 50.0,
+            max_abs_pitch_rad: 1.45,
+        }
     }
 }
 
@@ -124,7 +132,12 @@ pub struct Eval<T: Real> {
 }
 
 fn law_flags<T: Real>(c: &Controller<T>) -> LawFlags {
-    LawFlags { barrier: c.barrier, mlp: c.mlp, nominal_compensation: c.nominal_compensation, exact_e1: c.exact_e1 }
+    LawFlags {
+        barrier: c.barrier,
+        mlp: c.mlp,
+        nominal_compensation: c.nominal_compensation,
+        exact_e1: c.exact_e1,
+    }
 }
 
 /// Everything of the closed loop that depends on time alone: the target, the funnels and the
@@ -150,17 +163,37 @@ impl<T: Real> TimeTerms<T> {
         for j in 0..3 {
             (beta[j], beta_dot[j]) = setup.funnels.channels[j].eval(t);
         }
-        TimeTerms { t, pd, pd_dot, beta, beta_dot, d_det: dist.deterministic(t) }
+        TimeTerms {
+            t,
+            pd,
+            pd_dot,
+            beta,
+            beta_dot,
+            d_det: dist.deterministic(t),
+        }
     }
 }
 
 /// The closed-loop right-hand side at time `t` [s] with the Gauss-Markov currents `gm` held.
-pub fn dynamics<T: Real>(setup: &Setup<T>, vehicle: &Vehicle<T>, dist: &Disturbance<T>, gm: &[T; 5], t: T, x: &State<T>) -> Eval<T> {
+pub fn dynamics<T: Real>(
+    setup: &Setup<T>,
+    vehicle: &Vehicle<T>,
+    dist: &Disturbance<T>,
+    gm: &[T; 5],
+    t: T,
+    x: &State<T>,
+) -> Eval<T> {
     dynamics_at(setup, vehicle, &TimeTerms::at(setup, dist, t), gm, x)
 }
 
 /// [`dynamics`] with the time-dependent terms already evaluated.
-pub fn dynamics_at<T: Real>(setup: &Setup<T>, vehicle: &Vehicle<T>, tt: &TimeTerms<T>, gm: &[T; 5], x: &State<T>) -> Eval<T> {
+pub fn dynamics_at<T: Real>(
+    setup: &Setup<T>,
+    vehicle: &Vehicle<T>,
+    tt: &TimeTerms<T>,
+    gm: &[T; 5],
+    x: &State<T>,
+) -> Eval<T> {
     let eta = state::eta(x);
     let nu = state::nu(x);
     let att = Attitude::of(eta[3], eta[4]);
@@ -219,7 +252,15 @@ pub fn dynamics_at<T: Real>(setup: &Setup<T>, vehicle: &Vehicle<T>, tt: &TimeTer
         dx[state::ETA + k] = eta_dot[k];
         dx[state::NU + k] = nu_dot[k];
     }
-    Eval { dx, errors, pd, beta, tau, breached, channels }
+    Eval {
+        dx,
+        errors,
+        pd,
+        beta,
+        tau,
+        breached,
+        channels,
+    }
 }
 
 /// The augmented state at t = 0: the plant's start, `alpha_c(0) = alpha_m(0)`, and the adaptive
@@ -239,7 +280,15 @@ pub fn initial_state<T: Real>(setup: &Setup<T>, inst: &Instance<T>) -> State<T> 
         for j in 0..3 {
             let gains = ctrl.effective_gains(j);
             let (beta, beta_dot) = setup.funnels.channels[j].eval(T::zero());
-            let (alpha, gamma, _) = virtual_law(ctrl.barrier, &gains, z[j], beta, beta_dot, kin.g[j], kin.r[j]);
+            let (alpha, gamma, _) = virtual_law(
+                ctrl.barrier,
+                &gains,
+                z[j],
+                beta,
+                beta_dot,
+                kin.g[j],
+                kin.r[j],
+            );
             x[state::ALPHA_C + j] = alpha - gains.kappa * gamma;
             x[state::LAMBDA + j] = gains.lambda0;
             x[state::H_HAT + j] = gains.h0;
@@ -335,7 +384,16 @@ impl<'a, T: Real> Simulation<'a, T> {
         let gm = GaussMarkov::new(&inst.disturbance, setup.dt, setup.seed, inst.sample);
         let band = std::array::from_fn(|j| setup.funnels.channels[j].settle_band);
         let now = TimeTerms::at(setup, &inst.disturbance, T::zero());
-        Simulation { setup, inst, x, k: 0, gm, acc: Accumulator::new(), band, now }
+        Simulation {
+            setup,
+            inst,
+            x,
+            k: 0,
+            gm,
+            acc: Accumulator::new(),
+            band,
+            now,
+        }
     }
 
     /// Time of step point `k` [s], computed from `k` (no accumulated rounding).
@@ -387,7 +445,8 @@ impl<'a, T: Real> Simulation<'a, T> {
         let z = ev.errors.channels();
         if k == 0 && (0..3).any(|j| !(z[j].abs() < ev.beta[j])) {
             // Not integrated: record only the errors (the inputs there are meaningless).
-            self.acc.observe(k, z, ev.beta, self.band, [T::zero(); 3], setup.dt, false);
+            self.acc
+                .observe(k, z, ev.beta, self.band, [T::zero(); 3], setup.dt, false);
             return self.done(End::Infeasible, Some((0, 0.0)));
         }
         if let Some(cause) = divergence(&self.x, &setup.limits) {
@@ -396,17 +455,26 @@ impl<'a, T: Real> Simulation<'a, T> {
         // A breach before the inputs are looked at: past its barrier the law is undefined (NaN
         // inputs there are the breach, not a divergence). Only the errors are recorded.
         if ev.breached != 0 {
-            self.acc.observe(k, z, ev.beta, self.band, [T::zero(); 3], setup.dt, false);
+            self.acc
+                .observe(k, z, ev.beta, self.band, [T::zero(); 3], setup.dt, false);
             return self.done(End::Breach(ev.breached), Some((k, 0.0)));
         }
         if !ev.tau.iter().all(|t| t.is_finite()) {
             return self.done(End::Diverged(DivergeCause::NonFinite), Some((k, 0.0)));
         }
         let last = k == setup.steps;
-        self.acc.observe(k, z, ev.beta, self.band, ev.tau, setup.dt, !last);
+        self.acc
+            .observe(k, z, ev.beta, self.band, ev.tau, setup.dt, !last);
         if last {
             let violated = self.acc.first_violation.iter().any(|v| v.is_some());
-            return self.done(if violated { End::BoundViolated } else { End::Ok }, None);
+            return self.done(
+                if violated {
+                    End::BoundViolated
+                } else {
+                    End::Ok
+                },
+                None,
+            );
         }
         // RK4; a barrier breach at an inner stage stops the run at that stage's time.
         let t = self.time(k);
@@ -436,14 +504,22 @@ impl<'a, T: Real> Simulation<'a, T> {
         self.gm.advance(k);
         self.k += 1;
         let t_next = self.time(self.k);
-        self.now = if t_next == end.t { end } else { TimeTerms::at(setup, &self.inst.disturbance, t_next) };
+        self.now = if t_next == end.t {
+            end
+        } else {
+            TimeTerms::at(setup, &self.inst.disturbance, t_next)
+        };
         Flow::Continue
     }
 }
 
 /// Runs one instance to its end. With `trace_every = Some(n)`, records a trace row every `n` steps
 /// and at the last step point.
-pub fn simulate<T: Real>(setup: &Setup<T>, inst: &Instance<T>, trace_every: Option<u32>) -> (Outcome, Option<Vec<TraceRow>>) {
+pub fn simulate<T: Real>(
+    setup: &Setup<T>,
+    inst: &Instance<T>,
+    trace_every: Option<u32>,
+) -> (Outcome, Option<Vec<TraceRow>>) {
     let mut sim = Simulation::new(setup, inst);
     let mut trace = trace_every.map(|_| Vec::new());
     loop {

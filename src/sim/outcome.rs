@@ -19,8 +19,13 @@ pub enum Status {
 }
 
 impl Status {
-    pub const ALL: [Status; 5] =
-        [Status::Ok, Status::BoundViolated, Status::BarrierBreached, Status::Diverged, Status::InfeasibleAtT0];
+    pub const ALL: [Status; 5] = [
+        Status::Ok,
+        Status::BoundViolated,
+        Status::BarrierBreached,
+        Status::Diverged,
+        Status::InfeasibleAtT0,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -68,7 +73,13 @@ pub enum DivergeCause {
 }
 
 impl DivergeCause {
-    pub const ALL: [DivergeCause; 5] = [DivergeCause::NonFinite, DivergeCause::Position, DivergeCause::Pitch, DivergeCause::Speed, DivergeCause::Rate];
+    pub const ALL: [DivergeCause; 5] = [
+        DivergeCause::NonFinite,
+        DivergeCause::Position,
+        DivergeCause::Pitch,
+        DivergeCause::Speed,
+        DivergeCause::Rate,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -155,7 +166,10 @@ pub struct Outcome {
 impl Outcome {
     /// Smallest robustness margin over the three channels.
     pub fn margin(&self) -> f64 {
-        self.channels.iter().map(|c| c.margin()).fold(f64::INFINITY, f64::min)
+        self.channels
+            .iter()
+            .map(|c| c.margin())
+            .fold(f64::INFINITY, f64::min)
     }
 }
 
@@ -191,7 +205,16 @@ impl<T: Real> Accumulator<T> {
     /// Riemann sums: every step point but the last).
     #[inline]
     #[allow(clippy::too_many_arguments)] // the shader's twin takes the same scalars; a struct would only rename them
-    pub fn observe(&mut self, k: u32, z: [T; 3], beta: [T; 3], band: [T; 3], tau: [T; 3], dt: T, integrate: bool) {
+    pub fn observe(
+        &mut self,
+        k: u32,
+        z: [T; 3],
+        beta: [T; 3],
+        band: [T; 3],
+        tau: [T; 3],
+        dt: T,
+        integrate: bool,
+    ) {
         for j in 0..3 {
             let a = z[j].abs();
             let ratio = a / beta[j];
@@ -224,7 +247,14 @@ impl<T: Real> Accumulator<T> {
     /// The outcome of a run that reached step `k_end` at time `t_end` with `status`.
     /// A breach marks the first violation of the breached channels at the breach time, even when
     /// it happened at an inner RK4 stage between step points.
-    pub fn finish(&self, end: End, event_time_s: Option<f64>, k_end: u32, steps_total: u32, dt: f64) -> Outcome {
+    pub fn finish(
+        &self,
+        end: End,
+        event_time_s: Option<f64>,
+        k_end: u32,
+        steps_total: u32,
+        dt: f64,
+    ) -> Outcome {
         let (status, diverge_cause, breach_mask) = match end {
             End::Ok => (Status::Ok, None, 0),
             End::BoundViolated => (Status::BoundViolated, None, 0),
@@ -255,9 +285,22 @@ impl<T: Real> Accumulator<T> {
         });
         let inputs = std::array::from_fn(|j| InputOutcome {
             peak_abs: self.tau_peak[j].to_f64(),
-            rms: if t_end > 0.0 { (self.tau_sq[j].to_f64() / t_end).sqrt() } else { self.tau_peak[j].to_f64() },
+            rms: if t_end > 0.0 {
+                (self.tau_sq[j].to_f64() / t_end).sqrt()
+            } else {
+                self.tau_peak[j].to_f64()
+            },
         });
-        Outcome { status, event_time_s, t_end_s: t_end, steps: k_end, channels, inputs, min_rho_e_m: self.min_rho.to_f64(), diverge_cause }
+        Outcome {
+            status,
+            event_time_s,
+            t_end_s: t_end,
+            steps: k_end,
+            channels,
+            inputs,
+            min_rho_e_m: self.min_rho.to_f64(),
+            diverge_cause,
+        }
     }
 }
 

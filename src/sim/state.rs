@@ -16,8 +16,25 @@ pub const N: usize = 19;
 
 /// Names of the state components, in order.
 pub const NAMES: [&str; N] = [
-    "x", "y", "z", "theta", "psi", "u", "v", "w", "q", "r", "alpha_c_rho", "alpha_c_theta", "alpha_c_psi",
-    "lambda_rho", "lambda_theta", "lambda_psi", "h_rho", "h_theta", "h_psi",
+    "x",
+    "y",
+    "z",
+    "theta",
+    "psi",
+    "u",
+    "v",
+    "w",
+    "q",
+    "r",
+    "alpha_c_rho",
+    "alpha_c_theta",
+    "alpha_c_psi",
+    "lambda_rho",
+    "lambda_theta",
+    "lambda_psi",
+    "h_rho",
+    "h_theta",
+    "h_psi",
 ];
 
 /// The augmented state vector.

@@ -6,7 +6,9 @@ use auvmc::model::{error_kinematics, tracking_errors, Convention, Disturbance, V
 
 /// Pose derivative of the plant (only the kinematics matter here; inputs and disturbance are 0).
 fn eta_dot(eta: &[f64; 5], nu: &[f64; 5]) -> [f64; 5] {
-    Vehicle::PAPER.derivatives(eta, nu, &[0.0; 3], &Disturbance::none().deterministic(0.0)).0
+    Vehicle::PAPER
+        .derivatives(eta, nu, &[0.0; 3], &Disturbance::none().deterministic(0.0))
+        .0
 }
 
 #[test]
@@ -15,10 +17,30 @@ fn g_and_r_match_finite_differences_of_the_error_definitions() {
     let mut checked = 0;
     for conv in [Convention::Paper, Convention::Mirrored] {
         for _ in 0..500 {
-            let eta = [pts.uniform(-20.0, 20.0), pts.uniform(-20.0, 20.0), pts.uniform(-20.0, 0.0), pts.uniform(-1.2, 1.2), pts.uniform(-3.0, 3.0)];
-            let nu = [pts.uniform(-2.0, 2.0), pts.uniform(-1.0, 1.0), pts.uniform(-1.0, 1.0), pts.uniform(-1.0, 1.0), pts.uniform(-1.0, 1.0)];
-            let pd = [pts.uniform(-20.0, 20.0), pts.uniform(-20.0, 20.0), pts.uniform(-20.0, 0.0)];
-            let pd_dot = [pts.uniform(-1.0, 1.0), pts.uniform(-1.0, 1.0), pts.uniform(-1.0, 1.0)];
+            let eta = [
+                pts.uniform(-20.0, 20.0),
+                pts.uniform(-20.0, 20.0),
+                pts.uniform(-20.0, 0.0),
+                pts.uniform(-1.2, 1.2),
+                pts.uniform(-3.0, 3.0),
+            ];
+            let nu = [
+                pts.uniform(-2.0, 2.0),
+                pts.uniform(-1.0, 1.0),
+                pts.uniform(-1.0, 1.0),
+                pts.uniform(-1.0, 1.0),
+                pts.uniform(-1.0, 1.0),
+            ];
+            let pd = [
+                pts.uniform(-20.0, 20.0),
+                pts.uniform(-20.0, 20.0),
+                pts.uniform(-20.0, 0.0),
+            ];
+            let pd_dot = [
+                pts.uniform(-1.0, 1.0),
+                pts.uniform(-1.0, 1.0),
+                pts.uniform(-1.0, 1.0),
+            ];
             let e = tracking_errors(&eta, &pd, conv);
             // Stay away from the poles of the identities (they hold there only as limits).
             if e.rho_e < 0.5 || e.theta_e.abs() > 1.3 || e.psi_e.abs() > 3.0 {
@@ -37,7 +59,10 @@ fn g_and_r_match_finite_differences_of_the_error_definitions() {
             for j in 0..3 {
                 let fd = (zp[j] - zm[j]) / (2.0 * h);
                 let model = kin.g[j] * c[j] + kin.r[j];
-                assert!((fd - model).abs() < 1e-6 * (1.0 + fd.abs()), "{conv:?} channel {j}: finite difference {fd} vs g c + R {model}");
+                assert!(
+                    (fd - model).abs() < 1e-6 * (1.0 + fd.abs()),
+                    "{conv:?} channel {j}: finite difference {fd} vs g c + R {model}"
+                );
             }
             checked += 1;
         }

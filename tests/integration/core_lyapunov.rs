@@ -12,7 +12,11 @@ use auvmc::sim::{dynamics, state, State};
 #[test]
 fn lyapunov_identity_holds_for_every_barrier_and_convention() {
     let mut pts = Points(7);
-    for (preset, barrier) in [("tblf", Barrier::Tan), ("log_blf", Barrier::Log), ("ft_quadratic", Barrier::Quadratic)] {
+    for (preset, barrier) in [
+        ("tblf", Barrier::Tan),
+        ("log_blf", Barrier::Log),
+        ("ft_quadratic", Barrier::Quadratic),
+    ] {
         for conv in [Convention::Paper, Convention::Mirrored] {
             let mut setup = paper_setup(preset);
             setup.convention = conv;
@@ -33,7 +37,10 @@ fn lyapunov_identity_holds_for_every_barrier_and_convention() {
                 }
                 let ev = dynamics(&setup, &inst.vehicle, &inst.disturbance, &[0.0; 5], t, &x);
                 let z = ev.errors.channels();
-                if ev.errors.rho_e < 0.5 || (0..3).any(|j| z[j].abs() > 0.9 * ev.beta[j]) || ev.errors.theta_e.abs() > 1.2 {
+                if ev.errors.rho_e < 0.5
+                    || (0..3).any(|j| z[j].abs() > 0.9 * ev.beta[j])
+                    || ev.errors.theta_e.abs() > 1.2
+                {
                     continue;
                 }
                 let outs = ev.channels.expect("closed-loop controller");
@@ -66,12 +73,37 @@ fn lyapunov_identity_holds_for_every_barrier_and_convention() {
 fn channel_law_is_finite_at_zero_error() {
     let setup = paper_setup("tblf");
     for barrier in [Barrier::Tan, Barrier::Log, Barrier::Quadratic] {
-        let flags = LawFlags { barrier, mlp: true, nominal_compensation: true, exact_e1: false };
+        let flags = LawFlags {
+            barrier,
+            mlp: true,
+            nominal_compensation: true,
+            exact_e1: false,
+        };
         let gains = setup.controller.effective_gains(1);
         for &(c, alpha_c) in &[(0.0, 0.0), (0.3, 0.3), (0.1, -0.2)] {
-            let input = ChannelInput { z: 0.0f64, beta: 0.5, beta_dot: -0.2, g: 0.9, r: 0.1, c, alpha_c, lambda_hat: 0.0, h_hat: 0.0, f: 0.0, m: 22.5 };
+            let input = ChannelInput {
+                z: 0.0f64,
+                beta: 0.5,
+                beta_dot: -0.2,
+                g: 0.9,
+                r: 0.1,
+                c,
+                alpha_c,
+                lambda_hat: 0.0,
+                h_hat: 0.0,
+                f: 0.0,
+                m: 22.5,
+            };
             let o = channel_law(flags, &gains, &setup.controller.rbf, &input);
-            for x in [o.alpha, o.alpha_m, o.alpha_c_dot, o.gamma, o.tau, o.lambda_dot, o.h_dot] {
+            for x in [
+                o.alpha,
+                o.alpha_m,
+                o.alpha_c_dot,
+                o.gamma,
+                o.tau,
+                o.lambda_dot,
+                o.h_dot,
+            ] {
                 assert!(x.is_finite(), "{barrier:?}: {o:?}");
             }
             assert_eq!(o.gamma, 0.0);
@@ -79,7 +111,19 @@ fn channel_law_is_finite_at_zero_error() {
                 flags,
                 &gains.cast::<f32>(),
                 &setup.controller.rbf.cast::<f32>(),
-                &ChannelInput { z: 0.0f32, beta: 0.5, beta_dot: -0.2, g: 0.9, r: 0.1, c: c as f32, alpha_c: alpha_c as f32, lambda_hat: 0.0, h_hat: 0.0, f: 0.0, m: 22.5 },
+                &ChannelInput {
+                    z: 0.0f32,
+                    beta: 0.5,
+                    beta_dot: -0.2,
+                    g: 0.9,
+                    r: 0.1,
+                    c: c as f32,
+                    alpha_c: alpha_c as f32,
+                    lambda_hat: 0.0,
+                    h_hat: 0.0,
+                    f: 0.0,
+                    m: 22.5,
+                },
             );
             assert!(o32.tau.is_finite() && o32.alpha.is_finite());
         }

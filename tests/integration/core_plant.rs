@@ -19,7 +19,10 @@ fn pure_surge_decays_to_tau_over_d11_with_time_constant_m11_over_d11() {
     let tau_u = 12.0;
     let (setup, inst) = open_loop([tau_u, 0.0, 0.0]);
     let (out, trace) = simulate(&setup, &inst, Some(50));
-    assert!(matches!(out.status, Status::Ok | Status::BoundViolated), "{out:?}");
+    assert!(
+        matches!(out.status, Status::Ok | Status::BoundViolated),
+        "{out:?}"
+    );
     let v = &inst.vehicle;
     let (u_inf, tc) = (tau_u / v.d11, v.m11 / v.d11);
     for row in trace.unwrap() {
@@ -27,11 +30,17 @@ fn pure_surge_decays_to_tau_over_d11_with_time_constant_m11_over_d11() {
         let u = u_inf * (1.0 - (-t / tc).exp());
         let s = u_inf * (t - tc * (1.0 - (-t / tc).exp()));
         assert!((row.state[state::NU] - u).abs() < 1e-9, "u at t={t}");
-        assert!((row.state[0] - (10.0 + s * 0.3f64.cos())).abs() < 1e-8, "x at t={t}");
+        assert!(
+            (row.state[0] - (10.0 + s * 0.3f64.cos())).abs() < 1e-8,
+            "x at t={t}"
+        );
         assert!((row.state[1] - s * 0.3f64.sin()).abs() < 1e-8, "y at t={t}");
         for i in [2, 3, 4] {
             let expect = [-10.0, 0.0, 0.3][i - 2];
-            assert!((row.state[i] - expect).abs() < 1e-12, "component {i} at t={t}");
+            assert!(
+                (row.state[i] - expect).abs() < 1e-12,
+                "component {i} at t={t}"
+            );
         }
         for i in 6..10 {
             assert!(row.state[i].abs() < 1e-12, "velocity {i} at t={t}");

@@ -20,13 +20,34 @@ fn dsc_filter_and_adaptive_laws_integrate_as_written() {
     gains.k_lambda = 0.3;
     gains.k_h = 0.2;
     let rbf = setup.controller.rbf;
-    let flags = LawFlags { barrier: Barrier::Tan, mlp: true, nominal_compensation: true, exact_e1: false };
+    let flags = LawFlags {
+        barrier: Barrier::Tan,
+        mlp: true,
+        nominal_compensation: true,
+        exact_e1: false,
+    };
     let (g, r) = (-1.1, 0.33);
     let alpha_m = -r / g;
-    let input = |alpha_c: f64, lambda_hat: f64, h_hat: f64, c: f64| ChannelInput { z: 0.0, beta: 1.0, beta_dot: 0.0, g, r, c, alpha_c, lambda_hat, h_hat, f: 0.0, m: 15.0 };
+    let input = |alpha_c: f64, lambda_hat: f64, h_hat: f64, c: f64| ChannelInput {
+        z: 0.0,
+        beta: 1.0,
+        beta_dot: 0.0,
+        g,
+        r,
+        c,
+        alpha_c,
+        lambda_hat,
+        h_hat,
+        f: 0.0,
+        m: 15.0,
+    };
 
     // Filter: alpha_c(t) = alpha_m + (alpha_c0 - alpha_m) exp(-t/kappa).
-    let field = |_t: f64, x: &SVector<f64, 1>| Ok::<_, ()>(SVector::<f64, 1>::new(channel_law(flags, &gains, &rbf, &input(x[0], 0.0, 0.0, 0.0)).alpha_c_dot));
+    let field = |_t: f64, x: &SVector<f64, 1>| {
+        Ok::<_, ()>(SVector::<f64, 1>::new(
+            channel_law(flags, &gains, &rbf, &input(x[0], 0.0, 0.0, 0.0)).alpha_c_dot,
+        ))
+    };
     let (dt, mut x, a0) = (0.01, SVector::<f64, 1>::new(2.0), 2.0);
     for k in 0..300 {
         let t = k as f64 * dt;
@@ -34,7 +55,11 @@ fn dsc_filter_and_adaptive_laws_integrate_as_written() {
         x = rk4_step(field, t, &x, k1, dt).unwrap();
         let t1 = t + dt;
         let exact = alpha_m + (a0 - alpha_m) * (-t1 / gains.kappa).exp();
-        assert!((x[0] - exact).abs() < 1e-9, "alpha_c at t={t1}: {} vs {exact}", x[0]);
+        assert!(
+            (x[0] - exact).abs() < 1e-9,
+            "alpha_c at t={t1}: {} vs {exact}",
+            x[0]
+        );
     }
 
     // Adaptive laws with alpha_c = alpha_m (so the filter rests and e = c - alpha_m is constant):
@@ -58,7 +83,10 @@ fn dsc_filter_and_adaptive_laws_integrate_as_written() {
         let lam = d * e * e / gains.k_lambda * (1.0 - (-gains.k_lambda * t1).exp());
         let a = e * (e / gains.l).tanh() / gains.k_h;
         let h = a + (0.5 - a) * (-gains.k_h * t1).exp();
-        assert!((y[0] - lam).abs() < 1e-10 && (y[1] - h).abs() < 1e-10, "t={t1}: {y:?} vs ({lam}, {h})");
+        assert!(
+            (y[0] - lam).abs() < 1e-10 && (y[1] - h).abs() < 1e-10,
+            "t={t1}: {y:?} vs ({lam}, {h})"
+        );
     }
 }
 
@@ -72,16 +100,26 @@ fn a_run_that_breaches_its_barrier_is_stopped_and_classified() {
     assert_eq!(out.status, Status::BarrierBreached, "{out:?}");
     let t_event = out.event_time_s.expect("breach time");
     assert!(t_event < 60.0 && (t_event - out.t_end_s).abs() <= setup.dt);
-    assert_eq!(out.channels[2].first_violation_s, Some(t_event), "the breached channel records the breach");
+    assert_eq!(
+        out.channels[2].first_violation_s,
+        Some(t_event),
+        "the breached channel records the breach"
+    );
     assert_eq!(out.channels[0].first_violation_s, None);
     assert!(out.steps < setup.steps);
     let trace = trace.unwrap();
-    assert!((trace.last().unwrap().t - out.t_end_s).abs() < 1e-12, "trace ends where the run stopped");
+    assert!(
+        (trace.last().unwrap().t - out.t_end_s).abs() < 1e-12,
+        "trace ends where the run stopped"
+    );
     for row in &trace {
         assert!(row.state.iter().all(|x| x.is_finite()));
     }
     assert_outcome_finite(&out);
-    assert!(out.channels.iter().all(|c| c.settling_time_s.is_none()), "a stopped run has not settled");
+    assert!(
+        out.channels.iter().all(|c| c.settling_time_s.is_none()),
+        "a stopped run has not settled"
+    );
 }
 
 #[test]
@@ -136,7 +174,10 @@ fn reruns_are_bit_identical_in_f64_and_f32() {
     assert_eq!(a.1, b.1);
     let s32 = setup.cast::<f32>();
     let i32_ = inst.cast::<f32>();
-    assert_eq!(simulate(&s32, &i32_, Some(10)).1, simulate(&s32, &i32_, Some(10)).1);
+    assert_eq!(
+        simulate(&s32, &i32_, Some(10)).1,
+        simulate(&s32, &i32_, Some(10)).1
+    );
 }
 
 fn assert_outcome_finite(out: &auvmc::sim::Outcome) {

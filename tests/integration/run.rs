@@ -9,7 +9,11 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 pub fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("auvmc-test-{tag}-{}-{}", std::process::id(), auvmc::output::utc_stamp()));
+    let d = std::env::temp_dir().join(format!(
+        "auvmc-test-{tag}-{}-{}",
+        std::process::id(),
+        auvmc::output::utc_stamp()
+    ));
     let _ = std::fs::remove_dir_all(&d);
     d
 }
@@ -23,7 +27,11 @@ fn small_quick() -> Study {
 }
 
 fn opts(out: &Path, batch: u32) -> RunOptions {
-    RunOptions { out: Some(out.to_path_buf()), batch_size: batch, ..Default::default() }
+    RunOptions {
+        out: Some(out.to_path_buf()),
+        batch_size: batch,
+        ..Default::default()
+    }
 }
 
 fn bytes(p: &Path) -> Vec<u8> {
@@ -36,14 +44,40 @@ fn same_seed_gives_identical_samples_whatever_threads_and_batches() {
     let a = temp_dir("repro-a");
     let b = temp_dir("repro-b");
     let c = temp_dir("repro-c");
-    run_study(&study, &CpuBackend::with_threads(Precision::F64, 2), &opts(&a, 5)).unwrap();
-    run_study(&study, &CpuBackend::with_threads(Precision::F64, 1), &opts(&b, 12)).unwrap();
+    run_study(
+        &study,
+        &CpuBackend::with_threads(Precision::F64, 2),
+        &opts(&a, 5),
+    )
+    .unwrap();
+    run_study(
+        &study,
+        &CpuBackend::with_threads(Precision::F64, 1),
+        &opts(&b, 12),
+    )
+    .unwrap();
     let mut other = study.clone();
     other.seed += 1;
-    run_study(&other, &CpuBackend::with_threads(Precision::F64, 2), &opts(&c, 12)).unwrap();
-    assert_eq!(bytes(&a.join("samples.parquet")), bytes(&b.join("samples.parquet")), "thread count or batch size changed the data");
-    assert_eq!(bytes(&a.join("traces.parquet")), bytes(&b.join("traces.parquet")));
-    assert_ne!(bytes(&a.join("samples.parquet")), bytes(&c.join("samples.parquet")), "another seed gave the same data");
+    run_study(
+        &other,
+        &CpuBackend::with_threads(Precision::F64, 2),
+        &opts(&c, 12),
+    )
+    .unwrap();
+    assert_eq!(
+        bytes(&a.join("samples.parquet")),
+        bytes(&b.join("samples.parquet")),
+        "thread count or batch size changed the data"
+    );
+    assert_eq!(
+        bytes(&a.join("traces.parquet")),
+        bytes(&b.join("traces.parquet"))
+    );
+    assert_ne!(
+        bytes(&a.join("samples.parquet")),
+        bytes(&c.join("samples.parquet")),
+        "another seed gave the same data"
+    );
     for d in [a, b, c] {
         let _ = std::fs::remove_dir_all(d);
     }
@@ -55,18 +89,35 @@ fn run_directory_has_every_output_and_refuses_reuse() {
     let d = temp_dir("files");
     let res = run_study(&study, &CpuBackend::new(Precision::F64), &opts(&d, 8)).unwrap();
     assert!(!res.interrupted);
-    for f in ["samples.parquet", "summary.parquet", "summary.csv", "sensitivity.parquet", "traces.parquet", "study.resolved.toml", "run.json", "summary.md"] {
+    for f in [
+        "samples.parquet",
+        "summary.parquet",
+        "summary.csv",
+        "sensitivity.parquet",
+        "traces.parquet",
+        "study.resolved.toml",
+        "run.json",
+        "summary.md",
+    ] {
         assert!(d.join(f).is_file(), "{f} missing");
     }
     let samples = auvmc::output::read_parquet(&d.join("samples.parquet")).unwrap();
-    assert_eq!(samples.height(), (study.samples as usize) * study.controllers.len());
+    assert_eq!(
+        samples.height(),
+        (study.samples as usize) * study.controllers.len()
+    );
     let meta: serde_json::Value = serde_json::from_slice(&bytes(&d.join("run.json"))).unwrap();
     assert_eq!(meta["status"], "complete");
     assert_eq!(meta["backend"], "cpu");
     // The resolved study re-parses to the same study.
     let resolved = std::fs::read_to_string(d.join("study.resolved.toml")).unwrap();
     let again = auvmc::study::parse_study(&resolved, "study.resolved.toml").unwrap();
-    let body = |s: &str| s.lines().filter(|l| !l.starts_with('#')).collect::<Vec<_>>().join("\n");
+    let body = |s: &str| {
+        s.lines()
+            .filter(|l| !l.starts_with('#'))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
     assert_eq!(body(&again.resolved_toml()), body(&resolved));
     // A second run into the same non-empty directory is refused.
     let err = run_study(&study, &CpuBackend::new(Precision::F64), &opts(&d, 8)).unwrap_err();
@@ -83,17 +134,27 @@ fn an_interrupted_run_resumes_to_identical_data() {
     // Interrupt before the first batch: nothing but the study and run.json.
     let part = temp_dir("part");
     let flag = Arc::new(AtomicBool::new(true));
-    let o = RunOptions { interrupt: flag.clone(), ..opts(&part, 4) };
+    let o = RunOptions {
+        interrupt: flag.clone(),
+        ..opts(&part, 4)
+    };
     let r = run_study(&study, &CpuBackend::new(Precision::F64), &o).unwrap();
     assert!(r.interrupted && r.samples_done == 0);
     let meta: serde_json::Value = serde_json::from_slice(&bytes(&part.join("run.json"))).unwrap();
     assert_eq!(meta["status"], "interrupted");
-    assert!(!part.join("samples.parquet").exists(), "an interrupted run must not look complete");
+    assert!(
+        !part.join("samples.parquet").exists(),
+        "an interrupted run must not look complete"
+    );
 
     // Simulate a kill after two batches: keep only the first two batch files of the full run.
     let bd = part.join("batches");
     std::fs::create_dir_all(&bd).unwrap();
-    let mut names: Vec<_> = std::fs::read_dir(full.join("batches")).unwrap().map(|e| e.unwrap().file_name()).filter(|n| n.to_string_lossy().starts_with("samples-")).collect();
+    let mut names: Vec<_> = std::fs::read_dir(full.join("batches"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .filter(|n| n.to_string_lossy().starts_with("samples-"))
+        .collect();
     names.sort();
     for n in &names[..2] {
         std::fs::copy(full.join("batches").join(n), bd.join(n)).unwrap();
@@ -102,12 +163,26 @@ fn an_interrupted_run_resumes_to_identical_data() {
             std::fs::copy(full.join("batches").join(&t), bd.join(&t)).unwrap();
         }
     }
-    let o = RunOptions { resume: Some(part.clone()), out: None, batch_size: 3, ..Default::default() };
+    let o = RunOptions {
+        resume: Some(part.clone()),
+        out: None,
+        batch_size: 3,
+        ..Default::default()
+    };
     let r = run_study(&study, &CpuBackend::new(Precision::F64), &o).unwrap();
     assert!(!r.interrupted);
-    assert_eq!(bytes(&full.join("samples.parquet")), bytes(&part.join("samples.parquet")));
-    assert_eq!(bytes(&full.join("summary.parquet")), bytes(&part.join("summary.parquet")));
-    assert_eq!(bytes(&full.join("traces.parquet")), bytes(&part.join("traces.parquet")));
+    assert_eq!(
+        bytes(&full.join("samples.parquet")),
+        bytes(&part.join("samples.parquet"))
+    );
+    assert_eq!(
+        bytes(&full.join("summary.parquet")),
+        bytes(&part.join("summary.parquet"))
+    );
+    assert_eq!(
+        bytes(&full.join("traces.parquet")),
+        bytes(&part.join("traces.parquet"))
+    );
     for d in [full, part] {
         let _ = std::fs::remove_dir_all(d);
     }
@@ -129,13 +204,22 @@ impl auvmc::backend::Backend for FaultyBackend {
     fn device(&self) -> String {
         "fault injector".into()
     }
-    fn run(&self, setup: &auvmc::sim::Setup<f64>, instances: &[auvmc::sim::Instance<f64>], traces: &[auvmc::backend::TraceRequest]) -> Result<auvmc::backend::BatchResult, auvmc::backend::BackendError> {
+    fn run(
+        &self,
+        setup: &auvmc::sim::Setup<f64>,
+        instances: &[auvmc::sim::Instance<f64>],
+        traces: &[auvmc::backend::TraceRequest],
+    ) -> Result<auvmc::backend::BatchResult, auvmc::backend::BackendError> {
         let n = self.calls.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
         if n >= self.lose_at {
             return Err(auvmc::backend::BackendError::DeviceLost("injected".into()));
         }
         if instances.len() > self.max_batch {
-            return Err(auvmc::backend::BackendError::OutOfMemory(format!("injected: {} > {}", instances.len(), self.max_batch)));
+            return Err(auvmc::backend::BackendError::OutOfMemory(format!(
+                "injected: {} > {}",
+                instances.len(),
+                self.max_batch
+            )));
         }
         self.inner.run(setup, instances, traces)
     }
@@ -145,14 +229,44 @@ impl auvmc::backend::Backend for FaultyBackend {
 fn device_faults_split_batches_or_fall_back_and_results_stay_correct() {
     let study = small_quick();
     let reference = temp_dir("fault-ref");
-    run_study(&study, &CpuBackend::new(Precision::F64), &opts(&reference, 6)).unwrap();
-    for (tag, max_batch, lose_at) in [("oom", 2, usize::MAX), ("lost", usize::MAX, 1), ("both", 4, 5)] {
+    run_study(
+        &study,
+        &CpuBackend::new(Precision::F64),
+        &opts(&reference, 6),
+    )
+    .unwrap();
+    for (tag, max_batch, lose_at) in [
+        ("oom", 2, usize::MAX),
+        ("lost", usize::MAX, 1),
+        ("both", 4, 5),
+    ] {
         let d = temp_dir(tag);
-        let faulty = FaultyBackend { max_batch, lose_at, calls: Default::default(), inner: CpuBackend::new(Precision::F64) };
-        let r = run_study(&study, &faulty, &RunOptions { quiet: true, ..opts(&d, 6) }).unwrap();
+        let faulty = FaultyBackend {
+            max_batch,
+            lose_at,
+            calls: Default::default(),
+            inner: CpuBackend::new(Precision::F64),
+        };
+        let r = run_study(
+            &study,
+            &faulty,
+            &RunOptions {
+                quiet: true,
+                ..opts(&d, 6)
+            },
+        )
+        .unwrap();
         assert!(!r.interrupted);
-        assert_eq!(bytes(&reference.join("samples.parquet")), bytes(&d.join("samples.parquet")), "{tag}: results differ");
-        assert_eq!(bytes(&reference.join("traces.parquet")), bytes(&d.join("traces.parquet")), "{tag}: traces differ");
+        assert_eq!(
+            bytes(&reference.join("samples.parquet")),
+            bytes(&d.join("samples.parquet")),
+            "{tag}: results differ"
+        );
+        assert_eq!(
+            bytes(&reference.join("traces.parquet")),
+            bytes(&d.join("traces.parquet")),
+            "{tag}: traces differ"
+        );
         let meta: serde_json::Value = serde_json::from_slice(&bytes(&d.join("run.json"))).unwrap();
         let events = meta["extra"]["backend_events"].as_array().unwrap();
         assert!(!events.is_empty(), "{tag}: the recovery must be recorded");
@@ -168,7 +282,22 @@ fn a_killed_study_resumes_to_identical_data() {
     use std::process::Command;
     let exe = env!("CARGO_BIN_EXE_auvmc");
     let args = |out: &Path, extra: &[&str]| {
-        let mut v: Vec<String> = ["run", "studies/quick.toml", "--samples", "60", "--batch-size", "3", "--backend", "cpu", "--threads", "1", "--quiet"].iter().map(|s| s.to_string()).collect();
+        let mut v: Vec<String> = [
+            "run",
+            "studies/quick.toml",
+            "--samples",
+            "60",
+            "--batch-size",
+            "3",
+            "--backend",
+            "cpu",
+            "--threads",
+            "1",
+            "--quiet",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
         v.extend(extra.iter().map(|s| s.to_string()));
         let _ = out;
         v
@@ -176,37 +305,74 @@ fn a_killed_study_resumes_to_identical_data() {
     let full = temp_dir("bin-full");
     // Exit code 0 or 1: done, with the study's requirements holding or not.
     let done = |st: std::process::ExitStatus| matches!(st.code(), Some(0) | Some(1));
-    let st = Command::new(exe).args(args(&full, &["--out", full.to_str().unwrap()])).status().unwrap();
+    let st = Command::new(exe)
+        .args(args(&full, &["--out", full.to_str().unwrap()]))
+        .status()
+        .unwrap();
     assert!(done(st), "uninterrupted run failed: {st}");
 
     for signal in ["KILL", "TERM"] {
         let part = temp_dir(&format!("bin-{signal}"));
-        let mut child = Command::new(exe).args(args(&part, &["--out", part.to_str().unwrap()])).spawn().unwrap();
+        let mut child = Command::new(exe)
+            .args(args(&part, &["--out", part.to_str().unwrap()]))
+            .spawn()
+            .unwrap();
         let batches = part.join("batches");
         let t0 = std::time::Instant::now();
         loop {
-            let n = std::fs::read_dir(&batches).map(|d| d.filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().starts_with("samples-")).count()).unwrap_or(0);
+            let n = std::fs::read_dir(&batches)
+                .map(|d| {
+                    d.filter(|e| {
+                        e.as_ref()
+                            .unwrap()
+                            .file_name()
+                            .to_string_lossy()
+                            .starts_with("samples-")
+                    })
+                    .count()
+                })
+                .unwrap_or(0);
             if n >= 2 {
                 break;
             }
             if let Some(st) = child.try_wait().unwrap() {
-                panic!("the run ended ({st}) before it could be interrupted; make the study longer");
+                panic!(
+                    "the run ended ({st}) before it could be interrupted; make the study longer"
+                );
             }
             assert!(t0.elapsed().as_secs() < 120, "no batch written in 120 s");
             std::thread::sleep(std::time::Duration::from_millis(20));
         }
-        Command::new("kill").args([&format!("-{signal}"), &child.id().to_string()]).status().unwrap();
+        Command::new("kill")
+            .args([&format!("-{signal}"), &child.id().to_string()])
+            .status()
+            .unwrap();
         let st = child.wait().unwrap();
         if signal == "TERM" {
             assert_eq!(st.code(), Some(130), "SIGTERM must stop cleanly with 130");
-            let meta: serde_json::Value = serde_json::from_slice(&bytes(&part.join("run.json"))).unwrap();
+            let meta: serde_json::Value =
+                serde_json::from_slice(&bytes(&part.join("run.json"))).unwrap();
             assert_eq!(meta["status"], "interrupted");
         }
-        assert!(!part.join("samples.parquet").exists(), "an interrupted run must not look complete");
-        let st = Command::new(exe).args(args(&part, &["--resume", part.to_str().unwrap()])).status().unwrap();
+        assert!(
+            !part.join("samples.parquet").exists(),
+            "an interrupted run must not look complete"
+        );
+        let st = Command::new(exe)
+            .args(args(&part, &["--resume", part.to_str().unwrap()]))
+            .status()
+            .unwrap();
         assert!(done(st), "resume failed: {st}");
-        assert_eq!(bytes(&full.join("samples.parquet")), bytes(&part.join("samples.parquet")), "{signal}: resumed data differ");
-        assert_eq!(bytes(&full.join("traces.parquet")), bytes(&part.join("traces.parquet")), "{signal}: resumed traces differ");
+        assert_eq!(
+            bytes(&full.join("samples.parquet")),
+            bytes(&part.join("samples.parquet")),
+            "{signal}: resumed data differ"
+        );
+        assert_eq!(
+            bytes(&full.join("traces.parquet")),
+            bytes(&part.join("traces.parquet")),
+            "{signal}: resumed traces differ"
+        );
         let _ = std::fs::remove_dir_all(part);
     }
     let _ = std::fs::remove_dir_all(full);
