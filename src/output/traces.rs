@@ -13,7 +13,7 @@ pub struct SampleTrace {
 
 /// Column names after `sample`, `controller`, `t`: the plant state, inputs, errors, bounds, target,
 /// the controller states and the disturbance (SI units, radians).
-pub const TRACE_COLUMNS: [&str; 35] = [
+pub const TRACE_COLUMNS: [&str; 36] = [
     "x",
     "y",
     "z",
@@ -49,6 +49,7 @@ pub const TRACE_COLUMNS: [&str; 35] = [
     "d_v",
     "d_w",
     "d_q",
+    "d_r",
 ];
 
 fn row_values(r: &TraceRow) -> [f64; 36] {
@@ -85,9 +86,37 @@ pub fn traces_frame(traces: &[SampleTrace]) -> PolarsResult<DataFrame> {
         Column::new("controller".into(), controller),
         Column::new("t".into(), t),
     ];
-    let names = TRACE_COLUMNS.iter().copied().chain(std::iter::once("d_r"));
+    let names = TRACE_COLUMNS.iter().copied();
     for (name, c) in names.zip(cols) {
         columns.push(Column::new(name.into(), c));
     }
     DataFrame::new(n, columns)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The state columns of a trace are the state layout's names (one source of truth).
+    #[test]
+    fn trace_columns_follow_the_state_layout() {
+        assert_eq!(TRACE_COLUMNS[..10], state::NAMES[..10]);
+        assert_eq!(
+            TRACE_COLUMNS[22..31],
+            state::NAMES[state::ALPHA_C..state::N]
+        );
+        assert_eq!(
+            TRACE_COLUMNS.len(),
+            row_values(&TraceRow {
+                t: 0.0,
+                state: [0.0; state::N],
+                tau: [0.0; 3],
+                errors: [0.0; 3],
+                beta: [0.0; 3],
+                reference: [0.0; 3],
+                disturbance: [0.0; 5],
+            })
+            .len()
+        );
+    }
 }

@@ -102,11 +102,7 @@ pub fn traces_from_frame(df: &DataFrame) -> Result<BTreeMap<(String, u32), Vec<T
     let sample: Vec<Option<u32>> = sample.u32()?.iter().collect();
     let ctrl = col_str(df, columns::CONTROLLER);
     let t = col_f64(df, "t");
-    let names: Vec<&str> = TRACE_COLUMNS
-        .iter()
-        .copied()
-        .chain(std::iter::once("d_r"))
-        .collect();
+    let names: Vec<&str> = TRACE_COLUMNS.to_vec();
     let cols: Vec<Vec<Option<f64>>> = names.iter().map(|n| col_f64(df, n)).collect();
     for r in 0..df.height() {
         let (Some(s), Some(c), Some(t)) = (sample[r], ctrl[r].clone(), t[r]) else {
