@@ -45,6 +45,10 @@ struct TrackingErrors {
     rho_e: f32,
     theta_e: f32,
     psi_e: f32,
+    sin_theta_e: f32,
+    cos_theta_e: f32,
+    sin_psi_e: f32,
+    cos_psi_e: f32,
 }
 
 // `Attitude`: sin and cos of the pitch and yaw angles, computed once per evaluation and shared by
@@ -83,9 +87,23 @@ fn tracking_errors_at(eta: array<f32, 5>, att: Attitude, pd: array<f32, 3>, s: f
     let horiz = sqrt(xe * xe + ye * ye);
     var out: TrackingErrors;
     out.body = array<f32, 3>(xe, ye, ze);
-    out.rho_e = sqrt(xe * xe + ye * ye + ze * ze);
+    let rho = sqrt(xe * xe + ye * ye + ze * ze);
+    out.rho_e = rho;
     out.theta_e = atan2_(ze, horiz);
     out.psi_e = atan2_(ye, xe);
+    // atan2(0, 0) = 0: sine 0 and cosine 1 where the ratios are undefined.
+    out.sin_theta_e = 0.0;
+    out.cos_theta_e = 1.0;
+    if (rho > 0.0) {
+        out.sin_theta_e = ze / rho;
+        out.cos_theta_e = horiz / rho;
+    }
+    out.sin_psi_e = 0.0;
+    out.cos_psi_e = 1.0;
+    if (horiz > 0.0) {
+        out.sin_psi_e = ye / horiz;
+        out.cos_psi_e = xe / horiz;
+    }
     return out;
 }
 
@@ -122,10 +140,10 @@ fn error_kinematics_at(att: Attitude, nu: array<f32, 5>, pd_dot: array<f32, 3>, 
     let tx = -xdd * cth * cps - ydd * cth * sps + zdd * sth;
     let ty = xdd * sps - ydd * cps;
     let tz = -xdd * sth * cps - ydd * sth * sps - zdd * cth;
-    let s_te = sin_(err.theta_e);
-    let c_te = cos_(err.theta_e);
-    let s_pe = sin_(err.psi_e);
-    let c_pe = cos_(err.psi_e);
+    let s_te = err.sin_theta_e;
+    let c_te = err.cos_theta_e;
+    let s_pe = err.sin_psi_e;
+    let c_pe = err.cos_psi_e;
     let rho = err.rho_e;
 
     let g_rho = s * c_te * c_pe;

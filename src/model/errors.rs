@@ -38,6 +38,12 @@ pub struct TrackingErrors<T> {
     pub theta_e: T,
     /// Azimuth `psi_e` [rad].
     pub psi_e: T,
+    /// `sin` and `cos` of `theta_e` and `psi_e`, from the error vector itself (ratios of its
+    /// components: no further transcendental).
+    pub sin_theta_e: T,
+    pub cos_theta_e: T,
+    pub sin_psi_e: T,
+    pub cos_psi_e: T,
 }
 
 impl<T: Real> TrackingErrors<T> {
@@ -75,11 +81,27 @@ pub fn tracking_errors_at<T: Real>(
     let e = rot * d;
     let (xe, ye, ze) = (e[0], e[1], e[2]);
     let horiz = (xe * xe + ye * ye).sqrt();
+    let rho = e.norm();
+    // atan2(0, 0) = 0: the same angles' sine 0 and cosine 1 where the ratios are undefined.
+    let (sin_theta_e, cos_theta_e) = if rho > T::zero() {
+        (ze / rho, horiz / rho)
+    } else {
+        (T::zero(), T::one())
+    };
+    let (sin_psi_e, cos_psi_e) = if horiz > T::zero() {
+        (ye / horiz, xe / horiz)
+    } else {
+        (T::zero(), T::one())
+    };
     TrackingErrors {
         body: [xe, ye, ze],
-        rho_e: e.norm(),
+        rho_e: rho,
         theta_e: ze.atan2(horiz),
         psi_e: ye.atan2(xe),
+        sin_theta_e,
+        cos_theta_e,
+        sin_psi_e,
+        cos_psi_e,
     }
 }
 
@@ -121,8 +143,8 @@ pub fn error_kinematics_at<T: Real>(
     let tx = -xdd * cth * cps - ydd * cth * sps + zdd * sth;
     let ty = xdd * sps - ydd * cps;
     let tz = -xdd * sth * cps - ydd * sth * sps - zdd * cth;
-    let (s_te, c_te) = err.theta_e.sin_cos();
-    let (s_pe, c_pe) = err.psi_e.sin_cos();
+    let (s_te, c_te) = (err.sin_theta_e, err.cos_theta_e);
+    let (s_pe, c_pe) = (err.sin_psi_e, err.cos_psi_e);
     let rho = err.rho_e;
 
     let g_rho = s * c_te * c_pe;
