@@ -79,12 +79,51 @@ fn barrier_eval(barrier: u32, z: f32, b: f32) -> BarrierEval {
     return o;
 }
 
-// `Rbf::phi_norm2`: |phi(c, cd)|^2 by the separable sum (2 n exponentials).
+// `Rbf::axis_sum`: sum_i exp(k (x - a_i)^2) over equally spaced levels, by the recurrence from
+// the end nearer to x.
+fn rbf_axis_sum(rbf: RbfGpu, n: u32, h: f32, g2: f32, k: f32, x: f32) -> f32 {
+    let lo = rbf.levels[0];
+    let hi = rbf.levels[n - 1u];
+    var start = lo;
+    var hs = h;
+    if (x > (lo + hi) / 2.0) {
+        start = hi;
+        hs = -h;
+    }
+    let d = x - start;
+    var t = exp_(k * d * d);
+    var r = exp_(k * hs * (hs - 2.0 * d));
+    var sum = t;
+    for (var i = 1u; i < n; i = i + 1u) {
+        t = t * r;
+        r = r * g2;
+        sum = sum + t;
+    }
+    return sum;
+}
+
+// `Rbf::phi_norm2`: |phi(c, cd)|^2 by the separable sum; the recurrence when the levels are equally
+// spaced (`Rbf::spacing`), the direct sum otherwise.
 fn phi_norm2(rbf: RbfGpu, c: f32, cd: f32) -> f32 {
     let k = -2.0 / (rbf.width * rbf.width);
+    let n = min(rbf.n_levels, MAX_RBF_LEVELS);
+    var uniform = n >= 2u;
+    var h = 0.0;
+    if (uniform) {
+        h = rbf.levels[1] - rbf.levels[0];
+        uniform = h > 0.0;
+        for (var i = 1u; i + 1u < n; i = i + 1u) {
+            if (rbf.levels[i + 1u] - rbf.levels[i] != h) {
+                uniform = false;
+            }
+        }
+    }
+    if (uniform) {
+        let g2 = exp_(2.0 * k * h * h);
+        return rbf_axis_sum(rbf, n, h, g2, k, c) * rbf_axis_sum(rbf, n, h, g2, k, cd);
+    }
     var sc = 0.0;
     var sd = 0.0;
-    let n = min(rbf.n_levels, MAX_RBF_LEVELS);
     for (var i = 0u; i < n; i = i + 1u) {
         let a = rbf.levels[i];
         sc = sc + exp_(k * (c - a) * (c - a));

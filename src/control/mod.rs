@@ -104,17 +104,64 @@ impl<T: Real> Rbf<T> {
     }
 
     /// `|phi(x)|^2` for `x = (c, cd)`. The grid is separable, so
-    /// `sum_ij exp(-2((c-a_i)^2 + (cd-a_j)^2)/s^2) = (sum_i exp(-2(c-a_i)^2/s^2)) (sum_j exp(-2(cd-a_j)^2/s^2))`:
-    /// `2 n` exponentials instead of `n^2`.
+    /// `sum_ij exp(-2((c-a_i)^2 + (cd-a_j)^2)/s^2) = (sum_i exp(-2(c-a_i)^2/s^2)) (sum_j exp(-2(cd-a_j)^2/s^2))`,
+    /// and each 1-D sum over equally spaced levels follows a recurrence (see [`Rbf::axis_sum`]).
     #[inline]
     pub fn phi_norm2(&self, c: T, cd: T) -> T {
         let k = T::c(-2.0) / (self.width * self.width);
-        let (mut sc, mut sd) = (T::zero(), T::zero());
-        for &a in &self.levels[..self.n_levels as usize] {
-            sc += (k * (c - a) * (c - a)).exp();
-            sd += (k * (cd - a) * (cd - a)).exp();
+        let levels = &self.levels[..self.n_levels as usize];
+        match self.spacing() {
+            Some(h) => {
+                // exp(2 k h^2): the ratio of consecutive term ratios, shared by both axes.
+                let g2 = (T::c(2.0) * k * h * h).exp();
+                Self::axis_sum(levels, h, g2, k, c) * Self::axis_sum(levels, h, g2, k, cd)
+            }
+            None => {
+                let direct = |x: T| {
+                    levels
+                        .iter()
+                        .fold(T::zero(), |s, &a| s + (k * (x - a) * (x - a)).exp())
+                };
+                direct(c) * direct(cd)
+            }
         }
-        sc * sd
+    }
+
+    /// The common spacing `h` of the levels when they are equally spaced and increasing.
+    #[inline]
+    pub fn spacing(&self) -> Option<T> {
+        let l = &self.levels[..self.n_levels as usize];
+        if l.len() < 2 {
+            return None;
+        }
+        let h = l[1] - l[0];
+        (h > T::zero() && l.windows(2).all(|w| w[1] - w[0] == h)).then_some(h)
+    }
+
+    /// `sum_i exp(k (x - a_i)^2)` over equally spaced levels `a_i = a_0 + i h` with two
+    /// exponentials: the term `t_0 = exp(k d^2)` at the end nearer to `x` (`d = x - a_end`), the
+    /// first ratio `r_0 = exp(k h_s (h_s - 2 d))` (`h_s = +-h`, towards the other end), and
+    /// `t_{i+1} = t_i r_i`, `r_{i+1} = r_i exp(2 k h^2)`. Starting at the nearer end keeps every
+    /// factor bounded (no 0 * inf far outside the grid).
+    #[inline]
+    pub fn axis_sum(levels: &[T], h: T, g2: T, k: T, x: T) -> T {
+        let n = levels.len();
+        let mid = (levels[0] + levels[n - 1]) / T::c(2.0);
+        let (start, hs) = if x > mid {
+            (levels[n - 1], -h)
+        } else {
+            (levels[0], h)
+        };
+        let d = x - start;
+        let mut t = (k * d * d).exp();
+        let mut r = (k * hs * (hs - T::c(2.0) * d)).exp();
+        let mut sum = t;
+        for _ in 1..n {
+            t *= r;
+            r *= g2;
+            sum += t;
+        }
+        sum
     }
 }
 
@@ -194,7 +241,16 @@ mod tests {
     #[test]
     fn separable_rbf_equals_direct_sum() {
         let rbf = Rbf::paper();
-        for &(c, cd) in &[(0.3, -1.7), (4.0, 0.0), (-2.5, 2.5)] {
+        for &(c, cd) in &[
+            (0.3, -1.7),
+            (4.0, 0.0),
+            (-2.5, 2.5),
+            (0.0, 0.0),
+            (2.0, -2.0),
+            (-0.5, 0.5),
+            (30.0, -1.0),
+            (-400.0, 1e6),
+        ] {
             let mut direct = 0.0f64;
             for &a in &rbf.levels[..5] {
                 for &bb in &rbf.levels[..5] {
@@ -202,7 +258,32 @@ mod tests {
                     direct += phi * phi;
                 }
             }
-            assert!((direct - rbf.phi_norm2(c, cd)).abs() < 1e-12 * direct.max(1.0));
+            let got = rbf.phi_norm2(c, cd);
+            assert!(got.is_finite(), "({c}, {cd})");
+            assert!(
+                (direct - got).abs() <= 1e-13 * direct + 1e-300,
+                "({c}, {cd}): {direct} vs {got}"
+            );
+            let got32 = rbf.cast::<f32>().phi_norm2(c as f32, cd as f32) as f64;
+            assert!(
+                (direct - got32).abs() <= 2e-6 * direct + 1e-37,
+                "f32 ({c}, {cd}): {direct} vs {got32}"
+            );
+        }
+        // Unequal levels take the direct sum.
+        let mut odd = rbf;
+        odd.levels[4] = 2.5;
+        assert!(odd.spacing().is_none());
+        for &(c, cd) in &[(0.3, -1.7), (2.2, 1.0)] {
+            let direct: f64 = odd.levels[..5]
+                .iter()
+                .map(|&a| (-0.5 * (c - a) * (c - a)).exp())
+                .sum::<f64>()
+                * odd.levels[..5]
+                    .iter()
+                    .map(|&a| (-0.5 * (cd - a) * (cd - a)).exp())
+                    .sum::<f64>();
+            assert!((direct - odd.phi_norm2(c, cd)).abs() < 1e-14 * direct);
         }
     }
 }
