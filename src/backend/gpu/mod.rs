@@ -116,6 +116,41 @@ fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
+/// A WGSL module, its one bind group layout and a compute pipeline per entry point: the set-up
+/// shared by the simulator and the probe kernels.
+fn compute_kernels<const N: usize>(
+    d: &wgpu::Device,
+    label: &str,
+    source: String,
+    entries: &[wgpu::BindGroupLayoutEntry],
+    entry_points: [&str; N],
+) -> (wgpu::BindGroupLayout, [wgpu::ComputePipeline; N]) {
+    let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    let layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some(label),
+        entries,
+    });
+    let pl = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(label),
+        bind_group_layouts: &[Some(&layout)],
+        immediate_size: 0,
+    });
+    let pipelines = entry_points.map(|entry| {
+        d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(entry),
+            layout: Some(&pl),
+            module: &module,
+            entry_point: Some(entry),
+            compilation_options: Default::default(),
+            cache: None,
+        })
+    });
+    (layout, pipelines)
+}
+
 fn scope_error(e: Option<wgpu::Error>) -> Result<(), BackendError> {
     match e {
         None => Ok(()),
@@ -163,13 +198,11 @@ impl GpuBackend {
         let gpu = device::open(request)?;
         let d = &gpu.device;
         let (layout, init, step) = scoped(d, || {
-            let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("auvmc sim"),
-                source: wgpu::ShaderSource::Wgsl(shader::source().into()),
-            });
-            let layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("auvmc sim"),
-                entries: &[
+            let (layout, [init, step]) = compute_kernels(
+                d,
+                "auvmc sim",
+                shader::source(),
+                &[
                     storage_entry(0, true),
                     storage_entry(1, true),
                     storage_entry(2, false),
@@ -177,24 +210,8 @@ impl GpuBackend {
                     storage_entry(4, false),
                     storage_entry(5, false),
                 ],
-            });
-            let pl = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("auvmc sim"),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
-            });
-            let pipe = |entry: &str| {
-                d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(entry),
-                    layout: Some(&pl),
-                    module: &module,
-                    entry_point: Some(entry),
-                    compilation_options: Default::default(),
-                    cache: None,
-                })
-            };
-            let init = pipe("init");
-            let step = pipe("step_chunk");
+                ["init", "step_chunk"],
+            );
             Ok((layout, init, step))
         })?;
         gpu.faults.check()?;
@@ -603,34 +620,14 @@ impl GpuBackend {
         let d = &self.gpu.device;
         let p = self.probe.get_or_init(|| {
             scoped(d, || {
-                let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
-                    label: Some("auvmc probe"),
-                    source: wgpu::ShaderSource::Wgsl(shader::probe_source().into()),
-                });
-                let layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                    label: Some("auvmc probe"),
-                    entries: &[storage_entry(6, true), storage_entry(7, false)],
-                });
-                let pl = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                    label: Some("auvmc probe"),
-                    bind_group_layouts: &[Some(&layout)],
-                    immediate_size: 0,
-                });
-                let pipe = |entry: &str| {
-                    d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                        label: Some(entry),
-                        layout: Some(&pl),
-                        module: &module,
-                        entry_point: Some(entry),
-                        compilation_options: Default::default(),
-                        cache: None,
-                    })
-                };
-                Ok(Probe {
-                    rng: pipe("probe_rng"),
-                    math: pipe("probe_math"),
-                    layout,
-                })
+                let (layout, [rng, math]) = compute_kernels(
+                    d,
+                    "auvmc probe",
+                    shader::probe_source(),
+                    &[storage_entry(6, true), storage_entry(7, false)],
+                    ["probe_rng", "probe_math"],
+                );
+                Ok(Probe { rng, math, layout })
             })
             .map_err(|e| e.to_string())
         });
