@@ -9,6 +9,7 @@
 pub mod backend;
 pub mod bench;
 pub mod control;
+pub mod lanes;
 pub mod model;
 pub mod output;
 pub mod real;
@@ -22,4 +23,4 @@ pub mod study;
 pub mod summary;
 pub mod verify;
 
-pub use real::Real;
+pub use real::{Num, Real};

@@ -1,9 +1,15 @@
-//! The CPU reference path: rayon over instances, in `f64` (the reference) or `f32` (the mirror of
-//! the GPU's arithmetic).
+//! The CPU reference path: rayon over chunks of instances, in `f64` (the reference) or `f32` (the
+//! mirror of the GPU's arithmetic), each chunk integrated a SIMD pack at a time
+//! ([`crate::sim::pack`]: 8 `f64` or 16 `f32` lanes with AVX-512, 4 or 8 with AVX2).
+//!
+//! Traced instances run alone through the scalar driver, which gives the same bits as a pack lane;
+//! so does the scalar mode ([`CpuBackend::scalar`]), kept as the benchmark's baseline.
 
 use super::{Backend, BackendError, BatchResult, TraceRequest};
-use crate::sim::{simulate, Instance, Setup};
-use crate::Real;
+use crate::lanes::{PackF32, PackF64};
+use crate::sim::pack::simulate_pack;
+use crate::sim::{simulate, Instance, Outcome, Setup};
+use crate::{Num, Real};
 use rayon::prelude::*;
 
 /// Floating-point precision of the CPU path.
@@ -18,6 +24,8 @@ pub enum Precision {
 #[derive(Debug, Clone)]
 pub struct CpuBackend {
     pub precision: Precision,
+    /// Integrate untraced instances in SIMD packs (true by default) or one at a time.
+    pub packs: bool,
     /// The rayon pool to run on (`None`: the global pool).
     pool: Option<std::sync::Arc<rayon::ThreadPool>>,
 }
@@ -26,8 +34,16 @@ impl CpuBackend {
     pub fn new(precision: Precision) -> Self {
         CpuBackend {
             precision,
+            packs: true,
             pool: None,
         }
+    }
+
+    /// The same backend integrating every instance alone (the scalar baseline of the benchmark;
+    /// same results).
+    pub fn scalar(mut self) -> Self {
+        self.packs = false;
+        self
     }
 
     /// A backend with its own pool of `threads` threads.
@@ -38,6 +54,7 @@ impl CpuBackend {
             .expect("thread pool");
         CpuBackend {
             precision,
+            packs: true,
             pool: Some(std::sync::Arc::new(pool)),
         }
     }
@@ -48,27 +65,68 @@ impl CpuBackend {
             .map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
     }
 
-    fn run_typed<T: Real>(
+    /// Lanes per pack in the current precision (1 in scalar mode).
+    pub fn lanes(&self) -> usize {
+        match (self.packs, self.precision) {
+            (false, _) => 1,
+            (true, Precision::F64) => PackF64::LANES,
+            (true, Precision::F32) => PackF32::LANES,
+        }
+    }
+
+    fn run_typed<L: Num>(
+        &self,
         setup: &Setup<f64>,
         instances: &[Instance<f64>],
         traces: &[TraceRequest],
-    ) -> BatchResult {
-        let setup_t = setup.cast::<T>();
-        let results: Vec<_> = instances
-            .par_iter()
-            .enumerate()
-            .map(|(i, inst)| {
-                let every = traces.iter().find(|t| t.index == i).map(|t| t.every_steps);
-                simulate(&setup_t, &inst.cast::<T>(), every)
-            })
-            .collect();
+    ) -> BatchResult
+    where
+        L::Scalar: Real,
+    {
+        let setup_t = setup.cast::<L::Scalar>();
+        let every = |i: usize| traces.iter().find(|t| t.index == i).map(|t| t.every_steps);
+        let mut outcomes: Vec<Option<Outcome>> = vec![None; instances.len()];
         let mut out = BatchResult::default();
-        for (i, (outcome, trace)) in results.into_iter().enumerate() {
-            out.outcomes.push(outcome);
+        // Traced instances, and all of them in scalar mode, one at a time.
+        let alone: Vec<usize> = (0..instances.len())
+            .filter(|&i| !self.packs || every(i).is_some())
+            .collect();
+        let results: Vec<_> = alone
+            .par_iter()
+            .map(|&i| simulate(&setup_t, &instances[i].cast(), every(i)))
+            .collect();
+        for (&i, (outcome, trace)) in alone.iter().zip(results) {
+            outcomes[i] = Some(outcome);
             if let Some(rows) = trace {
                 out.traces.push((i, rows));
             }
         }
+        // The rest in packs, over chunks large enough that refilled lanes stay busy.
+        let packed: Vec<usize> = (0..instances.len())
+            .filter(|&i| outcomes[i].is_none())
+            .collect();
+        if !packed.is_empty() {
+            let chunk = packed
+                .len()
+                .div_ceil(4 * self.threads())
+                .clamp(L::LANES, 64 * L::LANES);
+            let results: Vec<Vec<Outcome>> = packed
+                .par_chunks(chunk)
+                .map(|idx| {
+                    let list: Vec<Instance<L::Scalar>> =
+                        idx.iter().map(|&i| instances[i].cast()).collect();
+                    simulate_pack::<L>(&setup_t, &list)
+                })
+                .collect();
+            for (&i, o) in packed.iter().zip(results.into_iter().flatten()) {
+                outcomes[i] = Some(o);
+            }
+        }
+        out.outcomes = outcomes
+            .into_iter()
+            .map(|o| o.expect("every instance integrated"))
+            .collect();
+        out.traces.sort_by_key(|t| t.0);
         out
     }
 }
@@ -83,7 +141,10 @@ impl Backend for CpuBackend {
             Precision::F64 => "f64",
             Precision::F32 => "f32",
         };
-        format!("CPU, {} threads, {p}", self.threads())
+        match self.lanes() {
+            1 => format!("CPU, {} threads, {p}, scalar", self.threads()),
+            n => format!("CPU, {} threads, {p}, {n}-lane SIMD packs", self.threads()),
+        }
     }
 
     fn run(
@@ -93,8 +154,8 @@ impl Backend for CpuBackend {
         traces: &[TraceRequest],
     ) -> Result<BatchResult, BackendError> {
         let go = || match self.precision {
-            Precision::F64 => Self::run_typed::<f64>(setup, instances, traces),
-            Precision::F32 => Self::run_typed::<f32>(setup, instances, traces),
+            Precision::F64 => self.run_typed::<PackF64>(setup, instances, traces),
+            Precision::F32 => self.run_typed::<PackF32>(setup, instances, traces),
         };
         Ok(match &self.pool {
             Some(pool) => pool.install(go),

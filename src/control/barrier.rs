@@ -7,7 +7,7 @@
 //! barrier.
 
 use crate::real::sig_sqrt;
-use crate::Real;
+use crate::Num;
 
 /// The barrier of a controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -38,8 +38,8 @@ impl Barrier {
 }
 
 /// `V`, its partial derivatives and the three ratios at one `(z, b)`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BarrierEval<T> {
+#[derive(Debug, Clone, Copy)]
+pub struct BarrierEval<T: Num> {
     pub v: T,
     pub vz: T,
     pub vb: T,
@@ -49,48 +49,47 @@ pub struct BarrierEval<T> {
     pub v34_over_vz: T,
     /// `Vb / Vz`.
     pub vb_over_vz: T,
-    /// `|z| >= b` for a constraining barrier: every other field is then meaningless.
-    pub breached: bool,
+    /// `|z| >= b` (or not comparable) for a constraining barrier, per lane: every other field is
+    /// then meaningless.
+    pub breached: T::Mask,
 }
 
 /// `sin(2a)/(2a)` and `tan(a)/a` from `sin(a)`, `cos(a)` (no further transcendental), by their
 /// series near 0.
 #[inline]
-fn sinc2_tanc<T: Real>(a: T, sa: T, ca: T) -> (T, T) {
+fn sinc2_tanc<T: Num>(a: T, sa: T, ca: T) -> (T, T) {
     let a2 = a * a;
-    if a2 < T::c(2.5e-5) {
-        // sinc(2a) = 1 - (2a)^2/6 + (2a)^4/120; tan(a)/a = 1 + a^2/3 + 2 a^4/15.
-        let x2 = T::c(4.0) * a2;
-        (
-            T::one() - x2 / T::c(6.0) + x2 * x2 / T::c(120.0),
-            T::one() + a2 / T::c(3.0) + T::c(2.0 / 15.0) * a2 * a2,
-        )
-    } else {
-        (sa * ca / a, sa / (ca * a))
-    }
+    let near = a2.lt(T::c(2.5e-5));
+    // sinc(2a) = 1 - (2a)^2/6 + (2a)^4/120; tan(a)/a = 1 + a^2/3 + 2 a^4/15.
+    let x2 = T::c(4.0) * a2;
+    let series = (
+        T::one() - x2 / T::c(6.0) + x2 * x2 / T::c(120.0),
+        T::one() + a2 / T::c(3.0) + T::c(2.0 / 15.0) * a2 * a2,
+    );
+    (
+        T::select(near, series.0, sa * ca / a),
+        T::select(near, series.1, sa / (ca * a)),
+    )
 }
 
 /// `x^(3/4)` for `x >= 0` as `sqrt(x) sqrt(sqrt(x))` (two square roots instead of a `powf`).
 #[inline]
-pub fn pow34<T: Real>(x: T) -> T {
+pub fn pow34<T: Num>(x: T) -> T {
     let r = x.sqrt();
     r * r.sqrt()
 }
 
 /// `-ln(1 - s)/s`, by its series near 0.
 #[inline]
-fn neg_log1m_over<T: Real>(s: T) -> T {
-    if s < T::c(1e-3) {
-        T::one() + s / T::c(2.0) + s * s / T::c(3.0) + s * s * s / T::c(4.0)
-    } else {
-        -(-s).ln_1p() / s
-    }
+fn neg_log1m_over<T: Num>(s: T) -> T {
+    let series = T::one() + s / T::c(2.0) + s * s / T::c(3.0) + s * s * s / T::c(4.0);
+    T::select(s.lt(T::c(1e-3)), series, -(-s).ln_1p() / s)
 }
 
 impl Barrier {
     /// Evaluates the barrier at error `z` and bound `b > 0`.
     #[inline]
-    pub fn eval<T: Real>(self, z: T, b: T) -> BarrierEval<T> {
+    pub fn eval<T: Num>(self, z: T, b: T) -> BarrierEval<T> {
         let two_m34 = T::c(0.5f64.powf(0.75));
         match self {
             Barrier::Quadratic => BarrierEval {
@@ -100,12 +99,12 @@ impl Barrier {
                 v_over_vz: z / T::c(2.0),
                 v34_over_vz: two_m34 * sig_sqrt(z),
                 vb_over_vz: T::zero(),
-                breached: false,
+                breached: T::mask_none(),
             },
             Barrier::Tan => {
                 let ratio = z / b;
                 let a = T::frac_pi_2() * ratio * ratio;
-                let breached = !(ratio.abs() < T::one());
+                let breached = !ratio.abs().lt(T::one());
                 let (sa, ca) = a.sin_cos();
                 let ta = sa / ca;
                 let sec2 = T::one() / (ca * ca);
@@ -123,7 +122,7 @@ impl Barrier {
             Barrier::Log => {
                 let ratio = z / b;
                 let s = ratio * ratio;
-                let breached = !(s < T::one());
+                let breached = !s.lt(T::one());
                 let one_m_s = T::one() - s;
                 let l = neg_log1m_over(s);
                 BarrierEval {

@@ -3,7 +3,7 @@
 
 use super::{Barrier, BarrierEval, ChannelGains, Rbf};
 use crate::real::sig_sqrt;
-use crate::Real;
+use crate::Num;
 
 /// What one channel's law reads.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -27,8 +27,8 @@ pub struct ChannelInput<T> {
 }
 
 /// What one channel's law gives.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ChannelOutput<T> {
+#[derive(Debug, Clone, Copy)]
+pub struct ChannelOutput<T: Num> {
     pub barrier: BarrierEval<T>,
     /// Virtual control `alpha`, its filter input `alpha_m` and the filter's derivative.
     pub alpha: T,
@@ -58,7 +58,7 @@ pub struct LawFlags {
 /// The virtual law alone: `(alpha, Gamma, barrier)`. Used at t = 0 to start the filter at
 /// `alpha_c(0) = alpha_m(0)`.
 #[inline]
-pub fn virtual_law<T: Real>(
+pub fn virtual_law<T: Num>(
     barrier: Barrier,
     gains: &ChannelGains<T>,
     z: T,
@@ -77,10 +77,10 @@ pub fn virtual_law<T: Real>(
 
 /// The full channel law.
 #[inline]
-pub fn channel_law<T: Real>(
+pub fn channel_law<T: Num>(
     flags: LawFlags,
     gains: &ChannelGains<T>,
-    rbf: &Rbf<T>,
+    rbf: &Rbf<T::Scalar>,
     x: &ChannelInput<T>,
 ) -> ChannelOutput<T> {
     let (alpha, gamma, barrier) =

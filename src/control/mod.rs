@@ -10,7 +10,7 @@ pub use barrier::{Barrier, BarrierEval};
 pub use channel::{channel_law, virtual_law, ChannelInput, ChannelOutput, LawFlags};
 
 use crate::model::Vehicle;
-use crate::Real;
+use crate::{Num, Real};
 
 /// The most RBF levels per axis (the grid has `levels^2` centres).
 pub const MAX_RBF_LEVELS: usize = 7;
@@ -49,6 +49,29 @@ pub struct ChannelGains<T = f64> {
 }
 
 impl<T: Real> ChannelGains<T> {
+    /// Every gain splatted to the lanes of `L`.
+    #[inline]
+    pub fn splat<L: Num<Scalar = T>>(&self) -> ChannelGains<L> {
+        let s = L::splat;
+        ChannelGains {
+            k: s(self.k),
+            k1: s(self.k1),
+            kc: s(self.kc),
+            kc1: s(self.kc1),
+            kappa: s(self.kappa),
+            kappa1: s(self.kappa1),
+            k_lambda: s(self.k_lambda),
+            k_lambda1: s(self.k_lambda1),
+            k_h: s(self.k_h),
+            k_h1: s(self.k_h1),
+            l: s(self.l),
+            mlp_b: s(self.mlp_b),
+            eps: s(self.eps),
+            lambda0: s(self.lambda0),
+            h0: s(self.h0),
+        }
+    }
+
     pub fn cast<U: Real>(&self) -> ChannelGains<U> {
         let c = |x: T| U::c(x.to_f64());
         ChannelGains {
@@ -103,24 +126,26 @@ impl<T: Real> Rbf<T> {
         }
     }
 
-    /// `|phi(x)|^2` for `x = (c, cd)`. The grid is separable, so
+    /// `|phi(x)|^2` for `x = (c, cd)` (lane-wise for a pack). The grid is separable, so
     /// `sum_ij exp(-2((c-a_i)^2 + (cd-a_j)^2)/s^2) = (sum_i exp(-2(c-a_i)^2/s^2)) (sum_j exp(-2(cd-a_j)^2/s^2))`,
     /// and each 1-D sum over equally spaced levels follows a recurrence (see [`Rbf::axis_sum`]).
     #[inline]
-    pub fn phi_norm2(&self, c: T, cd: T) -> T {
+    pub fn phi_norm2<L: Num<Scalar = T>>(&self, c: L, cd: L) -> L {
         let k = T::c(-2.0) / (self.width * self.width);
         let levels = &self.levels[..self.n_levels as usize];
         match self.spacing() {
             Some(h) => {
                 // exp(2 k h^2): the ratio of consecutive term ratios, shared by both axes.
-                let g2 = (T::c(2.0) * k * h * h).exp();
+                let g2 = L::splat(T::c(2.0) * k * h * h).exp();
                 Self::axis_sum(levels, h, g2, k, c) * Self::axis_sum(levels, h, g2, k, cd)
             }
             None => {
-                let direct = |x: T| {
-                    levels
-                        .iter()
-                        .fold(T::zero(), |s, &a| s + (k * (x - a) * (x - a)).exp())
+                let k = L::splat(k);
+                let direct = |x: L| {
+                    levels.iter().fold(L::zero(), |s, &a| {
+                        let d = x - L::splat(a);
+                        s + (k * d * d).exp()
+                    })
                 };
                 direct(c) * direct(cd)
             }
@@ -141,20 +166,19 @@ impl<T: Real> Rbf<T> {
     /// `sum_i exp(k (x - a_i)^2)` over equally spaced levels `a_i = a_0 + i h` with two
     /// exponentials: the term `t_0 = exp(k d^2)` at the end nearer to `x` (`d = x - a_end`), the
     /// first ratio `r_0 = exp(k h_s (h_s - 2 d))` (`h_s = +-h`, towards the other end), and
-    /// `t_{i+1} = t_i r_i`, `r_{i+1} = r_i exp(2 k h^2)`. Starting at the nearer end keeps every
-    /// factor bounded (no 0 * inf far outside the grid).
-    #[inline]
-    pub fn axis_sum(levels: &[T], h: T, g2: T, k: T, x: T) -> T {
+    /// `t_{i+1} = t_i r_i`, `r_{i+1} = r_i exp(2 k h^2)` (`g2`). Starting at the nearer end keeps
+    /// every factor bounded (no 0 * inf far outside the grid).
+    #[inline(always)]
+    pub fn axis_sum<L: Num<Scalar = T>>(levels: &[T], h: T, g2: L, k: T, x: L) -> L {
         let n = levels.len();
         let mid = (levels[0] + levels[n - 1]) / T::c(2.0);
-        let (start, hs) = if x > mid {
-            (levels[n - 1], -h)
-        } else {
-            (levels[0], h)
-        };
+        let upper = x.gt(L::splat(mid));
+        let start = L::select(upper, L::splat(levels[n - 1]), L::splat(levels[0]));
+        let hs = L::select(upper, L::splat(-h), L::splat(h));
+        let k = L::splat(k);
         let d = x - start;
         let mut t = (k * d * d).exp();
-        let mut r = (k * hs * (hs - T::c(2.0) * d)).exp();
+        let mut r = (k * hs * (hs - L::c(2.0) * d)).exp();
         let mut sum = t;
         for _ in 1..n {
             t *= r;

@@ -10,8 +10,9 @@
 //! computes the same words.
 
 use crate::model::reference::{Sine, MAX_SINES};
+use crate::real::Mask as _;
 use crate::rng::{self, Stream};
-use crate::Real;
+use crate::{Num, Real};
 
 /// Number of disturbance channels `(u, v, w, q, r)`.
 pub const CHANNELS: usize = 5;
@@ -86,16 +87,57 @@ impl<T: Real> Disturbance<T> {
         }
     }
 
-    /// The deterministic part (bias and sinusoids) of every channel at `t` [s].
+    /// The disturbances of `L::LANES` instances, lane `i` from `lane(i)`.
+    pub fn gather<'a, L: Num<Scalar = T>>(
+        lane: impl Fn(usize) -> &'a Disturbance<T>,
+    ) -> Disturbance<L> {
+        let field = |f: &dyn Fn(&Disturbance<T>) -> T| crate::lanes::from_fn::<L>(|i| f(lane(i)));
+        Disturbance {
+            channels: std::array::from_fn(|c| DisturbanceChannel {
+                bias: field(&|d| d.channels[c].bias),
+                sines: std::array::from_fn(|k| Sine {
+                    amp: field(&|d| d.channels[c].sines[k].amp),
+                    freq: field(&|d| d.channels[c].sines[k].freq),
+                    phase: field(&|d| d.channels[c].sines[k].phase),
+                }),
+                gm_sigma: field(&|d| d.channels[c].gm_sigma),
+                gm_tau: field(&|d| d.channels[c].gm_tau),
+            }),
+        }
+    }
+}
+
+impl<T: Num> Disturbance<T> {
+    /// The deterministic part (bias and sinusoids) of every channel at `t` [s]. A sinusoid whose
+    /// amplitude is zero in every lane costs nothing; in a lane where it is zero it adds nothing.
+    /// A sinusoid with the frequency and phase of one already evaluated (in every lane; the paper's
+    /// five channels share two) reuses its sine.
     #[inline]
     pub fn deterministic(&self, t: T) -> [T; CHANNELS] {
         let mut d = [T::zero(); CHANNELS];
+        let mut seen: [(T, T, T); CHANNELS * MAX_SINES] =
+            [(T::zero(), T::zero(), T::zero()); CHANNELS * MAX_SINES];
+        let mut n_seen = 0;
         for (dk, c) in d.iter_mut().zip(&self.channels) {
             let mut x = c.bias;
             for s in &c.sines {
-                if s.amp != T::zero() {
-                    x += s.amp * (s.freq * t + s.phase).sin();
+                let off = s.amp.eq_mask(T::zero());
+                if !(!off).any() {
+                    continue;
                 }
+                let known = seen[..n_seen]
+                    .iter()
+                    .find(|(f, p, _)| (f.eq_mask(s.freq) & p.eq_mask(s.phase)).all());
+                let sn = match known {
+                    Some(&(_, _, sn)) => sn,
+                    None => {
+                        let sn = (s.freq * t + s.phase).sin();
+                        seen[n_seen] = (s.freq, s.phase, sn);
+                        n_seen += 1;
+                        sn
+                    }
+                };
+                x = T::select(off, x, x + s.amp * sn);
             }
             *dk = x;
         }

@@ -1,6 +1,6 @@
 //! Tracking errors (eqs. 3-6) and their kinematics `zdot = g c + R` (MODEL.md section 2).
 
-use crate::Real;
+use crate::Num;
 
 /// Which way the error vector points.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -19,7 +19,7 @@ pub enum Convention {
 impl Convention {
     /// `+1` for the paper's convention, `-1` for the mirrored one.
     #[inline]
-    pub fn sign<T: Real>(self) -> T {
+    pub fn sign<T: Num>(self) -> T {
         match self {
             Convention::Paper => T::one(),
             Convention::Mirrored => -T::one(),
@@ -46,7 +46,7 @@ pub struct TrackingErrors<T> {
     pub cos_psi_e: T,
 }
 
-impl<T: Real> TrackingErrors<T> {
+impl<T: Num> TrackingErrors<T> {
     /// The errors `(rho_e, theta_e, psi_e)` as the three controlled channels.
     pub fn channels(&self) -> [T; 3] {
         [self.rho_e, self.theta_e, self.psi_e]
@@ -55,13 +55,13 @@ impl<T: Real> TrackingErrors<T> {
 
 /// The errors of pose `eta = (x, y, z, theta, psi)` against target position `pd` (eq. 3).
 #[inline]
-pub fn tracking_errors<T: Real>(eta: &[T; 5], pd: &[T; 3], conv: Convention) -> TrackingErrors<T> {
+pub fn tracking_errors<T: Num>(eta: &[T; 5], pd: &[T; 3], conv: Convention) -> TrackingErrors<T> {
     tracking_errors_at(eta, &super::Attitude::of(eta[3], eta[4]), pd, conv)
 }
 
 /// [`tracking_errors`] with the attitude's sines and cosines already known.
 #[inline]
-pub fn tracking_errors_at<T: Real>(
+pub fn tracking_errors_at<T: Num>(
     eta: &[T; 5],
     att: &super::Attitude<T>,
     pd: &[T; 3],
@@ -69,30 +69,23 @@ pub fn tracking_errors_at<T: Real>(
 ) -> TrackingErrors<T> {
     let s: T = conv.sign();
     let [x, y, z, _, _] = *eta;
-    let d = nalgebra::Vector3::new(x - pd[0], y - pd[1], z - pd[2]) * s;
+    let (dx, dy, dz) = ((x - pd[0]) * s, (y - pd[1]) * s, (z - pd[2]) * s);
     let super::Attitude { sth, cth, sps, cps } = *att;
-    // Earth-to-body rotation of the 5-DOF vehicle (roll = 0).
-    #[rustfmt::skip]
-    let rot = nalgebra::Matrix3::new(
-        cth * cps, cth * sps, -sth,
-        -sps,      cps,       T::zero(),
-        sth * cps, sth * sps, cth,
-    );
-    let e = rot * d;
-    let (xe, ye, ze) = (e[0], e[1], e[2]);
+    // Earth-to-body rotation of the 5-DOF vehicle (roll = 0):
+    // [cth cps, cth sps, -sth; -sps, cps, 0; sth cps, sth sps, cth] (dx, dy, dz).
+    let xe = cth * cps * dx + cth * sps * dy - sth * dz;
+    let ye = -sps * dx + cps * dy;
+    let ze = sth * cps * dx + sth * sps * dy + cth * dz;
     let horiz = (xe * xe + ye * ye).sqrt();
-    let rho = e.norm();
+    let rho = (xe * xe + ye * ye + ze * ze).sqrt();
     // atan2(0, 0) = 0: the same angles' sine 0 and cosine 1 where the ratios are undefined.
-    let (sin_theta_e, cos_theta_e) = if rho > T::zero() {
-        (ze / rho, horiz / rho)
-    } else {
-        (T::zero(), T::one())
-    };
-    let (sin_psi_e, cos_psi_e) = if horiz > T::zero() {
-        (ye / horiz, xe / horiz)
-    } else {
-        (T::zero(), T::one())
-    };
+    let (zero, one) = (T::zero(), T::one());
+    let rho_pos = rho.gt(zero);
+    let horiz_pos = horiz.gt(zero);
+    let sin_theta_e = T::select(rho_pos, ze / rho, zero);
+    let cos_theta_e = T::select(rho_pos, horiz / rho, one);
+    let sin_psi_e = T::select(horiz_pos, ye / horiz, zero);
+    let cos_psi_e = T::select(horiz_pos, xe / horiz, one);
     TrackingErrors {
         body: [xe, ye, ze],
         rho_e: rho,
@@ -115,7 +108,7 @@ pub struct ErrorKinematics<T> {
 /// The error kinematics of MODEL.md section 2 at pose `eta`, velocities `nu`, target velocity
 /// `pd_dot` [m/s] and current errors `err`.
 #[inline]
-pub fn error_kinematics<T: Real>(
+pub fn error_kinematics<T: Num>(
     eta: &[T; 5],
     nu: &[T; 5],
     pd_dot: &[T; 3],
@@ -127,7 +120,7 @@ pub fn error_kinematics<T: Real>(
 
 /// [`error_kinematics`] with the attitude's sines and cosines already known.
 #[inline]
-pub fn error_kinematics_at<T: Real>(
+pub fn error_kinematics_at<T: Num>(
     att: &super::Attitude<T>,
     nu: &[T; 5],
     pd_dot: &[T; 3],

@@ -1,6 +1,6 @@
 //! Prescribed-performance funnels (eqs. 7-8): `beta(t) = (beta_0 - beta_inf) exp(-w t) + beta_inf`.
 
-use crate::Real;
+use crate::{Num, Real};
 
 /// One channel's funnel: `beta_0` and `beta_inf` in the unit of the error (m for rho_e, rad for the
 /// angles), `rate` in 1/s. `settle_band` is the band (same unit) that defines the settling time.
@@ -15,10 +15,11 @@ pub struct Funnel<T = f64> {
 impl<T: Real> Funnel<T> {
     /// `(beta(t), beta_dot(t))`.
     #[inline]
-    pub fn eval(&self, t: T) -> (T, T) {
-        let e = (-self.rate * t).exp();
-        let span = self.beta_0 - self.beta_inf;
-        (span * e + self.beta_inf, -self.rate * span * e)
+    pub fn eval<L: Num<Scalar = T>>(&self, t: L) -> (L, L) {
+        let rate = L::splat(self.rate);
+        let e = (-rate * t).exp();
+        let span = L::splat(self.beta_0 - self.beta_inf);
+        (span * e + L::splat(self.beta_inf), -rate * span * e)
     }
 
     pub fn cast<U: Real>(&self) -> Funnel<U> {

@@ -23,7 +23,7 @@ pub struct Attitude<T> {
     pub cps: T,
 }
 
-impl<T: crate::Real> Attitude<T> {
+impl<T: crate::Num> Attitude<T> {
     #[inline]
     pub fn of(theta: T, psi: T) -> Self {
         let (sth, cth) = theta.sin_cos();

@@ -1,7 +1,7 @@
 //! Reference trajectories: per axis `offset + slope t + sum_i a_i sin(w_i t + phi_i)`, with the
 //! analytic first derivative. The paper's helix is one instance of this form.
 
-use crate::Real;
+use crate::{Num, Real};
 
 /// The most sinusoids a reference axis or a disturbance channel may carry (fixed so that the GPU
 /// layout is fixed).
@@ -37,14 +37,14 @@ pub struct Signal<T = f64> {
 impl<T: Real> Signal<T> {
     /// Value and time derivative at `t` [s]. Terms with zero amplitude cost nothing.
     #[inline]
-    pub fn eval(&self, t: T) -> (T, T) {
-        let mut x = self.offset + self.slope * t;
-        let mut dx = self.slope;
+    pub fn eval<L: Num<Scalar = T>>(&self, t: L) -> (L, L) {
+        let mut x = L::splat(self.offset) + L::splat(self.slope) * t;
+        let mut dx = L::splat(self.slope);
         for s in &self.sines {
             if s.amp != T::zero() {
-                let (sn, cs) = (s.freq * t + s.phase).sin_cos();
-                x += s.amp * sn;
-                dx += s.amp * s.freq * cs;
+                let (sn, cs) = (L::splat(s.freq) * t + L::splat(s.phase)).sin_cos();
+                x += L::splat(s.amp) * sn;
+                dx += L::splat(s.amp * s.freq) * cs;
             }
         }
         (x, dx)
@@ -97,7 +97,7 @@ impl Reference<f64> {
 impl<T: Real> Reference<T> {
     /// Position [m] and velocity [m/s] of the target at `t` [s].
     #[inline]
-    pub fn eval(&self, t: T) -> ([T; 3], [T; 3]) {
+    pub fn eval<L: Num<Scalar = T>>(&self, t: L) -> ([L; 3], [L; 3]) {
         let (x, dx) = self.axes[0].eval(t);
         let (y, dy) = self.axes[1].eval(t);
         let (z, dz) = self.axes[2].eval(t);

@@ -1,6 +1,6 @@
 //! The underactuated 5-DOF AUV of the paper (eqs. 1-2; MODEL.md section 1).
 
-use crate::Real;
+use crate::{Num, Real};
 
 /// Rigid-body and hydrodynamic parameters of the vehicle.
 ///
@@ -60,7 +60,7 @@ impl Default for Vehicle<f64> {
     }
 }
 
-impl<T: Real> Vehicle<T> {
+impl<T: Copy> Vehicle<T> {
     /// The parameters in the order of [`VEHICLE_PARAMS`].
     pub fn to_array(&self) -> [T; 11] {
         [
@@ -94,12 +94,31 @@ impl<T: Real> Vehicle<T> {
             rho_g_gml: a[10],
         }
     }
+}
 
+impl<T: Real> Vehicle<T> {
     /// The same parameters in another float type.
     pub fn cast<U: Real>(&self) -> Vehicle<U> {
         Vehicle::from_array(self.to_array().map(|x| U::c(x.to_f64())))
     }
 
+    /// Checks that every parameter is finite and the inertias and damping positive (a negative
+    /// `rho_g_gml` is allowed: an unstable metacentre is a physical possibility).
+    pub fn check(&self) -> Result<(), String> {
+        for (name, x) in VEHICLE_PARAMS.iter().zip(self.to_array()) {
+            let x = x.to_f64();
+            if !x.is_finite() {
+                return Err(format!("{name} = {x} is not finite"));
+            }
+            if *name != "rho_g_gml" && x <= 0.0 {
+                return Err(format!("{name} = {x} must be positive"));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl<T: Num> Vehicle<T> {
     /// Nominal drift of the three actuated velocity equations `(f_u, f_q, f_r)`: everything in
     /// `udot, qdot, rdot` but the input and the disturbance (MODEL.md section 4). Units m/s^2 and
     /// rad/s^2.
@@ -168,18 +187,12 @@ impl<T: Real> Vehicle<T> {
         (eta_dot, nu_dot)
     }
 
-    /// Checks that every parameter is finite and the inertias and damping positive (a negative
-    /// `rho_g_gml` is allowed: an unstable metacentre is a physical possibility).
-    pub fn check(&self) -> Result<(), String> {
-        for (name, x) in VEHICLE_PARAMS.iter().zip(self.to_array()) {
-            let x = x.to_f64();
-            if !x.is_finite() {
-                return Err(format!("{name} = {x} is not finite"));
-            }
-            if *name != "rho_g_gml" && x <= 0.0 {
-                return Err(format!("{name} = {x} must be positive"));
-            }
-        }
-        Ok(())
+    /// Every parameter splatted to the lanes of `L`.
+    pub fn splat<L: Num<Scalar = T>>(&self) -> Vehicle<L>
+    where
+        T: Real,
+    {
+        let a = self.to_array().map(L::splat);
+        Vehicle::from_array(a)
     }
 }

@@ -6,6 +6,7 @@
 //! the GPU's `f32`.
 
 pub mod outcome;
+pub mod pack;
 pub mod state;
 
 pub use outcome::{Accumulator, ChannelOutcome, DivergeCause, End, InputOutcome, Outcome, Status};
@@ -18,7 +19,8 @@ use crate::model::{
     error_kinematics, tracking_errors, Attitude, Convention, Disturbance, Funnels, GaussMarkov,
     Reference, TrackingErrors, Vehicle,
 };
-use crate::Real;
+use crate::real::Mask as _;
+use crate::{Num, Real};
 
 /// Limits past which a run counts as diverged.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -117,18 +119,34 @@ impl<T: Real> Instance<T> {
     }
 }
 
-/// One evaluation of the closed loop at `(t, x)`.
+/// One evaluation of the closed loop at `(t, x)`, for one instance or a pack of them.
 #[derive(Debug, Clone, Copy)]
-pub struct Eval<T: Real> {
+pub struct Eval<T: Num> {
     pub dx: State<T>,
     pub errors: TrackingErrors<T>,
     pub pd: [T; 3],
     pub beta: [T; 3],
     pub tau: [T; 3],
-    /// Bit `j` set: a barrier controller found `|z_j| >= beta_j` (0: no breach).
-    pub breached: u32,
+    /// Per channel `j`: the lanes where a barrier controller found `|z_j| >= beta_j`.
+    pub breached: [T::Mask; 3],
     /// The three channel laws (closed-loop controllers only).
     pub channels: Option<[ChannelOutput<T>; 3]>,
+}
+
+impl<T: Num> Eval<T> {
+    /// Lane `lane`'s breach bits: bit `j` set where channel `j` is breached (0: no breach).
+    #[inline]
+    pub fn breach_bits(&self, lane: usize) -> u32 {
+        (0..3).fold(0, |b, j| {
+            b | (((T::bits(self.breached[j]) >> lane) & 1) << j)
+        })
+    }
+
+    /// Whether any lane of any channel is breached.
+    #[inline]
+    pub fn any_breach(&self) -> bool {
+        (self.breached[0] | self.breached[1] | self.breached[2]).any()
+    }
 }
 
 fn law_flags<T: Real>(c: &Controller<T>) -> LawFlags {
@@ -154,9 +172,10 @@ pub struct TimeTerms<T> {
     pub d_det: [T; 5],
 }
 
-impl<T: Real> TimeTerms<T> {
+impl<T: Num> TimeTerms<T> {
+    /// The terms at time `t` [s] (per lane for a pack; `dist` holds each lane's disturbance).
     #[inline]
-    pub fn at(setup: &Setup<T>, dist: &Disturbance<T>, t: T) -> Self {
+    pub fn at(setup: &Setup<T::Scalar>, dist: &Disturbance<T>, t: T) -> Self {
         let (pd, pd_dot) = setup.reference.eval(t);
         let mut beta = [T::zero(); 3];
         let mut beta_dot = [T::zero(); 3];
@@ -186,9 +205,11 @@ pub fn dynamics<T: Real>(
     dynamics_at(setup, vehicle, &TimeTerms::at(setup, dist, t), gm, x)
 }
 
-/// [`dynamics`] with the time-dependent terms already evaluated.
-pub fn dynamics_at<T: Real>(
-    setup: &Setup<T>,
+/// [`dynamics`] with the time-dependent terms already evaluated, for one instance or, lane by lane,
+/// a pack of instances (`vehicle`, `tt`, `gm` and `x` hold each lane's own).
+#[inline(always)]
+pub fn dynamics_at<T: Num>(
+    setup: &Setup<T::Scalar>,
     vehicle: &Vehicle<T>,
     tt: &TimeTerms<T>,
     gm: &[T; 5],
@@ -200,22 +221,23 @@ pub fn dynamics_at<T: Real>(
     let (pd, pd_dot, beta, beta_dot) = (tt.pd, tt.pd_dot, tt.beta, tt.beta_dot);
     let errors = tracking_errors_at(&eta, &att, &pd, setup.convention);
     let z = errors.channels();
-    let mut dx = State::<T>::zeros();
+    let mut dx = State::<T>::from_element(T::zero());
     let mut tau = [T::zero(); 3];
-    let mut breached = 0u32;
+    let mut breached = [T::mask_none(); 3];
     let mut channels = None;
     let ctrl = &setup.controller;
     match ctrl.law {
-        Law::OpenLoop { tau: tau_ol } => tau = tau_ol,
+        Law::OpenLoop { tau: tau_ol } => tau = tau_ol.map(T::splat),
         Law::Pattern => {
             let kin = error_kinematics_at(&att, &nu, &pd_dot, &errors, setup.convention);
-            let f = ctrl.nominal.drift_actuated_at(att.sth, &nu);
-            let m = ctrl.nominal.inertia_actuated();
+            let nominal = ctrl.nominal.splat::<T>();
+            let f = nominal.drift_actuated_at(att.sth, &nu);
+            let m = nominal.inertia_actuated();
             let c = [nu[0], nu[3], nu[4]];
             let flags = law_flags(ctrl);
             let mut outs = [None; 3];
             for j in 0..3 {
-                let gains = ctrl.effective_gains(j);
+                let gains = ctrl.effective_gains(j).splat::<T>();
                 let input = ChannelInput {
                     z: z[j],
                     beta: beta[j],
@@ -230,7 +252,7 @@ pub fn dynamics_at<T: Real>(
                     m: m[j],
                 };
                 let out = channel_law(flags, &gains, &ctrl.rbf, &input);
-                breached |= (out.barrier.breached as u32) << j;
+                breached[j] = out.barrier.breached;
                 tau[j] = out.tau;
                 dx[state::ALPHA_C + j] = out.alpha_c_dot;
                 dx[state::LAMBDA + j] = out.lambda_dot;
@@ -238,7 +260,7 @@ pub fn dynamics_at<T: Real>(
                 outs[j] = Some(out);
             }
             if !ctrl.has_barrier() {
-                breached = 0;
+                breached = [T::mask_none(); 3];
             }
             channels = Some(outs.map(|o| o.expect("all three channels evaluated")));
         }
@@ -266,7 +288,7 @@ pub fn dynamics_at<T: Real>(
 /// The augmented state at t = 0: the plant's start, `alpha_c(0) = alpha_m(0)`, and the adaptive
 /// estimates at their initial values.
 pub fn initial_state<T: Real>(setup: &Setup<T>, inst: &Instance<T>) -> State<T> {
-    let mut x = State::<T>::zeros();
+    let mut x = State::<T>::from_element(T::zero());
     for k in 0..5 {
         x[state::ETA + k] = inst.eta0[k];
         x[state::NU + k] = inst.nu0[k];
@@ -363,6 +385,98 @@ pub enum Flow {
     Done(Outcome),
 }
 
+/// The bookkeeping of one run, apart from its state and time terms: step index, Gauss-Markov
+/// currents and outcome accumulator. The scalar [`Simulation`] and each lane of a
+/// [`pack`] driver keep one, so both end a run by the same rules.
+#[derive(Debug, Clone)]
+pub struct Track<T: Real> {
+    /// Current step index.
+    pub k: u32,
+    pub gm: GaussMarkov<T>,
+    acc: Accumulator<T>,
+    band: [T; 3],
+}
+
+impl<T: Real> Track<T> {
+    pub fn new(setup: &Setup<T>, inst: &Instance<T>) -> Self {
+        Track {
+            k: 0,
+            gm: GaussMarkov::new(&inst.disturbance, setup.dt, setup.seed, inst.sample),
+            acc: Accumulator::new(),
+            band: std::array::from_fn(|j| setup.funnels.channels[j].settle_band),
+        }
+    }
+
+    fn done(&self, setup: &Setup<T>, end: End, event_k: Option<(u32, f64)>) -> Outcome {
+        let dt = setup.dt.to_f64();
+        let event = event_k.map(|(k, frac)| (k as f64 + frac) * dt);
+        self.acc.finish(end, event, self.k, setup.steps, dt)
+    }
+
+    /// Observes step point `k` (state `x`, errors `z`, funnels `beta`, inputs `tau`, breach bits
+    /// `breached` of the closed loop there): the outcome when the run ends at this point, `None`
+    /// when it goes on with an RK4 step.
+    pub fn at_point(
+        &mut self,
+        setup: &Setup<T>,
+        x: &State<T>,
+        z: [T; 3],
+        beta: [T; 3],
+        tau: [T; 3],
+        breached: u32,
+    ) -> Option<Outcome> {
+        let k = self.k;
+        if k == 0 && (0..3).any(|j| !(z[j].abs() < beta[j])) {
+            // Not integrated: record only the errors (the inputs there are meaningless).
+            self.acc
+                .observe(k, z, beta, self.band, [T::zero(); 3], setup.dt, false);
+            return Some(self.done(setup, End::Infeasible, Some((0, 0.0))));
+        }
+        if let Some(cause) = divergence(x, &setup.limits) {
+            return Some(self.done(setup, End::Diverged(cause), Some((k, 0.0))));
+        }
+        // A breach before the inputs are looked at: past its barrier the law is undefined (NaN
+        // inputs there are the breach, not a divergence). Only the errors are recorded.
+        if breached != 0 {
+            self.acc
+                .observe(k, z, beta, self.band, [T::zero(); 3], setup.dt, false);
+            return Some(self.done(setup, End::Breach(breached), Some((k, 0.0))));
+        }
+        if !tau.iter().all(|t| t.is_finite()) {
+            return Some(self.done(
+                setup,
+                End::Diverged(DivergeCause::NonFinite),
+                Some((k, 0.0)),
+            ));
+        }
+        let last = k == setup.steps;
+        self.acc
+            .observe(k, z, beta, self.band, tau, setup.dt, !last);
+        if last {
+            let violated = self.acc.first_violation.iter().any(|v| v.is_some());
+            let end = if violated {
+                End::BoundViolated
+            } else {
+                End::Ok
+            };
+            return Some(self.done(setup, end, None));
+        }
+        None
+    }
+
+    /// The outcome of a barrier breach (bits `mask`) at the RK4 stage `frac` of the step from
+    /// point `k`.
+    pub fn stage_breach(&self, setup: &Setup<T>, mask: u32, frac: T) -> Outcome {
+        self.done(setup, End::Breach(mask), Some((self.k, frac.to_f64())))
+    }
+
+    /// Moves on to the next step point: the currents are stepped.
+    pub fn advance(&mut self) {
+        self.gm.advance(self.k);
+        self.k += 1;
+    }
+}
+
 /// The state of one run between steps.
 pub struct Simulation<'a, T: Real> {
     setup: &'a Setup<T>,
@@ -371,28 +485,20 @@ pub struct Simulation<'a, T: Real> {
     pub x: State<T>,
     /// Current step index.
     pub k: u32,
-    gm: GaussMarkov<T>,
-    acc: Accumulator<T>,
-    band: [T; 3],
+    track: Track<T>,
     /// Time terms at the current step point.
     now: TimeTerms<T>,
 }
 
 impl<'a, T: Real> Simulation<'a, T> {
     pub fn new(setup: &'a Setup<T>, inst: &'a Instance<T>) -> Self {
-        let x = initial_state(setup, inst);
-        let gm = GaussMarkov::new(&inst.disturbance, setup.dt, setup.seed, inst.sample);
-        let band = std::array::from_fn(|j| setup.funnels.channels[j].settle_band);
-        let now = TimeTerms::at(setup, &inst.disturbance, T::zero());
         Simulation {
             setup,
             inst,
-            x,
+            x: initial_state(setup, inst),
             k: 0,
-            gm,
-            acc: Accumulator::new(),
-            band,
-            now,
+            track: Track::new(setup, inst),
+            now: TimeTerms::at(setup, &inst.disturbance, T::zero()),
         }
     }
 
@@ -404,7 +510,7 @@ impl<'a, T: Real> Simulation<'a, T> {
 
     #[inline]
     fn eval(&self, tt: &TimeTerms<T>, x: &State<T>) -> Eval<T> {
-        dynamics_at(self.setup, &self.inst.vehicle, tt, &self.gm.x, x)
+        dynamics_at(self.setup, &self.inst.vehicle, tt, &self.track.gm.x, x)
     }
 
     /// The closed loop at the current step point.
@@ -417,7 +523,7 @@ impl<'a, T: Real> Simulation<'a, T> {
         let f = |a: &[T]| -> Vec<f64> { a.iter().map(|v| v.to_f64()).collect() };
         let t = self.time(self.k);
         let mut d = self.now.d_det;
-        for (dk, g) in d.iter_mut().zip(self.gm.x) {
+        for (dk, g) in d.iter_mut().zip(self.track.gm.x) {
             *dk += g;
         }
         TraceRow {
@@ -431,53 +537,19 @@ impl<'a, T: Real> Simulation<'a, T> {
         }
     }
 
-    fn done(&self, end: End, event_k: Option<(u32, f64)>) -> Flow {
-        let dt = self.setup.dt.to_f64();
-        let event = event_k.map(|(k, frac)| (k as f64 + frac) * dt);
-        Flow::Done(self.acc.finish(end, event, self.k, self.setup.steps, dt))
-    }
-
     /// Observes the current step point and, unless the run ends there, advances one RK4 step.
     /// `ev` is the closed loop at the current step point (from [`Simulation::observe`]).
     pub fn step(&mut self, ev: &Eval<T>) -> Flow {
-        let k = self.k;
         let setup = self.setup;
         let z = ev.errors.channels();
-        if k == 0 && (0..3).any(|j| !(z[j].abs() < ev.beta[j])) {
-            // Not integrated: record only the errors (the inputs there are meaningless).
-            self.acc
-                .observe(k, z, ev.beta, self.band, [T::zero(); 3], setup.dt, false);
-            return self.done(End::Infeasible, Some((0, 0.0)));
-        }
-        if let Some(cause) = divergence(&self.x, &setup.limits) {
-            return self.done(End::Diverged(cause), Some((k, 0.0)));
-        }
-        // A breach before the inputs are looked at: past its barrier the law is undefined (NaN
-        // inputs there are the breach, not a divergence). Only the errors are recorded.
-        if ev.breached != 0 {
-            self.acc
-                .observe(k, z, ev.beta, self.band, [T::zero(); 3], setup.dt, false);
-            return self.done(End::Breach(ev.breached), Some((k, 0.0)));
-        }
-        if !ev.tau.iter().all(|t| t.is_finite()) {
-            return self.done(End::Diverged(DivergeCause::NonFinite), Some((k, 0.0)));
-        }
-        let last = k == setup.steps;
-        self.acc
-            .observe(k, z, ev.beta, self.band, ev.tau, setup.dt, !last);
-        if last {
-            let violated = self.acc.first_violation.iter().any(|v| v.is_some());
-            return self.done(
-                if violated {
-                    End::BoundViolated
-                } else {
-                    End::Ok
-                },
-                None,
-            );
+        if let Some(outcome) =
+            self.track
+                .at_point(setup, &self.x, z, ev.beta, ev.tau, ev.breach_bits(0))
+        {
+            return Flow::Done(outcome);
         }
         // RK4; a barrier breach at an inner stage stops the run at that stage's time.
-        let t = self.time(k);
+        let t = self.time(self.k);
         let mid = TimeTerms::at(setup, &self.inst.disturbance, t + setup.dt / T::c(2.0));
         // Stage 4 sits at t + dt, the next step point at (k + 1) dt: equal but for rounding, and
         // both are kept as they are so that results do not depend on this caching.
@@ -486,10 +558,9 @@ impl<'a, T: Real> Simulation<'a, T> {
             |ts, xs| {
                 let tt = if ts == end.t { &end } else { &mid };
                 let e = self.eval(tt, xs);
-                if e.breached == 0 {
-                    Ok(e.dx)
-                } else {
-                    Err(e.breached)
+                match e.breach_bits(0) {
+                    0 => Ok(e.dx),
+                    bits => Err(bits),
                 }
             },
             t,
@@ -499,10 +570,10 @@ impl<'a, T: Real> Simulation<'a, T> {
         );
         match stepped {
             Ok(x) => self.x = x,
-            Err((frac, mask)) => return self.done(End::Breach(mask), Some((k, frac.to_f64()))),
+            Err((frac, mask)) => return Flow::Done(self.track.stage_breach(setup, mask, frac)),
         }
-        self.gm.advance(k);
-        self.k += 1;
+        self.track.advance();
+        self.k = self.track.k;
         let t_next = self.time(self.k);
         self.now = if t_next == end.t {
             end

@@ -42,12 +42,12 @@ pub type State<T> = nalgebra::SVector<T, N>;
 
 /// `eta` of a state.
 #[inline(always)]
-pub fn eta<T: crate::Real>(x: &State<T>) -> [T; 5] {
+pub fn eta<T: crate::Num>(x: &State<T>) -> [T; 5] {
     [x[ETA], x[ETA + 1], x[ETA + 2], x[ETA + 3], x[ETA + 4]]
 }
 
 /// `nu` of a state.
 #[inline(always)]
-pub fn nu<T: crate::Real>(x: &State<T>) -> [T; 5] {
+pub fn nu<T: crate::Num>(x: &State<T>) -> [T; 5] {
     [x[NU], x[NU + 1], x[NU + 2], x[NU + 3], x[NU + 4]]
 }

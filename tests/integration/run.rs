@@ -38,6 +38,8 @@ fn bytes(p: &Path) -> Vec<u8> {
     std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
+/// Two threads in SIMD packs with batches of 5 against one thread integrating each instance alone
+/// (the scalar driver) in one batch: the same bytes.
 #[test]
 fn same_seed_gives_identical_samples_whatever_threads_and_batches() {
     let study = small_quick();
@@ -52,7 +54,7 @@ fn same_seed_gives_identical_samples_whatever_threads_and_batches() {
     .unwrap();
     run_study(
         &study,
-        &CpuBackend::with_threads(Precision::F64, 1),
+        &CpuBackend::with_threads(Precision::F64, 1).scalar(),
         &opts(&b, 12),
     )
     .unwrap();
@@ -67,7 +69,7 @@ fn same_seed_gives_identical_samples_whatever_threads_and_batches() {
     assert_eq!(
         bytes(&a.join("samples.parquet")),
         bytes(&b.join("samples.parquet")),
-        "thread count or batch size changed the data"
+        "thread count, batch size or SIMD packing changed the data"
     );
     assert_eq!(
         bytes(&a.join("traces.parquet")),

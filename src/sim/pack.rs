@@ -1,0 +1,298 @@
+//! The pack driver: integrates a list of instances `L::LANES` at a time, one instance per SIMD
+//! lane, through the same [`dynamics_at`] as the scalar [`Simulation`](super::Simulation).
+//!
+//! Each lane keeps its own step index and [`Track`] (currents, accumulator), and a lane whose run
+//! ends takes the next instance of the list at once, so a pack never waits for its slowest member.
+//! The rules that end a run ([`Track::at_point`], [`Track::stage_breach`]) are the scalar driver's,
+//! applied lane by lane, and every lane operation is the scalar one: an instance's outcome is
+//! bit-identical to [`super::simulate`]'s, whatever lane it ran in and whoever its neighbours were
+//! (tested below and in the integration tests).
+
+use super::{dynamics_at, initial_state, state, Instance, Outcome, Setup, State, TimeTerms, Track};
+use crate::lanes::from_fn;
+use crate::model::{Disturbance, Vehicle};
+use crate::real::Mask as _;
+use crate::{Num, Real};
+
+/// The widest pack the driver takes.
+pub const MAX_LANES: usize = 16;
+
+/// What one lane is doing.
+struct Lane<S: Real> {
+    /// Index of its instance in the list.
+    index: usize,
+    track: Track<S>,
+    /// Whether its current step point has been observed ([`Track::at_point`]).
+    checked: bool,
+    /// Whether it still runs an instance (false once the list is exhausted).
+    active: bool,
+}
+
+/// Runs every instance to its end, `L::LANES` at a time; the outcomes in list order.
+pub fn simulate_pack<L: Num>(
+    setup: &Setup<L::Scalar>,
+    instances: &[Instance<L::Scalar>],
+) -> Vec<Outcome> {
+    assert!(L::LANES <= MAX_LANES, "packs of at most {MAX_LANES} lanes");
+    let mut outcomes: Vec<Option<Outcome>> = vec![None; instances.len()];
+    if instances.is_empty() {
+        return Vec::new();
+    }
+    let dt = setup.dt;
+    let half = dt / L::Scalar::c(2.0);
+    let sixth = dt / L::Scalar::c(6.0);
+    let mut next = 0usize;
+    let mut lanes: Vec<Lane<L::Scalar>> = Vec::with_capacity(L::LANES);
+    let mut x = State::<L>::from_element(L::zero());
+    for i in 0..L::LANES {
+        // Lanes beyond the list's length idle on a copy of its last instance.
+        let index = next.min(instances.len() - 1);
+        let active = next < instances.len();
+        next += 1;
+        load(setup, &instances[index], &mut x, i);
+        lanes.push(Lane {
+            index,
+            track: Track::new(setup, &instances[index]),
+            checked: false,
+            active,
+        });
+    }
+    let gather = |lanes: &[Lane<L::Scalar>]| -> (Vehicle<L>, Disturbance<L>) {
+        let vehicle = Vehicle::from_array(std::array::from_fn(|p| {
+            from_fn(|i| instances[lanes[i].index].vehicle.to_array()[p])
+        }));
+        (
+            vehicle,
+            Disturbance::gather(|i| &instances[lanes[i].index].disturbance),
+        )
+    };
+    let (mut vehicle, mut dist) = gather(&lanes);
+    let time_of =
+        |lanes: &[Lane<L::Scalar>]| -> L { from_fn(|i| L::Scalar::of_u32(lanes[i].track.k) * dt) };
+    let mut t = time_of(&lanes);
+    let mut now = TimeTerms::at(setup, &dist, t);
+
+    while lanes.iter().any(|l| l.active) {
+        let gm: [L; 5] = std::array::from_fn(|c| from_fn(|i| lanes[i].track.gm.x[c]));
+        let ev = dynamics_at(setup, &vehicle, &now, &gm, &x);
+        // Observe the step point in every lane that has not yet; a lane whose run ends there
+        // takes the next instance, and the pack is evaluated again for it.
+        let mut refilled = false;
+        for (i, lane) in lanes.iter_mut().enumerate() {
+            if !lane.active || lane.checked {
+                continue;
+            }
+            let xi = State::<L::Scalar>::from_fn(|c, _| x[c].lane(i));
+            let lane_of = |a: [L; 3]| a.map(|v| v.lane(i));
+            let z = lane_of(ev.errors.channels());
+            let end = lane.track.at_point(
+                setup,
+                &xi,
+                z,
+                lane_of(ev.beta),
+                lane_of(ev.tau),
+                ev.breach_bits(i),
+            );
+            match end {
+                None => lane.checked = true,
+                Some(outcome) => {
+                    outcomes[lane.index] = Some(outcome);
+                    refill(setup, instances, &mut next, lane, &mut x, i);
+                    refilled = true;
+                }
+            }
+        }
+        if refilled {
+            (vehicle, dist) = gather(&lanes);
+            t = time_of(&lanes);
+            now = TimeTerms::at(setup, &dist, t);
+            continue;
+        }
+
+        // One RK4 step of the whole pack; a lane breached at an inner stage ends there.
+        let mid = TimeTerms::at(setup, &dist, t + L::splat(half));
+        let end = TimeTerms::at(setup, &dist, t + L::splat(dt));
+        let mut ended = [false; MAX_LANES];
+        let mut stage =
+            |tt: &TimeTerms<L>, xs: &State<L>, frac: f64, lanes: &mut [Lane<L::Scalar>]| {
+                let e = dynamics_at(setup, &vehicle, tt, &gm, xs);
+                if e.any_breach() {
+                    for (i, lane) in lanes.iter_mut().enumerate() {
+                        let bits = e.breach_bits(i);
+                        if lane.active && !ended[i] && bits != 0 {
+                            outcomes[lane.index] =
+                                Some(lane.track.stage_breach(setup, bits, L::Scalar::c(frac)));
+                            ended[i] = true;
+                        }
+                    }
+                }
+                e.dx
+            };
+        let k1 = ev.dx;
+        let k2 = stage(&mid, &(x + k1.map(|v| v * L::splat(half))), 0.5, &mut lanes);
+        let k3 = stage(&mid, &(x + k2.map(|v| v * L::splat(half))), 0.5, &mut lanes);
+        let k4 = stage(&end, &(x + k3.map(|v| v * L::splat(dt))), 1.0, &mut lanes);
+        let two = L::c(2.0);
+        x = State::<L>::from_fn(|c, _| {
+            x[c] + (k1[c] + (k2[c] + k3[c]) * two + k4[c]) * L::splat(sixth)
+        });
+
+        let mut refilled = false;
+        for (i, lane) in lanes.iter_mut().enumerate() {
+            if !lane.active {
+                continue;
+            }
+            if ended[i] {
+                refill(setup, instances, &mut next, lane, &mut x, i);
+                refilled = true;
+            } else {
+                lane.track.advance();
+                lane.checked = false;
+            }
+        }
+        if refilled {
+            (vehicle, dist) = gather(&lanes);
+        }
+        let t_next = time_of(&lanes);
+        // The next step point's terms are stage 4's where the times agree (the scalar driver's
+        // caching; equal values either way).
+        now = if !refilled && t_next.eq_mask(end.t).all() {
+            end
+        } else {
+            TimeTerms::at(setup, &dist, t_next)
+        };
+        t = t_next;
+    }
+    outcomes
+        .into_iter()
+        .map(|o| o.expect("every instance ran to its end"))
+        .collect()
+}
+
+/// Puts instance `inst`'s initial state into lane `i` of `x`.
+fn load<L: Num>(setup: &Setup<L::Scalar>, inst: &Instance<L::Scalar>, x: &mut State<L>, i: usize) {
+    let x0 = initial_state(setup, inst);
+    for c in 0..state::N {
+        x[c] = x[c].with_lane(i, x0[c]);
+    }
+}
+
+/// Gives lane `i` the next instance of the list, or idles it when there is none.
+fn refill<L: Num>(
+    setup: &Setup<L::Scalar>,
+    instances: &[Instance<L::Scalar>],
+    next: &mut usize,
+    lane: &mut Lane<L::Scalar>,
+    x: &mut State<L>,
+    i: usize,
+) {
+    if *next < instances.len() {
+        lane.index = *next;
+        lane.track = Track::new(setup, &instances[*next]);
+        lane.checked = false;
+        load(setup, &instances[*next], x, i);
+        *next += 1;
+    } else {
+        lane.active = false;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lanes::{PackF32, PackF64};
+    use crate::scenario::{paper_instance, paper_setup};
+    use crate::sim::simulate;
+
+    /// A varied list: perturbed masses and starts, Gauss-Markov currents, an infeasible start and
+    /// runs that end early (breach, divergence) next to runs that reach the horizon.
+    fn instances() -> Vec<Instance<f64>> {
+        (0..23u32)
+            .map(|s| {
+                let mut inst = paper_instance();
+                inst.sample = s;
+                let f = (s as f64 * 0.7).sin();
+                inst.vehicle.m11 *= 1.0 + 0.05 * f;
+                inst.vehicle.d22 *= 1.0 - 0.2 * (s as f64 * 1.3).cos();
+                inst.eta0[0] += 2.0 * f;
+                inst.eta0[4] += 0.3 * (s as f64 * 0.4).cos();
+                inst.nu0[0] = 0.2 * f;
+                if s % 3 == 0 {
+                    for c in &mut inst.disturbance.channels {
+                        c.gm_sigma = 0.3;
+                        c.gm_tau = 2.0;
+                    }
+                }
+                if s % 5 == 1 {
+                    inst.disturbance.channels[2].sines[0].amp = 0.0;
+                }
+                if s == 7 {
+                    inst.eta0[0] = 40.0; // outside the rho funnel at t = 0
+                }
+                if s == 11 {
+                    inst.vehicle.m11 *= 1.5; // leaves the tan funnel early
+                }
+                inst
+            })
+            .collect()
+    }
+
+    fn check<L: Num>(controller: &str, steps: u32, take: usize) {
+        let mut setup = paper_setup(controller);
+        setup.steps = steps;
+        setup.seed = 42;
+        let setup = setup.cast::<L::Scalar>();
+        let list: Vec<_> = instances()
+            .iter()
+            .take(take)
+            .map(|i| i.cast::<L::Scalar>())
+            .collect();
+        let packed = simulate_pack::<L>(&setup, &list);
+        assert_eq!(packed.len(), list.len());
+        let mut ends = std::collections::BTreeSet::new();
+        for (i, inst) in list.iter().enumerate() {
+            let (alone, _) = simulate(&setup, inst, None);
+            // Debug text compares NaN fields too; every float is printed exactly.
+            assert_eq!(
+                format!("{:?}", packed[i]),
+                format!("{alone:?}"),
+                "{controller}, instance {i}"
+            );
+            ends.insert(format!("{:?}", alone.status));
+        }
+        assert!(
+            ends.len() >= 2 || take < 20,
+            "{controller}: one kind of end only: {ends:?}"
+        );
+        // The same instances in reverse order, so in other lanes with other neighbours.
+        let mut rev = list.clone();
+        rev.reverse();
+        let back = simulate_pack::<L>(&setup, &rev);
+        for (i, o) in back.iter().rev().enumerate() {
+            assert_eq!(format!("{o:?}"), format!("{:?}", packed[i]));
+        }
+    }
+
+    #[test]
+    fn f64_packs_equal_scalar_runs_bit_for_bit() {
+        for c in ["tblf", "log_blf", "ft_quadratic", "backstepping"] {
+            check::<PackF64>(c, 400, 23);
+        }
+        check::<PackF64>("tblf", 50, 2); // fewer instances than lanes
+        check::<PackF64>("tblf", 50, 0);
+    }
+
+    #[test]
+    fn f32_packs_equal_scalar_runs_bit_for_bit() {
+        for c in [
+            "tblf",
+            "log_blf",
+            "ft_quadratic",
+            "backstepping",
+            "open_loop",
+        ] {
+            check::<PackF32>(c, 400, 23);
+        }
+        check::<PackF32>("tblf", 50, 5);
+    }
+}
