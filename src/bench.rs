@@ -105,13 +105,16 @@ pub fn measure(
     rows
 }
 
-/// The CPU backends a bench measures: one thread and all threads, f64 and f32.
+/// The CPU backends a bench measures: f64 and f32, each on one thread and on all threads, in SIMD
+/// packs (the CPU path as it runs studies), plus the scalar one-instance-at-a-time driver on one
+/// thread as the baseline the packs are measured against.
 pub fn cpu_backends() -> Vec<CpuBackend> {
     let all = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1);
     let mut v = Vec::new();
     for p in [Precision::F64, Precision::F32] {
+        v.push(CpuBackend::with_threads(p, 1).scalar());
         v.push(CpuBackend::with_threads(p, 1));
         if all > 1 {
             v.push(CpuBackend::with_threads(p, all));

@@ -451,16 +451,36 @@ fn cmd_bench(args: BenchArgs) -> Result<u8, Failure> {
     } else {
         None
     };
+    // The best rate of each CPU configuration (device string) over the instance counts.
+    let best = |pred: &dyn Fn(&str) -> bool| {
+        rows.iter()
+            .filter(|r| r.backend == "cpu" && pred(&r.device))
+            .map(|r| r.sample_steps_per_s)
+            .fold(0.0, f64::max)
+    };
+    let all_threads = format!(
+        "CPU, {} threads,",
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
+    for p in ["f64", "f32"] {
+        let packs = |d: &str| d.contains(p) && d.contains("SIMD");
+        let one = best(&|d| packs(d) && d.starts_with("CPU, 1 threads,"));
+        let all = best(&|d| packs(d) && d.starts_with(&all_threads));
+        let scalar = best(&|d| d.contains(p) && d.ends_with("scalar"));
+        println!(
+            "CPU {p}: SIMD packs / scalar driver on 1 thread = {:.2}; all threads / 1 thread = {:.2}",
+            one / scalar,
+            all / one
+        );
+    }
     if let Some(np) = &numpy {
         let rate = np["sample_steps_per_s"].as_f64().unwrap_or(f64::NAN);
-        let best_cpu = rows
-            .iter()
-            .filter(|r| r.backend == "cpu")
-            .map(|r| r.sample_steps_per_s)
-            .fold(0.0, f64::max);
+        let f64_best = best(&|d| d.contains("f64"));
+        let f32_best = best(&|d| d.contains("f32"));
         println!(
-            "NumPy yardstick: {rate:.0} sample-steps/s; best CPU path / NumPy = {:.2}",
-            best_cpu / rate
+            "NumPy yardstick (f64): {rate:.0} sample-steps/s; CPU path f64 / NumPy = {:.2}, f32 / NumPy = {:.2}",
+            f64_best / rate,
+            f32_best / rate
         );
     }
     let cpu_bytes = bench::cpu_bytes_per_instance();
