@@ -124,7 +124,8 @@ pub fn cpu_backends() -> Vec<CpuBackend> {
 }
 
 /// Bytes held per instance while a batch runs, without traces: the CPU path keeps the drawn
-/// instance, its outcome and (per thread, not per instance) one simulation state.
+/// instance and its outcome; per thread, not per instance, it holds one pack's state and one
+/// chunk's copy of its instances (at most 64 packs).
 pub fn cpu_bytes_per_instance() -> usize {
     std::mem::size_of::<Instance<f64>>() + std::mem::size_of::<crate::sim::Outcome>()
 }

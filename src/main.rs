@@ -451,12 +451,21 @@ fn cmd_bench(args: BenchArgs) -> Result<u8, Failure> {
     } else {
         None
     };
-    // The best rate of each CPU configuration (device string) over the instance counts.
-    let best = |pred: &dyn Fn(&str) -> bool| {
+    // Ratios between CPU configurations (device strings) at the largest instance count both
+    // measured, so that each compares the same work.
+    let rate = |pred: &dyn Fn(&str) -> bool, n: u32| {
         rows.iter()
-            .filter(|r| r.backend == "cpu" && pred(&r.device))
+            .find(|r| r.backend == "cpu" && r.instances == n && pred(&r.device))
             .map(|r| r.sample_steps_per_s)
-            .fold(0.0, f64::max)
+    };
+    let ratio = |a: &dyn Fn(&str) -> bool, b: &dyn Fn(&str) -> bool| {
+        cfg.counts
+            .iter()
+            .rev()
+            .find_map(|&n| Some((rate(a, n)? / rate(b, n)?, n)))
+            .map_or("n/a".to_string(), |(r, n)| {
+                format!("{r:.2} (at {n} instances)")
+            })
     };
     let all_threads = format!(
         "CPU, {} threads,",
@@ -464,23 +473,29 @@ fn cmd_bench(args: BenchArgs) -> Result<u8, Failure> {
     );
     for p in ["f64", "f32"] {
         let packs = |d: &str| d.contains(p) && d.contains("SIMD");
-        let one = best(&|d| packs(d) && d.starts_with("CPU, 1 threads,"));
-        let all = best(&|d| packs(d) && d.starts_with(&all_threads));
-        let scalar = best(&|d| d.contains(p) && d.ends_with("scalar"));
+        let one = |d: &str| packs(d) && d.starts_with("CPU, 1 threads,");
+        let all = |d: &str| packs(d) && d.starts_with(&all_threads);
+        let scalar = |d: &str| d.contains(p) && d.ends_with("scalar");
         println!(
-            "CPU {p}: SIMD packs / scalar driver on 1 thread = {:.2}; all threads / 1 thread = {:.2}",
-            one / scalar,
-            all / one
+            "CPU {p}: SIMD packs / scalar driver on 1 thread = {}; all threads / 1 thread = {}",
+            ratio(&one, &scalar),
+            ratio(&all, &one)
         );
     }
     if let Some(np) = &numpy {
-        let rate = np["sample_steps_per_s"].as_f64().unwrap_or(f64::NAN);
-        let f64_best = best(&|d| d.contains("f64"));
-        let f32_best = best(&|d| d.contains("f32"));
+        let np_rate = np["sample_steps_per_s"].as_f64().unwrap_or(f64::NAN);
+        let np_n = np["instances"].as_u64().unwrap_or(0) as u32;
+        // The fastest configuration of each precision at the yardstick's instance count.
+        let best = |p: &str| {
+            rows.iter()
+                .filter(|r| r.backend == "cpu" && r.instances == np_n && r.device.contains(p))
+                .map(|r| r.sample_steps_per_s)
+                .fold(f64::NAN, f64::max)
+        };
         println!(
-            "NumPy yardstick (f64): {rate:.0} sample-steps/s; CPU path f64 / NumPy = {:.2}, f32 / NumPy = {:.2}",
-            f64_best / rate,
-            f32_best / rate
+            "NumPy yardstick (f64, {np_n} instances): {np_rate:.0} sample-steps/s; CPU path at {np_n} instances: f64 / NumPy = {:.2}, f32 / NumPy = {:.2}",
+            best("f64") / np_rate,
+            best("f32") / np_rate
         );
     }
     let cpu_bytes = bench::cpu_bytes_per_instance();

@@ -2,7 +2,7 @@
 //! (the mirror of the GPU's arithmetic) and a third backend (the GPU), compared metric by metric.
 //!
 //! Why not bit-identical: the shader computes `sin`, `cos`, `tan`, `exp`, `ln`, `atan2`, `tanh`,
-//! `ln_1p` and `powf` itself, to a few ulp of Rust's libm (not to the ulp), and the device rounds
+//! `ln_1p` and `powf` itself, to a few ulp of the CPU path's (`wide`'s, see `crate::real`), and the device rounds
 //! `sqrt` and division its own way and may fuse multiply-adds, so GPU `f32` and CPU `f32` differ
 //! in the last bits from the first step. In a well-behaved closed loop these differences stay at the `f32` noise level. Near
 //! a barrier, or where the loop blows up, they are amplified without bound: a run that grazes the

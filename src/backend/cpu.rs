@@ -101,27 +101,24 @@ impl CpuBackend {
                 out.traces.push((i, rows));
             }
         }
-        // The rest in packs, over chunks large enough that refilled lanes stay busy.
-        let packed: Vec<usize> = (0..instances.len())
-            .filter(|&i| outcomes[i].is_none())
-            .collect();
-        if !packed.is_empty() {
-            let chunk = packed
-                .len()
-                .div_ceil(4 * self.threads())
-                .clamp(L::LANES, 64 * L::LANES);
-            let results: Vec<Vec<Outcome>> = packed
-                .par_chunks(chunk)
-                .map(|idx| {
-                    let list: Vec<Instance<L::Scalar>> =
-                        idx.iter().map(|&i| instances[i].cast()).collect();
-                    simulate_pack::<L>(&setup_t, &list)
-                })
-                .collect();
-            for (&i, o) in packed.iter().zip(results.into_iter().flatten()) {
-                outcomes[i] = Some(o);
-            }
-        }
+        // The rest in packs, over chunks of the list large enough that refilled lanes stay busy;
+        // each chunk writes its own slots (no copy of the outcomes beyond one chunk's).
+        let chunk = instances
+            .len()
+            .div_ceil(4 * self.threads())
+            .clamp(L::LANES, 64 * L::LANES);
+        outcomes
+            .par_chunks_mut(chunk)
+            .enumerate()
+            .for_each(|(c, slots)| {
+                let base = c * chunk;
+                let todo: Vec<usize> = (0..slots.len()).filter(|&i| slots[i].is_none()).collect();
+                let list: Vec<Instance<L::Scalar>> =
+                    todo.iter().map(|&i| instances[base + i].cast()).collect();
+                for (&i, o) in todo.iter().zip(simulate_pack::<L>(&setup_t, &list)) {
+                    slots[i] = Some(o);
+                }
+            });
         out.outcomes = outcomes
             .into_iter()
             .map(|o| o.expect("every instance integrated"))
