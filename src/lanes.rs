@@ -24,6 +24,9 @@ pub type PackF32 = f32x8;
 
 macro_rules! pack_num {
     ($pack:ty, $t:ty, $lanes:expr) => {
+        pack_num!($pack, $t, $lanes, sqrt, abs, exp, ln, ln_1p, tanh);
+    };
+    ($pack:ty, $t:ty, $lanes:expr, $($f:ident),*) => {
         impl Mask for $pack {
             #[inline(always)]
             fn any(self) -> bool {
@@ -62,14 +65,12 @@ macro_rules! pack_num {
             fn bits(m: $pack) -> u32 {
                 m.to_bitmask()
             }
-            #[inline(always)]
-            fn sqrt(self) -> Self {
-                <$pack>::sqrt(self)
-            }
-            #[inline(always)]
-            fn abs(self) -> Self {
-                <$pack>::abs(self)
-            }
+            $(
+                #[inline(always)]
+                fn $f(self) -> Self {
+                    <$pack>::$f(self)
+                }
+            )*
             #[inline(always)]
             fn sin_cos(self) -> (Self, Self) {
                 <$pack>::sin_cos(self)
@@ -77,22 +78,6 @@ macro_rules! pack_num {
             #[inline(always)]
             fn atan2(self, x: Self) -> Self {
                 <$pack>::atan2(self, x)
-            }
-            #[inline(always)]
-            fn exp(self) -> Self {
-                <$pack>::exp(self)
-            }
-            #[inline(always)]
-            fn ln(self) -> Self {
-                <$pack>::ln(self)
-            }
-            #[inline(always)]
-            fn ln_1p(self) -> Self {
-                <$pack>::ln_1p(self)
-            }
-            #[inline(always)]
-            fn tanh(self) -> Self {
-                <$pack>::tanh(self)
             }
             #[inline(always)]
             fn is_finite(self) -> $pack {

@@ -158,7 +158,7 @@ pub trait Real: Num<Scalar = Self, Mask = bool> + PartialOrd + Default + std::fm
 }
 
 macro_rules! scalar_num {
-    ($t:ty, $pack:ty) => {
+    ($t:ty, $pack:ty, $($f:ident),*) => {
         impl Num for $t {
             type Scalar = $t;
             type Mask = bool;
@@ -204,22 +204,12 @@ macro_rules! scalar_num {
             fn atan2(self, x: Self) -> Self {
                 <$pack>::splat(self).atan2(<$pack>::splat(x)).as_array()[0]
             }
-            #[inline(always)]
-            fn exp(self) -> Self {
-                <$pack>::splat(self).exp().as_array()[0]
-            }
-            #[inline(always)]
-            fn ln(self) -> Self {
-                <$pack>::splat(self).ln().as_array()[0]
-            }
-            #[inline(always)]
-            fn ln_1p(self) -> Self {
-                <$pack>::splat(self).ln_1p().as_array()[0]
-            }
-            #[inline(always)]
-            fn tanh(self) -> Self {
-                <$pack>::splat(self).tanh().as_array()[0]
-            }
+            $(
+                #[inline(always)]
+                fn $f(self) -> Self {
+                    <$pack>::splat(self).$f().as_array()[0]
+                }
+            )*
             #[inline(always)]
             fn is_finite(self) -> bool {
                 <$t>::is_finite(self)
@@ -263,8 +253,9 @@ macro_rules! scalar_num {
     };
 }
 
-scalar_num!(f64, crate::lanes::PackF64);
-scalar_num!(f32, crate::lanes::PackF32);
+// The one-argument functions that go through a splatted pack.
+scalar_num!(f64, crate::lanes::PackF64, exp, ln, ln_1p, tanh);
+scalar_num!(f32, crate::lanes::PackF32, exp, ln, ln_1p, tanh);
 
 /// `sign(x) sqrt(|x|)`, the finite-time power `sig(x)^(1/2)` (0 at 0).
 #[inline(always)]
