@@ -108,10 +108,13 @@ pack_num!(f64x8, f64, 8);
 pack_num!(f32x8, f32, 8);
 pack_num!(f32x16, f32, 16);
 
+/// The widest pack (`f32x16`): the size of stack buffers that hold one value per lane.
+pub const MAX_LANES: usize = 16;
+
 /// A pack whose lane `i` is `f(i)`.
 #[inline(always)]
 pub fn from_fn<L: Num>(mut f: impl FnMut(usize) -> L::Scalar) -> L {
-    let mut a = [L::Scalar::default(); crate::sim::pack::MAX_LANES];
+    let mut a = [L::Scalar::default(); MAX_LANES];
     for (i, v) in a.iter_mut().take(L::LANES).enumerate() {
         *v = f(i);
     }
@@ -126,10 +129,7 @@ mod tests {
     /// The pack functions lane by lane equal the scalar ones (which go through the same pack), and
     /// both are within a few ulp of the C library's correctly rounded or nearly so results, with
     /// the special values the numerics rely on.
-    fn check<L: Num>(ulps: f64, eps: f64, same_as_scalar: bool)
-    where
-        L::Scalar: Real,
-    {
+    fn check<L: Num>(ulps: f64, eps: f64, same_as_scalar: bool) {
         let xs: Vec<f64> = (0..4000)
             .map(|i| {
                 let u = (i as f64 + 0.5) / 4000.0;
@@ -171,7 +171,7 @@ mod tests {
                     let g = got.lane(i);
                     assert!(
                         !same_as_scalar || g.to_f64().to_bits() == scalar.to_f64().to_bits(),
-                        "{name}({x}): pack {g} vs scalar {scalar}"
+                        "{name}({x}): pack {g:?} vs scalar {scalar:?}"
                     );
                     let want = reference(xs.to_f64());
                     let err = (g.to_f64() - want).abs();
@@ -181,7 +181,10 @@ mod tests {
                     } else {
                         want.abs()
                     };
-                    assert!(err <= ulps * eps * scale, "{name}({x}) = {g}, want {want}");
+                    assert!(
+                        err <= ulps * eps * scale,
+                        "{name}({x}) = {g:?}, want {want}"
+                    );
                 }
             }
         }

@@ -148,7 +148,7 @@ pub trait Num:
 }
 
 /// A real scalar: `f32` or `f64`.
-pub trait Real: Num<Scalar = Self, Mask = bool> + PartialOrd + Default + std::fmt::Display {
+pub trait Real: Num<Scalar = Self, Mask = bool> + PartialOrd + Default {
     /// `x` rounded to this type.
     fn from_f64(x: f64) -> Self;
     /// This value widened to `f64` (exact for both implementors).

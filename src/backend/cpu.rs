@@ -9,7 +9,7 @@ use super::{Backend, BackendError, BatchResult, TraceRequest};
 use crate::lanes::{PackF32, PackF64};
 use crate::sim::pack::simulate_pack;
 use crate::sim::{simulate, Instance, Outcome, Setup};
-use crate::{Num, Real};
+use crate::Num;
 use rayon::prelude::*;
 
 /// Floating-point precision of the CPU path.
@@ -79,10 +79,7 @@ impl CpuBackend {
         setup: &Setup<f64>,
         instances: &[Instance<f64>],
         traces: &[TraceRequest],
-    ) -> BatchResult
-    where
-        L::Scalar: Real,
-    {
+    ) -> BatchResult {
         let setup_t = setup.cast::<L::Scalar>();
         let every = |i: usize| traces.iter().find(|t| t.index == i).map(|t| t.every_steps);
         let mut outcomes: Vec<Option<Outcome>> = vec![None; instances.len()];
@@ -123,7 +120,6 @@ impl CpuBackend {
             .into_iter()
             .map(|o| o.expect("every instance integrated"))
             .collect();
-        out.traces.sort_by_key(|t| t.0);
         out
     }
 }

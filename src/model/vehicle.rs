@@ -97,6 +97,11 @@ impl<T: Copy> Vehicle<T> {
 }
 
 impl<T: Real> Vehicle<T> {
+    /// Every parameter splatted to the lanes of `L`.
+    pub fn splat<L: Num<Scalar = T>>(&self) -> Vehicle<L> {
+        Vehicle::from_array(self.to_array().map(L::splat))
+    }
+
     /// The same parameters in another float type.
     pub fn cast<U: Real>(&self) -> Vehicle<U> {
         Vehicle::from_array(self.to_array().map(|x| U::c(x.to_f64())))
@@ -185,14 +190,5 @@ impl<T: Num> Vehicle<T> {
             f_r + tau[2] / self.m66 + d[4],
         ];
         (eta_dot, nu_dot)
-    }
-
-    /// Every parameter splatted to the lanes of `L`.
-    pub fn splat<L: Num<Scalar = T>>(&self) -> Vehicle<L>
-    where
-        T: Real,
-    {
-        let a = self.to_array().map(L::splat);
-        Vehicle::from_array(a)
     }
 }

@@ -343,7 +343,7 @@ pub fn divergence<T: Real>(x: &State<T>, limits: &Limits<T>) -> Option<DivergeCa
 /// One classical RK4 step of `f` from `(t, x)` with `k1 = f(t, x)` already known. `f` returns
 /// `Err` where the vector field is undefined; the step then stops and returns the fraction of `dt`
 /// at which that stage sits, with the error.
-pub fn rk4_step<T: Real, const M: usize, E>(
+pub fn rk4_step<T: Num, const M: usize, E>(
     mut f: impl FnMut(T, &nalgebra::SVector<T, M>) -> Result<nalgebra::SVector<T, M>, E>,
     t: T,
     x: &nalgebra::SVector<T, M>,
@@ -481,10 +481,8 @@ impl<T: Real> Track<T> {
 pub struct Simulation<'a, T: Real> {
     setup: &'a Setup<T>,
     inst: &'a Instance<T>,
-    /// Augmented state at step point `k`.
+    /// Augmented state at step point [`Simulation::k`].
     pub x: State<T>,
-    /// Current step index.
-    pub k: u32,
     track: Track<T>,
     /// Time terms at the current step point.
     now: TimeTerms<T>,
@@ -496,10 +494,15 @@ impl<'a, T: Real> Simulation<'a, T> {
             setup,
             inst,
             x: initial_state(setup, inst),
-            k: 0,
             track: Track::new(setup, inst),
             now: TimeTerms::at(setup, &inst.disturbance, T::zero()),
         }
+    }
+
+    /// Current step index.
+    #[inline]
+    pub fn k(&self) -> u32 {
+        self.track.k
     }
 
     /// Time of step point `k` [s], computed from `k` (no accumulated rounding).
@@ -521,7 +524,7 @@ impl<'a, T: Real> Simulation<'a, T> {
     /// A trace row for the current step point.
     pub fn trace_row(&self, ev: &Eval<T>) -> TraceRow {
         let f = |a: &[T]| -> Vec<f64> { a.iter().map(|v| v.to_f64()).collect() };
-        let t = self.time(self.k);
+        let t = self.time(self.k());
         let mut d = self.now.d_det;
         for (dk, g) in d.iter_mut().zip(self.track.gm.x) {
             *dk += g;
@@ -549,7 +552,7 @@ impl<'a, T: Real> Simulation<'a, T> {
             return Flow::Done(outcome);
         }
         // RK4; a barrier breach at an inner stage stops the run at that stage's time.
-        let t = self.time(self.k);
+        let t = self.time(self.k());
         let mid = TimeTerms::at(setup, &self.inst.disturbance, t + setup.dt / T::c(2.0));
         // Stage 4 sits at t + dt, the next step point at (k + 1) dt: equal but for rounding, and
         // both are kept as they are so that results do not depend on this caching.
@@ -573,8 +576,7 @@ impl<'a, T: Real> Simulation<'a, T> {
             Err((frac, mask)) => return Flow::Done(self.track.stage_breach(setup, mask, frac)),
         }
         self.track.advance();
-        self.k = self.track.k;
-        let t_next = self.time(self.k);
+        let t_next = self.time(self.k());
         self.now = if t_next == end.t {
             end
         } else {
@@ -596,11 +598,11 @@ pub fn simulate<T: Real>(
     loop {
         let ev = sim.observe();
         if let (Some(rows), Some(n)) = (trace.as_mut(), trace_every) {
-            if sim.k.is_multiple_of(n.max(1)) || sim.k == setup.steps {
+            if sim.k().is_multiple_of(n.max(1)) || sim.k() == setup.steps {
                 rows.push(sim.trace_row(&ev));
             }
         }
-        let before = sim.k;
+        let before = sim.k();
         match sim.step(&ev) {
             Flow::Continue => {}
             Flow::Done(outcome) => {

@@ -8,14 +8,13 @@
 //! bit-identical to [`super::simulate`]'s, whatever lane it ran in and whoever its neighbours were
 //! (tested below and in the integration tests).
 
-use super::{dynamics_at, initial_state, state, Instance, Outcome, Setup, State, TimeTerms, Track};
-use crate::lanes::from_fn;
+use super::{
+    dynamics_at, initial_state, rk4_step, state, Instance, Outcome, Setup, State, TimeTerms, Track,
+};
+use crate::lanes::{from_fn, MAX_LANES};
 use crate::model::{Disturbance, Vehicle};
 use crate::real::Mask as _;
 use crate::{Num, Real};
-
-/// The widest pack the driver takes.
-pub const MAX_LANES: usize = 16;
 
 /// What one lane is doing.
 struct Lane<S: Real> {
@@ -40,7 +39,6 @@ pub fn simulate_pack<L: Num>(
     }
     let dt = setup.dt;
     let half = dt / L::Scalar::c(2.0);
-    let sixth = dt / L::Scalar::c(6.0);
     let mut next = 0usize;
     let mut lanes: Vec<Lane<L::Scalar>> = Vec::with_capacity(L::LANES);
     let mut x = State::<L>::from_element(L::zero());
@@ -109,33 +107,33 @@ pub fn simulate_pack<L: Num>(
             continue;
         }
 
-        // One RK4 step of the whole pack; a lane breached at an inner stage ends there.
+        // One RK4 step of the whole pack ([`rk4_step`], which never stops early here); a lane
+        // breached at an inner stage ends there.
         let mid = TimeTerms::at(setup, &dist, t + L::splat(half));
         let end = TimeTerms::at(setup, &dist, t + L::splat(dt));
         let mut ended = [false; MAX_LANES];
-        let mut stage =
-            |tt: &TimeTerms<L>, xs: &State<L>, frac: f64, lanes: &mut [Lane<L::Scalar>]| {
-                let e = dynamics_at(setup, &vehicle, tt, &gm, xs);
+        let stepped = rk4_step(
+            |ts, xs| {
+                let at_end = ts.eq_mask(end.t).all();
+                let e = dynamics_at(setup, &vehicle, if at_end { &end } else { &mid }, &gm, xs);
                 if e.any_breach() {
+                    let frac = L::Scalar::c(if at_end { 1.0 } else { 0.5 });
                     for (i, lane) in lanes.iter_mut().enumerate() {
                         let bits = e.breach_bits(i);
                         if lane.active && !ended[i] && bits != 0 {
-                            outcomes[lane.index] =
-                                Some(lane.track.stage_breach(setup, bits, L::Scalar::c(frac)));
+                            outcomes[lane.index] = Some(lane.track.stage_breach(setup, bits, frac));
                             ended[i] = true;
                         }
                     }
                 }
-                e.dx
-            };
-        let k1 = ev.dx;
-        let k2 = stage(&mid, &(x + k1.map(|v| v * L::splat(half))), 0.5, &mut lanes);
-        let k3 = stage(&mid, &(x + k2.map(|v| v * L::splat(half))), 0.5, &mut lanes);
-        let k4 = stage(&end, &(x + k3.map(|v| v * L::splat(dt))), 1.0, &mut lanes);
-        let two = L::c(2.0);
-        x = State::<L>::from_fn(|c, _| {
-            x[c] + (k1[c] + (k2[c] + k3[c]) * two + k4[c]) * L::splat(sixth)
-        });
+                Ok::<_, std::convert::Infallible>(e.dx)
+            },
+            t,
+            &x,
+            ev.dx,
+            L::splat(dt),
+        );
+        x = stepped.unwrap_or_else(|(_, never)| match never {});
 
         let mut refilled = false;
         for (i, lane) in lanes.iter_mut().enumerate() {
