@@ -63,6 +63,23 @@ fn dynamics(inst: u32, gm: array<f32, DIST_CHANNELS>, t: f32, x: array<f32, STAT
     return dynamics_at(inst, time_terms_at(inst, t), gm, x);
 }
 
+// One channel `j` of `dynamics_at`: its `ChannelInput` and `channel_law`.
+fn channel_at(j: u32, z: array<f32, 3>, tt: TimeTerms, kin: ErrorKinematics, c: array<f32, 3>, f: array<f32, 3>, m: array<f32, 3>, x: array<f32, STATE_N>) -> ChannelOutput {
+    var input: ChannelInput;
+    input.z = z[j];
+    input.beta = tt.beta[j];
+    input.beta_dot = tt.beta_dot[j];
+    input.g = kin.g[j];
+    input.r = kin.r[j];
+    input.c = c[j];
+    input.alpha_c = x[STATE_ALPHA_C + j];
+    input.lambda_hat = x[STATE_LAMBDA + j];
+    input.h_hat = x[STATE_H_HAT + j];
+    input.f = f[j];
+    input.m = m[j];
+    return channel_law(setup.gains[j], input);
+}
+
 // `dynamics_at`: `dynamics` with the time-dependent terms already evaluated.
 fn dynamics_at(inst: u32, tt: TimeTerms, gm: array<f32, DIST_CHANNELS>, x: array<f32, STATE_N>) -> Eval {
     let eta = state_eta(x);
@@ -80,26 +97,22 @@ fn dynamics_at(inst: u32, tt: TimeTerms, gm: array<f32, DIST_CHANNELS>, x: array
         let f = drift_actuated_at(setup.nominal, att.sth, nu);
         let m = inertia_actuated(setup.nominal);
         let c = array<f32, 3>(nu[0], nu[3], nu[4]);
-        for (var j = 0u; j < 3u; j = j + 1u) {
-            var input: ChannelInput;
-            input.z = z[j];
-            input.beta = tt.beta[j];
-            input.beta_dot = tt.beta_dot[j];
-            input.g = kin.g[j];
-            input.r = kin.r[j];
-            input.c = c[j];
-            input.alpha_c = x[STATE_ALPHA_C + j];
-            input.lambda_hat = x[STATE_LAMBDA + j];
-            input.h_hat = x[STATE_H_HAT + j];
-            input.f = f[j];
-            input.m = m[j];
-            let out = channel_law(setup.gains[j], input);
-            breached = breached | (select(0u, 1u, out.breached) << j);
-            tau[j] = out.tau;
-            ev.dx[STATE_ALPHA_C + j] = out.alpha_c_dot;
-            ev.dx[STATE_LAMBDA + j] = out.lambda_dot;
-            ev.dx[STATE_H_HAT + j] = out.h_dot;
-        }
+        // The three channels written out: compilers do not unroll a loop with a body this large,
+        // and the arrays such a loop fills by a dynamic index then stay live in registers whole.
+        let o0 = channel_at(0u, z, tt, kin, c, f, m, x);
+        let o1 = channel_at(1u, z, tt, kin, c, f, m, x);
+        let o2 = channel_at(2u, z, tt, kin, c, f, m, x);
+        breached = select(0u, 1u, o0.breached) | (select(0u, 1u, o1.breached) << 1u) | (select(0u, 1u, o2.breached) << 2u);
+        tau = array<f32, 3>(o0.tau, o1.tau, o2.tau);
+        ev.dx[STATE_ALPHA_C] = o0.alpha_c_dot;
+        ev.dx[STATE_LAMBDA] = o0.lambda_dot;
+        ev.dx[STATE_H_HAT] = o0.h_dot;
+        ev.dx[STATE_ALPHA_C + 1u] = o1.alpha_c_dot;
+        ev.dx[STATE_LAMBDA + 1u] = o1.lambda_dot;
+        ev.dx[STATE_H_HAT + 1u] = o1.h_dot;
+        ev.dx[STATE_ALPHA_C + 2u] = o2.alpha_c_dot;
+        ev.dx[STATE_LAMBDA + 2u] = o2.lambda_dot;
+        ev.dx[STATE_H_HAT + 2u] = o2.h_dot;
         if (setup.has_barrier == 0u) {
             breached = 0u;
         }
@@ -187,157 +200,160 @@ fn gm_new(inst: u32, st: ptr<function, StateGpu>) {
     }
 }
 
-// `GaussMarkov::advance`: from step `step` to `step + 1`.
-fn gm_advance(inst: u32, st: ptr<function, StateGpu>, step: u32) {
+// `GaussMarkov::advance`: from step `step` to `step + 1`. The coefficients `a`, `b` stay in
+// `states` (constant through a run) and are read where used.
+fn gm_advance(inst: u32, gm: ptr<function, array<f32, DIST_CHANNELS>>, step: u32) {
     let sample = instances[inst].sample;
     for (var k = 0u; k < DIST_CHANNELS; k = k + 1u) {
-        if ((*st).gm_b[k] != 0.0) {
-            (*st).gm[k] = (*st).gm_a[k] * (*st).gm[k] + (*st).gm_b[k] * gm_noise(sample, step + 1u, k);
+        let b = states[inst].gm_b[k];
+        if (b != 0.0) {
+            (*gm)[k] = states[inst].gm_a[k] * (*gm)[k] + b * gm_noise(sample, step + 1u, k);
         }
     }
 }
 
-// `Accumulator::observe`: records step point `k`.
-fn acc_observe(o: ptr<function, OutcomeGpu>, k: u32, z: array<f32, 3>, beta: array<f32, 3>, band: array<f32, 3>, tau: array<f32, 3>, dt: f32, integrate: bool) {
+// `Accumulator::observe`: records step point `k` in `outcomes[inst]` (the accumulator stays in
+// the storage buffer: kept in registers through the step, it costs more registers than a GPU has).
+fn acc_observe(inst: u32, k: u32, z: array<f32, 3>, beta: array<f32, 3>, tau: array<f32, 3>, dt: f32, integrate: bool) {
     for (var j = 0u; j < 3u; j = j + 1u) {
         let a = abs(z[j]);
         let ratio = a / beta[j];
-        if (ratio > (*o).peak_ratio[j]) {
-            (*o).peak_ratio[j] = ratio;
+        if (ratio > outcomes[inst].peak_ratio[j]) {
+            outcomes[inst].peak_ratio[j] = ratio;
         }
         if (ratio >= 1.0) {
-            if ((*o).first_violation[j] == NONE_U32) {
-                (*o).first_violation[j] = k;
+            if (outcomes[inst].first_violation[j] == NONE_U32) {
+                outcomes[inst].first_violation[j] = k;
             }
             if (integrate) {
-                (*o).outside_steps[j] = (*o).outside_steps[j] + 1u;
+                outcomes[inst].outside_steps[j] = outcomes[inst].outside_steps[j] + 1u;
             }
         }
-        if (a > band[j]) {
-            (*o).last_outside_band[j] = k;
+        if (a > setup.funnels[j].settle_band) {
+            outcomes[inst].last_outside_band[j] = k;
         }
         let ta = abs(tau[j]);
-        if (ta > (*o).tau_peak[j]) {
-            (*o).tau_peak[j] = ta;
+        if (ta > outcomes[inst].tau_peak[j]) {
+            outcomes[inst].tau_peak[j] = ta;
         }
         if (integrate) {
-            (*o).iae[j] = (*o).iae[j] + a * dt;
-            (*o).tau_sq[j] = (*o).tau_sq[j] + tau[j] * tau[j] * dt;
+            outcomes[inst].iae[j] = outcomes[inst].iae[j] + a * dt;
+            outcomes[inst].tau_sq[j] = outcomes[inst].tau_sq[j] + tau[j] * tau[j] * dt;
         }
     }
-    if (z[0] < (*o).min_rho) {
-        (*o).min_rho = z[0];
+    if (z[0] < outcomes[inst].min_rho) {
+        outcomes[inst].min_rho = z[0];
     }
 }
 
 // `Simulation::done`: the run ended at step `k` with `status` (the host turns this into the
 // `Outcome` by `Accumulator::finish`).
-fn sim_done(o: ptr<function, OutcomeGpu>, status: u32, detail: u32, event_k: u32, event_frac: f32, k: u32) {
-    (*o).status = status;
-    (*o).detail = detail;
-    (*o).event_k = event_k;
-    (*o).event_frac = event_frac;
-    (*o).k_end = k;
+fn sim_done(inst: u32, status: u32, detail: u32, event_k: u32, event_frac: f32, k: u32) {
+    outcomes[inst].status = status;
+    outcomes[inst].detail = detail;
+    outcomes[inst].event_k = event_k;
+    outcomes[inst].event_frac = event_frac;
+    outcomes[inst].k_end = k;
 }
 
-// `Simulation::step`: observes step point k (closed loop `ev`, time terms `now`) and, unless the
-// run ends there, advances one RK4 step and `now` with it. Returns true when the run is over.
-fn sim_step(inst: u32, st: ptr<function, StateGpu>, o: ptr<function, OutcomeGpu>, now: ptr<function, TimeTerms>, ev: Eval) -> bool {
-    let k = (*st).k;
+// `Simulation::step`: observes step point `*k` (closed loop `ev`) and, unless the run ends there,
+// advances one RK4 step of `x` (and of the Gauss-Markov currents `gm`). Returns true when the run
+// is over. The next step point's time terms are evaluated afresh by the caller: that is what the
+// CPU's `Simulation::now` holds (`end` when `t_next == end.t`, the same function of the same time).
+fn sim_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<function, array<f32, DIST_CHANNELS>>, kp: ptr<function, u32>, ev: Eval) -> bool {
+    let k = *kp;
     let dt = setup.dt;
     let z = ev.z;
-    let band = array<f32, 3>(setup.funnels[0].settle_band, setup.funnels[1].settle_band, setup.funnels[2].settle_band);
     if (k == 0u && (!(abs(z[0]) < ev.beta[0]) || !(abs(z[1]) < ev.beta[1]) || !(abs(z[2]) < ev.beta[2]))) {
         // Not integrated: record only the errors (the inputs there are meaningless).
-        acc_observe(o, k, z, ev.beta, band, array<f32, 3>(0.0, 0.0, 0.0), dt, false);
-        sim_done(o, STATUS_INFEASIBLE_AT_T0, 0u, 0u, 0.0, k);
+        acc_observe(inst, k, z, ev.beta, array<f32, 3>(0.0, 0.0, 0.0), dt, false);
+        sim_done(inst, STATUS_INFEASIBLE_AT_T0, 0u, 0u, 0.0, k);
         return true;
     }
-    let cause = divergence((*st).x);
+    let cause = divergence(*x);
     if (cause != NONE_U32) {
-        sim_done(o, STATUS_DIVERGED, cause, k, 0.0, k);
+        sim_done(inst, STATUS_DIVERGED, cause, k, 0.0, k);
         return true;
     }
     // A breach before the inputs are looked at (past its barrier the law is undefined); only the
     // errors are recorded.
     if (ev.breached != 0u) {
-        acc_observe(o, k, z, ev.beta, band, array<f32, 3>(0.0, 0.0, 0.0), dt, false);
-        sim_done(o, STATUS_BARRIER_BREACHED, ev.breached, k, 0.0, k);
+        acc_observe(inst, k, z, ev.beta, array<f32, 3>(0.0, 0.0, 0.0), dt, false);
+        sim_done(inst, STATUS_BARRIER_BREACHED, ev.breached, k, 0.0, k);
         return true;
     }
     if (!(is_finite(ev.tau[0]) && is_finite(ev.tau[1]) && is_finite(ev.tau[2]))) {
-        sim_done(o, STATUS_DIVERGED, DIVERGE_NON_FINITE, k, 0.0, k);
+        sim_done(inst, STATUS_DIVERGED, DIVERGE_NON_FINITE, k, 0.0, k);
         return true;
     }
     let last = k == setup.steps;
-    acc_observe(o, k, z, ev.beta, band, ev.tau, dt, !last);
+    acc_observe(inst, k, z, ev.beta, ev.tau, dt, !last);
     if (last) {
-        let violated = (*o).first_violation[0] != NONE_U32 || (*o).first_violation[1] != NONE_U32 || (*o).first_violation[2] != NONE_U32;
-        sim_done(o, select(STATUS_OK, STATUS_BOUND_VIOLATED, violated), 0u, NONE_U32, 0.0, k);
+        let fv = outcomes[inst].first_violation;
+        let violated = fv[0] != NONE_U32 || fv[1] != NONE_U32 || fv[2] != NONE_U32;
+        sim_done(inst, select(STATUS_OK, STATUS_BOUND_VIOLATED, violated), 0u, NONE_U32, 0.0, k);
         return true;
     }
     // `rk4_step`; a barrier breach at an inner stage stops the run at that stage's time.
     let t = f32(k) * dt;
     let mid = time_terms_at(inst, t + dt / 2.0);
-    // Stage 4 sits at t + dt, the next step point at (k + 1) dt: equal but for rounding, and both
-    // are kept as they are (as on the CPU).
-    let end = time_terms_at(inst, t + dt);
-    let x = (*st).x;
-    let gm = (*st).gm;
     let half = dt / 2.0;
     var xs: array<f32, STATE_N>;
     for (var i = 0u; i < STATE_N; i = i + 1u) {
-        xs[i] = x[i] + ev.dx[i] * half;
+        xs[i] = (*x)[i] + ev.dx[i] * half;
     }
-    let e2 = dynamics_at(inst, mid, gm, xs);
+    let e2 = dynamics_at(inst, mid, *gm, xs);
     if (e2.breached != 0u) {
-        sim_done(o, STATUS_BARRIER_BREACHED, e2.breached, k, 0.5, k);
+        sim_done(inst, STATUS_BARRIER_BREACHED, e2.breached, k, 0.5, k);
         return true;
     }
+    // The slopes are summed as they come (`k1 + 2 k2`, then `+ 2 k3`, then `+ k4`), so that one
+    // running sum, not three slopes, stays live through the later stages: the last bits differ
+    // from the CPU's `x + (k1 + (k2 + k3) 2 + k4) dt/6`, within `auvmc verify`'s tolerances.
+    var acc: array<f32, STATE_N>;
     for (var i = 0u; i < STATE_N; i = i + 1u) {
-        xs[i] = x[i] + e2.dx[i] * half;
+        xs[i] = (*x)[i] + e2.dx[i] * half;
+        acc[i] = ev.dx[i] + e2.dx[i] * 2.0;
     }
-    let e3 = dynamics_at(inst, mid, gm, xs);
+    let e3 = dynamics_at(inst, mid, *gm, xs);
     if (e3.breached != 0u) {
-        sim_done(o, STATUS_BARRIER_BREACHED, e3.breached, k, 0.5, k);
+        sim_done(inst, STATUS_BARRIER_BREACHED, e3.breached, k, 0.5, k);
         return true;
     }
     for (var i = 0u; i < STATE_N; i = i + 1u) {
-        xs[i] = x[i] + e3.dx[i] * dt;
+        xs[i] = (*x)[i] + e3.dx[i] * dt;
+        acc[i] = acc[i] + e3.dx[i] * 2.0;
     }
-    let e4 = dynamics_at(inst, end, gm, xs);
+    // Stage 4 sits at t + dt, the next step point at (k + 1) dt: equal but for rounding, and both
+    // are kept as they are (as on the CPU).
+    let e4 = dynamics_at(inst, time_terms_at(inst, t + dt), *gm, xs);
     if (e4.breached != 0u) {
-        sim_done(o, STATUS_BARRIER_BREACHED, e4.breached, k, 1.0, k);
+        sim_done(inst, STATUS_BARRIER_BREACHED, e4.breached, k, 1.0, k);
         return true;
     }
     let w6 = dt / 6.0;
     for (var i = 0u; i < STATE_N; i = i + 1u) {
-        (*st).x[i] = x[i] + (ev.dx[i] + (e2.dx[i] + e3.dx[i]) * 2.0 + e4.dx[i]) * w6;
+        (*x)[i] = (*x)[i] + (acc[i] + e4.dx[i]) * w6;
     }
-    gm_advance(inst, st, k);
-    (*st).k = k + 1u;
-    let t_next = f32(k + 1u) * dt;
-    if (t_next == end.t) {
-        *now = end;
-    } else {
-        *now = time_terms_at(inst, t_next);
-    }
+    gm_advance(inst, gm, k);
+    *kp = k + 1u;
     return false;
 }
 
-// `Simulation::trace_row`: one row of TRACE_ROW floats at the current step point:
+// `Simulation::trace_row`: one row of TRACE_ROW floats at step point `k`, written in the slot
+// after the instance's last row (`keep_trace_row` keeps it):
 // t, state[STATE_N], tau[3], errors[3], beta[3], reference[3], disturbance[5].
-fn write_trace_row(inst: u32, st: ptr<function, StateGpu>, o: ptr<function, OutcomeGpu>, now: TimeTerms, ev: Eval) {
-    let row = (*o).trace_len;
+fn write_trace_row(inst: u32, k: u32, x: array<f32, STATE_N>, gm: array<f32, DIST_CHANNELS>, now: TimeTerms, ev: Eval) {
+    let row = outcomes[inst].trace_len;
     if (row >= setup.trace_cap) {
         return;
     }
-    let t = f32((*st).k) * setup.dt;
+    let t = f32(k) * setup.dt;
     var p = (instances[inst].trace_slot * setup.trace_cap + row) * TRACE_ROW;
     traces[p] = t;
     p = p + 1u;
     for (var i = 0u; i < STATE_N; i = i + 1u) {
-        traces[p + i] = (*st).x[i];
+        traces[p + i] = x[i];
     }
     p = p + STATE_N;
     for (var j = 0u; j < 3u; j = j + 1u) {
@@ -347,10 +363,17 @@ fn write_trace_row(inst: u32, st: ptr<function, StateGpu>, o: ptr<function, Outc
         traces[p + 9u + j] = ev.pd[j];
     }
     p = p + 12u;
-    for (var k = 0u; k < DIST_CHANNELS; k = k + 1u) {
-        traces[p + k] = now.d_det[k] + (*st).gm[k];
+    for (var c = 0u; c < DIST_CHANNELS; c = c + 1u) {
+        traces[p + c] = now.d_det[c] + gm[c];
     }
-    (*o).trace_len = row + 1u;
+}
+
+// Keeps the row `write_trace_row` wrote last.
+fn keep_trace_row(inst: u32) {
+    let row = outcomes[inst].trace_len;
+    if (row < setup.trace_cap) {
+        outcomes[inst].trace_len = row + 1u;
+    }
 }
 
 // `Simulation::new` for every instance of the batch.
@@ -402,15 +425,15 @@ fn step_chunk(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (i >= setup.n_instances) {
         return;
     }
-    var o = outcomes[i];
-    if (o.status != NONE_U32) {
+    if (outcomes[i].status != NONE_U32) {
         return;
     }
-    var st = states[i];
+    // What the step needs in registers: the state, the Gauss-Markov currents and the step index.
+    var x = states[i].x;
+    var gm = states[i].gm;
+    var k = states[i].k;
     let traced = instances[i].trace_slot != NONE_U32;
     let every = max(instances[i].trace_every, 1u);
-    // The time terms of the current step point (what the CPU's `Simulation::now` holds).
-    var now = time_terms_at(i, f32(st.k) * setup.dt);
     var over = false;
     var completed = false;
     for (var c = 0u; ; c = c + 1u) {
@@ -418,16 +441,20 @@ fn step_chunk(@builtin(global_invocation_id) gid: vec3<u32>) {
             completed = true;
             break;
         }
-        let ev = dynamics_at(i, now, st.gm, st.x);
-        let periodic = traced && (st.k % every == 0u || st.k == setup.steps);
-        if (periodic) {
-            write_trace_row(i, &st, &o, now, ev);
+        // The time terms of the current step point (what the CPU's `Simulation::now` holds).
+        let now = time_terms_at(i, f32(k) * setup.dt);
+        let ev = dynamics_at(i, now, gm, x);
+        // A traced instance writes the row of this step point before stepping, in the slot after
+        // its last row; the row is kept (`trace_len` moves on) on a periodic step point, or when
+        // the run ends here (its stop point is always in the trace), and is overwritten
+        // otherwise. So nothing of `ev` but its slopes stays live through the RK4 stages.
+        let periodic = traced && (k % every == 0u || k == setup.steps);
+        if (traced) {
+            write_trace_row(i, k, x, gm, now, ev);
         }
-        let at_k = now;
-        over = sim_step(i, &st, &o, &now, ev);
-        // The stop point of an early end is always in the trace.
-        if (over && traced && !periodic) {
-            write_trace_row(i, &st, &o, at_k, ev);
+        over = sim_step(i, &x, &gm, &k, ev);
+        if (traced && (periodic || over)) {
+            keep_trace_row(i);
         }
     }
     var turns = 0u;
@@ -437,8 +464,9 @@ fn step_chunk(@builtin(global_invocation_id) gid: vec3<u32>) {
             break;
         }
     }
-    states[i] = st;
-    outcomes[i] = o;
+    states[i].x = x;
+    states[i].gm = gm;
+    states[i].k = k;
     if (!completed || turns != setup.loop_check) {
         atomicAdd(&control.truncated, 1u);
     } else if (!over) {

@@ -130,133 +130,36 @@ fn gpu_shader_validates_with_naga() {
     }
 }
 
-macro_rules! rust_layout {
-    ($t:ty { $($f:ident),* $(,)? }) => {
-        (stringify!($t), size_of::<$t>(), vec![$((stringify!($f), offset_of!($t, $f))),*])
-    };
-}
-
+/// The generated WGSL structs against the Rust ones: the declarations come from one list
+/// (`layout::STRUCTS`), and naga's own layout of what it parsed must give Rust's sizes and offsets
+/// (the check that the generator and WGSL's layout rules agree). The offsets in `STRUCTS` are
+/// `offset_of!` of the real fields; a spot check here keeps that honest.
 #[test]
 fn gpu_struct_layouts_match_wgsl() {
-    let rust = vec![
-        rust_layout!(SineGpu { amp, freq, phase }),
-        rust_layout!(SignalGpu {
-            offset,
-            slope,
-            sines
-        }),
-        rust_layout!(FunnelGpu {
-            beta_0,
-            beta_inf,
-            rate,
-            settle_band
-        }),
-        rust_layout!(GainsGpu {
-            k,
-            k1,
-            kc,
-            kc1,
-            kappa,
-            kappa1,
-            k_lambda,
-            k_lambda1,
-            k_h,
-            k_h1,
-            l,
-            mlp_b,
-            eps,
-            lambda0,
-            h0
-        }),
-        rust_layout!(RbfGpu {
-            n_levels,
-            levels,
-            width
-        }),
-        rust_layout!(VehicleGpu {
-            m11,
-            m22,
-            m33,
-            m55,
-            m66,
-            d11,
-            d22,
-            d33,
-            d55,
-            d66,
-            rho_g_gml
-        }),
-        rust_layout!(LimitsGpu {
-            max_abs_position_m,
-            max_speed_mps,
-            max_rate_radps,
-            max_abs_pitch_rad
-        }),
-        rust_layout!(DisturbanceChannelGpu {
-            bias,
-            sines,
-            gm_sigma,
-            gm_tau
-        }),
-        rust_layout!(SetupGpu {
-            reference,
-            funnels,
-            gains,
-            rbf,
-            nominal,
-            limits,
-            open_loop_tau,
-            dt,
-            steps,
-            seed_lo,
-            seed_hi,
-            sign,
-            law,
-            barrier,
-            finite_time,
-            mlp,
-            nominal_compensation,
-            exact_e1,
-            has_barrier,
-            n_instances,
-            trace_cap,
-            chunk_steps,
-            loop_check
-        }),
-        rust_layout!(InstanceGpu {
-            sample,
-            trace_slot,
-            trace_every,
-            vehicle,
-            eta0,
-            nu0,
-            disturbance
-        }),
-        rust_layout!(StateGpu {
-            x,
-            gm,
-            gm_a,
-            gm_b,
-            k
-        }),
-        rust_layout!(OutcomeGpu {
-            status,
-            detail,
-            event_k,
-            event_frac,
-            k_end,
-            trace_len,
-            peak_ratio,
-            first_violation,
-            outside_steps,
-            last_outside_band,
-            iae,
-            tau_peak,
-            tau_sq,
-            min_rho
-        }),
-        rust_layout!(ControlGpu { running, truncated }),
-    ];
+    assert_eq!(
+        STRUCTS
+            .iter()
+            .find(|d| d.name == "OutcomeGpu")
+            .unwrap()
+            .fields[6]
+            .offset,
+        offset_of!(OutcomeGpu, peak_ratio)
+    );
+    assert_eq!(
+        STRUCTS.iter().find(|d| d.name == "SetupGpu").unwrap().size,
+        size_of::<SetupGpu>()
+    );
+    assert_eq!(STRUCTS.len(), 13, "every shared struct is in the list");
+    let rust: Vec<(&str, usize, Vec<(&str, usize)>)> = STRUCTS
+        .iter()
+        .map(|d| {
+            (
+                d.name,
+                d.size,
+                d.fields.iter().map(|f| (f.name, f.offset)).collect(),
+            )
+        })
+        .collect();
     let src = shader::source();
     let module = naga::front::wgsl::parse_str(&src).unwrap();
     let mut layouter = naga::proc::Layouter::default();

@@ -1,6 +1,7 @@
-//! The structs shared with the shaders: `#[repr(C)]` bytemuck twins of the WGSL structs of
-//! `shaders/layout.wgsl` (a test reflects those with naga and checks every size and offset against
-//! these), the packers from the CPU path's types and the unpacker to [`Outcome`].
+//! The structs shared with the shaders, declared once ([`gpu_structs!`]): `#[repr(C)]` bytemuck
+//! structs here, and their WGSL declarations generated from the same list into the shader header
+//! (a test reflects those with naga and checks every size and offset against these); the packers
+//! from the CPU path's types and the unpacker to [`Outcome`].
 //!
 //! Only `f32`/`u32` scalars and fixed arrays of them: alignment 4 everywhere, so a WGSL struct in
 //! the storage address space has exactly the C layout (no `vec3` padding). Booleans are `u32`
@@ -29,183 +30,294 @@ pub const LOOP_CHECK: u32 = 2;
 /// Floats per trace row: t, state, tau, errors, beta, reference, disturbance.
 pub const TRACE_ROW: usize = 1 + state::N + 3 + 3 + 3 + 3 + CHANNELS;
 
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct SineGpu {
-    pub amp: f32,
-    pub freq: f32,
-    pub phase: f32,
+/// One field of a shared struct, as [`gpu_structs!`] records it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FieldDef {
+    pub name: &'static str,
+    /// The Rust type as written (`f32`, `[SineGpu; MAX_SINES]`, ...).
+    pub rust: &'static str,
+    /// The WGSL type when it is not the translation of `rust` (`atomic<u32>`).
+    pub wgsl_override: Option<&'static str>,
+    pub docs: &'static [&'static str],
+    /// `std::mem::offset_of!` of the field [bytes].
+    pub offset: usize,
 }
 
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct SignalGpu {
-    pub offset: f32,
-    pub slope: f32,
-    pub sines: [SineGpu; MAX_SINES],
+/// One shared struct: its name, docs, size and fields, in declaration order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StructDef {
+    pub name: &'static str,
+    pub docs: &'static [&'static str],
+    /// `std::mem::size_of` [bytes].
+    pub size: usize,
+    pub fields: &'static [FieldDef],
 }
 
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct FunnelGpu {
-    pub beta_0: f32,
-    pub beta_inf: f32,
-    pub rate: f32,
-    pub settle_band: f32,
+/// Declares the shared structs once: each becomes a `#[repr(C)]` bytemuck struct here and an entry
+/// of [`STRUCTS`], from which `shader::header` writes its WGSL declaration. A field added here
+/// appears in the shader; a test reflects the generated WGSL with naga and checks every size and
+/// offset against these.
+macro_rules! gpu_structs {
+    ($(
+        $(#[doc = $doc:literal])*
+        pub struct $name:ident {
+            $(
+                $(#[doc = $fdoc:literal])*
+                pub $field:ident : $ty:ty $(as $wgsl:literal)?
+            ),* $(,)?
+        }
+    )*) => {
+        $(
+            $(#[doc = $doc])*
+            #[repr(C)]
+            #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+            pub struct $name {
+                $( $(#[doc = $fdoc])* pub $field: $ty, )*
+            }
+        )*
+
+        /// Every shared struct in declaration order (each after the structs it contains).
+        pub const STRUCTS: &[StructDef] = &[$(
+            StructDef {
+                name: stringify!($name),
+                docs: &[$($doc),*],
+                size: std::mem::size_of::<$name>(),
+                fields: &[$(
+                    FieldDef {
+                        name: stringify!($field),
+                        rust: stringify!($ty),
+                        wgsl_override: gpu_structs!(@override $($wgsl)?),
+                        docs: &[$($fdoc),*],
+                        offset: std::mem::offset_of!($name, $field),
+                    }
+                ),*],
+            }
+        ),*];
+    };
+    (@override $w:literal) => { Some($w) };
+    (@override) => { None };
 }
 
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct GainsGpu {
-    pub k: f32,
-    pub k1: f32,
-    pub kc: f32,
-    pub kc1: f32,
-    pub kappa: f32,
-    pub kappa1: f32,
-    pub k_lambda: f32,
-    pub k_lambda1: f32,
-    pub k_h: f32,
-    pub k_h1: f32,
-    pub l: f32,
-    pub mlp_b: f32,
-    pub eps: f32,
-    pub lambda0: f32,
-    pub h0: f32,
+gpu_structs! {
+    /// `Sine` of src/model/reference.rs.
+    pub struct SineGpu {
+        pub amp: f32,
+        pub freq: f32,
+        pub phase: f32,
+    }
+
+    /// `Signal` of src/model/reference.rs.
+    pub struct SignalGpu {
+        pub offset: f32,
+        pub slope: f32,
+        pub sines: [SineGpu; MAX_SINES],
+    }
+
+    /// `Funnel` of src/model/funnel.rs.
+    pub struct FunnelGpu {
+        pub beta_0: f32,
+        pub beta_inf: f32,
+        pub rate: f32,
+        pub settle_band: f32,
+    }
+
+    /// `ChannelGains` of src/control/mod.rs, as `Controller::effective_gains` returns them.
+    pub struct GainsGpu {
+        pub k: f32,
+        pub k1: f32,
+        pub kc: f32,
+        pub kc1: f32,
+        pub kappa: f32,
+        pub kappa1: f32,
+        pub k_lambda: f32,
+        pub k_lambda1: f32,
+        pub k_h: f32,
+        pub k_h1: f32,
+        pub l: f32,
+        pub mlp_b: f32,
+        pub eps: f32,
+        pub lambda0: f32,
+        pub h0: f32,
+    }
+
+    /// `Rbf` of src/control/mod.rs.
+    pub struct RbfGpu {
+        pub n_levels: u32,
+        pub levels: [f32; MAX_RBF_LEVELS],
+        pub width: f32,
+    }
+
+    /// `Vehicle` of src/model/vehicle.rs.
+    pub struct VehicleGpu {
+        pub m11: f32,
+        pub m22: f32,
+        pub m33: f32,
+        pub m55: f32,
+        pub m66: f32,
+        pub d11: f32,
+        pub d22: f32,
+        pub d33: f32,
+        pub d55: f32,
+        pub d66: f32,
+        pub rho_g_gml: f32,
+    }
+
+    /// `Limits` of src/sim/mod.rs.
+    pub struct LimitsGpu {
+        pub max_abs_position_m: f32,
+        pub max_speed_mps: f32,
+        pub max_rate_radps: f32,
+        pub max_abs_pitch_rad: f32,
+    }
+
+    /// `DisturbanceChannel` of src/model/disturbance.rs.
+    pub struct DisturbanceChannelGpu {
+        pub bias: f32,
+        pub sines: [SineGpu; MAX_SINES],
+        pub gm_sigma: f32,
+        pub gm_tau: f32,
+    }
+
+    /// What every instance of a batch shares (`Setup<f32>`), plus the batch's dispatch parameters.
+    pub struct SetupGpu {
+        pub reference: [SignalGpu; 3],
+        pub funnels: [FunnelGpu; 3],
+        /// `Controller::effective_gains` of (rho, theta, psi).
+        pub gains: [GainsGpu; 3],
+        pub rbf: RbfGpu,
+        pub nominal: VehicleGpu,
+        pub limits: LimitsGpu,
+        pub open_loop_tau: [f32; 3],
+        pub dt: f32,
+        pub steps: u32,
+        pub seed_lo: u32,
+        pub seed_hi: u32,
+        /// `Convention::sign`: +1 (paper) or -1 (mirrored).
+        pub sign: f32,
+        /// `LAW_PATTERN` or `LAW_OPEN_LOOP`.
+        pub law: u32,
+        /// `Barrier::code`: `BARRIER_TAN`, `BARRIER_LOG` or `BARRIER_QUADRATIC`.
+        pub barrier: u32,
+        pub finite_time: u32,
+        pub mlp: u32,
+        pub nominal_compensation: u32,
+        pub exact_e1: u32,
+        /// `Controller::has_barrier`.
+        pub has_barrier: u32,
+        /// Instances in this batch.
+        pub n_instances: u32,
+        /// Rows per trace slot.
+        pub trace_cap: u32,
+        /// Steps of the next `step_chunk` dispatch (rewritten by the host before each).
+        pub chunk_steps: u32,
+        /// Iterations of the loop-budget check of `step_chunk`: `LOOP_CHECK` (2).
+        pub loop_check: u32,
+    }
+
+    /// What varies per instance (`Instance<f32>`), plus where its trace goes.
+    pub struct InstanceGpu {
+        pub sample: u32,
+        /// Trace slot, or `NONE_U32` for an untraced instance.
+        pub trace_slot: u32,
+        /// A trace row every `trace_every` steps (and at the last and the stop step point).
+        pub trace_every: u32,
+        pub vehicle: VehicleGpu,
+        pub eta0: [f32; 5],
+        pub nu0: [f32; 5],
+        pub disturbance: [DisturbanceChannelGpu; CHANNELS],
+    }
+
+    /// The integration state of one instance between dispatches (stays on the device).
+    pub struct StateGpu {
+        pub x: [f32; state::N],
+        /// `GaussMarkov`: current values, `a = exp(-dt/T)`, `b = sigma sqrt(1 - a^2)`.
+        pub gm: [f32; CHANNELS],
+        pub gm_a: [f32; CHANNELS],
+        pub gm_b: [f32; CHANNELS],
+        /// Current step index.
+        pub k: u32,
+    }
+
+    /// The outcome of one instance as the shader leaves it (read back): how it ended and the
+    /// `Accumulator<f32>`, updated in place at every step point.
+    pub struct OutcomeGpu {
+        /// `Status::code`, or `NONE_U32` while the run goes on.
+        pub status: u32,
+        /// The breach mask (BarrierBreached) or `DivergeCause::code` (Diverged); 0 otherwise.
+        pub detail: u32,
+        /// Step of the event, or `NONE_U32` (no event: the run reached the horizon).
+        pub event_k: u32,
+        /// Fraction of dt of the event inside its step (0, 0.5 or 1).
+        pub event_frac: f32,
+        /// Step reached.
+        pub k_end: u32,
+        /// Trace rows written.
+        pub trace_len: u32,
+        pub peak_ratio: [f32; 3],
+        pub first_violation: [u32; 3],
+        pub outside_steps: [u32; 3],
+        pub last_outside_band: [u32; 3],
+        pub iae: [f32; 3],
+        pub tau_peak: [f32; 3],
+        pub tau_sq: [f32; 3],
+        pub min_rho: f32,
+    }
+
+    /// The control words of a batch, cleared before each `step_chunk`.
+    pub struct ControlGpu {
+        /// Instances still running after the dispatch.
+        pub running: u32 as "atomic<u32>",
+        /// Invocations whose loops the driver cut short (the chunk must be rerun, shorter).
+        pub truncated: u32 as "atomic<u32>",
+    }
 }
 
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct RbfGpu {
-    pub n_levels: u32,
-    pub levels: [f32; MAX_RBF_LEVELS],
-    pub width: f32,
+/// The WGSL spelling of a Rust field type of [`STRUCTS`]: scalars as they are, `[T; N]` as
+/// `array<T, N>` with `N` the header constant of the Rust one (`state::N` is `STATE_N`,
+/// `CHANNELS` is `DIST_CHANNELS`). `None` for a type the shaders cannot share.
+pub fn wgsl_type(rust: &str) -> Option<String> {
+    let t: String = rust.chars().filter(|c| !c.is_whitespace()).collect();
+    if let Some(inner) = t.strip_prefix('[').and_then(|r| r.strip_suffix(']')) {
+        let (elem, len) = inner.rsplit_once(';')?;
+        let len = match len {
+            "state::N" => "STATE_N".to_string(),
+            "CHANNELS" => "DIST_CHANNELS".to_string(),
+            "MAX_SINES" | "MAX_RBF_LEVELS" => len.to_string(),
+            n if n.parse::<u32>().is_ok() => n.to_string(),
+            _ => return None,
+        };
+        return Some(format!("array<{}, {len}>", wgsl_type(elem)?));
+    }
+    match t.as_str() {
+        "f32" | "u32" => Some(t),
+        s if STRUCTS.iter().any(|d| d.name == s) => Some(t),
+        _ => None,
+    }
 }
 
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct VehicleGpu {
-    pub m11: f32,
-    pub m22: f32,
-    pub m33: f32,
-    pub m55: f32,
-    pub m66: f32,
-    pub d11: f32,
-    pub d22: f32,
-    pub d33: f32,
-    pub d55: f32,
-    pub d66: f32,
-    pub rho_g_gml: f32,
-}
-
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct LimitsGpu {
-    pub max_abs_position_m: f32,
-    pub max_speed_mps: f32,
-    pub max_rate_radps: f32,
-    pub max_abs_pitch_rad: f32,
-}
-
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct DisturbanceChannelGpu {
-    pub bias: f32,
-    pub sines: [SineGpu; MAX_SINES],
-    pub gm_sigma: f32,
-    pub gm_tau: f32,
-}
-
-/// What every instance of a batch shares (`Setup<f32>`), plus the batch's dispatch parameters.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct SetupGpu {
-    pub reference: [SignalGpu; 3],
-    pub funnels: [FunnelGpu; 3],
-    /// `Controller::effective_gains` of (rho, theta, psi).
-    pub gains: [GainsGpu; 3],
-    pub rbf: RbfGpu,
-    pub nominal: VehicleGpu,
-    pub limits: LimitsGpu,
-    pub open_loop_tau: [f32; 3],
-    pub dt: f32,
-    pub steps: u32,
-    pub seed_lo: u32,
-    pub seed_hi: u32,
-    /// `Convention::sign`.
-    pub sign: f32,
-    pub law: u32,
-    /// `Barrier::code`.
-    pub barrier: u32,
-    pub finite_time: u32,
-    pub mlp: u32,
-    pub nominal_compensation: u32,
-    pub exact_e1: u32,
-    pub has_barrier: u32,
-    pub n_instances: u32,
-    pub trace_cap: u32,
-    pub chunk_steps: u32,
-    /// Iterations of the loop-budget check of `step_chunk`: [`LOOP_CHECK`].
-    pub loop_check: u32,
-}
-
-/// What varies per instance (`Instance<f32>`), plus where its trace goes.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct InstanceGpu {
-    pub sample: u32,
-    /// Trace slot or [`NONE_U32`].
-    pub trace_slot: u32,
-    pub trace_every: u32,
-    pub vehicle: VehicleGpu,
-    pub eta0: [f32; 5],
-    pub nu0: [f32; 5],
-    pub disturbance: [DisturbanceChannelGpu; CHANNELS],
-}
-
-/// The integration state of one instance between dispatches (stays on the device).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct StateGpu {
-    pub x: [f32; state::N],
-    pub gm: [f32; CHANNELS],
-    pub gm_a: [f32; CHANNELS],
-    pub gm_b: [f32; CHANNELS],
-    pub k: u32,
-}
-
-/// The outcome of one instance as the shader leaves it: the end and the `Accumulator<f32>`.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct OutcomeGpu {
-    /// `Status::code`, or [`NONE_U32`] while running.
-    pub status: u32,
-    /// Breach mask or `DivergeCause::code`.
-    pub detail: u32,
-    /// Step of the event or [`NONE_U32`].
-    pub event_k: u32,
-    /// Fraction of dt of the event inside its step (0, 0.5 or 1).
-    pub event_frac: f32,
-    pub k_end: u32,
-    pub trace_len: u32,
-    pub peak_ratio: [f32; 3],
-    pub first_violation: [u32; 3],
-    pub outside_steps: [u32; 3],
-    pub last_outside_band: [u32; 3],
-    pub iae: [f32; 3],
-    pub tau_peak: [f32; 3],
-    pub tau_sq: [f32; 3],
-    pub min_rho: f32,
-}
-
-/// The control words of a batch, cleared before each `step_chunk`.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct ControlGpu {
-    /// Instances still running after the dispatch.
-    pub running: u32,
-    /// Invocations whose loops the driver cut short (the chunk must be rerun, shorter).
-    pub truncated: u32,
+/// The WGSL declarations of every shared struct (part of the generated shader header).
+pub fn wgsl_structs() -> String {
+    use std::fmt::Write;
+    let mut w = String::new();
+    for d in STRUCTS {
+        for line in d.docs {
+            let _ = writeln!(w, "//{line}");
+        }
+        let _ = writeln!(w, "struct {} {{", d.name);
+        for f in d.fields {
+            for line in f.docs {
+                let _ = writeln!(w, "    //{line}");
+            }
+            let ty = f
+                .wgsl_override
+                .map(str::to_string)
+                .or_else(|| wgsl_type(f.rust))
+                .unwrap_or_else(|| panic!("{}.{}: no WGSL type for {}", d.name, f.name, f.rust));
+            let _ = writeln!(w, "    {}: {ty},", f.name);
+        }
+        let _ = writeln!(w, "}}\n");
+    }
+    w
 }
 
 fn b(x: bool) -> u32 {
@@ -450,6 +562,38 @@ pub fn trace_row(r: &[f32]) -> TraceRow {
 mod tests {
     use super::*;
     use crate::scenario::{paper_instance, paper_setup};
+
+    #[test]
+    fn wgsl_types_of_the_shared_fields() {
+        assert_eq!(wgsl_type("f32").as_deref(), Some("f32"));
+        assert_eq!(
+            wgsl_type("[SineGpu ; MAX_SINES]").as_deref(),
+            Some("array<SineGpu, MAX_SINES>")
+        );
+        assert_eq!(
+            wgsl_type("[f32; state :: N]").as_deref(),
+            Some("array<f32, STATE_N>")
+        );
+        assert_eq!(
+            wgsl_type("[DisturbanceChannelGpu; CHANNELS]").as_deref(),
+            Some("array<DisturbanceChannelGpu, DIST_CHANNELS>")
+        );
+        assert_eq!(wgsl_type("f64"), None);
+        assert_eq!(wgsl_type("[f32; N_UNKNOWN]"), None);
+        assert_eq!(wgsl_type("Vec<f32>"), None);
+        // A struct is declared after every struct it contains.
+        for (i, d) in STRUCTS.iter().enumerate() {
+            for f in d.fields {
+                for (j, e) in STRUCTS.iter().enumerate() {
+                    if f.rust.contains(e.name) {
+                        assert!(j < i, "{} uses {} before it is declared", d.name, e.name);
+                    }
+                }
+            }
+        }
+        let w = wgsl_structs();
+        assert!(w.contains("struct ControlGpu {\n    // Instances still running after the dispatch.\n    running: atomic<u32>,"), "{w}");
+    }
 
     #[test]
     fn layouts_are_plain_words() {

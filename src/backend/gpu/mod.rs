@@ -120,15 +120,24 @@ fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
 /// shared by the simulator and the probe kernels.
 fn compute_kernels<const N: usize>(
     d: &wgpu::Device,
+    checks: wgpu::ShaderRuntimeChecks,
     label: &str,
     source: String,
     entries: &[wgpu::BindGroupLayoutEntry],
     entry_points: [&str; N],
 ) -> (wgpu::BindGroupLayout, [wgpu::ComputePipeline; N]) {
-    let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some(label),
-        source: wgpu::ShaderSource::Wgsl(source.into()),
-    });
+    // SAFETY: `create_shader_module_trusted` trusts the module with what the checks it leaves out
+    // would have caught; `shader::runtime_checks` leaves out at most loop bounding, and every loop
+    // of the project's own shaders ends by construction (see `shader::RUNTIME_CHECKS`).
+    let module = unsafe {
+        d.create_shader_module_trusted(
+            wgpu::ShaderModuleDescriptor {
+                label: Some(label),
+                source: wgpu::ShaderSource::Wgsl(source.into()),
+            },
+            checks,
+        )
+    };
     let layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some(label),
         entries,
@@ -200,6 +209,7 @@ impl GpuBackend {
         let (layout, init, step) = scoped(d, || {
             let (layout, [init, step]) = compute_kernels(
                 d,
+                shader::runtime_checks(gpu.info.device_type),
                 "auvmc sim",
                 shader::source(),
                 &[
@@ -622,6 +632,7 @@ impl GpuBackend {
             scoped(d, || {
                 let (layout, [rng, math]) = compute_kernels(
                     d,
+                    shader::runtime_checks(self.gpu.info.device_type),
                     "auvmc probe",
                     shader::probe_source(),
                     &[storage_entry(6, true), storage_entry(7, false)],
