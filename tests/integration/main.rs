@@ -6,6 +6,7 @@ mod core_kinematics;
 mod core_lyapunov;
 mod core_plant;
 mod core_sim;
+mod golden;
 mod gpu;
 mod report;
 mod run;

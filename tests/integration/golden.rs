@@ -1,0 +1,65 @@
+//! The Parquet files of a run, pinned byte for byte: a fresh CPU run of `studies/quick.toml`
+//! against copies committed under `tests/data/quick/`.
+//!
+//! The copies are the outputs of the tree before the outer-layer redesign (issue 13, commit
+//! 762523e), made with
+//!
+//!     ./target/release/auvmc run studies/quick.toml --backend cpu --out /tmp/before-quick --quiet
+//!
+//! and copied from /tmp/before-quick. The bytes do not depend on the thread count, the batch
+//! size or the SIMD packing (`run::same_seed_gives_identical_samples_whatever_threads_and_batches`),
+//! and the files hold nothing run-dependent (no time stamp, no path). They do depend on the
+//! numerics and on the platform's `libm` (`sin`, `exp`, ...): a deliberate change of the numerics
+//! or of a table's layout regenerates them with the command above (then copy
+//! `samples.parquet`, `summary.parquet`, `sensitivity.parquet` and `traces.parquet` here) and says
+//! so in its commit message.
+
+use auvmc::backend::cpu::{CpuBackend, Precision};
+use auvmc::run::{run_study, RunOptions};
+use auvmc::study::load_study;
+use std::path::Path;
+
+const PINNED: [&str; 4] = [
+    "samples.parquet",
+    "summary.parquet",
+    "sensitivity.parquet",
+    "traces.parquet",
+];
+
+#[test]
+fn quick_study_parquet_files_are_the_pinned_bytes() {
+    let study = load_study(Path::new("studies/quick.toml")).expect("quick.toml parses");
+    let dir = super::run::temp_dir("golden");
+    let res = run_study(
+        &study,
+        &CpuBackend::new(Precision::F64),
+        &RunOptions {
+            out: Some(dir.clone()),
+            ..Default::default()
+        },
+    )
+    .expect("the quick study runs");
+    assert!(!res.interrupted);
+    for name in PINNED {
+        let fresh = std::fs::read(dir.join(name)).unwrap();
+        let pinned = std::fs::read(Path::new("tests/data/quick").join(name)).unwrap();
+        assert!(
+            fresh == pinned,
+            "{name}: {} bytes now, {} pinned: the run's output changed (see this module's doc to regenerate deliberately)",
+            fresh.len(),
+            pinned.len()
+        );
+    }
+    // The human summary is pinned too (it is made from the saved tables alone).
+    let md = std::fs::read_to_string(dir.join("summary.md")).unwrap();
+    let pinned = std::fs::read_to_string("tests/data/quick/summary.md").unwrap();
+    let body = |s: &str| {
+        // The backend line names this machine's CPU and thread count.
+        s.lines()
+            .filter(|l| !l.starts_with("Backend: "))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    assert_eq!(body(&md), body(&pinned));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
