@@ -2,40 +2,75 @@
 
 use crate::{Num, Real};
 
-/// Rigid-body and hydrodynamic parameters of the vehicle.
-///
-/// Units: `m11, m22, m33` in kg (mass plus added mass in surge, sway, heave); `m55, m66` in kg m^2
-/// (pitch and yaw inertia plus added inertia); `d11, d22, d33` in kg/s (linear damping); `d55, d66`
-/// in kg m^2/s; `rho_g_gml` in N m (the metacentric restoring moment coefficient rho g nabla GM_L).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Vehicle<T = f64> {
-    pub m11: T,
-    pub m22: T,
-    pub m33: T,
-    pub m55: T,
-    pub m66: T,
-    pub d11: T,
-    pub d22: T,
-    pub d33: T,
-    pub d55: T,
-    pub d66: T,
-    pub rho_g_gml: T,
+/// The vehicle's parameters, the one list: `name: "unit", "meaning";` in field order. Every
+/// CPU-side spelling of the fields is generated from it: the [`Vehicle`] struct,
+/// [`VEHICLE_PARAMS`], [`VEHICLE_FIELDS`], [`Vehicle::to_array`] / [`Vehicle::from_array`], the
+/// study file's `[vehicle]` table (`study::schema::VehicleSection`) and the units of the
+/// `vehicle.*` quantities. `vehicle_fields!(my_macro)` calls `my_macro! { m11: "kg", "...";
+/// ... }`, for a generator (such as the GPU layout) that needs the fields as tokens.
+#[macro_export]
+macro_rules! vehicle_fields {
+    ($callback:ident) => {
+        $callback! {
+            m11: "kg", "mass plus added mass in surge";
+            m22: "kg", "mass plus added mass in sway";
+            m33: "kg", "mass plus added mass in heave";
+            m55: "kg m²", "pitch inertia plus added inertia";
+            m66: "kg m²", "yaw inertia plus added inertia";
+            d11: "kg/s", "linear damping in surge";
+            d22: "kg/s", "linear damping in sway";
+            d33: "kg/s", "linear damping in heave";
+            d55: "kg m²/s", "linear damping in pitch";
+            d66: "kg m²/s", "linear damping in yaw";
+            rho_g_gml: "N m", "metacentric restoring moment coefficient rho g nabla GM_L (may be negative)";
+        }
+    };
 }
 
-/// Names of the vehicle parameters in field order (the order of [`Vehicle::to_array`]).
-pub const VEHICLE_PARAMS: [&str; 11] = [
-    "m11",
-    "m22",
-    "m33",
-    "m55",
-    "m66",
-    "d11",
-    "d22",
-    "d33",
-    "d55",
-    "d66",
-    "rho_g_gml",
-];
+/// One vehicle parameter: its field name, unit and meaning.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct VehicleField {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub doc: &'static str,
+}
+
+macro_rules! define_vehicle {
+    ($($f:ident : $unit:literal, $doc:literal;)*) => {
+        /// Rigid-body and hydrodynamic parameters of the vehicle (fields and units: see
+        /// [`VEHICLE_FIELDS`]).
+        #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+        pub struct Vehicle<T = f64> {
+            $(#[doc = concat!($doc, " [", $unit, "]")] pub $f: T,)*
+        }
+
+        /// The vehicle parameters in field order (the order of [`Vehicle::to_array`]).
+        pub const VEHICLE_FIELDS: [VehicleField; VEHICLE_N] = [
+            $(VehicleField { name: stringify!($f), unit: $unit, doc: $doc },)*
+        ];
+
+        /// Names of the vehicle parameters in field order (the order of [`Vehicle::to_array`]).
+        pub const VEHICLE_PARAMS: [&str; VEHICLE_N] = [$(stringify!($f)),*];
+
+        impl<T: Copy> Vehicle<T> {
+            /// The parameters in the order of [`VEHICLE_PARAMS`].
+            pub fn to_array(&self) -> [T; VEHICLE_N] {
+                [$(self.$f),*]
+            }
+
+            /// The inverse of [`Vehicle::to_array`].
+            pub fn from_array(a: [T; VEHICLE_N]) -> Self {
+                let [$($f),*] = a;
+                Vehicle { $($f),* }
+            }
+        }
+    };
+}
+
+/// Number of vehicle parameters.
+pub const VEHICLE_N: usize = 11;
+
+vehicle_fields!(define_vehicle);
 
 impl Vehicle<f64> {
     /// The paper's vehicle (section III).
@@ -57,42 +92,6 @@ impl Vehicle<f64> {
 impl Default for Vehicle<f64> {
     fn default() -> Self {
         Self::PAPER
-    }
-}
-
-impl<T: Copy> Vehicle<T> {
-    /// The parameters in the order of [`VEHICLE_PARAMS`].
-    pub fn to_array(&self) -> [T; 11] {
-        [
-            self.m11,
-            self.m22,
-            self.m33,
-            self.m55,
-            self.m66,
-            self.d11,
-            self.d22,
-            self.d33,
-            self.d55,
-            self.d66,
-            self.rho_g_gml,
-        ]
-    }
-
-    /// The inverse of [`Vehicle::to_array`].
-    pub fn from_array(a: [T; 11]) -> Self {
-        Vehicle {
-            m11: a[0],
-            m22: a[1],
-            m33: a[2],
-            m55: a[3],
-            m66: a[4],
-            d11: a[5],
-            d22: a[6],
-            d33: a[7],
-            d55: a[8],
-            d66: a[9],
-            rho_g_gml: a[10],
-        }
     }
 }
 
@@ -190,5 +189,29 @@ impl<T: Num> Vehicle<T> {
             f_r + tau[2] / self.m66 + d[4],
         ];
         (eta_dot, nu_dot)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The generated lists agree with the struct: the serialised field names are
+    /// `VEHICLE_PARAMS` in order, each holding its `to_array` entry, and `from_array` inverts it.
+    #[test]
+    fn field_list_matches_the_struct() {
+        let a: [f64; VEHICLE_N] = std::array::from_fn(|i| 1.0 + i as f64);
+        let v = Vehicle::from_array(a);
+        assert_eq!(v.to_array(), a);
+        let json = serde_json::to_value(v).unwrap();
+        let obj = json.as_object().unwrap();
+        assert_eq!(obj.len(), VEHICLE_N);
+        for (i, f) in VEHICLE_FIELDS.iter().enumerate() {
+            assert_eq!(VEHICLE_PARAMS[i], f.name);
+            assert_eq!(obj[f.name].as_f64(), Some(a[i]), "{}", f.name);
+            assert!(!f.unit.is_empty() && !f.doc.is_empty());
+        }
+        assert_eq!(v.m11, 1.0);
+        assert_eq!(v.rho_g_gml, 11.0);
     }
 }

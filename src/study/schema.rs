@@ -99,68 +99,35 @@ pub struct StudySection {
     pub convention: Option<Convention>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct VehicleSection {
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub m11: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub m22: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub m33: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub m55: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub m66: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub d11: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub d22: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub d33: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub d55: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub d66: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub rho_g_gml: Option<f64>,
-}
-
-impl VehicleSection {
-    /// The fields in the order of `VEHICLE_PARAMS`.
-    pub fn to_array(&self) -> [Option<f64>; 11] {
-        [
-            self.m11,
-            self.m22,
-            self.m33,
-            self.m55,
-            self.m66,
-            self.d11,
-            self.d22,
-            self.d33,
-            self.d55,
-            self.d66,
-            self.rho_g_gml,
-        ]
-    }
-
-    pub fn from_array(a: [f64; 11]) -> Self {
-        let s = Some;
-        VehicleSection {
-            m11: s(a[0]),
-            m22: s(a[1]),
-            m33: s(a[2]),
-            m55: s(a[3]),
-            m66: s(a[4]),
-            d11: s(a[5]),
-            d22: s(a[6]),
-            d33: s(a[7]),
-            d55: s(a[8]),
-            d66: s(a[9]),
-            rho_g_gml: s(a[10]),
+macro_rules! define_vehicle_section {
+    ($($f:ident : $unit:literal, $doc:literal;)*) => {
+        /// The `[vehicle]` table: any of the vehicle's parameters (the fields of
+        /// [`crate::vehicle_fields`]), the others taken from the paper's vehicle.
+        #[derive(Debug, Clone, Default, Deserialize, Serialize)]
+        #[serde(deny_unknown_fields)]
+        pub struct VehicleSection {
+            $(
+                #[doc = concat!($doc, " [", $unit, "]")]
+                #[serde(skip_serializing_if = "Option::is_none")]
+                pub $f: Option<f64>,
+            )*
         }
-    }
+
+        impl VehicleSection {
+            /// The fields in the order of `VEHICLE_PARAMS`.
+            pub fn to_array(&self) -> [Option<f64>; crate::model::VEHICLE_N] {
+                [$(self.$f),*]
+            }
+
+            pub fn from_array(a: [f64; crate::model::VEHICLE_N]) -> Self {
+                let [$($f),*] = a;
+                VehicleSection { $($f: Some($f)),* }
+            }
+        }
+    };
 }
+
+crate::vehicle_fields!(define_vehicle_section);
 
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
