@@ -79,7 +79,11 @@ pub fn summary_markdown(d: &RunData) -> Result<String> {
     let head: Vec<String> = ErrorChannel::ALL
         .iter()
         .map(|ch| format!("{}_e", ch.name()))
-        .chain(ErrorChannel::ALL.iter().map(|ch| format!("peak {}", ch.name())))
+        .chain(
+            ErrorChannel::ALL
+                .iter()
+                .map(|ch| format!("peak {}", ch.name())),
+        )
         .chain(
             Input::ALL
                 .iter()

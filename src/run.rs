@@ -1,10 +1,14 @@
 //! The study driver: draws instances batch by batch, integrates them on a backend, saves every
 //! completed batch at once (so an interrupted or failed run loses nothing computed), then
-//! aggregates with polars and writes the run directory.
+//! aggregates with polars and writes the run directory through [`crate::output`]. The summary.md
+//! and report.html of a finished run are made from the directory as read back, by the same code
+//! as `auvmc report`; nothing that reads a run depends on this module.
 
 use crate::backend::{Backend, TraceRequest};
+use crate::output::meta::{Extra, RunMeta, RunStatus, Timings};
+use crate::output::run_dir::{self, saved_ranges, BATCH_DIR, STUDY_RESOLVED, SUMMARY_MD};
 use crate::output::{self, traces::SampleTrace};
-use crate::stats::{self, SampleRow};
+use crate::stats::{self, RequirementCheck, SampleRow, Verdict};
 use crate::study::Study;
 use anyhow::{Context, Result};
 use rayon::prelude::*;
@@ -44,17 +48,6 @@ impl Default for RunOptions {
     }
 }
 
-/// One requirement evaluated for one controller.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct RequirementCheck {
-    pub controller: String,
-    pub requirement: String,
-    /// The measured value (an upper confidence limit or a quantile).
-    pub value: f64,
-    pub limit: f64,
-    pub pass: bool,
-}
-
 /// What a run produced.
 #[derive(Debug, Clone)]
 pub struct RunResult {
@@ -68,44 +61,50 @@ pub struct RunResult {
 }
 
 impl RunResult {
-    /// `None` when the study states no requirement.
-    pub fn requirements_pass(&self) -> Option<bool> {
-        (!self.requirements.is_empty()).then(|| self.requirements.iter().all(|r| r.pass))
+    /// What the requirement checks add up to.
+    pub fn verdict(&self) -> Verdict {
+        Verdict::of(&self.requirements)
     }
 }
 
-const BATCH_DIR: &str = "batches";
-
-fn batch_name(start: u32, end: u32) -> String {
-    format!("samples-{start:09}-{end:09}.parquet")
+/// A run directory cannot be resumed with the study given: it was started with another one
+/// (bad input, exit code 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{given} (with these flags) is not the study that {dir} was started with; pass the same --samples/--seed, or start a new run")]
+pub struct ResumeMismatch {
+    /// The study file given.
+    pub given: String,
+    /// The run directory.
+    pub dir: String,
 }
 
-fn traces_name(start: u32, end: u32) -> String {
-    format!("traces-{start:09}-{end:09}.parquet")
-}
-
-/// Sample ranges `[start, end)` already saved in `dir/batches`.
-fn saved_ranges(dir: &Path) -> Result<Vec<(u32, u32)>> {
-    let mut out = Vec::new();
-    let bd = dir.join(BATCH_DIR);
-    if !bd.exists() {
-        return Ok(out);
-    }
-    for e in std::fs::read_dir(&bd).with_context(|| format!("reading {}", bd.display()))? {
-        let name = e?.file_name().to_string_lossy().into_owned();
-        if let Some(rest) = name
-            .strip_prefix("samples-")
-            .and_then(|r| r.strip_suffix(".parquet"))
-        {
-            if let Some((a, b)) = rest.split_once('-') {
-                if let (Ok(a), Ok(b)) = (a.parse(), b.parse()) {
-                    out.push((a, b));
-                }
-            }
+/// The study to resume the run in `dir` with: the one saved there (`study.resolved.toml`),
+/// provided `study` (the file at `given`, with its flag overrides) resolves to the same study.
+/// Comment lines of the resolved files (which say where and when they were written) are not
+/// compared.
+pub fn resume_study(dir: &Path, study: &Study, given: &Path) -> Result<Study> {
+    let saved_path = dir.join(STUDY_RESOLVED);
+    let saved = std::fs::read_to_string(&saved_path).with_context(|| {
+        format!(
+            "{} is not a run directory (no {STUDY_RESOLVED})",
+            dir.display()
+        )
+    })?;
+    let saved_study = crate::study::parse_study(&saved, &saved_path.display().to_string())?;
+    let body = |s: &str| {
+        s.lines()
+            .filter(|l| !l.starts_with('#'))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    if body(&saved_study.resolved_toml()) != body(&study.resolved_toml()) {
+        return Err(ResumeMismatch {
+            given: given.display().to_string(),
+            dir: dir.display().to_string(),
         }
+        .into());
     }
-    out.sort();
-    Ok(out)
+    Ok(saved_study)
 }
 
 /// The sample ranges still to run, in batches of at most `batch` samples.
@@ -157,10 +156,7 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
     std::fs::create_dir_all(dir.join(BATCH_DIR))
         .with_context(|| format!("creating {}", dir.join(BATCH_DIR).display()))?;
     if opts.resume.is_none() {
-        output::atomic_write(
-            &dir.join("study.resolved.toml"),
-            study.resolved_toml().as_bytes(),
-        )?;
+        output::atomic_write(&dir.join(STUDY_RESOLVED), study.resolved_toml().as_bytes())?;
     }
     let controllers: Vec<String> = study.controllers.iter().map(|c| c.name.clone()).collect();
     let quantities: Vec<String> = study.quantities.iter().map(|q| q.name.clone()).collect();
@@ -178,28 +174,21 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
     let pb = progress_bar(total_runs, opts.quiet);
     pb.set_position(already);
     pb.set_message(format!("{} on {}", backend.name(), backend.device()));
-    let run_meta =
-        |status: &str, timings: serde_json::Value, extra: serde_json::Value| -> Result<()> {
-            let meta = serde_json::json!({
-                "auvmc_version": env!("CARGO_PKG_VERSION"),
-                "study": study.name,
-                "source": study.source_name,
-                "status": status,
-                "backend": backend.name(),
-                "device": backend.device(),
-                "samples": study.samples,
-                "controllers": controllers,
-                "seed": study.seed,
-                "command_line": opts.command_line,
-                "timings_s": timings,
-                "extra": extra,
-            });
-            output::atomic_write(
-                &dir.join("run.json"),
-                serde_json::to_string_pretty(&meta)?.as_bytes(),
-            )
-        };
-    run_meta("running", serde_json::json!({}), serde_json::json!({}))?;
+    let mut meta = RunMeta {
+        auvmc_version: env!("CARGO_PKG_VERSION").to_string(),
+        backend: backend.name().to_string(),
+        command_line: opts.command_line.clone(),
+        controllers: controllers.clone(),
+        device: backend.device(),
+        extra: Extra::default(),
+        samples: study.samples,
+        seed: study.seed,
+        source: study.source_name.clone(),
+        status: RunStatus::Running,
+        study: study.name.clone(),
+        timings_s: Timings::default(),
+    };
+    meta.write(&dir)?;
 
     let mut resilient = Resilient::new(backend, opts.quiet);
     let sampler = study.sampler();
@@ -264,29 +253,33 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         }
         t_integrate += t1.elapsed().as_secs_f64();
         let t2 = Instant::now();
-        let bd = dir.join(BATCH_DIR);
-        if !traces.is_empty() {
-            output::write_parquet(
-                &bd.join(traces_name(start, end)),
-                &output::traces::traces_frame(&traces)?,
-            )?;
-        }
-        // The samples file last: its presence marks the batch complete.
-        output::write_parquet(
-            &bd.join(batch_name(start, end)),
+        run_dir::write_batch(
+            &dir,
+            (start, end),
             &stats::samples_frame(&quantities, &rows)?,
+            &traces,
         )?;
         t_save += t2.elapsed().as_secs_f64();
     }
     pb.finish_and_clear();
-    let timings = |t_agg: f64| serde_json::json!({ "draw": t_draw, "integrate": t_integrate, "save_batches": t_save, "aggregate_and_write": t_agg, "total": t_start.elapsed().as_secs_f64() });
+    let timings = |t_agg: f64| Timings {
+        aggregate_and_write: Some(t_agg),
+        draw: Some(t_draw),
+        integrate: Some(t_integrate),
+        save_batches: Some(t_save),
+        total: Some(t_start.elapsed().as_secs_f64()),
+    };
     if interrupted {
         let done_now = saved_ranges(&dir)?.iter().map(|&(a, b)| b - a).sum();
-        run_meta(
-            "interrupted",
-            timings(0.0),
-            serde_json::json!({ "samples_done": done_now, "resume": format!("auvmc run STUDY --resume {}", dir.display()), "backend_events": resilient.events }),
-        )?;
+        meta.status = RunStatus::Interrupted;
+        meta.timings_s = timings(0.0);
+        meta.extra = Extra {
+            samples_done: Some(done_now),
+            resume: Some(format!("auvmc run STUDY --resume {}", dir.display())),
+            backend_events: Some(resilient.events),
+            ..Extra::default()
+        };
+        meta.write(&dir)?;
         return Ok(RunResult {
             dir,
             interrupted: true,
@@ -297,27 +290,37 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
     }
 
     let t3 = Instant::now();
-    let (samples_df, traces_df) = gather(&dir)?;
+    let (samples_df, traces_df) = output::gather(&dir)?;
     let summary = stats::summarize(&samples_df, &controllers, study.requirements.confidence)?;
     let sensitivity = stats::sensitivity(&samples_df, &controllers)?;
-    output::write_parquet(&dir.join("samples.parquet"), &samples_df)?;
-    output::write_parquet(&dir.join("summary.parquet"), &summary)?;
-    output::write_csv(&dir.join("summary.csv"), &summary)?;
-    output::write_parquet(&dir.join("sensitivity.parquet"), &sensitivity)?;
-    output::write_parquet(&dir.join("traces.parquet"), &traces_df)?;
-    let all_rows = stats::outcomes_from_frame(&samples_df)?;
-    let requirements = check_requirements(study, &all_rows);
-    let summary_md = crate::summary::summary_markdown(study, backend, &summary, &requirements)?;
-    output::atomic_write(&dir.join("summary.md"), summary_md.as_bytes())?;
-    let t_agg = t3.elapsed().as_secs_f64();
-    let pass = (!requirements.is_empty()).then(|| requirements.iter().all(|r| r.pass));
-    run_meta(
-        "complete",
-        timings(t_agg),
-        serde_json::json!({ "requirements_pass": pass, "requirements": requirements, "backend_events": resilient.events }),
+    run_dir::write_aggregates(
+        &dir,
+        &run_dir::Aggregates {
+            samples: &samples_df,
+            summary: &summary,
+            sensitivity: &sensitivity,
+            traces: &traces_df,
+        },
     )?;
+    let all_rows = stats::outcomes_from_frame(&samples_df)?;
+    let requirements: Vec<RequirementCheck> = stats::check_requirements(study, &all_rows);
+    // The readers' view of the run: everything below is made from the directory alone.
+    let t_agg = t3.elapsed().as_secs_f64();
+    meta.status = RunStatus::Complete;
+    meta.timings_s = timings(t_agg);
+    meta.extra = Extra {
+        requirements_pass: Some(Verdict::of(&requirements).passed()),
+        requirements: Some(requirements.clone()),
+        backend_events: Some(resilient.events),
+        ..Extra::default()
+    };
+    meta.write(&dir)?;
+    let data = output::load(&dir)
+        .with_context(|| format!("reading back the run directory {}", dir.display()))?;
+    let summary_md = crate::markdown::summary_markdown(&data)?;
+    output::atomic_write(&dir.join(SUMMARY_MD), summary_md.as_bytes())?;
     // The report is derived from the saved data: a failure to render loses nothing computed.
-    if let Err(e) = crate::report::render(&dir) {
+    if let Err(e) = crate::report::render_data(&data) {
         eprintln!(
             "warning: report.html not written: {e:#} (retry with: auvmc report {})",
             dir.display()
@@ -413,124 +416,72 @@ impl<'a> Resilient<'a> {
     }
 }
 
-/// Concatenates the saved batches of a run directory into the samples and traces tables,
-/// ordered by sample then controller (batch order does not matter).
-pub fn gather(dir: &Path) -> Result<(polars::prelude::DataFrame, polars::prelude::DataFrame)> {
-    use polars::prelude::*;
-    let bd = dir.join(BATCH_DIR);
-    let ranges = saved_ranges(dir)?;
-    let mut samples = Vec::new();
-    let mut traces = Vec::new();
-    for &(a, b) in &ranges {
-        samples.push(output::read_parquet(&bd.join(batch_name(a, b)))?);
-        let tp = bd.join(traces_name(a, b));
-        if tp.exists() {
-            traces.push(output::read_parquet(&tp)?);
-        }
-    }
-    let concat = |dfs: Vec<DataFrame>| -> Result<Option<DataFrame>> {
-        let mut it = dfs.into_iter();
-        let Some(mut first) = it.next() else {
-            return Ok(None);
-        };
-        for df in it {
-            first.vstack_mut(&df)?;
-        }
-        // One chunk per column, so the written file does not depend on how the run was batched.
-        first.rechunk_mut();
-        Ok(Some(first))
-    };
-    let samples = concat(samples)?.context("no completed batch in the run directory")?;
-    let traces = match concat(traces)? {
-        Some(t) => t,
-        None => output::traces::traces_frame(&[])?,
-    };
-    Ok((samples, traces))
-}
-
-/// The study's requirements against the outcomes. Probabilities are judged by their one-sided
-/// upper Clopper-Pearson limit at the study's confidence (the two-sided interval at `2c - 1`);
-/// settling quantiles count unsettled runs as infinitely slow.
-pub fn check_requirements(study: &Study, rows: &[SampleRow]) -> Vec<RequirementCheck> {
-    use crate::sim::Status;
-    let req = &study.requirements;
-    let applies: Vec<&str> = if req.controllers.is_empty() {
-        study.controllers.iter().map(|c| c.name.as_str()).collect()
-    } else {
-        req.controllers.iter().map(String::as_str).collect()
-    };
-    let conf = req.confidence;
-    let upper = |k: u64, n: u64| stats::clopper_pearson(k, n, 2.0 * conf - 1.0).1;
-    let pct = (conf * 100.0).round();
-    let mut out = Vec::new();
-    for ctrl in study
-        .controllers
-        .iter()
-        .map(|c| c.name.as_str())
-        .filter(|c| applies.contains(c))
-    {
-        let mine: Vec<&SampleRow> = rows.iter().filter(|r| r.controller == ctrl).collect();
-        let n = mine.len() as u64;
-        let left = mine
-            .iter()
-            .filter(|r| r.outcome.status.left_funnel())
-            .count() as u64;
-        let failed = mine
-            .iter()
-            .filter(|r| matches!(r.outcome.status, Status::BarrierBreached | Status::Diverged))
-            .count() as u64;
-        if let Some(limit) = req.max_p_leave_funnel {
-            let v = upper(left, n);
-            out.push(RequirementCheck { controller: ctrl.into(), requirement: format!("P(leave funnel) < {limit} at {pct}% confidence ({left} of {n} left; one-sided upper limit)"), value: v, limit, pass: v < limit });
-        }
-        if let Some(limit) = req.max_p_breach_or_diverge {
-            let v = upper(failed, n);
-            out.push(RequirementCheck { controller: ctrl.into(), requirement: format!("P(breach or diverge) < {limit} at {pct}% confidence ({failed} of {n}; one-sided upper limit)"), value: v, limit, pass: v < limit });
-        }
-        for (j, ch) in ["rho", "theta", "psi"].iter().enumerate() {
-            if let Some(limit) = req.max_settling_p95_s[j] {
-                let mut t: Vec<f64> = mine
-                    .iter()
-                    .map(|r| {
-                        r.outcome.channels[j]
-                            .settling_time_s
-                            .unwrap_or(f64::INFINITY)
-                    })
-                    .collect();
-                t.sort_by(f64::total_cmp);
-                let v = quantile_linear(&t, 0.95);
-                out.push(RequirementCheck {
-                    controller: ctrl.into(),
-                    requirement: format!(
-                        "settling time of {ch}_e, 95th percentile (unsettled = inf) <= {limit} s"
-                    ),
-                    value: v,
-                    limit,
-                    pass: v <= limit,
-                });
-            }
-        }
-    }
-    out
-}
-
-/// Linear-interpolation quantile of sorted data (NaN for no data; infinities propagate).
-pub fn quantile_linear(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let h = p * (sorted.len() - 1) as f64;
-    let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
-    if lo == hi || sorted[lo] == sorted[hi] {
-        sorted[lo]
-    } else {
-        sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    const QUICK: &str = include_str!("../studies/quick.toml");
+
+    /// A run directory holding `study`'s resolved file, as a run leaves it.
+    fn run_dir_with(study: &Study, tag: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("auvmc-resume-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        output::atomic_write(&dir.join(STUDY_RESOLVED), study.resolved_toml().as_bytes()).unwrap();
+        dir
+    }
+
+    #[test]
+    fn resume_takes_the_saved_study_when_it_is_the_same() {
+        let study = crate::study::parse_study(QUICK, "studies/quick.toml").unwrap();
+        let dir = run_dir_with(&study, "same");
+        // The same file read from elsewhere (another source name in the header comment).
+        let again = crate::study::parse_study(QUICK, "/elsewhere/quick.toml").unwrap();
+        let got = resume_study(&dir, &again, Path::new("quick.toml")).unwrap();
+        // It is the saved study (read from the run directory), equal to the one given.
+        assert_eq!(
+            got.source_name,
+            dir.join(STUDY_RESOLVED).display().to_string()
+        );
+        let body = |s: &Study| {
+            s.resolved_toml()
+                .lines()
+                .filter(|l| !l.starts_with('#'))
+                .map(str::to_string)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(body(&got), body(&study));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn resume_refuses_another_study() {
+        let study = crate::study::parse_study(QUICK, "studies/quick.toml").unwrap();
+        let dir = run_dir_with(&study, "other");
+        for change in [
+            |s: &mut Study| s.samples += 1,
+            |s: &mut Study| s.seed ^= 1,
+            |s: &mut Study| s.horizon_s *= 2.0,
+        ] {
+            let mut other = study.clone();
+            change(&mut other);
+            let err = resume_study(&dir, &other, Path::new("quick.toml")).unwrap_err();
+            assert!(err.downcast_ref::<ResumeMismatch>().is_some(), "{err:#}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn resume_needs_a_run_directory() {
+        let study = crate::study::parse_study(QUICK, "studies/quick.toml").unwrap();
+        let dir = std::env::temp_dir().join(format!("auvmc-resume-none-{}", std::process::id()));
+        let err = resume_study(&dir, &study, Path::new("quick.toml")).unwrap_err();
+        assert!(
+            format!("{err:#}").contains("is not a run directory"),
+            "{err:#}"
+        );
+        assert!(err.downcast_ref::<ResumeMismatch>().is_none());
+    }
 
     #[test]
     fn pending_ranges_cover_exactly_what_is_missing() {
@@ -541,13 +492,5 @@ mod tests {
             vec![(0, 2), (5, 8), (8, 10)]
         );
         assert!(pending_ranges(5, 8, &[(0, 5)]).is_empty());
-    }
-
-    #[test]
-    fn linear_quantiles() {
-        let v = [1.0, 2.0, 3.0, 4.0, 10.0];
-        assert_eq!(quantile_linear(&v, 0.5), 3.0);
-        assert!((quantile_linear(&v, 0.9) - 7.6).abs() < 1e-12);
-        assert_eq!(quantile_linear(&[1.0, f64::INFINITY], 0.95), f64::INFINITY);
     }
 }

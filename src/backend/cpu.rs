@@ -19,6 +19,16 @@ pub enum Precision {
     F32,
 }
 
+impl Precision {
+    /// `f64` or `f32`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F64 => "f64",
+            Precision::F32 => "f32",
+        }
+    }
+}
+
 /// The CPU backend. Results do not depend on the thread count: each instance is integrated alone
 /// and results are collected in input order.
 #[derive(Debug, Clone)]
@@ -59,7 +69,8 @@ impl CpuBackend {
         }
     }
 
-    fn threads(&self) -> usize {
+    /// Threads it runs on.
+    pub fn threads(&self) -> usize {
         self.pool
             .as_ref()
             .map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
@@ -130,10 +141,7 @@ impl Backend for CpuBackend {
     }
 
     fn device(&self) -> String {
-        let p = match self.precision {
-            Precision::F64 => "f64",
-            Precision::F32 => "f32",
-        };
+        let p = self.precision.name();
         match self.lanes() {
             1 => format!("CPU, {} threads, {p}, scalar", self.threads()),
             n => format!("CPU, {} threads, {p}, {n}-lane SIMD packs", self.threads()),

@@ -49,3 +49,74 @@ pub trait Backend: Sync {
         traces: &[TraceRequest],
     ) -> Result<BatchResult, BackendError>;
 }
+
+/// Where to integrate (`--backend`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BackendChoice {
+    /// A hardware GPU adapter when there is one, else the CPU.
+    Auto,
+    /// The GPU path on any adapter (software included), or an error.
+    Gpu,
+    /// The CPU reference path.
+    Cpu,
+}
+
+/// The CPU reference path in f64 on `threads` threads (default: all cores).
+pub fn cpu_backend(threads: Option<usize>) -> cpu::CpuBackend {
+    match threads {
+        Some(n) => cpu::CpuBackend::with_threads(cpu::Precision::F64, n),
+        None => cpu::CpuBackend::new(cpu::Precision::F64),
+    }
+}
+
+/// The backend a run integrates on, and a line for the user saying which and why when the
+/// choice was the machine's (`auto`; see [`gpu::auto`]).
+pub fn select(
+    choice: BackendChoice,
+    threads: Option<usize>,
+) -> Result<(Box<dyn Backend>, Option<String>), BackendError> {
+    Ok(match choice {
+        BackendChoice::Cpu => (Box::new(cpu_backend(threads)), None),
+        BackendChoice::Gpu => (gpu::gpu()?.0, None),
+        BackendChoice::Auto => {
+            let (b, line) = gpu::auto_or(cpu_backend(threads));
+            (b, Some(line))
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cpu_choice_is_the_cpu_path_with_its_threads() {
+        let (b, line) = select(BackendChoice::Cpu, Some(2)).unwrap();
+        assert_eq!(b.name(), "cpu");
+        assert!(
+            b.device().starts_with("CPU, 2 threads, f64"),
+            "{}",
+            b.device()
+        );
+        assert!(line.is_none());
+    }
+
+    /// Auto says what it took; on the CPU it keeps the thread count asked for. (Without a
+    /// hardware adapter, as on CI, it must be the CPU; with one, the GPU.)
+    #[test]
+    fn auto_says_what_it_took() {
+        let (b, line) = select(BackendChoice::Auto, Some(3)).unwrap();
+        let line = line.unwrap();
+        assert!(
+            line.starts_with(&format!("backend: {}", b.name())),
+            "{line}"
+        );
+        if b.name() == "cpu" {
+            assert!(
+                b.device().starts_with("CPU, 3 threads, f64"),
+                "{}",
+                b.device()
+            );
+        }
+    }
+}

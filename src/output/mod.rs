@@ -1,7 +1,22 @@
-//! The run directory: creation (never over an earlier run), atomic writes, Parquet/CSV/JSON files
-//! and the trace table.
+//! The run directory, its one owner: creation (never over an earlier run), atomic writes, the
+//! name of every file, the saved batches, the trace table, `run.json`, and reading it all back.
+//!
+//! - [`run_dir`]: the layout (file names), the batches, gathering them, writing the tables;
+//! - [`meta`]: `run.json` as a typed struct ([`RunMeta`]);
+//! - [`traces`]: the trace table, written and read by name from one column list;
+//! - [`read`]: a whole run directory read back ([`RunData`]), for the report, the markdown
+//!   summary and `auvmc replay`.
+//!
+//! The driver (`crate::run`) writes through this module; nothing here knows the driver.
 
+pub mod meta;
+pub mod read;
+pub mod run_dir;
 pub mod traces;
+
+pub use meta::{RunMeta, RunStatus};
+pub use read::{col_f64, col_str, load, load_run_study, summary_value, RunData};
+pub use run_dir::gather;
 
 use anyhow::{bail, Context, Result};
 use polars::prelude::*;

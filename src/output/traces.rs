@@ -2,6 +2,13 @@
 
 use crate::sim::{state, TraceRow};
 use polars::prelude::*;
+use std::collections::BTreeMap;
+
+/// The key columns of the trace table, before the values.
+pub const SAMPLE: &str = "sample";
+pub const CONTROLLER: &str = "controller";
+/// Time [s].
+pub const T: &str = "t";
 
 /// A trace of one (sample, controller).
 #[derive(Debug, Clone)]
@@ -52,16 +59,75 @@ pub const TRACE_COLUMNS: [&str; 36] = [
     "d_r",
 ];
 
-fn row_values(r: &TraceRow) -> [f64; 36] {
-    let mut v = [0.0; 36];
-    v[..10].copy_from_slice(&r.state[..10]);
-    v[10..13].copy_from_slice(&r.tau);
-    v[13..16].copy_from_slice(&r.errors);
-    v[16..19].copy_from_slice(&r.beta);
-    v[19..22].copy_from_slice(&r.reference);
-    v[22..31].copy_from_slice(&r.state[state::ALPHA_C..state::N]);
-    v[31..36].copy_from_slice(&r.disturbance);
+/// Number of value columns (after `sample`, `controller`, `t`).
+pub const N_TRACE_VALUES: usize = TRACE_COLUMNS.len();
+
+/// The value slots of a trace row in the order of [`TRACE_COLUMNS`]: the one definition of where
+/// each column comes from, used by the writer ([`traces_frame`]) and the reader
+/// ([`traces_from_frame`]) alike.
+fn slots(r: &mut TraceRow) -> impl Iterator<Item = &mut f64> {
+    let (plant, controller) = r.state.split_at_mut(state::ALPHA_C);
+    plant[..10]
+        .iter_mut()
+        .chain(r.tau.iter_mut())
+        .chain(r.errors.iter_mut())
+        .chain(r.beta.iter_mut())
+        .chain(r.reference.iter_mut())
+        .chain(controller[..state::N - state::ALPHA_C].iter_mut())
+        .chain(r.disturbance.iter_mut())
+}
+
+fn row_values(r: &TraceRow) -> [f64; N_TRACE_VALUES] {
+    let mut copy = *r;
+    let mut v = [0.0; N_TRACE_VALUES];
+    for (x, s) in v.iter_mut().zip(slots(&mut copy)) {
+        *x = *s;
+    }
     v
+}
+
+fn row_from_values(t: f64, values: impl IntoIterator<Item = f64>) -> TraceRow {
+    let mut r = TraceRow {
+        t,
+        state: [0.0; state::N],
+        tau: [0.0; 3],
+        errors: [0.0; 3],
+        beta: [0.0; 3],
+        reference: [0.0; 3],
+        disturbance: [0.0; 5],
+    };
+    for (s, x) in slots(&mut r).zip(values) {
+        *s = x;
+    }
+    r
+}
+
+/// The trace table (as written by [`traces_frame`]) as rows per (controller, sample), each
+/// sorted by time. Columns are read by name; a missing value column reads as NaN.
+pub fn traces_from_frame(df: &DataFrame) -> PolarsResult<BTreeMap<(String, u32), Vec<TraceRow>>> {
+    let mut out: BTreeMap<(String, u32), Vec<TraceRow>> = BTreeMap::new();
+    if df.height() == 0 {
+        return Ok(out);
+    }
+    let sample = df.column(SAMPLE)?.cast(&DataType::UInt32)?;
+    let sample: Vec<Option<u32>> = sample.u32()?.iter().collect();
+    let ctrl = super::col_str(df, CONTROLLER);
+    let t = super::col_f64(df, T);
+    let cols: Vec<Vec<Option<f64>>> = TRACE_COLUMNS
+        .iter()
+        .map(|n| super::col_f64(df, n))
+        .collect();
+    for r in 0..df.height() {
+        let (Some(s), Some(c), Some(t)) = (sample[r], ctrl[r].clone(), t[r]) else {
+            continue;
+        };
+        let row = row_from_values(t, cols.iter().map(|c| c[r].unwrap_or(f64::NAN)));
+        out.entry((c, s)).or_default().push(row);
+    }
+    for rows in out.values_mut() {
+        rows.sort_by(|a, b| a.t.total_cmp(&b.t));
+    }
+    Ok(out)
 }
 
 /// All traces as one long table.
@@ -70,7 +136,7 @@ pub fn traces_frame(traces: &[SampleTrace]) -> PolarsResult<DataFrame> {
     let mut sample = Vec::with_capacity(n);
     let mut controller = Vec::with_capacity(n);
     let mut t = Vec::with_capacity(n);
-    let mut cols: Vec<Vec<f64>> = (0..36).map(|_| Vec::with_capacity(n)).collect();
+    let mut cols: Vec<Vec<f64>> = (0..N_TRACE_VALUES).map(|_| Vec::with_capacity(n)).collect();
     for tr in traces {
         for r in &tr.rows {
             sample.push(tr.sample);
@@ -82,9 +148,9 @@ pub fn traces_frame(traces: &[SampleTrace]) -> PolarsResult<DataFrame> {
         }
     }
     let mut columns = vec![
-        Column::new("sample".into(), sample),
-        Column::new("controller".into(), controller),
-        Column::new("t".into(), t),
+        Column::new(SAMPLE.into(), sample),
+        Column::new(CONTROLLER.into(), controller),
+        Column::new(T.into(), t),
     ];
     let names = TRACE_COLUMNS.iter().copied();
     for (name, c) in names.zip(cols) {
@@ -105,18 +171,59 @@ mod tests {
             TRACE_COLUMNS[22..31],
             state::NAMES[state::ALPHA_C..state::N]
         );
-        assert_eq!(
-            TRACE_COLUMNS.len(),
-            row_values(&TraceRow {
-                t: 0.0,
+        // One slot per column, no more, no fewer.
+        let mut r = row_from_values(0.0, []);
+        assert_eq!(slots(&mut r).count(), TRACE_COLUMNS.len());
+    }
+
+    /// Every value column lands in its own field and comes back from it.
+    #[test]
+    fn values_round_trip_through_the_slots() {
+        let v: Vec<f64> = (0..N_TRACE_VALUES).map(|i| 1.0 + i as f64).collect();
+        let r = row_from_values(0.5, v.iter().copied());
+        assert_eq!(row_values(&r).to_vec(), v);
+        assert_eq!(r.tau, [11.0, 12.0, 13.0]);
+        assert_eq!(r.errors, [14.0, 15.0, 16.0]);
+        assert_eq!(r.state[state::ALPHA_C], 23.0);
+        assert_eq!(r.disturbance[4], 36.0);
+    }
+
+    #[test]
+    fn traces_round_trip() {
+        let row = |t: f64| {
+            let mut r = TraceRow {
+                t,
                 state: [0.0; state::N],
-                tau: [0.0; 3],
-                errors: [0.0; 3],
-                beta: [0.0; 3],
-                reference: [0.0; 3],
-                disturbance: [0.0; 5],
-            })
-            .len()
-        );
+                tau: [1.0, 2.0, 3.0],
+                errors: [4.0, 5.0, 6.0],
+                beta: [7.0, 8.0, 9.0],
+                reference: [10.0, 11.0, 12.0],
+                disturbance: [13.0, 14.0, 15.0, 16.0, 17.0],
+            };
+            for (k, x) in r.state.iter_mut().enumerate() {
+                *x = 100.0 + k as f64 + t;
+            }
+            r
+        };
+        let traces = vec![
+            SampleTrace {
+                sample: 3,
+                controller: "b".into(),
+                rows: vec![row(0.1), row(0.0)],
+            },
+            SampleTrace {
+                sample: 0,
+                controller: "a".into(),
+                rows: vec![row(0.0)],
+            },
+        ];
+        let df = traces_frame(&traces).unwrap();
+        let back = traces_from_frame(&df).unwrap();
+        assert_eq!(back.len(), 2);
+        assert_eq!(back[&("b".to_string(), 3)], vec![row(0.0), row(0.1)]);
+        assert_eq!(back[&("a".to_string(), 0)], traces[1].rows);
+        assert!(traces_from_frame(&traces_frame(&[]).unwrap())
+            .unwrap()
+            .is_empty());
     }
 }

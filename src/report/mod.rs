@@ -5,12 +5,13 @@
 //! reference path) and the sensitivity to the uncertain quantities.
 //!
 //! [`render`] rebuilds it from the saved data alone (no re-simulation except the worst-case
-//! replays, which are a handful of single runs); [`replay`] gives one sample's full trace (the
-//! library side of `auvmc replay RUN_DIR --sample N --controller NAME`).
+//! replays, which are a handful of single runs, through [`crate::replay`]). It reads the run
+//! directory through [`crate::output::read`] and knows nothing of the driver: a finished run and
+//! `auvmc report` call the same [`render_data`].
 //!
 //! - [`svg`]: the plotting helpers;
 //! - [`page`]: the HTML document and its pieces;
-//! - [`data`]: reading the run directory;
+//! - [`data`]: the run directory as read back;
 //! - [`sections`]: what each section shows.
 
 pub mod data;
@@ -18,9 +19,11 @@ pub mod page;
 pub mod sections;
 pub mod svg;
 
-use crate::sim::{simulate, Outcome, Status, TraceRow};
-use crate::study::{Sampler, Study};
-use anyhow::{bail, Context, Result};
+pub use crate::replay::{replay, replay_with};
+
+use crate::sim::{Outcome, Status, TraceRow};
+use crate::study::Sampler;
+use anyhow::{Context, Result};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -144,41 +147,6 @@ pub fn shell_quote(s: &str) -> String {
     }
 }
 
-/// Replays `sample` of `controller` of `study` on the CPU f64 reference path with a trace row
-/// every `every` steps (and at the end).
-pub fn replay_with(
-    study: &Study,
-    sampler: &Sampler,
-    sample: u32,
-    controller: &str,
-    every: u32,
-) -> Result<(Outcome, Vec<TraceRow>)> {
-    if sample >= study.samples {
-        bail!(
-            "sample {sample} is not in the study (it has samples 0..{})",
-            study.samples
-        );
-    }
-    let Some(c) = study.controller_index(controller) else {
-        let names: Vec<&str> = study.controllers.iter().map(|c| c.name.as_str()).collect();
-        bail!(
-            "no controller {controller:?} in the study (controllers: {})",
-            names.join(", ")
-        );
-    };
-    let inst = sampler.draw(study, sample).instance;
-    let (outcome, trace) = simulate(&study.setup(c), &inst, Some(every.max(1)));
-    Ok((outcome, trace.unwrap_or_default()))
-}
-
-/// Replays one sample of a run alone, on the CPU f64 reference path, with a trace row at every
-/// step: its outcome and full trace. The draw is the run's own (the study is re-read from
-/// `study.resolved.toml`, and a sample's draw depends only on the study and its index).
-pub fn replay(run_dir: &Path, sample: u32, controller: &str) -> Result<(Outcome, Vec<TraceRow>)> {
-    let study = data::load_run_study(run_dir)?;
-    replay_with(&study, &study.sampler(), sample, controller, 1)
-}
-
 /// The nominal run (sample 0) of every controller: the saved trace when there is one, otherwise
 /// a replay.
 fn nominal_traces(d: &data::RunData, sampler: &Sampler) -> Vec<Result<(Vec<TraceRow>, bool)>> {
@@ -198,6 +166,11 @@ fn nominal_traces(d: &data::RunData, sampler: &Sampler) -> Vec<Result<(Vec<Trace
 pub fn render(run_dir: &Path) -> Result<PathBuf> {
     let d = data::load(run_dir)
         .with_context(|| format!("reading the run directory {}", run_dir.display()))?;
+    render_data(&d)
+}
+
+/// Renders `report.html` of a run directory already read (see [`render`]).
+pub fn render_data(d: &data::RunData) -> Result<PathBuf> {
     let sampler = d.study.sampler();
     let k = d.study.output.worst_cases as usize;
     let (cases, left_out) = select_cases(&d.rows, &d.controllers, k, MAX_FAILURE_CASES);
@@ -209,9 +182,9 @@ pub fn render(run_dir: &Path) -> Result<PathBuf> {
                 .map(|(outcome, trace)| Replay { outcome, trace })
         })
         .collect();
-    let nominal = nominal_traces(&d, &sampler);
+    let nominal = nominal_traces(d, &sampler);
     let page = sections::build(
-        &d,
+        d,
         &sections::Extras {
             cases: &cases,
             left_out: &left_out,
@@ -220,7 +193,7 @@ pub fn render(run_dir: &Path) -> Result<PathBuf> {
         },
     );
     let html = page::html(&page);
-    let path = run_dir.join(REPORT_FILE);
+    let path = d.dir.join(REPORT_FILE);
     crate::output::atomic_write(&path, html.as_bytes())?;
     Ok(path)
 }

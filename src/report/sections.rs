@@ -7,9 +7,9 @@ use super::svg::{
     Projection, Stroke,
 };
 use super::{reproduce_command, Case, Replay};
-use crate::run::{quantile_linear, RequirementCheck};
 use crate::sim::{state, Status, TraceRow};
 use crate::stats::{columns, summary::status_count_column, SENSITIVITY_METRICS};
+use crate::stats::{quantile_linear, RequirementCheck, Verdict};
 use crate::study::Distribution;
 use anyhow::Result;
 use std::collections::BTreeMap;
@@ -90,42 +90,9 @@ fn pct(v: Option<f64>) -> String {
     }
 }
 
-/// The quantity's unit (best effort from its catalogue name).
+/// The quantity's unit, from the catalogue (empty for a name not in it).
 pub fn quantity_unit(name: &str) -> &'static str {
-    let parts: Vec<&str> = name.split('.').collect();
-    match parts.as_slice() {
-        ["vehicle", p] => match *p {
-            "m11" | "m22" | "m33" => "kg",
-            "m55" | "m66" => "kg m²",
-            "d11" | "d22" | "d33" => "kg/s",
-            "d55" | "d66" => "kg m²/s",
-            "rho_g_gml" => "N m",
-            _ => "",
-        },
-        ["initial", p] => match *p {
-            "x" | "y" | "z" => "m",
-            "theta" | "psi" => "rad",
-            "u" | "v" | "w" => "m/s",
-            "q" | "r" => "rad/s",
-            _ => "",
-        },
-        ["disturbance", ch, rest @ ..] => {
-            let accel = if matches!(*ch, "u" | "v" | "w") {
-                "m/s²"
-            } else {
-                "rad/s²"
-            };
-            match rest {
-                ["bias"] | ["gm_sigma"] => accel,
-                ["gm_tau_s"] => "s",
-                ["sines", _, "amp"] => accel,
-                ["sines", _, "freq"] => "rad/s",
-                ["sines", _, "phase"] => "rad",
-                _ => "",
-            }
-        }
-        _ => "",
-    }
+    crate::study::quantity::quantity_unit(name)
 }
 
 fn with_unit(label: &str, unit: &str) -> String {
@@ -246,31 +213,7 @@ pub fn build(d: &RunData, x: &Extras) -> Page {
 
 /// The requirement checks: the ones run.json saved, else recomputed.
 fn requirement_checks(d: &RunData) -> Vec<RequirementCheck> {
-    let saved = d
-        .meta
-        .pointer("/extra/requirements")
-        .and_then(|v| v.as_array());
-    if let Some(arr) = saved {
-        let checks: Vec<RequirementCheck> = arr
-            .iter()
-            .filter_map(|r| {
-                Some(RequirementCheck {
-                    controller: r.get("controller")?.as_str()?.to_string(),
-                    requirement: r.get("requirement")?.as_str()?.to_string(),
-                    value: r.get("value").and_then(|v| v.as_f64()).unwrap_or(f64::NAN),
-                    limit: r.get("limit").and_then(|v| v.as_f64()).unwrap_or(f64::NAN),
-                    pass: r.get("pass")?.as_bool()?,
-                })
-            })
-            .collect();
-        if checks.len() == arr.len() {
-            return checks;
-        }
-    }
-    if !d.study.requirements.any() {
-        return Vec::new();
-    }
-    crate::run::check_requirements(&d.study, &d.rows)
+    d.requirements.clone()
 }
 
 fn verdict_text(checks: &[RequirementCheck]) -> String {
@@ -281,7 +224,7 @@ fn verdict_text(checks: &[RequirementCheck]) -> String {
             "the requirement check {}",
             if checks[0].pass { "passes" } else { "fails" }
         )
-    } else if checks.iter().all(|c| c.pass) {
+    } else if Verdict::of(checks) == Verdict::Pass {
         format!("all {} requirement checks pass", checks.len())
     } else {
         format!(
@@ -294,7 +237,7 @@ fn verdict_text(checks: &[RequirementCheck]) -> String {
 
 fn overview(d: &RunData) -> Result<String> {
     let st = &d.study;
-    let m = &d.meta;
+    let m = d.meta.as_ref();
     let mut s = String::new();
     let ctrls: Vec<String> = st
         .controllers
@@ -312,39 +255,27 @@ fn overview(d: &RunData) -> Result<String> {
             )
         })
         .collect();
-    let timings = m.get("timings_s");
-    let t = |k: &str| timings.and_then(|x| x.get(k)).and_then(|v| v.as_f64());
-    let runtime = match t("total") {
+    let timings = m.map(|m| m.timings_s).unwrap_or_default();
+    let runtime = match timings.total {
         Some(total) => format!(
             "{} s in total ({} s integrating, {} s aggregating); run status: {}",
             fmt_sig(total, 3),
-            opt(t("integrate"), 3),
-            opt(t("aggregate_and_write"), 3),
-            escape(
-                m.get("status")
-                    .and_then(|v| v.as_str())
-                    .unwrap_or("unknown")
-            )
+            opt(timings.integrate, 3),
+            opt(timings.aggregate_and_write, 3),
+            escape(m.map_or("unknown", |m| m.status.name()))
         ),
         None => "not recorded".into(),
     };
     let cmd = m
-        .get("command_line")
-        .and_then(|v| v.as_array())
-        .map(|a| {
-            a.iter()
-                .filter_map(|x| x.as_str())
-                .map(super::shell_quote)
+        .map(|m| {
+            m.command_line
+                .iter()
+                .map(|x| super::shell_quote(x))
                 .collect::<Vec<_>>()
                 .join(" ")
         })
         .filter(|c| !c.is_empty());
-    let str_of = |k: &str| {
-        m.get(k)
-            .and_then(|v| v.as_str())
-            .unwrap_or("unknown")
-            .to_string()
-    };
+    let (backend, device) = d.backend();
     let n_runs = d.rows.len();
     s.push_str(&kv_table(&[
         ("Study", format!("<strong>{}</strong> (from <code>{}</code>)", escape(&st.name), escape(&st.source_name))),
@@ -362,7 +293,7 @@ fn overview(d: &RunData) -> Result<String> {
         ),
         ("Simulation", format!("horizon {} s, step {} s ({} RK4 steps), {:?} error convention", fmt_sig(st.horizon_s, 4), fmt_sig(st.dt_s, 3), st.steps(), st.convention)),
         ("Controllers", ctrls.join("<br>")),
-        ("Backend", format!("{} on {}", escape(&str_of("backend")), escape(&str_of("device")))),
+        ("Backend", format!("{} on {}", escape(backend), escape(device))),
         ("Run time", runtime),
         ("Command", cmd.map(|c| format!("<code>{}</code>", escape(&c))).unwrap_or_else(|| "not recorded".into())),
     ]));
@@ -413,7 +344,7 @@ fn overview(d: &RunData) -> Result<String> {
     if checks.is_empty() {
         s.push_str("<div class=\"verdict none\">The study states no requirements (a <code>[requirements]</code> table in the study file adds them).</div>");
     } else {
-        let pass = checks.iter().all(|c| c.pass);
+        let pass = Verdict::of(&checks) == Verdict::Pass;
         let _ = write!(
             s,
             "<div class=\"verdict {}\">{} {}</div>",
@@ -1555,11 +1486,7 @@ fn worst_cases(d: &RunData, x: &Extras) -> Result<String> {
                     let ro = &rep.outcome;
                     let same = ro.status == o.status
                         && (ro.margin() - o.margin()).abs() <= 1e-6 * (1.0 + o.margin().abs());
-                    let backend = d
-                        .meta
-                        .get("backend")
-                        .and_then(|v| v.as_str())
-                        .unwrap_or("unknown");
+                    let backend = d.backend().0;
                     if same {
                         let _ = write!(s, "<p class=\"muted\">Replayed on the CPU f64 path: {}, margin {} — the same as the saved run ({} backend).</p>", status_label(ro.status), fmt_sig(ro.margin(), 4), escape(backend));
                     } else {

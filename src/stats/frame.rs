@@ -7,14 +7,12 @@ use polars::prelude::*;
 
 use crate::sim::{ChannelOutcome, DivergeCause, InputOutcome, Outcome, Status};
 
-/// The error channels, in the order of [`Outcome::channels`].
-pub const CHANNELS: [&str; 3] = ["rho", "theta", "psi"];
-/// The inputs, in the order of [`Outcome::inputs`].
-pub const INPUTS: [&str; 3] = ["tau_u", "tau_q", "tau_r"];
-
 /// Column names of the samples table (and helpers shared by the summary and sensitivity tables).
+///
+/// The per-channel and per-input names take an [`ErrorChannel`] or an [`Input`] (or their index in
+/// the outcome arrays).
 pub mod columns {
-    use super::{CHANNELS, INPUTS};
+    use crate::channels::{ErrorChannel, Input};
 
     pub const SAMPLE: &str = "sample";
     pub const CONTROLLER: &str = "controller";
@@ -41,43 +39,43 @@ pub mod columns {
     }
 
     /// `settle_<ch>_s` (nullable: unsettled runs).
-    pub fn settle(ch: usize) -> String {
-        format!("settle_{}_s", CHANNELS[ch])
+    pub fn settle(ch: impl Into<ErrorChannel>) -> String {
+        format!("settle_{}_s", ch.into().name())
     }
 
     /// `peak_ratio_<ch>`.
-    pub fn peak_ratio(ch: usize) -> String {
-        format!("peak_ratio_{}", CHANNELS[ch])
+    pub fn peak_ratio(ch: impl Into<ErrorChannel>) -> String {
+        format!("peak_ratio_{}", ch.into().name())
     }
 
     /// `margin_<ch>` (= 1 - peak_ratio).
-    pub fn margin(ch: usize) -> String {
-        format!("margin_{}", CHANNELS[ch])
+    pub fn margin(ch: impl Into<ErrorChannel>) -> String {
+        format!("margin_{}", ch.into().name())
     }
 
     /// `first_violation_<ch>_s` (nullable).
-    pub fn first_violation(ch: usize) -> String {
-        format!("first_violation_{}_s", CHANNELS[ch])
+    pub fn first_violation(ch: impl Into<ErrorChannel>) -> String {
+        format!("first_violation_{}_s", ch.into().name())
     }
 
     /// `time_outside_<ch>_s`.
-    pub fn time_outside(ch: usize) -> String {
-        format!("time_outside_{}_s", CHANNELS[ch])
+    pub fn time_outside(ch: impl Into<ErrorChannel>) -> String {
+        format!("time_outside_{}_s", ch.into().name())
     }
 
     /// `iae_<ch>`.
-    pub fn iae(ch: usize) -> String {
-        format!("iae_{}", CHANNELS[ch])
+    pub fn iae(ch: impl Into<ErrorChannel>) -> String {
+        format!("iae_{}", ch.into().name())
     }
 
     /// `peak_<input>` (peak |tau|).
-    pub fn peak(input: usize) -> String {
-        format!("peak_{}", INPUTS[input])
+    pub fn peak(input: impl Into<Input>) -> String {
+        format!("peak_{}", input.into().name())
     }
 
     /// `rms_<input>`.
-    pub fn rms(input: usize) -> String {
-        format!("rms_{}", INPUTS[input])
+    pub fn rms(input: impl Into<Input>) -> String {
+        format!("rms_{}", input.into().name())
     }
 
     /// The outcome columns, in table order (after the `q:` columns).

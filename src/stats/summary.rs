@@ -14,6 +14,7 @@ use polars::prelude::*;
 
 use super::frame::columns;
 use super::intervals::{clopper_pearson, samples_to_demonstrate, samples_to_estimate};
+use crate::channels::{ErrorChannel, Input};
 use crate::sim::Status;
 
 /// The quantile convention of the summary (linear interpolation between order statistics).
@@ -21,50 +22,182 @@ pub const QUANTILE_METHOD: QuantileMethod = QuantileMethod::Linear;
 
 const ORDER: &str = "__controller_order";
 
-/// Settling-time quantiles reported: (suffix, p).
-const SETTLE_QUANTILES: [(&str, f64); 4] =
-    [("p50", 0.5), ("p90", 0.9), ("p95", 0.95), ("p99", 0.99)];
-/// Peak quantiles reported: (suffix, p).
-const PEAK_QUANTILES: [(&str, f64); 2] = [("p50", 0.5), ("p95", 0.95)];
+/// Settling-time quantiles reported, with their p.
+const SETTLE_QUANTILES: [(Stat, f64); 4] = [
+    (Stat::P50, 0.5),
+    (Stat::P90, 0.9),
+    (Stat::P95, 0.95),
+    (Stat::P99, 0.99),
+];
+/// Peak quantiles reported, with their p.
+const PEAK_QUANTILES: [(Stat, f64); 2] = [(Stat::P50, 0.5), (Stat::P95, 0.95)];
 
-/// `n_<status>` (e.g. `n_barrier_breached`).
+/// A statistic of the summary table, the suffix of its column name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stat {
+    /// How many runs the statistic covers (`settle_<ch>_n`: the runs that settled).
+    N,
+    /// `settle_<ch>_unsettled`: runs that never settled.
+    Unsettled,
+    Mean,
+    /// Sample standard deviation (ddof 1).
+    Std,
+    P50,
+    P90,
+    P95,
+    P99,
+    Max,
+    Min,
+}
+
+impl Stat {
+    pub fn suffix(self) -> &'static str {
+        match self {
+            Stat::N => "n",
+            Stat::Unsettled => "unsettled",
+            Stat::Mean => "mean",
+            Stat::Std => "std",
+            Stat::P50 => "p50",
+            Stat::P90 => "p90",
+            Stat::P95 => "p95",
+            Stat::P99 => "p99",
+            Stat::Max => "max",
+            Stat::Min => "min",
+        }
+    }
+}
+
+/// The two failure probabilities of the summary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Failure {
+    /// Any status but ok: `p_leave_funnel`.
+    LeaveFunnel,
+    /// A barrier breach or a divergence: `p_breach_or_diverge`.
+    BreachOrDiverge,
+}
+
+impl Failure {
+    pub const ALL: [Failure; 2] = [Failure::LeaveFunnel, Failure::BreachOrDiverge];
+}
+
+/// The names of the summary table's columns: the one place they are spelled, for the producer
+/// ([`summarize`]) and every reader (the markdown summary, the report).
+pub mod col {
+    use super::{Failure, Stat};
+    use crate::channels::{ErrorChannel, Input};
+    use crate::sim::Status;
+    use crate::stats::frame::columns;
+
+    pub const CONTROLLER: &str = columns::CONTROLLER;
+    /// Runs of the controller.
+    pub const N: &str = "n";
+    /// `margin_min`: the smallest margin over every channel and run.
+    pub const MARGIN_MIN: &str = "margin_min";
+    /// `min_rho_e_m_min`.
+    pub const MIN_RHO_E_M_MIN: &str = "min_rho_e_m_min";
+    /// Samples needed to estimate a probability to +-1 % (Chernoff-Hoeffding).
+    pub const N_TO_ESTIMATE_1PCT: &str = "n_to_estimate_1pct";
+    /// Failure-free samples needed to show a probability below 1 %.
+    pub const N_TO_DEMONSTRATE_1PCT: &str = "n_to_demonstrate_1pct";
+
+    /// `<base>_<stat>`.
+    pub fn stat(base: &str, s: Stat) -> String {
+        format!("{base}_{}", s.suffix())
+    }
+
+    /// `n_<status>` (e.g. `n_barrier_breached`).
+    pub fn count(s: Status) -> String {
+        format!("n_{}", s.name())
+    }
+
+    /// The point estimate of a failure probability.
+    pub fn p(f: Failure) -> &'static str {
+        match f {
+            Failure::LeaveFunnel => "p_leave_funnel",
+            Failure::BreachOrDiverge => "p_breach_or_diverge",
+        }
+    }
+
+    /// The lower end of its Clopper-Pearson interval.
+    pub fn p_lo(f: Failure) -> String {
+        format!("{}_lo", p(f))
+    }
+
+    /// The upper end of its Clopper-Pearson interval.
+    pub fn p_hi(f: Failure) -> String {
+        format!("{}_hi", p(f))
+    }
+
+    /// `settle_<ch>_<stat>` (over the runs that settled; `N` and `Unsettled` count runs).
+    pub fn settle(ch: impl Into<ErrorChannel>, s: Stat) -> String {
+        stat(&format!("settle_{}", ch.into().name()), s)
+    }
+
+    /// `peak_ratio_<ch>_<stat>`.
+    pub fn peak_ratio(ch: impl Into<ErrorChannel>, s: Stat) -> String {
+        stat(&columns::peak_ratio(ch), s)
+    }
+
+    /// `margin_<ch>_min`.
+    pub fn margin_min(ch: impl Into<ErrorChannel>) -> String {
+        stat(&columns::margin(ch), Stat::Min)
+    }
+
+    /// `peak_<input>_<stat>`.
+    pub fn peak(i: impl Into<Input>, s: Stat) -> String {
+        stat(&columns::peak(i), s)
+    }
+
+    /// `rms_<input>_mean`.
+    pub fn rms_mean(i: impl Into<Input>) -> String {
+        stat(&columns::rms(i), Stat::Mean)
+    }
+}
+
+/// `n_<status>` (e.g. `n_barrier_breached`): [`col::count`].
 pub fn status_count_column(s: Status) -> String {
-    format!("n_{}", s.name())
+    col::count(s)
 }
 
 /// The columns of the summary table, in order.
 pub fn summary_columns() -> Vec<String> {
-    let mut v = vec![columns::CONTROLLER.to_string(), "n".to_string()];
-    v.extend(Status::ALL.iter().map(|&s| status_count_column(s)));
-    for p in ["p_leave_funnel", "p_breach_or_diverge"] {
-        v.extend([p.to_string(), format!("{p}_lo"), format!("{p}_hi")]);
+    let mut v = vec![col::CONTROLLER.to_string(), col::N.to_string()];
+    v.extend(Status::ALL.iter().map(|&s| col::count(s)));
+    for f in Failure::ALL {
+        v.extend([col::p(f).to_string(), col::p_lo(f), col::p_hi(f)]);
     }
-    for ch in 0..3 {
-        let s = format!("settle_{}", super::frame::CHANNELS[ch]);
-        v.extend([
-            format!("{s}_n"),
-            format!("{s}_unsettled"),
-            format!("{s}_mean"),
-            format!("{s}_std"),
-        ]);
-        v.extend(SETTLE_QUANTILES.iter().map(|(q, _)| format!("{s}_{q}")));
-        v.push(format!("{s}_max"));
-        let pr = columns::peak_ratio(ch);
-        v.extend(PEAK_QUANTILES.iter().map(|(q, _)| format!("{pr}_{q}")));
-        v.push(format!("{pr}_max"));
-        v.push(format!("{}_min", columns::margin(ch)));
+    for ch in ErrorChannel::ALL {
+        v.extend(
+            [Stat::N, Stat::Unsettled, Stat::Mean, Stat::Std]
+                .into_iter()
+                .chain(SETTLE_QUANTILES.iter().map(|&(q, _)| q))
+                .chain([Stat::Max])
+                .map(|s| col::settle(ch, s)),
+        );
+        v.extend(
+            PEAK_QUANTILES
+                .iter()
+                .map(|&(q, _)| q)
+                .chain([Stat::Max])
+                .map(|s| col::peak_ratio(ch, s)),
+        );
+        v.push(col::margin_min(ch));
     }
-    for i in 0..3 {
-        let p = columns::peak(i);
-        v.extend(PEAK_QUANTILES.iter().map(|(q, _)| format!("{p}_{q}")));
-        v.push(format!("{p}_max"));
-        v.push(format!("{}_mean", columns::rms(i)));
+    for i in Input::ALL {
+        v.extend(
+            PEAK_QUANTILES
+                .iter()
+                .map(|&(q, _)| q)
+                .chain([Stat::Max])
+                .map(|s| col::peak(i, s)),
+        );
+        v.push(col::rms_mean(i));
     }
     v.extend([
-        format!("{}_min", columns::MARGIN),
-        format!("{}_min", columns::MIN_RHO_E_M),
-        "n_to_estimate_1pct".to_string(),
-        "n_to_demonstrate_1pct".to_string(),
+        col::MARGIN_MIN.to_string(),
+        col::MIN_RHO_E_M_MIN.to_string(),
+        col::N_TO_ESTIMATE_1PCT.to_string(),
+        col::N_TO_DEMONSTRATE_1PCT.to_string(),
     ]);
     v
 }
@@ -125,14 +258,14 @@ pub fn summarize(
     }
 
     let mut float_cols = Vec::new();
-    for ch in 0..3 {
+    for ch in ErrorChannel::ALL {
         float_cols.extend([
             columns::settle(ch),
             columns::peak_ratio(ch),
             columns::margin(ch),
         ]);
     }
-    for i in 0..3 {
+    for i in Input::ALL {
         float_cols.extend([columns::peak(i), columns::rms(i)]);
     }
     float_cols.extend([
@@ -146,10 +279,10 @@ pub fn summarize(
     casts.push(col(columns::CONTROLLER).strict_cast(DataType::String));
     casts.push(col(columns::STATUS).strict_cast(DataType::String));
 
-    let mut count_cols = vec!["n".to_string()];
-    let mut aggs = vec![len().cast(DataType::UInt64).alias("n")];
+    let mut count_cols = vec![self::col::N.to_string()];
+    let mut aggs = vec![len().cast(DataType::UInt64).alias(self::col::N)];
     for s in Status::ALL {
-        let name = status_count_column(s);
+        let name = self::col::count(s);
         aggs.push(
             col(columns::STATUS)
                 .eq(lit(s.name()))
@@ -160,51 +293,51 @@ pub fn summarize(
         count_cols.push(name);
     }
     let mut unsettled = Vec::new();
-    for ch in 0..3 {
+    for ch in ErrorChannel::ALL {
         let s = columns::settle(ch);
-        let stem = format!("settle_{}", super::frame::CHANNELS[ch]);
-        let n_name = format!("{stem}_n");
+        let name = |st: Stat| self::col::settle(ch, st);
+        let n_name = name(Stat::N);
         aggs.push(
             col(s.as_str())
                 .count()
                 .cast(DataType::UInt64)
                 .alias(n_name.as_str()),
         );
-        aggs.push(col(s.as_str()).mean().alias(format!("{stem}_mean")));
-        aggs.push(col(s.as_str()).std(1).alias(format!("{stem}_std")));
+        aggs.push(col(s.as_str()).mean().alias(name(Stat::Mean)));
+        aggs.push(col(s.as_str()).std(1).alias(name(Stat::Std)));
         for (q, p) in SETTLE_QUANTILES {
-            aggs.push(quantile(&s, p).alias(format!("{stem}_{q}")));
+            aggs.push(quantile(&s, p).alias(name(q)));
         }
-        aggs.push(col(s.as_str()).max().alias(format!("{stem}_max")));
-        unsettled.push((col("n") - col(n_name.as_str())).alias(format!("{stem}_unsettled")));
+        aggs.push(col(s.as_str()).max().alias(name(Stat::Max)));
+        unsettled.push((col(self::col::N) - col(n_name.as_str())).alias(name(Stat::Unsettled)));
         count_cols.push(n_name);
 
         let pr = columns::peak_ratio(ch);
         for (q, p) in PEAK_QUANTILES {
-            aggs.push(quantile(&pr, p).alias(format!("{pr}_{q}")));
+            aggs.push(quantile(&pr, p).alias(self::col::peak_ratio(ch, q)));
         }
-        aggs.push(col(pr.as_str()).max().alias(format!("{pr}_max")));
+        aggs.push(
+            col(pr.as_str())
+                .max()
+                .alias(self::col::peak_ratio(ch, Stat::Max)),
+        );
         let m = columns::margin(ch);
-        aggs.push(col(m.as_str()).min().alias(format!("{m}_min")));
+        aggs.push(col(m.as_str()).min().alias(self::col::margin_min(ch)));
     }
-    for i in 0..3 {
+    for i in Input::ALL {
         let p = columns::peak(i);
         for (q, pq) in PEAK_QUANTILES {
-            aggs.push(quantile(&p, pq).alias(format!("{p}_{q}")));
+            aggs.push(quantile(&p, pq).alias(self::col::peak(i, q)));
         }
-        aggs.push(col(p.as_str()).max().alias(format!("{p}_max")));
+        aggs.push(col(p.as_str()).max().alias(self::col::peak(i, Stat::Max)));
         let r = columns::rms(i);
-        aggs.push(col(r.as_str()).mean().alias(format!("{r}_mean")));
+        aggs.push(col(r.as_str()).mean().alias(self::col::rms_mean(i)));
     }
-    aggs.push(
-        col(columns::MARGIN)
-            .min()
-            .alias(format!("{}_min", columns::MARGIN)),
-    );
+    aggs.push(col(columns::MARGIN).min().alias(self::col::MARGIN_MIN));
     aggs.push(
         col(columns::MIN_RHO_E_M)
             .min()
-            .alias(format!("{}_min", columns::MIN_RHO_E_M)),
+            .alias(self::col::MIN_RHO_E_M_MIN),
     );
 
     let grouped = samples
@@ -242,22 +375,22 @@ pub fn summarize(
         .collect()?;
 
     // Probabilities and exact intervals (not polars expressions).
-    let n = u64s(&out, "n")?;
-    let n_ok = u64s(&out, &status_count_column(Status::Ok))?;
-    let n_breach = u64s(&out, &status_count_column(Status::BarrierBreached))?;
-    let n_div = u64s(&out, &status_count_column(Status::Diverged))?;
+    let n = u64s(&out, self::col::N)?;
+    let n_ok = u64s(&out, &self::col::count(Status::Ok))?;
+    let n_breach = u64s(&out, &self::col::count(Status::BarrierBreached))?;
+    let n_div = u64s(&out, &self::col::count(Status::Diverged))?;
     let mut extra = Vec::new();
-    let failures: [(&str, Vec<u64>); 2] = [
+    let failures: [(Failure, Vec<u64>); 2] = [
         (
-            "p_leave_funnel",
+            Failure::LeaveFunnel,
             n.iter().zip(&n_ok).map(|(n, k)| n - k).collect(),
         ),
         (
-            "p_breach_or_diverge",
+            Failure::BreachOrDiverge,
             n_breach.iter().zip(&n_div).map(|(a, b)| a + b).collect(),
         ),
     ];
-    for (name, k) in failures {
+    for (f, k) in failures {
         let ci: Vec<(f64, f64)> = k
             .iter()
             .zip(&n)
@@ -268,23 +401,23 @@ pub fn summarize(
             .zip(&n)
             .map(|(&k, &n)| (n > 0).then(|| k as f64 / n as f64))
             .collect();
-        extra.push(Column::new(name.into(), p));
+        extra.push(Column::new(self::col::p(f).into(), p));
         extra.push(Column::new(
-            format!("{name}_lo").into(),
+            self::col::p_lo(f).into(),
             ci.iter().map(|c| c.0).collect::<Vec<f64>>(),
         ));
         extra.push(Column::new(
-            format!("{name}_hi").into(),
+            self::col::p_hi(f).into(),
             ci.iter().map(|c| c.1).collect::<Vec<f64>>(),
         ));
     }
     let height = out.height();
     extra.push(Column::new(
-        "n_to_estimate_1pct".into(),
+        self::col::N_TO_ESTIMATE_1PCT.into(),
         vec![samples_to_estimate(0.01, confidence); height],
     ));
     extra.push(Column::new(
-        "n_to_demonstrate_1pct".into(),
+        self::col::N_TO_DEMONSTRATE_1PCT.into(),
         vec![samples_to_demonstrate(0.01, confidence); height],
     ));
     out.hstack_mut(&extra)?;

@@ -5,13 +5,22 @@
 //! and its Latin-hypercube permutation), so a quantity's draws do not change when other quantities
 //! are made uncertain or certain.
 
-use crate::model::disturbance::{CHANNELS, CHANNEL_NAMES};
-use crate::model::{Disturbance, Vehicle, MAX_SINES, VEHICLE_PARAMS};
+use crate::model::disturbance::{CHANNELS as DISTURBANCE_CHANNELS, CHANNEL_NAMES};
+use crate::model::{Disturbance, Vehicle, MAX_SINES, VEHICLE_FIELDS, VEHICLE_PARAMS};
 use crate::sim::{Instance, Limits};
 
 /// Names of the initial-state components: pose `(x, y, z, theta, psi)`, then velocities
 /// `(u, v, w, q, r)`.
 pub const INITIAL_NAMES: [&str; 10] = ["x", "y", "z", "theta", "psi", "u", "v", "w", "q", "r"];
+/// Units of the initial-state components, in the order of [`INITIAL_NAMES`].
+pub const INITIAL_UNITS: [&str; 10] = [
+    "m", "m", "m", "rad", "rad", "m/s", "m/s", "m/s", "rad/s", "rad/s",
+];
+
+/// The unit of the quantity named `name` (`""` for a name not in the catalogue).
+pub fn quantity_unit(name: &str) -> &'static str {
+    QuantityRef::parse(name).map_or("", |q| q.unit())
+}
 
 const SINE_FIELDS: [&str; 3] = ["amp", "freq", "phase"];
 
@@ -89,6 +98,30 @@ impl QuantityRef {
                     DistField::Sine(s, k) => {
                         format!("disturbance.{ch}.sines.{s}.{}", SINE_FIELDS[k])
                     }
+                }
+            }
+        }
+    }
+
+    /// The quantity's unit (SI, radians; `""` for none): the vehicle's from its field list, the
+    /// initial state's by component, a disturbance's by channel (linear or angular acceleration)
+    /// and field.
+    pub fn unit(&self) -> &'static str {
+        match *self {
+            QuantityRef::Vehicle(i) => VEHICLE_FIELDS[i].unit,
+            QuantityRef::Initial(i) => INITIAL_UNITS[i],
+            QuantityRef::Disturbance(c, f) => {
+                // Surge, sway and heave are linear; pitch and yaw angular.
+                let accel = if matches!(CHANNEL_NAMES[c], "u" | "v" | "w") {
+                    "m/s²"
+                } else {
+                    "rad/s²"
+                };
+                match f {
+                    DistField::Bias | DistField::GmSigma | DistField::Sine(_, 0) => accel,
+                    DistField::GmTau => "s",
+                    DistField::Sine(_, 1) => "rad/s",
+                    DistField::Sine(_, _) => "rad",
                 }
             }
         }
@@ -195,7 +228,7 @@ pub fn catalogue() -> Vec<QuantityRef> {
         .map(QuantityRef::Vehicle)
         .collect();
     all.extend((0..INITIAL_NAMES.len()).map(QuantityRef::Initial));
-    for c in 0..CHANNELS {
+    for c in 0..DISTURBANCE_CHANNELS {
         all.push(QuantityRef::Disturbance(c, DistField::Bias));
         all.push(QuantityRef::Disturbance(c, DistField::GmSigma));
         all.push(QuantityRef::Disturbance(c, DistField::GmTau));
@@ -265,5 +298,28 @@ mod tests {
         for (n, q) in catalogue().iter().enumerate() {
             assert_eq!(q.get(&inst), 1000.0 + n as f64, "{}", q.name());
         }
+    }
+
+    /// Units come from the catalogue: every quantity has one, and they are the units the model
+    /// documents (the vehicle's from its field list).
+    #[test]
+    fn units() {
+        for q in catalogue() {
+            assert!(!q.unit().is_empty(), "{}", q.name());
+            assert_eq!(quantity_unit(&q.name()), q.unit());
+        }
+        assert_eq!(quantity_unit("vehicle.m11"), "kg");
+        assert_eq!(quantity_unit("vehicle.m55"), "kg m²");
+        assert_eq!(quantity_unit("vehicle.d66"), "kg m²/s");
+        assert_eq!(quantity_unit("vehicle.rho_g_gml"), "N m");
+        assert_eq!(quantity_unit("initial.psi"), "rad");
+        assert_eq!(quantity_unit("initial.v"), "m/s");
+        assert_eq!(quantity_unit("initial.r"), "rad/s");
+        assert_eq!(quantity_unit("disturbance.q.sines.1.amp"), "rad/s²");
+        assert_eq!(quantity_unit("disturbance.w.bias"), "m/s²");
+        assert_eq!(quantity_unit("disturbance.u.gm_tau_s"), "s");
+        assert_eq!(quantity_unit("disturbance.r.sines.0.freq"), "rad/s");
+        assert_eq!(quantity_unit("disturbance.r.sines.2.phase"), "rad");
+        assert_eq!(quantity_unit("nope"), "");
     }
 }

@@ -755,6 +755,11 @@ impl Backend for GpuBackend {
 /// `--backend auto`: the GPU path on a hardware adapter (or the one [`device::ADAPTER_ENV`]
 /// names), else the CPU path in `precision`. The line says which, for the user.
 pub fn auto(precision: Precision) -> (Box<dyn Backend>, String) {
+    auto_or(CpuBackend::new(precision))
+}
+
+/// [`auto`] with the CPU backend to fall back on (e.g. with a thread count).
+pub fn auto_or(cpu: CpuBackend) -> (Box<dyn Backend>, String) {
     match GpuBackend::with_request(
         &AdapterRequest::hardware_from_env(),
         DispatchConfig::from_env(),
@@ -764,7 +769,6 @@ pub fn auto(precision: Precision) -> (Box<dyn Backend>, String) {
             (Box::new(g), line)
         }
         Err(e) => {
-            let cpu = CpuBackend::new(precision);
             let line = format!("backend: cpu ({}), because {e}", cpu.device());
             (Box::new(cpu), line)
         }

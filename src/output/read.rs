@@ -1,0 +1,181 @@
+//! Reading a run directory back: the study, run.json, the samples, summary and sensitivity
+//! tables, the traces and the requirement checks. Everything that reads a run (the report, the
+//! markdown summary, `auvmc replay`, a finished run itself) goes through [`load`].
+//!
+//! A run directory without the aggregated tables (an interrupted run) is read from its saved
+//! batches, and the summary and sensitivity are recomputed from the samples.
+
+use super::meta::RunMeta;
+use super::run_dir::{gather, SAMPLES, SENSITIVITY, STUDY_RESOLVED, SUMMARY, TRACES};
+use super::{read_parquet, traces::traces_from_frame};
+use crate::sim::TraceRow;
+use crate::stats::{self, RequirementCheck, SampleRow};
+use crate::study::Study;
+use anyhow::{Context, Result};
+use polars::prelude::*;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Everything a run directory holds, as saved.
+pub struct RunData {
+    pub dir: PathBuf,
+    pub study: Study,
+    /// run.json (`None` when missing or unreadable).
+    pub meta: Option<RunMeta>,
+    /// The samples table, one row per (sample, controller).
+    pub samples: DataFrame,
+    /// The rows of `samples`, in table order.
+    pub rows: Vec<SampleRow>,
+    /// `diverge_cause` per row (when the table has the column).
+    pub diverge_causes: Vec<Option<String>>,
+    pub summary: DataFrame,
+    pub sensitivity: DataFrame,
+    /// Saved traces by (controller, sample).
+    pub traces: BTreeMap<(String, u32), Vec<TraceRow>>,
+    pub controllers: Vec<String>,
+    pub quantities: Vec<String>,
+    /// The requirement checks, judged from `rows` ([`stats::check_requirements`]).
+    pub requirements: Vec<RequirementCheck>,
+    /// Notes about what was missing and recomputed.
+    pub notes: Vec<String>,
+}
+
+impl RunData {
+    /// What the run's requirement checks add up to.
+    pub fn verdict(&self) -> stats::Verdict {
+        stats::Verdict::of(&self.requirements)
+    }
+
+    /// Backend name and device from run.json (`unknown` when not recorded).
+    pub fn backend(&self) -> (&str, &str) {
+        match &self.meta {
+            Some(m) => (m.backend.as_str(), m.device.as_str()),
+            None => ("unknown", "unknown"),
+        }
+    }
+}
+
+/// The study of a run directory (its `study.resolved.toml`).
+pub fn load_run_study(dir: &Path) -> Result<Study> {
+    let path = dir.join(STUDY_RESOLVED);
+    let text = std::fs::read_to_string(&path).with_context(|| {
+        format!(
+            "reading {} (is {} a run directory?)",
+            path.display(),
+            dir.display()
+        )
+    })?;
+    let name = RunMeta::read(dir)
+        .map(|m| m.source)
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| path.display().to_string());
+    let study = crate::study::parse_study(&text, &name)
+        .with_context(|| format!("parsing {}", path.display()))?;
+    Ok(study)
+}
+
+/// The column `name` as nullable f64 (`None` entries for a missing column).
+pub fn col_f64(df: &DataFrame, name: &str) -> Vec<Option<f64>> {
+    match df.column(name).and_then(|c| c.cast(&DataType::Float64)) {
+        Ok(c) => match c.f64() {
+            Ok(ca) => ca.iter().collect(),
+            Err(_) => vec![None; df.height()],
+        },
+        Err(_) => vec![None; df.height()],
+    }
+}
+
+/// The column `name` as nullable strings (`None` entries for a missing column).
+pub fn col_str(df: &DataFrame, name: &str) -> Vec<Option<String>> {
+    match df.column(name).and_then(|c| c.cast(&DataType::String)) {
+        Ok(c) => match c.str() {
+            Ok(ca) => ca.iter().map(|v| v.map(str::to_string)).collect(),
+            Err(_) => vec![None; df.height()],
+        },
+        Err(_) => vec![None; df.height()],
+    }
+}
+
+/// A value of the summary table: row of `controller`, column `name` (see
+/// [`crate::stats::summary::col`] for the names).
+pub fn summary_value(summary: &DataFrame, controller: &str, name: &str) -> Option<f64> {
+    let ctrl = col_str(summary, stats::summary::col::CONTROLLER);
+    let row = ctrl.iter().position(|c| c.as_deref() == Some(controller))?;
+    col_f64(summary, name).get(row).copied().flatten()
+}
+
+/// Reads the run directory.
+pub fn load(dir: &Path) -> Result<RunData> {
+    let study = load_run_study(dir)?;
+    let meta = RunMeta::read(dir);
+    let controllers: Vec<String> = study.controllers.iter().map(|c| c.name.clone()).collect();
+    let mut notes = Vec::new();
+    let samples_path = dir.join(SAMPLES);
+    let (samples, traces_df) = if samples_path.exists() {
+        let s = read_parquet(&samples_path)?;
+        let tp = dir.join(TRACES);
+        let t = if tp.exists() {
+            Some(read_parquet(&tp)?)
+        } else {
+            None
+        };
+        (s, t)
+    } else {
+        let (s, t) = gather(dir).with_context(|| {
+            format!(
+                "{} has neither {SAMPLES} nor a completed batch",
+                dir.display()
+            )
+        })?;
+        notes.push(format!(
+            "{SAMPLES} is missing (interrupted run?): read {} rows from the saved batches",
+            s.height()
+        ));
+        (s, Some(t))
+    };
+    let rows = stats::outcomes_from_frame(&samples)
+        .map_err(anyhow::Error::from)
+        .context("reading the samples table")?;
+    let diverge_causes = col_str(&samples, stats::columns::DIVERGE_CAUSE);
+    let quantities = stats::quantities_of(&samples);
+    let summary = match dir.join(SUMMARY) {
+        p if p.exists() && samples_path.exists() => read_parquet(&p)?,
+        _ => {
+            notes.push("summary recomputed from the samples".into());
+            stats::summarize(&samples, &controllers, study.requirements.confidence)?
+        }
+    };
+    let sensitivity = match dir.join(SENSITIVITY) {
+        p if p.exists() && samples_path.exists() => read_parquet(&p)?,
+        _ => {
+            notes.push("sensitivity recomputed from the samples".into());
+            stats::sensitivity(&samples, &controllers)?
+        }
+    };
+    let traces = match traces_df {
+        Some(t) => traces_from_frame(&t)?,
+        None => BTreeMap::new(),
+    };
+    // Judged from the saved rows, which is what the run judged (run.json's copy loses
+    // infinities: JSON has none).
+    let requirements = if study.requirements.any() {
+        stats::check_requirements(&study, &rows)
+    } else {
+        Vec::new()
+    };
+    Ok(RunData {
+        dir: dir.to_path_buf(),
+        study,
+        meta,
+        samples,
+        rows,
+        diverge_causes,
+        summary,
+        sensitivity,
+        traces,
+        controllers,
+        quantities,
+        requirements,
+        notes,
+    })
+}

@@ -1,0 +1,126 @@
+//! The layout of a run directory: the name of every file, the saved batches (written as they
+//! complete, gathered at the end or by a reader of an interrupted run).
+
+use super::traces::{traces_frame, SampleTrace};
+use super::{read_parquet, write_parquet};
+use anyhow::{Context, Result};
+use polars::prelude::*;
+use std::path::Path;
+
+/// The study with every default filled in (the run's own study, re-read by `--resume`, the
+/// report and `auvmc replay`).
+pub const STUDY_RESOLVED: &str = "study.resolved.toml";
+/// One row per (sample, controller).
+pub const SAMPLES: &str = "samples.parquet";
+/// One row per controller ([`crate::stats::summarize`]).
+pub const SUMMARY: &str = "summary.parquet";
+/// The same table as CSV.
+pub const SUMMARY_CSV: &str = "summary.csv";
+/// Spearman rank correlations ([`crate::stats::sensitivity`]).
+pub const SENSITIVITY: &str = "sensitivity.parquet";
+/// The saved traces ([`super::traces`]).
+pub const TRACES: &str = "traces.parquet";
+/// The human summary ([`crate::markdown`]).
+pub const SUMMARY_MD: &str = "summary.md";
+/// The folder of completed batches.
+pub const BATCH_DIR: &str = "batches";
+
+/// The samples file of batch `[start, end)` (its presence marks the batch complete).
+pub fn batch_name(start: u32, end: u32) -> String {
+    format!("samples-{start:09}-{end:09}.parquet")
+}
+
+/// The traces file of batch `[start, end)` (only when it traced a sample).
+pub fn traces_name(start: u32, end: u32) -> String {
+    format!("traces-{start:09}-{end:09}.parquet")
+}
+
+/// Sample ranges `[start, end)` already saved in `dir/batches`, sorted.
+pub fn saved_ranges(dir: &Path) -> Result<Vec<(u32, u32)>> {
+    let mut out = Vec::new();
+    let bd = dir.join(BATCH_DIR);
+    if !bd.exists() {
+        return Ok(out);
+    }
+    for e in std::fs::read_dir(&bd).with_context(|| format!("reading {}", bd.display()))? {
+        let name = e?.file_name().to_string_lossy().into_owned();
+        if let Some(rest) = name
+            .strip_prefix("samples-")
+            .and_then(|r| r.strip_suffix(".parquet"))
+        {
+            if let Some((a, b)) = rest.split_once('-') {
+                if let (Ok(a), Ok(b)) = (a.parse(), b.parse()) {
+                    out.push((a, b));
+                }
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// Saves one completed batch: its traces (if any), then its samples table, whose presence marks
+/// the batch complete.
+pub fn write_batch(
+    dir: &Path,
+    (start, end): (u32, u32),
+    samples: &DataFrame,
+    traces: &[SampleTrace],
+) -> Result<()> {
+    let bd = dir.join(BATCH_DIR);
+    if !traces.is_empty() {
+        write_parquet(&bd.join(traces_name(start, end)), &traces_frame(traces)?)?;
+    }
+    write_parquet(&bd.join(batch_name(start, end)), samples)
+}
+
+/// Concatenates the saved batches of a run directory into the samples and traces tables,
+/// ordered by sample then controller (batch order does not matter).
+pub fn gather(dir: &Path) -> Result<(DataFrame, DataFrame)> {
+    let bd = dir.join(BATCH_DIR);
+    let ranges = saved_ranges(dir)?;
+    let mut samples = Vec::new();
+    let mut traces = Vec::new();
+    for &(a, b) in &ranges {
+        samples.push(read_parquet(&bd.join(batch_name(a, b)))?);
+        let tp = bd.join(traces_name(a, b));
+        if tp.exists() {
+            traces.push(read_parquet(&tp)?);
+        }
+    }
+    let concat = |dfs: Vec<DataFrame>| -> Result<Option<DataFrame>> {
+        let mut it = dfs.into_iter();
+        let Some(mut first) = it.next() else {
+            return Ok(None);
+        };
+        for df in it {
+            first.vstack_mut(&df)?;
+        }
+        // One chunk per column, so the written file does not depend on how the run was batched.
+        first.rechunk_mut();
+        Ok(Some(first))
+    };
+    let samples = concat(samples)?.context("no completed batch in the run directory")?;
+    let traces = match concat(traces)? {
+        Some(t) => t,
+        None => traces_frame(&[])?,
+    };
+    Ok((samples, traces))
+}
+
+/// The aggregated tables of a finished run.
+pub struct Aggregates<'a> {
+    pub samples: &'a DataFrame,
+    pub summary: &'a DataFrame,
+    pub sensitivity: &'a DataFrame,
+    pub traces: &'a DataFrame,
+}
+
+/// Writes the aggregated tables (samples, summary as Parquet and CSV, sensitivity, traces).
+pub fn write_aggregates(dir: &Path, a: &Aggregates) -> Result<()> {
+    write_parquet(&dir.join(SAMPLES), a.samples)?;
+    write_parquet(&dir.join(SUMMARY), a.summary)?;
+    super::write_csv(&dir.join(SUMMARY_CSV), a.summary)?;
+    write_parquet(&dir.join(SENSITIVITY), a.sensitivity)?;
+    write_parquet(&dir.join(TRACES), a.traces)
+}
