@@ -533,7 +533,8 @@ pub fn write_json(report: &BenchReport, path: Option<&Path>) -> Result<PathBuf> 
     }
     crate::output::atomic_write(
         &path,
-        serde_json::to_string_pretty(report)
+        // Through a JSON map: keys sorted at every level, as the file has always had them.
+        serde_json::to_string_pretty(&serde_json::to_value(report).context("bench JSON")?)
             .context("bench JSON")?
             .as_bytes(),
     )?;

@@ -121,6 +121,31 @@ fn run_directory_has_every_output_and_refuses_reuse() {
             .join("\n")
     };
     assert_eq!(body(&again.resolved_toml()), body(&resolved));
+    // The readers see what the run wrote: run.json reads back typed, summary.md and report.html
+    // are what `auvmc report` makes from the directory (the report's time stamp aside).
+    let typed = auvmc::output::RunMeta::read(&d).expect("run.json reads");
+    assert_eq!(typed.status, auvmc::output::RunStatus::Complete);
+    assert_eq!(
+        typed.extra.requirements.as_deref(),
+        Some(&res.requirements[..])
+    );
+    let data = auvmc::output::load(&d).unwrap();
+    assert_eq!(data.requirements, res.requirements);
+    assert_eq!(data.verdict(), res.verdict());
+    let md = auvmc::markdown::summary_markdown(&data).unwrap();
+    assert_eq!(md, res.summary_md);
+    assert_eq!(std::fs::read_to_string(d.join("summary.md")).unwrap(), md);
+    let mask_stamp = |html: String| {
+        let end = html.find(" UTC from the saved data").expect("footer");
+        format!("{}{}", &html[..end - 15], &html[end..])
+    };
+    let by_run = std::fs::read_to_string(d.join("report.html")).unwrap();
+    auvmc::report::render(&d).unwrap();
+    let by_report = std::fs::read_to_string(d.join("report.html")).unwrap();
+    assert!(
+        mask_stamp(by_run) == mask_stamp(by_report),
+        "auvmc report differs from the run's own report"
+    );
     // A second run into the same non-empty directory is refused.
     let err = run_study(&study, &CpuBackend::new(Precision::F64), &opts(&d, 8)).unwrap_err();
     assert!(format!("{err:#}").contains("not empty"), "{err:#}");
