@@ -24,7 +24,7 @@ impl ErrorChannel {
     }
 
     /// The plain name used in column names: `rho`, `theta`, `psi`.
-    pub fn name(self) -> &'static str {
+    pub const fn name(self) -> &'static str {
         match self {
             ErrorChannel::Rho => "rho",
             ErrorChannel::Theta => "theta",
@@ -84,7 +84,7 @@ impl Input {
     }
 
     /// The plain name used in column names: `tau_u`, `tau_q`, `tau_r`.
-    pub fn name(self) -> &'static str {
+    pub const fn name(self) -> &'static str {
         match self {
             Input::TauU => "tau_u",
             Input::TauQ => "tau_q",

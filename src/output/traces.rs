@@ -1,5 +1,6 @@
 //! The trace table: one row per (sample, controller, time).
 
+use crate::channels::Input;
 use crate::sim::{state, TraceRow};
 use polars::prelude::*;
 use std::collections::BTreeMap;
@@ -18,49 +19,46 @@ pub struct SampleTrace {
     pub rows: Vec<TraceRow>,
 }
 
-/// Column names after `sample`, `controller`, `t`: the plant state, inputs, errors, bounds, target,
-/// the controller states and the disturbance (SI units, radians).
-pub const TRACE_COLUMNS: [&str; 36] = [
-    "x",
-    "y",
-    "z",
-    "theta",
-    "psi",
-    "u",
-    "v",
-    "w",
-    "q",
-    "r",
-    "tau_u",
-    "tau_q",
-    "tau_r",
-    "rho_e",
-    "theta_e",
-    "psi_e",
-    "beta_u",
-    "beta_q",
-    "beta_r",
-    "xd",
-    "yd",
-    "zd",
-    "alpha_c_rho",
-    "alpha_c_theta",
-    "alpha_c_psi",
-    "lambda_rho",
-    "lambda_theta",
-    "lambda_psi",
-    "h_rho",
-    "h_theta",
-    "h_psi",
-    "d_u",
-    "d_v",
-    "d_w",
-    "d_q",
-    "d_r",
+/// The groups of value columns, in table order, each naming one field (or part) of a
+/// [`TraceRow`]: the plant state, inputs, errors, funnel bounds, target, the controller states
+/// and the disturbance (SI units, radians). The state's names are the state layout's; `slots`
+/// walks the same fields in the same order.
+const GROUPS: [&[&str]; 7] = [
+    state::NAMES.as_slice().split_at(state::ALPHA_C).0,
+    &[Input::TauU.name(), Input::TauQ.name(), Input::TauR.name()],
+    &["rho_e", "theta_e", "psi_e"],
+    &["beta_u", "beta_q", "beta_r"],
+    &["xd", "yd", "zd"],
+    state::NAMES.as_slice().split_at(state::ALPHA_C).1,
+    &["d_u", "d_v", "d_w", "d_q", "d_r"],
 ];
 
 /// Number of value columns (after `sample`, `controller`, `t`).
-pub const N_TRACE_VALUES: usize = TRACE_COLUMNS.len();
+pub const N_TRACE_VALUES: usize = {
+    let mut n = 0;
+    let mut g = 0;
+    while g < GROUPS.len() {
+        n += GROUPS[g].len();
+        g += 1;
+    }
+    n
+};
+
+/// Column names after `sample`, `controller`, `t` (the groups above, in order).
+pub const TRACE_COLUMNS: [&str; N_TRACE_VALUES] = {
+    let mut out = [""; N_TRACE_VALUES];
+    let (mut k, mut g) = (0, 0);
+    while g < GROUPS.len() {
+        let mut i = 0;
+        while i < GROUPS[g].len() {
+            out[k] = GROUPS[g][i];
+            k += 1;
+            i += 1;
+        }
+        g += 1;
+    }
+    out
+};
 
 /// The value slots of a trace row in the order of [`TRACE_COLUMNS`]: the one definition of where
 /// each column comes from, used by the writer ([`traces_frame`]) and the reader
@@ -163,17 +161,16 @@ pub fn traces_frame(traces: &[SampleTrace]) -> PolarsResult<DataFrame> {
 mod tests {
     use super::*;
 
-    /// The state columns of a trace are the state layout's names (one source of truth).
+    /// The columns are the ones the table has always had, and one slot stands behind each.
     #[test]
-    fn trace_columns_follow_the_state_layout() {
-        assert_eq!(TRACE_COLUMNS[..10], state::NAMES[..10]);
-        assert_eq!(
-            TRACE_COLUMNS[22..31],
-            state::NAMES[state::ALPHA_C..state::N]
-        );
-        // One slot per column, no more, no fewer.
+    fn columns_and_slots() {
+        assert_eq!(N_TRACE_VALUES, 36);
+        assert_eq!(TRACE_COLUMNS[..4], ["x", "y", "z", "theta"]);
+        assert_eq!(TRACE_COLUMNS[10..14], ["tau_u", "tau_q", "tau_r", "rho_e"]);
+        assert_eq!(TRACE_COLUMNS[22], "alpha_c_rho");
+        assert_eq!(TRACE_COLUMNS[35], "d_r");
         let mut r = row_from_values(0.0, []);
-        assert_eq!(slots(&mut r).count(), TRACE_COLUMNS.len());
+        assert_eq!(slots(&mut r).count(), N_TRACE_VALUES);
     }
 
     /// Every value column lands in its own field and comes back from it.
