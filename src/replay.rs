@@ -57,3 +57,39 @@ pub fn write_trace_csv(
     let df = traces_frame(std::slice::from_ref(&trace)).context("trace table")?;
     crate::output::write_csv(path, &df)
 }
+
+/// The command that replays one sample alone.
+pub fn reproduce_command(run_dir: &Path, sample: u32, controller: &str) -> String {
+    format!(
+        "auvmc replay {} --sample {sample} --controller {}",
+        shell_quote(&run_dir.display().to_string()),
+        shell_quote(controller)
+    )
+}
+
+/// Quotes a word for a POSIX shell when it needs it.
+pub fn shell_quote(s: &str) -> String {
+    if !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_./:=+,@%".contains(c))
+    {
+        s.to_string()
+    } else {
+        format!("'{}'", s.replace('\'', "'\\''"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn commands_are_quoted() {
+        assert_eq!(
+            reproduce_command(Path::new("reports/q-1"), 7, "tblf"),
+            "auvmc replay reports/q-1 --sample 7 --controller tblf"
+        );
+        assert_eq!(shell_quote("a b'c"), "'a b'\\''c'");
+        assert_eq!(shell_quote(""), "''");
+    }
+}

@@ -19,7 +19,7 @@ pub mod page;
 pub mod sections;
 pub mod svg;
 
-pub use crate::replay::{replay, replay_with};
+pub use crate::replay::{replay, replay_with, reproduce_command, shell_quote};
 
 use crate::sim::{Outcome, Status, TraceRow};
 use crate::study::Sampler;
@@ -124,27 +124,6 @@ pub fn select_cases(
         left_out.push(skipped);
     }
     (out, left_out)
-}
-
-/// The command that replays one sample alone.
-pub fn reproduce_command(run_dir: &Path, sample: u32, controller: &str) -> String {
-    format!(
-        "auvmc replay {} --sample {sample} --controller {}",
-        shell_quote(&run_dir.display().to_string()),
-        shell_quote(controller)
-    )
-}
-
-/// Quotes a word for a POSIX shell when it needs it.
-pub fn shell_quote(s: &str) -> String {
-    if !s.is_empty()
-        && s.chars()
-            .all(|c| c.is_ascii_alphanumeric() || "-_./:=+,@%".contains(c))
-    {
-        s.to_string()
-    } else {
-        format!("'{}'", s.replace('\'', "'\\''"))
-    }
 }
 
 /// The nominal run (sample 0) of every controller: the saved trace when there is one, otherwise
@@ -259,15 +238,5 @@ mod tests {
         assert_eq!(b, vec![0]);
         let (none, _) = select_cases(&[], &["a".to_string()], 5, 10);
         assert!(none.is_empty());
-    }
-
-    #[test]
-    fn commands_are_quoted() {
-        assert_eq!(
-            reproduce_command(Path::new("reports/q-1"), 7, "tblf"),
-            "auvmc replay reports/q-1 --sample 7 --controller tblf"
-        );
-        assert_eq!(shell_quote("a b'c"), "'a b'\\''c'");
-        assert_eq!(shell_quote(""), "''");
     }
 }
