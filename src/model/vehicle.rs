@@ -2,27 +2,28 @@
 
 use crate::{Num, Real};
 
-/// The vehicle's parameters, the one list: `name: "unit", "meaning";` in field order. Every
-/// CPU-side spelling of the fields is generated from it: the [`Vehicle`] struct,
+/// The vehicle's parameters, the one list: `name: "unit", must_be_positive, "meaning";` in field
+/// order. Every CPU-side spelling of the fields is generated from it: the [`Vehicle`] struct,
 /// [`VEHICLE_PARAMS`], [`VEHICLE_FIELDS`], [`Vehicle::to_array`] / [`Vehicle::from_array`], the
 /// study file's `[vehicle]` table (`study::schema::VehicleSection`) and the units of the
-/// `vehicle.*` quantities. `vehicle_fields!(my_macro)` calls `my_macro! { m11: "kg", "...";
-/// ... }`, for a generator (such as the GPU layout) that needs the fields as tokens.
+/// `vehicle.*` quantities and their domains. `vehicle_fields!(my_macro)` calls
+/// `my_macro! { m11: "kg", true, "..."; ... }`, for a generator (such as the GPU layout) that
+/// needs the fields as tokens.
 #[macro_export]
 macro_rules! vehicle_fields {
     ($callback:ident) => {
         $callback! {
-            m11: "kg", "mass plus added mass in surge";
-            m22: "kg", "mass plus added mass in sway";
-            m33: "kg", "mass plus added mass in heave";
-            m55: "kg m²", "pitch inertia plus added inertia";
-            m66: "kg m²", "yaw inertia plus added inertia";
-            d11: "kg/s", "linear damping in surge";
-            d22: "kg/s", "linear damping in sway";
-            d33: "kg/s", "linear damping in heave";
-            d55: "kg m²/s", "linear damping in pitch";
-            d66: "kg m²/s", "linear damping in yaw";
-            rho_g_gml: "N m", "metacentric restoring moment coefficient rho g nabla GM_L (may be negative)";
+            m11: "kg", true, "mass plus added mass in surge";
+            m22: "kg", true, "mass plus added mass in sway";
+            m33: "kg", true, "mass plus added mass in heave";
+            m55: "kg m²", true, "pitch inertia plus added inertia";
+            m66: "kg m²", true, "yaw inertia plus added inertia";
+            d11: "kg/s", true, "linear damping in surge";
+            d22: "kg/s", true, "linear damping in sway";
+            d33: "kg/s", true, "linear damping in heave";
+            d55: "kg m²/s", true, "linear damping in pitch";
+            d66: "kg m²/s", true, "linear damping in yaw";
+            rho_g_gml: "N m", false, "metacentric restoring moment coefficient rho g nabla GM_L (may be negative)";
         }
     };
 }
@@ -32,11 +33,14 @@ macro_rules! vehicle_fields {
 pub struct VehicleField {
     pub name: &'static str,
     pub unit: &'static str,
+    /// Must be positive (masses, inertias, damping); `false`: any finite value (the metacentric
+    /// coefficient: an unstable metacentre is a physical possibility).
+    pub positive: bool,
     pub doc: &'static str,
 }
 
 macro_rules! define_vehicle {
-    ($($f:ident : $unit:literal, $doc:literal;)*) => {
+    ($($f:ident : $unit:literal, $positive:literal, $doc:literal;)*) => {
         /// Rigid-body and hydrodynamic parameters of the vehicle (fields and units: see
         /// [`VEHICLE_FIELDS`]).
         #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -46,7 +50,7 @@ macro_rules! define_vehicle {
 
         /// The vehicle parameters in field order (the order of [`Vehicle::to_array`]).
         pub const VEHICLE_FIELDS: [VehicleField; VEHICLE_N] = [
-            $(VehicleField { name: stringify!($f), unit: $unit, doc: $doc },)*
+            $(VehicleField { name: stringify!($f), unit: $unit, positive: $positive, doc: $doc },)*
         ];
 
         /// Names of the vehicle parameters in field order (the order of [`Vehicle::to_array`]).
@@ -210,6 +214,8 @@ mod tests {
             assert_eq!(VEHICLE_PARAMS[i], f.name);
             assert_eq!(obj[f.name].as_f64(), Some(a[i]), "{}", f.name);
             assert!(!f.unit.is_empty() && !f.doc.is_empty());
+            // Only the metacentric coefficient may be negative (or zero).
+            assert_eq!(f.positive, f.name != "rho_g_gml");
         }
         assert_eq!(v.m11, 1.0);
         assert_eq!(v.rho_g_gml, 11.0);

@@ -194,7 +194,7 @@ impl QuantityRef {
     pub fn domain(&self, limits: &Limits<f64>) -> (f64, f64, bool) {
         let sym = |x: f64| (-x, x, false);
         match *self {
-            QuantityRef::Vehicle(i) if VEHICLE_PARAMS[i] == "rho_g_gml" => {
+            QuantityRef::Vehicle(i) if !VEHICLE_FIELDS[i].positive => {
                 (f64::NEG_INFINITY, f64::INFINITY, false)
             }
             QuantityRef::Vehicle(_) => (0.0, f64::INFINITY, true),
