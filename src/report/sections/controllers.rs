@@ -1,0 +1,348 @@
+//! "Controllers side by side": one table of the summary statistics (one column per controller),
+//! then the status of the runs, the failure probabilities with their intervals, and per channel
+//! and input the distributions of settling times, peak normalised errors and peak inputs.
+
+use super::super::data::{summary_value, RunData};
+use super::super::page::{self, figure, grid, table, Cell};
+use super::super::svg::{
+    self, color, decimate, ecdf, fmt_sig, histogram, BarChart, BarSeries, Layer, Plot, Stroke,
+};
+use super::common::{
+    opt, pct, rows_of, status_color, status_label, CHANNELS, FUNNEL_COLOR, INPUTS, PLOT_POINTS,
+};
+use crate::sim::Status;
+use crate::stats::{columns, summary::status_count_column};
+use anyhow::Result;
+
+/// The section body.
+pub fn body(d: &RunData) -> Result<String> {
+    let mut s = comparison_table(d);
+    s.push_str(&page::p("Intervals are exact (Clopper–Pearson) at the study's confidence. Settling statistics are over the runs that settled; the count settled is in brackets. The margin is 1 − max |z|/β over the run and the three channels: below 0, the run left a funnel."));
+    let mut figs = vec![status_breakdown(d), failure_probabilities(d)];
+    figs.extend((0..3).map(|j| settling_ecdf(d, j)));
+    figs.extend((0..3).map(|j| peak_ratio_histogram(d, j)));
+    figs.extend((0..3).map(|i| peak_input_ecdf(d, i)));
+    s.push_str(&grid("three", &figs));
+    Ok(s)
+}
+
+/// A value of the summary table.
+fn sv(d: &RunData, c: &str, k: &str) -> Option<f64> {
+    summary_value(&d.summary, c, k)
+}
+
+/// The side-by-side table: one row per statistic, one column per controller.
+fn comparison_table(d: &RunData) -> String {
+    let mut headers = vec![String::new()];
+    headers.extend(d.controllers.iter().cloned());
+    let mut rows: Vec<Vec<Cell>> = Vec::new();
+    let mut add = |label: &str, f: &dyn Fn(&str) -> String| {
+        let mut r = vec![Cell::Text(label.to_string())];
+        r.extend(d.controllers.iter().map(|c| Cell::Num(f(c))));
+        rows.push(r);
+    };
+    let sv = |c: &str, k: &str| sv(d, c, k);
+    add("runs", &|c| opt(sv(c, "n"), 8));
+    for st in Status::ALL {
+        add(status_label(st), &|c| {
+            let n = sv(c, &status_count_column(st));
+            let tot = sv(c, "n").unwrap_or(0.0);
+            match n {
+                Some(k) if tot > 0.0 => format!("{} ({})", fmt_sig(k, 8), pct(Some(k / tot))),
+                _ => opt(n, 8),
+            }
+        });
+    }
+    let prob = |c: &str, k: &str| {
+        format!(
+            "{} [{}, {}]",
+            pct(sv(c, k)),
+            pct(sv(c, &format!("{k}_lo"))),
+            pct(sv(c, &format!("{k}_hi")))
+        )
+    };
+    add("P(leave funnel) [CI]", &|c| prob(c, "p_leave_funnel"));
+    add("P(breach or diverge) [CI]", &|c| {
+        prob(c, "p_breach_or_diverge")
+    });
+    for (name, sym, _, _) in CHANNELS {
+        let label = format!("settling {sym} p50 / p95 [s] (settled)");
+        add(&label, &|c| {
+            format!(
+                "{} / {} ({} of {})",
+                opt(sv(c, &format!("settle_{name}_p50")), 3),
+                opt(sv(c, &format!("settle_{name}_p95")), 3),
+                opt(sv(c, &format!("settle_{name}_n")), 8),
+                opt(sv(c, "n"), 8)
+            )
+        });
+    }
+    for (j, (_, sym, _, beta)) in CHANNELS.iter().enumerate() {
+        let label = format!("peak |{sym}|/{beta} p95 / max");
+        let pr = columns::peak_ratio(j);
+        add(&label, &|c| {
+            format!(
+                "{} / {}",
+                opt(sv(c, &format!("{pr}_p95")), 3),
+                opt(sv(c, &format!("{pr}_max")), 3)
+            )
+        });
+    }
+    add("smallest margin", &|c| {
+        opt(sv(c, &format!("{}_min", columns::MARGIN)), 3)
+    });
+    for (i, (_, sym, unit)) in INPUTS.iter().enumerate() {
+        let label = format!("peak |{sym}| p95 [{unit}]");
+        let p = columns::peak(i);
+        add(&label, &|c| opt(sv(c, &format!("{p}_p95")), 4));
+    }
+    table("numeric", &headers, &rows)
+}
+
+/// Stacked counts of how each controller's runs ended.
+fn status_breakdown(d: &RunData) -> String {
+    let count = |c: &str, st: Status| sv(d, c, &status_count_column(st));
+    let present: Vec<Status> = Status::ALL
+        .into_iter()
+        .filter(|&st| {
+            d.controllers
+                .iter()
+                .any(|c| count(c, st).unwrap_or(0.0) > 0.0)
+        })
+        .collect();
+    let mut b = BarChart::new("status-breakdown", "Status of the runs", "runs");
+    b.categories = d.controllers.clone();
+    b.stacked = true;
+    b.series = present
+        .iter()
+        .map(|&st| BarSeries {
+            label: status_label(st).into(),
+            color: status_color(st).into(),
+            values: d
+                .controllers
+                .iter()
+                .map(|c| count(c, st).unwrap_or(f64::NAN))
+                .collect(),
+            intervals: None,
+            bar_colors: None,
+        })
+        .collect();
+    b.empty_message = "no runs".into();
+    figure(
+        &b.render(),
+        "How each controller's runs ended (stacked counts).",
+    )
+}
+
+/// P(leave funnel) and P(breach or diverge) per controller with their intervals.
+fn failure_probabilities(d: &RunData) -> String {
+    let mut b = BarChart::new(
+        "p-leave-funnel",
+        "Failure probabilities with intervals",
+        "probability [-]",
+    );
+    b.categories = d.controllers.clone();
+    b.show_values = true;
+    let top = d
+        .controllers
+        .iter()
+        .flat_map(|c| {
+            [
+                sv(d, c, "p_leave_funnel_hi"),
+                sv(d, c, "p_breach_or_diverge_hi"),
+            ]
+        })
+        .flatten()
+        .fold(0.0, f64::max);
+    b.domain = Some((
+        0.0,
+        svg::nice_domain(0.0, (top * 1.15).clamp(0.01, 1.0), 5)
+            .1
+            .clamp(0.01, 1.0),
+    ));
+    for (key, label, col) in [
+        ("p_leave_funnel", "P(leave funnel)", "#0072B2"),
+        ("p_breach_or_diverge", "P(breach or diverge)", "#D55E00"),
+    ] {
+        let value = |c: &String, k: &str| sv(d, c, k).unwrap_or(f64::NAN);
+        b.series.push(BarSeries {
+            label: label.into(),
+            color: col.into(),
+            values: d.controllers.iter().map(|c| value(c, key)).collect(),
+            intervals: Some(
+                d.controllers
+                    .iter()
+                    .map(|c| {
+                        (
+                            value(c, &format!("{key}_lo")),
+                            value(c, &format!("{key}_hi")),
+                        )
+                    })
+                    .collect(),
+            ),
+            bar_colors: None,
+        });
+    }
+    figure(
+        &b.render(),
+        &format!(
+            "Estimated probabilities; whiskers: the {} % Clopper–Pearson interval.",
+            fmt_sig(d.study.requirements.confidence * 100.0, 3)
+        ),
+    )
+}
+
+/// The settling times of channel `j` of controller `c` (runs that settled) and its run count.
+fn settling_times(d: &RunData, c: &str, j: usize) -> (Vec<f64>, usize) {
+    let idx = rows_of(d, c);
+    (
+        idx.iter()
+            .filter_map(|&i| d.rows[i].outcome.channels[j].settling_time_s)
+            .collect(),
+        idx.len(),
+    )
+}
+
+/// The empirical CDF of the settling time of channel `j`, per controller, with the requirement.
+fn settling_ecdf(d: &RunData, j: usize) -> String {
+    let (name, sym, _, _) = CHANNELS[j];
+    let all: Vec<f64> = d
+        .controllers
+        .iter()
+        .flat_map(|c| settling_times(d, c, j).0)
+        .collect();
+    let top = svg::finite_extent(all.iter().copied())
+        .map(|e| e.1)
+        .unwrap_or(d.study.horizon_s);
+    let x_hi = svg::nice_domain(0.0, top.max(1e-3), 6)
+        .1
+        .min(d.study.horizon_s.max(1e-3));
+    let mut p = Plot::new(
+        format!("settling-ecdf-{name}"),
+        format!("Settling time of {sym}"),
+        "settling time [s]",
+        "fraction of runs [-]",
+    )
+    .x_domain((0.0, x_hi))
+    .y_domain((0.0, 1.0))
+    .empty_message("no run settled");
+    for (i, c) in d.controllers.iter().enumerate() {
+        let (v, n) = settling_times(d, c, j);
+        let (mut x, mut y) = ecdf(&v, n);
+        // Held to the right edge: the plateau is the fraction that settled.
+        if let Some(&last) = y.last() {
+            x.push(x_hi);
+            y.push(last);
+        }
+        let (x, y) = decimate(&x, &y, PLOT_POINTS);
+        p.layers.push(Layer::Line {
+            x,
+            y,
+            stroke: Stroke::solid(color(i), 1.8),
+            label: Some(format!("{c} ({} of {n} settled)", v.len())),
+            step: true,
+        });
+    }
+    if let Some(lim) = d.study.requirements.max_settling_p95_s[j] {
+        p.layers.push(Layer::VLine {
+            x: lim,
+            stroke: Stroke::dashed("#cf222e", 1.2),
+            label: Some(format!("requirement: p95 ≤ {} s", fmt_sig(lim, 3))),
+        });
+        p.layers.push(Layer::HLine {
+            y: 0.95,
+            stroke: Stroke::dashed("#999", 1.0),
+            label: None,
+        });
+    }
+    figure(&p.render(), &format!("Empirical CDF of the settling time of {sym} (into its settling band, to the horizon); a curve ending below 1 means some runs never settled."))
+}
+
+/// Histograms of the peak normalised error of channel `j`, per controller.
+fn peak_ratio_histogram(d: &RunData, j: usize) -> String {
+    let (name, sym, _, beta) = CHANNELS[j];
+    let all: Vec<f64> = d
+        .rows
+        .iter()
+        .map(|r| r.outcome.channels[j].peak_ratio)
+        .filter(|v| v.is_finite())
+        .collect();
+    let max = all.iter().copied().fold(0.0, f64::max);
+    let hi = max.clamp(1.05, 3.0);
+    let hidden = all.iter().filter(|&&v| v > hi).count();
+    let mut p = Plot::new(
+        format!("peak-ratio-hist-{name}"),
+        format!("Peak normalised error |{sym}|/{beta}"),
+        format!("peak |{sym}|/{beta} [-]"),
+        "runs",
+    )
+    .empty_message("no run");
+    for (i, c) in d.controllers.iter().enumerate() {
+        let v: Vec<f64> = rows_of(d, c)
+            .iter()
+            .map(|&k| d.rows[k].outcome.channels[j].peak_ratio)
+            .collect();
+        let (edges, counts) = histogram(&v, 30, Some((0.0, hi)));
+        p.layers.push(Layer::Histogram {
+            edges,
+            counts,
+            color: color(i).into(),
+            label: Some(c.clone()),
+        });
+    }
+    p.layers.push(Layer::VLine {
+        x: 1.0,
+        stroke: Stroke::dashed(FUNNEL_COLOR, 1.3),
+        label: Some("funnel boundary".into()),
+    });
+    let cap = if hidden > 0 {
+        format!(" {hidden} runs above {} are not shown.", fmt_sig(hi, 3))
+    } else {
+        String::new()
+    };
+    figure(
+        &p.render(),
+        &format!("Largest |{sym}|/{beta} over each run: past 1, the run left the funnel.{cap}"),
+    )
+}
+
+/// The empirical CDF of the peak of input `i`, per controller (log scale over a wide range).
+fn peak_input_ecdf(d: &RunData, i: usize) -> String {
+    let (name, sym, unit) = INPUTS[i];
+    let ext = svg::finite_extent(d.rows.iter().map(|r| r.outcome.inputs[i].peak_abs));
+    let log = matches!(ext, Some((a, b)) if a > 0.0 && b / a > 50.0);
+    let mut p = Plot {
+        x_log: log,
+        ..Plot::new(
+            format!("peak-input-ecdf-{name}"),
+            format!("Peak input |{sym}|"),
+            format!(
+                "peak |{sym}| [{unit}]{}",
+                if log { " (log scale)" } else { "" }
+            ),
+            "fraction of runs [-]",
+        )
+    }
+    .y_domain((0.0, 1.0))
+    .empty_message("no run");
+    for (k, c) in d.controllers.iter().enumerate() {
+        let idx = rows_of(d, c);
+        let v: Vec<f64> = idx
+            .iter()
+            .map(|&r| d.rows[r].outcome.inputs[i].peak_abs)
+            .collect();
+        let (x, y) = ecdf(&v, idx.len());
+        let (x, y) = decimate(&x, &y, PLOT_POINTS);
+        p.layers.push(Layer::Line {
+            x,
+            y,
+            stroke: Stroke::solid(color(k), 1.8),
+            label: Some(c.clone()),
+            step: true,
+        });
+    }
+    figure(
+        &p.render(),
+        &format!("Empirical CDF of the largest |{sym}| each run asked for."),
+    )
+}
