@@ -6,7 +6,7 @@
 
 use super::canvas::{k, text_width, Canvas, Shared};
 use super::numbers::{finite_extent, fmt_sig, fmt_tick, nice_domain, truncate};
-use super::plot::label;
+use super::plot::{label, tick_hint};
 use super::style::{
     draw_empty, draw_legend, draw_title, fill, font, stroked, titled, Drawn, LegendItem,
     LegendKind, Root, Stroke,
@@ -48,8 +48,8 @@ pub struct BarChart {
     pub empty_message: String,
 }
 
-/// Ticks asked of plotters on the value axis (at most).
-const X_TICKS: usize = 10;
+/// About how many intervals the value axis is divided into.
+const X_TICKS: usize = 5;
 /// Most characters of a category label.
 const LABEL_CHARS: usize = 30;
 /// Category label font size [px].
@@ -257,7 +257,8 @@ impl BarChart {
         let n = self.categories.len() as f64;
         let dom = self.value_domain();
         let x = RangedCoordf64::from(dom.0..dom.1);
-        let step = match x.key_points(X_TICKS).as_slice() {
+        let nx = tick_hint(dom, X_TICKS, false);
+        let step = match x.key_points(nx).as_slice() {
             [a, b, ..] => b - a,
             _ => 1.0,
         };
@@ -273,7 +274,7 @@ impl BarChart {
             .build_cartesian_2d(x, n..0.0)?;
         chart
             .configure_mesh()
-            .x_labels(X_TICKS)
+            .x_labels(nx)
             .x_label_formatter(&|v| fmt_tick(*v, step))
             .disable_y_mesh()
             .disable_y_axis()

@@ -79,9 +79,9 @@ impl Canvas {
 
     /// Starts clipping what is drawn to the rectangle (until [`Canvas::end_clip`]).
     pub fn begin_clip(&mut self, id: &str, x: i32, y: i32, w: i32, h: i32) {
-        let _ = write!(
+        let _ = writeln!(
             self.body,
-            "<defs><clipPath id=\"{0}\"><rect x=\"{x}\" y=\"{y}\" width=\"{w}\" height=\"{h}\"/></clipPath></defs><g clip-path=\"url(#{0})\">\n",
+            "<defs><clipPath id=\"{0}\"><rect x=\"{x}\" y=\"{y}\" width=\"{w}\" height=\"{h}\"/></clipPath></defs><g clip-path=\"url(#{0})\">",
             escape(id)
         );
         self.clips += 1;

@@ -5,7 +5,7 @@
 
 use super::canvas::Shared;
 use super::canvas::{k, Canvas};
-use super::numbers::{finite_extent, fmt_sig, fmt_tick, nice_domain, slug, truncate};
+use super::numbers::{finite_extent, fmt_sig, fmt_tick, nice_domain, nice_step, slug, truncate};
 use super::style::{
     anchored, draw_empty, draw_legend, draw_title, fill, font, stroked, titled, Drawn, LegendItem,
     LegendKind, Root, Stroke,
@@ -176,9 +176,21 @@ pub struct Plot {
     pub empty_message: String,
 }
 
-/// Ticks asked of plotters on the x and y axes (at most; plotters picks 1-2-5 steps under it).
-const X_TICKS: usize = 10;
-const Y_TICKS: usize = 8;
+/// About how many intervals the x and y axes are divided into.
+const X_TICKS: usize = 6;
+const Y_TICKS: usize = 5;
+
+/// The most tick marks to ask plotters for on a linear axis over `d`: one per [`nice_step`]
+/// (about `target` intervals), so that plotters' 1-2-5 steps match the steps the domain was
+/// widened to and its ends are labelled. A log axis gets its decades.
+pub fn tick_hint(d: (f64, f64), target: usize, log: bool) -> usize {
+    if log {
+        return 10;
+    }
+    let span = d.1 - d.0;
+    let step = nice_step(span, target);
+    ((span / step).round().max(1.0) as usize + 1).min(12)
+}
 
 /// The frame of the plotting area [backend pixels].
 #[derive(Debug, Clone, Copy)]
@@ -379,9 +391,11 @@ impl Plot {
         Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
     {
         let (w, h) = root.dim_in_pixel();
-        let x_fmt = tick_format(&x, X_TICKS, self.x_log);
-        let y_fmt = tick_format(&y, Y_TICKS, self.y_log);
         let (xd, yd) = (x.range(), y.range());
+        let nx = tick_hint((xd.start, xd.end), X_TICKS, self.x_log);
+        let ny = tick_hint((yd.start, yd.end), Y_TICKS, self.y_log);
+        let x_fmt = tick_format(&x, nx, self.x_log);
+        let y_fmt = tick_format(&y, ny, self.y_log);
         let mut chart = ChartBuilder::on(root)
             .margin_top(fr.y0 as u32)
             .margin_right(w - fr.x1 as u32)
@@ -392,8 +406,8 @@ impl Plot {
             .build_cartesian_2d(x, y)?;
         chart
             .configure_mesh()
-            .x_labels(X_TICKS)
-            .y_labels(Y_TICKS)
+            .x_labels(nx)
+            .y_labels(ny)
             .x_label_formatter(&|v| x_fmt(*v))
             .y_label_formatter(&|v| truncate(&y_fmt(*v), 8))
             .label_style(font(10.5, "#444"))
@@ -796,6 +810,19 @@ mod tests {
         );
         assert!(svg.contains(">\n100\n<"));
         assert!(!svg.contains("NaN") && !svg.contains("inf"));
+    }
+
+    #[test]
+    fn tick_hints_follow_the_domain_steps() {
+        // [0, 25] in steps of 5: six ticks, and plotters' steps under that bound are 5.
+        assert_eq!(tick_hint((0.0, 25.0), 5, false), 6);
+        let r = RangedCoordf64::from(0.0..25.0);
+        assert_eq!(r.key_points(6), vec![0.0, 5.0, 10.0, 15.0, 20.0, 25.0]);
+        let r = RangedCoordf64::from(-2000.0..500.0);
+        let n = tick_hint((-2000.0, 500.0), 5, false);
+        assert_eq!(r.key_points(n).first(), Some(&-2000.0));
+        assert_eq!(r.key_points(n).last(), Some(&500.0));
+        assert_eq!(tick_hint((1.0, 1e4), 5, true), 10);
     }
 
     #[test]

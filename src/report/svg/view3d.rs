@@ -140,9 +140,9 @@ impl Plot3d {
         let [bx, by, bz] = self.bounding_box();
         let mut chart = ChartBuilder::on(root)
             .margin_top(k(f64::from(top)) as u32)
-            .margin_left(k(8.0) as u32)
+            .margin_left(k(34.0) as u32)
             .margin_right(k(8.0) as u32)
-            .margin_bottom(k(8.0) as u32)
+            .margin_bottom(k(26.0) as u32)
             .build_cartesian_3d(bx.0..bx.1, bz.0..bz.1, by.0..by.1)?;
         let (yaw, pitch) = (self.yaw, self.pitch);
         chart.with_projection(|mut p| {
@@ -197,19 +197,21 @@ impl Plot3d {
             &self.axis_labels[1],
         ];
         for (idx, name) in names.iter().enumerate() {
-            let (pos, (h, v)) = axis_name_place(&chart, boxed, idx);
-            root.draw(&Text::new(
-                name.to_string(),
-                pos,
-                super::style::anchored(11.0, "#222", h, v),
-            ))?;
+            let (pos, steep) = axis_name_place(&chart, boxed, idx);
+            let style = super::style::anchored(11.0, "#222", HPos::Center, VPos::Center);
+            let style = if steep {
+                style.transform(FontTransform::Rotate270)
+            } else {
+                style
+            };
+            root.draw(&Text::new(name.to_string(), pos, style))?;
         }
         Ok(())
     }
 }
 
 /// The scale of plotters' 3D projection (the box's share of the plotting area).
-const SCALE: f64 = 0.95;
+const SCALE: f64 = 0.85;
 /// The tick length of the 3D axes [px].
 const TICK: f64 = 4.0;
 
@@ -223,8 +225,8 @@ type Chart3<'a> = ChartContext<
 /// labels, by plotters' own rules (`Axes3dStyle::draw`): the axis runs along the front edge of
 /// the two back panels that meet it, and the labels go outwards, horizontally or vertically,
 /// whichever is more across the axis. Returns the point past the labels at the middle of the
-/// axis, and the anchor for a text there.
-fn axis_name_place(chart: &Chart3, b: [(f64, f64); 3], idx: usize) -> ((i32, i32), (HPos, VPos)) {
+/// axis for a centred text, and whether the labels go sideways (the name is then set upright).
+fn axis_name_place(chart: &Chart3, b: [(f64, f64); 3], idx: usize) -> ((i32, i32), bool) {
     let coord = chart.as_coord_spec();
     let depth = |c: [f64; 3]| coord.projected_depth(&c[0], &c[1], &c[2]);
     let px = |c: [f64; 3]| coord.translate(&(c[0], c[1], c[2]));
@@ -239,7 +241,9 @@ fn axis_name_place(chart: &Chart3, b: [(f64, f64); 3], idx: usize) -> ((i32, i32
             b[i].1
         }
     };
-    let mut best: Option<((i32, i32), [f64; 3], [f64; 3])> = None;
+    // (depth and height key, start, end) of the best edge so far.
+    type Edge = ((i32, i32), [f64; 3], [f64; 3]);
+    let mut best: Option<Edge> = None;
     for i in (0..3).filter(|&i| i != idx) {
         let j = 3 - i - idx;
         for v in [b[j].0, b[j].1] {
@@ -256,7 +260,7 @@ fn axis_name_place(chart: &Chart3, b: [(f64, f64); 3], idx: usize) -> ((i32, i32
         }
     }
     let Some((_, s, e)) = best else {
-        return ((0, 0), (HPos::Left, VPos::Top));
+        return ((0, 0), false);
     };
     let (begin, end) = (px(s), px(e));
     let (xr, yr) = chart.plotting_area().get_pixel_range();
@@ -266,14 +270,10 @@ fn axis_name_place(chart: &Chart3, b: [(f64, f64); 3], idx: usize) -> ((i32, i32
     let axis = (end.0 - begin.0, end.1 - begin.1);
     let mid = ((begin.0 + end.0) / 2, (begin.1 + end.1) / 2);
     if axis.0.abs() < axis.1.abs() {
-        // Labels beside a steep axis: the name further out, level with its middle.
-        let off = k(2.0 * TICK + 26.0) * x_dir;
-        let h = if x_dir < 0 { HPos::Right } else { HPos::Left };
-        ((mid.0 + off, mid.1), (h, VPos::Center))
+        // Labels beside a steep axis: the name further out, upright.
+        ((mid.0 + k(2.0 * TICK + 26.0) * x_dir, mid.1), true)
     } else {
-        let off = k(2.0 * TICK + 16.0) * y_dir;
-        let v = if y_dir < 0 { VPos::Bottom } else { VPos::Top };
-        ((mid.0, mid.1 + off), (HPos::Center, v))
+        ((mid.0, mid.1 + k(2.0 * TICK + 18.0) * y_dir), false)
     }
 }
 
