@@ -11,9 +11,9 @@
 //!   scatter points, bars and cut category labels), no fractional stroke widths or dash
 //!   patterns, no clipping, and its `<svg>` element has none of the page's hooks (`data-plot`,
 //!   `data-empty`, `class="plot"`, the accessible name and `<title>` that the page check and the
-//!   Chromium test read). The canvas is a plotters backend that delegates each primitive to
-//!   plotters' `SVGBackend` and adds those attributes; nothing is post-processed by pattern
-//!   matching a finished document.
+//!   Chromium test read). The canvas is a plotters backend that hands each primitive to
+//!   plotters' `SVGBackend` and adds those attributes to the one element it wrote; a finished
+//!   document is never searched or rewritten.
 //! - [`style`]: the legend is laid out in rows above the plotting area (plotters' legend is one
 //!   column inside it, which covers the curves of these small panels), drawn with plotters
 //!   elements; the title line and the "no data" panel likewise.
