@@ -1,5 +1,6 @@
-//! The paper's nominal scenario (MODEL.md section 5): the proposed TBLF controller for 60 s, with a
-//! trace, printed as a short report. Run with `cargo run --release --example paper_nominal [preset]`.
+//! The paper's nominal scenario (docs/model.md#12-default-scenario): the proposed TBLF controller
+//! for 60 s, with a trace, printed as a short report. Run with
+//! `cargo run --release --example paper_nominal [preset]`.
 
 use auvmc::scenario::{paper_instance, paper_setup};
 use auvmc::sim::simulate;

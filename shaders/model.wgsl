@@ -117,7 +117,7 @@ struct ErrorKinematics {
     r: array<f32, 3>,
 }
 
-// `error_kinematics`: `(g, R)` of `zdot_j = g_j c_j + R_j` (MODEL.md section 2).
+// `error_kinematics`: `(g, R)` of `zdot_j = g_j c_j + R_j` (docs/model.md#4-error-kinematics).
 fn error_kinematics(eta: array<f32, 5>, nu: array<f32, 5>, pd_dot: array<f32, 3>, err: TrackingErrors, s: f32) -> ErrorKinematics {
     return error_kinematics_at(attitude_of(eta[3], eta[4]), nu, pd_dot, err, s);
 }

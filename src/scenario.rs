@@ -1,5 +1,5 @@
-//! The paper's nominal scenario (MODEL.md section 5) as ready-made values, for tests, examples and
-//! as the defaults of a study.
+//! The paper's nominal scenario (docs/model.md#12-default-scenario) as ready-made values, for
+//! tests, examples and as the defaults of a study.
 
 use crate::control::presets;
 use crate::model::{Convention, Disturbance, Funnels, Reference, Vehicle};

@@ -1,5 +1,5 @@
 //! Barrier Lyapunov functions `V(z, b)` of one error channel and the ratios the control law needs
-//! (MODEL.md section 4).
+//! (docs/model.md#6-barrier-functions).
 //!
 //! The law divides by `Vz`, which vanishes at `z = 0`. Instead of dividing, each barrier returns the
 //! ratios `V/Vz`, `V^(3/4)/Vz` and `Vb/Vz` in closed forms that are smooth (or, for the `3/4` power,

@@ -1,5 +1,5 @@
 //! One channel of the pattern: virtual law, DSC filter, actual law and adaptive laws
-//! (MODEL.md section 4, eqs. 15-56).
+//! (docs/model.md#7-the-channel-law, eqs. 15-56).
 
 use super::{Barrier, BarrierEval, ChannelGains, Rbf};
 use crate::real::sig_sqrt;

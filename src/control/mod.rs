@@ -1,6 +1,6 @@
-//! The controller family of MODEL.md section 4: one implementation of the backstepping/DSC/MLP
-//! pattern, parameterised by the barrier and by which terms are switched on, plus an open-loop
-//! controller for plant checks.
+//! The controller family of docs/model.md#8-controllers-and-presets: one implementation of the
+//! backstepping/DSC/MLP pattern (docs/model.md#7-the-channel-law), parameterised by the barrier
+//! and by which terms are switched on, plus an open-loop controller for plant checks.
 
 pub mod barrier;
 pub mod channel;
@@ -15,8 +15,8 @@ use crate::{Num, Real};
 /// The most RBF levels per axis (the grid has `levels^2` centres).
 pub const MAX_RBF_LEVELS: usize = 7;
 
-/// Gains of one channel (rho, theta or psi). Symbols as in MODEL.md; all are dimensionless rates
-/// in 1/s unless said.
+/// Gains of one channel (rho, theta or psi). Symbols as in docs/model.md#7-the-channel-law; all
+/// are dimensionless rates in 1/s unless said.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ChannelGains<T = f64> {
     /// `k`: linear gain of the virtual law (k_rho, k_theta, k_psi).
@@ -193,7 +193,7 @@ impl<T: Real> Rbf<T> {
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Law<T = f64> {
-    /// The MODEL.md pattern.
+    /// The pattern of docs/model.md#7-the-channel-law.
     Pattern,
     /// Constant inputs `(tau_u [N], tau_q [N m], tau_r [N m])`, for plant checks.
     OpenLoop { tau: [T; 3] },

@@ -1,10 +1,10 @@
 //! Named controllers: the four of the paper's comparison and an open-loop one.
 //!
-//! All four closed-loop presets are the same pattern with the gains of MODEL.md section 5 (the
-//! paper's, plus the stated defaults for what it leaves out); they differ only in the barrier and
-//! in whether the finite-time terms are on. The MLP compensation and the nominal-model
-//! compensation are on in all four so that the comparison isolates the barrier and the
-//! finite-time terms.
+//! All four closed-loop presets are the same pattern with the gains of
+//! docs/model.md#8-controllers-and-presets (the paper's, plus the stated defaults for what it
+//! leaves out); they differ only in the barrier and in whether the finite-time terms are on. The
+//! MLP compensation and the nominal-model compensation are on in all four so that the comparison
+//! isolates the barrier and the finite-time terms.
 
 use super::{Barrier, ChannelGains, Controller, Law, Rbf};
 use crate::model::Vehicle;

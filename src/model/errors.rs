@@ -1,4 +1,5 @@
-//! Tracking errors (eqs. 3-6) and their kinematics `zdot = g c + R` (MODEL.md section 2).
+//! Tracking errors (eqs. 3-6) and their kinematics `zdot = g c + R`
+//! (docs/model.md#3-tracking-errors-and-sign-convention, docs/model.md#4-error-kinematics).
 
 use crate::Num;
 
@@ -105,8 +106,8 @@ pub struct ErrorKinematics<T> {
     pub r: [T; 3],
 }
 
-/// The error kinematics of MODEL.md section 2 at pose `eta`, velocities `nu`, target velocity
-/// `pd_dot` [m/s] and current errors `err`.
+/// The error kinematics of docs/model.md#4-error-kinematics at pose `eta`, velocities `nu`,
+/// target velocity `pd_dot` [m/s] and current errors `err`.
 #[inline]
 pub fn error_kinematics<T: Num>(
     eta: &[T; 5],

@@ -39,8 +39,9 @@ pub struct Funnels<T = f64> {
 }
 
 impl Funnels<f64> {
-    /// The paper's funnels (MODEL.md section 5) with `beta_u0 = 15` m (the OCR's value puts the
-    /// paper's own start outside its funnel) and settling bands equal to `beta_inf`.
+    /// The paper's funnels (docs/model.md#12-default-scenario) with `beta_u0 = 15` m (the OCR's
+    /// value puts the paper's own start outside its funnel) and settling bands equal to
+    /// `beta_inf`.
     pub fn paper() -> Self {
         use std::f64::consts::PI;
         Funnels {

@@ -1,4 +1,4 @@
-//! The underactuated 5-DOF AUV of the paper (eqs. 1-2; MODEL.md section 1).
+//! The underactuated 5-DOF AUV of the paper (eqs. 1-2; docs/model.md#1-plant).
 
 use crate::{Num, Real};
 
@@ -128,8 +128,8 @@ impl<T: Real> Vehicle<T> {
 
 impl<T: Num> Vehicle<T> {
     /// Nominal drift of the three actuated velocity equations `(f_u, f_q, f_r)`: everything in
-    /// `udot, qdot, rdot` but the input and the disturbance (MODEL.md section 4). Units m/s^2 and
-    /// rad/s^2.
+    /// `udot, qdot, rdot` but the input and the disturbance (docs/model.md#1-plant). Units m/s^2
+    /// and rad/s^2.
     pub fn drift_actuated(&self, theta: T, nu: &[T; 5]) -> [T; 3] {
         self.drift_actuated_at(theta.sin(), nu)
     }

@@ -1,5 +1,5 @@
 //! From the file as written ([`StudyFile`]) to a [`Study`] with every default filled in: the paper
-//! scenario of MODEL.md section 5 wherever the file is silent.
+//! scenario of docs/model.md#12-default-scenario wherever the file is silent.
 
 use super::error::{suggest, ErrorKind, Issue, Locator, Path, StudyError};
 use super::quantity::{catalogue_names, QuantityRef};

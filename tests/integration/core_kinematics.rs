@@ -1,5 +1,5 @@
-//! The error-kinematics identities of MODEL.md section 2 against finite differences of the error
-//! definitions along the plant kinematics, for both conventions.
+//! The error-kinematics identities of docs/model.md#4-error-kinematics against finite differences
+//! of the error definitions along the plant kinematics, for both conventions.
 
 use crate::common::Points;
 use auvmc::model::{error_kinematics, tracking_errors, Convention, Disturbance, Vehicle};
