@@ -33,7 +33,7 @@ impl ErrorChannel {
     }
 
     /// The error's symbol for pages: `ρ_e`, `θ_e`, `ψ_e`.
-    pub fn symbol(self) -> &'static str {
+    pub const fn symbol(self) -> &'static str {
         match self {
             ErrorChannel::Rho => "ρ_e",
             ErrorChannel::Theta => "θ_e",
@@ -42,7 +42,7 @@ impl ErrorChannel {
     }
 
     /// The error's unit: metres for the range, radians for the angles.
-    pub fn unit(self) -> &'static str {
+    pub const fn unit(self) -> &'static str {
         match self {
             ErrorChannel::Rho => "m",
             ErrorChannel::Theta | ErrorChannel::Psi => "rad",
@@ -50,7 +50,7 @@ impl ErrorChannel {
     }
 
     /// The symbol of the channel's funnel bound: `β_u`, `β_q`, `β_r`.
-    pub fn funnel_symbol(self) -> &'static str {
+    pub const fn funnel_symbol(self) -> &'static str {
         match self {
             ErrorChannel::Rho => "β_u",
             ErrorChannel::Theta => "β_q",
@@ -93,7 +93,7 @@ impl Input {
     }
 
     /// The symbol for pages: `τ_u`, `τ_q`, `τ_r`.
-    pub fn symbol(self) -> &'static str {
+    pub const fn symbol(self) -> &'static str {
         match self {
             Input::TauU => "τ_u",
             Input::TauQ => "τ_q",
@@ -102,7 +102,7 @@ impl Input {
     }
 
     /// The unit: newtons for the force, newton metres for the moments.
-    pub fn unit(self) -> &'static str {
+    pub const fn unit(self) -> &'static str {
         match self {
             Input::TauU => "N",
             Input::TauQ | Input::TauR => "N m",

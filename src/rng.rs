@@ -14,7 +14,7 @@ pub enum Stream {
     Sampler = 0x5a4d_0001,
     /// Latin-hypercube permutations: counter `(quantity index, position)`.
     Lhs = 0x5a4d_0002,
-    /// Gauss-Markov current noise: counter `(sample, step * CHANNELS + channel)`.
+    /// Gauss-Markov current noise: counter `(sample, step * DISTURBANCE_CHANNELS + channel)`.
     Current = 0x5a4d_0003,
 }
 

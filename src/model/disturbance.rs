@@ -15,9 +15,9 @@ use crate::rng::{self, Stream};
 use crate::{Num, Real};
 
 /// Number of disturbance channels `(u, v, w, q, r)`.
-pub const CHANNELS: usize = 5;
+pub const DISTURBANCE_CHANNELS: usize = 5;
 /// Channel names.
-pub const CHANNEL_NAMES: [&str; CHANNELS] = ["u", "v", "w", "q", "r"];
+pub const CHANNEL_NAMES: [&str; DISTURBANCE_CHANNELS] = ["u", "v", "w", "q", "r"];
 
 /// One channel: `bias` [m/s^2 or rad/s^2], sinusoids (amplitude in the same unit, frequency rad/s,
 /// phase rad), Gauss-Markov stationary standard deviation `gm_sigma` (same unit) and correlation time
@@ -44,7 +44,7 @@ impl Default for DisturbanceChannel<f64> {
 /// The disturbance of one instance.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Disturbance<T = f64> {
-    pub channels: [DisturbanceChannel<T>; CHANNELS],
+    pub channels: [DisturbanceChannel<T>; DISTURBANCE_CHANNELS],
 }
 
 impl Disturbance<f64> {
@@ -63,14 +63,14 @@ impl Disturbance<f64> {
             phase: 0.0,
         };
         Disturbance {
-            channels: [c; CHANNELS],
+            channels: [c; DISTURBANCE_CHANNELS],
         }
     }
 
     /// No disturbance at all.
     pub fn none() -> Self {
         Disturbance {
-            channels: [DisturbanceChannel::default(); CHANNELS],
+            channels: [DisturbanceChannel::default(); DISTURBANCE_CHANNELS],
         }
     }
 }
@@ -113,10 +113,10 @@ impl<T: Num> Disturbance<T> {
     /// A sinusoid with the frequency and phase of one already evaluated (in every lane; the paper's
     /// five channels share two) reuses its sine.
     #[inline]
-    pub fn deterministic(&self, t: T) -> [T; CHANNELS] {
-        let mut d = [T::zero(); CHANNELS];
-        let mut seen: [(T, T, T); CHANNELS * MAX_SINES] =
-            [(T::zero(), T::zero(), T::zero()); CHANNELS * MAX_SINES];
+    pub fn deterministic(&self, t: T) -> [T; DISTURBANCE_CHANNELS] {
+        let mut d = [T::zero(); DISTURBANCE_CHANNELS];
+        let mut seen: [(T, T, T); DISTURBANCE_CHANNELS * MAX_SINES] =
+            [(T::zero(), T::zero(), T::zero()); DISTURBANCE_CHANNELS * MAX_SINES];
         let mut n_seen = 0;
         for (dk, c) in d.iter_mut().zip(&self.channels) {
             let mut x = c.bias;
@@ -149,29 +149,30 @@ impl<T: Num> Disturbance<T> {
 #[derive(Debug, Clone, Copy)]
 pub struct GaussMarkov<T> {
     /// Current values of the five channels.
-    pub x: [T; CHANNELS],
+    pub x: [T; DISTURBANCE_CHANNELS],
     /// `a = exp(-dt/T)` per channel.
-    a: [T; CHANNELS],
+    a: [T; DISTURBANCE_CHANNELS],
     /// `sigma sqrt(1 - a^2)` per channel.
-    b: [T; CHANNELS],
+    b: [T; DISTURBANCE_CHANNELS],
     seed: u64,
     sample: u32,
 }
 
-/// The RNG counter of channel `ch` at step `step`: `step * CHANNELS + ch` (wrapping; a study is
+/// The RNG counter of channel `ch` at step `step`: `step * DISTURBANCE_CHANNELS + ch` (wrapping; a study is
 /// limited to fewer than 2^32 / 5 steps).
 #[inline]
 pub fn current_counter(step: u32, ch: usize) -> u32 {
-    step.wrapping_mul(CHANNELS as u32).wrapping_add(ch as u32)
+    step.wrapping_mul(DISTURBANCE_CHANNELS as u32)
+        .wrapping_add(ch as u32)
 }
 
 impl<T: Real> GaussMarkov<T> {
     /// The process at step 0, drawn from its stationary law.
     pub fn new(dist: &Disturbance<T>, dt: T, seed: u64, sample: u32) -> Self {
         let mut gm = GaussMarkov {
-            x: [T::zero(); CHANNELS],
-            a: [T::zero(); CHANNELS],
-            b: [T::zero(); CHANNELS],
+            x: [T::zero(); DISTURBANCE_CHANNELS],
+            a: [T::zero(); DISTURBANCE_CHANNELS],
+            b: [T::zero(); DISTURBANCE_CHANNELS],
             seed,
             sample,
         };
@@ -199,7 +200,7 @@ impl<T: Real> GaussMarkov<T> {
     /// Advances from step `step` to `step + 1`.
     #[inline]
     pub fn advance(&mut self, step: u32) {
-        for k in 0..CHANNELS {
+        for k in 0..DISTURBANCE_CHANNELS {
             if self.b[k] != T::zero() {
                 self.x[k] = self.a[k] * self.x[k] + self.b[k] * self.noise(step + 1, k);
             }

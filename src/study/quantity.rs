@@ -5,7 +5,7 @@
 //! and its Latin-hypercube permutation), so a quantity's draws do not change when other quantities
 //! are made uncertain or certain.
 
-use crate::model::disturbance::{CHANNELS as DISTURBANCE_CHANNELS, CHANNEL_NAMES};
+use crate::model::disturbance::{CHANNEL_NAMES, DISTURBANCE_CHANNELS};
 use crate::model::{Disturbance, Vehicle, MAX_SINES, VEHICLE_FIELDS, VEHICLE_PARAMS};
 use crate::sim::{Instance, Limits};
 

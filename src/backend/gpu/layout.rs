@@ -10,7 +10,7 @@
 //! both paths integrate the same vehicles.
 
 use crate::control::{ChannelGains, Law, Rbf, MAX_RBF_LEVELS};
-use crate::model::disturbance::CHANNELS;
+use crate::model::disturbance::DISTURBANCE_CHANNELS;
 use crate::model::{DisturbanceChannel, Funnel, Signal, Sine, Vehicle, MAX_SINES};
 use crate::sim::{
     state, Accumulator, DivergeCause, End, Instance, Limits, Outcome, Setup, Status, TraceRow,
@@ -28,7 +28,7 @@ pub const LAW_OPEN_LOOP: u32 = 1;
 /// compiler can fold the loop away.
 pub const LOOP_CHECK: u32 = 2;
 /// Floats per trace row: t, state, tau, errors, beta, reference, disturbance.
-pub const TRACE_ROW: usize = 1 + state::N + 3 + 3 + 3 + 3 + CHANNELS;
+pub const TRACE_ROW: usize = 1 + state::N + 3 + 3 + 3 + 3 + DISTURBANCE_CHANNELS;
 
 /// One field of a shared struct, as [`gpu_structs!`] records it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -224,16 +224,16 @@ gpu_structs! {
         pub vehicle: VehicleGpu,
         pub eta0: [f32; 5],
         pub nu0: [f32; 5],
-        pub disturbance: [DisturbanceChannelGpu; CHANNELS],
+        pub disturbance: [DisturbanceChannelGpu; DISTURBANCE_CHANNELS],
     }
 
     /// The integration state of one instance between dispatches (stays on the device).
     pub struct StateGpu {
         pub x: [f32; state::N],
         /// `GaussMarkov`: current values, `a = exp(-dt/T)`, `b = sigma sqrt(1 - a^2)`.
-        pub gm: [f32; CHANNELS],
-        pub gm_a: [f32; CHANNELS],
-        pub gm_b: [f32; CHANNELS],
+        pub gm: [f32; DISTURBANCE_CHANNELS],
+        pub gm_a: [f32; DISTURBANCE_CHANNELS],
+        pub gm_b: [f32; DISTURBANCE_CHANNELS],
         /// Current step index.
         pub k: u32,
     }
@@ -274,14 +274,14 @@ gpu_structs! {
 
 /// The WGSL spelling of a Rust field type of [`STRUCTS`]: scalars as they are, `[T; N]` as
 /// `array<T, N>` with `N` the header constant of the Rust one (`state::N` is `STATE_N`,
-/// `CHANNELS` is `DIST_CHANNELS`). `None` for a type the shaders cannot share.
+/// `DISTURBANCE_CHANNELS` is `DIST_CHANNELS`). `None` for a type the shaders cannot share.
 pub fn wgsl_type(rust: &str) -> Option<String> {
     let t: String = rust.chars().filter(|c| !c.is_whitespace()).collect();
     if let Some(inner) = t.strip_prefix('[').and_then(|r| r.strip_suffix(']')) {
         let (elem, len) = inner.rsplit_once(';')?;
         let len = match len {
             "state::N" => "STATE_N".to_string(),
-            "CHANNELS" => "DIST_CHANNELS".to_string(),
+            "DISTURBANCE_CHANNELS" => "DIST_CHANNELS".to_string(),
             "MAX_SINES" | "MAX_RBF_LEVELS" => len.to_string(),
             n if n.parse::<u32>().is_ok() => n.to_string(),
             _ => return None,
@@ -554,7 +554,7 @@ pub fn trace_row(r: &[f32]) -> TraceRow {
         errors: w(s + 3, 3).try_into().unwrap(),
         beta: w(s + 6, 3).try_into().unwrap(),
         reference: w(s + 9, 3).try_into().unwrap(),
-        disturbance: w(s + 12, CHANNELS).try_into().unwrap(),
+        disturbance: w(s + 12, DISTURBANCE_CHANNELS).try_into().unwrap(),
     }
 }
 
@@ -575,7 +575,7 @@ mod tests {
             Some("array<f32, STATE_N>")
         );
         assert_eq!(
-            wgsl_type("[DisturbanceChannelGpu; CHANNELS]").as_deref(),
+            wgsl_type("[DisturbanceChannelGpu; DISTURBANCE_CHANNELS]").as_deref(),
             Some("array<DisturbanceChannelGpu, DIST_CHANNELS>")
         );
         assert_eq!(wgsl_type("f64"), None);

@@ -5,7 +5,7 @@
 
 use super::layout::{LAW_OPEN_LOOP, LAW_PATTERN, NONE_U32, TRACE_ROW};
 use crate::control::{Barrier, MAX_RBF_LEVELS};
-use crate::model::disturbance::CHANNELS;
+use crate::model::disturbance::DISTURBANCE_CHANNELS;
 use crate::model::MAX_SINES;
 use crate::rng::Stream;
 use crate::sim::{state, DivergeCause, Status};
@@ -55,7 +55,7 @@ pub fn header() -> String {
     u("STATE_N", state::N as u32);
     u("MAX_SINES", MAX_SINES as u32);
     u("MAX_RBF_LEVELS", MAX_RBF_LEVELS as u32);
-    u("DIST_CHANNELS", CHANNELS as u32);
+    u("DIST_CHANNELS", DISTURBANCE_CHANNELS as u32);
     for s in Status::ALL {
         u(&format!("STATUS_{}", s.name().to_uppercase()), s.code());
     }

@@ -4,21 +4,29 @@
 
 use super::super::data::RunData;
 use super::super::svg::fmt_sig;
+use crate::channels::{ErrorChannel, Input};
 use crate::sim::Status;
 use crate::stats::columns;
 
-/// Error channels: (plain name, symbol, unit, funnel symbol).
-pub const CHANNELS: [(&str, &str, &str, &str); 3] = [
-    ("rho", "ρ_e", "m", "β_u"),
-    ("theta", "θ_e", "rad", "β_q"),
-    ("psi", "ψ_e", "rad", "β_r"),
-];
-/// Inputs: (plain name, symbol, unit).
-pub const INPUTS: [(&str, &str, &str); 3] = [
-    ("tau_u", "τ_u", "N"),
-    ("tau_q", "τ_q", "N m"),
-    ("tau_r", "τ_r", "N m"),
-];
+/// Error channels as the sections spell them: (plain name, symbol, unit, funnel symbol), from
+/// [`ErrorChannel`].
+pub const ERROR_CHANNELS: [(&str, &str, &str, &str); 3] = {
+    const fn of(c: ErrorChannel) -> (&'static str, &'static str, &'static str, &'static str) {
+        (c.name(), c.symbol(), c.unit(), c.funnel_symbol())
+    }
+    [
+        of(ErrorChannel::Rho),
+        of(ErrorChannel::Theta),
+        of(ErrorChannel::Psi),
+    ]
+};
+/// Inputs: (plain name, symbol, unit), from [`Input`].
+pub const INPUTS: [(&str, &str, &str); 3] = {
+    const fn of(i: Input) -> (&'static str, &'static str, &'static str) {
+        (i.name(), i.symbol(), i.unit())
+    }
+    [of(Input::TauU), of(Input::TauQ), of(Input::TauR)]
+};
 /// Most points of a plotted line.
 pub const PLOT_POINTS: usize = 400;
 /// Most points of a plotted line in a worst case.
@@ -90,7 +98,7 @@ pub fn metric_label(m: &str) -> String {
     if m == columns::MARGIN {
         return "robustness margin 1 − max |z|/β [-]".into();
     }
-    for (j, (name, sym, unit, beta)) in CHANNELS.iter().enumerate() {
+    for (j, (name, sym, unit, beta)) in ERROR_CHANNELS.iter().enumerate() {
         if m == columns::peak_ratio(j) {
             return format!("peak |{sym}|/{beta} [-]");
         }

@@ -8,10 +8,11 @@ use super::super::svg::{
     self, color, decimate, ecdf, fmt_sig, histogram, BarChart, BarSeries, Layer, Plot, Stroke,
 };
 use super::common::{
-    opt, pct, rows_of, status_color, status_label, CHANNELS, FUNNEL_COLOR, INPUTS, PLOT_POINTS,
+    opt, pct, rows_of, status_color, status_label, ERROR_CHANNELS, FUNNEL_COLOR, INPUTS,
+    PLOT_POINTS,
 };
 use crate::sim::Status;
-use crate::stats::{columns, summary::status_count_column};
+use crate::stats::summary::{col, Failure, Stat};
 use anyhow::Result;
 
 /// The section body.
@@ -42,66 +43,62 @@ fn comparison_table(d: &RunData) -> String {
         rows.push(r);
     };
     let sv = |c: &str, k: &str| sv(d, c, k);
-    add("runs", &|c| opt(sv(c, "n"), 8));
+    add("runs", &|c| opt(sv(c, col::N), 8));
     for st in Status::ALL {
         add(status_label(st), &|c| {
-            let n = sv(c, &status_count_column(st));
-            let tot = sv(c, "n").unwrap_or(0.0);
+            let n = sv(c, &col::count(st));
+            let tot = sv(c, col::N).unwrap_or(0.0);
             match n {
                 Some(k) if tot > 0.0 => format!("{} ({})", fmt_sig(k, 8), pct(Some(k / tot))),
                 _ => opt(n, 8),
             }
         });
     }
-    let prob = |c: &str, k: &str| {
+    let prob = |c: &str, f: Failure| {
         format!(
             "{} [{}, {}]",
-            pct(sv(c, k)),
-            pct(sv(c, &format!("{k}_lo"))),
-            pct(sv(c, &format!("{k}_hi")))
+            pct(sv(c, col::p(f))),
+            pct(sv(c, &col::p_lo(f))),
+            pct(sv(c, &col::p_hi(f)))
         )
     };
-    add("P(leave funnel) [CI]", &|c| prob(c, "p_leave_funnel"));
+    add("P(leave funnel) [CI]", &|c| prob(c, Failure::LeaveFunnel));
     add("P(breach or diverge) [CI]", &|c| {
-        prob(c, "p_breach_or_diverge")
+        prob(c, Failure::BreachOrDiverge)
     });
-    for (name, sym, _, _) in CHANNELS {
+    for (j, (_, sym, _, _)) in ERROR_CHANNELS.iter().enumerate() {
         let label = format!("settling {sym} p50 / p95 [s] (settled)");
         add(&label, &|c| {
             format!(
                 "{} / {} ({} of {})",
-                opt(sv(c, &format!("settle_{name}_p50")), 3),
-                opt(sv(c, &format!("settle_{name}_p95")), 3),
-                opt(sv(c, &format!("settle_{name}_n")), 8),
-                opt(sv(c, "n"), 8)
+                opt(sv(c, &col::settle(j, Stat::P50)), 3),
+                opt(sv(c, &col::settle(j, Stat::P95)), 3),
+                opt(sv(c, &col::settle(j, Stat::N)), 8),
+                opt(sv(c, col::N), 8)
             )
         });
     }
-    for (j, (_, sym, _, beta)) in CHANNELS.iter().enumerate() {
+    for (j, (_, sym, _, beta)) in ERROR_CHANNELS.iter().enumerate() {
         let label = format!("peak |{sym}|/{beta} p95 / max");
-        let pr = columns::peak_ratio(j);
         add(&label, &|c| {
             format!(
                 "{} / {}",
-                opt(sv(c, &format!("{pr}_p95")), 3),
-                opt(sv(c, &format!("{pr}_max")), 3)
+                opt(sv(c, &col::peak_ratio(j, Stat::P95)), 3),
+                opt(sv(c, &col::peak_ratio(j, Stat::Max)), 3)
             )
         });
     }
-    add("smallest margin", &|c| {
-        opt(sv(c, &format!("{}_min", columns::MARGIN)), 3)
-    });
+    add("smallest margin", &|c| opt(sv(c, col::MARGIN_MIN), 3));
     for (i, (_, sym, unit)) in INPUTS.iter().enumerate() {
         let label = format!("peak |{sym}| p95 [{unit}]");
-        let p = columns::peak(i);
-        add(&label, &|c| opt(sv(c, &format!("{p}_p95")), 4));
+        add(&label, &|c| opt(sv(c, &col::peak(i, Stat::P95)), 4));
     }
     table("numeric", &headers, &rows)
 }
 
 /// Stacked counts of how each controller's runs ended.
 fn status_breakdown(d: &RunData) -> String {
-    let count = |c: &str, st: Status| sv(d, c, &status_count_column(st));
+    let count = |c: &str, st: Status| sv(d, c, &col::count(st));
     let present: Vec<Status> = Status::ALL
         .into_iter()
         .filter(|&st| {
@@ -148,8 +145,8 @@ fn failure_probabilities(d: &RunData) -> String {
         .iter()
         .flat_map(|c| {
             [
-                sv(d, c, "p_leave_funnel_hi"),
-                sv(d, c, "p_breach_or_diverge_hi"),
+                sv(d, c, &col::p_hi(Failure::LeaveFunnel)),
+                sv(d, c, &col::p_hi(Failure::BreachOrDiverge)),
             ]
         })
         .flatten()
@@ -160,24 +157,19 @@ fn failure_probabilities(d: &RunData) -> String {
             .1
             .clamp(0.01, 1.0),
     ));
-    for (key, label, col) in [
-        ("p_leave_funnel", "P(leave funnel)", "#0072B2"),
-        ("p_breach_or_diverge", "P(breach or diverge)", "#D55E00"),
+    for (f, label, color) in [
+        (Failure::LeaveFunnel, "P(leave funnel)", "#0072B2"),
+        (Failure::BreachOrDiverge, "P(breach or diverge)", "#D55E00"),
     ] {
         let value = |c: &String, k: &str| sv(d, c, k).unwrap_or(f64::NAN);
         b.series.push(BarSeries {
             label: label.into(),
-            color: col.into(),
-            values: d.controllers.iter().map(|c| value(c, key)).collect(),
+            color: color.into(),
+            values: d.controllers.iter().map(|c| value(c, col::p(f))).collect(),
             intervals: Some(
                 d.controllers
                     .iter()
-                    .map(|c| {
-                        (
-                            value(c, &format!("{key}_lo")),
-                            value(c, &format!("{key}_hi")),
-                        )
-                    })
+                    .map(|c| (value(c, &col::p_lo(f)), value(c, &col::p_hi(f))))
                     .collect(),
             ),
             bar_colors: None,
@@ -205,7 +197,7 @@ fn settling_times(d: &RunData, c: &str, j: usize) -> (Vec<f64>, usize) {
 
 /// The empirical CDF of the settling time of channel `j`, per controller, with the requirement.
 fn settling_ecdf(d: &RunData, j: usize) -> String {
-    let (name, sym, _, _) = CHANNELS[j];
+    let (name, sym, _, _) = ERROR_CHANNELS[j];
     let all: Vec<f64> = d
         .controllers
         .iter()
@@ -260,7 +252,7 @@ fn settling_ecdf(d: &RunData, j: usize) -> String {
 
 /// Histograms of the peak normalised error of channel `j`, per controller.
 fn peak_ratio_histogram(d: &RunData, j: usize) -> String {
-    let (name, sym, _, beta) = CHANNELS[j];
+    let (name, sym, _, beta) = ERROR_CHANNELS[j];
     let all: Vec<f64> = d
         .rows
         .iter()

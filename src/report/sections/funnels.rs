@@ -4,10 +4,10 @@
 use super::super::data::RunData;
 use super::super::page::{self, figure, grid, swatch};
 use super::super::svg::{self, color, decimate, escape, Layer, Plot, Stroke};
-use super::common::{nominal_caption, CHANNELS, FUNNEL_COLOR, PLOT_POINTS};
+use super::common::{nominal_caption, ERROR_CHANNELS, FUNNEL_COLOR, PLOT_POINTS};
 use super::Extras;
-use crate::stats::quantile_linear;
 use crate::sim::TraceRow;
+use crate::stats::quantile_linear;
 use anyhow::Result;
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -81,7 +81,7 @@ fn funnel_plot(
     nominal: Option<&[TraceRow]>,
 ) -> Plot {
     let st = &d.study;
-    let (name, sym, unit, _) = CHANNELS[j];
+    let (name, sym, unit, _) = ERROR_CHANNELS[j];
     let mut p = Plot::new(
         format!("funnel-{}-{name}", svg::slug(c)),
         format!("{c}: {sym} in its funnel"),
@@ -146,7 +146,7 @@ fn envelope_layers(env: &[(f64, f64, f64, f64, f64)], col: &str) -> Vec<Layer> {
 /// fitted to the funnel), ±β for the angles.
 fn add_funnel(p: &mut Plot, d: &RunData, j: usize, nominal: Option<&[TraceRow]>) {
     let st = &d.study;
-    let beta_sym = CHANNELS[j].3;
+    let beta_sym = ERROR_CHANNELS[j].3;
     let f = st.funnels.channels[j];
     let tgrid: Vec<f64> = (0..=FUNNEL_POINTS)
         .map(|i| st.horizon_s * i as f64 / FUNNEL_POINTS as f64)

@@ -6,8 +6,8 @@ use super::super::data::{col_f64, summary_value, RunData};
 use super::super::page::{self, badge, kv_table, swatch, table, Cell};
 use super::super::svg::{self, color, escape, fmt_sig};
 use super::common::{opt, pct, quantity_unit};
-use crate::stats::{RequirementCheck, Verdict};
 use crate::stats::columns;
+use crate::stats::{RequirementCheck, Verdict};
 use crate::study::Distribution;
 use anyhow::Result;
 use std::fmt::Write;
@@ -252,10 +252,13 @@ fn confidence_note(d: &RunData) -> String {
     } else {
         f64::NAN
     };
-    let demo = d
-        .controllers
-        .first()
-        .and_then(|c| summary_value(&d.summary, c, "n_to_demonstrate_1pct"));
+    let demo = d.controllers.first().and_then(|c| {
+        summary_value(
+            &d.summary,
+            c,
+            crate::stats::summary::col::N_TO_DEMONSTRATE_1PCT,
+        )
+    });
     let c = fmt_sig(conf * 100.0, 3);
     let c2 = fmt_sig((2.0 * conf - 1.0) * 100.0, 3);
     format!(

@@ -6,7 +6,7 @@
 use super::super::data::RunData;
 use super::super::page::{self, figure, grid, swatch};
 use super::super::svg::{color, decimate, escape, Layer, Path3, Plot, Plot3d, Stroke};
-use super::common::{nominal_caption, CHANNELS, INPUTS, PLOT_POINTS, REF_COLOR};
+use super::common::{nominal_caption, ERROR_CHANNELS, INPUTS, PLOT_POINTS, REF_COLOR};
 use super::Extras;
 use crate::sim::{state, TraceRow};
 use anyhow::Result;
@@ -170,7 +170,7 @@ fn inputs(d: &RunData, noms: &[Path]) -> Vec<String> {
 
 /// The adaptive parameters λ̂ over time.
 fn adaptive(d: &RunData, noms: &[Path]) -> Vec<String> {
-    let items: Vec<(String, String, String, usize)> = CHANNELS
+    let items: Vec<(String, String, String, usize)> = ERROR_CHANNELS
         .iter()
         .enumerate()
         .map(|(j, (n, sym, _, _))| {

@@ -7,7 +7,7 @@ use super::super::page::{self, figure, grid, swatch, table, Cell};
 use super::super::svg::{self, color, escape, fmt_sig, Layer, Plot, Stroke};
 use super::super::{reproduce_command, Case, Replay, MAX_FAILURE_CASES};
 use super::common::{
-    quantity_unit, status_color, status_label, CASE_POINTS, CHANNELS, FUNNEL_COLOR, INPUTS,
+    quantity_unit, status_color, status_label, CASE_POINTS, ERROR_CHANNELS, FUNNEL_COLOR, INPUTS,
 };
 use super::trajectories::{projection_plot, reference_path, series};
 use super::Extras;
@@ -125,7 +125,7 @@ fn cases_table(d: &RunData, x: &Extras, c: &str, cases: &[(usize, &Case)]) -> St
                     status_label(o.status)
                 )),
                 Cell::Num(fmt_sig(o.margin(), 3)),
-                Cell::Text(CHANNELS[worst_channel(o)].1.to_string()),
+                Cell::Text(ERROR_CHANNELS[worst_channel(o)].1.to_string()),
                 Cell::Num(
                     o.event_time_s
                         .map(|t| fmt_sig(t, 4))
@@ -305,7 +305,7 @@ fn case_plots(d: &RunData, ci: usize, case: &Case, rep: &Replay, reference: &[[f
     )
     .x_domain(span)
     .empty_message("empty trace");
-    for (j, (_, sym, _, beta)) in CHANNELS.iter().enumerate() {
+    for (j, (_, sym, _, beta)) in ERROR_CHANNELS.iter().enumerate() {
         let (t, y) = series(tr, |r| r.errors[j] / r.beta[j], CASE_POINTS);
         pe.layers.push(Layer::Line {
             x: t,
