@@ -130,6 +130,9 @@ fn gpu_shader_validates_with_naga() {
     }
 }
 
+/// A struct's name, size and (field, offset) list.
+type Layout = (&'static str, usize, Vec<(&'static str, usize)>);
+
 /// The generated WGSL structs against the Rust ones: the declarations come from one list
 /// (`layout::STRUCTS`), and naga's own layout of what it parsed must give Rust's sizes and offsets
 /// (the check that the generator and WGSL's layout rules agree). The offsets in `STRUCTS` are
@@ -150,7 +153,7 @@ fn gpu_struct_layouts_match_wgsl() {
         size_of::<SetupGpu>()
     );
     assert_eq!(STRUCTS.len(), 13, "every shared struct is in the list");
-    let rust: Vec<(&str, usize, Vec<(&str, usize)>)> = STRUCTS
+    let rust: Vec<Layout> = STRUCTS
         .iter()
         .map(|d| {
             (

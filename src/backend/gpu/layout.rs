@@ -387,24 +387,18 @@ impl RbfGpu {
     }
 }
 
-impl VehicleGpu {
-    pub fn from_vehicle(v: &Vehicle<f32>) -> Self {
-        let a = v.to_array();
-        VehicleGpu {
-            m11: a[0],
-            m22: a[1],
-            m33: a[2],
-            m55: a[3],
-            m66: a[4],
-            d11: a[5],
-            d22: a[6],
-            d33: a[7],
-            d55: a[8],
-            d66: a[9],
-            rho_g_gml: a[10],
+/// `VehicleGpu::from_vehicle`, field by field from the vehicle's one list (`vehicle_fields!`): a
+/// parameter added there and not to `VehicleGpu` (or the reverse) does not compile.
+macro_rules! vehicle_gpu_from {
+    ($($f:ident : $unit:literal, $positive:literal, $doc:literal;)*) => {
+        impl VehicleGpu {
+            pub fn from_vehicle(v: &Vehicle<f32>) -> Self {
+                VehicleGpu { $($f: v.$f,)* }
+            }
         }
-    }
+    };
 }
+crate::vehicle_fields!(vehicle_gpu_from);
 
 impl LimitsGpu {
     pub fn from_limits(l: &Limits<f32>) -> Self {
