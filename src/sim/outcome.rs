@@ -142,6 +142,7 @@ impl ChannelOutcome {
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct InputOutcome {
     pub peak_abs: f64,
+    /// Root mean square over the step intervals the run integrated (`peak_abs` when none).
     pub rms: f64,
 }
 
@@ -264,6 +265,12 @@ impl<T: Real> Accumulator<T> {
         };
         let completed = matches!(status, Status::Ok | Status::BoundViolated);
         let t_end = k_end as f64 * dt;
+        // The window the integrals cover: every step interval begun, so one step past `t_end`
+        // for a breach at an inner stage of the step from `k_end` (its event is after `t_end`).
+        let t_integrated = match end {
+            End::Breach(_) if event_time_s.is_some_and(|t| t > t_end) => t_end + dt,
+            _ => t_end,
+        };
         let channels = std::array::from_fn(|j| ChannelOutcome {
             settling_time_s: if !completed {
                 None
@@ -285,8 +292,8 @@ impl<T: Real> Accumulator<T> {
         });
         let inputs = std::array::from_fn(|j| InputOutcome {
             peak_abs: self.tau_peak[j].to_f64(),
-            rms: if t_end > 0.0 {
-                (self.tau_sq[j].to_f64() / t_end).sqrt()
+            rms: if t_integrated > 0.0 {
+                (self.tau_sq[j].to_f64() / t_integrated).sqrt()
             } else {
                 self.tau_peak[j].to_f64()
             },
