@@ -106,21 +106,6 @@ impl<T: Real> Vehicle<T> {
     pub fn cast<U: Real>(&self) -> Vehicle<U> {
         Vehicle::from_array(self.to_array().map(|x| U::c(x.to_f64())))
     }
-
-    /// Checks that every parameter is finite and the inertias and damping positive (a negative
-    /// `rho_g_gml` is allowed: an unstable metacentre is a physical possibility).
-    pub fn check(&self) -> Result<(), String> {
-        for (name, x) in VEHICLE_PARAMS.iter().zip(self.to_array()) {
-            let x = x.to_f64();
-            if !x.is_finite() {
-                return Err(format!("{name} = {x} is not finite"));
-            }
-            if *name != "rho_g_gml" && x <= 0.0 {
-                return Err(format!("{name} = {x} must be positive"));
-            }
-        }
-        Ok(())
-    }
 }
 
 impl<T: Num> Vehicle<T> {
