@@ -174,10 +174,26 @@ fn reruns_are_bit_identical_in_f64_and_f32() {
     assert_eq!(a.1, b.1);
     let s32 = setup.cast::<f32>();
     let i32_ = inst.cast::<f32>();
-    assert_eq!(
-        simulate(&s32, &i32_, Some(10)).1,
-        simulate(&s32, &i32_, Some(10)).1
-    );
+    let c = simulate(&s32, &i32_, Some(10));
+    let d = simulate(&s32, &i32_, Some(10));
+    assert_eq!(c.0, d.0);
+    assert_eq!(c.1, d.1);
+    // The two precisions: the same run, told apart only by rounding (so f32 is really f32).
+    let (r64, r32) = (a.1.unwrap(), c.1.unwrap());
+    assert_eq!(a.0.status, c.0.status);
+    assert_eq!(r64.len(), r32.len());
+    let mut worst = 0.0f64;
+    for (x, y) in r64.iter().zip(&r32) {
+        for (p, q) in x.state.iter().zip(&y.state) {
+            worst = worst.max((p - q).abs() / (1.0 + p.abs()));
+        }
+    }
+    assert!(worst > 0.0, "the f32 run is bit-identical to the f64 one");
+    assert!(worst < 1e-3, "f32 and f64 states differ by {worst}");
+    for j in 0..3 {
+        let (p, q) = (a.0.channels[j].peak_ratio, c.0.channels[j].peak_ratio);
+        assert!((p - q).abs() < 1e-4, "peak ratio {j}: {p} vs {q}");
+    }
 }
 
 fn assert_outcome_finite(out: &auvmc::sim::Outcome) {

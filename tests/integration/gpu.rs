@@ -597,6 +597,38 @@ fn gpu_agrees_with_cpu_f32_log_blf() {
 }
 
 #[test]
+fn gpu_agrees_with_cpu_f32_ft_quadratic() {
+    agree("ft_quadratic", 32, 5.0);
+}
+
+/// The mirrored convention (error = target minus vehicle) from starts that face the target.
+#[test]
+fn gpu_agrees_with_cpu_f32_mirrored_convention() {
+    let Some(g) = gpu() else { return };
+    for name in ["tblf", "log_blf"] {
+        let mut setup = short(name, 5.0);
+        setup.convention = auvmc::model::Convention::Mirrored;
+        let instances: Vec<Instance<f64>> = varied(16, 13)
+            .into_iter()
+            .map(crate::cases::mirrored_start)
+            .collect();
+        let report = verify(&[(name.to_string(), setup)], &instances, g).unwrap();
+        eprintln!("{report}");
+        let c = &report.controllers[0];
+        assert_eq!(c.vs_f32.status_agree, 16, "{report}");
+        assert!(c.vs_f32.failures().is_empty(), "{:?}", c.vs_f32.failures());
+        let cpu = cpu32().run(&setup, &instances, &[]).unwrap().outcomes;
+        assert!(
+            cpu.iter()
+                .filter(|o| o.status != Status::InfeasibleAtT0)
+                .count()
+                >= 12,
+            "the mirrored starts are mostly feasible"
+        );
+    }
+}
+
+#[test]
 fn gpu_agrees_with_cpu_f32_backstepping() {
     agree("backstepping", 32, 5.0);
 }
@@ -632,57 +664,21 @@ fn same_class(a: &Outcome, b: &Outcome) {
 fn gpu_classifies_breach_divergence_and_infeasibility_like_cpu() {
     let Some(g) = gpu() else { return };
     let c32 = cpu32();
-    // A psi funnel that closes faster than the vehicle can turn: breach.
-    let mut breach = short("tblf", 10.0);
-    breach.funnels.channels[2].beta_inf = 0.005;
-    breach.funnels.channels[2].rate = 5.0;
-    // Log barrier, same funnel.
-    let mut breach_log = breach;
-    breach_log.controller =
-        auvmc::control::presets::preset("log_blf", auvmc::model::Vehicle::PAPER).unwrap();
-    // A speed limit that the first metres exceed: divergence by speed.
-    let mut speed = short("tblf", 10.0);
-    speed.limits.max_speed_mps = 0.05;
-    // Open-loop pitch torque past the pitch limit.
-    let mut pitch = short("open_loop", 10.0);
-    pitch.controller.law = auvmc::control::Law::OpenLoop {
-        tau: [0.0, 60.0, 0.0],
-    };
-    // Backstepping leaves the rho funnel but reaches the horizon.
-    let bound = short("backstepping", 10.0);
-    let mut bound_inst = paper_instance();
-    bound_inst.disturbance.channels[0].bias = 5.0;
-    let mut infeasible = paper_instance();
-    infeasible.eta0[0] = 40.0;
-    type Case = (&'static str, Setup<f64>, Instance<f64>, Option<Status>);
-    let cases: Vec<Case> = vec![
-        (
-            "tan breach",
-            breach,
-            paper_instance(),
-            Some(Status::BarrierBreached),
-        ),
-        ("log breach", breach_log, paper_instance(), None),
-        ("speed", speed, paper_instance(), Some(Status::Diverged)),
-        ("pitch", pitch, paper_instance(), Some(Status::Diverged)),
-        (
-            "bound violated",
-            bound,
-            bound_inst,
-            Some(Status::BoundViolated),
-        ),
-        (
-            "infeasible",
-            short("tblf", 10.0),
-            infeasible,
-            Some(Status::InfeasibleAtT0),
-        ),
-    ];
-    for (what, setup, inst, expect) in cases {
-        let a = g.run(&setup, &[inst], &[]).unwrap().outcomes[0];
-        let b = c32.run(&setup, &[inst], &[]).unwrap().outcomes[0];
+    // Every status and every divergence cause (tests/integration/cases.rs), the log-barrier
+    // breach included; each case alone and again in a batch beside others.
+    let all = crate::cases::all();
+    for s in Status::ALL {
+        assert!(all.iter().any(|c| c.status == s), "no case ends {s:?}");
+    }
+    for d in DivergeCause::ALL {
+        assert!(all.iter().any(|c| c.cause == Some(d)), "no case of {d:?}");
+    }
+    for c in &all {
+        let a = g.run(&c.setup, &[c.inst], &[]).unwrap().outcomes[0];
+        let b = c32.run(&c.setup, &[c.inst], &[]).unwrap().outcomes[0];
         eprintln!(
-            "{what:15} gpu {} {:?} at {:?}; cpu f32 {} {:?} at {:?}",
+            "{:36} gpu {} {:?} at {:?}; cpu f32 {} {:?} at {:?}",
+            c.name,
             a.status.name(),
             a.diverge_cause,
             a.event_time_s,
@@ -690,24 +686,31 @@ fn gpu_classifies_breach_divergence_and_infeasibility_like_cpu() {
             b.diverge_cause,
             b.event_time_s
         );
-        if let Some(s) = expect {
-            assert_eq!(b.status, s, "{what}: the case is not what it should test");
-        }
+        assert_eq!(
+            b.status, c.status,
+            "{}: the case is not what it should test",
+            c.name
+        );
+        assert_eq!(
+            b.diverge_cause, c.cause,
+            "{}: the case is not what it should test",
+            c.name
+        );
         same_class(&a, &b);
+        let mut other = paper_instance();
+        other.sample = 5;
+        let batch = [other, c.inst, other];
+        let a = g.run(&c.setup, &batch, &[]).unwrap().outcomes;
+        let b = c32.run(&c.setup, &batch, &[]).unwrap().outcomes;
+        for (x, y) in a.iter().zip(&b) {
+            same_class(x, y);
+        }
     }
     let a = g
         .run(&short("open_loop", 1.0), &[paper_instance()], &[])
         .unwrap()
         .outcomes[0];
     assert_eq!(a.diverge_cause, None);
-    let mut pitch = short("open_loop", 10.0);
-    pitch.controller.law = auvmc::control::Law::OpenLoop {
-        tau: [0.0, 60.0, 0.0],
-    };
-    assert_eq!(
-        g.run(&pitch, &[paper_instance()], &[]).unwrap().outcomes[0].diverge_cause,
-        Some(DivergeCause::Pitch)
-    );
 }
 
 #[test]
@@ -791,7 +794,7 @@ fn gpu_chunks_around_the_drivers_loop_budget_give_the_same_bits() {
     );
     let mut sizes: Vec<u32> = (300..=345).collect();
     sizes.extend([1, 2, 64, 163, 164, 165, 166, 500, 699, 700, 701, 1000]);
-    let mut cut = 0;
+    let mut cut = Vec::new();
     for n in sizes {
         let b = g.with_dispatch(DispatchConfig {
             fixed_steps: Some(n),
@@ -799,9 +802,22 @@ fn gpu_chunks_around_the_drivers_loop_budget_give_the_same_bits() {
         });
         let got = bits(&b.run(&setup, &[inst], &[]).unwrap().outcomes);
         assert_eq!(got, want, "{n} steps per dispatch");
-        cut += (b.steps_per_dispatch_cap() < MAX_STEPS_PER_DISPATCH) as usize;
+        if b.steps_per_dispatch_cap() < MAX_STEPS_PER_DISPATCH {
+            cut.push(n);
+        }
     }
-    eprintln!("{cut} of the chunk sizes were cut by the driver and rerun");
+    eprintln!("chunk sizes cut by the driver and rerun: {cut:?}");
+    // llvmpipe's budget is a few hundred steps here: a 1000-step chunk is cut, one of 64 steps or
+    // fewer never; a hardware adapter has no such budget and cuts none.
+    if g.device().contains("llvmpipe") {
+        assert!(
+            cut.contains(&1000),
+            "the 1000-step chunk was not cut: {cut:?}"
+        );
+        assert!(cut.iter().all(|&n| n > 64), "{cut:?}");
+    } else {
+        assert!(cut.is_empty(), "chunks were cut on {}: {cut:?}", g.device());
+    }
 }
 
 #[test]
@@ -841,9 +857,11 @@ fn gpu_trace_matches_cpu_f32_trace() {
         let a = g.run(&setup, &insts, &traces).unwrap();
         let b = c32.run(&setup, &insts, &traces).unwrap();
         assert_eq!(a.traces.len(), 2);
+        assert_eq!(b.traces.len(), 2);
         for ((ia, ta), (ib, tb)) in a.traces.iter().zip(&b.traces) {
             assert_eq!(ia, ib);
             assert_eq!(ta.len(), tb.len(), "rows of instance {ia}");
+            assert!(ta.len() >= 2, "instance {ia}: a trace of {} rows", ta.len());
             let mut worst = (0.0f64, 0usize, 0usize);
             let early = !matches!(b.outcomes[*ib].status, Status::Ok | Status::BoundViolated);
             assert_eq!(a.outcomes[*ia].status, b.outcomes[*ib].status);

@@ -1,14 +1,25 @@
 //! The one integration-test binary (ripgrep style: one binary, many modules, so polars and wgpu
 //! are linked once).
 
+mod cases;
+mod cli;
 mod common;
+mod core_barrier;
 mod core_kinematics;
 mod core_lyapunov;
+mod core_metrics;
+mod core_options;
+mod core_physics;
 mod core_plant;
 mod core_sim;
+mod core_status;
+mod errata;
 mod gpu;
 mod report;
+mod report_numbers;
+mod resume;
 mod run;
 mod stats;
 mod study;
 mod study_fuzz;
+mod verdict;

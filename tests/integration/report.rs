@@ -272,7 +272,28 @@ fn report_of_quick_study_end_to_end() {
     }
     // The reproduce command and the requirement verdict.
     assert!(html.contains(&format!("auvmc replay {}", res.dir.display())));
-    assert!(html.contains("PASS") || html.contains("FAIL"));
+    // quick.toml's one requirement: P(breach or diverge) of log_blf below 0.2, by the one-sided
+    // 95 % upper limit of 24 samples: 0.117 for no failure, 0.183 for one, 0.240 for two (by hand).
+    let failed = rows
+        .iter()
+        .filter(|r| {
+            r.controller == "log_blf"
+                && matches!(
+                    r.outcome.status,
+                    auvmc::sim::Status::BarrierBreached | auvmc::sim::Status::Diverged
+                )
+        })
+        .count();
+    assert_eq!(study.samples, 24);
+    assert_eq!(study.requirements.max_p_breach_or_diverge, Some(0.2));
+    let verdict = if failed <= 1 { "pass" } else { "fail" };
+    let badge = if failed <= 1 { "PASS" } else { "FAIL" };
+    assert!(
+        html.contains(&format!(
+            "<div class=\"verdict {verdict}\"><span class=\"badge {verdict}\">{badge}</span>"
+        )),
+        "{failed} log_blf failures: the verdict must be {badge}"
+    );
     assert!(html.contains("Clopper"));
 
     // The library side of `auvmc replay`: sample 0 alone gives the saved outcome (CPU f64 both).

@@ -969,16 +969,55 @@ fn latin_hypercube_puts_one_draw_in_each_stratum() {
 #[test]
 fn every_controller_sees_the_same_draws() {
     let s = shipped("paper.toml");
-    let sampler = s.sampler();
-    let d = sampler.draw(&s, 17);
-    // The instance does not depend on the controller; the setups differ only in the controller.
+    // The setups differ only in the controller.
     for i in 0..s.controllers.len() {
         let mut a = s.setup(i);
         let b = s.setup(0);
+        if i > 0 {
+            assert_ne!(
+                a.controller, b.controller,
+                "controller {i} is controller 0's twin"
+            );
+        }
         a.controller = b.controller;
         assert_eq!(a, b);
     }
-    assert_eq!(sampler.draw(&s, 17), d);
+    // Through a run: every controller's row of a sample holds that sample's draw.
+    let mut q = shipped("quick.toml");
+    q.samples = 6;
+    q.horizon_s = 0.5;
+    q.validate().unwrap();
+    let dir = std::env::temp_dir().join(format!(
+        "auvmc-test-draws-{}-{}",
+        std::process::id(),
+        auvmc::output::utc_stamp()
+    ));
+    auvmc::run::run_study(
+        &q,
+        &auvmc::backend::cpu::CpuBackend::new(auvmc::backend::cpu::Precision::F64),
+        &auvmc::run::RunOptions {
+            out: Some(dir.clone()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let df = auvmc::output::read_parquet(&dir.join("samples.parquet")).unwrap();
+    let rows = auvmc::stats::outcomes_from_frame(&df).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    // The table's quantity columns, in the study's order of quantities.
+    let names: Vec<String> = q.quantities.iter().map(|x| x.name.clone()).collect();
+    assert_eq!(auvmc::stats::quantities_of(&df), names);
+    assert_eq!(rows.len(), 6 * q.controllers.len());
+    let sampler = q.sampler();
+    for i in 0..6 {
+        let want = sampler.draw(&q, i).values;
+        let mine: Vec<_> = rows.iter().filter(|r| r.sample == i).collect();
+        assert_eq!(mine.len(), q.controllers.len());
+        for r in mine {
+            assert_eq!(r.values, want, "sample {i}, controller {}", r.controller);
+        }
+    }
+    assert_ne!(sampler.draw(&q, 1).values, sampler.draw(&q, 2).values);
 }
 
 // ---------------------------------------------------------------------------------------------

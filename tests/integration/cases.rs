@@ -1,0 +1,218 @@
+//! Runs that end in every status and every divergence cause, each made so on purpose, shared by
+//! the scalar, SIMD-pack and GPU classification tests.
+
+use auvmc::control::{presets, Law};
+use auvmc::model::{Disturbance, Vehicle};
+use auvmc::scenario::{paper_instance, paper_setup};
+use auvmc::sim::{DivergeCause, Instance, Setup, Status};
+
+/// One run made to end in `status` (and `cause`).
+#[derive(Debug, Clone, Copy)]
+pub struct Case {
+    pub name: &'static str,
+    pub setup: Setup<f64>,
+    pub inst: Instance<f64>,
+    pub status: Status,
+    pub cause: Option<DivergeCause>,
+}
+
+/// `s` with its horizon cut to `horizon_s`.
+pub fn with_horizon(mut s: Setup<f64>, horizon_s: f64) -> Setup<f64> {
+    s.steps = Setup::<f64>::steps_for(horizon_s, s.dt);
+    s
+}
+
+/// Constant inputs `tau` on the paper's vehicle at rest at `(10, 0, -10)` heading 0.3 rad, no
+/// disturbance (the start is inside the paper's funnels).
+pub fn open_loop(tau: [f64; 3], horizon_s: f64) -> (Setup<f64>, Instance<f64>) {
+    let mut setup = with_horizon(paper_setup("open_loop"), horizon_s);
+    setup.controller.law = Law::OpenLoop { tau };
+    let mut inst = paper_instance();
+    inst.disturbance = Disturbance::none();
+    inst.eta0 = [10.0, 0.0, -10.0, 0.0, 0.3];
+    (setup, inst)
+}
+
+/// Rate [1/s] of a psi funnel that collapses within the first half step (see [`all`]).
+pub const COLLAPSE_RATE: f64 = 200.0;
+
+/// `setup` with a psi funnel that falls from pi/2 to 0.58 rad in half a step (dt = 0.01 s), below
+/// the paper start's `|psi_e(0)| = 0.83 rad`: every barrier controller breaches it at the second
+/// RK4 stage of the first step, whatever it does.
+pub fn collapsing_psi_funnel(mut setup: Setup<f64>) -> Setup<f64> {
+    setup.funnels.channels[2].beta_inf = 0.005;
+    setup.funnels.channels[2].rate = COLLAPSE_RATE;
+    setup
+}
+
+/// Speed past which [`all`]'s surge case diverges, and the input that drives it there.
+pub const SURGE_TAU_N: f64 = 12.0;
+pub const SURGE_LIMIT_MPS: f64 = 0.3;
+/// Yaw rate limit and input of the rate case.
+pub const YAW_TAU_NM: f64 = 3.0;
+pub const RATE_LIMIT_RADPS: f64 = 0.1;
+/// Position limit of the position case (the start is at x = 10 m, z = -10 m).
+pub const POSITION_LIMIT_M: f64 = 12.0;
+
+pub fn all() -> Vec<Case> {
+    let case = |name, setup, inst, status, cause| Case {
+        name,
+        setup,
+        inst,
+        status,
+        cause,
+    };
+    let mut out = Vec::new();
+    out.push(case(
+        "ok",
+        with_horizon(paper_setup("tblf"), 5.0),
+        paper_instance(),
+        Status::Ok,
+        None,
+    ));
+    // Backstepping overshoots the rho funnel near t = 1.3 s and reaches the horizon.
+    let mut biased = paper_instance();
+    biased.disturbance.channels[0].bias = 5.0;
+    out.push(case(
+        "bound violated",
+        with_horizon(paper_setup("backstepping"), 10.0),
+        biased,
+        Status::BoundViolated,
+        None,
+    ));
+    // A psi funnel that closes faster than the vehicle can turn.
+    let mut tan = with_horizon(paper_setup("tblf"), 10.0);
+    tan.funnels.channels[2].beta_inf = 0.005;
+    tan.funnels.channels[2].rate = 5.0;
+    out.push(case(
+        "tan breach",
+        tan,
+        paper_instance(),
+        Status::BarrierBreached,
+        None,
+    ));
+    for name in ["tblf", "log_blf"] {
+        out.push(case(
+            if name == "tblf" {
+                "tan breach in step 0"
+            } else {
+                "log breach in step 0"
+            },
+            collapsing_psi_funnel(with_horizon(paper_setup(name), 2.0)),
+            paper_instance(),
+            Status::BarrierBreached,
+            None,
+        ));
+    }
+    // A funnel that collapses is no breach for a controller without a barrier: it is violated.
+    out.push(case(
+        "quadratic past a collapsing funnel",
+        collapsing_psi_funnel(with_horizon(paper_setup("ft_quadratic"), 2.0)),
+        paper_instance(),
+        Status::BoundViolated,
+        None,
+    ));
+    let mut speed = with_horizon(paper_setup("tblf"), 10.0);
+    speed.limits.max_speed_mps = 0.05;
+    out.push(case(
+        "speed (closed loop)",
+        speed,
+        paper_instance(),
+        Status::Diverged,
+        Some(DivergeCause::Speed),
+    ));
+    let (mut surge, inst) = open_loop([SURGE_TAU_N, 0.0, 0.0], 10.0);
+    surge.limits.max_speed_mps = SURGE_LIMIT_MPS;
+    out.push(case(
+        "speed (open loop)",
+        surge,
+        inst,
+        Status::Diverged,
+        Some(DivergeCause::Speed),
+    ));
+    let (pitch, inst) = open_loop([0.0, 60.0, 0.0], 10.0);
+    out.push(case(
+        "pitch",
+        pitch,
+        inst,
+        Status::Diverged,
+        Some(DivergeCause::Pitch),
+    ));
+    let (mut rate, inst) = open_loop([0.0, 0.0, YAW_TAU_NM], 10.0);
+    rate.limits.max_rate_radps = RATE_LIMIT_RADPS;
+    out.push(case(
+        "rate",
+        rate,
+        inst,
+        Status::Diverged,
+        Some(DivergeCause::Rate),
+    ));
+    let (mut position, inst) = open_loop([SURGE_TAU_N, 0.0, 0.0], 10.0);
+    position.limits.max_abs_position_m = POSITION_LIMIT_M;
+    out.push(case(
+        "position",
+        position,
+        inst,
+        Status::Diverged,
+        Some(DivergeCause::Position),
+    ));
+    // A massless surge (m11 = 0): the first step's derivative is inf * 0 = NaN.
+    let (zero_mass, mut inst) = open_loop([0.0; 3], 10.0);
+    inst.vehicle = Vehicle {
+        m11: 0.0,
+        ..Vehicle::PAPER
+    };
+    out.push(case(
+        "non-finite after one step",
+        zero_mass,
+        inst,
+        Status::Diverged,
+        Some(DivergeCause::NonFinite),
+    ));
+    // A NaN start velocity (the position, hence the funnel check, is fine).
+    let mut nan = paper_instance();
+    nan.nu0[2] = f64::NAN;
+    out.push(case(
+        "non-finite start",
+        with_horizon(paper_setup("tblf"), 2.0),
+        nan,
+        Status::Diverged,
+        Some(DivergeCause::NonFinite),
+    ));
+    // The controller's own nominal model massless: its inputs are NaN at t = 0.
+    let mut bad_nominal = with_horizon(paper_setup("log_blf"), 2.0);
+    bad_nominal.controller = presets::preset(
+        "log_blf",
+        Vehicle {
+            m11: 0.0,
+            ..Vehicle::PAPER
+        },
+    )
+    .unwrap();
+    out.push(case(
+        "non-finite inputs",
+        bad_nominal,
+        paper_instance(),
+        Status::Diverged,
+        Some(DivergeCause::NonFinite),
+    ));
+    let mut far = paper_instance();
+    far.eta0[0] = 40.0;
+    out.push(case(
+        "infeasible",
+        with_horizon(paper_setup("tblf"), 10.0),
+        far,
+        Status::InfeasibleAtT0,
+        None,
+    ));
+    out
+}
+
+/// A start facing the other way, for the mirrored convention (error = target minus vehicle):
+/// pitch negated and heading turned by pi. Its mirrored errors are the paper-convention errors of
+/// `inst`'s start with `theta_e` negated (so it is inside the same symmetric funnels).
+pub fn mirrored_start(mut inst: Instance<f64>) -> Instance<f64> {
+    inst.eta0[3] = -inst.eta0[3];
+    inst.eta0[4] += std::f64::consts::PI;
+    inst
+}
