@@ -91,6 +91,18 @@ pub fn all() -> Vec<Case> {
         Status::BarrierBreached,
         None,
     ));
+    // The same, closing a little slower: the breach falls on a step point (t = 1.6 s) rather than
+    // on an inner RK4 stage (found by a scan over the rate).
+    let mut tan_point = with_horizon(paper_setup("tblf"), 10.0);
+    tan_point.funnels.channels[2].beta_inf = 0.005;
+    tan_point.funnels.channels[2].rate = 3.5;
+    out.push(case(
+        "tan breach at a step point",
+        tan_point,
+        paper_instance(),
+        Status::BarrierBreached,
+        None,
+    ));
     for name in ["tblf", "log_blf"] {
         out.push(case(
             if name == "tblf" {

@@ -14,7 +14,7 @@ use auvmc::scenario::{paper_instance, paper_setup};
 use auvmc::sim::{dynamics, simulate, state, Instance, Outcome, Setup, State, Status, TraceRow};
 
 fn close(a: f64, b: f64) -> bool {
-    (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()))
+    a == b || (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()))
 }
 
 /// What the outcome should say, from the rows of a trace with every step point.
@@ -226,7 +226,12 @@ fn breach_stage_by_hand(setup: &Setup<f64>, inst: &Instance<f64>, row: &TraceRow
 
 #[test]
 fn metrics_and_event_times_of_runs_that_stop_agree_with_the_trace() {
-    for name in ["tan breach", "tan breach in step 0", "log breach in step 0"] {
+    for (name, point) in [
+        ("tan breach", false),
+        ("tan breach at a step point", true),
+        ("tan breach in step 0", false),
+        ("log breach in step 0", false),
+    ] {
         let c = cases::all().into_iter().find(|c| c.name == name).unwrap();
         let (out, rows) = every_step(&c.setup, &c.inst);
         assert_eq!(out.status, Status::BarrierBreached, "{name}");
@@ -240,6 +245,7 @@ fn metrics_and_event_times_of_runs_that_stop_agree_with_the_trace() {
         );
         assert_eq!(out.t_end_s, last.t, "{name}");
         let at_stage = frac > 0.0;
+        assert_eq!(!at_stage, point, "{name}: breach at a step point");
         // A breach at a stage: point k was observed in full and its interval integrated; a breach
         // at point k: only its errors are looked at.
         let (inputs, integrated) = if at_stage { (k + 1, k + 1) } else { (k, k) };
@@ -286,4 +292,51 @@ fn metrics_and_event_times_of_runs_that_stop_agree_with_the_trace() {
         let want = recompute(&c.setup, &rows, k, k, k, false);
         assert_matches(name, &out, &want);
     }
+}
+
+/// Runs that end at t = 0 integrate nothing: no integral, and the RMS of an input is its peak (0,
+/// the inputs there being unused), never 0/0.
+#[test]
+fn runs_that_end_at_t0_integrate_nothing() {
+    for name in ["infeasible", "non-finite start", "non-finite inputs"] {
+        let c = cases::all().into_iter().find(|c| c.name == name).unwrap();
+        let (out, rows) = every_step(&c.setup, &c.inst);
+        assert_eq!((out.steps, out.t_end_s), (0, 0.0), "{name}");
+        // The errors of the start count for the infeasible run only (the others stop before).
+        let observed = usize::from(c.status == Status::InfeasibleAtT0);
+        let want = recompute(&c.setup, &rows, observed, 0, 0, false);
+        assert_matches(name, &out, &want);
+        for i in &out.inputs {
+            assert_eq!((i.peak_abs, i.rms), (0.0, 0.0), "{name}");
+        }
+    }
+}
+
+/// The robustness margin is `1 - peak |z|/beta` per channel, and the run's the smallest of the
+/// three.
+#[test]
+fn margins_are_one_minus_the_peak_ratios() {
+    let c = cases::all()
+        .into_iter()
+        .find(|c| c.name == "bound violated")
+        .unwrap();
+    let (out, _) = simulate(&c.setup, &c.inst, None);
+    let m: Vec<f64> = out.channels.iter().map(|c| 1.0 - c.peak_ratio).collect();
+    for j in 0..3 {
+        assert_eq!(out.channels[j].margin(), m[j]);
+    }
+    assert!(m[0] < 0.0 && m[0] < m[1] && m[0] < m[2], "{m:?}");
+    assert_eq!(out.margin(), m[0]);
+    let (ok, _) = simulate(
+        &cases::with_horizon(paper_setup("tblf"), 5.0),
+        &paper_instance(),
+        None,
+    );
+    let smallest = ok
+        .channels
+        .iter()
+        .map(|c| 1.0 - c.peak_ratio)
+        .fold(f64::INFINITY, f64::min);
+    assert!(smallest > 0.0 && smallest < 1.0);
+    assert_eq!(ok.margin(), smallest);
 }
