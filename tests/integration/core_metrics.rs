@@ -340,3 +340,23 @@ fn margins_are_one_minus_the_peak_ratios() {
     assert!(smallest > 0.0 && smallest < 1.0);
     assert_eq!(ok.margin(), smallest);
 }
+
+/// The settling band is closed: `|z| = band` is inside. With the band set to the run's own
+/// `|rho_e|` at the horizon (rho_e still falling there), the last step point outside is the one
+/// before the horizon, so the run settles at the horizon itself rather than not at all.
+#[test]
+fn an_error_exactly_on_the_settling_band_is_inside_it() {
+    let mut setup = cases::with_horizon(paper_setup("tblf"), 15.0);
+    let (_, rows) = every_step(&setup, &paper_instance());
+    let n = setup.steps as usize;
+    let (before, last) = (rows[n - 1].errors[0].abs(), rows[n].errors[0].abs());
+    assert!(before > last, "rho_e is not falling at the horizon");
+    setup.funnels.channels[0].settle_band = last;
+    let out = completed_run(
+        "band at the last error",
+        &setup,
+        &paper_instance(),
+        Status::Ok,
+    );
+    assert_eq!(out.channels[0].settling_time_s, Some(n as f64 * setup.dt));
+}
