@@ -1,8 +1,11 @@
 //! The Parquet files of a run, pinned byte for byte: a fresh CPU run of `studies/quick.toml`
 //! against copies committed under `tests/data/quick/`.
 //!
-//! The copies are the outputs of the tree before the outer-layer redesign (issue 13, commit
-//! 762523e), made with
+//! The copies were first the outputs of the tree before the outer-layer redesign (issue 13, commit
+//! 762523e), which the redesign reproduced byte for byte. They were regenerated once since, on
+//! purpose: the RMS fix of ebfe280 (an input's RMS over the window its integral covers) changes
+//! `rms_tau_*` of the two runs that breach at an inner RK4 stage by sqrt(113/112) and the summary's
+//! `rms_tau_*_mean`, and nothing else (checked column by column). Made with
 //!
 //!     ./target/release/auvmc run studies/quick.toml --backend cpu --out /tmp/before-quick --quiet
 //!
