@@ -3,10 +3,10 @@
 //! intervals, settling quantiles, peak ratios), each to the digits it is printed with.
 
 use auvmc::backend::cpu::{CpuBackend, Precision};
+use auvmc::channels::ErrorChannel;
 use auvmc::output::read_parquet;
 use auvmc::run::{run_study, RunOptions};
 use auvmc::sim::Status;
-use auvmc::channels::ErrorChannel;
 use auvmc::stats::status_count_column;
 use auvmc::study::load_study;
 use polars::prelude::{DataFrame, DataType};

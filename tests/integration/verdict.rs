@@ -3,9 +3,9 @@
 //! count, the 95th percentile with unsettled runs as infinitely slow, and which controllers the
 //! requirements apply to.
 
-use auvmc::stats::{check_requirements, RequirementCheck};
 use auvmc::sim::{ChannelOutcome, InputOutcome, Outcome, Status};
 use auvmc::stats::SampleRow;
+use auvmc::stats::{check_requirements, RequirementCheck};
 use auvmc::study::{parse_study, Study};
 
 fn study() -> Study {
