@@ -322,8 +322,8 @@ fn margins_are_one_minus_the_peak_ratios() {
         .unwrap();
     let (out, _) = simulate(&c.setup, &c.inst, None);
     let m: Vec<f64> = out.channels.iter().map(|c| 1.0 - c.peak_ratio).collect();
-    for j in 0..3 {
-        assert_eq!(out.channels[j].margin(), m[j]);
+    for (c, m) in out.channels.iter().zip(&m) {
+        assert_eq!(c.margin(), *m);
     }
     assert!(m[0] < 0.0 && m[0] < m[1] && m[0] < m[2], "{m:?}");
     assert_eq!(out.margin(), m[0]);
