@@ -33,8 +33,7 @@ fn the_nominal_tblf_run_is_as_documented() {
     for (j, p) in [1563.0, 165.0, 1180.0].into_iter().enumerate() {
         printed("peak input", out.inputs[j].peak_abs, p, 1.0);
     }
-    // When the input peaks are reached (measured; docs/errata.md says "first second", which
-    // holds for tau_q only: tau_u peaks at 1.37 s and tau_r at 1.05 s).
+    // When the input peaks are reached (docs/errata.md).
     for (j, t_peak) in [1.37, 0.0, 1.05].into_iter().enumerate() {
         let at = rows
             .iter()
@@ -45,8 +44,7 @@ fn the_nominal_tblf_run_is_as_documented() {
     let at = |t: f64| rows.iter().find(|r| (r.t - t).abs() < 1e-9).unwrap();
     printed("rho_e(0)", at(0.0).errors[0], 12.25, 0.01);
     printed("rho_e(13 s)", at(13.0).errors[0], 1.0, 0.1);
-    // The last row is the stop point at 21.67 s, which the example prints as t = 21.7 s,
-    // rho_e = 0.525 m (docs/errata.md rounds that once more, to 0.53 m).
+    // The last row is the stop point at 21.67 s (docs/errata.md: 0.525 m).
     printed(
         "rho_e at the stop",
         rows.last().unwrap().errors[0],
