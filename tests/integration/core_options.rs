@@ -1,5 +1,5 @@
 //! The controller's switches `exact_e1`, `mlp` and `nominal_compensation`, numerically: the actual
-//! law assembled by hand from MODEL.md section 4 at a chosen point, and what each switch removes
+//! law assembled by hand from docs/model.md section 7 at a chosen point, and what each switch removes
 //! or adds.
 
 use auvmc::control::channel::{channel_law, virtual_law, ChannelInput, ChannelOutput, LawFlags};
