@@ -17,3 +17,19 @@ impl Points {
         lo + (hi - lo) * ((self.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
     }
 }
+
+/// Runs `study` to completion on the CPU f64 path into the run directory `dir` (which must not
+/// exist or be empty): the whole-study run the report, golden and report-number tests read.
+pub fn run_cpu_f64(study: &auvmc::study::Study, dir: &std::path::Path) -> auvmc::run::RunResult {
+    let res = auvmc::run::run_study(
+        study,
+        &auvmc::backend::cpu::CpuBackend::new(auvmc::backend::cpu::Precision::F64),
+        &auvmc::run::RunOptions {
+            out: Some(dir.to_path_buf()),
+            ..Default::default()
+        },
+    )
+    .unwrap_or_else(|e| panic!("study {} does not run: {e:#}", study.name));
+    assert!(!res.interrupted);
+    res
+}

@@ -17,8 +17,6 @@
 //! `samples.parquet`, `summary.parquet`, `sensitivity.parquet` and `traces.parquet` here) and says
 //! so in its commit message.
 
-use auvmc::backend::cpu::{CpuBackend, Precision};
-use auvmc::run::{run_study, RunOptions};
 use auvmc::study::load_study;
 use std::path::Path;
 
@@ -33,16 +31,7 @@ const PINNED: [&str; 4] = [
 fn quick_study_parquet_files_are_the_pinned_bytes() {
     let study = load_study(Path::new("studies/quick.toml")).expect("quick.toml parses");
     let dir = super::run::temp_dir("golden");
-    let res = run_study(
-        &study,
-        &CpuBackend::new(Precision::F64),
-        &RunOptions {
-            out: Some(dir.clone()),
-            ..Default::default()
-        },
-    )
-    .expect("the quick study runs");
-    assert!(!res.interrupted);
+    super::common::run_cpu_f64(&study, &dir);
     for name in PINNED {
         let fresh = std::fs::read(dir.join(name)).unwrap();
         let pinned = std::fs::read(Path::new("tests/data/quick").join(name)).unwrap();

@@ -165,16 +165,7 @@ fn report_of_quick_study_end_to_end() {
     let study = load_study(&study_path)
         .unwrap_or_else(|e| panic!("studies/quick.toml does not load:\n{e}"));
     let dir = fresh_dir("report");
-    let res = run_study(
-        &study,
-        &CpuBackend::new(Precision::F64),
-        &RunOptions {
-            out: Some(dir.clone()),
-            ..Default::default()
-        },
-    )
-    .expect("running quick.toml");
-    assert!(!res.interrupted);
+    let res = super::common::run_cpu_f64(&study, &dir);
     println!("report test run directory: {}", dir.display());
 
     // Render from the saved data (again, if the run already wrote one).

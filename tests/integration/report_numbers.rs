@@ -2,10 +2,8 @@
 //! side-by-side table of the controllers (runs, status counts, probabilities with their
 //! intervals, settling quantiles, peak ratios), each to the digits it is printed with.
 
-use auvmc::backend::cpu::{CpuBackend, Precision};
 use auvmc::channels::ErrorChannel;
 use auvmc::output::read_parquet;
-use auvmc::run::{run_study, RunOptions};
 use auvmc::sim::Status;
 use auvmc::stats::status_count_column;
 use auvmc::study::load_study;
@@ -121,15 +119,7 @@ fn the_reports_table_shows_the_summary() {
         std::process::id(),
         auvmc::output::utc_stamp()
     ));
-    let res = run_study(
-        &study,
-        &CpuBackend::new(Precision::F64),
-        &RunOptions {
-            out: Some(dir.clone()),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let res = super::common::run_cpu_f64(&study, &dir);
     let html = std::fs::read_to_string(auvmc::report::render(&res.dir).unwrap()).unwrap();
     let summary = read_parquet(&dir.join("summary.parquet")).unwrap();
     let controllers: Vec<String> = study.controllers.iter().map(|c| c.name.clone()).collect();
