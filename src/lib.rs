@@ -13,6 +13,7 @@ pub mod backend;
 pub mod bench;
 pub mod channels;
 pub mod control;
+pub mod cpu;
 pub mod lanes;
 pub mod markdown;
 pub mod model;

@@ -126,6 +126,11 @@ fn main() -> ExitCode {
     if std::env::var_os("NODEVICE_SELECT").is_none() {
         std::env::set_var("NODEVICE_SELECT", "1");
     }
+    let missing = auvmc::cpu::missing_target_features();
+    if !missing.is_empty() {
+        eprintln!("error: {}", auvmc::cpu::advice(&missing));
+        return ExitCode::from(3);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Run(args)) => cmd_run(args),
