@@ -127,6 +127,20 @@ fn zero_failures_in_24_give_the_closed_form_limit_and_its_boundary() {
             assert_eq!(c.limit, limit);
         }
     }
+    // Exactly at the limit: the requirement is strict (P < limit), so an upper limit equal to it
+    // fails.
+    let at = find(&check_requirements(&s, &r), "log_blf", "P(leave funnel)").value;
+    s.requirements.max_p_leave_funnel = Some(at);
+    s.requirements.max_p_breach_or_diverge = Some(at);
+    let checks = check_requirements(&s, &r);
+    for prefix in ["P(leave funnel)", "P(breach or diverge)"] {
+        let c = find(&checks, "log_blf", prefix);
+        assert_eq!(
+            (c.value, c.pass),
+            (at, false),
+            "{prefix} exactly at its limit"
+        );
+    }
     // At 90 % confidence: 1 - 0.1^(1/24) = 0.0915.
     s.requirements.confidence = 0.9;
     let c = find(&check_requirements(&s, &r), "log_blf", "P(leave funnel)").clone();
@@ -238,6 +252,19 @@ fn settling_p95_counts_unsettled_runs_as_infinitely_slow() {
     )
     .clone();
     assert_eq!(c.value, f64::INFINITY);
+    // The percentile between two unsettled runs (17 settled, 5 not: rank 19.95 of 22) is
+    // infinite, not the NaN an interpolation between two infinities would give.
+    let mut o: Vec<Outcome> = (1..=17)
+        .map(|t| outcome(Status::Ok, Some(t as f64)))
+        .collect();
+    o.extend((0..5).map(|_| outcome(Status::Ok, None)));
+    let c = find(
+        &check_requirements(&s, &rows("tblf", &o)),
+        "tblf",
+        "settling time of rho_e",
+    )
+    .clone();
+    assert_eq!((c.value, c.pass), (f64::INFINITY, false), "{c:?}");
 }
 
 #[test]
