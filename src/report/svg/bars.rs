@@ -8,7 +8,7 @@ use super::canvas::{k, text_width, Canvas, Shared};
 use super::numbers::{finite_extent, fmt_sig, fmt_tick, nice_domain, truncate};
 use super::plot::{label, tick_hint};
 use super::style::{
-    draw_empty, draw_legend, draw_title, fill, font, stroked, titled, Drawn, LegendItem,
+    draw_frame, draw_legend, fill, font, render_svg, stroked, titled, Drawn, LegendItem,
     LegendKind, Root, Stroke,
 };
 use plotters::coord::ranged1d::Ranged;
@@ -225,12 +225,9 @@ impl BarChart {
         } else {
             (top + plot_h + 42) as u32
         };
-        let (canvas, backend) = Canvas::new((w, h));
-        let root = backend.into_drawing_area();
-        let _ = self.draw(&root, &canvas, (w, h), left, top, empty);
-        drop(root);
-        let svg = canvas.borrow_mut().finish(&self.name, &self.title, empty);
-        svg
+        render_svg(&self.name, &self.title, (w, h), empty, |root, canvas| {
+            self.draw(root, canvas, (w, h), left, top, empty)
+        })
     }
 
     fn draw(
@@ -242,15 +239,15 @@ impl BarChart {
         top: i32,
         empty: bool,
     ) -> Drawn {
-        root.fill(&WHITE)?;
-        draw_title(root, &self.title, w)?;
-        if empty {
-            let msg = if self.empty_message.is_empty() {
-                "nothing to plot"
-            } else {
-                &self.empty_message
-            };
-            return draw_empty(root, canvas, msg, w, h);
+        if let Some(done) = draw_frame(
+            root,
+            canvas,
+            &self.title,
+            &self.empty_message,
+            (w, h),
+            empty,
+        ) {
+            return done;
         }
         draw_legend(root, canvas, &self.legend_items(), 12, 26, w as i32 - 24)?;
         let right = if self.show_values { 52 } else { 16 };

@@ -3,11 +3,11 @@
 //! coordinate mapping (linear or log10 per axis), the mesh (ticks, grid, tick labels) and the
 //! axis labels; the layers are plotters elements.
 
+use super::canvas::k;
 use super::canvas::Shared;
-use super::canvas::{k, Canvas};
 use super::numbers::{finite_extent, fmt_sig, fmt_tick, nice_domain, nice_step, slug, truncate};
 use super::style::{
-    anchored, draw_empty, draw_legend, draw_title, fill, font, stroked, titled, Drawn, LegendItem,
+    anchored, draw_frame, draw_legend, fill, font, render_svg, stroked, titled, Drawn, LegendItem,
     LegendKind, Root, Stroke,
 };
 use plotters::coord::ranged1d::{Ranged, ValueFormatter};
@@ -323,26 +323,22 @@ impl Plot {
     /// The SVG.
     pub fn render(&self) -> String {
         let (w, h) = (self.width.round() as u32, self.height.round() as u32);
-        let (canvas, backend) = Canvas::new((w, h));
-        let root = backend.into_drawing_area();
         let empty = !self.has_data();
-        // Drawing on a string does not fail; a failure would leave a partial picture.
-        let _ = self.draw(&root, &canvas, w, h, empty);
-        drop(root);
-        let svg = canvas.borrow_mut().finish(&self.name, &self.title, empty);
-        svg
+        render_svg(&self.name, &self.title, (w, h), empty, |root, canvas| {
+            self.draw(root, canvas, w, h, empty)
+        })
     }
 
     fn draw(&self, root: &Root, canvas: &Shared, w: u32, h: u32, empty: bool) -> Drawn {
-        root.fill(&WHITE)?;
-        draw_title(root, &self.title, w)?;
-        if empty {
-            let msg = if self.empty_message.is_empty() {
-                "nothing to plot"
-            } else {
-                &self.empty_message
-            };
-            return draw_empty(root, canvas, msg, w, h);
+        if let Some(done) = draw_frame(
+            root,
+            canvas,
+            &self.title,
+            &self.empty_message,
+            (w, h),
+            empty,
+        ) {
+            return done;
         }
         let legend: Vec<LegendItem> = self.layers.iter().filter_map(Layer::legend).collect();
         let (left, right, bottom) = (60, 16, 42);

@@ -149,6 +149,48 @@ pub fn draw_title(root: &Root, title: &str, w: u32) -> Drawn {
     ))
 }
 
+/// One picture: a canvas of `w` x `h`, `draw` on its root, then the finished `<svg>` with the
+/// page's hooks (`name`, `title`, whether it is the "no data" panel). Drawing on a string does not
+/// fail; a failure would leave a partial picture, not an error.
+pub fn render_svg(
+    name: &str,
+    title: &str,
+    (w, h): (u32, u32),
+    empty: bool,
+    draw: impl FnOnce(&Root, &Shared) -> Drawn,
+) -> String {
+    let (canvas, backend) = super::canvas::Canvas::new((w, h));
+    let root = backend.into_drawing_area();
+    let _ = draw(&root, &canvas);
+    drop(root);
+    let svg = canvas.borrow_mut().finish(name, title, empty);
+    svg
+}
+
+/// What every picture starts with: a white ground and its title; without data, the "no data"
+/// panel with `empty_message` (or "nothing to plot"), and `Some` of that drawing: the picture is
+/// then complete.
+pub fn draw_frame(
+    root: &Root,
+    canvas: &Shared,
+    title: &str,
+    empty_message: &str,
+    (w, h): (u32, u32),
+    empty: bool,
+) -> Option<Drawn> {
+    if let Err(e) = root.fill(&WHITE).and_then(|_| draw_title(root, title, w)) {
+        return Some(Err(e));
+    }
+    empty.then(|| {
+        let msg = if empty_message.is_empty() {
+            "nothing to plot"
+        } else {
+            empty_message
+        };
+        draw_empty(root, canvas, msg, w, h)
+    })
+}
+
 /// The "no data" panel: a dashed frame under the title and a message.
 pub fn draw_empty(root: &Root, canvas: &Shared, message: &str, w: u32, h: u32) -> Drawn {
     let (w, h) = (f64::from(w), f64::from(h));

@@ -4,10 +4,10 @@
 //! coordinate (plotters' own vertical axis is its second, so coordinates are passed as
 //! (x, z, y)).
 
-use super::canvas::{k, Canvas, Shared};
+use super::canvas::{k, Shared};
 use super::numbers::{fmt_sig, nice_domain};
 use super::style::{
-    draw_empty, draw_legend, draw_title, fill, font, rgb, stroked, Drawn, LegendItem, LegendKind,
+    draw_frame, draw_legend, fill, font, render_svg, rgb, stroked, Drawn, LegendItem, LegendKind,
     Root, Stroke,
 };
 use plotters::coord::cartesian::Cartesian3d;
@@ -115,25 +115,22 @@ impl Plot3d {
     /// The SVG.
     pub fn render(&self) -> String {
         let (w, h) = (self.width.round() as u32, self.height.round() as u32);
-        let (canvas, backend) = Canvas::new((w, h));
-        let root = backend.into_drawing_area();
         let empty = !self.has_data();
-        let _ = self.draw(&root, &canvas, w, h, empty);
-        drop(root);
-        let svg = canvas.borrow_mut().finish(&self.name, &self.title, empty);
-        svg
+        render_svg(&self.name, &self.title, (w, h), empty, |root, canvas| {
+            self.draw(root, canvas, w, h, empty)
+        })
     }
 
     fn draw(&self, root: &Root, canvas: &Shared, w: u32, h: u32, empty: bool) -> Drawn {
-        root.fill(&WHITE)?;
-        draw_title(root, &self.title, w)?;
-        if empty {
-            let msg = if self.empty_message.is_empty() {
-                "nothing to plot"
-            } else {
-                &self.empty_message
-            };
-            return draw_empty(root, canvas, msg, w, h);
+        if let Some(done) = draw_frame(
+            root,
+            canvas,
+            &self.title,
+            &self.empty_message,
+            (w, h),
+            empty,
+        ) {
+            return done;
         }
         let leg_h = draw_legend(root, canvas, &self.legend(), 12, 26, w as i32 - 24)?;
         let top = 28 + if leg_h > 0 { leg_h + 4 } else { 0 };
