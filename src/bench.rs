@@ -622,9 +622,10 @@ mod tests {
     }
 
     #[test]
-    fn cpu_instance_memory_is_below_one_kib() {
+    fn cpu_instance_memory_is_below_one_and_a_half_kib() {
+        // 44 f64 of loop-at-sea parameters (352 bytes) joined the instance in the at-sea work.
         assert!(
-            super::cpu_bytes_per_instance() < 1024,
+            super::cpu_bytes_per_instance() < 1536,
             "{}",
             super::cpu_bytes_per_instance()
         );

@@ -24,6 +24,7 @@ pub mod report;
 pub mod rng;
 pub mod run;
 pub mod scenario;
+pub mod sea;
 pub mod sim;
 pub mod stats;
 pub mod study;

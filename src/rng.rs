@@ -16,6 +16,10 @@ pub enum Stream {
     Lhs = 0x5a4d_0002,
     /// Gauss-Markov current noise: counter `(sample, step * DISTURBANCE_CHANNELS + channel)`.
     Current = 0x5a4d_0003,
+    /// Sensor noise and biases of the loop at sea: counter `(sample, sea::sensor::sensor_counter)`.
+    Sensor = 0x5a4d_0010,
+    /// Variations of the water current: counter `(sample, step * 2 + (0 speed | 1 direction))`.
+    Water = 0x5a4d_0011,
 }
 
 /// Rotation constants of Threefry-2x32 (Random123).

@@ -26,6 +26,7 @@ pub fn paper_setup(controller: &str) -> Setup<f64> {
         steps: Setup::<f64>::steps_for(PAPER_HORIZON_S, PAPER_DT_S),
         limits: Limits::default(),
         seed: 0,
+        sea: Default::default(),
     }
 }
 
@@ -37,5 +38,6 @@ pub fn paper_instance() -> Instance<f64> {
         eta0: paper_eta0(),
         nu0: [0.0; 5],
         disturbance: Disturbance::paper(),
+        sea: Default::default(),
     }
 }

@@ -217,6 +217,10 @@ pub struct Controller<T = f64> {
     pub rbf: Rbf<T>,
     /// The model the controller believes in (never the sampled truth).
     pub nominal: Vehicle<T>,
+    /// Stand-off `rho_d` [m] of the rho channel (ours, not the paper's): the controller steers
+    /// `rho_e` to `rho_d` instead of 0, its barrier and the funnel bound `rho_e - rho_d`. 0: the
+    /// paper's law.
+    pub rho_standoff_m: T,
 }
 
 impl<T: Real> Controller<T> {
@@ -236,6 +240,7 @@ impl<T: Real> Controller<T> {
             channels: self.channels.map(|g| g.cast()),
             rbf: self.rbf.cast(),
             nominal: self.nominal.cast(),
+            rho_standoff_m: U::c(self.rho_standoff_m.to_f64()),
         }
     }
 

@@ -83,6 +83,7 @@ pub fn preset(name: &str, nominal: Vehicle<f64>) -> Option<Controller<f64>> {
         channels: paper_gains(),
         rbf: Rbf::paper(),
         nominal,
+        rho_standoff_m: 0.0,
     };
     Some(match name {
         "tblf" => base,

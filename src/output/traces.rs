@@ -23,7 +23,7 @@ pub struct SampleTrace {
 /// [`TraceRow`]: the plant state, inputs, errors, funnel bounds, target, the controller states
 /// and the disturbance (SI units, radians). The state's names are the state layout's; `slots`
 /// walks the same fields in the same order.
-const GROUPS: [&[&str]; 7] = [
+const GROUPS: [&[&str]; 10] = [
     state::NAMES.as_slice().split_at(state::ALPHA_C).0,
     &[Input::TauU.name(), Input::TauQ.name(), Input::TauR.name()],
     &["rho_e", "theta_e", "psi_e"],
@@ -31,6 +31,9 @@ const GROUPS: [&[&str]; 7] = [
     &["xd", "yd", "zd"],
     state::NAMES.as_slice().split_at(state::ALPHA_C).1,
     &["d_u", "d_v", "d_w", "d_q", "d_r"],
+    &["tau_u_cmd", "tau_q_cmd", "tau_r_cmd"],
+    &["rho_e_meas", "theta_e_meas", "psi_e_meas"],
+    &["current_x", "current_y", "current_z"],
 ];
 
 /// Number of value columns (after `sample`, `controller`, `t`).
@@ -73,6 +76,9 @@ fn slots(r: &mut TraceRow) -> impl Iterator<Item = &mut f64> {
         .chain(r.reference.iter_mut())
         .chain(controller[..state::N - state::ALPHA_C].iter_mut())
         .chain(r.disturbance.iter_mut())
+        .chain(r.tau_cmd.iter_mut())
+        .chain(r.errors_measured.iter_mut())
+        .chain(r.current.iter_mut())
 }
 
 fn row_values(r: &TraceRow) -> [f64; N_TRACE_VALUES] {
@@ -93,6 +99,9 @@ fn row_from_values(t: f64, values: impl IntoIterator<Item = f64>) -> TraceRow {
         beta: [0.0; 3],
         reference: [0.0; 3],
         disturbance: [0.0; 5],
+        tau_cmd: [0.0; 3],
+        errors_measured: [0.0; 3],
+        current: [0.0; 3],
     };
     for (s, x) in slots(&mut r).zip(values) {
         *s = x;
@@ -164,11 +173,25 @@ mod tests {
     /// The columns are the ones the table has always had, and one slot stands behind each.
     #[test]
     fn columns_and_slots() {
-        assert_eq!(N_TRACE_VALUES, 36);
+        assert_eq!(N_TRACE_VALUES, 45);
         assert_eq!(TRACE_COLUMNS[..4], ["x", "y", "z", "theta"]);
         assert_eq!(TRACE_COLUMNS[10..14], ["tau_u", "tau_q", "tau_r", "rho_e"]);
         assert_eq!(TRACE_COLUMNS[22], "alpha_c_rho");
         assert_eq!(TRACE_COLUMNS[35], "d_r");
+        assert_eq!(
+            TRACE_COLUMNS[36..],
+            [
+                "tau_u_cmd",
+                "tau_q_cmd",
+                "tau_r_cmd",
+                "rho_e_meas",
+                "theta_e_meas",
+                "psi_e_meas",
+                "current_x",
+                "current_y",
+                "current_z"
+            ]
+        );
         let mut r = row_from_values(0.0, []);
         assert_eq!(slots(&mut r).count(), N_TRACE_VALUES);
     }
@@ -196,6 +219,9 @@ mod tests {
                 beta: [7.0, 8.0, 9.0],
                 reference: [10.0, 11.0, 12.0],
                 disturbance: [13.0, 14.0, 15.0, 16.0, 17.0],
+                tau_cmd: [18.0, 19.0, 20.0],
+                errors_measured: [21.0, 22.0, 23.0],
+                current: [24.0, 25.0, 26.0],
             };
             for (k, x) in r.state.iter_mut().enumerate() {
                 *x = 100.0 + k as f64 + t;

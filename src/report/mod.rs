@@ -203,9 +203,12 @@ mod tests {
                 inputs: [InputOutcome {
                     peak_abs: 1.0,
                     rms: 1.0,
+                    peak_cmd: 0.0,
+                    sat_frac: 0.0,
                 }; 3],
                 min_rho_e_m: 0.1,
                 diverge_cause: None,
+                breach_source: None,
             },
         }
     }

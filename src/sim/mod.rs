@@ -7,9 +7,12 @@
 
 pub mod outcome;
 pub mod pack;
+pub mod sampled;
 pub mod state;
 
-pub use outcome::{Accumulator, ChannelOutcome, DivergeCause, End, InputOutcome, Outcome, Status};
+pub use outcome::{
+    Accumulator, BreachSource, ChannelOutcome, DivergeCause, End, InputOutcome, Outcome, Status,
+};
 pub use state::State;
 
 use crate::control::channel::{channel_law, virtual_law, ChannelInput, ChannelOutput, LawFlags};
@@ -20,6 +23,7 @@ use crate::model::{
     Reference, TrackingErrors, Vehicle,
 };
 use crate::real::Mask as _;
+use crate::sea::{actuator, current::Water, Schedule, SeaParams};
 use crate::{Num, Real};
 
 /// Limits past which a run counts as diverged.
@@ -71,6 +75,8 @@ pub struct Setup<T> {
     pub limits: Limits<T>,
     /// Study seed (keys the Gauss-Markov noise).
     pub seed: u64,
+    /// The loop's schedule at sea (default: the ideal, continuous loop).
+    pub sea: Schedule,
 }
 
 impl<T: Real> Setup<T> {
@@ -84,6 +90,7 @@ impl<T: Real> Setup<T> {
             steps: self.steps,
             limits: self.limits.cast(),
             seed: self.seed,
+            sea: self.sea,
         }
     }
 
@@ -105,6 +112,8 @@ pub struct Instance<T = f64> {
     /// Initial body velocities `(u, v, w, q, r)` [m/s, rad/s].
     pub nu0: [T; 5],
     pub disturbance: Disturbance<T>,
+    /// The loop at sea: actuator limits and lags, sensor errors, the current.
+    pub sea: SeaParams<T>,
 }
 
 impl<T: Real> Instance<T> {
@@ -115,6 +124,7 @@ impl<T: Real> Instance<T> {
             eta0: self.eta0.map(|x| U::c(x.to_f64())),
             nu0: self.nu0.map(|x| U::c(x.to_f64())),
             disturbance: self.disturbance.cast(),
+            sea: self.sea.cast(),
         }
     }
 }
@@ -124,9 +134,15 @@ impl<T: Real> Instance<T> {
 pub struct Eval<T: Num> {
     pub dx: State<T>,
     pub errors: TrackingErrors<T>,
+    /// The channel errors `(rho_e - rho_d, theta_e, psi_e)` the funnels bound (`rho_d`: the
+    /// controller's stand-off, 0 unless set).
+    pub z: [T; 3],
     pub pd: [T; 3],
     pub beta: [T; 3],
+    /// The inputs the plant receives.
     pub tau: [T; 3],
+    /// The inputs the controller asked for (`tau` unless actuators limit them).
+    pub tau_cmd: [T; 3],
     /// Per channel `j`: the lanes where a barrier controller found `|z_j| >= beta_j`.
     pub breached: [T::Mask; 3],
     /// The three channel laws (closed-loop controllers only).
@@ -202,36 +218,61 @@ pub fn dynamics<T: Real>(
     t: T,
     x: &State<T>,
 ) -> Eval<T> {
-    dynamics_at(setup, vehicle, &TimeTerms::at(setup, dist, t), gm, x)
+    let sea = SeaParams::default().cast();
+    dynamics_at(
+        setup,
+        vehicle,
+        &sea,
+        &TimeTerms::at(setup, dist, t),
+        gm,
+        &[T::zero(); 3],
+        x,
+    )
 }
 
-/// [`dynamics`] with the time-dependent terms already evaluated, for one instance or, lane by lane,
-/// a pack of instances (`vehicle`, `tt`, `gm` and `x` hold each lane's own).
+/// What the controller computes at one evaluation: its errors, its command, its internal states'
+/// derivatives and its barrier's verdict.
+#[derive(Debug, Clone, Copy)]
+pub struct LawEval<T: Num> {
+    pub errors: TrackingErrors<T>,
+    /// `(rho_e - rho_d, theta_e, psi_e)`.
+    pub z: [T; 3],
+    /// The command `(tau_u, tau_q, tau_r)`.
+    pub tau: [T; 3],
+    /// Per channel: the lanes where a barrier controller found `|z_j| >= beta_j`.
+    pub breached: [T::Mask; 3],
+    /// Derivatives of `alpha_c`, `lambda_hat`, `h_hat` (state order from `state::ALPHA_C`).
+    pub dctrl: [T; 9],
+    pub channels: Option<[ChannelOutput<T>; 3]>,
+}
+
+/// The controller at the time terms `tt`, reading the pose `eta`, the velocities `nu` (true or
+/// measured) and its own states from `x` (`state::ALPHA_C ..`).
 #[inline(always)]
-pub fn dynamics_at<T: Num>(
+pub fn law_at<T: Num>(
     setup: &Setup<T::Scalar>,
-    vehicle: &Vehicle<T>,
     tt: &TimeTerms<T>,
-    gm: &[T; 5],
+    att: &Attitude<T>,
+    eta: &[T; 5],
+    nu: &[T; 5],
     x: &State<T>,
-) -> Eval<T> {
-    let eta = state::eta(x);
-    let nu = state::nu(x);
-    let att = Attitude::of(eta[3], eta[4]);
-    let (pd, pd_dot, beta, beta_dot) = (tt.pd, tt.pd_dot, tt.beta, tt.beta_dot);
-    let errors = tracking_errors_at(&eta, &att, &pd, setup.convention);
-    let z = errors.channels();
-    let mut dx = State::<T>::from_element(T::zero());
+) -> LawEval<T> {
+    let errors = tracking_errors_at(eta, att, &tt.pd, setup.convention);
+    let mut z = errors.channels();
     let mut tau = [T::zero(); 3];
     let mut breached = [T::mask_none(); 3];
+    let mut dctrl = [T::zero(); 9];
     let mut channels = None;
     let ctrl = &setup.controller;
     match ctrl.law {
         Law::OpenLoop { tau: tau_ol } => tau = tau_ol.map(T::splat),
         Law::Pattern => {
-            let kin = error_kinematics_at(&att, &nu, &pd_dot, &errors, setup.convention);
+            if ctrl.rho_standoff_m != T::Scalar::zero() {
+                z[0] -= T::splat(ctrl.rho_standoff_m);
+            }
+            let kin = error_kinematics_at(att, nu, &tt.pd_dot, &errors, setup.convention);
             let nominal = ctrl.nominal.splat::<T>();
-            let f = nominal.drift_actuated_at(att.sth, &nu);
+            let f = nominal.drift_actuated_at(att.sth, nu);
             let m = nominal.inertia_actuated();
             let c = [nu[0], nu[3], nu[4]];
             let flags = law_flags(ctrl);
@@ -240,8 +281,8 @@ pub fn dynamics_at<T: Num>(
                 let gains = ctrl.effective_gains(j).splat::<T>();
                 let input = ChannelInput {
                     z: z[j],
-                    beta: beta[j],
-                    beta_dot: beta_dot[j],
+                    beta: tt.beta[j],
+                    beta_dot: tt.beta_dot[j],
                     g: kin.g[j],
                     r: kin.r[j],
                     c: c[j],
@@ -254,9 +295,9 @@ pub fn dynamics_at<T: Num>(
                 let out = channel_law(flags, &gains, &ctrl.rbf, &input);
                 breached[j] = out.barrier.breached;
                 tau[j] = out.tau;
-                dx[state::ALPHA_C + j] = out.alpha_c_dot;
-                dx[state::LAMBDA + j] = out.lambda_dot;
-                dx[state::H_HAT + j] = out.h_dot;
+                dctrl[j] = out.alpha_c_dot;
+                dctrl[3 + j] = out.lambda_dot;
+                dctrl[6 + j] = out.h_dot;
                 outs[j] = Some(out);
             }
             if !ctrl.has_barrier() {
@@ -265,23 +306,84 @@ pub fn dynamics_at<T: Num>(
             channels = Some(outs.map(|o| o.expect("all three channels evaluated")));
         }
     }
+    LawEval {
+        errors,
+        z,
+        tau,
+        breached,
+        dctrl,
+        channels,
+    }
+}
+
+/// The plant's `(eta_dot, nu_dot)` with the inputs `tau`, the disturbance accelerations `d` and
+/// the current `vc` (earth-fixed [m/s]; the velocities are relative to the water, so the position
+/// moves with it).
+#[inline(always)]
+pub fn plant_at<T: Num>(
+    setup: &Setup<T::Scalar>,
+    vehicle: &Vehicle<T>,
+    att: &Attitude<T>,
+    nu: &[T; 5],
+    tau: &[T; 3],
+    d: &[T; 5],
+    vc: &[T; 3],
+) -> ([T; 5], [T; 5]) {
+    let (mut eta_dot, nu_dot) = vehicle.derivatives_at(att, nu, tau, d);
+    if setup.sea.current {
+        for k in 0..3 {
+            eta_dot[k] += vc[k];
+        }
+    }
+    (eta_dot, nu_dot)
+}
+
+/// [`dynamics`] with the time-dependent terms already evaluated, for one instance or, lane by lane,
+/// a pack of instances (`vehicle`, `sea`, `tt`, `gm`, `vc` and `x` hold each lane's own): the
+/// continuous controller on the true state, its command through the actuators' limits (when the
+/// study has them), the plant.
+#[inline(always)]
+pub fn dynamics_at<T: Num>(
+    setup: &Setup<T::Scalar>,
+    vehicle: &Vehicle<T>,
+    sea: &SeaParams<T>,
+    tt: &TimeTerms<T>,
+    gm: &[T; 5],
+    vc: &[T; 3],
+    x: &State<T>,
+) -> Eval<T> {
+    let eta = state::eta(x);
+    let nu = state::nu(x);
+    let att = Attitude::of(eta[3], eta[4]);
+    let law = law_at(setup, tt, &att, &eta, &nu, x);
+    let mut dx = State::<T>::from_element(T::zero());
+    for i in 0..9 {
+        dx[state::ALPHA_C + i] = law.dctrl[i];
+    }
+    let tau = if setup.sea.actuators {
+        actuator::saturate(sea, &law.tau, nu[0])
+    } else {
+        law.tau
+    };
     let mut d = tt.d_det;
     for k in 0..5 {
         d[k] += gm[k];
     }
-    let (eta_dot, nu_dot) = vehicle.derivatives_at(&att, &nu, &tau, &d);
+    let (eta_dot, nu_dot) = plant_at(setup, vehicle, &att, &nu, &tau, &d, vc);
     for k in 0..5 {
         dx[state::ETA + k] = eta_dot[k];
         dx[state::NU + k] = nu_dot[k];
     }
     Eval {
         dx,
-        errors,
-        pd,
-        beta,
+        errors: law.errors,
+        z: law.z,
+        pd: tt.pd,
+        beta: tt.beta,
         tau,
-        breached,
-        channels,
+        tau_cmd: law.tau,
+        breached: law.breached,
+        channels: law.channels,
     }
 }
 
@@ -293,12 +395,20 @@ pub fn initial_state<T: Real>(setup: &Setup<T>, inst: &Instance<T>) -> State<T> 
         x[state::ETA + k] = inst.eta0[k];
         x[state::NU + k] = inst.nu0[k];
     }
+    init_controller(setup, &inst.eta0, &inst.nu0, &mut x);
+    x
+}
+
+/// Starts the controller's states in `x` from the pose `eta` and velocities `nu` it reads at
+/// t = 0 (true or measured): `alpha_c(0) = alpha_m(0)`, the estimates at their initial values.
+pub fn init_controller<T: Real>(setup: &Setup<T>, eta: &[T; 5], nu: &[T; 5], x: &mut State<T>) {
     let ctrl = &setup.controller;
     if let Law::Pattern = ctrl.law {
         let (pd, pd_dot) = setup.reference.eval(T::zero());
-        let errors = tracking_errors(&inst.eta0, &pd, setup.convention);
-        let kin = error_kinematics(&inst.eta0, &inst.nu0, &pd_dot, &errors, setup.convention);
-        let z = errors.channels();
+        let errors = tracking_errors(eta, &pd, setup.convention);
+        let kin = error_kinematics(eta, nu, &pd_dot, &errors, setup.convention);
+        let mut z = errors.channels();
+        z[0] -= ctrl.rho_standoff_m;
         for j in 0..3 {
             let gains = ctrl.effective_gains(j);
             let (beta, beta_dot) = setup.funnels.channels[j].eval(T::zero());
@@ -316,7 +426,6 @@ pub fn initial_state<T: Real>(setup: &Setup<T>, inst: &Instance<T>) -> State<T> 
             x[state::H_HAT + j] = gains.h0;
         }
     }
-    x
 }
 
 /// Why the state `x` counts as diverged, or `None` when it is finite and inside `limits`.
@@ -363,16 +472,22 @@ pub struct TraceRow {
     pub t: f64,
     /// The augmented state, in the order of [`state::NAMES`].
     pub state: [f64; state::N],
-    /// `(tau_u, tau_q, tau_r)`.
+    /// `(tau_u, tau_q, tau_r)` the plant receives.
     pub tau: [f64; 3],
-    /// `(rho_e, theta_e, psi_e)`.
+    /// `(tau_u, tau_q, tau_r)` the controller asked for (held between control samples).
+    pub tau_cmd: [f64; 3],
+    /// `(rho_e - rho_d, theta_e, psi_e)` of the true state.
     pub errors: [f64; 3],
+    /// The same errors as the controller measured them at its last sample.
+    pub errors_measured: [f64; 3],
     /// `(beta_u, beta_q, beta_r)`.
     pub beta: [f64; 3],
     /// Target position `(xd, yd, zd)`.
     pub reference: [f64; 3],
     /// Disturbance accelerations `(d_u, d_v, d_w, d_q, d_r)`.
     pub disturbance: [f64; 5],
+    /// The water current `(v_x, v_y, v_z)` [m/s], earth-fixed.
+    pub current: [f64; 3],
 }
 
 /// What one step did.
@@ -385,14 +500,29 @@ pub enum Flow {
     Done(Outcome),
 }
 
+/// What a step point shows the bookkeeping: the true errors `z` and funnels `beta`, the inputs
+/// the plant receives `tau` and the controller's command `tau_cmd`, and the breach bits of the
+/// controller's barrier (bit `j`: channel `j`).
+#[derive(Debug, Clone, Copy)]
+pub struct PointView<T> {
+    pub z: [T; 3],
+    pub beta: [T; 3],
+    pub tau: [T; 3],
+    pub tau_cmd: [T; 3],
+    pub breached: u32,
+}
+
 /// The bookkeeping of one run, apart from its state and time terms: step index, Gauss-Markov
-/// currents and outcome accumulator. The scalar [`Simulation`] and each lane of a
-/// [`pack`] driver keep one, so both end a run by the same rules.
+/// currents, the water current and outcome accumulator. The scalar [`Simulation`] and each lane
+/// of a [`pack`] driver keep one, so both end a run by the same rules.
 #[derive(Debug, Clone)]
 pub struct Track<T: Real> {
     /// Current step index.
     pub k: u32,
     pub gm: GaussMarkov<T>,
+    pub water: Water<T>,
+    /// The instance's loop-at-sea parameters (for the saturation bookkeeping).
+    pub sea: SeaParams<T>,
     acc: Accumulator<T>,
     band: [T; 3],
 }
@@ -402,8 +532,20 @@ impl<T: Real> Track<T> {
         Track {
             k: 0,
             gm: GaussMarkov::new(&inst.disturbance, setup.dt, setup.seed, inst.sample),
+            water: Water::new(&inst.sea, setup.dt, setup.seed, inst.sample),
+            sea: inst.sea,
             acc: Accumulator::new(),
             band: std::array::from_fn(|j| setup.funnels.channels[j].settle_band),
+        }
+    }
+
+    /// The water current now (zero without `[current]`).
+    #[inline]
+    pub fn current(&self, setup: &Setup<T>) -> [T; 3] {
+        if setup.sea.current {
+            self.water.velocity(&self.sea)
+        } else {
+            [T::zero(); 3]
         }
     }
 
@@ -413,19 +555,16 @@ impl<T: Real> Track<T> {
         self.acc.finish(end, event, self.k, setup.steps, dt)
     }
 
-    /// Observes step point `k` (state `x`, errors `z`, funnels `beta`, inputs `tau`, breach bits
-    /// `breached` of the closed loop there): the outcome when the run ends at this point, `None`
-    /// when it goes on with an RK4 step.
+    /// Observes step point `k` with the true state `x` and what `p` shows: the outcome when the
+    /// run ends at this point, `None` when it goes on with an RK4 step.
     pub fn at_point(
         &mut self,
         setup: &Setup<T>,
         x: &State<T>,
-        z: [T; 3],
-        beta: [T; 3],
-        tau: [T; 3],
-        breached: u32,
+        p: &PointView<T>,
     ) -> Option<Outcome> {
         let k = self.k;
+        let (z, beta) = (p.z, p.beta);
         if k == 0 && (0..3).any(|j| !(z[j].abs() < beta[j])) {
             // Not integrated: record only the errors (the inputs there are meaningless).
             self.acc
@@ -437,12 +576,12 @@ impl<T: Real> Track<T> {
         }
         // A breach before the inputs are looked at: past its barrier the law is undefined (NaN
         // inputs there are the breach, not a divergence). Only the errors are recorded.
-        if breached != 0 {
+        if p.breached != 0 {
             self.acc
                 .observe(k, z, beta, self.band, [T::zero(); 3], setup.dt, false);
-            return Some(self.done(setup, End::Breach(breached), Some((k, 0.0))));
+            return Some(self.done(setup, End::Breach(p.breached), Some((k, 0.0))));
         }
-        if !tau.iter().all(|t| t.is_finite()) {
+        if !p.tau.iter().chain(&p.tau_cmd).all(|t| t.is_finite()) {
             return Some(self.done(
                 setup,
                 End::Diverged(DivergeCause::NonFinite),
@@ -451,7 +590,17 @@ impl<T: Real> Track<T> {
         }
         let last = k == setup.steps;
         self.acc
-            .observe(k, z, beta, self.band, tau, setup.dt, !last);
+            .observe(k, z, beta, self.band, p.tau, setup.dt, !last);
+        if setup.sea.actuators {
+            let u = x[state::NU];
+            let sat = std::array::from_fn(|j| {
+                let (lo, hi) = actuator::limits(&self.sea, j, u);
+                actuator::beyond(p.tau_cmd[j], lo, hi)
+            });
+            self.acc.observe_command(p.tau_cmd, sat, !last);
+        } else {
+            self.acc.observe_command(p.tau_cmd, [false; 3], !last);
+        }
         if last {
             let violated = self.acc.first_violation.iter().any(|v| v.is_some());
             let end = if violated {
@@ -473,6 +622,7 @@ impl<T: Real> Track<T> {
     /// Moves on to the next step point: the currents are stepped.
     pub fn advance(&mut self) {
         self.gm.advance(self.k);
+        self.water.advance(self.k);
         self.k += 1;
     }
 }
@@ -513,7 +663,16 @@ impl<'a, T: Real> Simulation<'a, T> {
 
     #[inline]
     fn eval(&self, tt: &TimeTerms<T>, x: &State<T>) -> Eval<T> {
-        dynamics_at(self.setup, &self.inst.vehicle, tt, &self.track.gm.x, x)
+        let vc = self.track.current(self.setup);
+        dynamics_at(
+            self.setup,
+            &self.inst.vehicle,
+            &self.inst.sea,
+            tt,
+            &self.track.gm.x,
+            &vc,
+            x,
+        )
     }
 
     /// The closed loop at the current step point.
@@ -523,32 +682,37 @@ impl<'a, T: Real> Simulation<'a, T> {
 
     /// A trace row for the current step point.
     pub fn trace_row(&self, ev: &Eval<T>) -> TraceRow {
-        let f = |a: &[T]| -> Vec<f64> { a.iter().map(|v| v.to_f64()).collect() };
         let t = self.time(self.k());
         let mut d = self.now.d_det;
         for (dk, g) in d.iter_mut().zip(self.track.gm.x) {
             *dk += g;
         }
-        TraceRow {
-            t: t.to_f64(),
-            state: std::array::from_fn(|i| self.x[i].to_f64()),
-            tau: f(&ev.tau).try_into().unwrap(),
-            errors: f(&ev.errors.channels()).try_into().unwrap(),
-            beta: f(&ev.beta).try_into().unwrap(),
-            reference: f(&ev.pd).try_into().unwrap(),
-            disturbance: f(&d).try_into().unwrap(),
-        }
+        trace_row(
+            t,
+            &self.x,
+            &ev.tau,
+            &ev.tau_cmd,
+            &ev.z,
+            &ev.z,
+            &ev.beta,
+            &ev.pd,
+            &d,
+            &self.track.current(self.setup),
+        )
     }
 
     /// Observes the current step point and, unless the run ends there, advances one RK4 step.
     /// `ev` is the closed loop at the current step point (from [`Simulation::observe`]).
     pub fn step(&mut self, ev: &Eval<T>) -> Flow {
         let setup = self.setup;
-        let z = ev.errors.channels();
-        if let Some(outcome) =
-            self.track
-                .at_point(setup, &self.x, z, ev.beta, ev.tau, ev.breach_bits(0))
-        {
+        let view = PointView {
+            z: ev.z,
+            beta: ev.beta,
+            tau: ev.tau,
+            tau_cmd: ev.tau_cmd,
+            breached: ev.breach_bits(0),
+        };
+        if let Some(outcome) = self.track.at_point(setup, &self.x, &view) {
             return Flow::Done(outcome);
         }
         // RK4; a barrier breach at an inner stage stops the run at that stage's time.
@@ -586,13 +750,46 @@ impl<'a, T: Real> Simulation<'a, T> {
     }
 }
 
+/// A trace row from its parts (every array in the order of [`TraceRow`]'s fields).
+#[allow(clippy::too_many_arguments)] // one argument per column group of the row
+pub fn trace_row<T: Real>(
+    t: T,
+    x: &State<T>,
+    tau: &[T; 3],
+    tau_cmd: &[T; 3],
+    errors: &[T; 3],
+    errors_measured: &[T; 3],
+    beta: &[T; 3],
+    reference: &[T; 3],
+    disturbance: &[T; 5],
+    current: &[T; 3],
+) -> TraceRow {
+    let f3 = |a: &[T; 3]| a.map(|v| v.to_f64());
+    TraceRow {
+        t: t.to_f64(),
+        state: std::array::from_fn(|i| x[i].to_f64()),
+        tau: f3(tau),
+        tau_cmd: f3(tau_cmd),
+        errors: f3(errors),
+        errors_measured: f3(errors_measured),
+        beta: f3(beta),
+        reference: f3(reference),
+        disturbance: disturbance.map(|v| v.to_f64()),
+        current: f3(current),
+    }
+}
+
 /// Runs one instance to its end. With `trace_every = Some(n)`, records a trace row every `n` steps
-/// and at the last step point.
+/// and at the last step point. A study with a sampled controller runs through
+/// [`sampled::simulate_sampled`].
 pub fn simulate<T: Real>(
     setup: &Setup<T>,
     inst: &Instance<T>,
     trace_every: Option<u32>,
 ) -> (Outcome, Option<Vec<TraceRow>>) {
+    if setup.sea.sampled() {
+        return sampled::simulate_sampled(setup, inst, trace_every);
+    }
     let mut sim = Simulation::new(setup, inst);
     let mut trace = trace_every.map(|_| Vec::new());
     loop {

@@ -8,7 +8,8 @@ use crate::Real;
 pub enum Status {
     /// Ran to the horizon inside every funnel.
     Ok,
-    /// Ran to the horizon but left a funnel at some time (only possible without a barrier).
+    /// Ran to the horizon but left a funnel at some time: a controller without a barrier, or a
+    /// barrier controller whose measured errors stayed inside while the true ones did not.
     BoundViolated,
     /// A barrier controller reached `|z| >= beta`, where it is undefined; stopped there.
     BarrierBreached,
@@ -105,6 +106,25 @@ impl DivergeCause {
     }
 }
 
+/// Where a funnel was seen to be left.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BreachSource {
+    /// The controller's barrier saw it on its (measured) errors: the run stopped there.
+    Measured,
+    /// Only the true errors left a funnel (the controller did not see it, or has no barrier).
+    True,
+}
+
+impl BreachSource {
+    pub fn name(self) -> &'static str {
+        match self {
+            BreachSource::Measured => "measured",
+            BreachSource::True => "true",
+        }
+    }
+}
+
 /// How the integration loop ended, before it becomes a [`Status`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum End {
@@ -141,9 +161,16 @@ impl ChannelOutcome {
 /// Outcome of one input (tau_u [N], tau_q [N m], tau_r [N m]).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct InputOutcome {
+    /// Largest `|tau|` the plant received.
     pub peak_abs: f64,
-    /// Root mean square over the step intervals the run integrated (`peak_abs` when none).
+    /// Root mean square of what the plant received over the step intervals the run integrated
+    /// (`peak_abs` when none).
     pub rms: f64,
+    /// Largest `|tau|` the controller asked for.
+    pub peak_cmd: f64,
+    /// Fraction of the integrated time the command was beyond the actuator's limits (0 when
+    /// none was integrated).
+    pub sat_frac: f64,
 }
 
 /// Outcome of one run.
@@ -162,6 +189,9 @@ pub struct Outcome {
     pub min_rho_e_m: f64,
     /// Why the run diverged (only for `Status::Diverged`).
     pub diverge_cause: Option<DivergeCause>,
+    /// Whether a funnel was left as the controller's barrier saw it, or only in the true errors
+    /// (`None`: it never was).
+    pub breach_source: Option<BreachSource>,
 }
 
 impl Outcome {
@@ -185,6 +215,10 @@ pub struct Accumulator<T> {
     pub tau_peak: [T; 3],
     pub tau_sq: [T; 3],
     pub min_rho: T,
+    /// Largest `|command|` per input.
+    pub cmd_peak: [T; 3],
+    /// Step intervals with the command beyond the actuator's limits.
+    pub sat_steps: [u32; 3],
 }
 
 impl<T: Real> Accumulator<T> {
@@ -198,6 +232,8 @@ impl<T: Real> Accumulator<T> {
             tau_peak: [T::zero(); 3],
             tau_sq: [T::zero(); 3],
             min_rho: T::c(f64::INFINITY),
+            cmd_peak: [T::zero(); 3],
+            sat_steps: [0; 3],
         }
     }
 
@@ -242,6 +278,21 @@ impl<T: Real> Accumulator<T> {
         }
         if z[0] < self.min_rho {
             self.min_rho = z[0];
+        }
+    }
+
+    /// Records the controller's command `cmd` at a step point and whether each input is beyond
+    /// its limits there (`integrate`: as for [`Accumulator::observe`]).
+    #[inline]
+    pub fn observe_command(&mut self, cmd: [T; 3], beyond: [bool; 3], integrate: bool) {
+        for j in 0..3 {
+            let a = cmd[j].abs();
+            if a > self.cmd_peak[j] {
+                self.cmd_peak[j] = a;
+            }
+            if integrate && beyond[j] {
+                self.sat_steps[j] += 1;
+            }
         }
     }
 
@@ -297,7 +348,20 @@ impl<T: Real> Accumulator<T> {
             } else {
                 self.tau_peak[j].to_f64()
             },
+            peak_cmd: self.cmd_peak[j].to_f64(),
+            sat_frac: if t_end > 0.0 {
+                self.sat_steps[j] as f64 * dt / t_end
+            } else {
+                0.0
+            },
         });
+        let breach_source = if breach_mask != 0 {
+            Some(BreachSource::Measured)
+        } else if self.first_violation.iter().any(|v| v.is_some()) {
+            Some(BreachSource::True)
+        } else {
+            None
+        };
         Outcome {
             status,
             event_time_s,
@@ -307,6 +371,7 @@ impl<T: Real> Accumulator<T> {
             inputs,
             min_rho_e_m: self.min_rho.to_f64(),
             diverge_cause,
+            breach_source,
         }
     }
 }

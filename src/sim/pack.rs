@@ -9,11 +9,13 @@
 //! (tested below and in the integration tests).
 
 use super::{
-    dynamics_at, initial_state, rk4_step, state, Instance, Outcome, Setup, State, TimeTerms, Track,
+    dynamics_at, initial_state, rk4_step, state, Instance, Outcome, PointView, Setup, State,
+    TimeTerms, Track,
 };
 use crate::lanes::{from_fn, MAX_LANES};
 use crate::model::{Disturbance, Vehicle};
 use crate::real::Mask as _;
+use crate::sea::SeaParams;
 use crate::{Num, Real};
 
 /// What one lane is doing.
@@ -55,16 +57,24 @@ pub fn simulate_pack<L: Num>(
             active,
         });
     }
-    let gather = |lanes: &[Lane<L::Scalar>]| -> (Vehicle<L>, Disturbance<L>) {
+    assert!(
+        !setup.sea.sampled(),
+        "a sampled controller runs through sim::sampled, one instance at a time"
+    );
+    let gather = |lanes: &[Lane<L::Scalar>]| -> (Vehicle<L>, Disturbance<L>, SeaParams<L>) {
         let vehicle = Vehicle::from_array(std::array::from_fn(|p| {
             from_fn(|i| instances[lanes[i].index].vehicle.to_array()[p])
+        }));
+        let sea = SeaParams::from_array(std::array::from_fn(|p| {
+            from_fn(|i| instances[lanes[i].index].sea.to_array()[p])
         }));
         (
             vehicle,
             Disturbance::gather(|i| &instances[lanes[i].index].disturbance),
+            sea,
         )
     };
-    let (mut vehicle, mut dist) = gather(&lanes);
+    let (mut vehicle, mut dist, mut sea) = gather(&lanes);
     let time_of =
         |lanes: &[Lane<L::Scalar>]| -> L { from_fn(|i| L::Scalar::of_u32(lanes[i].track.k) * dt) };
     let mut t = time_of(&lanes);
@@ -72,7 +82,9 @@ pub fn simulate_pack<L: Num>(
 
     while lanes.iter().any(|l| l.active) {
         let gm: [L; 5] = std::array::from_fn(|c| from_fn(|i| lanes[i].track.gm.x[c]));
-        let ev = dynamics_at(setup, &vehicle, &now, &gm, &x);
+        let vcs: Vec<[L::Scalar; 3]> = lanes.iter().map(|l| l.track.current(setup)).collect();
+        let vc: [L; 3] = std::array::from_fn(|c| from_fn(|i| vcs[i][c]));
+        let ev = dynamics_at(setup, &vehicle, &sea, &now, &gm, &vc, &x);
         // Observe the step point in every lane that has not yet; a lane whose run ends there
         // takes the next instance, and the pack is evaluated again for it.
         let mut refilled = false;
@@ -82,15 +94,14 @@ pub fn simulate_pack<L: Num>(
             }
             let xi = State::<L::Scalar>::from_fn(|c, _| x[c].lane(i));
             let lane_of = |a: [L; 3]| a.map(|v| v.lane(i));
-            let z = lane_of(ev.errors.channels());
-            let end = lane.track.at_point(
-                setup,
-                &xi,
-                z,
-                lane_of(ev.beta),
-                lane_of(ev.tau),
-                ev.breach_bits(i),
-            );
+            let view = PointView {
+                z: lane_of(ev.z),
+                beta: lane_of(ev.beta),
+                tau: lane_of(ev.tau),
+                tau_cmd: lane_of(ev.tau_cmd),
+                breached: ev.breach_bits(i),
+            };
+            let end = lane.track.at_point(setup, &xi, &view);
             match end {
                 None => lane.checked = true,
                 Some(outcome) => {
@@ -101,7 +112,7 @@ pub fn simulate_pack<L: Num>(
             }
         }
         if refilled {
-            (vehicle, dist) = gather(&lanes);
+            (vehicle, dist, sea) = gather(&lanes);
             t = time_of(&lanes);
             now = TimeTerms::at(setup, &dist, t);
             continue;
@@ -115,7 +126,8 @@ pub fn simulate_pack<L: Num>(
         let stepped = rk4_step(
             |ts, xs| {
                 let at_end = ts.eq_mask(end.t).all();
-                let e = dynamics_at(setup, &vehicle, if at_end { &end } else { &mid }, &gm, xs);
+                let tt = if at_end { &end } else { &mid };
+                let e = dynamics_at(setup, &vehicle, &sea, tt, &gm, &vc, xs);
                 if e.any_breach() {
                     let frac = L::Scalar::c(if at_end { 1.0 } else { 0.5 });
                     for (i, lane) in lanes.iter_mut().enumerate() {
@@ -149,7 +161,7 @@ pub fn simulate_pack<L: Num>(
             }
         }
         if refilled {
-            (vehicle, dist) = gather(&lanes);
+            (vehicle, dist, sea) = gather(&lanes);
         }
         let t_next = time_of(&lanes);
         // The next step point's terms are stage 4's where the times agree (the scalar driver's

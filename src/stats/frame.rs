@@ -5,7 +5,7 @@ use std::collections::{HashMap, HashSet};
 
 use polars::prelude::*;
 
-use crate::sim::{ChannelOutcome, DivergeCause, InputOutcome, Outcome, Status};
+use crate::sim::{BreachSource, ChannelOutcome, DivergeCause, InputOutcome, Outcome, Status};
 
 /// Column names of the samples table (and helpers shared by the summary and sensitivity tables).
 ///
@@ -27,6 +27,9 @@ pub mod columns {
     pub const MARGIN: &str = "margin";
     /// Why a diverged run diverged ([`crate::sim::DivergeCause::name`]; null otherwise).
     pub const DIVERGE_CAUSE: &str = "diverge_cause";
+    /// Where a funnel was left: `measured` (the controller's barrier saw it), `true` (only the true
+    /// errors), null (never).
+    pub const BREACH_SOURCE: &str = "breach_source";
 
     /// `q:<name>`.
     pub fn quantity(name: &str) -> String {
@@ -78,6 +81,16 @@ pub mod columns {
         format!("rms_{}", input.into().name())
     }
 
+    /// `peak_cmd_<input>` (peak |command|).
+    pub fn peak_cmd(input: impl Into<Input>) -> String {
+        format!("peak_cmd_{}", input.into().name())
+    }
+
+    /// `sat_frac_<input>` (fraction of the time the command was beyond a limit).
+    pub fn sat_frac(input: impl Into<Input>) -> String {
+        format!("sat_frac_{}", input.into().name())
+    }
+
     /// The outcome columns, in table order (after the `q:` columns).
     pub fn outcome() -> Vec<String> {
         let mut v = vec![
@@ -96,12 +109,13 @@ pub mod columns {
             ]);
         }
         for i in 0..3 {
-            v.extend([peak(i), rms(i)]);
+            v.extend([peak(i), rms(i), peak_cmd(i), sat_frac(i)]);
         }
         v.extend([
             MIN_RHO_E_M.to_string(),
             MARGIN.to_string(),
             DIVERGE_CAUSE.to_string(),
+            BREACH_SOURCE.to_string(),
         ]);
         v
     }
@@ -122,6 +136,7 @@ pub mod columns {
     pub fn is_nullable(column: &str) -> bool {
         column == EVENT_TIME_S
             || column == DIVERGE_CAUSE
+            || column == BREACH_SOURCE
             || (0..3).any(|ch| column == settle(ch) || column == first_violation(ch))
     }
 }
@@ -144,7 +159,10 @@ pub fn samples_schema(quantities: &[String]) -> Schema {
         .map(|name| {
             let dtype = match name.as_str() {
                 columns::SAMPLE | columns::STEPS => DataType::UInt32,
-                columns::CONTROLLER | columns::STATUS | columns::DIVERGE_CAUSE => DataType::String,
+                columns::CONTROLLER
+                | columns::STATUS
+                | columns::DIVERGE_CAUSE
+                | columns::BREACH_SOURCE => DataType::String,
                 _ => DataType::Float64,
             };
             Field::new(name.into(), dtype)
@@ -247,6 +265,8 @@ pub fn samples_frame(quantities: &[String], rows: &[SampleRow]) -> PolarsResult<
     for i in 0..3 {
         cols.push(f(columns::peak(i), &|r| r.outcome.inputs[i].peak_abs));
         cols.push(f(columns::rms(i), &|r| r.outcome.inputs[i].rms));
+        cols.push(f(columns::peak_cmd(i), &|r| r.outcome.inputs[i].peak_cmd));
+        cols.push(f(columns::sat_frac(i), &|r| r.outcome.inputs[i].sat_frac));
     }
     cols.push(f(columns::MIN_RHO_E_M.into(), &|r| r.outcome.min_rho_e_m));
     cols.push(f(columns::MARGIN.into(), &|r| r.outcome.margin()));
@@ -255,6 +275,13 @@ pub fn samples_frame(quantities: &[String], rows: &[SampleRow]) -> PolarsResult<
         order
             .iter()
             .map(|r| r.outcome.diverge_cause.map(DivergeCause::name))
+            .collect::<Vec<Option<&str>>>(),
+    ));
+    cols.push(Column::new(
+        columns::BREACH_SOURCE.into(),
+        order
+            .iter()
+            .map(|r| r.outcome.breach_source.map(BreachSource::name))
             .collect::<Vec<Option<&str>>>(),
     ));
     DataFrame::new(height, cols)
@@ -341,12 +368,17 @@ pub fn outcomes_from_frame(df: &DataFrame) -> PolarsResult<Vec<SampleRow>> {
     }
     let mut peak = Vec::new();
     let mut rms = Vec::new();
+    let mut peak_cmd = Vec::new();
+    let mut sat_frac = Vec::new();
     for i in 0..3 {
         peak.push(req_f64(df, &columns::peak(i))?);
         rms.push(req_f64(df, &columns::rms(i))?);
+        peak_cmd.push(req_f64(df, &columns::peak_cmd(i))?);
+        sat_frac.push(req_f64(df, &columns::sat_frac(i))?);
     }
     let min_rho = req_f64(df, columns::MIN_RHO_E_M)?;
     let cause = opt_str(df, columns::DIVERGE_CAUSE)?;
+    let source = opt_str(df, columns::BREACH_SOURCE)?;
 
     (0..df.height())
         .map(|r| {
@@ -378,9 +410,19 @@ pub fn outcomes_from_frame(df: &DataFrame) -> PolarsResult<Vec<SampleRow>> {
                     inputs: std::array::from_fn(|i| InputOutcome {
                         peak_abs: peak[i][r],
                         rms: rms[i][r],
+                        peak_cmd: peak_cmd[i][r],
+                        sat_frac: sat_frac[i][r],
                     }),
                     min_rho_e_m: min_rho[r],
                     diverge_cause,
+                    breach_source: match source[r].as_deref() {
+                        None => None,
+                        Some("measured") => Some(BreachSource::Measured),
+                        Some("true") => Some(BreachSource::True),
+                        Some(o) => {
+                            return Err(polars_err!(ComputeError: "row {}: unknown breach source {:?}", r, o))
+                        }
+                    },
                 },
             })
         })
@@ -420,10 +462,17 @@ mod tests {
             inputs: std::array::from_fn(|i| InputOutcome {
                 peak_abs: 10.0 * (i as f64 + 1.0) + seed,
                 rms: 0.1 + 0.2 + seed,
+                peak_cmd: 20.0 * (i as f64 + 1.0) + seed,
+                sat_frac: 0.125 * i as f64,
             }),
             min_rho_e_m: 0.5 - seed * 1e-3,
             diverge_cause: (status == Status::Diverged)
                 .then_some(DivergeCause::ALL[(seed * 10.0) as usize % 5]),
+            breach_source: match status {
+                Status::BarrierBreached => Some(BreachSource::Measured),
+                Status::BoundViolated => Some(BreachSource::True),
+                _ => None,
+            },
         }
     }
 
@@ -457,17 +506,26 @@ mod tests {
         assert_eq!(all[14], "settle_theta_s");
         assert_eq!(all[20], "settle_psi_s");
         assert_eq!(
-            &all[26..32],
+            &all[26..38],
             [
                 "peak_tau_u",
                 "rms_tau_u",
+                "peak_cmd_tau_u",
+                "sat_frac_tau_u",
                 "peak_tau_q",
                 "rms_tau_q",
+                "peak_cmd_tau_q",
+                "sat_frac_tau_q",
                 "peak_tau_r",
-                "rms_tau_r"
+                "rms_tau_r",
+                "peak_cmd_tau_r",
+                "sat_frac_tau_r"
             ]
         );
-        assert_eq!(&all[32..], ["min_rho_e_m", "margin", "diverge_cause"]);
+        assert_eq!(
+            &all[38..],
+            ["min_rho_e_m", "margin", "diverge_cause", "breach_source"]
+        );
         assert!(columns::is_nullable("settle_psi_s") && columns::is_nullable("event_time_s"));
         assert!(!columns::is_nullable("margin"));
         assert_eq!(samples_schema(&q).len(), all.len());

@@ -156,6 +156,7 @@ impl Study {
             steps: self.steps(),
             limits: self.limits,
             seed: self.seed,
+            sea: Default::default(),
         }
     }
 

@@ -264,6 +264,7 @@ pub fn nominal_instance(
         eta0,
         nu0,
         disturbance,
+        sea: Default::default(),
     }
 }
 

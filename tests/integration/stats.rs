@@ -32,9 +32,12 @@ fn outcome(
         inputs: std::array::from_fn(|i| InputOutcome {
             peak_abs: peak_tau[i],
             rms: peak_tau[i] / 2.0,
+            peak_cmd: 0.0,
+            sat_frac: 0.0,
         }),
         min_rho_e_m: 1.0 + peak_ratio[0],
         diverge_cause: (status == Status::Diverged).then_some(DivergeCause::Pitch),
+        breach_source: None,
     }
 }
 

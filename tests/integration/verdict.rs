@@ -45,9 +45,12 @@ fn outcome(status: Status, rho_settle: Option<f64>) -> Outcome {
         inputs: [InputOutcome {
             peak_abs: 1.0,
             rms: 0.5,
+            peak_cmd: 0.0,
+            sat_frac: 0.0,
         }; 3],
         min_rho_e_m: 0.1,
         diverge_cause: None,
+        breach_source: None,
     }
 }
 

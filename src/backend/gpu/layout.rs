@@ -27,8 +27,9 @@ pub const LAW_OPEN_LOOP: u32 = 1;
 /// invocation's loops (see `step_chunk` in `shaders/sim.wgsl`). Read from the buffer so that no
 /// compiler can fold the loop away.
 pub const LOOP_CHECK: u32 = 2;
-/// Floats per trace row: t, state, tau, errors, beta, reference, disturbance.
-pub const TRACE_ROW: usize = 1 + state::N + 3 + 3 + 3 + 3 + DISTURBANCE_CHANNELS;
+/// Floats per trace row: t, state, tau, errors, beta, reference, disturbance, tau_cmd,
+/// errors_measured, current.
+pub const TRACE_ROW: usize = 1 + state::N + 3 + 3 + 3 + 3 + DISTURBANCE_CHANNELS + 3 + 3 + 3;
 
 /// One field of a shared struct, as [`gpu_structs!`] records it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -261,6 +262,8 @@ gpu_structs! {
         pub tau_peak: [f32; 3],
         pub tau_sq: [f32; 3],
         pub min_rho: f32,
+        pub cmd_peak: [f32; 3],
+        pub sat_steps: [u32; 3],
     }
 
     /// The control words of a batch, cleared before each `step_chunk`.
@@ -507,6 +510,8 @@ impl OutcomeGpu {
             tau_peak: self.tau_peak,
             tau_sq: self.tau_sq,
             min_rho: self.min_rho,
+            cmd_peak: self.cmd_peak,
+            sat_steps: self.sat_steps,
         }
     }
 
@@ -549,6 +554,9 @@ pub fn trace_row(r: &[f32]) -> TraceRow {
         beta: w(s + 6, 3).try_into().unwrap(),
         reference: w(s + 9, 3).try_into().unwrap(),
         disturbance: w(s + 12, DISTURBANCE_CHANNELS).try_into().unwrap(),
+        tau_cmd: w(s + 12 + DISTURBANCE_CHANNELS, 3).try_into().unwrap(),
+        errors_measured: w(s + 15 + DISTURBANCE_CHANNELS, 3).try_into().unwrap(),
+        current: w(s + 18 + DISTURBANCE_CHANNELS, 3).try_into().unwrap(),
     }
 }
 
@@ -595,7 +603,7 @@ mod tests {
         assert_eq!(std::mem::align_of::<SetupGpu>(), 4);
         assert_eq!(std::mem::align_of::<InstanceGpu>(), 4);
         assert_eq!(std::mem::align_of::<OutcomeGpu>(), 4);
-        assert_eq!(TRACE_ROW, 37);
+        assert_eq!(TRACE_ROW, 46);
     }
 
     #[test]

@@ -233,6 +233,9 @@ mod tests {
                     beta: [1.0; 3],
                     reference: [0.0; 3],
                     disturbance: [0.0; 5],
+                    tau_cmd: [0.0; 3],
+                    errors_measured: [0.0; 3],
+                    current: [0.0; 3],
                 })
                 .collect()
         };

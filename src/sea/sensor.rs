@@ -1,0 +1,215 @@
+//! What the controller is given instead of the true state (docs/model.md#13-the-loop-at-sea).
+//!
+//! The measured state has the components `(x, y, z, theta, psi, u, v, w, q, r)`, in six groups
+//! ([`super::SENSOR_GROUPS`]): position `(x, y)`, depth `z`, pitch `theta`, heading `psi`,
+//! velocity `(u, v, w)` and rates `(q, r)`. A group updates every `sensor_steps[g]` plant steps
+//! and is held between updates; at update `j` component `i` reads
+//! `scale * truth + bias_j + sigma n_j`: white noise `sigma n_j`, a first-order Gauss-Markov bias
+//! stepped exactly on the group's own update period (`bias_{j+1} = a bias_j + sigma_b sqrt(1 - a^2)
+//! n'`, `a = exp(-period / tau)`, started from its stationary law), and for the velocities a
+//! per-run scale factor `1 + scale_sigma n''` (one for the three axes). The statistics of the
+//! measurement errors at the update times therefore depend on the update period and the
+//! parameters alone, never on the plant step. A group without a rate reads the truth.
+//!
+//! Every normal number is a pure function of `(seed, sample, update index, component)` through
+//! the counter-based RNG ([`crate::rng`], stream `Sensor`), so a sample is reproducible alone and
+//! the GPU draws the same numbers.
+
+use super::{Schedule, SeaParams, N_SENSOR_GROUPS, SENSOR_GROUP_OF};
+use crate::rng::{self, Stream};
+use crate::Real;
+
+/// Components of the measured state.
+pub const MEASURED_N: usize = 10;
+/// The RNG counter slot of the velocity scale factor (no component uses it).
+const SCALE_SLOT: u32 = 15;
+
+/// `(sigma, bias_sigma, bias_tau_s)` of group `g`.
+#[inline]
+pub fn group<T: Copy>(p: &SeaParams<T>, g: usize) -> [T; 3] {
+    match g {
+        0 => [p.pos_sigma, p.pos_bias_sigma, p.pos_bias_tau_s],
+        1 => [p.depth_sigma, p.depth_bias_sigma, p.depth_bias_tau_s],
+        2 => [p.pitch_sigma, p.pitch_bias_sigma, p.pitch_bias_tau_s],
+        3 => [p.heading_sigma, p.heading_bias_sigma, p.heading_bias_tau_s],
+        4 => [p.vel_sigma, p.vel_bias_sigma, p.vel_bias_tau_s],
+        _ => [p.rates_sigma, p.rates_bias_sigma, p.rates_bias_tau_s],
+    }
+}
+
+/// The RNG counter of component `i` at update `j`: `32 j + 2 i + kind` (kind 0: white noise,
+/// 1: bias), wrapping (a study has fewer than 2^27 updates per group).
+#[inline]
+pub fn sensor_counter(j: u32, i: u32, kind: u32) -> u32 {
+    j.wrapping_mul(32).wrapping_add(2 * i + kind)
+}
+
+/// The sensors of one run: the held measurements and the biases.
+#[derive(Debug, Clone, Copy)]
+pub struct Sensors<T> {
+    /// The measured state as last updated.
+    pub meas: [T; MEASURED_N],
+    /// The Gauss-Markov bias of each component.
+    pub bias: [T; MEASURED_N],
+    /// The velocity scale factor `1 + scale_sigma n`.
+    pub scale: T,
+    seed: u64,
+    sample: u32,
+}
+
+impl<T: Real> Sensors<T> {
+    pub fn new(p: &SeaParams<T>, seed: u64, sample: u32) -> Self {
+        let mut s = Sensors {
+            meas: [T::zero(); MEASURED_N],
+            bias: [T::zero(); MEASURED_N],
+            scale: T::one(),
+            seed,
+            sample,
+        };
+        if p.vel_scale_sigma != T::zero() {
+            s.scale = T::one() + p.vel_scale_sigma * s.noise(sensor_counter(0, SCALE_SLOT, 0));
+        }
+        s
+    }
+
+    #[inline]
+    fn noise(&self, counter: u32) -> T {
+        rng::normal(rng::words(self.seed, Stream::Sensor, self.sample, counter))
+    }
+
+    /// Updates every group due at plant step `k` from the true state `truth`.
+    pub fn update(
+        &mut self,
+        p: &SeaParams<T>,
+        sched: &Schedule,
+        dt: T,
+        k: u32,
+        truth: &[T; MEASURED_N],
+    ) {
+        for i in 0..MEASURED_N {
+            let g = SENSOR_GROUP_OF[i];
+            let n = sched.sensor_steps[g];
+            if n == 0 || k % n != 0 {
+                continue;
+            }
+            let j = k / n;
+            let [sigma, bias_sigma, bias_tau] = group(p, g);
+            if bias_sigma != T::zero() {
+                let nb = self.noise(sensor_counter(j, i as u32, 1));
+                self.bias[i] = if j == 0 {
+                    bias_sigma * nb
+                } else {
+                    let a = (-(T::of_u32(n) * dt) / bias_tau).exp();
+                    a * self.bias[i] + bias_sigma * (T::one() - a * a).sqrt() * nb
+                };
+            }
+            let scale = if g == 4 { self.scale } else { T::one() };
+            let mut m = scale * truth[i] + self.bias[i];
+            if sigma != T::zero() {
+                m += sigma * self.noise(sensor_counter(j, i as u32, 0));
+            }
+            self.meas[i] = m;
+        }
+    }
+
+    /// What the controller reads now: the held measurement of every group with a rate, the truth
+    /// of the others.
+    pub fn read(&self, sched: &Schedule, truth: &[T; MEASURED_N]) -> [T; MEASURED_N] {
+        std::array::from_fn(|i| {
+            if sched.sensor_steps[SENSOR_GROUP_OF[i]] > 0 {
+                self.meas[i]
+            } else {
+                truth[i]
+            }
+        })
+    }
+}
+
+/// Which groups a schedule measures.
+pub fn measured_groups(sched: &Schedule) -> [bool; N_SENSOR_GROUPS] {
+    sched.sensor_steps.map(|n| n > 0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sched(n: u32) -> Schedule {
+        Schedule {
+            sample_steps: n,
+            sensor_steps: [n; N_SENSOR_GROUPS],
+            ..Schedule::default()
+        }
+    }
+
+    /// Heading error statistics at the update times: variance `sigma^2 + sigma_b^2` and the
+    /// lag-`L` autocovariance `sigma_b^2 exp(-L/tau)`, the same for two plant steps whose update
+    /// periods are equal in seconds.
+    #[test]
+    fn heading_error_statistics_match_their_parameters_whatever_dt() {
+        let mut p = SeaParams::default();
+        p.heading_sigma = 0.01;
+        p.heading_bias_sigma = 0.02;
+        p.heading_bias_tau_s = 3.0;
+        let (period_s, lag_updates, n_runs) = (0.2, 5u32, 3000u32);
+        for &dt in &[0.01f64, 0.05] {
+            let n = (period_s / dt).round() as u32;
+            let s = sched(n);
+            let (mut var, mut cov) = (0.0, 0.0);
+            for sample in 0..n_runs {
+                let mut sen = Sensors::<f64>::new(&p, 9, sample);
+                let truth = [0.5; MEASURED_N];
+                let mut first = 0.0;
+                for k in 0..=(lag_updates * n) {
+                    sen.update(&p, &s, dt, k, &truth);
+                    if k == 0 {
+                        first = sen.meas[4] - 0.5;
+                    }
+                }
+                let last = sen.meas[4] - 0.5;
+                var += first * first;
+                cov += first * last;
+                assert_eq!(sen.meas[0], 0.5, "position has no noise");
+            }
+            let var = var / n_runs as f64;
+            let cov = cov / n_runs as f64;
+            let v_expect = 0.01f64.powi(2) + 0.02f64.powi(2);
+            assert!(
+                (var - v_expect).abs() < 5.0 * v_expect * (2.0 / n_runs as f64).sqrt(),
+                "dt {dt}: var {var}"
+            );
+            let c_expect = 0.02f64.powi(2) * (-(lag_updates as f64 * period_s) / 3.0).exp();
+            assert!(
+                (cov - c_expect).abs() < 5.0 * v_expect / (n_runs as f64).sqrt(),
+                "dt {dt}: cov {cov} vs {c_expect}"
+            );
+        }
+    }
+
+    #[test]
+    fn held_between_updates_and_truth_without_a_rate() {
+        let mut p = SeaParams::default();
+        p.vel_sigma = 0.1;
+        p.vel_scale_sigma = 0.01;
+        let mut s = Schedule::default();
+        s.sample_steps = 1;
+        s.sensor_steps[4] = 3;
+        let mut sen = Sensors::<f64>::new(&p, 1, 7);
+        assert!(sen.scale != 1.0 && (sen.scale - 1.0).abs() < 0.06);
+        let mut held = [0.0; 3];
+        for k in 0..7u32 {
+            let truth: [f64; MEASURED_N] = std::array::from_fn(|i| i as f64 + k as f64);
+            sen.update(&p, &s, 0.01, k, &truth);
+            let r = sen.read(&s, &truth);
+            if k % 3 == 0 {
+                held = [r[5], r[6], r[7]];
+                assert!((r[5] - sen.scale * truth[5]).abs() < 0.6);
+            }
+            assert_eq!([r[5], r[6], r[7]], held, "k {k}");
+            assert_eq!(r[4], truth[4]);
+        }
+        // The same sample alone draws the same numbers.
+        let again = Sensors::<f64>::new(&p, 1, 7);
+        assert_eq!(again.scale, sen.scale);
+    }
+}
