@@ -6,9 +6,9 @@
 //! purpose: the RMS fix of ebfe280 (an input's RMS over the window its integral covers) changes
 //! `rms_tau_*` of the two runs that breach at an inner RK4 stage by sqrt(113/112) and the summary's
 //! `rms_tau_*_mean`, and nothing else (checked column by column). And once more for the loop at sea
-(issue 11): `samples.parquet` gained `peak_cmd_tau_*`, `sat_frac_tau_*` and `breach_source`,
-`traces.parquet` `tau_*_cmd`, `*_e_meas` and `current_*`; every column the files had before is
-identical (compared column by column with pyarrow). Made with
+//! (issue 11): `samples.parquet` gained `peak_cmd_tau_*`, `sat_frac_tau_*` and `breach_source`,
+//! `traces.parquet` `tau_*_cmd`, `*_e_meas` and `current_*`; every column the files had before is
+//! identical (compared column by column with pyarrow). Made with
 //!
 //!     ./target/release/auvmc run studies/quick.toml --backend cpu --out /tmp/before-quick --quiet
 //!
