@@ -95,9 +95,11 @@ impl CpuBackend {
         let every = |i: usize| traces.iter().find(|t| t.index == i).map(|t| t.every_steps);
         let mut outcomes: Vec<Option<Outcome>> = vec![None; instances.len()];
         let mut out = BatchResult::default();
-        // Traced instances, and all of them in scalar mode, one at a time.
+        // Traced instances, and all of them in scalar mode or with a sampled controller (whose
+        // loop runs one instance at a time: `sim::sampled`), one at a time.
+        let packs = self.packs && !setup.sea.sampled();
         let alone: Vec<usize> = (0..instances.len())
-            .filter(|&i| !self.packs || every(i).is_some())
+            .filter(|&i| !packs || every(i).is_some())
             .collect();
         let results: Vec<_> = alone
             .par_iter()
