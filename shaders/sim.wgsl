@@ -16,7 +16,11 @@ struct Eval {
     z: array<f32, 3>,
     pd: array<f32, 3>,
     beta: array<f32, 3>,
+    // The inputs the plant receives (the command through the actuators' limits when the study
+    // has them).
     tau: array<f32, 3>,
+    // The inputs the controller asked for.
+    tau_cmd: array<f32, 3>,
     // Bit j: a barrier controller found |z_j| >= beta_j.
     breached: u32,
 }
@@ -80,19 +84,31 @@ fn channel_at(j: u32, z: array<f32, 3>, tt: TimeTerms, kin: ErrorKinematics, c: 
     return channel_law(setup.gains[j], input);
 }
 
-// `dynamics_at`: `dynamics` with the time-dependent terms already evaluated.
-fn dynamics_at(inst: u32, tt: TimeTerms, gm: array<f32, DIST_CHANNELS>, x: array<f32, STATE_N>) -> Eval {
-    let eta = state_eta(x);
-    let nu = state_nu(x);
-    let att = attitude_of(eta[3], eta[4]);
+// `LawEval`: what the controller computes at one evaluation.
+struct LawEval {
+    // `(rho_e - rho_d, theta_e, psi_e)`.
+    z: array<f32, 3>,
+    tau: array<f32, 3>,
+    // Bit j: a barrier controller found |z_j| >= beta_j.
+    breached: u32,
+    // Derivatives of alpha_c, lambda_hat, h_hat (state order from STATE_ALPHA_C).
+    dctrl: array<f32, 9>,
+    // Each channel's filter input `alpha_m` (the sampled loop's exact filter step).
+    alpha_m: array<f32, 3>,
+}
+
+// `law_at`: the controller at the time terms `tt`, reading the pose `eta`, the velocities `nu`
+// (true or measured) and its own states from `x`.
+fn law_at(tt: TimeTerms, att: Attitude, eta: array<f32, 5>, nu: array<f32, 5>, x: array<f32, STATE_N>) -> LawEval {
     let errors = tracking_errors_at(eta, att, tt.pd, setup.sign);
-    let z = error_channels(errors);
-    var ev: Eval;
-    var tau = array<f32, 3>(0.0, 0.0, 0.0);
-    var breached = 0u;
+    var z = error_channels(errors);
+    var law: LawEval;
     if (setup.law == LAW_OPEN_LOOP) {
-        tau = setup.open_loop_tau;
+        law.tau = setup.open_loop_tau;
     } else {
+        if (setup.rho_standoff_m != 0.0) {
+            z[0] = z[0] - setup.rho_standoff_m;
+        }
         let kin = error_kinematics_at(att, nu, tt.pd_dot, errors, setup.sign);
         let f = drift_actuated_at(setup.nominal, att.sth, nu);
         let m = inertia_actuated(setup.nominal);
@@ -102,40 +118,88 @@ fn dynamics_at(inst: u32, tt: TimeTerms, gm: array<f32, DIST_CHANNELS>, x: array
         let o0 = channel_at(0u, z, tt, kin, c, f, m, x);
         let o1 = channel_at(1u, z, tt, kin, c, f, m, x);
         let o2 = channel_at(2u, z, tt, kin, c, f, m, x);
-        breached = select(0u, 1u, o0.breached) | (select(0u, 1u, o1.breached) << 1u) | (select(0u, 1u, o2.breached) << 2u);
-        tau = array<f32, 3>(o0.tau, o1.tau, o2.tau);
-        ev.dx[STATE_ALPHA_C] = o0.alpha_c_dot;
-        ev.dx[STATE_LAMBDA] = o0.lambda_dot;
-        ev.dx[STATE_H_HAT] = o0.h_dot;
-        ev.dx[STATE_ALPHA_C + 1u] = o1.alpha_c_dot;
-        ev.dx[STATE_LAMBDA + 1u] = o1.lambda_dot;
-        ev.dx[STATE_H_HAT + 1u] = o1.h_dot;
-        ev.dx[STATE_ALPHA_C + 2u] = o2.alpha_c_dot;
-        ev.dx[STATE_LAMBDA + 2u] = o2.lambda_dot;
-        ev.dx[STATE_H_HAT + 2u] = o2.h_dot;
+        law.breached = select(0u, 1u, o0.breached) | (select(0u, 1u, o1.breached) << 1u) | (select(0u, 1u, o2.breached) << 2u);
+        law.tau = array<f32, 3>(o0.tau, o1.tau, o2.tau);
+        law.dctrl = array<f32, 9>(o0.alpha_c_dot, o1.alpha_c_dot, o2.alpha_c_dot, o0.lambda_dot, o1.lambda_dot, o2.lambda_dot, o0.h_dot, o1.h_dot, o2.h_dot);
+        law.alpha_m = array<f32, 3>(o0.alpha_m, o1.alpha_m, o2.alpha_m);
         if (setup.has_barrier == 0u) {
-            breached = 0u;
+            law.breached = 0u;
         }
+    }
+    law.z = z;
+    return law;
+}
+
+// `plant_at`: the plant's `(eta_dot, nu_dot)` with the inputs `tau` and the disturbance
+// accelerations `d`; the current (`states[inst].vc`, read here) moves the position.
+fn plant_at(inst: u32, att: Attitude, nu: array<f32, 5>, tau: array<f32, 3>, d: array<f32, DIST_CHANNELS>) -> Derivatives {
+    var der = derivatives_at(instances[inst].vehicle, att, nu, tau, d);
+    if (setup.current != 0u) {
+        for (var k = 0u; k < 3u; k = k + 1u) {
+            der.eta_dot[k] = der.eta_dot[k] + states[inst].vc[k];
+        }
+    }
+    return der;
+}
+
+// `dynamics_at`: `dynamics` with the time-dependent terms already evaluated: the continuous
+// controller on the true state, its command through the actuators' limits (when the study has
+// them), the plant.
+fn dynamics_at(inst: u32, tt: TimeTerms, gm: array<f32, DIST_CHANNELS>, x: array<f32, STATE_N>) -> Eval {
+    let eta = state_eta(x);
+    let nu = state_nu(x);
+    let att = attitude_of(eta[3], eta[4]);
+    let law = law_at(tt, att, eta, nu, x);
+    var ev: Eval;
+    for (var i = 0u; i < 3u; i = i + 1u) {
+        ev.dx[STATE_ALPHA_C + i] = law.dctrl[i];
+        ev.dx[STATE_LAMBDA + i] = law.dctrl[3u + i];
+        ev.dx[STATE_H_HAT + i] = law.dctrl[6u + i];
+    }
+    var tau = law.tau;
+    if (setup.actuators != 0u) {
+        tau = actuator_saturate(inst, law.tau, nu[0]);
     }
     var d = tt.d_det;
     for (var k = 0u; k < DIST_CHANNELS; k = k + 1u) {
         d[k] = d[k] + gm[k];
     }
-    let der = derivatives_at(instances[inst].vehicle, att, nu, tau, d);
+    let der = plant_at(inst, att, nu, tau, d);
     for (var k = 0u; k < 5u; k = k + 1u) {
         ev.dx[STATE_ETA + k] = der.eta_dot[k];
         ev.dx[STATE_NU + k] = der.nu_dot[k];
     }
-    ev.z = z;
+    ev.z = law.z;
     ev.pd = tt.pd;
     ev.beta = tt.beta;
     ev.tau = tau;
-    ev.breached = breached;
+    ev.tau_cmd = law.tau;
+    ev.breached = law.breached;
     return ev;
 }
 
-// `initial_state`: the plant's start, alpha_c(0) = alpha_m(0), the adaptive estimates at their
+// `init_controller`: the controller's states in `x` started from the pose `eta` and velocities
+// `nu` it reads at t = 0 (true or measured): alpha_c(0) = alpha_m(0), the estimates at their
 // initial values.
+fn init_controller(eta: array<f32, 5>, nu: array<f32, 5>, x: ptr<function, array<f32, STATE_N>>) {
+    if (setup.law == LAW_PATTERN) {
+        let re = reference_eval(0.0);
+        let errors = tracking_errors(eta, re.pd, setup.sign);
+        let kin = error_kinematics(eta, nu, re.pd_dot, errors, setup.sign);
+        var z = error_channels(errors);
+        z[0] = z[0] - setup.rho_standoff_m;
+        for (var j = 0u; j < 3u; j = j + 1u) {
+            let gains = setup.gains[j];
+            let fb = funnel_eval(setup.funnels[j], 0.0);
+            let vl = virtual_law(setup.barrier, gains, z[j], fb.x, fb.y, kin.g[j], kin.r[j]);
+            (*x)[STATE_ALPHA_C + j] = vl.alpha - gains.kappa * vl.gamma;
+            (*x)[STATE_LAMBDA + j] = gains.lambda0;
+            (*x)[STATE_H_HAT + j] = gains.h0;
+        }
+    }
+}
+
+// `initial_state`: the plant's start and `init_controller` from it.
 fn initial_state(inst: u32) -> array<f32, STATE_N> {
     var x: array<f32, STATE_N>;
     let eta0 = instances[inst].eta0;
@@ -144,20 +208,7 @@ fn initial_state(inst: u32) -> array<f32, STATE_N> {
         x[STATE_ETA + k] = eta0[k];
         x[STATE_NU + k] = nu0[k];
     }
-    if (setup.law == LAW_PATTERN) {
-        let re = reference_eval(0.0);
-        let errors = tracking_errors(eta0, re.pd, setup.sign);
-        let kin = error_kinematics(eta0, nu0, re.pd_dot, errors, setup.sign);
-        let z = error_channels(errors);
-        for (var j = 0u; j < 3u; j = j + 1u) {
-            let gains = setup.gains[j];
-            let fb = funnel_eval(setup.funnels[j], 0.0);
-            let vl = virtual_law(setup.barrier, gains, z[j], fb.x, fb.y, kin.g[j], kin.r[j]);
-            x[STATE_ALPHA_C + j] = vl.alpha - gains.kappa * vl.gamma;
-            x[STATE_LAMBDA + j] = gains.lambda0;
-            x[STATE_H_HAT + j] = gains.h0;
-        }
-    }
+    init_controller(eta0, nu0, &x);
     return x;
 }
 
@@ -184,18 +235,18 @@ fn divergence(x: array<f32, STATE_N>) -> u32 {
 }
 
 // `GaussMarkov::new`: the process at step 0, drawn from its stationary law.
-fn gm_new(inst: u32, st: ptr<function, StateGpu>) {
+fn gm_new(inst: u32) {
     let sample = instances[inst].sample;
     for (var k = 0u; k < DIST_CHANNELS; k = k + 1u) {
         let c = instances[inst].disturbance[k];
-        (*st).gm[k] = 0.0;
-        (*st).gm_a[k] = 0.0;
-        (*st).gm_b[k] = 0.0;
+        states[inst].gm[k] = 0.0;
+        states[inst].gm_a[k] = 0.0;
+        states[inst].gm_b[k] = 0.0;
         if (c.gm_sigma != 0.0) {
             let a = exp_(-setup.dt / c.gm_tau);
-            (*st).gm_a[k] = a;
-            (*st).gm_b[k] = c.gm_sigma * sqrt(1.0 - a * a);
-            (*st).gm[k] = c.gm_sigma * gm_noise(sample, 0u, k);
+            states[inst].gm_a[k] = a;
+            states[inst].gm_b[k] = c.gm_sigma * sqrt(1.0 - a * a);
+            states[inst].gm[k] = c.gm_sigma * gm_noise(sample, 0u, k);
         }
     }
 }
@@ -256,6 +307,68 @@ fn sim_done(inst: u32, status: u32, detail: u32, event_k: u32, event_frac: f32, 
     outcomes[inst].k_end = k;
 }
 
+// `Accumulator::observe_command`: the controller's command `cmd` at a step point, and whether
+// each input is beyond its limits at surge speed `u` (with actuators in the study).
+fn acc_observe_command(inst: u32, cmd: array<f32, 3>, u: f32, integrate: bool) {
+    for (var j = 0u; j < 3u; j = j + 1u) {
+        let a = abs(cmd[j]);
+        if (a > outcomes[inst].cmd_peak[j]) {
+            outcomes[inst].cmd_peak[j] = a;
+        }
+        if (integrate && setup.actuators != 0u) {
+            let lim = actuator_limits(inst, j, u);
+            if (cmd[j] < lim.x || cmd[j] > lim.y) {
+                outcomes[inst].sat_steps[j] = outcomes[inst].sat_steps[j] + 1u;
+            }
+        }
+    }
+}
+
+// `Track::at_point`: observes step point `k` with the true state `x`, the true errors `z`, the
+// funnels `beta`, the inputs the plant receives `tau`, the command `tau_cmd` and the barrier's
+// breach bits. Returns true when the run ends there.
+fn at_point(inst: u32, k: u32, x: array<f32, STATE_N>, z: array<f32, 3>, beta: array<f32, 3>, tau: array<f32, 3>, tau_cmd: array<f32, 3>, breached: u32) -> bool {
+    let dt = setup.dt;
+    if (k == 0u && (!(abs(z[0]) < beta[0]) || !(abs(z[1]) < beta[1]) || !(abs(z[2]) < beta[2]))) {
+        // Not integrated: record only the errors (the inputs there are meaningless).
+        acc_observe(inst, k, z, beta, array<f32, 3>(0.0, 0.0, 0.0), dt, false);
+        sim_done(inst, STATUS_INFEASIBLE_AT_T0, 0u, 0u, 0.0, k);
+        return true;
+    }
+    let cause = divergence(x);
+    if (cause != NONE_U32) {
+        sim_done(inst, STATUS_DIVERGED, cause, k, 0.0, k);
+        return true;
+    }
+    // A breach before the inputs are looked at (past its barrier the law is undefined); only the
+    // errors are recorded.
+    if (breached != 0u) {
+        acc_observe(inst, k, z, beta, array<f32, 3>(0.0, 0.0, 0.0), dt, false);
+        sim_done(inst, STATUS_BARRIER_BREACHED, breached, k, 0.0, k);
+        return true;
+    }
+    if (!(is_finite(tau[0]) && is_finite(tau[1]) && is_finite(tau[2]) && is_finite(tau_cmd[0]) && is_finite(tau_cmd[1]) && is_finite(tau_cmd[2]))) {
+        sim_done(inst, STATUS_DIVERGED, DIVERGE_NON_FINITE, k, 0.0, k);
+        return true;
+    }
+    let last = k == setup.steps;
+    acc_observe(inst, k, z, beta, tau, dt, !last);
+    acc_observe_command(inst, tau_cmd, x[STATE_NU], !last);
+    if (last) {
+        let fv = outcomes[inst].first_violation;
+        let violated = fv[0] != NONE_U32 || fv[1] != NONE_U32 || fv[2] != NONE_U32;
+        sim_done(inst, select(STATUS_OK, STATUS_BOUND_VIOLATED, violated), 0u, NONE_U32, 0.0, k);
+        return true;
+    }
+    return false;
+}
+
+// `Track::advance`: the Gauss-Markov currents `gm` and the water current stepped from step `k`.
+fn track_advance(inst: u32, gm: ptr<function, array<f32, DIST_CHANNELS>>, k: u32) {
+    gm_advance(inst, gm, k);
+    water_advance(inst, k);
+}
+
 // `Simulation::step`: observes step point `*k` (closed loop `ev`) and, unless the run ends there,
 // advances one RK4 step of `x` (and of the Gauss-Markov currents `gm`). Returns true when the run
 // is over. The next step point's time terms are evaluated afresh by the caller: that is what the
@@ -263,35 +376,7 @@ fn sim_done(inst: u32, status: u32, detail: u32, event_k: u32, event_frac: f32, 
 fn sim_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<function, array<f32, DIST_CHANNELS>>, kp: ptr<function, u32>, ev: Eval) -> bool {
     let k = *kp;
     let dt = setup.dt;
-    let z = ev.z;
-    if (k == 0u && (!(abs(z[0]) < ev.beta[0]) || !(abs(z[1]) < ev.beta[1]) || !(abs(z[2]) < ev.beta[2]))) {
-        // Not integrated: record only the errors (the inputs there are meaningless).
-        acc_observe(inst, k, z, ev.beta, array<f32, 3>(0.0, 0.0, 0.0), dt, false);
-        sim_done(inst, STATUS_INFEASIBLE_AT_T0, 0u, 0u, 0.0, k);
-        return true;
-    }
-    let cause = divergence(*x);
-    if (cause != NONE_U32) {
-        sim_done(inst, STATUS_DIVERGED, cause, k, 0.0, k);
-        return true;
-    }
-    // A breach before the inputs are looked at (past its barrier the law is undefined); only the
-    // errors are recorded.
-    if (ev.breached != 0u) {
-        acc_observe(inst, k, z, ev.beta, array<f32, 3>(0.0, 0.0, 0.0), dt, false);
-        sim_done(inst, STATUS_BARRIER_BREACHED, ev.breached, k, 0.0, k);
-        return true;
-    }
-    if (!(is_finite(ev.tau[0]) && is_finite(ev.tau[1]) && is_finite(ev.tau[2]))) {
-        sim_done(inst, STATUS_DIVERGED, DIVERGE_NON_FINITE, k, 0.0, k);
-        return true;
-    }
-    let last = k == setup.steps;
-    acc_observe(inst, k, z, ev.beta, ev.tau, dt, !last);
-    if (last) {
-        let fv = outcomes[inst].first_violation;
-        let violated = fv[0] != NONE_U32 || fv[1] != NONE_U32 || fv[2] != NONE_U32;
-        sim_done(inst, select(STATUS_OK, STATUS_BOUND_VIOLATED, violated), 0u, NONE_U32, 0.0, k);
+    if (at_point(inst, k, *x, ev.z, ev.beta, ev.tau, ev.tau_cmd, ev.breached)) {
         return true;
     }
     // `rk4_step`; a barrier breach at an inner stage stops the run at that stage's time.
@@ -335,15 +420,15 @@ fn sim_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<function, 
     for (var i = 0u; i < STATE_N; i = i + 1u) {
         (*x)[i] = (*x)[i] + (acc[i] + e4.dx[i]) * w6;
     }
-    gm_advance(inst, gm, k);
+    track_advance(inst, gm, k);
     *kp = k + 1u;
     return false;
 }
 
-// `Simulation::trace_row`: one row of TRACE_ROW floats at step point `k`, written in the slot
-// after the instance's last row (`keep_trace_row` keeps it):
-// t, state[STATE_N], tau[3], errors[3], beta[3], reference[3], disturbance[5].
-fn write_trace_row(inst: u32, k: u32, x: array<f32, STATE_N>, gm: array<f32, DIST_CHANNELS>, now: TimeTerms, ev: Eval) {
+// `trace_row`: one row of TRACE_ROW floats at step point `k`, written in the slot after the
+// instance's last row (`keep_trace_row` keeps it): t, state[STATE_N], tau[3], errors[3], beta[3],
+// reference[3], disturbance[5] (`d_det + gm`), tau_cmd[3], errors_measured[3], current[3].
+fn write_trace_row(inst: u32, k: u32, x: array<f32, STATE_N>, tau: array<f32, 3>, tau_cmd: array<f32, 3>, z: array<f32, 3>, z_meas: array<f32, 3>, beta: array<f32, 3>, pd: array<f32, 3>, d_det: array<f32, DIST_CHANNELS>, gm: array<f32, DIST_CHANNELS>) {
     let row = outcomes[inst].trace_len;
     if (row >= setup.trace_cap) {
         return;
@@ -357,14 +442,20 @@ fn write_trace_row(inst: u32, k: u32, x: array<f32, STATE_N>, gm: array<f32, DIS
     }
     p = p + STATE_N;
     for (var j = 0u; j < 3u; j = j + 1u) {
-        traces[p + j] = ev.tau[j];
-        traces[p + 3u + j] = ev.z[j];
-        traces[p + 6u + j] = ev.beta[j];
-        traces[p + 9u + j] = ev.pd[j];
+        traces[p + j] = tau[j];
+        traces[p + 3u + j] = z[j];
+        traces[p + 6u + j] = beta[j];
+        traces[p + 9u + j] = pd[j];
     }
     p = p + 12u;
     for (var c = 0u; c < DIST_CHANNELS; c = c + 1u) {
-        traces[p + c] = now.d_det[c] + gm[c];
+        traces[p + c] = d_det[c] + gm[c];
+    }
+    p = p + DIST_CHANNELS;
+    for (var j = 0u; j < 3u; j = j + 1u) {
+        traces[p + j] = tau_cmd[j];
+        traces[p + 3u + j] = z_meas[j];
+        traces[p + 6u + j] = states[inst].vc[j];
     }
 }
 
@@ -383,10 +474,11 @@ fn init(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (i >= setup.n_instances) {
         return;
     }
-    var st: StateGpu;
-    st.x = initial_state(i);
-    gm_new(i, &st);
-    st.k = 0u;
+    // The state written in place, field by field (a local `StateGpu` is too large for registers
+    // and would live in scratch memory).
+    states[i].x = initial_state(i);
+    states[i].k = 0u;
+    gm_new(i);
     var o: OutcomeGpu;
     o.status = NONE_U32;
     o.detail = 0u;
@@ -402,9 +494,13 @@ fn init(@builtin(global_invocation_id) gid: vec3<u32>) {
         o.iae[j] = 0.0;
         o.tau_peak[j] = 0.0;
         o.tau_sq[j] = 0.0;
+        o.cmd_peak[j] = 0.0;
+        o.sat_steps[j] = 0u;
     }
     o.min_rho = f32_inf();
-    states[i] = st;
+    water_new(i);
+    sensors_new(i);
+    actuators_new(i);
     outcomes[i] = o;
 }
 
@@ -450,7 +546,8 @@ fn step_chunk(@builtin(global_invocation_id) gid: vec3<u32>) {
         // otherwise. So nothing of `ev` but its slopes stays live through the RK4 stages.
         let periodic = traced && (k % every == 0u || k == setup.steps);
         if (traced) {
-            write_trace_row(i, k, x, gm, now, ev);
+            // The continuous controller measures the true errors.
+            write_trace_row(i, k, x, ev.tau, ev.tau_cmd, ev.z, ev.z, ev.beta, ev.pd, now.d_det, gm);
         }
         over = sim_step(i, &x, &gm, &k, ev);
         if (traced && (periodic || over)) {

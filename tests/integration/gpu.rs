@@ -152,7 +152,7 @@ fn gpu_struct_layouts_match_wgsl() {
         STRUCTS.iter().find(|d| d.name == "SetupGpu").unwrap().size,
         size_of::<SetupGpu>()
     );
-    assert_eq!(STRUCTS.len(), 13, "every shared struct is in the list");
+    assert_eq!(STRUCTS.len(), 14, "every shared struct is in the list");
     let rust: Vec<Layout> = STRUCTS
         .iter()
         .map(|d| {

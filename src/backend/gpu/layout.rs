@@ -12,6 +12,8 @@
 use crate::control::{ChannelGains, Law, Rbf, MAX_RBF_LEVELS};
 use crate::model::disturbance::DISTURBANCE_CHANNELS;
 use crate::model::{DisturbanceChannel, Funnel, Signal, Sine, Vehicle, MAX_SINES};
+use crate::sea::sensor::MEASURED_N;
+use crate::sea::{SeaParams, MAX_DELAY_SAMPLES, N_SENSOR_GROUPS};
 use crate::sim::{
     state, Accumulator, DivergeCause, End, Instance, Limits, Outcome, Setup, Status, TraceRow,
 };
@@ -99,6 +101,11 @@ macro_rules! gpu_structs {
     (@override) => { None };
 }
 
+/// The shared structs, as one `gpu_structs!` list; a macro so that `SeaGpu` takes its fields from
+/// the loop at sea's one list (`sea_fields!`): a parameter added there is a field here, in the
+/// WGSL struct and in [`SeaGpu::from_params`].
+macro_rules! shared_structs {
+    ($($sf:ident : $skey:literal, $sunit:literal, $sdefault:expr, $slow:expr, $shigh:expr, $sopen:literal, $sdoc:literal;)*) => {
 gpu_structs! {
     /// `Sine` of src/model/reference.rs.
     pub struct SineGpu {
@@ -213,6 +220,26 @@ gpu_structs! {
         pub chunk_steps: u32,
         /// Iterations of the loop-budget check of `step_chunk`: `LOOP_CHECK` (2).
         pub loop_check: u32,
+        /// `Controller::rho_standoff_m` (the Pattern law's `rho_d`).
+        pub rho_standoff_m: f32,
+        /// `Schedule::sample_steps` (0: continuous controller, `step_chunk`; else
+        /// `step_chunk_sampled`).
+        pub sample_steps: u32,
+        /// `Schedule::delay_samples` (at most `MAX_DELAY_SAMPLES`).
+        pub delay_samples: u32,
+        /// `Schedule::sensor_steps` per sensor group (0: the truth).
+        pub sensor_steps: [u32; 6],
+        /// `Schedule::sensors()`.
+        pub sensors: u32,
+        /// `Schedule::actuators`.
+        pub actuators: u32,
+        /// `Schedule::current`.
+        pub current: u32,
+    }
+
+    /// `SeaParams` of src/sea/mod.rs, field by field from `sea_fields!`.
+    pub struct SeaGpu {
+        $(#[doc = $sdoc] pub $sf: f32,)*
     }
 
     /// What varies per instance (`Instance<f32>`), plus where its trace goes.
@@ -226,6 +253,8 @@ gpu_structs! {
         pub eta0: [f32; 5],
         pub nu0: [f32; 5],
         pub disturbance: [DisturbanceChannelGpu; DISTURBANCE_CHANNELS],
+        /// The loop at sea's parameters.
+        pub sea: SeaGpu,
     }
 
     /// The integration state of one instance between dispatches (stays on the device).
@@ -237,6 +266,30 @@ gpu_structs! {
         pub gm_b: [f32; DISTURBANCE_CHANNELS],
         /// Current step index.
         pub k: u32,
+        /// `Water`: speed and direction variations at the current step, `a`, `b` of each.
+        pub water_dev: [f32; 2],
+        pub water_a: [f32; 2],
+        pub water_b: [f32; 2],
+        /// `Track::current` at the current step (`Water::velocity`, zero without `[current]`),
+        /// kept here and read where used.
+        pub vc: [f32; 3],
+        /// `Sensors` (sampled loop): the held measurements, the biases, the velocity scale.
+        pub meas: [f32; 10],
+        pub bias: [f32; 10],
+        pub vel_scale: f32,
+        /// `Actuators` (sampled loop): the delay line (`MAX_DELAY_SAMPLES` commands of 3,
+        /// oldest first) and how many it holds.
+        pub line: [f32; 12],
+        pub queued: u32,
+        /// The lag's target and its output at the current step point (what the plant receives).
+        pub lag_target: [f32; 3],
+        pub delivered: [f32; 3],
+        /// `exp(-dt/T)` and `exp(-dt/(2T))` per input (0 without a lag).
+        pub decay_full: [f32; 3],
+        pub decay_half: [f32; 3],
+        /// The controller's last command and measured errors, held between samples.
+        pub cmd: [f32; 3],
+        pub z_meas: [f32; 3],
     }
 
     /// The outcome of one instance as the shader leaves it (read back): how it ended and the
@@ -274,6 +327,9 @@ gpu_structs! {
         pub truncated: u32 as "atomic<u32>",
     }
 }
+    };
+}
+crate::sea_fields!(shared_structs);
 
 /// The WGSL spelling of a Rust field type of [`STRUCTS`]: scalars as they are, `[T; N]` as
 /// `array<T, N>` with `N` the header constant of the Rust one (`state::N` is `STATE_N`,
@@ -403,6 +459,24 @@ macro_rules! vehicle_gpu_from {
 }
 crate::vehicle_fields!(vehicle_gpu_from);
 
+/// `SeaGpu::from_params`, field by field from `sea_fields!` (as `VehicleGpu::from_vehicle`).
+macro_rules! sea_gpu_from {
+    ($($f:ident : $key:literal, $unit:literal, $default:expr, $low:expr, $high:expr, $open:literal, $doc:literal;)*) => {
+        impl SeaGpu {
+            pub fn from_params(p: &SeaParams<f32>) -> Self {
+                SeaGpu { $($f: p.$f,)* }
+            }
+        }
+    };
+}
+crate::sea_fields!(sea_gpu_from);
+
+// The loop state's fixed arrays of `StateGpu` are sized for these.
+const _: () = assert!(
+    MEASURED_N == 10 && MAX_DELAY_SAMPLES == 4 && N_SENSOR_GROUPS == 6,
+    "StateGpu/SetupGpu: resize meas, bias, line, sensor_steps"
+);
+
 impl LimitsGpu {
     pub fn from_limits(l: &Limits<f32>) -> Self {
         LimitsGpu {
@@ -460,6 +534,13 @@ impl SetupGpu {
             trace_cap: 0,
             chunk_steps: 0,
             loop_check: LOOP_CHECK,
+            rho_standoff_m: c.rho_standoff_m,
+            sample_steps: s.sea.sample_steps,
+            delay_samples: s.sea.delay_samples.min(MAX_DELAY_SAMPLES),
+            sensor_steps: s.sea.sensor_steps,
+            sensors: b(s.sea.sensors()),
+            actuators: b(s.sea.actuators),
+            current: b(s.sea.current),
         }
     }
 }
@@ -479,6 +560,7 @@ impl InstanceGpu {
                 .disturbance
                 .channels
                 .map(|c| DisturbanceChannelGpu::from_channel(&c)),
+            sea: SeaGpu::from_params(&i.sea),
         }
     }
 }

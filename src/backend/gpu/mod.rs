@@ -5,7 +5,8 @@
 //! sampler upstream) into the `#[repr(C)]` structs of [`layout`], uploads them once per batch, and
 //! dispatches `step_chunk` repeatedly: each dispatch advances every running instance by a chunk of
 //! steps (adapted so that one dispatch stays well under a watchdog's limit), the state stays on the
-//! device, and an instance that ends stops itself. Only the outcomes (and requested traces) come
+//! device, and an instance that ends stops itself. A study with a sampled controller
+//! (`Schedule::sampled`) runs `step_chunk_sampled`, the twin of `sim::sampled`, instead. Only the outcomes (and requested traces) come
 //! back, through one readback helper. The outcome is made by the CPU's own
 //! `Accumulator::finish`, so both paths mean the same by every field.
 //!
@@ -94,7 +95,10 @@ pub struct GpuBackend {
     gpu: Gpu,
     layout: wgpu::BindGroupLayout,
     init: wgpu::ComputePipeline,
+    /// `step_chunk`: the continuous controller (the ideal loop, with saturation and current).
     step: wgpu::ComputePipeline,
+    /// `step_chunk_sampled`: a sampled controller (`Schedule::sampled`).
+    step_sampled: wgpu::ComputePipeline,
     probe: OnceLock<Result<Probe, String>>,
     config: DispatchConfig,
     /// Most steps per dispatch that the driver runs without cutting loops (learnt, only shrinks).
@@ -206,8 +210,8 @@ impl GpuBackend {
     ) -> Result<GpuBackend, BackendError> {
         let gpu = device::open(request)?;
         let d = &gpu.device;
-        let (layout, init, step) = scoped(d, || {
-            let (layout, [init, step]) = compute_kernels(
+        let (layout, init, step, step_sampled) = scoped(d, || {
+            let (layout, [init, step, step_sampled]) = compute_kernels(
                 d,
                 shader::runtime_checks(gpu.info.device_type),
                 "auvmc sim",
@@ -220,9 +224,9 @@ impl GpuBackend {
                     storage_entry(4, false),
                     storage_entry(5, false),
                 ],
-                ["init", "step_chunk"],
+                ["init", "step_chunk", "step_chunk_sampled"],
             );
-            Ok((layout, init, step))
+            Ok((layout, init, step, step_sampled))
         })?;
         gpu.faults.check()?;
         Ok(GpuBackend {
@@ -230,6 +234,7 @@ impl GpuBackend {
             layout,
             init,
             step,
+            step_sampled,
             probe: OnceLock::new(),
             config,
             loop_cap: AtomicU32::new(MAX_STEPS_PER_DISPATCH),
@@ -244,6 +249,7 @@ impl GpuBackend {
             layout: self.layout.clone(),
             init: self.init.clone(),
             step: self.step.clone(),
+            step_sampled: self.step_sampled.clone(),
             probe: OnceLock::new(),
             config,
             loop_cap: AtomicU32::new(MAX_STEPS_PER_DISPATCH),
@@ -533,7 +539,11 @@ impl GpuBackend {
             enc.clear_buffer(&control, 0, None);
             {
                 let mut pass = enc.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&self.step);
+                pass.set_pipeline(if setup.sample_steps > 0 {
+                    &self.step_sampled
+                } else {
+                    &self.step
+                });
                 pass.set_bind_group(0, &bind, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
             }

@@ -8,6 +8,8 @@ use crate::control::{Barrier, MAX_RBF_LEVELS};
 use crate::model::disturbance::DISTURBANCE_CHANNELS;
 use crate::model::MAX_SINES;
 use crate::rng::Stream;
+use crate::sea::sensor::MEASURED_N;
+use crate::sea::{MAX_DELAY_SAMPLES, SENSOR_GROUP_OF};
 use crate::sim::{state, DivergeCause, Status};
 use nalgebra::RealField;
 use std::fmt::Write;
@@ -16,7 +18,7 @@ use std::fmt::Write;
 pub const WORKGROUP_SIZE: u32 = 64;
 
 /// The parts of the simulator, in the order they are concatenated.
-pub const PARTS: [(&str, &str); 5] = [
+pub const PARTS: [(&str, &str); 7] = [
     ("real.wgsl", include_str!("../../../shaders/real.wgsl")),
     ("rng.wgsl", include_str!("../../../shaders/rng.wgsl")),
     ("model.wgsl", include_str!("../../../shaders/model.wgsl")),
@@ -24,7 +26,12 @@ pub const PARTS: [(&str, &str); 5] = [
         "control.wgsl",
         include_str!("../../../shaders/control.wgsl"),
     ),
+    ("sea.wgsl", include_str!("../../../shaders/sea.wgsl")),
     ("sim.wgsl", include_str!("../../../shaders/sim.wgsl")),
+    (
+        "sampled.wgsl",
+        include_str!("../../../shaders/sampled.wgsl"),
+    ),
 ];
 
 /// The self-test kernels, appended to the simulator in a separate module.
@@ -70,9 +77,21 @@ pub fn header() -> String {
     u("STREAM_SAMPLER", Stream::Sampler as u32);
     u("STREAM_LHS", Stream::Lhs as u32);
     u("STREAM_CURRENT", Stream::Current as u32);
+    u("STREAM_SENSOR", Stream::Sensor as u32);
+    u("STREAM_WATER", Stream::Water as u32);
+    u("MEASURED_N", MEASURED_N as u32);
+    u("MAX_DELAY_SAMPLES", MAX_DELAY_SAMPLES);
+    // `sensor::SCALE_SLOT` (private there): the RNG counter slot of the velocity scale factor.
+    u("SENSOR_SCALE_SLOT", 15);
     u("WORKGROUP_SIZE", WORKGROUP_SIZE);
     u("NONE_U32", NONE_U32);
     u("TRACE_ROW", TRACE_ROW as u32);
+    let groups: Vec<String> = SENSOR_GROUP_OF.iter().map(|g| format!("{g}u")).collect();
+    let _ = writeln!(
+        h,
+        "const SENSOR_GROUP_OF: array<u32, {MEASURED_N}> = array<u32, {MEASURED_N}>({});",
+        groups.join(", ")
+    );
     let mut c = |name: &str, v: f32| {
         let _ = writeln!(h, "const {name}: f32 = {};", f32_lit(v));
     };
@@ -98,7 +117,7 @@ fn assemble(parts: &[(&str, &str)]) -> String {
     s
 }
 
-/// The simulator's WGSL source (entry points `init` and `step_chunk`).
+/// The simulator's WGSL source (entry points `init`, `step_chunk` and `step_chunk_sampled`).
 pub fn source() -> String {
     assemble(&PARTS)
 }
@@ -254,8 +273,14 @@ mod tests {
                 "{name}: shader-stats binds storage buffers only"
             );
             let expect: &[&str] = match name {
-                "sim" => &["init", "step_chunk"],
-                _ => &["init", "step_chunk", "probe_rng", "probe_math"],
+                "sim" => &["init", "step_chunk", "step_chunk_sampled"],
+                _ => &[
+                    "init",
+                    "step_chunk",
+                    "step_chunk_sampled",
+                    "probe_rng",
+                    "probe_math",
+                ],
             };
             assert_eq!(m.entries, expect, "{name}");
             assert_eq!(m.storage_bindings, if name == "sim" { 6 } else { 8 });

@@ -1,0 +1,186 @@
+// The sampled loop: the twin of src/sim/sampled.rs (`simulate_sampled`). The controller runs
+// every `setup.sample_steps` plant steps on what its sensors give; its command is delayed, held,
+// limited, rate-limited and lagged by the actuators (`Actuators` of shaders/sea.wgsl); the plant
+// integrates the delivered input with RK4 on its own step. A separate entry point from
+// `step_chunk`, so that each kernel's registers are allocated for itself.
+
+// The true state's measured components `(x, y, z, theta, psi, u, v, w, q, r)`.
+fn sampled_truth(x: array<f32, STATE_N>) -> array<f32, MEASURED_N> {
+    var m: array<f32, MEASURED_N>;
+    for (var i = 0u; i < MEASURED_N; i = i + 1u) {
+        m[i] = x[STATE_ETA + i];
+    }
+    return m;
+}
+
+// The plant's slope at `xs` with the inputs `tau` and the disturbance accelerations `d` (the
+// controller's states are constant between samples: their slope is 0).
+fn sampled_plant(inst: u32, tau: array<f32, 3>, d: array<f32, DIST_CHANNELS>, xs: array<f32, STATE_N>) -> array<f32, STATE_N> {
+    let eta = state_eta(xs);
+    let nu = state_nu(xs);
+    let att = attitude_of(eta[3], eta[4]);
+    let der = plant_at(inst, att, nu, tau, d);
+    var dx: array<f32, STATE_N>;
+    for (var c = 0u; c < 5u; c = c + 1u) {
+        dx[STATE_ETA + c] = der.eta_dot[c];
+        dx[STATE_NU + c] = der.nu_dot[c];
+    }
+    return dx;
+}
+
+// `d_det(t) + gm`.
+fn sampled_disturbance(inst: u32, t: f32, gm: array<f32, DIST_CHANNELS>) -> array<f32, DIST_CHANNELS> {
+    var d = disturbance_deterministic(inst, t);
+    for (var c = 0u; c < DIST_CHANNELS; c = c + 1u) {
+        d[c] = d[c] + gm[c];
+    }
+    return d;
+}
+
+// One pass of `simulate_sampled`'s loop at step point `*kp`: sensors, the controller at a sample,
+// the trace row, `Track::at_point`, the controller's discrete state update, the plant's RK4 step
+// and the advance. Returns true when the run is over.
+fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<function, array<f32, DIST_CHANNELS>>, kp: ptr<function, u32>, traced: bool, every: u32) -> bool {
+    let k = *kp;
+    let dt = setup.dt;
+    let ns = setup.sample_steps;
+    let ts = f32(ns) * dt;
+    let half = dt / 2.0;
+    let t = f32(k) * dt;
+    let now = time_terms_at(inst, t);
+    var z_true: array<f32, 3>;
+    var u_true: f32;
+    {
+        let eta = state_eta(*x);
+        let att = attitude_of(eta[3], eta[4]);
+        z_true = error_channels(tracking_errors_at(eta, att, now.pd, setup.sign));
+        if (setup.law == LAW_PATTERN && setup.rho_standoff_m != 0.0) {
+            z_true[0] = z_true[0] - setup.rho_standoff_m;
+        }
+        u_true = (*x)[STATE_NU];
+    }
+    var breached = 0u;
+    let sample = k % ns == 0u;
+    var dctrl: array<f32, 9>;
+    var alpha_m: array<f32, 3>;
+    if (setup.sensors != 0u) {
+        sensors_update(inst, dt, k, sampled_truth(*x));
+    }
+    if (sample) {
+        let m = sensors_read(inst, sampled_truth(*x));
+        let eta_m = array<f32, 5>(m[0], m[1], m[2], m[3], m[4]);
+        let nu_m = array<f32, 5>(m[5], m[6], m[7], m[8], m[9]);
+        if (k == 0u) {
+            init_controller(eta_m, nu_m, x);
+        }
+        let att_m = attitude_of(eta_m[3], eta_m[4]);
+        let law = law_at(now, att_m, eta_m, nu_m, *x);
+        breached = law.breached;
+        states[inst].cmd = law.tau;
+        states[inst].z_meas = law.z;
+        actuators_sample(inst, law.tau, u_true, ts);
+        dctrl = law.dctrl;
+        alpha_m = law.alpha_m;
+    }
+    let delivered = states[inst].delivered;
+    let cmd = states[inst].cmd;
+    let periodic = traced && (k % every == 0u || k == setup.steps);
+    if (traced) {
+        write_trace_row(inst, k, *x, delivered, cmd, z_true, states[inst].z_meas, now.beta, now.pd, now.d_det, *gm);
+    }
+    let over = at_point(inst, k, *x, z_true, now.beta, delivered, cmd, breached);
+    if (traced && (periodic || over)) {
+        keep_trace_row(inst);
+    }
+    if (over) {
+        return true;
+    }
+    // The controller's states advance once per sample: the DSC filter exactly for its held input,
+    // the adaptive estimates by forward Euler.
+    if (sample) {
+        if (setup.law == LAW_PATTERN) {
+            for (var j = 0u; j < 3u; j = j + 1u) {
+                let decay = exp_(-ts / setup.gains[j].kappa);
+                let a = alpha_m[j];
+                (*x)[STATE_ALPHA_C + j] = a + ((*x)[STATE_ALPHA_C + j] - a) * decay;
+            }
+        }
+        for (var i = 3u; i < 9u; i = i + 1u) {
+            (*x)[STATE_ALPHA_C + i] = (*x)[STATE_ALPHA_C + i] + ts * dctrl[i];
+        }
+    }
+    // The plant with the delivered inputs; the controller's states are constant in between.
+    var d = now.d_det;
+    for (var c = 0u; c < DIST_CHANNELS; c = c + 1u) {
+        d[c] = d[c] + (*gm)[c];
+    }
+    let k1 = sampled_plant(inst, delivered, d, *x);
+    let d_mid = sampled_disturbance(inst, t + half, *gm);
+    let tau_mid = actuators_at_stage(inst, true);
+    var xs: array<f32, STATE_N>;
+    for (var i = 0u; i < STATE_N; i = i + 1u) {
+        xs[i] = (*x)[i] + k1[i] * half;
+    }
+    let k2 = sampled_plant(inst, tau_mid, d_mid, xs);
+    for (var i = 0u; i < STATE_N; i = i + 1u) {
+        xs[i] = (*x)[i] + k2[i] * half;
+    }
+    let k3 = sampled_plant(inst, tau_mid, d_mid, xs);
+    for (var i = 0u; i < STATE_N; i = i + 1u) {
+        xs[i] = (*x)[i] + k3[i] * dt;
+    }
+    let tau_end = actuators_at_stage(inst, false);
+    let k4 = sampled_plant(inst, tau_end, sampled_disturbance(inst, t + dt, *gm), xs);
+    // `rk4_step`'s order: `x + (k1 + (k2 + k3) 2 + k4) dt/6`.
+    let w6 = dt / 6.0;
+    for (var i = 0u; i < STATE_N; i = i + 1u) {
+        (*x)[i] = (*x)[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * w6;
+    }
+    // `Actuators::advance`: the lag's output one plant step on.
+    states[inst].delivered = tau_end;
+    track_advance(inst, gm, k);
+    *kp = k + 1u;
+    return false;
+}
+
+// The loop of `simulate_sampled` for `setup.chunk_steps` steps of every running instance: as
+// `step_chunk` (the same loop-cut checks and counters), with the sampled loop's step.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn step_chunk_sampled(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= setup.n_instances) {
+        return;
+    }
+    if (outcomes[i].status != NONE_U32) {
+        return;
+    }
+    var x = states[i].x;
+    var gm = states[i].gm;
+    var k = states[i].k;
+    let traced = instances[i].trace_slot != NONE_U32;
+    let every = max(instances[i].trace_every, 1u);
+    var over = false;
+    var completed = false;
+    for (var c = 0u; ; c = c + 1u) {
+        if (over || c == setup.chunk_steps) {
+            completed = true;
+            break;
+        }
+        over = sampled_step(i, &x, &gm, &k, traced, every);
+    }
+    var turns = 0u;
+    loop {
+        turns = turns + 1u;
+        if (turns >= setup.loop_check) {
+            break;
+        }
+    }
+    states[i].x = x;
+    states[i].gm = gm;
+    states[i].k = k;
+    if (!completed || turns != setup.loop_check) {
+        atomicAdd(&control.truncated, 1u);
+    } else if (!over) {
+        atomicAdd(&control.running, 1u);
+    }
+}
