@@ -939,3 +939,184 @@ fn gpu_throughput() {
         g.steps_per_dispatch_cap()
     );
 }
+
+// ---- The loop at sea (issue 11): saturation, current, stand-off, the sampled loop. ----
+
+/// The continuous loop at sea: every instance of [`varied`] with actuator limits (asymmetric in
+/// surge, fin-like authority in pitch), a current with Gauss-Markov speed and direction, and the
+/// Pattern law's stand-off; the tighter limits make some runs breach or diverge.
+fn sea_continuous(name: &str, n: usize, horizon_s: f64) -> (Setup<f64>, Vec<Instance<f64>>) {
+    let mut setup = short(name, horizon_s);
+    setup.sea.actuators = true;
+    setup.sea.current = true;
+    setup.controller.rho_standoff_m = 0.5;
+    let mut p = Points(31);
+    let instances = varied(n, 32)
+        .into_iter()
+        .map(|mut inst| {
+            let s = &mut inst.sea;
+            s.u_max = p.uniform(150.0, 1500.0);
+            s.u_min = -0.5 * s.u_max;
+            s.q_max = p.uniform(60.0, 300.0);
+            s.q_min = -s.q_max;
+            s.q_fin_speed_mps = 0.5;
+            s.q_fin_floor = 0.5;
+            s.r_max = p.uniform(100.0, 1200.0);
+            s.r_min = -s.r_max;
+            s.r_fin_speed_mps = p.uniform(0.0, 0.8);
+            s.r_fin_floor = 0.5;
+            s.current_speed_mps = p.uniform(0.0, 0.5);
+            s.current_direction_rad = p.uniform(-3.0, 3.0);
+            s.current_vertical_mps = p.uniform(-0.05, 0.05);
+            s.current_speed_sigma_mps = 0.05;
+            s.current_speed_tau_s = 10.0;
+            s.current_direction_sigma_rad = 0.2;
+            s.current_direction_tau_s = 20.0;
+            inst
+        })
+        .collect();
+    (setup, instances)
+}
+
+/// The sampled loop at sea: a controller at `1 / (sample_steps dt)` with a delay, every sensor
+/// group at its own rate with white noise and a Gauss-Markov bias (and a velocity scale error),
+/// actuators with limits, rate limits and lags, and a varying current.
+fn sea_sampled(
+    name: &str,
+    n: usize,
+    horizon_s: f64,
+    sample_steps: u32,
+    delay: u32,
+) -> (Setup<f64>, Vec<Instance<f64>>) {
+    let (mut setup, instances) = sea_continuous(name, n, horizon_s);
+    setup.sea.sample_steps = sample_steps;
+    setup.sea.delay_samples = delay;
+    setup.sea.sensor_steps = [20, 2, 1, 1, 4, 1];
+    let mut p = Points(41);
+    let instances = instances
+        .into_iter()
+        .map(|mut inst| {
+            let s = &mut inst.sea;
+            s.u_rate = p.uniform(500.0, 20000.0);
+            s.u_lag_s = p.uniform(0.0, 0.2);
+            s.q_rate = 2000.0;
+            s.q_lag_s = 0.05;
+            s.r_rate = if inst.sample % 3 == 0 {
+                f64::INFINITY
+            } else {
+                8000.0
+            };
+            s.r_lag_s = if inst.sample % 4 == 0 { 0.0 } else { 0.03 };
+            s.pos_sigma = 0.05;
+            s.pos_bias_sigma = 0.1;
+            s.pos_bias_tau_s = 30.0;
+            s.depth_sigma = 0.01;
+            s.depth_bias_sigma = 0.02;
+            s.depth_bias_tau_s = 50.0;
+            s.pitch_sigma = 0.002;
+            s.pitch_bias_sigma = 0.002;
+            s.pitch_bias_tau_s = 100.0;
+            s.heading_sigma = 0.003;
+            s.heading_bias_sigma = 0.005;
+            s.heading_bias_tau_s = 60.0;
+            s.vel_sigma = 0.01;
+            s.vel_bias_sigma = 0.005;
+            s.vel_bias_tau_s = 20.0;
+            s.vel_scale_sigma = 0.01;
+            s.rates_sigma = 0.002;
+            s.rates_bias_sigma = 0.001;
+            s.rates_bias_tau_s = 40.0;
+            inst
+        })
+        .collect();
+    (setup, instances)
+}
+
+/// GPU against CPU f32 (and f64) on a study at sea, by `auvmc verify`'s rules and the f32 test's
+/// bounds: every status agrees, no metric fails. Returns the GPU's outcomes (for the caller's
+/// checks of what the runs exercised) and what failed, in words.
+fn sea_agree(
+    label: &str,
+    setup: &Setup<f64>,
+    instances: &[Instance<f64>],
+) -> (Vec<Outcome>, Vec<String>) {
+    let Some(g) = gpu() else {
+        return (Vec::new(), Vec::new());
+    };
+    let report = verify(&[(label.to_string(), *setup)], instances, g).unwrap();
+    eprintln!("{report}");
+    let c = &report.controllers[0];
+    let mut bad: Vec<String> = c
+        .vs_f32
+        .failures()
+        .into_iter()
+        .chain(c.vs_f64.failures())
+        .map(|f| format!("{label}: {f}"))
+        .collect();
+    if c.vs_f32.status_agree != instances.len() {
+        bad.push(format!(
+            "{label}: statuses agree with CPU f32 on {}/{}",
+            c.vs_f32.status_agree,
+            instances.len()
+        ));
+    }
+    for m in &c.vs_f32.metrics {
+        if m.presence_mismatch != 0 {
+            bad.push(format!("{label}: {} present on one path only", m.name));
+        }
+    }
+    (g.run(setup, instances, &[]).unwrap().outcomes, bad)
+}
+
+/// Prints what the runs exercised: statuses, saturated inputs, peak commands.
+fn sea_summary(label: &str, out: &[Outcome]) -> (usize, usize) {
+    let sat = out
+        .iter()
+        .filter(|o| o.inputs.iter().any(|i| i.sat_frac > 0.0))
+        .count();
+    let early = out
+        .iter()
+        .filter(|o| matches!(o.status, Status::BarrierBreached | Status::Diverged))
+        .count();
+    let mut counts = [0usize; 5];
+    for o in out {
+        counts[o.status.code() as usize] += 1;
+    }
+    eprintln!(
+        "{label}: statuses {counts:?} (ok, bound_violated, breached, diverged, infeasible), {sat} of {} saturated at some point, {early} ended early",
+        out.len()
+    );
+    (sat, early)
+}
+
+#[test]
+fn gpu_sea_continuous_agrees_with_cpu_f32() {
+    let mut bad = Vec::new();
+    for name in ["tblf", "log_blf", "backstepping"] {
+        let (setup, instances) = sea_continuous(name, 32, 5.0);
+        let (out, b) = sea_agree(name, &setup, &instances);
+        if out.is_empty() {
+            return;
+        }
+        bad.extend(b);
+        let (sat, _) = sea_summary(name, &out);
+        assert!(sat >= 8, "{name}: the limits bind on too few runs ({sat})");
+    }
+    assert!(bad.is_empty(), "{bad:#?}");
+}
+
+#[test]
+fn gpu_sea_sampled_agrees_with_cpu_f32() {
+    let mut bad = Vec::new();
+    for (name, ns, delay) in [("tblf", 2, 1), ("log_blf", 5, 2), ("backstepping", 1, 0)] {
+        let (setup, instances) = sea_sampled(name, 32, 5.0, ns, delay);
+        let (out, b) = sea_agree(&format!("{name} sampled"), &setup, &instances);
+        if out.is_empty() {
+            return;
+        }
+        bad.extend(b);
+        let (sat, _) = sea_summary(name, &out);
+        assert!(sat >= 4, "{name}: the limits bind on too few runs ({sat})");
+    }
+    assert!(bad.is_empty(), "{bad:#?}");
+}
