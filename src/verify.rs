@@ -80,12 +80,29 @@ pub const TOL_VS_F64: Tolerance = Tolerance {
 };
 
 /// Whether metric `name` is judged for a run that stopped early (breach, divergence,
-/// infeasibility). Peak ratios and input peaks and RMS of such a run are taken at the stop, where
+/// infeasibility). Peak ratios, input peaks and RMS, command peaks and the time beyond the actuator
+/// limits of such a run are taken at the stop (a run heading into its barrier asks for ever larger
+/// commands and saturates to the end), where
 /// the barrier or the blow-up amplifies last-bit differences without bound (measured: CPU `f32`
-/// against CPU `f64` differ by up to 90 % there), so they are reported but not judged; event time,
+/// against CPU `f64` differ by up to 90 % there; at sea, the sampled loop's command peaks 4 % and
+/// its saturated time 5 steps), so they are reported but not judged; event time,
 /// first violations, time outside, IAE and min rho_e are judged.
 pub fn judged_when_stopped(name: &str) -> bool {
-    !(name.ends_with(".peak_ratio") || name.ends_with(".peak_abs") || name.ends_with(".rms"))
+    !(name.ends_with(".peak_ratio")
+        || name.ends_with(".peak_abs")
+        || name.ends_with(".rms")
+        || name.ends_with(".peak_cmd")
+        || name.ends_with(".sat_time_s"))
+}
+
+/// Whether metric `name` is judged at all. The command peaks (`.peak_cmd`) are reported, never
+/// judged: a barrier law's command grows without bound as the errors near the barrier, so a run
+/// that grazes it, and then completes, has its command peak at the graze, where the last-bit
+/// differences are amplified (measured on a sampled loop at sea: CPU `f32` against CPU `f64` 4 %,
+/// GPU against CPU `f32` up to 18 % on 2 of 54 completed runs). What the plant received
+/// (`.peak_abs`) is judged as before.
+pub fn judged(name: &str, completed: bool) -> bool {
+    !name.ends_with(".peak_cmd") && (completed || judged_when_stopped(name))
 }
 
 /// Whether a metric is a time (step-quantised; `abs_time_s` applies).
@@ -109,6 +126,10 @@ pub fn metrics(o: &Outcome) -> Vec<(String, Option<f64>)> {
     for (name, i) in ["tau_u", "tau_q", "tau_r"].iter().zip(&o.inputs) {
         m.push((format!("{name}.peak_abs"), Some(i.peak_abs)));
         m.push((format!("{name}.rms"), Some(i.rms)));
+        // The loop at sea: the command's peak, and the time it spent beyond the actuator's limits
+        // (`sat_frac` of the run's time, compared as the step-quantised time it is).
+        m.push((format!("{name}.peak_cmd"), Some(i.peak_cmd)));
+        m.push((format!("{name}.sat_time_s"), Some(i.sat_frac * o.t_end_s)));
     }
     m.push(("min_rho_e_m".to_string(), Some(o.min_rho_e_m)));
     m
@@ -204,7 +225,7 @@ impl Comparison {
                 .iter_mut()
                 .zip(metrics(g).into_iter().zip(metrics(r)))
             {
-                let judged = completed || judged_when_stopped(&name);
+                let judged = judged(&name, completed);
                 m.judged += judged as usize;
                 match (a, b) {
                     (None, None) => {}

@@ -1109,7 +1109,7 @@ fn gpu_sea_continuous_agrees_with_cpu_f32() {
 fn gpu_sea_sampled_agrees_with_cpu_f32() {
     let mut bad = Vec::new();
     for (name, ns, delay) in [("tblf", 2, 1), ("log_blf", 5, 2), ("backstepping", 1, 0)] {
-        let (setup, instances) = sea_sampled(name, 32, 5.0, ns, delay);
+        let (setup, instances) = sea_sampled(name, 100, 5.0, ns, delay);
         let (out, b) = sea_agree(&format!("{name} sampled"), &setup, &instances);
         if out.is_empty() {
             return;
@@ -1119,4 +1119,137 @@ fn gpu_sea_sampled_agrees_with_cpu_f32() {
         assert!(sat >= 4, "{name}: the limits bind on too few runs ({sat})");
     }
     assert!(bad.is_empty(), "{bad:#?}");
+}
+
+/// Traces at sea, every column against CPU f32 (the new ones included: the command, the measured
+/// errors, the current), on the runs that reach the horizon; the row structure (times, count) on
+/// every run, the early stops included.
+#[test]
+fn gpu_sea_trace_matches_cpu_f32_trace() {
+    let Some(g) = gpu() else { return };
+    let c32 = cpu32();
+    let (cont, ci) = sea_continuous("tblf", 8, 3.0);
+    let (samp, si) = sea_sampled("tblf", 8, 3.0, 2, 1);
+    let mut compared = 0;
+    for (label, setup, insts, every) in [("continuous", cont, ci, 3u32), ("sampled", samp, si, 1)] {
+        let traces: Vec<TraceRequest> = (0..insts.len())
+            .map(|index| TraceRequest {
+                index,
+                every_steps: every + index as u32 % 2,
+            })
+            .collect();
+        let a = g.run(&setup, &insts, &traces).unwrap();
+        let b = c32.run(&setup, &insts, &traces).unwrap();
+        assert_eq!(a.traces.len(), insts.len());
+        for ((ia, ta), (ib, tb)) in a.traces.iter().zip(&b.traces) {
+            assert_eq!(ia, ib);
+            assert_eq!(
+                a.outcomes[*ia].status, b.outcomes[*ib].status,
+                "{label} #{ia}"
+            );
+            assert_eq!(ta.len(), tb.len(), "{label}: rows of instance {ia}");
+            for (ra, rb) in ta.iter().zip(tb) {
+                assert_eq!(ra.t, rb.t, "{label}: row times are the same f32 step times");
+            }
+            if !matches!(b.outcomes[*ib].status, Status::Ok | Status::BoundViolated) {
+                continue;
+            }
+            compared += 1;
+            let mut worst = (0.0f64, 0usize, 0usize);
+            for (r, (ra, rb)) in ta.iter().zip(tb).enumerate() {
+                // Inputs and commands are differences of large terms: scaled by the row's largest.
+                let tau_scale = rb
+                    .tau
+                    .iter()
+                    .chain(&rb.tau_cmd)
+                    .fold(0.0f64, |m, t| m.max(t.abs()));
+                let inputs = ra
+                    .tau
+                    .iter()
+                    .zip(&rb.tau)
+                    .chain(ra.tau_cmd.iter().zip(&rb.tau_cmd))
+                    .map(|p| (p, tau_scale));
+                let rest = ra
+                    .state
+                    .iter()
+                    .zip(&rb.state)
+                    .chain(ra.errors.iter().zip(&rb.errors))
+                    .chain(ra.errors_measured.iter().zip(&rb.errors_measured))
+                    .chain(ra.beta.iter().zip(&rb.beta))
+                    .chain(ra.reference.iter().zip(&rb.reference))
+                    .chain(ra.disturbance.iter().zip(&rb.disturbance))
+                    .chain(ra.current.iter().zip(&rb.current))
+                    .map(|(x, y)| ((x, y), x.abs().max(y.abs())));
+                for (c, ((x, y), scale)) in inputs.chain(rest).enumerate() {
+                    let d = (x - y).abs() / (1.0 + scale);
+                    if d > worst.0 {
+                        worst = (d, r, c);
+                    }
+                }
+            }
+            let (w, wr, wc) = worst;
+            eprintln!("{label} trace of instance {ia}: {} rows, largest scaled difference {w:.2e} (row {wr}, column {wc} of inputs, commands, then the rest)", ta.len());
+            assert!(
+                w < 1e-3,
+                "{label} #{ia}: {w}\ngpu {:?}\ncpu {:?}",
+                ta[wr],
+                tb[wr]
+            );
+            let cur = ta.iter().map(|r| r.current[0].abs()).fold(0.0, f64::max);
+            assert!(cur > 0.0, "{label} #{ia}: the current is in the trace");
+        }
+    }
+    assert!(compared >= 4, "only {compared} traces reached the horizon");
+}
+
+/// Runs that end because the actuators cannot deliver: pitch authority too small for the law (a
+/// barrier breach, or the pitch diverging for the law without a barrier), a sampled law blowing
+/// up past the speed limit, a start past the pitch limit; each ends as on CPU f32 (status, cause,
+/// stop step, event time, first violations).
+#[test]
+fn gpu_sea_saturation_driven_ends_like_cpu() {
+    let Some(g) = gpu() else { return };
+    let c32 = cpu32();
+    let mut causes = Vec::new();
+    for name in ["tblf", "log_blf", "backstepping"] {
+        for (q_max, pitch_limit, ns) in [
+            (5.0, 0.6, 0u32),
+            (5.0, 0.3, 0),
+            (2.0, 0.5, 0),
+            (5.0, 0.6, 10),
+            (10.0, 0.4, 20),
+        ] {
+            let mut setup = short(name, 10.0);
+            setup.sea.actuators = true;
+            setup.sea.sample_steps = ns;
+            setup.limits.max_abs_pitch_rad = pitch_limit;
+            let mut inst = paper_instance();
+            inst.sea.q_max = q_max;
+            inst.sea.q_min = -q_max;
+            let a = g.run(&setup, &[inst], &[]).unwrap().outcomes[0];
+            let b = c32.run(&setup, &[inst], &[]).unwrap().outcomes[0];
+            eprintln!(
+                "{name} q_max {q_max} pitch limit {pitch_limit} sample steps {ns}: gpu {} {:?} at {:?}, cpu f32 {} {:?} at {:?}",
+                a.status.name(),
+                a.diverge_cause,
+                a.event_time_s,
+                b.status.name(),
+                b.diverge_cause,
+                b.event_time_s
+            );
+            same_class(&a, &b);
+            assert!(
+                (a.inputs[1].sat_frac - b.inputs[1].sat_frac).abs() < 1e-9,
+                "{name}: sat_frac"
+            );
+            causes.push((a.status, a.diverge_cause));
+        }
+    }
+    for want in [
+        (Status::BarrierBreached, None),
+        (Status::Diverged, Some(DivergeCause::Pitch)),
+        (Status::Diverged, Some(DivergeCause::Speed)),
+    ] {
+        assert!(causes.contains(&want), "no run ends {want:?}");
+    }
 }
