@@ -115,16 +115,17 @@ mod tests {
     use super::*;
 
     fn sea() -> SeaParams<f64> {
-        let mut p = SeaParams::default();
-        p.u_min = -50.0;
-        p.u_max = 100.0;
-        p.u_rate = 200.0;
-        p.u_lag_s = 0.5;
-        p.q_min = -10.0;
-        p.q_max = 10.0;
-        p.q_fin_speed_mps = 1.5;
-        p.q_fin_floor = 0.2;
-        p
+        SeaParams {
+            u_min: -50.0,
+            u_max: 100.0,
+            u_rate: 200.0,
+            u_lag_s: 0.5,
+            q_min: -10.0,
+            q_max: 10.0,
+            q_fin_speed_mps: 1.5,
+            q_fin_floor: 0.2,
+            ..SeaParams::default()
+        }
     }
 
     #[test]

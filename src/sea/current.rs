@@ -95,9 +95,11 @@ mod tests {
     /// whatever the step.
     #[test]
     fn variation_statistics_do_not_depend_on_dt() {
-        let mut p = SeaParams::default();
-        p.current_speed_sigma_mps = 0.1;
-        p.current_speed_tau_s = 5.0;
+        let p = SeaParams {
+            current_speed_sigma_mps: 0.1,
+            current_speed_tau_s: 5.0,
+            ..SeaParams::default()
+        };
         let n = 4000;
         for &dt in &[0.1f64, 0.01] {
             let steps = (2.0 / dt).round() as u32;

@@ -27,20 +27,20 @@ use crate::{Num, Real};
 macro_rules! sea_fields {
     ($callback:ident) => {
         $callback! {
-            u_min: "actuators.tau_u.min", "N", f64::NEG_INFINITY, f64::NEG_INFINITY, f64::INFINITY, false, "lowest surge force delivered (astern)";
-            u_max: "actuators.tau_u.max", "N", f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, false, "highest surge force delivered (ahead)";
+            u_min: "actuators.tau_u.min", "N", f64::NEG_INFINITY, f64::NEG_INFINITY, 0.0, false, "lowest surge force delivered (astern; at most 0, so that 0 can be delivered)";
+            u_max: "actuators.tau_u.max", "N", f64::INFINITY, 0.0, f64::INFINITY, false, "highest surge force delivered (ahead; at least 0)";
             u_rate: "actuators.tau_u.rate_per_s", "N/s", f64::INFINITY, 0.0, f64::INFINITY, true, "largest change of the surge force per second (inf: none)";
             u_lag_s: "actuators.tau_u.lag_s", "s", 0.0, 0.0, f64::INFINITY, false, "time constant of the surge actuator's first-order lag (0: none)";
             u_fin_speed_mps: "actuators.tau_u.fin_speed_mps", "m/s", 0.0, 0.0, f64::INFINITY, false, "surge speed at and above which the full limits hold; below, they scale with (u/fin_speed)^2 (0: constant limits)";
             u_fin_floor: "actuators.tau_u.fin_floor", "1", 0.0, 0.0, 1.0, false, "fraction of the limits left at rest when fin_speed_mps > 0";
-            q_min: "actuators.tau_q.min", "N m", f64::NEG_INFINITY, f64::NEG_INFINITY, f64::INFINITY, false, "lowest pitch moment delivered";
-            q_max: "actuators.tau_q.max", "N m", f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, false, "highest pitch moment delivered";
+            q_min: "actuators.tau_q.min", "N m", f64::NEG_INFINITY, f64::NEG_INFINITY, 0.0, false, "lowest pitch moment delivered (at most 0)";
+            q_max: "actuators.tau_q.max", "N m", f64::INFINITY, 0.0, f64::INFINITY, false, "highest pitch moment delivered (at least 0)";
             q_rate: "actuators.tau_q.rate_per_s", "N m/s", f64::INFINITY, 0.0, f64::INFINITY, true, "largest change of the pitch moment per second (inf: none)";
             q_lag_s: "actuators.tau_q.lag_s", "s", 0.0, 0.0, f64::INFINITY, false, "time constant of the pitch actuator's first-order lag (0: none)";
             q_fin_speed_mps: "actuators.tau_q.fin_speed_mps", "m/s", 0.0, 0.0, f64::INFINITY, false, "surge speed at and above which the full pitch limits hold (0: constant limits)";
             q_fin_floor: "actuators.tau_q.fin_floor", "1", 0.0, 0.0, 1.0, false, "fraction of the pitch limits left at rest when fin_speed_mps > 0";
-            r_min: "actuators.tau_r.min", "N m", f64::NEG_INFINITY, f64::NEG_INFINITY, f64::INFINITY, false, "lowest yaw moment delivered";
-            r_max: "actuators.tau_r.max", "N m", f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, false, "highest yaw moment delivered";
+            r_min: "actuators.tau_r.min", "N m", f64::NEG_INFINITY, f64::NEG_INFINITY, 0.0, false, "lowest yaw moment delivered (at most 0)";
+            r_max: "actuators.tau_r.max", "N m", f64::INFINITY, 0.0, f64::INFINITY, false, "highest yaw moment delivered (at least 0)";
             r_rate: "actuators.tau_r.rate_per_s", "N m/s", f64::INFINITY, 0.0, f64::INFINITY, true, "largest change of the yaw moment per second (inf: none)";
             r_lag_s: "actuators.tau_r.lag_s", "s", 0.0, 0.0, f64::INFINITY, false, "time constant of the yaw actuator's first-order lag (0: none)";
             r_fin_speed_mps: "actuators.tau_r.fin_speed_mps", "m/s", 0.0, 0.0, f64::INFINITY, false, "surge speed at and above which the full yaw limits hold (0: constant limits)";

@@ -89,7 +89,7 @@ impl<T: Real> Sensors<T> {
         for i in 0..MEASURED_N {
             let g = SENSOR_GROUP_OF[i];
             let n = sched.sensor_steps[g];
-            if n == 0 || k % n != 0 {
+            if n == 0 || !k.is_multiple_of(n) {
                 continue;
             }
             let j = k / n;
@@ -147,10 +147,12 @@ mod tests {
     /// periods are equal in seconds.
     #[test]
     fn heading_error_statistics_match_their_parameters_whatever_dt() {
-        let mut p = SeaParams::default();
-        p.heading_sigma = 0.01;
-        p.heading_bias_sigma = 0.02;
-        p.heading_bias_tau_s = 3.0;
+        let p = SeaParams {
+            heading_sigma: 0.01,
+            heading_bias_sigma: 0.02,
+            heading_bias_tau_s: 3.0,
+            ..SeaParams::default()
+        };
         let (period_s, lag_updates, n_runs) = (0.2, 5u32, 3000u32);
         for &dt in &[0.01f64, 0.05] {
             let n = (period_s / dt).round() as u32;
@@ -188,11 +190,15 @@ mod tests {
 
     #[test]
     fn held_between_updates_and_truth_without_a_rate() {
-        let mut p = SeaParams::default();
-        p.vel_sigma = 0.1;
-        p.vel_scale_sigma = 0.01;
-        let mut s = Schedule::default();
-        s.sample_steps = 1;
+        let p = SeaParams {
+            vel_sigma: 0.1,
+            vel_scale_sigma: 0.01,
+            ..SeaParams::default()
+        };
+        let mut s = Schedule {
+            sample_steps: 1,
+            ..Schedule::default()
+        };
         s.sensor_steps[4] = 3;
         let mut sen = Sensors::<f64>::new(&p, 1, 7);
         assert!(sen.scale != 1.0 && (sen.scale - 1.0).abs() < 0.06);

@@ -316,6 +316,22 @@ pub fn law_at<T: Num>(
     }
 }
 
+/// The errors the funnels bound at pose `eta` for target `pd`: `(rho_e - rho_d, theta_e, psi_e)`
+/// (`rho_d`: the stand-off of a pattern controller, else 0), as [`law_at`] computes them.
+pub fn funnel_errors<T: Num>(
+    setup: &Setup<T::Scalar>,
+    eta: &[T; 5],
+    att: &Attitude<T>,
+    pd: &[T; 3],
+) -> [T; 3] {
+    let mut z = tracking_errors_at(eta, att, pd, setup.convention).channels();
+    let ctrl = &setup.controller;
+    if matches!(ctrl.law, Law::Pattern) && ctrl.rho_standoff_m != T::Scalar::zero() {
+        z[0] -= T::splat(ctrl.rho_standoff_m);
+    }
+    z
+}
+
 /// The plant's `(eta_dot, nu_dot)` with the inputs `tau`, the disturbance accelerations `d` and
 /// the current `vc` (earth-fixed [m/s]; the velocities are relative to the water, so the position
 /// moves with it).

@@ -78,8 +78,8 @@ impl<T: Real> Actuators<T> {
             return;
         }
         let sat = actuator::saturate(&inst.sea, &due, u);
-        for j in 0..3 {
-            self.target[j] = actuator::rate_limit(&inst.sea, j, self.target[j], sat[j], ts);
+        for (j, &sat_j) in sat.iter().enumerate() {
+            self.target[j] = actuator::rate_limit(&inst.sea, j, self.target[j], sat_j, ts);
             // The lag's output is continuous; without a lag it is the target at once.
             self.delivered[j] =
                 actuator::lag(self.delivered[j], self.target[j], self.decay_zero(j));
@@ -148,24 +148,14 @@ pub fn simulate_sampled<T: Real>(
         let eta = state::eta(&x);
         let nu = state::nu(&x);
         let att = Attitude::of(eta[3], eta[4]);
-        let z_true = {
-            let mut z =
-                crate::model::errors::tracking_errors_at(&eta, &att, &now.pd, setup.convention)
-                    .channels();
-            if matches!(setup.controller.law, crate::control::Law::Pattern)
-                && setup.controller.rho_standoff_m != T::zero()
-            {
-                z[0] -= setup.controller.rho_standoff_m;
-            }
-            z
-        };
+        let z_true = super::funnel_errors(setup, &eta, &att, &now.pd);
         let vc = track.current(setup);
         let mut breached = 0u32;
         let mut dctrl = None;
         if sched.sensors() {
             sensors.update(&inst.sea, &sched, dt, k, &truth(&x));
         }
-        if k % ns == 0 {
+        if k.is_multiple_of(ns) {
             let m = sensors.read(&sched, &truth(&x));
             let eta_m = [m[0], m[1], m[2], m[3], m[4]];
             let nu_m = [m[5], m[6], m[7], m[8], m[9]];
@@ -180,23 +170,18 @@ pub fn simulate_sampled<T: Real>(
             act.sample(setup, inst, cmd, nu[0], ts);
             dctrl = Some((law.dctrl, law.channels));
         }
-        let mut d = now.d_det;
-        for c in 0..5 {
-            d[c] += track.gm.x[c];
-        }
-        if let (Some(rows), true) = (trace.as_mut(), k % every == 0 || k == setup.steps) {
-            rows.push(trace_row(
-                t,
-                &x,
-                &act.delivered,
-                &cmd,
-                &z_true,
-                &z_meas,
-                &now.beta,
-                &now.pd,
-                &d,
-                &vc,
-            ));
+        // The disturbance at the step point and at the stages (the Gauss-Markov part held).
+        let gm = track.gm.x;
+        let with_gm = |det: [T; 5]| -> [T; 5] { std::array::from_fn(|c| det[c] + gm[c]) };
+        let d = with_gm(now.d_det);
+        let row = |x: &State<T>, tau: &[T; 3]| {
+            trace_row(
+                t, x, tau, &cmd, &z_true, &z_meas, &now.beta, &now.pd, &d, &vc,
+            )
+        };
+        let on_grid = k.is_multiple_of(every) || k == setup.steps;
+        if let (Some(rows), true) = (trace.as_mut(), on_grid) {
+            rows.push(row(&x, &act.delivered));
         }
         let view = PointView {
             z: z_true,
@@ -206,19 +191,9 @@ pub fn simulate_sampled<T: Real>(
             breached,
         };
         if let Some(outcome) = track.at_point(setup, &x, &view) {
-            if let (Some(rows), false) = (trace.as_mut(), k % every == 0 || k == setup.steps) {
-                rows.push(trace_row(
-                    t,
-                    &x,
-                    &act.delivered,
-                    &cmd,
-                    &z_true,
-                    &z_meas,
-                    &now.beta,
-                    &now.pd,
-                    &d,
-                    &vc,
-                ));
+            // The stop point of an early end is always in the trace.
+            if let (Some(rows), false) = (trace.as_mut(), on_grid) {
+                rows.push(row(&x, &act.delivered));
             }
             return (outcome, trace);
         }
@@ -235,20 +210,8 @@ pub fn simulate_sampled<T: Real>(
             }
         }
         // The plant with the delivered inputs; the controller's states are constant in between.
-        let d_mid = {
-            let mut dm = inst.disturbance.deterministic(t + half);
-            for c in 0..5 {
-                dm[c] += track.gm.x[c];
-            }
-            dm
-        };
-        let d_end = {
-            let mut de = inst.disturbance.deterministic(t + dt);
-            for c in 0..5 {
-                de[c] += track.gm.x[c];
-            }
-            de
-        };
+        let d_mid = with_gm(inst.disturbance.deterministic(t + half));
+        let d_end = with_gm(inst.disturbance.deterministic(t + dt));
         let tau_mid = act.at_stage(true);
         let tau_end = act.at_stage(false);
         let plant = |tau: &[T; 3], d: &[T; 5], xs: &State<T>| -> State<T> {

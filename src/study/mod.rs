@@ -15,6 +15,7 @@ pub mod quantity;
 mod resolve;
 pub mod sampler;
 pub mod schema;
+pub mod sea;
 mod validate;
 mod write;
 
@@ -140,6 +141,8 @@ pub struct Study {
     pub quantities: Vec<Quantity>,
     pub requirements: Requirements,
     pub output: OutputSpec,
+    /// The loop at sea (`[actuators]`, `[control]`, `[sensors]`, `[current]`).
+    pub sea: sea::SeaSpec,
     /// The file name the study came from (as given to [`load_study`] / [`parse_study`]).
     pub source_name: String,
 }
@@ -156,7 +159,7 @@ impl Study {
             steps: self.steps(),
             limits: self.limits,
             seed: self.seed,
-            sea: Default::default(),
+            sea: self.sea.schedule(self.dt_s),
         }
     }
 
@@ -187,7 +190,13 @@ impl Study {
 
     /// The nominal instance (sample 0).
     pub fn nominal_instance(&self) -> Instance<f64> {
-        quantity::nominal_instance(self.nominal_vehicle, self.eta0, self.nu0, self.disturbance)
+        quantity::nominal_instance(
+            self.nominal_vehicle,
+            self.eta0,
+            self.nu0,
+            self.disturbance,
+            self.sea.params,
+        )
     }
 
     pub fn sampler(&self) -> Sampler {

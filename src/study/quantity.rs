@@ -7,6 +7,7 @@
 
 use crate::model::disturbance::{CHANNEL_NAMES, DISTURBANCE_CHANNELS};
 use crate::model::{Disturbance, Vehicle, MAX_SINES, VEHICLE_FIELDS, VEHICLE_PARAMS};
+use crate::sea::{SeaParams, SEA_FIELDS, SEA_N};
 use crate::sim::{Instance, Limits};
 
 /// Names of the initial-state components: pose `(x, y, z, theta, psi)`, then velocities
@@ -29,6 +30,8 @@ const SINE_FIELDS: [&str; 3] = ["amp", "freq", "phase"];
 const INITIAL_BASE: u32 = 16;
 const DIST_BASE: u32 = 32;
 const DIST_STRIDE: u32 = 64;
+/// First id of the loop-at-sea parameters (after the five disturbance channels).
+const SEA_BASE: u32 = 512;
 
 /// Which field of a disturbance channel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -49,11 +52,16 @@ pub enum QuantityRef {
     Initial(usize),
     /// Disturbance channel (index into `CHANNEL_NAMES`) and field.
     Disturbance(usize, DistField),
+    /// Index into [`SEA_FIELDS`] (`actuators.tau_u.max`, `sensors.heading.sigma_rad`, ...).
+    Sea(usize),
 }
 
 impl QuantityRef {
     /// Parses a quantity name such as `vehicle.m11`, `initial.psi`, `disturbance.u.sines.0.amp`.
     pub fn parse(name: &str) -> Option<QuantityRef> {
+        if let Some(i) = crate::sea::sea_field(name) {
+            return Some(QuantityRef::Sea(i));
+        }
         let parts: Vec<&str> = name.split('.').collect();
         match parts.as_slice() {
             ["vehicle", p] => VEHICLE_PARAMS
@@ -100,6 +108,7 @@ impl QuantityRef {
                     }
                 }
             }
+            QuantityRef::Sea(i) => SEA_FIELDS[i].key.to_string(),
         }
     }
 
@@ -124,6 +133,7 @@ impl QuantityRef {
                     DistField::Sine(_, _) => "rad",
                 }
             }
+            QuantityRef::Sea(i) => SEA_FIELDS[i].unit,
         }
     }
 
@@ -141,6 +151,7 @@ impl QuantityRef {
                 };
                 DIST_BASE + c as u32 * DIST_STRIDE + off
             }
+            QuantityRef::Sea(i) => SEA_BASE + i as u32,
         }
     }
 
@@ -161,6 +172,7 @@ impl QuantityRef {
                     DistField::Sine(s, _) => ch.sines[s].phase,
                 }
             }
+            QuantityRef::Sea(i) => inst.sea.to_array()[i],
         }
     }
 
@@ -185,6 +197,11 @@ impl QuantityRef {
                     DistField::Sine(s, _) => ch.sines[s].phase = value,
                 }
             }
+            QuantityRef::Sea(i) => {
+                let mut a = inst.sea.to_array();
+                a[i] = value;
+                inst.sea = SeaParams::from_array(a);
+            }
         }
     }
 
@@ -204,6 +221,11 @@ impl QuantityRef {
             QuantityRef::Initial(8..=9) => sym(limits.max_rate_radps),
             QuantityRef::Disturbance(_, DistField::GmSigma) => (0.0, f64::INFINITY, false),
             QuantityRef::Disturbance(_, DistField::GmTau) => (0.0, f64::INFINITY, true),
+            QuantityRef::Sea(i) => (
+                SEA_FIELDS[i].low,
+                SEA_FIELDS[i].high,
+                SEA_FIELDS[i].open_low,
+            ),
             _ => (f64::NEG_INFINITY, f64::INFINITY, false),
         }
     }
@@ -217,6 +239,7 @@ impl QuantityRef {
                 "a standard deviation cannot be negative"
             }
             QuantityRef::Disturbance(_, DistField::GmTau) => "a correlation time must be positive",
+            QuantityRef::Sea(i) => SEA_FIELDS[i].doc,
             _ => "",
         }
     }
@@ -238,6 +261,7 @@ pub fn catalogue() -> Vec<QuantityRef> {
             }
         }
     }
+    all.extend((0..SEA_N).map(QuantityRef::Sea));
     all
 }
 
@@ -257,6 +281,7 @@ pub fn nominal_instance(
     eta0: [f64; 5],
     nu0: [f64; 5],
     disturbance: Disturbance<f64>,
+    sea: SeaParams<f64>,
 ) -> Instance<f64> {
     Instance {
         sample: 0,
@@ -264,7 +289,7 @@ pub fn nominal_instance(
         eta0,
         nu0,
         disturbance,
-        sea: Default::default(),
+        sea,
     }
 }
 

@@ -344,6 +344,9 @@ pub(crate) fn resolve(
                 if let Some(x) = c.exact_e1 {
                     ctrl.exact_e1 = x;
                 }
+                if let Some(x) = c.rho_standoff_m {
+                    ctrl.rho_standoff_m = x;
+                }
                 if let Some(tau) = c.open_loop_tau {
                     match &mut ctrl.law {
                         crate::control::Law::OpenLoop { tau: t } => *t = tau,
@@ -396,8 +399,17 @@ pub(crate) fn resolve(
         }
     }
 
+    // [actuators], [control], [sensors], [current]
+    let sea = super::sea::resolve([
+        ("actuators", f.actuators.as_ref()),
+        ("control", f.control.as_ref()),
+        ("sensors", f.sensors.as_ref()),
+        ("current", f.current.as_ref()),
+    ])?;
+
     // [uncertainty]: explicit names first, then wildcards fill the channels not given explicitly.
-    let nominal = super::quantity::nominal_instance(nominal_vehicle, eta0, nu0, disturbance);
+    let nominal =
+        super::quantity::nominal_instance(nominal_vehicle, eta0, nu0, disturbance, sea.params);
     let mut quantities: Vec<(QuantityRef, Quantity, Path, usize)> = Vec::new();
     let mut wild: Vec<&RawQuantity> = Vec::new();
     for rq in &raw {
@@ -545,11 +557,18 @@ pub(crate) fn resolve(
         quantities,
         requirements,
         output,
+        sea,
         source_name: file_name.to_string(),
     })
 }
 
 fn parse_name(name: &str, at: &Path) -> Result<QuantityRef, Issue> {
+    if super::sea::is_schedule_key(name) {
+        return Err(Issue::invalid(at.clone(), format!("`{name}` cannot be uncertain"))
+            .kind(ErrorKind::UnknownName)
+            .hint("the control and sensor rates and the delay fix the loop's schedule, the same for every sample; draw the limits, lags, noise and current instead")
+            .on_key());
+    }
     QuantityRef::parse(name).ok_or_else(|| {
         let mut names = catalogue_names();
         names.extend(wildcard_names());

@@ -35,6 +35,15 @@ pub struct StudyFile {
     pub requirements: Option<RequirementsSection>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub output: Option<OutputSection>,
+    /// The loop at sea (walked by `study::sea` against the one field list `sea_fields!`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub actuators: Option<toml::Table>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub control: Option<toml::Table>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<toml::Table>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub current: Option<toml::Table>,
 }
 
 /// A study seed: a TOML integer (0 ..= 2^63-1) or a string of decimal digits (any `u64`).
@@ -455,6 +464,9 @@ pub struct ControllerSection {
     pub nominal_compensation: Option<bool>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub exact_e1: Option<bool>,
+    /// Stand-off `rho_d` [m] of the rho channel (ours; default 0, the paper's law).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rho_standoff_m: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub open_loop_tau: Option<[f64; 3]>,
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -57,6 +57,7 @@ pub(crate) fn validate(s: &Study) -> Result<(), Issue> {
     quantities(s)?;
     requirements(s)?;
     output(s)?;
+    super::sea::validate(s)?;
     Ok(())
 }
 
@@ -308,6 +309,13 @@ fn controllers(s: &Study) -> Result<(), Issue> {
                 .hint("give each [[controller]] a unique name = \"...\" (the name defaults to the preset)"));
         }
         let c = &nc.controller;
+        if !(c.rho_standoff_m >= 0.0 && c.rho_standoff_m.is_finite()) {
+            return Err(Issue::invalid(
+                base.clone().k("rho_standoff_m"),
+                format!("rho_standoff_m = {} must be a distance >= 0 m", c.rho_standoff_m),
+            )
+            .hint("the stand-off rho_d steers rho_e to rho_d > 0 instead of 0; leave it out (0) for the paper's law"));
+        }
         if c.nominal != s.nominal_vehicle {
             return Err(Issue::invalid(
                 base.clone(),
@@ -574,7 +582,7 @@ fn output(s: &Study) -> Result<(), Issue> {
 
 /// Legal but suspicious settings.
 pub(crate) fn warnings(s: &Study) -> Vec<String> {
-    let mut out = Vec::new();
+    let mut out = super::sea::warnings(s);
     let r = &s.requirements;
     let n = s.samples as f64;
     // The requirement is checked against the one-sided upper Clopper-Pearson limit at

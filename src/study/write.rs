@@ -108,6 +108,7 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
                 mlp: Some(c.mlp),
                 nominal_compensation: Some(c.nominal_compensation),
                 exact_e1: Some(c.exact_e1),
+                rho_standoff_m: Some(c.rho_standoff_m),
                 open_loop_tau: match c.law {
                     Law::OpenLoop { tau } => Some(tau),
                     Law::Pattern => None,
@@ -204,6 +205,19 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
         uncertainty: Some(uncertainty),
         requirements: Some(requirements),
         output: Some(output),
+        actuators: None,
+        control: None,
+        sensors: None,
+        current: None,
+    }
+    .with_sea(&s.sea)
+}
+
+impl StudyFile {
+    fn with_sea(mut self, sea: &super::sea::SeaSpec) -> Self {
+        let [a, c, se, cu] = super::sea::to_tables(sea).map(|(_, t)| t);
+        (self.actuators, self.control, self.sensors, self.current) = (a, c, se, cu);
+        self
     }
 }
 
@@ -287,6 +301,10 @@ pub(crate) fn resolved_toml(s: &Study) -> String {
         "limits",
         "controller",
         "uncertainty",
+        "actuators",
+        "control",
+        "sensors",
+        "current",
         "requirements",
         "output",
     ] {

@@ -20,6 +20,7 @@ mod report;
 mod report_numbers;
 mod resume;
 mod run;
+mod sea;
 mod stats;
 mod study;
 mod study_fuzz;

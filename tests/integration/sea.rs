@@ -1,0 +1,523 @@
+//! The loop at sea (issue 11): actuators, the sampled controller, sensors and the current, each
+//! against an outside truth (a closed form, a physical invariance, the ideal loop) rather than
+//! against itself.
+
+use auvmc::backend::cpu::{CpuBackend, Precision};
+use auvmc::backend::{Backend, TraceRequest};
+use auvmc::sim::{simulate, BreachSource, Instance, Outcome, Setup, Status, TraceRow};
+use auvmc::study::{parse_study, ErrorKind, Study};
+
+fn parse(text: &str) -> Study {
+    parse_study(text, "t.toml").unwrap_or_else(|e| panic!("should parse:\n{e}\n---\n{text}"))
+}
+
+fn quick_text() -> String {
+    std::fs::read_to_string("studies/quick.toml").unwrap()
+}
+
+/// The outcomes of every (sample, controller) of `study` on the CPU f64 path, packs included.
+fn outcomes(study: &Study) -> Vec<Vec<Outcome>> {
+    let sampler = study.sampler();
+    let instances: Vec<Instance<f64>> = (0..study.samples)
+        .map(|i| sampler.draw(study, i).instance)
+        .collect();
+    let cpu = CpuBackend::new(Precision::F64);
+    (0..study.controllers.len())
+        .map(|c| cpu.run(&study.setup(c), &instances, &[]).unwrap().outcomes)
+        .collect()
+}
+
+fn trace(setup: &Setup<f64>, inst: &Instance<f64>) -> (Outcome, Vec<TraceRow>) {
+    let (o, rows) = simulate(setup, inst, Some(1));
+    (o, rows.unwrap())
+}
+
+/// Limits at +-1e12 and zero lags on the continuous controller, with no sensors and no current,
+/// change nothing: every outcome of every sample is bit for bit the ideal loop's.
+#[test]
+fn huge_limits_and_zero_lags_give_the_ideal_loop_exactly() {
+    let ideal = parse(&quick_text());
+    let mut text = quick_text();
+    for input in ["tau_u", "tau_q", "tau_r"] {
+        text.push_str(&format!(
+            "\n[actuators.{input}]\nmin = -1e12\nmax = 1e12\nlag_s = 0.0\n"
+        ));
+    }
+    let sea = parse(&text);
+    assert!(sea.setup(0).sea.actuators && !sea.setup(0).sea.sampled());
+    let (a, b) = (outcomes(&ideal), outcomes(&sea));
+    let mut statuses = std::collections::BTreeSet::new();
+    for (c, (oa, ob)) in a.iter().zip(&b).enumerate() {
+        for (i, (x, y)) in oa.iter().zip(ob).enumerate() {
+            assert_eq!(
+                format!("{x:?}"),
+                format!("{y:?}"),
+                "controller {c}, sample {i}"
+            );
+            statuses.insert(x.status.name());
+        }
+    }
+    assert!(
+        statuses.len() >= 3,
+        "the comparison covers several ends: {statuses:?}"
+    );
+}
+
+/// A study with a sampled loop: the paper's scenario over `horizon` s with the given extra text.
+fn sea_study(extra: &str, horizon: f64) -> Study {
+    let text = quick_text().replace("horizon_s = 20.0", &format!("horizon_s = {horizon}"));
+    assert!(text.contains(&format!("horizon_s = {horizon}")));
+    parse(&format!("{text}\n{extra}"))
+}
+
+/// The delivered input stays inside its limits at every step point and moves by at most its
+/// rate limit per sample (a first-order lag after a rate limiter cannot be faster than it), while
+/// the controller asks for far more.
+#[test]
+fn delivered_inputs_respect_limits_and_rate_limits() {
+    let study = sea_study(
+        "[control]\nrate_hz = 20.0\ndelay_samples = 1\n\
+         [actuators.tau_u]\nmin = -50.0\nmax = 100.0\nrate_per_s = 400.0\nlag_s = 0.5\n\
+         [actuators.tau_q]\nmin = -20.0\nmax = 15.0\nlag_s = 0.1\n\
+         [actuators.tau_r]\nmin = -20.0\nmax = 20.0\nrate_per_s = 100.0\n",
+        8.0,
+    );
+    let sampler = study.sampler();
+    let lim = [(-50.0, 100.0), (-20.0, 15.0), (-20.0, 20.0)];
+    let rate = [400.0, f64::INFINITY, 100.0];
+    let ts = 0.05;
+    let mut beyond = [false; 3];
+    for c in 0..study.controllers.len() {
+        let setup = study.setup(c);
+        for s in 0..4 {
+            let inst = sampler.draw(&study, s).instance;
+            let (o, rows) = trace(&setup, &inst);
+            assert!(rows.len() > 10, "controller {c} sample {s}: {:?}", o.status);
+            for r in &rows {
+                for j in 0..3 {
+                    assert!(
+                        r.tau[j] >= lim[j].0 && r.tau[j] <= lim[j].1,
+                        "t {}: tau[{j}] = {} outside {:?}",
+                        r.t,
+                        r.tau[j],
+                        lim[j]
+                    );
+                    beyond[j] |= r.tau_cmd[j] < lim[j].0 || r.tau_cmd[j] > lim[j].1;
+                }
+            }
+            // Rows every step: compare the delivered input one sample (5 steps) apart.
+            for w in rows.windows(6) {
+                for j in [0, 2] {
+                    let d = (w[5].tau[j] - w[0].tau[j]).abs();
+                    assert!(
+                        d <= rate[j] * ts * (1.0 + 1e-9) + 1e-9,
+                        "t {}: tau[{j}] moved {d}",
+                        w[0].t
+                    );
+                }
+            }
+            for (input, (lo, hi)) in o.inputs.iter().zip(lim) {
+                assert!(input.peak_abs <= lo.abs().max(hi));
+                assert!(input.peak_cmd >= input.peak_abs - 1e-9 || input.sat_frac == 0.0);
+                assert!((0.0..=1.0).contains(&input.sat_frac));
+            }
+        }
+    }
+    assert_eq!(
+        beyond, [true; 3],
+        "the commands must exceed every limit for this test to mean anything"
+    );
+}
+
+/// The open-loop command through the lag: the delivered input is the closed form
+/// `tau (1 - exp(-(t - d Ts)/T))` from the delay `d Ts` on (0 before), at any plant step.
+#[test]
+fn lag_step_response_in_the_loop_is_the_closed_form() {
+    for (dt, delay) in [(0.01, 0u32), (0.01, 2), (0.002, 1)] {
+        let text = quick_text()
+            .replace("horizon_s = 20.0", "horizon_s = 3.0")
+            .replace("dt_s = 0.01", &format!("dt_s = {dt}"));
+        let study = parse(&format!(
+            "{text}\n[control]\nrate_hz = 20.0\ndelay_samples = {delay}\n\
+             [actuators.tau_u]\nmin = -50.0\nmax = 100.0\nlag_s = 0.5\n\
+             [actuators.tau_r]\nmin = -5.0\nmax = 5.0\nlag_s = 0.25\n"
+        ));
+        let mut setup = study.setup(0);
+        setup.controller.law = auvmc::control::Law::OpenLoop {
+            tau: [80.0, 0.0, -9.0],
+        };
+        let mut inst = study.nominal_instance();
+        inst.eta0[3] = 0.0; // level, so the open-loop run stays far from every limit
+        let (_, rows) = trace(&setup, &inst);
+        let t0 = delay as f64 * 0.05;
+        assert!(rows.len() as f64 >= 3.0 / dt);
+        for r in &rows {
+            let (u, rr) = if r.t + 1e-9 < t0 {
+                (0.0, 0.0)
+            } else {
+                (
+                    80.0 * (1.0 - (-(r.t - t0) / 0.5).exp()),
+                    -5.0 * (1.0 - (-(r.t - t0) / 0.25).exp()),
+                )
+            };
+            assert!(
+                (r.tau[0] - u).abs() < 1e-9,
+                "dt {dt} delay {delay} t {}: {} vs {u}",
+                r.t,
+                r.tau[0]
+            );
+            assert!(
+                (r.tau[2] - rr).abs() < 1e-9,
+                "dt {dt} delay {delay} t {}: {} vs {rr}",
+                r.t,
+                r.tau[2]
+            );
+            assert_eq!(r.tau_cmd, [80.0, 0.0, -9.0]);
+        }
+    }
+}
+
+/// With the velocities relative to the water, a current adds `v_c t` to the position and changes
+/// nothing else: the run in a constant current is the still-water run shifted by the drift, for
+/// a vehicle that moves on its own (open-loop inputs, a start velocity, damping and restoring).
+#[test]
+fn a_constant_current_carries_the_vehicle_with_the_water() {
+    let text = quick_text().replace("horizon_s = 20.0", "horizon_s = 5.0");
+    let still = parse(&text);
+    let (vx, vy, vz) = (0.3 * 0.5f64.cos(), 0.3 * 0.5f64.sin(), 0.05);
+    let moving = parse(&format!(
+        "{text}\n[current]\nspeed_mps = 0.3\ndirection_rad = 0.5\nvertical_mps = 0.05\n"
+    ));
+    for study in [&still, &moving] {
+        assert_eq!(study.setup(0).sea.current, std::ptr::eq(study, &moving));
+    }
+    let mut inst = still.nominal_instance();
+    inst.nu0 = [0.4, 0.1, -0.05, 0.02, 0.1];
+    let run = |s: &Study| {
+        let mut setup = s.setup(0);
+        setup.controller.law = auvmc::control::Law::OpenLoop {
+            tau: [20.0, 1.0, -2.0],
+        };
+        let mut i = inst;
+        i.sea = s.nominal_instance().sea;
+        trace(&setup, &i).1
+    };
+    let (a, b) = (run(&still), run(&moving));
+    assert_eq!(a.len(), b.len());
+    for (ra, rb) in a.iter().zip(&b) {
+        let drift = [vx * ra.t, vy * ra.t, vz * ra.t];
+        for (k, drift_k) in drift.iter().enumerate() {
+            assert!(
+                (rb.state[k] - ra.state[k] - drift_k).abs() < 1e-9,
+                "t {} axis {k}",
+                ra.t
+            );
+        }
+        for k in 3..10 {
+            assert!(
+                (rb.state[k] - ra.state[k]).abs() < 1e-12,
+                "t {} state {k}",
+                ra.t
+            );
+        }
+        assert!((rb.current[0] - vx).abs() < 1e-15 && rb.current[2] == vz);
+    }
+    // And a vehicle at rest relative to the water drifts with it exactly.
+    let mut setup = moving.setup(0);
+    setup.controller.law = auvmc::control::Law::OpenLoop { tau: [0.0; 3] };
+    let mut i = moving.nominal_instance();
+    (i.nu0, i.eta0[3], i.disturbance) = ([0.0; 5], 0.0, auvmc::model::Disturbance::none());
+    let (_, rows) = trace(&setup, &i);
+    let last = rows.last().unwrap();
+    assert!((last.state[0] - (i.eta0[0] + vx * last.t)).abs() < 1e-9);
+    assert!((last.state[2] - (i.eta0[2] + vz * last.t)).abs() < 1e-9);
+}
+
+/// A sample of a study with noisy sensors and a varying current reproduces alone: its outcome
+/// and trace do not depend on which other samples ran beside it.
+#[test]
+fn a_sample_with_noise_reproduces_alone() {
+    let study = sea_study(
+        "[control]\nrate_hz = 20.0\n\
+         [sensors.heading]\nrate_hz = 50.0\nsigma_rad = 0.01\nbias_sigma_rad = 0.02\nbias_tau_s = 30.0\n\
+         [sensors.velocity]\nrate_hz = 5.0\nsigma_mps = 0.01\nscale_sigma = 0.003\n\
+         [current]\nspeed_mps = 0.2\nspeed_gm_sigma_mps = 0.05\ndirection_gm_sigma_rad = 0.2\n\
+         [uncertainty.current]\ndirection_rad = { dist = \"uniform\", low = -3.0, high = 3.0 }\n",
+        4.0,
+    );
+    let sampler = study.sampler();
+    let instances: Vec<_> = (0..study.samples)
+        .map(|i| sampler.draw(&study, i).instance)
+        .collect();
+    let cpu = CpuBackend::new(Precision::F64);
+    let setup = study.setup(1);
+    let all = cpu
+        .run(
+            &setup,
+            &instances,
+            &[TraceRequest {
+                index: 5,
+                every_steps: 10,
+            }],
+        )
+        .unwrap();
+    let alone = cpu
+        .run(
+            &setup,
+            &instances[5..6],
+            &[TraceRequest {
+                index: 0,
+                every_steps: 10,
+            }],
+        )
+        .unwrap();
+    assert_eq!(
+        format!("{:?}", all.outcomes[5]),
+        format!("{:?}", alone.outcomes[0])
+    );
+    // Debug text compares NaN fields too (a run that diverges has NaN inputs at its stop).
+    assert_eq!(
+        format!("{:?}", all.traces[0].1),
+        format!("{:?}", alone.traces[0].1)
+    );
+    // The noise is there: measured and true errors differ, and two samples differ.
+    let rows = &alone.traces[0].1;
+    assert!(rows.iter().any(|r| r.errors_measured[2] != r.errors[2]));
+    assert_ne!(
+        format!("{:?}", all.outcomes[5]),
+        format!("{:?}", all.outcomes[6])
+    );
+}
+
+/// A 100 Hz controller (one sample per plant step) with ideal actuators and sensors is the
+/// continuous controller to within the sampling: the nominal runs end the same way at nearly the
+/// same time (docs/errata.md: every controller meets the pitch pole on the 60 s nominal run).
+#[test]
+fn a_fast_sampled_controller_approaches_the_continuous_one() {
+    let cont = sea_study("", 30.0);
+    let fast = sea_study("[control]\nrate_hz = 100.0\n", 30.0);
+    for c in 0..cont.controllers.len() {
+        let (a, _) = simulate(&cont.setup(c), &cont.nominal_instance(), None);
+        let (b, _) = simulate(&fast.setup(c), &fast.nominal_instance(), None);
+        assert_eq!(a.status, b.status, "{}", cont.controllers[c].name);
+        assert!(
+            (a.t_end_s - b.t_end_s).abs() < 0.5,
+            "{}: {} vs {}",
+            cont.controllers[c].name,
+            a.t_end_s,
+            b.t_end_s
+        );
+        for j in 0..3 {
+            let (x, y) = (a.channels[j].peak_ratio, b.channels[j].peak_ratio);
+            assert!(
+                (x - y).abs() < 0.1 * x.max(y),
+                "{} channel {j}: {x} vs {y}",
+                cont.controllers[c].name
+            );
+        }
+    }
+}
+
+/// Where a funnel is left: a controller whose measured heading is far off breaches its barrier
+/// on what it measures (the run stops, `measured`); one without a barrier leaves the funnel in
+/// the true errors (`true`).
+#[test]
+fn breach_source_says_who_saw_the_funnel_left() {
+    let study = sea_study(
+        "[control]\nrate_hz = 20.0\n[sensors.heading]\nrate_hz = 20.0\nsigma_rad = 0.3\n",
+        5.0,
+    );
+    let sampler = study.sampler();
+    let mut seen = std::collections::BTreeMap::new();
+    for c in 0..study.controllers.len() {
+        let setup = study.setup(c);
+        let barrier = setup.controller.has_barrier();
+        for s in 0..study.samples {
+            let (o, _) = simulate(&setup, &sampler.draw(&study, s).instance, None);
+            let source = o.breach_source;
+            match o.status {
+                Status::BarrierBreached => assert_eq!(source, Some(BreachSource::Measured)),
+                Status::BoundViolated => assert_eq!(source, Some(BreachSource::True)),
+                Status::Ok => assert_eq!(source, None),
+                _ => {}
+            }
+            if !barrier {
+                assert_ne!(o.status, Status::BarrierBreached);
+            }
+            *seen
+                .entry((o.status.name(), source.map(|b| b.name())))
+                .or_insert(0) += 1;
+        }
+    }
+    assert!(
+        seen.contains_key(&("barrier_breached", Some("measured"))),
+        "{seen:?}"
+    );
+    assert!(
+        seen.contains_key(&("bound_violated", Some("true"))),
+        "{seen:?}"
+    );
+}
+
+/// The stand-off: the funnel bounds `rho_e - rho_d`, which the trace shows next to the geometry.
+#[test]
+fn the_stand_off_shifts_the_rho_error() {
+    let text = quick_text().replace("horizon_s = 20.0", "horizon_s = 2.0");
+    let text = text.replacen(
+        "preset = \"tblf\"",
+        "preset = \"tblf\"\nrho_standoff_m = 2.0",
+        1,
+    );
+    let study = parse(&text);
+    assert_eq!(study.controllers[0].controller.rho_standoff_m, 2.0);
+    let (_, rows) = trace(&study.setup(0), &study.nominal_instance());
+    for r in &rows {
+        let d: f64 = (0..3)
+            .map(|k| (r.state[k] - r.reference[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(
+            (r.errors[0] - (d - 2.0)).abs() < 1e-9,
+            "t {}: {} vs {}",
+            r.t,
+            r.errors[0],
+            d - 2.0
+        );
+    }
+}
+
+#[track_caller]
+fn assert_bad(extra: &str, kind: ErrorKind, needle: &str) {
+    // An `[uncertainty]` part goes into the study's own table; the rest is appended.
+    let (tail, entry) = match extra.split_once("[uncertainty]\n") {
+        Some((before, entry)) => (before, Some(entry)),
+        None => (extra, None),
+    };
+    let mut text = quick_text();
+    if let Some(entry) = entry {
+        text = text.replacen("[uncertainty]\n", &format!("[uncertainty]\n{entry}"), 1);
+    }
+    let text = format!("{text}\n{tail}");
+    let line = if entry.is_some() {
+        text.lines().position(|l| l == "[uncertainty]").unwrap() + 1
+    } else {
+        text.lines().count() - tail.lines().count() + 1
+    };
+    match parse_study(&text, "bad.toml") {
+        Ok(_) => panic!("should be rejected:\n{extra}"),
+        Err(e) => {
+            let shown = e.to_string();
+            assert_eq!(e.kind(), kind, "{shown}");
+            let l = e.line().expect("a line");
+            assert!(l >= line, "line {l} before the table at {line}: {shown}");
+            assert!(shown.starts_with(&format!("bad.toml:{l}:")), "{shown}");
+            assert!(shown.contains(needle), "`{needle}` not in\n{shown}");
+        }
+    }
+}
+
+#[test]
+fn bad_loop_at_sea_input_is_located_and_explained() {
+    use ErrorKind::*;
+    assert_bad(
+        "[control]\nrate_hz = 20.0\n[actuators.tau_u]\nlag_s = -0.1\n",
+        Invalid,
+        "lag_s` = -0.1 is outside [0, inf]",
+    );
+    assert_bad(
+        "[actuators.tau_q]\nmin = 5.0\n",
+        Invalid,
+        "actuators.tau_q.min` = 5 is outside [-inf, 0]",
+    );
+    assert_bad(
+        "[actuators.tau_r]\nmax = -1.0\n",
+        Invalid,
+        "outside [0, inf]",
+    );
+    assert_bad(
+        "[control]\nrate_hz = 30.0\n",
+        Invalid,
+        "not a whole number of plant steps",
+    );
+    assert_bad(
+        "[actuators.tau_u]\nlag_s = 0.5\n",
+        Invalid,
+        "needs a sampled controller",
+    );
+    assert_bad(
+        "[control]\ndelay_samples = 1\n",
+        Invalid,
+        "needs a sampled controller",
+    );
+    assert_bad(
+        "[control]\nrate_hz = 20.0\ndelay_samples = 9\n",
+        Invalid,
+        "outside 0 ..= 4",
+    );
+    assert_bad(
+        "[sensors.depth]\nrate_hz = 10.0\n",
+        Invalid,
+        "needs a sampled controller",
+    );
+    assert_bad(
+        "[control]\nrate_hz = 20.0\n[sensors.depth]\nsigma_m = 0.1\n",
+        Invalid,
+        "no rate_hz",
+    );
+    assert_bad(
+        "[control]\nrate_hz = 20.0\n[sensors.pitch]\nrate_hz = 300.0\n",
+        Invalid,
+        "whole number of plant steps",
+    );
+    assert_bad(
+        "[actuators.tau_u]\nmaxx = 3.0\n",
+        UnknownKey,
+        "did you mean `actuators.tau_u.max`",
+    );
+    assert_bad(
+        "[sensors.heading]\nsigma_deg = 3.0\n",
+        UnknownKey,
+        "sensors.heading.sigma_rad",
+    );
+    assert_bad(
+        "[current]\nspeed_mps = \"fast\"\n",
+        WrongType,
+        "must be a number",
+    );
+    assert_bad(
+        "[actuators.tau_q]\nmin = -5.0\nfin_speed_mps = 1.0\n",
+        Invalid,
+        "not both set",
+    );
+    assert_bad(
+        "[uncertainty]\n\"control.rate_hz\" = { dist = \"uniform\", low = 10, high = 20 }\n",
+        UnknownName,
+        "cannot be uncertain",
+    );
+    assert_bad(
+        "[uncertainty]\n\"current.speed_mps\" = { dist = \"uniform\", low = 0, high = 1 }\n",
+        Invalid,
+        "no [current]",
+    );
+    assert_bad("[actuators.tau_u]\nmax = 100.0\n[uncertainty]\n\"actuators.tau_u.max\" = { dist = \"uniform\", low = -10, high = 100 }\n", Invalid, "outside [0, inf]");
+    assert_bad(
+        "[[controller]]\npreset = \"tblf\"\nname = \"so\"\nrho_standoff_m = -1.0\n",
+        Invalid,
+        "rho_standoff_m",
+    );
+}
+
+/// The shipped study parses, its resolved form parses back to the same study, and its schedule
+/// is what its comments say.
+#[test]
+fn sea_study_resolves_and_round_trips() {
+    let s = auvmc::study::load_study(std::path::Path::new("studies/sea.toml")).unwrap();
+    let sched = s.setup(0).sea;
+    assert_eq!(sched.sample_steps, 5);
+    assert_eq!(sched.delay_samples, 1);
+    assert_eq!(sched.sensor_steps, [10, 10, 2, 2, 20, 2]);
+    assert!(sched.actuators && sched.current);
+    let back = parse_study(&s.resolved_toml(), "sea.resolved.toml").unwrap();
+    assert_eq!(back.sea, s.sea);
+    assert_eq!(back.quantities, s.quantities);
+}
