@@ -8,6 +8,7 @@
 use super::{Backend, BackendError, BatchResult, TraceRequest};
 use crate::lanes::{PackF32, PackF64};
 use crate::sim::pack::simulate_pack;
+use crate::sim::sampled::run_sampled;
 use crate::sim::{simulate, Instance, Outcome, Setup};
 use crate::Num;
 use rayon::prelude::*;
@@ -95,11 +96,9 @@ impl CpuBackend {
         let every = |i: usize| traces.iter().find(|t| t.index == i).map(|t| t.every_steps);
         let mut outcomes: Vec<Option<Outcome>> = vec![None; instances.len()];
         let mut out = BatchResult::default();
-        // Traced instances, and all of them in scalar mode or with a sampled controller (whose
-        // loop runs one instance at a time: `sim::sampled`), one at a time.
-        let packs = self.packs && !setup.sea.sampled();
+        // Traced instances, and all of them in scalar mode, one at a time.
         let alone: Vec<usize> = (0..instances.len())
-            .filter(|&i| !packs || every(i).is_some())
+            .filter(|&i| !self.packs || every(i).is_some())
             .collect();
         let results: Vec<_> = alone
             .par_iter()
@@ -125,7 +124,15 @@ impl CpuBackend {
                 let todo: Vec<usize> = (0..slots.len()).filter(|&i| slots[i].is_none()).collect();
                 let list: Vec<Instance<L::Scalar>> =
                     todo.iter().map(|&i| instances[base + i].cast()).collect();
-                for (&i, o) in todo.iter().zip(simulate_pack::<L>(&setup_t, &list)) {
+                let done: Vec<Outcome> = if setup_t.sea.sampled() {
+                    run_sampled::<L>(&setup_t, &list, None)
+                        .into_iter()
+                        .map(|(o, _)| o)
+                        .collect()
+                } else {
+                    simulate_pack::<L>(&setup_t, &list)
+                };
+                for (&i, o) in todo.iter().zip(done) {
                     slots[i] = Some(o);
                 }
             });

@@ -18,10 +18,11 @@ use super::{
     init_controller, law_at, plant_at, rk4_step, state, trace_row, Instance, Outcome, PointView,
     Setup, State, TimeTerms, TraceRow, Track,
 };
-use crate::model::Attitude;
+use crate::lanes::{from_fn, MAX_LANES};
+use crate::model::{Attitude, Disturbance, Vehicle};
 use crate::sea::sensor::{Sensors, MEASURED_N};
 use crate::sea::{actuator, MAX_DELAY_SAMPLES};
-use crate::Real;
+use crate::{Num, Real};
 
 /// The actuator chain of one run: the delay line, the rate limiter's last output and the lag.
 #[derive(Debug, Clone, Copy)]
@@ -113,9 +114,49 @@ impl<T: Real> Actuators<T> {
     }
 }
 
-/// The true state's measured components `(x, y, z, theta, psi, u, v, w, q, r)`.
-fn truth<T: Real>(x: &State<T>) -> [T; MEASURED_N] {
-    std::array::from_fn(|i| x[state::ETA + i])
+/// One run's loop state beside the augmented state: bookkeeping, sensors, actuators and what
+/// the controller last computed.
+struct LoopLane<S: Real> {
+    /// Index of its instance in the list.
+    index: usize,
+    /// Whether it runs an instance (false once it ended, until it is refilled).
+    active: bool,
+    track: Track<S>,
+    sensors: Sensors<S>,
+    act: Actuators<S>,
+    /// The controller's last command and measured errors, held between samples.
+    cmd: [S; 3],
+    z_meas: [S; 3],
+    /// The controller's state update due after this step point: the derivatives of
+    /// `alpha_c, lambda_hat, h_hat` and the filter inputs `alpha_m`.
+    pending: Option<([S; 9], Option<[S; 3]>)>,
+    rows: Option<Vec<TraceRow>>,
+}
+
+impl<S: Real> LoopLane<S> {
+    fn new(setup: &Setup<S>, inst: &Instance<S>, index: usize, traced: bool) -> Self {
+        LoopLane {
+            index,
+            active: true,
+            track: Track::new(setup, inst),
+            sensors: Sensors::new(&inst.sea, setup.seed, inst.sample),
+            act: Actuators::new(inst, setup.dt),
+            cmd: [S::zero(); 3],
+            z_meas: [S::zero(); 3],
+            pending: None,
+            rows: traced.then(Vec::new),
+        }
+    }
+}
+
+fn lane_state<L: Num>(x: &State<L>, i: usize) -> State<L::Scalar> {
+    State::<L::Scalar>::from_fn(|c, _| x[c].lane(i))
+}
+
+fn set_lane<L: Num>(x: &mut State<L>, i: usize, xi: &State<L::Scalar>) {
+    for c in 0..state::N {
+        x[c] = x[c].with_lane(i, xi[c]);
+    }
 }
 
 /// Runs one instance of a study with a sampled controller to its end (trace rows as
@@ -125,112 +166,248 @@ pub fn simulate_sampled<T: Real>(
     inst: &Instance<T>,
     trace_every: Option<u32>,
 ) -> (Outcome, Option<Vec<TraceRow>>) {
+    run_sampled::<T>(setup, std::slice::from_ref(inst), trace_every)
+        .pop()
+        .expect("one instance, one result")
+}
+
+/// Runs every instance of a study with a sampled controller to its end, `L::LANES` at a time
+/// (one instance per SIMD lane; `L` a scalar: one at a time), with a trace of every instance when
+/// `trace_every` is given; the results in list order.
+///
+/// The controller's law, the time terms and the plant's RK4 stages are evaluated for the whole
+/// pack; sensors, actuators and bookkeeping lane by lane with the scalar code. Every lane of a
+/// pack is at a control sample at the same plant step: a lane whose run ends waits for the next
+/// sample boundary of the pack before it takes the next instance (at most `sample_steps - 1`
+/// idle steps). Every lane operation is the scalar one, so an instance's outcome is bit-identical
+/// whatever lane it ran in and whoever its neighbours were (tested below).
+pub fn run_sampled<L: Num>(
+    setup: &Setup<L::Scalar>,
+    instances: &[Instance<L::Scalar>],
+    trace_every: Option<u32>,
+) -> Vec<(Outcome, Option<Vec<TraceRow>>)> {
     let sched = setup.sea;
     let ns = sched.sample_steps;
+    assert!(ns > 0, "a sampled controller");
     let dt = setup.dt;
-    let ts = T::of_u32(ns) * dt;
-    let half = dt / T::c(2.0);
-    let mut x = super::initial_state(setup, inst);
-    let mut track = Track::new(setup, inst);
-    let mut sensors = Sensors::new(&inst.sea, setup.seed, inst.sample);
-    let mut act = Actuators::new(inst, dt);
-    let mut trace = trace_every.map(|_| Vec::new());
+    let ts = L::Scalar::of_u32(ns) * dt;
+    let half = dt / L::Scalar::c(2.0);
     let every = trace_every.unwrap_or(1).max(1);
-    // The controller's last command and measured errors, held between samples.
-    let mut cmd = [T::zero(); 3];
-    let mut z_meas = [T::zero(); 3];
-    let filter_decay: [T; 3] =
+    let filter_decay: [L::Scalar; 3] =
         std::array::from_fn(|j| (-ts / setup.controller.effective_gains(j).kappa).exp());
-    loop {
-        let k = track.k;
-        let t = T::of_u32(k) * dt;
-        let now = TimeTerms::at(setup, &inst.disturbance, t);
+    let mut results: Vec<Option<(Outcome, Option<Vec<TraceRow>>)>> = vec![None; instances.len()];
+    if instances.is_empty() {
+        return Vec::new();
+    }
+    let mut next = 0usize;
+    let mut x = State::<L>::from_element(L::zero());
+    let mut lanes: Vec<LoopLane<L::Scalar>> = Vec::with_capacity(L::LANES);
+    for i in 0..L::LANES {
+        // Lanes beyond the list's length idle on a copy of its last instance.
+        let index = next.min(instances.len() - 1);
+        let mut lane = LoopLane::new(setup, &instances[index], index, trace_every.is_some());
+        lane.active = next < instances.len();
+        next += 1;
+        set_lane(&mut x, i, &super::initial_state(setup, &instances[index]));
+        lanes.push(lane);
+    }
+    let gather = |lanes: &[LoopLane<L::Scalar>]| {
+        let inst = |i: usize| &instances[lanes[i].index];
+        let vehicle = Vehicle::from_array(std::array::from_fn(|p| {
+            from_fn(|i| inst(i).vehicle.to_array()[p])
+        }));
+        (vehicle, Disturbance::gather(|i| &inst(i).disturbance))
+    };
+    let (mut vehicle, mut dist) = gather(&lanes);
+    let lane3 = |a: &[L; 3], i: usize| -> [L::Scalar; 3] { a.map(|v| v.lane(i)) };
+    let mut g = 0u32; // the pack's step count: every running lane has k = g (mod ns)
+    while lanes.iter().any(|l| l.active) || next < instances.len() {
+        let sample = g.is_multiple_of(ns);
+        if sample && next < instances.len() {
+            let mut refilled = false;
+            for (i, lane) in lanes.iter_mut().enumerate() {
+                if !lane.active && next < instances.len() {
+                    *lane = LoopLane::new(setup, &instances[next], next, trace_every.is_some());
+                    set_lane(&mut x, i, &super::initial_state(setup, &instances[next]));
+                    next += 1;
+                    refilled = true;
+                }
+            }
+            if refilled {
+                (vehicle, dist) = gather(&lanes);
+            }
+        }
+        let t: L = from_fn(|i| L::Scalar::of_u32(lanes[i].track.k) * dt);
+        let now = TimeTerms::at(setup, &dist, t);
         let eta = state::eta(&x);
         let nu = state::nu(&x);
         let att = Attitude::of(eta[3], eta[4]);
         let z_true = super::funnel_errors(setup, &eta, &att, &now.pd);
-        let vc = track.current(setup);
-        let mut breached = 0u32;
-        let mut dctrl = None;
-        if sched.sensors() {
-            sensors.update(&inst.sea, &sched, dt, k, &truth(&x));
-        }
-        if k.is_multiple_of(ns) {
-            let m = sensors.read(&sched, &truth(&x));
-            let eta_m = [m[0], m[1], m[2], m[3], m[4]];
-            let nu_m = [m[5], m[6], m[7], m[8], m[9]];
-            if k == 0 {
-                init_controller(setup, &eta_m, &nu_m, &mut x);
-            }
-            let att_m = Attitude::of(eta_m[3], eta_m[4]);
-            let law = law_at(setup, &now, &att_m, &eta_m, &nu_m, &x);
-            breached = (0..3).fold(0, |b, j| b | (u32::from(law.breached[j]) << j));
-            cmd = law.tau;
-            z_meas = law.z;
-            act.sample(setup, inst, cmd, nu[0], ts);
-            dctrl = Some((law.dctrl, law.channels));
-        }
-        // The disturbance at the step point and at the stages (the Gauss-Markov part held).
-        let gm = track.gm.x;
-        let with_gm = |det: [T; 5]| -> [T; 5] { std::array::from_fn(|c| det[c] + gm[c]) };
-        let d = with_gm(now.d_det);
-        let row = |x: &State<T>, tau: &[T; 3]| {
-            trace_row(
-                t, x, tau, &cmd, &z_true, &z_meas, &now.beta, &now.pd, &d, &vc,
-            )
-        };
-        let on_grid = k.is_multiple_of(every) || k == setup.steps;
-        if let (Some(rows), true) = (trace.as_mut(), on_grid) {
-            rows.push(row(&x, &act.delivered));
-        }
-        let view = PointView {
-            z: z_true,
-            beta: now.beta,
-            tau: act.delivered,
-            tau_cmd: cmd,
-            breached,
-        };
-        if let Some(outcome) = track.at_point(setup, &x, &view) {
-            // The stop point of an early end is always in the trace.
-            if let (Some(rows), false) = (trace.as_mut(), on_grid) {
-                rows.push(row(&x, &act.delivered));
-            }
-            return (outcome, trace);
-        }
-        // The controller's states advance once per sample.
-        if let Some((dc, channels)) = dctrl {
-            if let Some(ch) = channels {
-                for j in 0..3 {
-                    let a = ch[j].alpha_m;
-                    x[state::ALPHA_C + j] = a + (x[state::ALPHA_C + j] - a) * filter_decay[j];
+        let mut breached = [0u32; MAX_LANES];
+        if sample {
+            // What each lane's controller reads: its sensors' held values, or the truth.
+            let mut m = [L::zero(); MEASURED_N];
+            for (i, lane) in lanes.iter_mut().enumerate() {
+                let xi = lane_state(&x, i);
+                let truth: [L::Scalar; MEASURED_N] = std::array::from_fn(|c| xi[state::ETA + c]);
+                if lane.active && sched.sensors() {
+                    lane.sensors.update(
+                        &instances[lane.index].sea,
+                        &sched,
+                        dt,
+                        lane.track.k,
+                        &truth,
+                    );
+                }
+                let mi = lane.sensors.read(&sched, &truth);
+                if lane.active && lane.track.k == 0 {
+                    let mut xi = xi;
+                    init_controller(
+                        setup,
+                        &[mi[0], mi[1], mi[2], mi[3], mi[4]],
+                        &[mi[5], mi[6], mi[7], mi[8], mi[9]],
+                        &mut xi,
+                    );
+                    set_lane(&mut x, i, &xi);
+                }
+                for c in 0..MEASURED_N {
+                    m[c] = m[c].with_lane(i, mi[c]);
                 }
             }
-            for i in 3..9 {
-                x[state::ALPHA_C + i] += ts * dc[i];
+            let eta_m = [m[0], m[1], m[2], m[3], m[4]];
+            let nu_m = [m[5], m[6], m[7], m[8], m[9]];
+            let att_m = Attitude::of(eta_m[3], eta_m[4]);
+            let law = law_at(setup, &now, &att_m, &eta_m, &nu_m, &x);
+            for (i, lane) in lanes.iter_mut().enumerate() {
+                if !lane.active {
+                    continue;
+                }
+                breached[i] =
+                    (0..3).fold(0, |b, j| b | (((L::bits(law.breached[j]) >> i) & 1) << j));
+                lane.cmd = lane3(&law.tau, i);
+                lane.z_meas = lane3(&law.z, i);
+                let u = nu[0].lane(i);
+                lane.act
+                    .sample(setup, &instances[lane.index], lane.cmd, u, ts);
+                lane.pending = Some((
+                    law.dctrl.map(|v| v.lane(i)),
+                    law.channels
+                        .map(|ch| std::array::from_fn(|j| ch[j].alpha_m.lane(i))),
+                ));
+            }
+        } else if sched.sensors() {
+            for (i, lane) in lanes.iter_mut().enumerate() {
+                if lane.active {
+                    let xi = lane_state(&x, i);
+                    let truth: [L::Scalar; MEASURED_N] =
+                        std::array::from_fn(|c| xi[state::ETA + c]);
+                    lane.sensors.update(
+                        &instances[lane.index].sea,
+                        &sched,
+                        dt,
+                        lane.track.k,
+                        &truth,
+                    );
+                }
             }
         }
+        // Each lane's step point: trace row, bookkeeping, the controller's state update.
+        for (i, lane) in lanes.iter_mut().enumerate() {
+            if !lane.active {
+                continue;
+            }
+            let k = lane.track.k;
+            let mut xi = lane_state(&x, i);
+            let gm = lane.track.gm.x;
+            let d: [L::Scalar; 5] = std::array::from_fn(|c| now.d_det[c].lane(i) + gm[c]);
+            let vc = lane.track.current(setup);
+            let (zt, beta, pd) = (lane3(&z_true, i), lane3(&now.beta, i), lane3(&now.pd, i));
+            let ti = t.lane(i);
+            let row = |lane: &LoopLane<L::Scalar>, xi: &State<L::Scalar>| {
+                trace_row(
+                    ti,
+                    xi,
+                    &lane.act.delivered,
+                    &lane.cmd,
+                    &zt,
+                    &lane.z_meas,
+                    &beta,
+                    &pd,
+                    &d,
+                    &vc,
+                )
+            };
+            let on_grid = k.is_multiple_of(every) || k == setup.steps;
+            if on_grid && lane.rows.is_some() {
+                let r = row(lane, &xi);
+                lane.rows.iter_mut().for_each(|rows| rows.push(r));
+            }
+            let view = PointView {
+                z: zt,
+                beta,
+                tau: lane.act.delivered,
+                tau_cmd: lane.cmd,
+                breached: breached[i],
+            };
+            if let Some(outcome) = lane.track.at_point(setup, &xi, &view) {
+                // The stop point of an early end is always in the trace.
+                if !on_grid && lane.rows.is_some() {
+                    let r = row(lane, &xi);
+                    lane.rows.iter_mut().for_each(|rows| rows.push(r));
+                }
+                results[lane.index] = Some((outcome, lane.rows.take()));
+                lane.active = false;
+                continue;
+            }
+            // The controller's states advance once per sample.
+            if let Some((dc, alpha_m)) = lane.pending.take() {
+                if let Some(a) = alpha_m {
+                    for j in 0..3 {
+                        let c = state::ALPHA_C + j;
+                        xi[c] = a[j] + (xi[c] - a[j]) * filter_decay[j];
+                    }
+                }
+                for (c, dci) in dc.iter().enumerate().skip(3) {
+                    xi[state::ALPHA_C + c] += ts * *dci;
+                }
+                set_lane(&mut x, i, &xi);
+            }
+        }
+        if !lanes.iter().any(|l| l.active) {
+            g += 1;
+            continue;
+        }
         // The plant with the delivered inputs; the controller's states are constant in between.
-        let d_mid = with_gm(inst.disturbance.deterministic(t + half));
-        let d_end = with_gm(inst.disturbance.deterministic(t + dt));
-        let tau_mid = act.at_stage(true);
-        let tau_end = act.at_stage(false);
-        let plant = |tau: &[T; 3], d: &[T; 5], xs: &State<T>| -> State<T> {
+        let gm: [L; 5] = std::array::from_fn(|c| from_fn(|i| lanes[i].track.gm.x[c]));
+        let vcs: Vec<[L::Scalar; 3]> = lanes.iter().map(|l| l.track.current(setup)).collect();
+        let vc: [L; 3] = std::array::from_fn(|c| from_fn(|i| vcs[i][c]));
+        let with_gm = |det: [L; 5]| -> [L; 5] { std::array::from_fn(|c| det[c] + gm[c]) };
+        let d = with_gm(now.d_det);
+        let d_mid = with_gm(dist.deterministic(t + L::splat(half)));
+        let d_end = with_gm(dist.deterministic(t + L::splat(dt)));
+        let per_lane =
+            |v: Vec<[L::Scalar; 3]>| -> [L; 3] { std::array::from_fn(|j| from_fn(|i| v[i][j])) };
+        let tau_now = per_lane(lanes.iter().map(|l| l.act.delivered).collect());
+        let tau_mid = per_lane(lanes.iter().map(|l| l.act.at_stage(true)).collect());
+        let tau_end = per_lane(lanes.iter().map(|l| l.act.at_stage(false)).collect());
+        let plant = |tau: &[L; 3], d: &[L; 5], xs: &State<L>| -> State<L> {
             let eta = state::eta(xs);
             let nu = state::nu(xs);
             let att = Attitude::of(eta[3], eta[4]);
-            let (eta_dot, nu_dot) = plant_at(setup, &inst.vehicle, &att, &nu, tau, d, &vc);
-            let mut dx = State::<T>::from_element(T::zero());
+            let (eta_dot, nu_dot) = plant_at(setup, &vehicle, &att, &nu, tau, d, &vc);
+            let mut dx = State::<L>::from_element(L::zero());
             for c in 0..5 {
                 dx[state::ETA + c] = eta_dot[c];
                 dx[state::NU + c] = nu_dot[c];
             }
             dx
         };
-        let k1 = plant(&act.delivered, &d, &x);
-        let t_end = t + dt;
+        let k1 = plant(&tau_now, &d, &x);
+        let mut stage = 0;
         let stepped = rk4_step(
-            |tsg, xs| {
-                Ok::<_, std::convert::Infallible>(if tsg == t_end {
+            |_, xs| {
+                stage += 1;
+                Ok::<_, std::convert::Infallible>(if stage == 3 {
                     plant(&tau_end, &d_end, xs)
                 } else {
                     plant(&tau_mid, &d_mid, xs)
@@ -239,10 +416,126 @@ pub fn simulate_sampled<T: Real>(
             t,
             &x,
             k1,
-            dt,
+            L::splat(dt),
         );
         x = stepped.unwrap_or_else(|(_, never)| match never {});
-        act.advance();
-        track.advance();
+        for lane in lanes.iter_mut().filter(|l| l.active) {
+            lane.act.advance();
+            lane.track.advance();
+        }
+        g += 1;
+    }
+    results
+        .into_iter()
+        .map(|r| r.expect("every instance ran to its end"))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lanes::{PackF32, PackF64};
+    use crate::scenario::{paper_instance, paper_setup};
+    use crate::sea::{Schedule, SeaParams, N_SENSOR_GROUPS};
+
+    /// A varied list of at-sea instances: limits, lags, sensor noise and biases, currents, and
+    /// runs that end early next to runs that reach the horizon.
+    fn instances() -> Vec<Instance<f64>> {
+        (0..21u32)
+            .map(|s| {
+                let mut inst = paper_instance();
+                inst.sample = s;
+                let f = (s as f64 * 0.7).sin();
+                inst.vehicle.m11 *= 1.0 + 0.1 * f;
+                inst.eta0[4] += 0.3 * (s as f64 * 0.4).cos();
+                inst.sea = SeaParams {
+                    u_min: -50.0 - 30.0 * f,
+                    u_max: 100.0 + 500.0 * f.abs() * (s % 2) as f64,
+                    u_lag_s: 0.5 * (s % 3) as f64,
+                    u_rate: if s % 4 == 0 { 300.0 } else { f64::INFINITY },
+                    q_min: -20.0,
+                    q_max: 20.0 + 100.0 * (s % 2) as f64,
+                    q_lag_s: 0.1,
+                    q_fin_speed_mps: if s % 5 == 0 { 1.0 } else { 0.0 },
+                    q_fin_floor: 0.3,
+                    r_min: -200.0,
+                    r_max: 200.0,
+                    heading_sigma: 0.01 * (s % 3) as f64,
+                    heading_bias_sigma: 0.02,
+                    heading_bias_tau_s: 30.0,
+                    vel_sigma: 0.02,
+                    vel_scale_sigma: 0.01,
+                    pos_bias_sigma: 0.5,
+                    rates_sigma: 0.003,
+                    current_speed_mps: 0.1 * (s % 4) as f64,
+                    current_direction_rad: f,
+                    current_speed_sigma_mps: 0.05,
+                    current_direction_sigma_rad: 0.1,
+                    ..SeaParams::default()
+                };
+                if s == 7 {
+                    inst.eta0[0] = 40.0; // outside the rho funnel at t = 0
+                }
+                inst
+            })
+            .collect()
+    }
+
+    fn check<L: Num>(controller: &str, steps: u32, take: usize) {
+        let mut setup = paper_setup(controller);
+        setup.steps = steps;
+        setup.seed = 42;
+        setup.sea = Schedule {
+            sample_steps: 5,
+            delay_samples: 1,
+            sensor_steps: [10, 10, 2, 2, 20, 2],
+            actuators: true,
+            current: true,
+        };
+        assert_eq!(setup.sea.sensor_steps.len(), N_SENSOR_GROUPS);
+        let setup = setup.cast::<L::Scalar>();
+        let list: Vec<_> = instances()
+            .iter()
+            .take(take)
+            .map(|i| i.cast::<L::Scalar>())
+            .collect();
+        let packed = run_sampled::<L>(&setup, &list, None);
+        assert_eq!(packed.len(), list.len());
+        let mut ends = std::collections::BTreeSet::new();
+        for (i, inst) in list.iter().enumerate() {
+            let (alone, _) = simulate_sampled(&setup, inst, None);
+            assert_eq!(
+                format!("{:?}", packed[i].0),
+                format!("{alone:?}"),
+                "{controller}, instance {i}"
+            );
+            ends.insert(format!("{:?}", alone.status));
+        }
+        assert!(
+            ends.len() >= 2 || take < 20,
+            "{controller}: one kind of end only: {ends:?}"
+        );
+        let mut rev = list.clone();
+        rev.reverse();
+        let back = run_sampled::<L>(&setup, &rev, None);
+        for (i, o) in back.iter().rev().enumerate() {
+            assert_eq!(format!("{:?}", o.0), format!("{:?}", packed[i].0));
+        }
+    }
+
+    #[test]
+    fn sampled_packs_equal_scalar_runs_bit_for_bit() {
+        for c in [
+            "tblf",
+            "log_blf",
+            "ft_quadratic",
+            "backstepping",
+            "open_loop",
+        ] {
+            check::<PackF64>(c, 600, 21);
+            check::<PackF32>(c, 600, 21);
+        }
+        check::<PackF64>("tblf", 50, 2);
+        check::<PackF32>("tblf", 50, 0);
     }
 }
