@@ -573,8 +573,17 @@ mod tests {
             .metrics
             .iter()
             .all(|m| m.max_abs == 0.0 && m.beyond == 0));
-        assert_eq!(c.vs_f32.metrics.len(), 24);
+        // 24 of the ideal loop, and per input the command peak and the time beyond the limits.
+        assert_eq!(c.vs_f32.metrics.len(), 30);
         assert!(format!("{r}").contains("result: PASS"));
+    }
+
+    #[test]
+    fn command_peaks_are_never_judged_and_saturated_time_only_on_completed_runs() {
+        assert!(!judged("tau_q.peak_cmd", true) && !judged("tau_q.peak_cmd", false));
+        assert!(judged("tau_q.sat_time_s", true) && !judged("tau_q.sat_time_s", false));
+        assert!(judged("tau_q.peak_abs", true) && !judged("tau_q.peak_abs", false));
+        assert!(judged("rho_e.iae", false));
     }
 
     #[test]

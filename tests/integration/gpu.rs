@@ -1253,3 +1253,44 @@ fn gpu_sea_saturation_driven_ends_like_cpu() {
         assert!(causes.contains(&want), "no run ends {want:?}");
     }
 }
+
+/// The loop at sea's state (sensors, delay line, lag, water) lives in the state buffer, so a run
+/// does not depend on how it is cut into chunks and batches, the chunks the driver cuts and the
+/// host reruns included: the same bits with 5, 97, 333 and 1000 steps per dispatch (llvmpipe cuts
+/// the 1000-step chunks of the sampled kernel, and the 333- and 1000-step ones of `step_chunk`
+/// here), batches of 7, and adaptively; the continuous loop at sea likewise.
+#[test]
+fn gpu_sea_runs_do_not_depend_on_batching_or_chunking() {
+    let Some(g) = gpu() else { return };
+    for (label, (setup, instances)) in [
+        ("sampled", sea_sampled("tblf", 24, 12.0, 2, 3)),
+        ("continuous", sea_continuous("log_blf", 24, 6.0)),
+    ] {
+        let mut cut = Vec::new();
+        let mut run = |fixed: Option<u32>, batch: Option<usize>| {
+            let b = g.with_dispatch(DispatchConfig {
+                fixed_steps: fixed,
+                max_batch: batch,
+                ..Default::default()
+            });
+            let out = bits(&b.run(&setup, &instances, &[]).unwrap().outcomes);
+            if b.steps_per_dispatch_cap() < MAX_STEPS_PER_DISPATCH {
+                cut.push(fixed);
+            }
+            out
+        };
+        let want = run(Some(5), None);
+        for n in [97, 333, 1000] {
+            assert_eq!(run(Some(n), None), want, "{label}: {n} steps per dispatch");
+        }
+        assert_eq!(run(Some(64), Some(7)), want, "{label}: batches of 7");
+        assert_eq!(run(None, None), want, "{label}: adaptive");
+        eprintln!("{label}: chunks cut by the driver and rerun: {cut:?}");
+        if g.device().contains("llvmpipe") {
+            assert!(
+                cut.contains(&Some(1000)),
+                "{label}: no chunk was cut: {cut:?}"
+            );
+        }
+    }
+}
