@@ -500,14 +500,28 @@ impl fmt::Display for VerifyReport {
         let failures = self.failures();
         writeln!(f)?;
         if failures.is_empty() {
-            writeln!(f, "result: PASS")
+            writeln!(f, "result: PASS")?;
         } else {
             writeln!(f, "result: FAIL")?;
             for x in failures {
                 writeln!(f, "  {x}")?;
             }
-            Ok(())
         }
+        // Where CPU f32 itself fails against CPU f64, f32 rounding decides the runs (a chaotic
+        // loop: a saturated loop without a barrier over a long horizon, say): the backend's
+        // differences there say nothing about its transcription. Said, not judged.
+        for c in &self.controllers {
+            let own = c.f32_vs_f64.failures();
+            if let Some(first) = own.first() {
+                writeln!(
+                    f,
+                    "  note: {}: cpu f32 itself fails against cpu f64 ({} rules, e.g. {first}): f32 rounding decides these runs",
+                    c.controller,
+                    own.len()
+                )?;
+            }
+        }
+        Ok(())
     }
 }
 
