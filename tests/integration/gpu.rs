@@ -1294,3 +1294,44 @@ fn gpu_sea_runs_do_not_depend_on_batching_or_chunking() {
         }
     }
 }
+
+/// Sample-steps per second (steps actually taken) of the ideal loop, the continuous loop at sea
+/// and the sampled loop at sea, GPU and CPU f32, on the same instances (run by hand:
+/// `cargo test --release --test integration -- --ignored gpu_sea_throughput --nocapture`).
+#[test]
+#[ignore]
+fn gpu_sea_throughput() {
+    let Some(g) = gpu() else { return };
+    let cpu32 = CpuBackend::new(Precision::F32);
+    eprintln!("gpu: {}; cpu: {}", g.device(), cpu32.device());
+    let n = 1024;
+    let (sea, insts) = sea_continuous("log_blf", n, 2.0);
+    let (sampled, sinsts) = sea_sampled("log_blf", n, 2.0, 5, 1);
+    let ideal = short("log_blf", 2.0);
+    let plain: Vec<Instance<f64>> = insts
+        .iter()
+        .map(|i| Instance {
+            sea: Default::default(),
+            ..*i
+        })
+        .collect();
+    for (label, setup, instances) in [
+        ("ideal", ideal, &plain),
+        ("continuous at sea", sea, &insts),
+        ("sampled at sea", sampled, &sinsts),
+    ] {
+        let mut line = format!("{label:18} {n} x {} steps:", setup.steps);
+        let backends: [(&str, &dyn Backend); 2] = [("gpu", g), ("cpu f32", &cpu32)];
+        for (name, b) in backends {
+            let t0 = std::time::Instant::now();
+            let out = b.run(&setup, instances, &[]).unwrap().outcomes;
+            let wall = t0.elapsed().as_secs_f64();
+            let steps: u64 = out.iter().map(|o| o.steps as u64).sum();
+            line.push_str(&format!(
+                "  {name} {:.2e}/s ({wall:.2} s)",
+                steps as f64 / wall
+            ));
+        }
+        eprintln!("{line}");
+    }
+}
