@@ -1,4 +1,5 @@
-// The simulator: the twin of src/sim (mod.rs, outcome.rs). One invocation integrates one
+// The simulator: the twin of src/sim (mod.rs, outcome.rs; the sampled loop of sampled.rs is
+// shaders/sampled.wgsl). One invocation integrates one
 // (sample, controller) instance; the state stays in `states` between dispatches, the outcome
 // accumulates in `outcomes`, and an instance that ends stops itself.
 
