@@ -1,4 +1,4 @@
-//! The actuators between the controller's command and the plant (docs/model.md#13-the-loop-at-sea):
+//! The actuators between the controller's command and the plant (docs/model.md#14-the-loop-at-sea):
 //! saturation (with an optional fin-like limit that falls with surge speed squared), a rate limit
 //! and a first-order lag, in that order.
 //!

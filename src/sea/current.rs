@@ -1,4 +1,4 @@
-//! The earth-fixed water current (docs/model.md#13-the-loop-at-sea): a mean horizontal speed and
+//! The earth-fixed water current (docs/model.md#14-the-loop-at-sea): a mean horizontal speed and
 //! direction, a vertical component, and first-order Gauss-Markov variations of the speed and the
 //! direction, discretised exactly on the plant step like the disturbance's
 //! ([`crate::model::GaussMarkov`]) and held over each step.

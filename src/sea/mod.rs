@@ -1,4 +1,4 @@
-//! The loop a vehicle at sea has (docs/model.md#13-the-loop-at-sea): actuator limits, rate limits
+//! The loop a vehicle at sea has (docs/model.md#14-the-loop-at-sea): actuator limits, rate limits
 //! and lags ([`actuator`]), a sampled controller with zero-order hold and a computation delay, the
 //! sensors the controller reads instead of the true state ([`sensor`]) and an earth-fixed water
 //! current ([`current`]). Every part is optional; with none of them the loop is the paper's ideal

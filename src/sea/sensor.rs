@@ -1,4 +1,4 @@
-//! What the controller is given instead of the true state (docs/model.md#13-the-loop-at-sea).
+//! What the controller is given instead of the true state (docs/model.md#14-the-loop-at-sea).
 //!
 //! The measured state has the components `(x, y, z, theta, psi, u, v, w, q, r)`, in six groups
 //! ([`super::SENSOR_GROUPS`]): position `(x, y)`, depth `z`, pitch `theta`, heading `psi`,

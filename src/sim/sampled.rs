@@ -1,4 +1,4 @@
-//! The sampled loop (docs/model.md#13-the-loop-at-sea): the controller runs every
+//! The sampled loop (docs/model.md#14-the-loop-at-sea): the controller runs every
 //! `Schedule::sample_steps` plant steps on what its sensors give, its command is delayed by
 //! `delay_samples` samples, held (zero-order hold), limited, rate-limited and lagged by the
 //! actuators, and the plant integrates the delivered input with RK4 on its own step `dt`.

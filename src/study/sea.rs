@@ -1,5 +1,5 @@
 //! The study's loop at sea: the `[actuators]`, `[control]`, `[sensors]` and `[current]` tables
-//! (docs/model.md#13-the-loop-at-sea; every key in studies/README.md).
+//! (docs/model.md#14-the-loop-at-sea; every key in studies/README.md).
 //!
 //! The per-sample keys are the fields of [`crate::sea_fields!`] (their names, units, defaults and
 //! ranges come from that one list, [`SEA_FIELDS`]); the schedule keys (`control.rate_hz`,

@@ -521,3 +521,51 @@ fn sea_study_resolves_and_round_trips() {
     assert_eq!(back.sea, s.sea);
     assert_eq!(back.quantities, s.quantities);
 }
+
+/// studies/README.md documents every per-sample key of the loop at sea with the default and range
+/// of the one field list (`sea_fields!`), so the reference cannot drift from the code.
+#[test]
+fn every_sea_key_is_documented_with_its_default_and_range() {
+    let readme = std::fs::read_to_string("studies/README.md").unwrap();
+    let num = |x: f64| match x {
+        f64::INFINITY => "inf".to_string(),
+        f64::NEG_INFINITY => "-inf".to_string(),
+        x if x == x.trunc() => format!("{x:.1}"),
+        x => format!("{x}"),
+    };
+    for f in auvmc::sea::SEA_FIELDS {
+        if let Some(other) = f
+            .key
+            .strip_prefix("actuators.tau_q.")
+            .or_else(|| f.key.strip_prefix("actuators.tau_r."))
+        {
+            // The moments share tau_u's rows (their units are N m); same default and range.
+            let u = auvmc::sea::SEA_FIELDS
+                [auvmc::sea::sea_field(&format!("actuators.tau_u.{other}")).unwrap()];
+            assert_eq!(
+                (u.default, u.low, u.high, u.open_low),
+                (f.default, f.low, f.high, f.open_low),
+                "{}",
+                f.key
+            );
+            continue;
+        }
+        let short = if let Some(r) = f.key.strip_prefix("actuators.") {
+            r.split_once('.').unwrap().1.to_string()
+        } else {
+            f.key.split_once('.').unwrap().1.to_string()
+        };
+        let open = if f.open_low { "(" } else { "[" };
+        let row = format!(
+            "| `{short}` | `{}` | {} | {open}{}, {}] |",
+            num(f.default),
+            f.unit,
+            num(f.low),
+            num(f.high)
+        );
+        assert!(
+            readme.contains(&row),
+            "studies/README.md lacks the row\n{row}"
+        );
+    }
+}
