@@ -55,6 +55,55 @@ pub fn missing_target_features() -> Vec<&'static str> {
     missing
 }
 
+/// The CPU this binary was built for, in words: the architecture and the instruction-set
+/// extensions (of those [`missing_target_features`] checks) it was compiled to use, e.g.
+/// `x86_64 +avx2,+fma,...`; recorded in shard manifests so that a merge can say what ran where.
+pub fn build_target() -> String {
+    #[allow(unused_mut)]
+    let mut on: Vec<&str> = Vec::new();
+    #[cfg(target_arch = "x86_64")]
+    {
+        macro_rules! built {
+            ($($f:tt),* $(,)?) => { $( if cfg!(target_feature = $f) { on.push($f); } )* };
+        }
+        built!(
+            "sse3",
+            "ssse3",
+            "sse4.1",
+            "sse4.2",
+            "popcnt",
+            "avx",
+            "avx2",
+            "fma",
+            "bmi1",
+            "bmi2",
+            "lzcnt",
+            "movbe",
+            "f16c",
+            "avx512f",
+            "avx512bw",
+            "avx512cd",
+            "avx512dq",
+            "avx512vl",
+            "avx512ifma",
+            "avx512vbmi",
+            "avx512vbmi2",
+            "avx512vnni",
+            "avx512bitalg",
+            "avx512vpopcntdq",
+            "avx512bf16",
+            "avx512fp16",
+            "gfni",
+            "vaes",
+            "vpclmulqdq",
+        );
+    }
+    let plus: Vec<String> = on.iter().map(|f| format!("+{f}")).collect();
+    format!("{} {}", std::env::consts::ARCH, plus.join(","))
+        .trim_end()
+        .to_string()
+}
+
 /// What to tell a user whose CPU lacks `missing`: which extensions, and how to build a binary for
 /// the oldest CPU of a cluster.
 pub fn advice(missing: &[&str]) -> String {
@@ -83,5 +132,10 @@ mod tests {
         let a = advice(&["avx512f", "avx512bw"]);
         assert!(a.contains("avx512f, avx512bw"), "{a}");
         assert!(a.contains("RUSTFLAGS=\"-C target-cpu=x86-64-v3\""), "{a}");
+    }
+
+    #[test]
+    fn the_build_target_names_the_architecture() {
+        assert!(build_target().starts_with(std::env::consts::ARCH));
     }
 }

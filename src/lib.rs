@@ -12,6 +12,7 @@
 pub mod backend;
 pub mod bench;
 pub mod channels;
+pub mod cluster;
 pub mod control;
 pub mod cpu;
 pub mod lanes;

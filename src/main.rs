@@ -62,6 +62,96 @@ enum Command {
         #[arg(long)]
         seed: Option<u64>,
     },
+    /// Merge the shard directories of a study (`run --shard K/M`) into one complete run directory.
+    Merge {
+        /// The merged run directory (must not exist or be empty).
+        out_dir: PathBuf,
+        /// Every shard directory of the study (K = 0 .. M-1, in any order).
+        #[arg(required = true)]
+        shard_dirs: Vec<PathBuf>,
+    },
+    /// Write (and with --submit, submit) the Slurm jobs of a study: an array job of shards, then the merge.
+    Slurm(SlurmArgs),
+    /// Print the Kubernetes Indexed Job that runs a study's shards (with --merge: the merge Job).
+    K8s(K8sArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+struct SlurmArgs {
+    /// The study file.
+    study: PathBuf,
+    /// Number of shards M (array tasks).
+    #[arg(long, value_name = "M")]
+    shards: u32,
+    /// The job directory (on a file system the compute nodes share); the merged run lands in DIR/merged.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Slurm partition of both jobs.
+    #[arg(long, value_name = "P")]
+    partition: Option<String>,
+    /// Wall-time limit of each task and of the merge (HH:MM:SS).
+    #[arg(long, value_name = "HH:MM:SS")]
+    time: Option<String>,
+    /// GPUs per array task.
+    #[arg(long, value_name = "G")]
+    gpus_per_task: Option<u32>,
+    /// CPUs per array task (each shard then runs that many threads).
+    #[arg(long, value_name = "C")]
+    cpus_per_task: Option<u32>,
+    /// Where the shards integrate.
+    #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
+    backend: BackendChoice,
+    /// Override the number of samples.
+    #[arg(long)]
+    samples: Option<u32>,
+    /// Override the seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// The auvmc binary the jobs run (default: this one; it must be reachable from the compute nodes).
+    #[arg(long, value_name = "PATH")]
+    auvmc: Option<PathBuf>,
+    /// Submit both jobs with sbatch (the merge afterok on the array) and print their ids.
+    #[arg(long)]
+    submit: bool,
+}
+
+#[derive(Args, Debug, Clone)]
+struct K8sArgs {
+    /// The study file.
+    study: PathBuf,
+    /// Number of shards M (completions of the Indexed Job).
+    #[arg(long, value_name = "M")]
+    shards: u32,
+    /// The container image (auvmc on its PATH, and /bin/sh).
+    #[arg(long)]
+    image: String,
+    /// Pods running at once (default: M).
+    #[arg(long)]
+    parallelism: Option<u32>,
+    /// The PersistentVolumeClaim (ReadWriteMany) mounted at /data in every pod.
+    #[arg(long, default_value = "auvmc-data")]
+    pvc: String,
+    /// Name of the Kubernetes objects (default: auvmc-<study name>); the run lives in /data/<name>.
+    #[arg(long)]
+    name: Option<String>,
+    /// GPUs per pod (nvidia.com/gpu).
+    #[arg(long, value_name = "G")]
+    gpus_per_pod: Option<u32>,
+    /// CPUs per pod (request and limit; each shard then runs that many threads).
+    #[arg(long, value_name = "C")]
+    cpus_per_pod: Option<u32>,
+    /// Where the shards integrate.
+    #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
+    backend: BackendChoice,
+    /// Override the number of samples.
+    #[arg(long)]
+    samples: Option<u32>,
+    /// Override the seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Print the merge Job (the second step, once the shards' Job is complete).
+    #[arg(long)]
+    merge: bool,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -90,6 +180,9 @@ struct RunArgs {
     /// CPU threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Run only shard K of M (K = 0 .. M-1) into a shard directory (`auvmc merge` joins them); `auto`: K and M from a Slurm array task or a Kubernetes Indexed Job.
+    #[arg(long, value_name = "K/M|auto")]
+    shard: Option<String>,
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
@@ -104,7 +197,8 @@ struct Failure {
 impl From<anyhow::Error> for Failure {
     fn from(error: anyhow::Error) -> Self {
         let bad_input = error.downcast_ref::<StudyError>().is_some()
-            || error.downcast_ref::<ResumeMismatch>().is_some();
+            || error.downcast_ref::<ResumeMismatch>().is_some()
+            || error.downcast_ref::<auvmc::cluster::Refused>().is_some();
         let code = if bad_input { 2 } else { 3 };
         Failure { code, error }
     }
@@ -148,6 +242,12 @@ fn main() -> ExitCode {
             controller,
             trace_csv,
         }) => cmd_replay(run_dir, sample, controller, trace_csv),
+        Some(Command::Merge {
+            out_dir,
+            shard_dirs,
+        }) => cmd_merge(out_dir, shard_dirs),
+        Some(Command::Slurm(args)) => cmd_slurm(args),
+        Some(Command::K8s(args)) => cmd_k8s(args),
         None => cmd_run(cli.run),
     };
     match result {
@@ -177,6 +277,17 @@ fn load(path: &std::path::Path, samples: Option<u32>, seed: Option<u64>) -> Resu
 fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
     let resume = args.resume.clone();
     let study_path = args.study.clone().context("a study file is required")?;
+    let shard = match &args.shard {
+        None => None,
+        Some(spec) => {
+            let (s, line) = auvmc::cluster::shard::ShardSpec::parse(spec)?
+                .resolve(|k| std::env::var(k).ok())?;
+            if let Some(line) = line {
+                eprintln!("{line}");
+            }
+            Some(s)
+        }
+    };
     let mut study = load(&study_path, args.samples, args.seed)?;
     if let Some(dir) = &resume {
         // Resume the study the run started with; refuse if the file (with the flags) changed since.
@@ -205,6 +316,7 @@ fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
         batch_size: args.batch_size,
         interrupt,
         command_line: std::env::args().collect(),
+        shard,
     };
     let res = run_study(&study, backend.as_ref(), &opts)?;
     if res.interrupted {
@@ -216,6 +328,15 @@ fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
             res.dir.display()
         );
         return Ok(130);
+    }
+    if let Some(s) = res.shard {
+        let (a, b) = s.range(study.samples);
+        println!(
+            "shard {s}: samples {a}..{b} of {} done; merge every shard with: auvmc merge OUT_DIR SHARD_DIR...",
+            study.samples
+        );
+        println!("shard: {}", res.dir.display());
+        return Ok(0);
     }
     println!("{}", res.summary_md);
     println!("results: {}", res.dir.display());
@@ -301,5 +422,85 @@ fn cmd_replay(
         auvmc::replay::write_trace_csv(&path, sample, &controller, rows)?;
         println!("trace: {}", path.display());
     }
+    Ok(0)
+}
+
+fn cmd_merge(out_dir: PathBuf, shard_dirs: Vec<PathBuf>) -> Result<u8, Failure> {
+    let res = auvmc::cluster::merge::merge(&out_dir, &shard_dirs, std::env::args().collect())?;
+    println!("{}", res.summary_md);
+    println!("merged {} shards: {}", res.shards, res.dir.display());
+    Ok(match res.verdict().passed() {
+        Some(false) => 1,
+        _ => 0,
+    })
+}
+
+fn backend_word(b: BackendChoice) -> String {
+    use clap::ValueEnum;
+    b.to_possible_value()
+        .map_or("auto".to_string(), |v| v.get_name().to_string())
+}
+
+fn cmd_slurm(args: SlurmArgs) -> Result<u8, Failure> {
+    use auvmc::cluster::slurm;
+    let study = load(&args.study, args.samples, args.seed)?;
+    let auvmc = match args.auvmc {
+        Some(p) => p,
+        None => {
+            std::env::current_exe().context("locating this auvmc binary (pass --auvmc PATH)")?
+        }
+    };
+    let opts = slurm::SlurmOptions {
+        shards: args.shards,
+        out: args.out,
+        partition: args.partition,
+        time: args.time,
+        gpus_per_task: args.gpus_per_task,
+        cpus_per_task: args.cpus_per_task,
+        backend: backend_word(args.backend),
+        auvmc,
+    };
+    let jobs = slurm::write_jobs(&study, &opts)?;
+    println!("wrote {}", jobs.shards_sbatch.display());
+    println!("wrote {}", jobs.merge_sbatch.display());
+    if !args.submit {
+        println!(
+            "submit with: auvmc slurm ... --submit, or: sbatch {} and sbatch --dependency=afterok:ARRAY_JOB_ID {}",
+            jobs.shards_sbatch.display(),
+            jobs.merge_sbatch.display()
+        );
+        return Ok(0);
+    }
+    let ids = slurm::submit(&jobs).context("submitting the jobs")?;
+    println!(
+        "submitted: shards array job {} ({} tasks), merge job {} (afterok:{})",
+        ids.shards_job, jobs.shards, ids.merge_job, ids.shards_job
+    );
+    println!("shards job id: {}", ids.shards_job);
+    println!("merge job id: {}", ids.merge_job);
+    println!(
+        "watch with: squeue -j {},{}; the merged run lands in {}",
+        ids.shards_job,
+        ids.merge_job,
+        jobs.merged.display()
+    );
+    Ok(0)
+}
+
+fn cmd_k8s(args: K8sArgs) -> Result<u8, Failure> {
+    use auvmc::cluster::k8s;
+    let study = load(&args.study, args.samples, args.seed)?;
+    let opts = k8s::K8sOptions {
+        shards: args.shards,
+        image: args.image,
+        parallelism: args.parallelism,
+        pvc: args.pvc,
+        name: args.name,
+        gpus_per_pod: args.gpus_per_pod,
+        cpus_per_pod: args.cpus_per_pod,
+        backend: backend_word(args.backend),
+        merge: args.merge,
+    };
+    print!("{}", k8s::yaml(&k8s::manifests(&study, &opts)?)?);
     Ok(0)
 }

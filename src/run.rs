@@ -5,6 +5,7 @@
 //! as `auvmc report`; nothing that reads a run depends on this module.
 
 use crate::backend::{Backend, TraceRequest};
+use crate::cluster::shard::{self, Shard, ShardManifest};
 use crate::output::meta::{Extra, RunMeta, RunStatus, Timings};
 use crate::output::run_dir::{self, saved_ranges, BATCH_DIR, STUDY_RESOLVED, SUMMARY_MD};
 use crate::output::{self, traces::SampleTrace};
@@ -33,6 +34,9 @@ pub struct RunOptions {
     pub interrupt: Arc<AtomicBool>,
     /// The command line, for run.json.
     pub command_line: Vec<String>,
+    /// Run only this shard of the samples and write a shard directory (`auvmc merge` makes the
+    /// run of it); on a resume, the directory's own shard is taken (and this must match it).
+    pub shard: Option<Shard>,
 }
 
 impl Default for RunOptions {
@@ -44,6 +48,7 @@ impl Default for RunOptions {
             batch_size: 4096,
             interrupt: Arc::new(AtomicBool::new(false)),
             command_line: Vec::new(),
+            shard: None,
         }
     }
 }
@@ -56,8 +61,10 @@ pub struct RunResult {
     pub interrupted: bool,
     pub samples_done: u32,
     pub requirements: Vec<RequirementCheck>,
-    /// The human summary (also saved as summary.md).
+    /// The human summary (also saved as summary.md; empty for a shard).
     pub summary_md: String,
+    /// The shard this run ran (its directory is a shard directory, with no aggregated tables).
+    pub shard: Option<Shard>,
 }
 
 impl RunResult {
@@ -108,22 +115,28 @@ pub fn resume_study(dir: &Path, study: &Study, given: &Path) -> Result<Study> {
 }
 
 /// The sample ranges still to run, in batches of at most `batch` samples.
+#[cfg(test)]
 fn pending_ranges(samples: u32, batch: u32, done: &[(u32, u32)]) -> Vec<(u32, u32)> {
-    let mut covered = vec![false; samples as usize];
+    pending_in((0, samples), batch, done)
+}
+
+/// The sample ranges of `[lo, samples)` still to run, in batches of at most `batch` samples.
+fn pending_in((lo, samples): (u32, u32), batch: u32, done: &[(u32, u32)]) -> Vec<(u32, u32)> {
+    let mut covered = vec![false; (samples - lo) as usize];
     for &(a, b) in done {
-        for i in a..b.min(samples) {
-            covered[i as usize] = true;
+        for i in a.max(lo)..b.min(samples) {
+            covered[(i - lo) as usize] = true;
         }
     }
     let mut out = Vec::new();
-    let mut i = 0u32;
+    let mut i = lo;
     while i < samples {
-        if covered[i as usize] {
+        if covered[(i - lo) as usize] {
             i += 1;
             continue;
         }
         let start = i;
-        while i < samples && !covered[i as usize] && i - start < batch {
+        while i < samples && !covered[(i - lo) as usize] && i - start < batch {
             i += 1;
         }
         out.push((start, i));
@@ -149,6 +162,9 @@ fn progress_bar(total: u64, quiet: bool) -> indicatif::ProgressBar {
 /// Runs (or resumes) `study` on `backend`.
 pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Result<RunResult> {
     let t_start = Instant::now();
+    if let Some(s) = opts.shard {
+        s.check_fits(study.samples)?;
+    }
     let dir = match &opts.resume {
         Some(d) => d.clone(),
         None => output::create_run_dir(opts.out.as_deref(), &study.output.dir, &study.name)?,
@@ -158,17 +174,23 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
     if opts.resume.is_none() {
         output::atomic_write(&dir.join(STUDY_RESOLVED), study.resolved_toml().as_bytes())?;
     }
+    let shard = shard::for_run(&dir, opts.shard, opts.resume.is_some())?;
+    if let (Some(s), None) = (shard, &opts.resume) {
+        ShardManifest::new(study, s).write(&dir)?;
+    }
+    // The samples this run computes: all, or its shard's.
+    let range = shard.map_or((0, study.samples), |s| s.range(study.samples));
     let controllers: Vec<String> = study.controllers.iter().map(|c| c.name.clone()).collect();
     let quantities: Vec<String> = study.quantities.iter().map(|q| q.name.clone()).collect();
     let setups: Vec<_> = (0..controllers.len()).map(|c| study.setup(c)).collect();
     let every_steps = ((study.output.trace_interval_s / study.dt_s).round() as u32).max(1);
 
     let done = saved_ranges(&dir)?;
-    let pending = pending_ranges(study.samples, opts.batch_size.max(1), &done);
-    let total_runs = study.samples as u64 * controllers.len() as u64;
+    let pending = pending_in(range, opts.batch_size.max(1), &done);
+    let total_runs = (range.1 - range.0) as u64 * controllers.len() as u64;
     let already: u64 = done
         .iter()
-        .map(|&(a, b)| (b.min(study.samples) - a.min(study.samples)) as u64)
+        .map(|&(a, b)| b.min(range.1).saturating_sub(a.max(range.0)) as u64)
         .sum::<u64>()
         * controllers.len() as u64;
     let pb = progress_bar(total_runs, opts.quiet);
@@ -286,9 +308,63 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
             samples_done: done_now,
             requirements: Vec::new(),
             summary_md: String::new(),
+            shard,
         });
     }
+    if let Some(s) = shard {
+        // A shard ends here: its batches are its result; `auvmc merge` aggregates the shards.
+        meta.status = RunStatus::Complete;
+        meta.timings_s = Timings {
+            aggregate_and_write: None,
+            ..timings(0.0)
+        };
+        meta.extra = Extra {
+            backend_events: Some(resilient.events),
+            ..Extra::default()
+        };
+        meta.write(&dir)?;
+        let mut manifest = ShardManifest::new(study, s);
+        manifest.complete = true;
+        manifest.write(&dir)?;
+        return Ok(RunResult {
+            dir,
+            interrupted: false,
+            samples_done: range.1 - range.0,
+            requirements: Vec::new(),
+            summary_md: String::new(),
+            shard,
+        });
+    }
+    meta.timings_s = timings(0.0);
+    meta.extra = Extra {
+        backend_events: Some(resilient.events),
+        ..Extra::default()
+    };
+    let (requirements, summary_md) = aggregate_run(&dir, study, &mut meta, t_start)?;
+    Ok(RunResult {
+        dir,
+        interrupted: false,
+        samples_done: study.samples,
+        requirements,
+        summary_md,
+        shard: None,
+    })
+}
 
+/// Makes a run directory whose saved batches cover every sample of `study` into a finished
+/// run: gathers the batches, writes the aggregated tables, then `run.json` (`meta`, marked
+/// complete, with the requirement checks added to its `extra` and the aggregation's time and the
+/// total since `t_start` to its timings), then summary.md and report.html from the directory as
+/// read back. Returns the requirement checks and the summary. (`run_study` ends with it, and
+/// `auvmc merge` is it over the shards' batches.)
+pub fn aggregate_run(
+    dir: &Path,
+    study: &Study,
+    meta: &mut RunMeta,
+    t_start: Instant,
+) -> Result<(Vec<RequirementCheck>, String)> {
+    let dir = dir.to_path_buf();
+    let controllers: Vec<String> = study.controllers.iter().map(|c| c.name.clone()).collect();
     let t3 = Instant::now();
     let (samples_df, traces_df) = output::gather(&dir)?;
     let summary = stats::summarize(&samples_df, &controllers, study.requirements.confidence)?;
@@ -305,15 +381,11 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
     let all_rows = stats::outcomes_from_frame(&samples_df)?;
     let requirements: Vec<RequirementCheck> = stats::check_requirements(study, &all_rows);
     // The readers' view of the run: everything below is made from the directory alone.
-    let t_agg = t3.elapsed().as_secs_f64();
     meta.status = RunStatus::Complete;
-    meta.timings_s = timings(t_agg);
-    meta.extra = Extra {
-        requirements_pass: Some(Verdict::of(&requirements).passed()),
-        requirements: Some(requirements.clone()),
-        backend_events: Some(resilient.events),
-        ..Extra::default()
-    };
+    meta.timings_s.aggregate_and_write = Some(t3.elapsed().as_secs_f64());
+    meta.timings_s.total = Some(t_start.elapsed().as_secs_f64());
+    meta.extra.requirements_pass = Some(Verdict::of(&requirements).passed());
+    meta.extra.requirements = Some(requirements.clone());
     meta.write(&dir)?;
     let data = output::load(&dir)
         .with_context(|| format!("reading back the run directory {}", dir.display()))?;
@@ -326,13 +398,7 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
             dir.display()
         );
     }
-    Ok(RunResult {
-        dir,
-        interrupted: false,
-        samples_done: study.samples,
-        requirements,
-        summary_md,
-    })
+    Ok((requirements, summary_md))
 }
 
 /// A backend with the recovery rules of a long study: a batch that does not fit the device is

@@ -75,6 +75,29 @@ pub struct Extra {
     /// Samples on disk when the run was interrupted.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub samples_done: Option<u32>,
+    /// A merged run (`auvmc merge`): every shard, where it ran and how long it took.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shards: Option<Vec<ShardRecord>>,
+}
+
+/// One shard of a merged run, as its directory recorded it.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ShardRecord {
+    /// Backend name (`cpu`, `gpu`).
+    pub backend: String,
+    /// The CPU its binary was built for.
+    pub build_cpu_target: String,
+    /// What the backend ran on, in words.
+    pub device: String,
+    /// The shard directory, as given to `auvmc merge`.
+    pub dir: String,
+    /// Its sample ranges `[start, end)`.
+    pub ranges: Vec<(u32, u32)>,
+    /// K (of M shards).
+    pub shard: u32,
+    /// Its wall time [s] (of its last start, when it was resumed).
+    pub time_s: Option<f64>,
 }
 
 /// The contents of `run.json`.

@@ -24,6 +24,8 @@ pub const TRACES: &str = "traces.parquet";
 pub const SUMMARY_MD: &str = "summary.md";
 /// The folder of completed batches.
 pub const BATCH_DIR: &str = "batches";
+/// The manifest of a shard directory ([`crate::cluster::shard::ShardManifest`]).
+pub const SHARD_MANIFEST: &str = "shard.json";
 
 /// The samples file of batch `[start, end)` (its presence marks the batch complete).
 pub fn batch_name(start: u32, end: u32) -> String {
