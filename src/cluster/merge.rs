@@ -88,7 +88,6 @@ fn check(shard_dirs: &[PathBuf]) -> Result<Vec<Given>> {
                 }
                 Ok(())
             };
-            differ("study hash", m.study_hash.clone(), f.study_hash.clone())?;
             differ("seed", m.seed.to_string(), f.seed.to_string())?;
             differ(
                 "sample count N",
@@ -96,6 +95,7 @@ fn check(shard_dirs: &[PathBuf]) -> Result<Vec<Given>> {
                 f.samples.to_string(),
             )?;
             differ("shard count M", m.shards.to_string(), f.shards.to_string())?;
+            differ("study hash", m.study_hash.clone(), f.study_hash.clone())?;
         } else {
             first = Some((dir.clone(), m.clone()));
         }

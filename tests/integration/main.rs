@@ -3,6 +3,7 @@
 
 mod cases;
 mod cli;
+mod cluster;
 mod common;
 mod core_barrier;
 mod core_kinematics;
