@@ -366,20 +366,26 @@ pub fn aggregate_run(
     let dir = dir.to_path_buf();
     let controllers: Vec<String> = study.controllers.iter().map(|c| c.name.clone()).collect();
     let t3 = Instant::now();
-    let (samples_df, traces_df) = output::gather(&dir)?;
-    let summary = stats::summarize(&samples_df, &controllers, study.requirements.confidence)?;
-    let sensitivity = stats::sensitivity(&samples_df, &controllers)?;
-    run_dir::write_aggregates(
-        &dir,
-        &run_dir::Aggregates {
-            samples: &samples_df,
-            summary: &summary,
-            sensitivity: &sensitivity,
-            traces: &traces_df,
-        },
-    )?;
-    let all_rows = stats::outcomes_from_frame(&samples_df)?;
-    let requirements: Vec<RequirementCheck> = stats::check_requirements(study, &all_rows);
+    // In a block: the gathered tables and rows are dropped before the directory is read back
+    // (holding both at once doubled the peak memory of a large run).
+    let requirements: Vec<RequirementCheck> = {
+        let (samples_df, traces_df) = output::gather(&dir)?;
+        let summary = stats::summarize(&samples_df, &controllers, study.requirements.confidence)?;
+        let sensitivity = stats::sensitivity(&samples_df, &controllers)?;
+        run_dir::write_aggregates(
+            &dir,
+            &run_dir::Aggregates {
+                samples: &samples_df,
+                summary: &summary,
+                sensitivity: &sensitivity,
+                traces: &traces_df,
+            },
+        )?;
+        drop(traces_df);
+        let all_rows = stats::outcomes_from_frame(&samples_df)?;
+        drop(samples_df);
+        stats::check_requirements(study, &all_rows)
+    };
     // The readers' view of the run: everything below is made from the directory alone.
     meta.status = RunStatus::Complete;
     meta.timings_s.aggregate_and_write = Some(t3.elapsed().as_secs_f64());
