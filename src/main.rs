@@ -323,7 +323,10 @@ fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
         eprintln!(
             "interrupted after {} of {} samples; resume with: auvmc run {} --resume {}",
             res.samples_done,
-            study.samples,
+            res.shard.map_or(study.samples, |s| {
+                let (a, b) = s.range(study.samples);
+                b - a
+            }),
             study_path.display(),
             res.dir.display()
         );
