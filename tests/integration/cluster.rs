@@ -136,15 +136,15 @@ fn merged_shards_are_byte_identical_to_one_machine() {
         let merged = d.join(format!("merged-{m}"));
         let r = auvmc::cluster::merge::merge(&merged, &given, vec!["test".into()]).unwrap();
         assert_eq!(r.shards, m);
-        for f in ["samples.parquet", "summary.parquet", "summary.csv"] {
+        for f in [
+            "samples.parquet",
+            "summary.parquet",
+            "summary.csv",
+            "sensitivity.parquet",
+        ] {
             same_bytes(&single, &merged, f);
         }
-        for f in [
-            "sensitivity.parquet",
-            "traces.parquet",
-            "report.html",
-            "summary.md",
-        ] {
+        for f in ["traces.parquet", "report.html", "summary.md"] {
             assert!(merged.join(f).exists(), "{f} missing for M = {m}");
         }
         let meta = auvmc::output::RunMeta::read(&merged).unwrap();
@@ -234,6 +234,51 @@ fn shard_cli_fixed_and_auto_from_slurm_and_kubernetes() {
         "merge",
     );
     assert!(merged.join("summary.parquet").exists());
+
+    // A merged run that fails a requirement exits 1, as a run does.
+    let strict = write_study(
+        &d,
+        "strict.toml",
+        &tiny_toml(11, 20, 0.5).replace(
+            "max_p_breach_or_diverge = 0.99",
+            "max_p_breach_or_diverge = 0.01",
+        ),
+    );
+    let halves: Vec<PathBuf> = (0..2).map(|k| d.join(format!("strict{k}"))).collect();
+    for (k, h) in halves.iter().enumerate() {
+        let spec = format!("{k}/2");
+        expect(
+            &auvmc(
+                &[
+                    "run",
+                    &s(&strict),
+                    "--backend",
+                    "cpu",
+                    "--quiet",
+                    "--shard",
+                    &spec,
+                    "--out",
+                    &s(h),
+                ],
+                &[],
+            ),
+            0,
+            "a shard judges no requirement",
+        );
+    }
+    expect(
+        &auvmc(
+            &[
+                "merge",
+                &s(&d.join("strict-merged")),
+                &s(&halves[0]),
+                &s(&halves[1]),
+            ],
+            &[],
+        ),
+        1,
+        "merge of a study that fails its requirement",
+    );
 
     // Bad shard specs and environments: exit 2.
     for (spec, env, says) in [
