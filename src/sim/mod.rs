@@ -550,7 +550,13 @@ impl<T: Real> Track<T> {
             gm: GaussMarkov::new(&inst.disturbance, setup.dt, setup.seed, inst.sample),
             water: Water::new(&inst.sea, setup.dt, setup.seed, inst.sample),
             sea: inst.sea,
-            acc: Accumulator::new(),
+            acc: Accumulator {
+                rho_d: match setup.controller.law {
+                    Law::Pattern => setup.controller.rho_standoff_m,
+                    Law::OpenLoop { .. } => T::zero(),
+                },
+                ..Accumulator::new()
+            },
             band: std::array::from_fn(|j| setup.funnels.channels[j].settle_band),
         }
     }

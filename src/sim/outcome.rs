@@ -219,6 +219,9 @@ pub struct Accumulator<T> {
     pub cmd_peak: [T; 3],
     /// Step intervals with the command beyond the actuator's limits.
     pub sat_steps: [u32; 3],
+    /// The controller's stand-off `rho_d` [m] (0 but for `rho_standoff_m`): `z[0] + rho_d` is
+    /// `rho_e`.
+    pub rho_d: T,
 }
 
 impl<T: Real> Accumulator<T> {
@@ -234,6 +237,7 @@ impl<T: Real> Accumulator<T> {
             min_rho: T::c(f64::INFINITY),
             cmd_peak: [T::zero(); 3],
             sat_steps: [0; 3],
+            rho_d: T::zero(),
         }
     }
 
@@ -276,8 +280,14 @@ impl<T: Real> Accumulator<T> {
                 self.tau_sq[j] += tau[j] * tau[j] * dt;
             }
         }
-        if z[0] < self.min_rho {
-            self.min_rho = z[0];
+        // `z[0]` is `rho_e - rho_d`; the metric is of `rho_e` itself.
+        let rho_e = if self.rho_d != T::zero() {
+            z[0] + self.rho_d
+        } else {
+            z[0]
+        };
+        if rho_e < self.min_rho {
+            self.min_rho = rho_e;
         }
     }
 

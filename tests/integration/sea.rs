@@ -370,7 +370,20 @@ fn the_stand_off_shifts_the_rho_error() {
     );
     let study = parse(&text);
     assert_eq!(study.controllers[0].controller.rho_standoff_m, 2.0);
-    let (_, rows) = trace(&study.setup(0), &study.nominal_instance());
+    let (o, rows) = trace(&study.setup(0), &study.nominal_instance());
+    // The smallest rho_e is of the geometry, not of the shifted error.
+    let dist = |r: &TraceRow| -> f64 {
+        (0..3)
+            .map(|k| (r.state[k] - r.reference[k]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let min_d = rows.iter().map(dist).fold(f64::INFINITY, f64::min);
+    assert!(
+        (o.min_rho_e_m - min_d).abs() < 1e-9,
+        "{} vs {min_d}",
+        o.min_rho_e_m
+    );
     for r in &rows {
         let d: f64 = (0..3)
             .map(|k| (r.state[k] - r.reference[k]).powi(2))

@@ -512,6 +512,8 @@ impl OutcomeGpu {
             min_rho: self.min_rho,
             cmd_peak: self.cmd_peak,
             sat_steps: self.sat_steps,
+            // The shader's `min_rho` is already of rho_e (it adds the stand-off).
+            rho_d: 0.0,
         }
     }
 
