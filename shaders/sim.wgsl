@@ -293,8 +293,18 @@ fn acc_observe(inst: u32, k: u32, z: array<f32, 3>, beta: array<f32, 3>, tau: ar
             outcomes[inst].tau_sq[j] = outcomes[inst].tau_sq[j] + tau[j] * tau[j] * dt;
         }
     }
-    if (z[0] < outcomes[inst].min_rho) {
-        outcomes[inst].min_rho = z[0];
+    // `z[0]` is `rho_e - rho_d` (`rho_d`: the Pattern law's stand-off); the metric is of `rho_e`
+    // itself (`Accumulator::rho_d`; the host's unpacker leaves it 0).
+    var rho_d = 0.0;
+    if (setup.law == LAW_PATTERN) {
+        rho_d = setup.rho_standoff_m;
+    }
+    var rho_e = z[0];
+    if (rho_d != 0.0) {
+        rho_e = z[0] + rho_d;
+    }
+    if (rho_e < outcomes[inst].min_rho) {
+        outcomes[inst].min_rho = rho_e;
     }
 }
 
