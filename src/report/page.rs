@@ -6,11 +6,12 @@ use super::svg::escape;
 use std::fmt::Write;
 
 /// The section ids, in page order.
-pub const SECTION_IDS: [&str; 6] = [
+pub const SECTION_IDS: [&str; 7] = [
     "overview",
     "controllers",
     "funnels",
     "trajectories",
+    "at-sea",
     "worst-cases",
     "sensitivity",
 ];

@@ -582,3 +582,40 @@ fn every_sea_key_is_documented_with_its_default_and_range() {
         );
     }
 }
+
+/// The report of an at-sea run says what the loop is, and its saturation table holds the means
+/// of the saved `sat_frac_*` columns; the ideal loop's report says that its verdicts are about
+/// the ideal loop.
+#[test]
+fn the_report_shows_the_loop_at_sea_from_the_saved_data() {
+    let study = sea_study(
+        "[control]\nrate_hz = 20.0\ndelay_samples = 1\n\
+         [actuators.tau_u]\nmin = -50.0\nmax = 100.0\nlag_s = 0.5\n\
+         [actuators.tau_q]\nmin = -20.0\nmax = 20.0\n\
+         [actuators.tau_r]\nmin = -20.0\nmax = 20.0\n\
+         [sensors.heading]\nrate_hz = 50.0\nsigma_rad = 0.01\n",
+        3.0,
+    );
+    let dir = super::run::temp_dir("sea-report");
+    super::common::run_cpu_f64(&study, &dir);
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(
+        html.contains("This study runs the loop at sea: a 20 Hz controller with 1 sample of delay")
+    );
+    let data = auvmc::output::read::load(&dir).unwrap();
+    for c in &data.controllers {
+        let runs: Vec<_> = data.rows.iter().filter(|r| &r.controller == c).collect();
+        let m = runs
+            .iter()
+            .map(|r| r.outcome.inputs[0].sat_frac)
+            .sum::<f64>()
+            / runs.len() as f64;
+        let cell = format!("<td>{}</td><td class=\"num\">{:.1} %</td>", c, 100.0 * m);
+        assert!(
+            html.contains(&cell),
+            "{c}: no `{cell}` in the saturation table"
+        );
+        assert!(m > 0.0, "{c}: the test study must saturate");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -5,6 +5,7 @@
 //! A new section is a new module here with a `pub fn body(...) -> Result<String>`, one line in
 //! [`build`] and its id in [`super::page::SECTION_IDS`].
 
+pub mod at_sea;
 pub mod common;
 pub mod controllers;
 pub mod funnels;
@@ -62,6 +63,7 @@ pub fn build(d: &RunData, x: &Extras) -> Page {
             "Nominal trajectories, inputs and adaptive parameters",
             trajectories::body(d, x),
         ),
+        section("at-sea", "The loop at sea", at_sea::body(d, x)),
         section("worst-cases", "Worst cases", worst_cases::body(d, x)),
         section("sensitivity", "Sensitivity", sensitivity::body(d)),
     ];
