@@ -18,6 +18,7 @@ pub mod lanes;
 pub mod markdown;
 pub mod model;
 pub mod output;
+pub mod rare;
 pub mod real;
 pub mod replay;
 pub mod report;

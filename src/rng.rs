@@ -16,6 +16,9 @@ pub enum Stream {
     Lhs = 0x5a4d_0002,
     /// Gauss-Markov current noise: counter `(sample, step * DISTURBANCE_CHANNELS + channel)`.
     Current = 0x5a4d_0003,
+    /// Rare-failure searches (`crate::rare`): counter `(purpose << 28 | level or generation,
+    /// index within it)`; see `rare::draws`.
+    Rare = 0x5a4d_0004,
 }
 
 /// Rotation constants of Threefry-2x32 (Random123).

@@ -1,0 +1,35 @@
+//! Rare failures: subset simulation (the probability of a failure too rare for plain Monte
+//! Carlo), falsification (a search for one failing run) and a sequential requirement gate.
+//!
+//! The estimators know nothing of the vehicle: [`subset`] and [`cmaes`] work on a batch function
+//! `points in standard-normal space -> scores` (below 0 a failure) and are tested on functions
+//! with known answers; [`gate`] is a confidence sequence for a Bernoulli rate. [`space`] maps a
+//! point to the study's quantities through their quantile functions, [`score`] turns a
+//! simulation outcome into a score, and [`drive`] connects them to a study and a backend and
+//! writes the results (`auvmc rare`, `auvmc falsify`). docs/rare.md says how to use them.
+
+pub mod cmaes;
+pub mod drive;
+pub mod gate;
+pub mod score;
+pub mod space;
+pub mod subset;
+
+pub use score::{score, Event};
+
+/// Bad input to `auvmc rare` / `auvmc falsify` (exit code 2), with a hint.
+#[derive(Debug, thiserror::Error)]
+#[error("{message}")]
+pub struct RareInputError {
+    pub message: String,
+    pub hint: Option<String>,
+}
+
+impl RareInputError {
+    pub fn new(message: impl Into<String>, hint: Option<&str>) -> Self {
+        RareInputError {
+            message: message.into(),
+            hint: hint.map(str::to_string),
+        }
+    }
+}
