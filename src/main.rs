@@ -53,6 +53,10 @@ enum Command {
     },
     /// Measure throughput (sample-steps per second) of every backend.
     Bench(auvmc::bench::BenchOptions),
+    /// Estimate a rare failure probability by subset simulation (writes rare.json).
+    Rare(RareArgs),
+    /// Search the uncertain quantities for a failing run (CMA-ES; writes falsify.parquet).
+    Falsify(FalsifyArgs),
     /// Run the same samples on the GPU and CPU paths and compare them.
     Verify {
         study: PathBuf,
@@ -95,6 +99,73 @@ struct RunArgs {
     quiet: bool,
 }
 
+/// What `rare` and `falsify` share.
+#[derive(Args, Debug, Clone)]
+struct SearchArgs {
+    /// The study file.
+    study: PathBuf,
+    /// The controller (default: the first the requirements name, else the first).
+    #[arg(long)]
+    controller: Option<String>,
+    /// Which runs count as failures.
+    #[arg(long, value_enum, default_value_t = auvmc::rare::Event::LeaveFunnel)]
+    event: auvmc::rare::Event,
+    /// Seed of the search's random numbers (default: the study's seed).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// The output directory (new or empty).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Where to integrate.
+    #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
+    backend: BackendChoice,
+    /// CPU threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+#[derive(Args, Debug, Clone)]
+struct RareArgs {
+    #[command(flatten)]
+    common: SearchArgs,
+    /// Conditional probability of each level, in (0, 0.5].
+    #[arg(long, default_value_t = 0.1)]
+    p0: f64,
+    /// Simulations per level.
+    #[arg(long, default_value_t = 1000)]
+    per_level: usize,
+    /// Most levels after the first.
+    #[arg(long, default_value_t = 20)]
+    max_levels: usize,
+    /// Failing points listed in rare.json, each with a pinned study that reproduces it.
+    #[arg(long, default_value_t = 10)]
+    report: usize,
+}
+
+#[derive(Args, Debug, Clone)]
+struct FalsifyArgs {
+    #[command(flatten)]
+    common: SearchArgs,
+    /// Most simulations of the search (and of the random-search baseline).
+    #[arg(long, default_value_t = 2000)]
+    budget: usize,
+    /// Points per CMA-ES generation (one batch).
+    #[arg(long, default_value_t = 64)]
+    population: usize,
+    /// Half-width of the search box, in standard deviations of each quantity's distribution.
+    #[arg(long, default_value_t = 5.0)]
+    z_box: f64,
+    /// Initial CMA-ES step size, in standard deviations.
+    #[arg(long, default_value_t = 1.5)]
+    sigma0: f64,
+    /// Do not run the random-search baseline.
+    #[arg(long)]
+    no_baseline: bool,
+    /// Go on to the budget after the first failure.
+    #[arg(long)]
+    full_budget: bool,
+}
+
 /// An error with the exit code it maps to.
 struct Failure {
     code: u8,
@@ -104,8 +175,20 @@ struct Failure {
 impl From<anyhow::Error> for Failure {
     fn from(error: anyhow::Error) -> Self {
         let bad_input = error.downcast_ref::<StudyError>().is_some()
-            || error.downcast_ref::<ResumeMismatch>().is_some();
-        let code = if bad_input { 2 } else { 3 };
+            || error.downcast_ref::<ResumeMismatch>().is_some()
+            || error
+                .downcast_ref::<auvmc::rare::RareInputError>()
+                .is_some();
+        let code = if bad_input {
+            2
+        } else if error
+            .downcast_ref::<auvmc::rare::drive::Interrupted>()
+            .is_some()
+        {
+            130
+        } else {
+            3
+        };
         Failure { code, error }
     }
 }
@@ -141,6 +224,8 @@ fn main() -> ExitCode {
             seed,
         }) => cmd_verify(study, samples, seed),
         Some(Command::Bench(args)) => cmd_bench(args),
+        Some(Command::Rare(args)) => cmd_rare(args),
+        Some(Command::Falsify(args)) => cmd_falsify(args),
         Some(Command::Report { run_dir }) => cmd_report(run_dir),
         Some(Command::Replay {
             run_dir,
@@ -222,6 +307,133 @@ fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
     Ok(match res.verdict().passed() {
         Some(false) => 1,
         _ => 0,
+    })
+}
+
+/// The interrupt flag of a search (Ctrl-C: stop after the batch in flight).
+fn search_interrupt() -> Arc<AtomicBool> {
+    let interrupt = Arc::new(AtomicBool::new(false));
+    let flag = interrupt.clone();
+    let _ = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!(
+            "\ninterrupt: stopping after the batch in flight (every evaluated point is on disk)"
+        );
+    });
+    interrupt
+}
+
+/// The study, the seed and the backend of a search; hints of bad input on stderr.
+fn search_setup(a: &SearchArgs) -> Result<(Study, u64, Box<dyn Backend>), Failure> {
+    let study = load(&a.study, None, None)?;
+    let seed = a.seed.unwrap_or(study.seed);
+    let (backend, line) = backend::select(a.backend, a.threads).context("--backend gpu")?;
+    if let Some(line) = line {
+        eprintln!("{line}");
+    }
+    Ok((study, seed, backend))
+}
+
+fn rare_failure(e: anyhow::Error) -> Failure {
+    if let Some(r) = e.downcast_ref::<auvmc::rare::RareInputError>() {
+        if let Some(h) = &r.hint {
+            eprintln!("hint: {h}");
+        }
+    }
+    Failure::from(e)
+}
+
+fn cmd_rare(args: RareArgs) -> Result<u8, Failure> {
+    let (study, seed, backend) = search_setup(&args.common)?;
+    let opts = auvmc::rare::drive::RareOptions {
+        controller: args.common.controller.clone(),
+        event: args.common.event,
+        subset: auvmc::rare::subset::SubsetOptions {
+            p0: args.p0,
+            per_level: args.per_level,
+            max_levels: args.max_levels,
+            seed,
+            ..Default::default()
+        },
+        out: args.common.out.clone(),
+        max_reported: args.report,
+        interrupt: search_interrupt(),
+    };
+    auvmc::rare::drive::check_rare(&study, &opts).map_err(|e| rare_failure(e.into()))?;
+    let r = auvmc::rare::drive::rare(&study, backend.as_ref(), &opts).map_err(rare_failure)?;
+    println!(
+        "P({}) of {} = {:.3e} (cov {:.2}, up to {:.2} with correlated levels) from {} runs in {} levels{}",
+        r.event.name(),
+        r.controller,
+        r.p,
+        r.cov,
+        r.cov_upper,
+        r.runs,
+        r.levels.len(),
+        if r.converged { "" } else { " (stopped at --max-levels before the failure domain)" }
+    );
+    println!(
+        "plain Monte Carlo with {} runs: cov {:.2}, {:.2} failures expected, P(no failure) = {:.3}",
+        r.plain_mc.runs, r.plain_mc.cov, r.plain_mc.expected_failures, r.plain_mc.p_no_failure
+    );
+    if let Some(f) = r.failures.first() {
+        if let Some(cmd) = &f.replay {
+            println!(
+                "most severe failure ({}, score {:.3}): {cmd}",
+                f.status, f.score
+            );
+        }
+    }
+    println!("results: {}", args.common.out.join("rare.json").display());
+    Ok(0)
+}
+
+fn cmd_falsify(args: FalsifyArgs) -> Result<u8, Failure> {
+    let (study, seed, backend) = search_setup(&args.common)?;
+    let opts = auvmc::rare::drive::FalsifyOptions {
+        controller: args.common.controller.clone(),
+        event: args.common.event,
+        search: auvmc::rare::cmaes::SearchOptions {
+            population: args.population,
+            budget: args.budget,
+            z_box: args.z_box,
+            sigma0: args.sigma0,
+            stop_at_failure: !args.full_budget,
+            seed,
+        },
+        out: args.common.out.clone(),
+        baseline: !args.no_baseline,
+        interrupt: search_interrupt(),
+    };
+    auvmc::rare::drive::check_falsify(&study, &opts).map_err(|e| rare_failure(e.into()))?;
+    let r = auvmc::rare::drive::falsify(&study, backend.as_ref(), &opts).map_err(rare_failure)?;
+    let line = |s: &auvmc::rare::drive::SearchSummary| match s.first_failure {
+        Some(n) => format!(
+            "{}: first failure after {n} simulations (best score {:.3}, {})",
+            s.method, s.best.score, s.best.status
+        ),
+        None => format!(
+            "{}: no failure in {} simulations (best score {:.3})",
+            s.method, s.evaluations, s.best.score
+        ),
+    };
+    println!("{}", line(&r.cmaes));
+    if let Some(rs) = &r.random_search {
+        println!("{}", line(rs));
+    }
+    if let Some(cmd) = &r.cmaes.best.replay {
+        println!("best point: {cmd}");
+    }
+    println!(
+        "results: {}",
+        args.common.out.join("falsify.json").display()
+    );
+    Ok(if r.cmaes.first_failure.is_some() {
+        1
+    } else {
+        0
     })
 }
 
