@@ -157,7 +157,7 @@ impl<'s> Problem<'s> {
     }
 
     pub fn score(&self, o: &Outcome) -> f64 {
-        score(o, self.event, self.study.horizon_s)
+        score(o, self.event, &super::score::Scale::of(self.study))
     }
 
     /// The pinned study whose sample 1 is the point with these values (module documentation).

@@ -3,24 +3,35 @@
 //! each, so that a search can climb towards a failure and an estimator can set thresholds
 //! between passing runs.
 //!
-//! With `r = max_j peak_ratio_j` (the largest `max_t |z_j|/beta_j(t)` of the three error channels,
-//! `+inf` when it is NaN), `T` the horizon [s] and `t` the time [s] a run stopped:
+//! With `r_j = max_t |z_j|/beta_j(t)` the peak ratio of error channel `j` (rho, theta, psi;
+//! `+inf` when NaN), `r = max_j r_j`, `m(r) = max(1 - r, 2e-6/(1 + r))` (the channel margin
+//! `1 - r` while it is positive, then a small positive value decreasing in `r`), `T` the
+//! horizon [s], `t` the time [s] a run stopped, and the input effort
+//! `e = max(peak|tau_u|/(d11 v_max), peak|tau_q|/(d55 w_max), peak|tau_r|/(d66 w_max))` (the peak
+//! inputs over the force and torques that would hold the nominal vehicle at the speed and rate
+//! limits against its linear damping; dimensionless):
 //!
-//! | run                                             | score                        | range         |
-//! |-------------------------------------------------|------------------------------|---------------|
-//! | passes `leave_funnel` (status `ok`)             | `1 - r` (today's margin)     | (0, 1]        |
-//! | passes `breach_or_diverge`                      | `1 / (1 + r)`                | (0, 1]        |
+//! | run                                             | score                                   | range      |
+//! |-------------------------------------------------|-----------------------------------------|------------|
+//! | passes the event                                | `(m(r_rho) m(r_theta) m(r_psi) / (1 + e))^(1/4)` | (0, 1] |
 //! | has the event and reached the horizon (`bound_violated`, `leave_funnel` only) | `-(1 - 1/r)/2 - 1e-12` | (-1/2, 0) |
 //! | has the event and stopped at `t` (`barrier_breached`, `diverged`, `infeasible_at_t0`) | `-1/2 - (1 - t/T)/2` | [-1, -1/2] |
 //!
-//! So a passing run is graded by how close it came to its funnels, a failing run that ran to the
-//! horizon by how far it left them, and a run that stopped by how early it stopped (a run that
-//! diverges at 1.2 s scores -0.98 at T = 60 s, whatever its funnel margin). `breach_or_diverge`
-//! passes runs with `r >= 1` (a controller without barrier may leave its funnel and go on),
-//! hence its `1/(1+r)`, a decreasing map of `r` into (0, 1] for every `r >= 0`.
+//! So every failing run ranks below every passing one; a passing run is graded by how close it
+//! came to its funnels and how hard the controller had to push, a failing run that ran to the
+//! horizon by how far it left its funnels, and a run that stopped by how early it stopped (a run
+//! that diverges at 1.2 s scores -0.99 at T = 60 s, whatever its funnel margin).
+//! `breach_or_diverge` also passes runs with `r_j >= 1` (a controller without barrier may leave
+//! its funnel and go on), which `m` ranks below every run inside its funnels.
 //!
-//! The outcome does not record how close a passing run came to the divergence limits (peak
-//! speeds and rates are not part of [`Outcome`]), so passing runs are graded on the funnels only.
+//! Why not today's margin `min_j (1 - r_j)` alone: with the default funnels the rho channel
+//! starts at `r = 0.82` (docs/errata.md) and keeps that peak in almost every run, so the smallest
+//! margin is the same 0.18 over most of the uncertainty space; and a run on its way to the speed
+//! limit keeps every funnel margin until the step it diverges (studies/rare.toml: the three peak
+//! ratios stay at 0.824, 0.419 and 0.536 from m11 = 24.9 kg to 25.157 kg, the last value before
+//! the divergence, while peak |tau_u| grows from 1258 N to 4498 N). The outcome does not record
+//! how close a run came to the divergence limits (peak speeds and rates are not part of
+//! [`Outcome`]); the input effort is the stand-in, and the place to improve the grading.
 
 use crate::sim::{Outcome, Status};
 
@@ -70,16 +81,64 @@ pub fn peak_ratio(o: &Outcome) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The score of outcome `o` for `event` over a horizon of `horizon_s` seconds (see the module
-/// documentation): `< 0` exactly when `event.fails(o.status)`.
-pub fn score(o: &Outcome, event: Event, horizon_s: f64) -> f64 {
+/// What the score needs of the study besides the outcome.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scale {
+    /// Horizon [s].
+    pub horizon_s: f64,
+    /// `d11 v_max` [N], `d55 w_max` [N m], `d66 w_max` [N m] of the nominal vehicle and the
+    /// study limits: the input scales of the effort term.
+    pub input_scale: [f64; 3],
+}
+
+impl Scale {
+    pub fn of(study: &crate::study::Study) -> Self {
+        let v = &study.nominal_vehicle;
+        let l = &study.limits;
+        Scale {
+            horizon_s: study.horizon_s,
+            input_scale: [
+                v.d11 * l.max_speed_mps,
+                v.d55 * l.max_rate_radps,
+                v.d66 * l.max_rate_radps,
+            ],
+        }
+    }
+}
+
+/// The input effort `e` of the module documentation.
+pub fn effort(o: &Outcome, scale: &Scale) -> f64 {
+    o.inputs
+        .iter()
+        .zip(scale.input_scale)
+        .map(|(i, s)| {
+            let e = i.peak_abs / s;
+            if e.is_nan() {
+                f64::INFINITY
+            } else {
+                e
+            }
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The score of outcome `o` for `event` (see the module documentation): `< 0` exactly when
+/// `event.fails(o.status)`.
+pub fn score(o: &Outcome, event: Event, scale: &Scale) -> f64 {
+    let horizon_s = scale.horizon_s;
     let r = peak_ratio(o);
     if !event.fails(o.status) {
-        let s = match event {
-            Event::LeaveFunnel => 1.0 - r,
-            Event::BreachOrDiverge => 1.0 / (1.0 + r),
+        let m = |c: &crate::sim::ChannelOutcome| {
+            let r = if c.peak_ratio.is_nan() {
+                f64::INFINITY
+            } else {
+                c.peak_ratio
+            };
+            (1.0 - r).max(2e-6 / (1.0 + r))
         };
-        return s.max(f64::MIN_POSITIVE);
+        let funnels = o.channels.iter().map(m).product::<f64>();
+        let s = (funnels / (1.0 + effort(o, scale))).powf(0.25);
+        return if s > 0.0 { s } else { f64::MIN_POSITIVE };
     }
     match o.status {
         Status::BoundViolated => {
@@ -128,9 +187,15 @@ mod tests {
     }
 
     #[test]
+    const SCALE: Scale = Scale {
+        horizon_s: 60.0,
+        input_scale: [1500.0, 1000.0, 1000.0],
+    };
+
+    #[test]
     fn synthetic_ordering() {
         let ev = Event::LeaveFunnel;
-        let s = |o: Outcome| score(&o, ev, 60.0);
+        let s = |o: Outcome| score(&o, ev, &SCALE);
         let ok_far = s(outcome(Status::Ok, 0.2, None));
         let ok_near = s(outcome(Status::Ok, 0.99, None));
         let bv_near = s(outcome(Status::BoundViolated, 1.0, None));
@@ -139,11 +204,21 @@ mod tests {
         let early = s(outcome(Status::BarrierBreached, 0.5, Some(1.2)));
         let t0 = s(outcome(Status::InfeasibleAtT0, 1.3, Some(0.0)));
         let order = [ok_far, ok_near, bv_near, bv_far, late, early, t0];
+        // One channel closer to its funnel lowers the score even when another has the peak.
+        let mut a = outcome(Status::Ok, 0.5, None);
+        a.channels[0].peak_ratio = 0.82;
+        let mut b = a;
+        b.channels[2].peak_ratio = 0.7;
+        assert!(s(a) > s(b) && s(b) > 0.0);
+        // Harder pushing lowers it too.
+        let mut c = a;
+        c.inputs[0].peak_abs = 3000.0;
+        assert!(s(a) > s(c) && s(c) > 0.0);
         assert!(order.windows(2).all(|w| w[0] > w[1]), "{order:?}");
         assert!(ok_near > 0.0 && bv_near < 0.0);
         assert_eq!(t0, -1.0);
         // breach_or_diverge passes bound_violated and infeasible runs, graded by r.
-        let b = |o: Outcome| score(&o, Event::BreachOrDiverge, 60.0);
+        let b = |o: Outcome| score(&o, Event::BreachOrDiverge, &SCALE);
         let pass = [
             b(outcome(Status::Ok, 0.1, None)),
             b(outcome(Status::Ok, 0.9, None)),
