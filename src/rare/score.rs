@@ -186,7 +186,6 @@ mod tests {
         }
     }
 
-    #[test]
     const SCALE: Scale = Scale {
         horizon_s: 60.0,
         input_scale: [1500.0, 1000.0, 1000.0],
@@ -230,5 +229,59 @@ mod tests {
             "{pass:?}"
         );
         assert!(b(outcome(Status::Diverged, 0.1, Some(59.9))) < 0.0);
+    }
+
+    /// The ordering on real outcomes: the quick study's 24 samples of its three controllers on
+    /// the CPU path (tblf breaches or diverges in about half, backstepping leaves its funnel).
+    #[test]
+    fn ordering_on_real_outcomes() {
+        use crate::backend::Backend;
+        let study =
+            crate::study::parse_study(include_str!("../../studies/quick.toml"), "quick.toml")
+                .unwrap();
+        let sampler = study.sampler();
+        let instances: Vec<_> = (0..study.samples)
+            .map(|i| sampler.draw(&study, i).instance)
+            .collect();
+        let cpu = crate::backend::cpu_backend(Some(1));
+        let scale = Scale::of(&study);
+        let mut outcomes = Vec::new();
+        for c in 0..study.controllers.len() {
+            outcomes.extend(cpu.run(&study.setup(c), &instances, &[]).unwrap().outcomes);
+        }
+        let statuses: std::collections::HashSet<_> = outcomes.iter().map(|o| o.status).collect();
+        assert!(statuses.len() >= 3, "{statuses:?}");
+        for ev in [Event::LeaveFunnel, Event::BreachOrDiverge] {
+            let scored: Vec<(f64, &Outcome)> =
+                outcomes.iter().map(|o| (score(o, ev, &scale), o)).collect();
+            let fails = scored.iter().filter(|(_, o)| ev.fails(o.status)).count();
+            assert!(fails > 0 && fails < scored.len(), "{ev:?}: {fails}");
+            for &(s1, o1) in &scored {
+                assert_eq!(s1 < 0.0, ev.fails(o1.status), "{ev:?} {:?} {s1}", o1.status);
+                assert!(s1.is_finite() && (-1.0..=1.0).contains(&s1));
+                for &(s2, o2) in &scored {
+                    let stopped = |o: &Outcome| ev.fails(o.status) && o.event_time_s.is_some();
+                    // Of two runs that stopped, the earlier scores lower.
+                    if stopped(o1) && stopped(o2) && o1.event_time_s < o2.event_time_s {
+                        assert!(
+                            s1 < s2,
+                            "{ev:?}: stopped at {:?} {s1} vs {:?} {s2}",
+                            o1.event_time_s,
+                            o2.event_time_s
+                        );
+                    }
+                    // Of two passing runs, one closer to every funnel and pushing harder scores lower.
+                    let worse = o1
+                        .channels
+                        .iter()
+                        .zip(&o2.channels)
+                        .all(|(a, b)| a.peak_ratio >= b.peak_ratio)
+                        && effort(o1, &scale) >= effort(o2, &scale);
+                    if !ev.fails(o1.status) && !ev.fails(o2.status) && worse {
+                        assert!(s1 <= s2, "{ev:?}: {s1} vs {s2}");
+                    }
+                }
+            }
+        }
     }
 }

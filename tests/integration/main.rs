@@ -16,6 +16,7 @@ mod core_status;
 mod errata;
 mod golden;
 mod gpu;
+mod rare;
 mod report;
 mod report_numbers;
 mod resume;

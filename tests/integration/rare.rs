@@ -1,0 +1,231 @@
+//! `auvmc rare` and `auvmc falsify` through the built binary on a tiny study (3 s, the CPU
+//! path): the files they write, that every reported point replays to the same run, and the
+//! refusals of bad input (exit 2).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn temp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "auvmc-rare-{tag}-{}-{}",
+        std::process::id(),
+        auvmc::output::utc_stamp()
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn auvmc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_auvmc"))
+        .args(args)
+        .env("NODEVICE_SELECT", "1")
+        .output()
+        .expect("running auvmc")
+}
+
+#[track_caller]
+fn expect(out: &Output, code: i32, what: &str) -> String {
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert_eq!(
+        out.status.code(),
+        Some(code),
+        "{what}\nstdout:\n{stdout}\nstderr:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout + &String::from_utf8_lossy(&out.stderr)
+}
+
+/// The proposed controller under a surge-mass spread where it diverges in about 2 % of the
+/// runs (m11 above ~25.16 kg, ln m11 ~ N(ln 25, 0.003^2)), over 3 s.
+fn study(dir: &Path, uncertain: bool) -> PathBuf {
+    let p = dir.join("tiny.toml");
+    let unc = if uncertain {
+        "[uncertainty]\n\"vehicle.m11\" = { dist = \"log_normal\", sigma = 0.003 }\n\
+         \"initial.psi\" = { dist = \"normal\", std = 0.002 }\n"
+    } else {
+        ""
+    };
+    std::fs::write(
+        &p,
+        format!(
+            "[study]\nname = \"tiny\"\nseed = 5\nsamples = 10\nhorizon_s = 3.0\n\n\
+             [[controller]]\npreset = \"tblf\"\n\n{unc}"
+        ),
+    )
+    .unwrap();
+    p
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// `auvmc replay DIR --sample 1 --controller tblf`: (status, event time).
+fn replay(dir: &str) -> (String, Option<f64>) {
+    let out = auvmc(&["replay", dir, "--sample", "1", "--controller", "tblf"]);
+    let text = expect(&out, 0, "replay");
+    let body = &text[text.find('{').unwrap()..text.rfind('}').unwrap() + 1];
+    let v: serde_json::Value = serde_json::from_str(body).unwrap();
+    (
+        v["status"].as_str().unwrap().to_string(),
+        v["event_time_s"].as_f64(),
+    )
+}
+
+#[test]
+fn rare_writes_an_estimate_whose_failures_replay() {
+    let dir = temp("subset");
+    let s = study(&dir, true);
+    let out = dir.join("out");
+    let o = auvmc(&[
+        "rare",
+        s.to_str().unwrap(),
+        "--event",
+        "breach_or_diverge",
+        "--per-level",
+        "50",
+        "--report",
+        "2",
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    expect(&o, 0, "rare");
+    let r = json(&out.join("rare.json"));
+    let p = r["p"].as_f64().unwrap();
+    assert!(p > 1e-4 && p < 0.2, "p {p}");
+    assert!(r["cov"].as_f64().unwrap() > 0.0 && r["converged"].as_bool().unwrap());
+    let levels = r["levels"].as_array().unwrap();
+    assert!(levels.len() >= 2, "{levels:?}");
+    assert_eq!(r["thresholds"].as_array().unwrap().len(), levels.len() - 1);
+    let runs = r["runs"].as_u64().unwrap();
+    assert_eq!(r["plain_mc"]["runs"].as_u64(), Some(runs));
+    // Every evaluation is in the log (header + one row per run).
+    let rows = std::fs::read_to_string(out.join("evaluations.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(rows as u64, runs + 1);
+    let failures = r["failures"].as_array().unwrap();
+    assert_eq!(failures.len(), 2);
+    for f in failures {
+        let pinned = f["pinned"].as_str().unwrap();
+        let (status, t) = replay(pinned);
+        assert_eq!(status, f["status"].as_str().unwrap());
+        assert_eq!(t, f["event_time_s"].as_f64());
+        assert!(f["score"].as_f64().unwrap() < 0.0);
+    }
+    // `auvmc run` of the pinned study: sample 1 is the point.
+    let pinned = failures[0]["pinned"].as_str().unwrap();
+    let run_dir = dir.join("run");
+    let o = auvmc(&[
+        "run",
+        &format!("{pinned}/study.resolved.toml"),
+        "--backend",
+        "cpu",
+        "-q",
+        "--out",
+        run_dir.to_str().unwrap(),
+    ]);
+    expect(&o, 0, "run of the pinned study");
+    let df = auvmc::output::read_parquet(&run_dir.join("samples.parquet")).unwrap();
+    let status = auvmc::output::str_column(&df, "status").unwrap();
+    assert_eq!(status[1], failures[0]["status"].as_str().unwrap());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn falsify_finds_pins_and_logs_every_point() {
+    let dir = temp("falsify");
+    let s = study(&dir, true);
+    let out = dir.join("out");
+    let o = auvmc(&[
+        "falsify",
+        s.to_str().unwrap(),
+        "--event",
+        "breach_or_diverge",
+        "--budget",
+        "96",
+        "--population",
+        "8",
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    // Exit 1: a failing run was found.
+    let text = expect(&o, 1, "falsify");
+    assert!(text.contains("cmaes: first failure after"), "{text}");
+    let r = json(&out.join("falsify.json"));
+    let first = r["cmaes"]["first_failure"].as_u64().unwrap();
+    assert!(first <= 96);
+    assert!(r["random_search"]["evaluations"].as_u64().unwrap() >= 1);
+    let df = auvmc::output::read_parquet(&out.join("falsify.parquet")).unwrap();
+    for c in [
+        "method",
+        "generation",
+        "z:vehicle.m11",
+        "vehicle.m11",
+        "score",
+        "margin",
+        "status",
+    ] {
+        assert!(df.column(c).is_ok(), "no column {c}");
+    }
+    let csv_rows = std::fs::read_to_string(out.join("falsify.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(csv_rows, df.height() + 1);
+    let best = &r["cmaes"]["best"];
+    let (status, t) = replay(best["pinned"].as_str().unwrap());
+    assert_eq!(status, best["status"].as_str().unwrap());
+    assert_eq!(t, best["event_time_s"].as_f64());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_search_input_exits_2() {
+    let dir = temp("bad");
+    let s = study(&dir, true);
+    let plain = dir.join("plain");
+    std::fs::create_dir_all(&plain).unwrap();
+    let certain = study(&plain, false);
+    let out = dir.join("out");
+    let (s, certain, out) = (
+        s.to_str().unwrap(),
+        certain.to_str().unwrap(),
+        out.to_str().unwrap(),
+    );
+    let cases: [(&[&str], &str); 7] = [
+        (
+            &["rare", s, "--p0", "0.7", "--out", out],
+            "p0 = 0.7 must lie in (0, 0.5]",
+        ),
+        (
+            &["rare", s, "--p0", "0", "--out", out],
+            "must lie in (0, 0.5]",
+        ),
+        (
+            &["rare", s, "--per-level", "5", "--out", out],
+            "leave no chain",
+        ),
+        (&["rare", certain, "--out", out], "no uncertain quantity"),
+        (&["falsify", s, "--budget", "0", "--out", out], "--budget 0"),
+        (
+            &["falsify", s, "--controller", "pid", "--out", out],
+            "no controller \"pid\"",
+        ),
+        (&["rare", s, "--event", "capsize", "--out", out], "capsize"),
+    ];
+    for (args, msg) in cases {
+        let o = auvmc(args);
+        let text = expect(&o, 2, &format!("{args:?}"));
+        assert!(text.contains(msg), "{args:?}: {text}");
+        assert!(!text.contains("panicked"), "{text}");
+    }
+    assert!(!Path::new(out).exists(), "nothing written for bad input");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
