@@ -191,12 +191,20 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
     meta.write(&dir)?;
 
     let mut resilient = Resilient::new(backend, opts.quiet);
+    // `[requirements] sequential = true`: stop once every probability requirement is decided.
+    let mut gate = crate::rare::sequential::Sequential::new(study);
+    if let (Some(g), false) = (gate.as_mut(), done.is_empty()) {
+        g.observe(&stats::outcomes_from_frame(&output::gather(&dir)?.0)?);
+    }
     let sampler = study.sampler();
     let (mut t_draw, mut t_integrate, mut t_save) = (0.0f64, 0.0f64, 0.0f64);
     let mut interrupted = false;
     for &(start, end) in &pending {
         if opts.interrupt.load(Ordering::SeqCst) {
             interrupted = true;
+            break;
+        }
+        if gate.as_ref().is_some_and(|g| g.decided()) {
             break;
         }
         let t0 = Instant::now();
@@ -259,6 +267,9 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
             &stats::samples_frame(&quantities, &rows)?,
             &traces,
         )?;
+        if let Some(g) = gate.as_mut() {
+            g.observe(&rows);
+        }
         t_save += t2.elapsed().as_secs_f64();
     }
     pb.finish_and_clear();
@@ -303,7 +314,17 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         },
     )?;
     let all_rows = stats::outcomes_from_frame(&samples_df)?;
-    let requirements: Vec<RequirementCheck> = stats::check_requirements(study, &all_rows);
+    let mut requirements: Vec<RequirementCheck> = stats::check_requirements(study, &all_rows);
+    if let Some(g) = &gate {
+        g.apply(&mut requirements);
+        output::atomic_write(
+            &dir.join(crate::rare::sequential::GATE_JSON),
+            serde_json::to_string_pretty(g)?.as_bytes(),
+        )?;
+        if !opts.quiet {
+            eprintln!("{}", g.summary());
+        }
+    }
     // The readers' view of the run: everything below is made from the directory alone.
     let t_agg = t3.elapsed().as_secs_f64();
     meta.status = RunStatus::Complete;
@@ -326,10 +347,14 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
             dir.display()
         );
     }
+    let samples_done = match &gate {
+        Some(_) => saved_ranges(&dir)?.iter().map(|&(a, b)| b - a).sum(),
+        None => study.samples,
+    };
     Ok(RunResult {
         dir,
         interrupted: false,
-        samples_done: study.samples,
+        samples_done,
         requirements,
         summary_md,
     })

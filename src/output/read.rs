@@ -158,11 +158,13 @@ pub fn load(dir: &Path) -> Result<RunData> {
     };
     // Judged from the saved rows, which is what the run judged (run.json's copy loses
     // infinities: JSON has none).
-    let requirements = if study.requirements.any() {
+    let mut requirements = if study.requirements.any() {
         stats::check_requirements(&study, &rows)
     } else {
         Vec::new()
     };
+    // A sequential run's probability requirements were decided by its gate (gate.json).
+    crate::rare::sequential::apply_saved(dir, &mut requirements);
     Ok(RunData {
         dir: dir.to_path_buf(),
         study,

@@ -20,7 +20,7 @@
 use crate::stats::intervals::ln_beta;
 
 /// What the gate says after `n` runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Decision {
     /// Every rate `>= p_max` is excluded: the requirement holds.

@@ -12,6 +12,7 @@ pub mod cmaes;
 pub mod drive;
 pub mod gate;
 pub mod score;
+pub mod sequential;
 pub mod space;
 pub mod subset;
 

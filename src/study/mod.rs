@@ -93,6 +93,9 @@ pub struct Requirements {
     pub max_settling_p95_s: [Option<f64>; 3],
     /// The controllers the requirements apply to (default: all).
     pub controllers: Vec<String>,
+    /// Stop sampling as soon as every probability requirement is decided by the anytime-valid
+    /// gate of `crate::rare::gate` (default false).
+    pub sequential: bool,
 }
 
 impl Requirements {

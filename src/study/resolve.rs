@@ -502,6 +502,7 @@ pub(crate) fn resolve(
         confidence: r.confidence.unwrap_or(DEFAULT_CONFIDENCE),
         max_p_leave_funnel: r.max_p_leave_funnel,
         max_p_breach_or_diverge: r.max_p_breach_or_diverge,
+        sequential: r.sequential.unwrap_or(false),
         max_settling_p95_s: [settle.rho, settle.theta, settle.psi],
         controllers: r.controllers.unwrap_or_else(|| {
             controllers

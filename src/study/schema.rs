@@ -491,6 +491,8 @@ pub struct RequirementsSection {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_p_breach_or_diverge: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
+    pub sequential: Option<bool>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_settling_p95_s: Option<SettlingSpec>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub controllers: Option<Vec<String>>,

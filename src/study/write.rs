@@ -157,6 +157,7 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
         confidence: Some(r.confidence),
         max_p_leave_funnel: r.max_p_leave_funnel,
         max_p_breach_or_diverge: r.max_p_breach_or_diverge,
+        sequential: r.sequential.then_some(true),
         max_settling_p95_s: r.max_settling_p95_s.iter().any(|x| x.is_some()).then_some(
             SettlingSpec {
                 rho: sr,

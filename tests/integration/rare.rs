@@ -229,3 +229,51 @@ fn bad_search_input_exits_2() {
     assert!(!Path::new(out).exists(), "nothing written for bad input");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `[requirements] sequential = true`: sampling stops at the batch where the gate decides, and
+/// the verdict (exit code, summary, gate.json) is the gate's.
+#[test]
+fn sequential_gate_stops_when_decided() {
+    let dir = temp("seq");
+    let p = dir.join("seq.toml");
+    for (ctrl, code, decision) in [("log_blf", 0, "pass"), ("tblf", 1, "fail")] {
+        std::fs::write(
+            &p,
+            format!(
+                "[study]\nname = \"seq\"\nseed = 3\nsamples = 1000\nhorizon_s = 2.0\n\n\
+                 [[controller]]\npreset = \"tblf\"\n\n[[controller]]\npreset = \"log_blf\"\n\n\
+                 [uncertainty]\n\"vehicle.m11\" = {{ dist = \"uniform_pct\", pct = 5 }}\n\n\
+                 [requirements]\nmax_p_breach_or_diverge = 0.05\nsequential = true\n\
+                 controllers = [\"{ctrl}\"]\n"
+            ),
+        )
+        .unwrap();
+        let out = dir.join(ctrl);
+        let o = auvmc(&[
+            "run",
+            p.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--batch-size",
+            "20",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let text = expect(&o, code, ctrl);
+        assert!(text.contains("sequential gate: decided after"), "{text}");
+        let g = json(&out.join("gate.json"));
+        let t = &g["tracked"][0];
+        assert_eq!(t["decision"].as_str(), Some(decision));
+        let n = t["decided_at"].as_u64().unwrap();
+        // Stopped at the deciding batch: the saved samples are the runs the gate saw.
+        let df = auvmc::output::read_parquet(&out.join("samples.parquet")).unwrap();
+        assert_eq!(df.height() as u64, 2 * n, "{ctrl}");
+        assert!(n < 1000 && n % 20 == 0);
+        // `auvmc report` shows the gate's verdict too.
+        let data = auvmc::output::load(&out).unwrap();
+        assert_eq!(data.requirements.len(), 1);
+        assert_eq!(data.requirements[0].pass, decision == "pass");
+        assert!(data.requirements[0].requirement.contains("sequential gate"));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
