@@ -636,7 +636,6 @@ pub fn falsify(
     } else {
         None
     };
-    drop(run_one);
     let summary = |method: &str, res: &SearchResult, pin: Option<&str>| -> Result<SearchSummary> {
         let (_, e, values, o) = table
             .iter()

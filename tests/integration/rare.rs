@@ -268,7 +268,7 @@ fn sequential_gate_stops_when_decided() {
         // Stopped at the deciding batch: the saved samples are the runs the gate saw.
         let df = auvmc::output::read_parquet(&out.join("samples.parquet")).unwrap();
         assert_eq!(df.height() as u64, 2 * n, "{ctrl}");
-        assert!(n < 1000 && n % 20 == 0);
+        assert!(n < 1000 && n.is_multiple_of(20));
         // `auvmc report` shows the gate's verdict too.
         let data = auvmc::output::load(&out).unwrap();
         assert_eq!(data.requirements.len(), 1);
