@@ -277,3 +277,63 @@ fn sequential_gate_stops_when_decided() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// SIGTERM in the middle of a search stops it after the batch in flight with exit code 130, and
+/// every point evaluated until then is in falsify.csv, whole batches of complete rows.
+#[test]
+fn an_interrupted_search_keeps_every_evaluated_point() {
+    let dir = temp("term");
+    let s = study(&dir, true);
+    let out = dir.join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_auvmc"))
+        .args([
+            "falsify",
+            s.to_str().unwrap(),
+            "--budget",
+            "10000000",
+            "--full-budget",
+            "--no-baseline",
+            "--population",
+            "16",
+            "--backend",
+            "cpu",
+            "--threads",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("NODEVICE_SELECT", "1")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let csv = out.join("falsify.csv");
+    let lines = || {
+        std::fs::read_to_string(&csv)
+            .map(|t| t.lines().count())
+            .unwrap_or(0)
+    };
+    let t0 = std::time::Instant::now();
+    while lines() < 1 + 3 * 16 {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the search ended early"
+        );
+        assert!(t0.elapsed().as_secs() < 120, "no batch in 120 s");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let st = child.wait().unwrap();
+    assert_eq!(st.code(), Some(130));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut rows = text.lines();
+    let width = rows.next().unwrap().split(',').count();
+    let n = rows
+        .inspect(|r| assert_eq!(r.split(',').count(), width, "{r}"))
+        .count();
+    assert!(n >= 3 * 16 && n.is_multiple_of(16), "{n} rows");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
