@@ -140,6 +140,10 @@ struct RareArgs {
     /// Failing points listed in rare.json, each with a pinned study that reproduces it.
     #[arg(long, default_value_t = 10)]
     report: usize,
+    /// Independent subset simulations (seeds S, S+1, ...); the estimate is their mean and, with
+    /// 2 or more, rare.json has the cov measured from their scatter.
+    #[arg(long, default_value_t = 1)]
+    replicas: usize,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -359,21 +363,35 @@ fn cmd_rare(args: RareArgs) -> Result<u8, Failure> {
         },
         out: args.common.out.clone(),
         max_reported: args.report,
+        replicas: args.replicas,
         interrupt: search_interrupt(),
     };
     auvmc::rare::drive::check_rare(&study, &opts).map_err(|e| rare_failure(e.into()))?;
     let r = auvmc::rare::drive::rare(&study, backend.as_ref(), &opts).map_err(rare_failure)?;
     println!(
-        "P({}) of {} = {:.3e} (cov {:.2}, up to {:.2} with correlated levels) from {} runs in {} levels{}",
+        "P({}) of {} = {:.3e} (cov {:.2}, up to {:.2} with correlated levels) from {} runs in {}{}",
         r.event.name(),
         r.controller,
         r.p,
         r.cov,
         r.cov_upper,
         r.runs,
-        r.levels.len(),
-        if r.converged { "" } else { " (stopped at --max-levels before the failure domain)" }
+        match r.replicas.len() {
+            1 => format!("{} levels", r.levels.len()),
+            k => format!("{k} replicas"),
+        },
+        if r.converged {
+            ""
+        } else {
+            " (stopped at --max-levels before the failure domain)"
+        }
     );
+    if let Some(c) = r.cov_between_replicas {
+        println!(
+            "{} replicas: cov of the mean {c:.2} measured from their scatter",
+            r.replicas.len()
+        );
+    }
     println!(
         "plain Monte Carlo with {} runs: cov {:.2}, {:.2} failures expected, P(no failure) = {:.3}",
         r.plain_mc.runs, r.plain_mc.cov, r.plain_mc.expected_failures, r.plain_mc.p_no_failure

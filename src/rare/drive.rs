@@ -361,10 +361,16 @@ pub struct RareReport {
     pub cov: f64,
     /// The same with fully correlated levels (an upper bound).
     pub cov_upper: f64,
-    /// Simulations used.
+    /// With `--replicas 2` or more: the cov of the mean measured from the replicas' scatter
+    /// (`sd / sqrt(replicas) / mean`), which sees what the Au-Beck formula does not.
+    pub cov_between_replicas: Option<f64>,
+    /// Simulations used (all replicas).
     pub runs: usize,
-    /// Whether the last level reached the failure domain.
+    /// Whether the last level of every replica reached the failure domain.
     pub converged: bool,
+    /// Every replica; `p`, `cov` and `cov_upper` above are those of their mean.
+    pub replicas: Vec<Replica>,
+    /// The levels and thresholds of the first replica.
     pub levels: Vec<subset::Level>,
     /// The thresholds of the intermediate levels, in order (score units).
     pub thresholds: Vec<f64>,
@@ -380,6 +386,18 @@ pub struct RareReport {
     pub wall_s: f64,
 }
 
+/// One independent subset simulation of `auvmc rare --replicas K`.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Replica {
+    pub seed: u64,
+    pub p: f64,
+    pub cov: f64,
+    pub cov_upper: f64,
+    pub runs: usize,
+    pub levels: usize,
+    pub converged: bool,
+}
+
 /// Options of `auvmc rare`.
 #[derive(Debug, Clone)]
 pub struct RareOptions {
@@ -389,12 +407,21 @@ pub struct RareOptions {
     pub out: PathBuf,
     /// Failing points listed in rare.json, each with its pinned study.
     pub max_reported: usize,
+    /// Independent subset simulations (seeds `seed, seed + 1, ...`) whose mean is the estimate;
+    /// with 2 or more, rare.json also has the cov measured from their scatter.
+    pub replicas: usize,
     pub interrupt: Arc<AtomicBool>,
 }
 
 /// Checks the options of `auvmc rare` against the study (bad input -> [`RareInputError`]).
 pub fn check_rare(study: &Study, opts: &RareOptions) -> Result<(), RareInputError> {
     let p = Problem::new(study, opts.controller.as_deref(), opts.event)?;
+    if opts.replicas == 0 {
+        return Err(RareInputError::new(
+            "--replicas 0 leaves nothing to run",
+            Some("1 (the default) or more independent subset simulations"),
+        ));
+    }
     subset::check(&opts.subset, p.dim()).map_err(|e| {
         RareInputError::new(
             e.to_string(),
@@ -411,7 +438,7 @@ pub fn rare(study: &Study, backend: &dyn Backend, opts: &RareOptions) -> Result<
     let problem = Problem::new(study, opts.controller.as_deref(), opts.event)?;
     fresh_dir(&opts.out)?;
     let names = problem.names();
-    let mut header = vec!["batch".to_string()];
+    let mut header = vec!["replica".to_string(), "batch".to_string()];
     header.extend(names.iter().map(|n| format!("z:{n}")));
     header.extend(names.iter().cloned());
     header.extend(["status", "score", "margin", "event_time_s"].map(String::from));
@@ -420,35 +447,83 @@ pub fn rare(study: &Study, backend: &dyn Backend, opts: &RareOptions) -> Result<
     let mut resilient = Resilient::new(backend, true);
     let mut batch = 0usize;
     let mut failing: Vec<(Vec<f64>, Vec<f64>, Outcome)> = Vec::new();
-    let result: SubsetResult = subset::subset_simulation(problem.dim(), &opts.subset, |zs| {
-        if opts.interrupt.load(Ordering::SeqCst) {
-            return Err(anyhow::Error::new(Interrupted(
-                csv_path.display().to_string(),
-            )));
-        }
-        let evaluated = problem.evaluate(&mut resilient, zs)?;
-        let mut rows = Vec::with_capacity(zs.len());
-        let mut scores = Vec::with_capacity(zs.len());
-        for (z, (values, o)) in zs.iter().zip(evaluated) {
-            let s = problem.score(&o);
-            let mut row = vec![batch.to_string()];
-            row.extend(z.iter().map(|&x| num(x)));
-            row.extend(values.iter().map(|&x| num(x)));
-            row.push(o.status.name().to_string());
-            row.push(num(s));
-            row.push(num(o.margin()));
-            row.push(o.event_time_s.map(num).unwrap_or_default());
-            rows.push(row);
-            scores.push(s);
-            if s < 0.0 {
-                failing.push((z.clone(), values, o));
+    let mut results: Vec<SubsetResult> = Vec::new();
+    for replica in 0..opts.replicas.max(1) {
+        let sub = SubsetOptions {
+            seed: opts.subset.seed.wrapping_add(replica as u64),
+            ..opts.subset
+        };
+        let result: SubsetResult = subset::subset_simulation(problem.dim(), &sub, |zs| {
+            if opts.interrupt.load(Ordering::SeqCst) {
+                return Err(anyhow::Error::new(Interrupted(
+                    csv_path.display().to_string(),
+                )));
             }
+            let evaluated = problem.evaluate(&mut resilient, zs)?;
+            let mut rows = Vec::with_capacity(zs.len());
+            let mut scores = Vec::with_capacity(zs.len());
+            for (z, (values, o)) in zs.iter().zip(evaluated) {
+                let s = problem.score(&o);
+                let mut row = vec![replica.to_string(), batch.to_string()];
+                row.extend(z.iter().map(|&x| num(x)));
+                row.extend(values.iter().map(|&x| num(x)));
+                row.push(o.status.name().to_string());
+                row.push(num(s));
+                row.push(num(o.margin()));
+                row.push(o.event_time_s.map(num).unwrap_or_default());
+                rows.push(row);
+                scores.push(s);
+                if s < 0.0 {
+                    failing.push((z.clone(), values, o));
+                }
+            }
+            log.rows(&rows)?;
+            batch += 1;
+            Ok(scores)
+        })?;
+        results.push(result);
+    }
+    let k = results.len() as f64;
+    let p_mean = results.iter().map(|r| r.p).sum::<f64>() / k;
+    let sd_of = |f: &dyn Fn(&SubsetResult) -> f64| {
+        results
+            .iter()
+            .map(|r| (r.p * f(r)).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            / (k * p_mean)
+    };
+    let cov = sd_of(&|r| r.cov);
+    let cov_upper = sd_of(&|r| r.cov_upper);
+    let cov_between = (results.len() >= 2).then(|| {
+        let var = results.iter().map(|r| (r.p - p_mean).powi(2)).sum::<f64>() / (k - 1.0);
+        (var / k).sqrt() / p_mean
+    });
+    let replicas: Vec<Replica> = results
+        .iter()
+        .enumerate()
+        .map(|(i, r)| Replica {
+            seed: opts.subset.seed.wrapping_add(i as u64),
+            p: r.p,
+            cov: r.cov,
+            cov_upper: r.cov_upper,
+            runs: r.runs,
+            levels: r.levels.len(),
+            converged: r.converged,
+        })
+        .collect();
+    let mut all_failures: Vec<subset::Found> = Vec::new();
+    for f in results.iter().flat_map(|r| r.failures.iter()) {
+        if !all_failures.iter().any(|g| g.z == f.z) {
+            all_failures.push(f.clone());
         }
-        log.rows(&rows)?;
-        batch += 1;
-        Ok(scores)
-    })?;
-    // The reported failures: the last level's, most severe first.
+    }
+    all_failures.sort_by(|a, b| a.score.total_cmp(&b.score));
+    let mut result = results.swap_remove(0);
+    let runs_total = replicas.iter().map(|r| r.runs).sum::<usize>();
+    let converged = replicas.iter().all(|r| r.converged);
+    result.failures = all_failures;
+    // The reported failures: the last levels', most severe first.
     let mut reported = Vec::new();
     for (k, f) in result.failures.iter().take(opts.max_reported).enumerate() {
         if let Some((z, values, o)) = failing.iter().find(|(z, _, _)| *z == f.z) {
@@ -471,13 +546,15 @@ pub fn rare(study: &Study, backend: &dyn Backend, opts: &RareOptions) -> Result<
         p0: opts.subset.p0,
         per_level: opts.subset.per_level,
         quantities: names,
-        p: result.p,
-        cov: result.cov,
-        cov_upper: result.cov_upper,
-        runs: result.runs,
-        converged: result.converged,
+        p: p_mean,
+        cov,
+        cov_upper,
+        cov_between_replicas: cov_between,
+        runs: runs_total,
+        converged,
         thresholds,
-        plain_mc: PlainMc::at(result.runs, result.p, result.cov),
+        plain_mc: PlainMc::at(runs_total, p_mean, cov),
+        replicas,
         failures_found: result.failures.len(),
         failures: reported,
         levels: result.levels,

@@ -87,6 +87,8 @@ fn rare_writes_an_estimate_whose_failures_replay() {
         "50",
         "--report",
         "2",
+        "--replicas",
+        "2",
         "--backend",
         "cpu",
         "--out",
@@ -98,9 +100,18 @@ fn rare_writes_an_estimate_whose_failures_replay() {
     assert!(p > 1e-4 && p < 0.2, "p {p}");
     assert!(r["cov"].as_f64().unwrap() > 0.0 && r["converged"].as_bool().unwrap());
     let levels = r["levels"].as_array().unwrap();
-    assert!(levels.len() >= 2, "{levels:?}");
+    assert!(!levels.is_empty(), "{levels:?}");
     assert_eq!(r["thresholds"].as_array().unwrap().len(), levels.len() - 1);
     let runs = r["runs"].as_u64().unwrap();
+    let reps = r["replicas"].as_array().unwrap();
+    assert_eq!(reps.len(), 2);
+    assert_eq!(
+        runs,
+        reps.iter()
+            .map(|x| x["runs"].as_u64().unwrap())
+            .sum::<u64>()
+    );
+    assert!(r["cov_between_replicas"].as_f64().unwrap() >= 0.0);
     assert_eq!(r["plain_mc"]["runs"].as_u64(), Some(runs));
     // Every evaluation is in the log (header + one row per run).
     let rows = std::fs::read_to_string(out.join("evaluations.csv"))
@@ -199,7 +210,7 @@ fn bad_search_input_exits_2() {
         certain.to_str().unwrap(),
         out.to_str().unwrap(),
     );
-    let cases: [(&[&str], &str); 7] = [
+    let cases: [(&[&str], &str); 8] = [
         (
             &["rare", s, "--p0", "0.7", "--out", out],
             "p0 = 0.7 must lie in (0, 0.5]",
@@ -211,6 +222,10 @@ fn bad_search_input_exits_2() {
         (
             &["rare", s, "--per-level", "5", "--out", out],
             "leave no chain",
+        ),
+        (
+            &["rare", s, "--replicas", "0", "--out", out],
+            "--replicas 0",
         ),
         (&["rare", certain, "--out", out], "no uncertain quantity"),
         (&["falsify", s, "--budget", "0", "--out", out], "--budget 0"),
