@@ -564,6 +564,10 @@ pub fn rare(study: &Study, backend: &dyn Backend, opts: &RareOptions) -> Result<
     };
     let json = serde_json::to_string_pretty(&report).context("rare.json")?;
     crate::output::atomic_write(&opts.out.join("rare.json"), json.as_bytes())?;
+    crate::output::atomic_write(
+        &opts.out.join("rare.html"),
+        super::html::rare_page(&report).as_bytes(),
+    )?;
     Ok(report)
 }
 
@@ -752,6 +756,23 @@ pub fn falsify(
     };
     let json = serde_json::to_string_pretty(&report).context("falsify.json")?;
     crate::output::atomic_write(&opts.out.join("falsify.json"), json.as_bytes())?;
+    // The counterexample replayed from its pinned study, for the page.
+    let trace = report.cmaes.best.pinned.as_ref().and_then(|d| {
+        let s = crate::output::load_run_study(Path::new(d)).ok()?;
+        let (_, rows) = crate::replay::replay_with(
+            &s,
+            &s.sampler(),
+            POINT_SAMPLE,
+            &report.controller,
+            s.trace_every(),
+        )
+        .ok()?;
+        Some(rows)
+    });
+    crate::output::atomic_write(
+        &opts.out.join("falsify.html"),
+        super::html::falsify_page(&report, trace.as_deref()).as_bytes(),
+    )?;
     Ok(report)
 }
 

@@ -11,6 +11,7 @@
 pub mod cmaes;
 pub mod drive;
 pub mod gate;
+pub mod html;
 pub mod score;
 pub mod sequential;
 pub mod space;

@@ -96,6 +96,8 @@ fn rare_writes_an_estimate_whose_failures_replay() {
     ]);
     expect(&o, 0, "rare");
     let r = json(&out.join("rare.json"));
+    let html = std::fs::read_to_string(out.join("rare.html")).unwrap();
+    assert!(html.contains("<svg") && html.contains("Levels"));
     let p = r["p"].as_f64().unwrap();
     assert!(p > 1e-4 && p < 0.2, "p {p}");
     assert!(r["cov"].as_f64().unwrap() > 0.0 && r["converged"].as_bool().unwrap());
@@ -170,6 +172,8 @@ fn falsify_finds_pins_and_logs_every_point() {
     let text = expect(&o, 1, "falsify");
     assert!(text.contains("cmaes: first failure after"), "{text}");
     let r = json(&out.join("falsify.json"));
+    let html = std::fs::read_to_string(out.join("falsify.html")).unwrap();
+    assert!(html.contains("Replayed") && html.matches("<svg").count() >= 7);
     let first = r["cmaes"]["first_failure"].as_u64().unwrap();
     assert!(first <= 96);
     assert!(r["random_search"]["evaluations"].as_u64().unwrap() >= 1);
