@@ -12,6 +12,7 @@
 pub mod backend;
 pub mod bench;
 pub mod channels;
+pub mod cluster;
 pub mod control;
 pub mod cpu;
 pub mod lanes;
@@ -25,6 +26,7 @@ pub mod report;
 pub mod rng;
 pub mod run;
 pub mod scenario;
+pub mod sea;
 pub mod sim;
 pub mod stats;
 pub mod study;

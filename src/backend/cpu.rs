@@ -8,6 +8,7 @@
 use super::{Backend, BackendError, BatchResult, TraceRequest};
 use crate::lanes::{PackF32, PackF64};
 use crate::sim::pack::simulate_pack;
+use crate::sim::sampled::run_sampled;
 use crate::sim::{simulate, Instance, Outcome, Setup};
 use crate::Num;
 use rayon::prelude::*;
@@ -123,7 +124,15 @@ impl CpuBackend {
                 let todo: Vec<usize> = (0..slots.len()).filter(|&i| slots[i].is_none()).collect();
                 let list: Vec<Instance<L::Scalar>> =
                     todo.iter().map(|&i| instances[base + i].cast()).collect();
-                for (&i, o) in todo.iter().zip(simulate_pack::<L>(&setup_t, &list)) {
+                let done: Vec<Outcome> = if setup_t.sea.sampled() {
+                    run_sampled::<L>(&setup_t, &list, None)
+                        .into_iter()
+                        .map(|(o, _)| o)
+                        .collect()
+                } else {
+                    simulate_pack::<L>(&setup_t, &list)
+                };
+                for (&i, o) in todo.iter().zip(done) {
                     slots[i] = Some(o);
                 }
             });

@@ -8,7 +8,7 @@
 //! `1 - r` while it is positive, then a small positive value decreasing in `r`), `T` the
 //! horizon [s], `t` the time [s] a run stopped, and the input effort
 //! `e = max(peak|tau_u|/(d11 v_max), peak|tau_q|/(d55 w_max), peak|tau_r|/(d66 w_max))` (the peak
-//! inputs over the force and torques that would hold the nominal vehicle at the speed and rate
+//! commanded inputs over the force and torques that would hold the nominal vehicle at the speed and rate
 //! limits against its linear damping; dimensionless):
 //!
 //! | run                                             | score                                   | range      |
@@ -112,7 +112,8 @@ pub fn effort(o: &Outcome, scale: &Scale) -> f64 {
         .iter()
         .zip(scale.input_scale)
         .map(|(i, s)| {
-            let e = i.peak_abs / s;
+            // What the controller asked for (the plant gets less when an actuator saturates).
+            let e = i.peak_abs.max(i.peak_cmd) / s;
             if e.is_nan() {
                 f64::INFINITY
             } else {
@@ -173,6 +174,8 @@ mod tests {
         let inp = InputOutcome {
             peak_abs: 0.0,
             rms: 0.0,
+            peak_cmd: 0.0,
+            sat_frac: 0.0,
         };
         Outcome {
             status,
@@ -183,6 +186,7 @@ mod tests {
             inputs: [inp; 3],
             min_rho_e_m: 1.0,
             diverge_cause: None,
+            breach_source: None,
         }
     }
 

@@ -3,6 +3,7 @@
 
 mod cases;
 mod cli;
+mod cluster;
 mod common;
 mod core_barrier;
 mod core_kinematics;
@@ -21,6 +22,7 @@ mod report;
 mod report_numbers;
 mod resume;
 mod run;
+mod sea;
 mod stats;
 mod study;
 mod study_fuzz;
