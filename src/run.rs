@@ -213,12 +213,24 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
     meta.write(&dir)?;
 
     let mut resilient = Resilient::new(backend, opts.quiet);
+    // `[requirements] sequential = true`: stop once every probability requirement is decided.
+    // (Not in a shard: `auvmc merge` needs every sample, and judges at the full count.)
+    let mut gate = match shard {
+        None => crate::rare::sequential::Sequential::new(study),
+        Some(_) => None,
+    };
+    if let (Some(g), false) = (gate.as_mut(), done.is_empty()) {
+        g.observe(&stats::outcomes_from_frame(&output::gather(&dir)?.0)?);
+    }
     let sampler = study.sampler();
     let (mut t_draw, mut t_integrate, mut t_save) = (0.0f64, 0.0f64, 0.0f64);
     let mut interrupted = false;
     for &(start, end) in &pending {
         if opts.interrupt.load(Ordering::SeqCst) {
             interrupted = true;
+            break;
+        }
+        if gate.as_ref().is_some_and(|g| g.decided()) {
             break;
         }
         let t0 = Instant::now();
@@ -281,6 +293,9 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
             &stats::samples_frame(&quantities, &rows)?,
             &traces,
         )?;
+        if let Some(g) = gate.as_mut() {
+            g.observe(&rows);
+        }
         t_save += t2.elapsed().as_secs_f64();
     }
     pb.finish_and_clear();
@@ -340,11 +355,25 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         backend_events: Some(resilient.events),
         ..Extra::default()
     };
+    // A sequential gate's decisions, which `aggregate_run` applies to the requirement checks.
+    if let Some(g) = &gate {
+        output::atomic_write(
+            &dir.join(crate::rare::sequential::GATE_JSON),
+            serde_json::to_string_pretty(g)?.as_bytes(),
+        )?;
+        if !opts.quiet {
+            eprintln!("{}", g.summary());
+        }
+    }
     let (requirements, summary_md) = aggregate_run(&dir, study, &mut meta, t_start)?;
+    let samples_done = match &gate {
+        Some(_) => saved_ranges(&dir)?.iter().map(|&(a, b)| b - a).sum(),
+        None => study.samples,
+    };
     Ok(RunResult {
         dir,
         interrupted: false,
-        samples_done: study.samples,
+        samples_done,
         requirements,
         summary_md,
         shard: None,
@@ -368,7 +397,7 @@ pub fn aggregate_run(
     let t3 = Instant::now();
     // In a block: the gathered tables and rows are dropped before the directory is read back
     // (holding both at once doubled the peak memory of a large run).
-    let requirements: Vec<RequirementCheck> = {
+    let mut requirements: Vec<RequirementCheck> = {
         let (samples_df, traces_df) = output::gather(&dir)?;
         let summary = stats::summarize(&samples_df, &controllers, study.requirements.confidence)?;
         let sensitivity = stats::sensitivity(&samples_df, &controllers)?;
@@ -386,6 +415,8 @@ pub fn aggregate_run(
         drop(samples_df);
         stats::check_requirements(study, &all_rows)
     };
+    // A sequential run's probability requirements were decided by its gate (gate.json).
+    crate::rare::sequential::apply_saved(&dir, &mut requirements);
     // The readers' view of the run: everything below is made from the directory alone.
     meta.status = RunStatus::Complete;
     meta.timings_s.aggregate_and_write = Some(t3.elapsed().as_secs_f64());
