@@ -21,8 +21,9 @@ use crate::Real;
 
 /// Components of the measured state.
 pub const MEASURED_N: usize = 10;
-/// The RNG counter slot of the velocity scale factor (no component uses it).
-const SCALE_SLOT: u32 = 15;
+/// The RNG counter slot of the velocity scale factor (no component uses it; the shader header's
+/// `SENSOR_SCALE_SLOT`).
+pub const SCALE_SLOT: u32 = 15;
 
 /// `(sigma, bias_sigma, bias_tau_s)` of group `g`.
 #[inline]

@@ -168,8 +168,8 @@ pub struct InputOutcome {
     pub rms: f64,
     /// Largest `|tau|` the controller asked for.
     pub peak_cmd: f64,
-    /// Fraction of the integrated time the command was beyond the actuator's limits (0 when
-    /// none was integrated).
+    /// Fraction of the integrated time (the window of `rms`) the command was beyond the actuator's
+    /// limits, in [0, 1] (0 when none was integrated).
     pub sat_frac: f64,
 }
 
@@ -328,9 +328,14 @@ impl<T: Real> Accumulator<T> {
         let t_end = k_end as f64 * dt;
         // The window the integrals cover: every step interval begun, so one step past `t_end`
         // for a breach at an inner stage of the step from `k_end` (its event is after `t_end`).
-        let t_integrated = match end {
-            End::Breach(_) if event_time_s.is_some_and(|t| t > t_end) => t_end + dt,
-            _ => t_end,
+        let steps_integrated = match end {
+            End::Breach(_) if event_time_s.is_some_and(|t| t > t_end) => k_end + 1,
+            _ => k_end,
+        };
+        let t_integrated = if steps_integrated > k_end {
+            t_end + dt
+        } else {
+            t_end
         };
         let channels = std::array::from_fn(|j| ChannelOutcome {
             settling_time_s: if !completed {
@@ -359,8 +364,10 @@ impl<T: Real> Accumulator<T> {
                 self.tau_peak[j].to_f64()
             },
             peak_cmd: self.cmd_peak[j].to_f64(),
-            sat_frac: if t_end > 0.0 {
-                self.sat_steps[j] as f64 * dt / t_end
+            // Over the window the integrals cover (the RMS's): a breach at an inner stage of the
+            // step from `k_end` counts that step, so `t_end` alone could give more than 1.
+            sat_frac: if steps_integrated > 0 {
+                self.sat_steps[j] as f64 / steps_integrated as f64
             } else {
                 0.0
             },

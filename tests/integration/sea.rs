@@ -619,3 +619,34 @@ fn the_report_shows_the_loop_at_sea_from_the_saved_data() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The time beyond the limits is a fraction of the window the run integrated, so at most 1 even
+/// for a run that breaches at an inner RK4 stage of its last step (the continuous controller
+/// with saturation); and a saturated run's fraction is its steps beyond the limits over that
+/// window.
+#[test]
+fn time_beyond_the_limits_is_a_fraction_of_the_integrated_window() {
+    let mut text = quick_text();
+    for input in ["tau_u", "tau_q", "tau_r"] {
+        text.push_str(&format!("\n[actuators.{input}]\nmin = -30.0\nmax = 30.0\n"));
+    }
+    let study = parse(&text);
+    let dt = study.dt_s;
+    let mut inner = 0;
+    for outs in outcomes(&study) {
+        for o in outs {
+            for i in &o.inputs {
+                assert!((0.0..=1.0).contains(&i.sat_frac), "{o:?}");
+            }
+            if let Some(t) = o.event_time_s {
+                if ((t / dt) - (t / dt).round()).abs() > 1e-6 {
+                    inner += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        inner > 0,
+        "some breach must happen at an inner RK4 stage for this test to mean anything"
+    );
+}

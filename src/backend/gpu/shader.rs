@@ -81,8 +81,8 @@ pub fn header() -> String {
     u("STREAM_WATER", Stream::Water as u32);
     u("MEASURED_N", MEASURED_N as u32);
     u("MAX_DELAY_SAMPLES", MAX_DELAY_SAMPLES);
-    // `sensor::SCALE_SLOT` (private there): the RNG counter slot of the velocity scale factor.
-    u("SENSOR_SCALE_SLOT", 15);
+    // The RNG counter slot of the velocity scale factor (`sea::sensor::SCALE_SLOT`).
+    u("SENSOR_SCALE_SLOT", crate::sea::sensor::SCALE_SLOT);
     u("WORKGROUP_SIZE", WORKGROUP_SIZE);
     u("NONE_U32", NONE_U32);
     u("TRACE_ROW", TRACE_ROW as u32);
