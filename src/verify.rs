@@ -16,6 +16,12 @@
 //!    stop, peak ratios and input peaks and RMS, are reported but not judged (see
 //!    [`judged_when_stopped`]).
 //!
+//! A controller whose CPU `f32` path itself fails the `f64` tolerance is chaotic under `f32`
+//! rounding (measured: the saturated loop of `studies/sea.toml` without a barrier over 60 s, where
+//! CPU `f32` and `f64` disagree in 14-18 of 256 statuses and most metrics): there the samples say
+//! nothing about the backend, and its status *distribution* is judged instead
+//! ([`ControllerReport::distribution_failures`]).
+//!
 //! Measured on lavapipe (llvmpipe 15, Mesa 22.3) with `studies/paper.toml` (60 s, four
 //! controllers; nearly every run of that study breaches or diverges), 1000 samples:
 //! - statuses: GPU against CPU `f32` agree for 3996/4000 runs, GPU against CPU `f64` for
@@ -317,6 +323,55 @@ pub struct ControllerReport {
     pub status_counts: [[usize; 5]; 3],
 }
 
+impl ControllerReport {
+    /// Whether `f32` rounding alone decides this controller's runs: CPU `f32` itself fails
+    /// [`TOL_VS_F64`] against CPU `f64` (a chaotic loop, e.g. a saturated loop without a barrier
+    /// over a long horizon). Sample-by-sample agreement then measures the chaos, not the backend.
+    pub fn chaotic(&self) -> bool {
+        !self.f32_vs_f64.failures().is_empty()
+    }
+
+    /// The rule for a [chaotic](Self::chaotic) controller: the backend's status distribution
+    /// agrees with CPU `f32`'s and with CPU `f64`'s within sampling error. For each status with
+    /// counts `a` (backend) and `b` (reference) of `n`, `|a - b| <= 3 sqrt(2 n p (1 - p)) + 1` with
+    /// `p = (a + b) / 2n`: two independent binomial counts three standard deviations apart (the
+    /// study's answers are these proportions). Empty: it passes.
+    pub fn distribution_failures(&self) -> Vec<String> {
+        let mut f = Vec::new();
+        let total: usize = self.status_counts[0].iter().sum();
+        let n = total as f64;
+        for (k, reference) in [(1usize, "cpu f32"), (2, "cpu f64")] {
+            for s in Status::ALL {
+                let i = s.code() as usize;
+                let (a, b) = (self.status_counts[0][i], self.status_counts[k][i]);
+                let p = (a + b) as f64 / (2.0 * n.max(1.0));
+                let bound = 3.0 * (2.0 * n * p * (1.0 - p)).sqrt() + 1.0;
+                if (a as f64 - b as f64).abs() > bound {
+                    f.push(format!(
+                        "{} runs: {a} against {b} on {reference}, beyond the sampling bound {bound:.1} (f32 rounding decides these runs, so their status distributions are compared)",
+                        s.name()
+                    ));
+                }
+            }
+        }
+        f
+    }
+
+    /// What fails for this controller: the per-sample rules, or the distribution rule for a
+    /// chaotic controller.
+    pub fn failures(&self) -> Vec<String> {
+        if self.chaotic() {
+            self.distribution_failures()
+        } else {
+            self.vs_f32
+                .failures()
+                .into_iter()
+                .chain(self.vs_f64.failures())
+                .collect()
+        }
+    }
+}
+
 /// The whole verification.
 #[derive(Debug, Clone, PartialEq)]
 pub struct VerifyReport {
@@ -331,10 +386,8 @@ impl VerifyReport {
         self.controllers
             .iter()
             .flat_map(|c| {
-                c.vs_f32
-                    .failures()
+                c.failures()
                     .into_iter()
-                    .chain(c.vs_f64.failures())
                     .map(move |f| format!("{}: {f}", c.controller))
             })
             .collect()
@@ -509,13 +562,14 @@ impl fmt::Display for VerifyReport {
         }
         // Where CPU f32 itself fails against CPU f64, f32 rounding decides the runs (a chaotic
         // loop: a saturated loop without a barrier over a long horizon, say): the backend's
-        // differences there say nothing about its transcription. Said, not judged.
+        // sample-by-sample differences there say nothing about its transcription, so its status
+        // distribution is judged instead (`ControllerReport::distribution_failures`).
         for c in &self.controllers {
             let own = c.f32_vs_f64.failures();
             if let Some(first) = own.first() {
                 writeln!(
                     f,
-                    "  note: {}: cpu f32 itself fails against cpu f64 ({} rules, e.g. {first}): f32 rounding decides these runs",
+                    "  note: {}: cpu f32 itself fails against cpu f64 ({} rules, e.g. {first}): f32 rounding decides these runs, so the status distributions are judged (each status within 3 binomial standard deviations of cpu f32's and cpu f64's), not the samples",
                     c.controller,
                     own.len()
                 )?;
@@ -567,6 +621,65 @@ mod tests {
                 inst
             })
             .collect()
+    }
+
+    /// A chaotic controller (CPU f32 itself off CPU f64) is judged on its status distribution:
+    /// counts within three binomial standard deviations pass, counts beyond fail, whatever the
+    /// samples say.
+    #[test]
+    fn a_chaotic_controller_is_judged_on_its_status_distribution() {
+        let empty = |tol| Comparison {
+            reference: "cpu f64".into(),
+            tolerance: tol,
+            samples: 256,
+            status_agree: 256,
+            counts: [[0; 5]; 5],
+            disagreements: Vec::new(),
+            metrics: Vec::new(),
+        };
+        let (bv, dv) = (
+            Status::BoundViolated.code() as usize,
+            Status::Diverged.code() as usize,
+        );
+        let mut counts = [[0usize; 5]; 3];
+        for (k, (a, b)) in [(138, 118), (148, 108), (146, 110)].into_iter().enumerate() {
+            (counts[k][bv], counts[k][dv]) = (a, b);
+        }
+        let mut c = ControllerReport {
+            controller: "ft_quadratic".into(),
+            vs_f32: Comparison {
+                reference: "cpu f32".into(),
+                status_agree: 234,
+                ..empty(TOL_VS_F32)
+            },
+            vs_f64: Comparison {
+                status_agree: 236,
+                ..empty(TOL_VS_F64)
+            },
+            f32_vs_f64: Comparison {
+                status_agree: 242,
+                ..empty(TOL_VS_F64)
+            },
+            status_counts: counts,
+        };
+        assert!(c.chaotic());
+        // 138 against 148 of 256 (p = 0.56): the bound is 3 sqrt(2 256 0.56 0.44) + 1 = 34.7.
+        assert!(c.failures().is_empty(), "{:?}", c.failures());
+        c.status_counts[0][bv] = 100;
+        c.status_counts[0][dv] = 156;
+        let f = c.failures();
+        assert!(
+            f.iter()
+                .any(|x| x.starts_with("bound_violated runs: 100 against 148")),
+            "{f:?}"
+        );
+        // Not chaotic: the per-sample rules apply (234 of 256 is under 99 %).
+        c.f32_vs_f64.status_agree = 256;
+        assert!(!c.chaotic());
+        assert!(c
+            .failures()
+            .iter()
+            .any(|x| x.contains("status agrees with cpu f32 for 234/256")));
     }
 
     #[test]
