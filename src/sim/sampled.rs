@@ -379,17 +379,22 @@ pub fn run_sampled<L: Num>(
         }
         // The plant with the delivered inputs; the controller's states are constant in between.
         let gm: [L; 5] = std::array::from_fn(|c| from_fn(|i| lanes[i].track.gm.x[c]));
-        let vcs: Vec<[L::Scalar; 3]> = lanes.iter().map(|l| l.track.current(setup)).collect();
-        let vc: [L; 3] = std::array::from_fn(|c| from_fn(|i| vcs[i][c]));
+        // Per-lane values gathered into packs (fixed arrays: this runs once per plant step).
+        let per_lane = |f: &dyn Fn(&LoopLane<L::Scalar>) -> [L::Scalar; 3]| -> [L; 3] {
+            let mut v = [[L::Scalar::zero(); 3]; MAX_LANES];
+            for (slot, lane) in v.iter_mut().zip(&lanes) {
+                *slot = f(lane);
+            }
+            std::array::from_fn(|j| from_fn(|i| v[i][j]))
+        };
+        let vc = per_lane(&|l| l.track.current(setup));
         let with_gm = |det: [L; 5]| -> [L; 5] { std::array::from_fn(|c| det[c] + gm[c]) };
         let d = with_gm(now.d_det);
         let d_mid = with_gm(dist.deterministic(t + L::splat(half)));
         let d_end = with_gm(dist.deterministic(t + L::splat(dt)));
-        let per_lane =
-            |v: Vec<[L::Scalar; 3]>| -> [L; 3] { std::array::from_fn(|j| from_fn(|i| v[i][j])) };
-        let tau_now = per_lane(lanes.iter().map(|l| l.act.delivered).collect());
-        let tau_mid = per_lane(lanes.iter().map(|l| l.act.at_stage(true)).collect());
-        let tau_end = per_lane(lanes.iter().map(|l| l.act.at_stage(false)).collect());
+        let tau_now = per_lane(&|l| l.act.delivered);
+        let tau_mid = per_lane(&|l| l.act.at_stage(true));
+        let tau_end = per_lane(&|l| l.act.at_stage(false));
         let plant = |tau: &[L; 3], d: &[L; 5], xs: &State<L>| -> State<L> {
             let eta = state::eta(xs);
             let nu = state::nu(xs);
