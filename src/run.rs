@@ -383,6 +383,12 @@ pub fn aggregate_run(
         )?;
         drop(traces_df);
         let all_rows = stats::outcomes_from_frame(&samples_df)?;
+        let (failures, shifts) = stats::failures::failure_tables(
+            &all_rows,
+            &controllers,
+            &stats::quantities_of(&samples_df),
+        )?;
+        run_dir::write_failures(&dir, &failures, &shifts)?;
         drop(samples_df);
         stats::check_requirements(study, &all_rows)
     };

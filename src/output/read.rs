@@ -6,7 +6,9 @@
 //! batches, and the summary and sensitivity are recomputed from the samples.
 
 use super::meta::RunMeta;
-use super::run_dir::{gather, SAMPLES, SENSITIVITY, STUDY_RESOLVED, SUMMARY, TRACES};
+use super::run_dir::{
+    gather, FAILURES, FAILURE_SHIFTS, SAMPLES, SENSITIVITY, STUDY_RESOLVED, SUMMARY, TRACES,
+};
 use super::{read_parquet, traces::traces_from_frame};
 use crate::sim::TraceRow;
 use crate::stats::{self, RequirementCheck, SampleRow};
@@ -30,6 +32,11 @@ pub struct RunData {
     pub diverge_causes: Vec<Option<String>>,
     pub summary: DataFrame,
     pub sensitivity: DataFrame,
+    /// Why runs fail ([`stats::failures::failures_frame`]; recomputed from `rows` when the run
+    /// directory has no `failures.parquet`, e.g. one written before it existed).
+    pub failures: DataFrame,
+    /// The quantity shifts per cause ([`stats::failures::shifts_frame`]).
+    pub failure_shifts: DataFrame,
     /// Saved traces by (controller, sample).
     pub traces: BTreeMap<(String, u32), Vec<TraceRow>>,
     pub controllers: Vec<String>,
@@ -152,6 +159,15 @@ pub fn load(dir: &Path) -> Result<RunData> {
             stats::sensitivity(&samples, &controllers)?
         }
     };
+    let (failures, failure_shifts) = match (dir.join(FAILURES), dir.join(FAILURE_SHIFTS)) {
+        (f, s) if f.exists() && s.exists() && samples_path.exists() => {
+            (read_parquet(&f)?, read_parquet(&s)?)
+        }
+        _ => {
+            notes.push("failure tables recomputed from the samples".into());
+            stats::failures::failure_tables(&rows, &controllers, &quantities)?
+        }
+    };
     let traces = match traces_df {
         Some(t) => traces_from_frame(&t)?,
         None => BTreeMap::new(),
@@ -172,6 +188,8 @@ pub fn load(dir: &Path) -> Result<RunData> {
         diverge_causes,
         summary,
         sensitivity,
+        failures,
+        failure_shifts,
         traces,
         controllers,
         quantities,

@@ -18,6 +18,10 @@ pub const SUMMARY: &str = "summary.parquet";
 pub const SUMMARY_CSV: &str = "summary.csv";
 /// Spearman rank correlations ([`crate::stats::sensitivity`]).
 pub const SENSITIVITY: &str = "sensitivity.parquet";
+/// Why runs fail: one row per (controller, cause) ([`crate::stats::failures`]).
+pub const FAILURES: &str = "failures.parquet";
+/// The quantities that shift between failing and passing runs, per (controller, cause).
+pub const FAILURE_SHIFTS: &str = "failure_shifts.parquet";
 /// The saved traces ([`super::traces`]).
 pub const TRACES: &str = "traces.parquet";
 /// The human summary ([`crate::markdown`]).
@@ -125,4 +129,10 @@ pub fn write_aggregates(dir: &Path, a: &Aggregates) -> Result<()> {
     super::write_csv(&dir.join(SUMMARY_CSV), a.summary)?;
     write_parquet(&dir.join(SENSITIVITY), a.sensitivity)?;
     write_parquet(&dir.join(TRACES), a.traces)
+}
+
+/// Writes the failure tables ([`crate::stats::failures`]).
+pub fn write_failures(dir: &Path, failures: &DataFrame, shifts: &DataFrame) -> Result<()> {
+    write_parquet(&dir.join(FAILURES), failures)?;
+    write_parquet(&dir.join(FAILURE_SHIFTS), shifts)
 }

@@ -6,9 +6,10 @@ use super::svg::escape;
 use std::fmt::Write;
 
 /// The section ids, in page order.
-pub const SECTION_IDS: [&str; 7] = [
+pub const SECTION_IDS: [&str; 8] = [
     "overview",
     "controllers",
+    "failures",
     "funnels",
     "trajectories",
     "at-sea",

@@ -5,8 +5,10 @@
 //! - [`summary`]: per-controller summary (counts, failure probabilities, quantiles) and the
 //!   names of its columns ([`summary::col`]).
 //! - [`sensitivity`]: Spearman rank correlations of the sampled quantities with key metrics.
+//! - [`failures`]: why runs fail (cause, time, the quantities that shift) per controller.
 //! - [`requirements`]: the study's requirements against the outcomes, and the run's [`Verdict`].
 
+pub mod failures;
 pub mod frame;
 pub mod intervals;
 pub mod requirements;

@@ -15,6 +15,7 @@ mod core_plant;
 mod core_sim;
 mod core_status;
 mod errata;
+mod failures;
 mod golden;
 mod gpu;
 mod report;

@@ -8,6 +8,7 @@
 pub mod at_sea;
 pub mod common;
 pub mod controllers;
+pub mod failures;
 pub mod funnels;
 pub mod overview;
 pub mod sensitivity;
@@ -53,6 +54,7 @@ pub fn build(d: &RunData, x: &Extras) -> Page {
             "Controllers side by side",
             controllers::body(d),
         ),
+        section("failures", "Why runs fail", failures::body(d)),
         section(
             "funnels",
             "Prescribed-performance funnels",
