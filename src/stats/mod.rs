@@ -6,6 +6,7 @@
 //!   names of its columns ([`summary::col`]).
 //! - [`sensitivity`]: Spearman rank correlations of the sampled quantities with key metrics.
 //! - [`failures`]: why runs fail (cause, time, the quantities that shift) per controller.
+//! - [`sobol`]: Saltelli design and Jansen estimators of Sobol' indices.
 //! - [`requirements`]: the study's requirements against the outcomes, and the run's [`Verdict`].
 
 pub mod failures;
@@ -13,6 +14,7 @@ pub mod frame;
 pub mod intervals;
 pub mod requirements;
 pub mod sensitivity;
+pub mod sobol;
 pub mod summary;
 
 pub use frame::{

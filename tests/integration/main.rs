@@ -23,6 +23,7 @@ mod report_numbers;
 mod resume;
 mod run;
 mod sea;
+mod sobol;
 mod stats;
 mod study;
 mod study_fuzz;
