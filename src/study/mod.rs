@@ -31,6 +31,29 @@ use crate::model::{Convention, Disturbance, Funnels, Reference, Vehicle};
 use crate::sim::{Instance, Limits, Setup};
 use error::{Issue, Locator, Path};
 
+/// How the sensitivity of the metrics to the quantities is measured (`[sensitivity] method`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SensitivityMethod {
+    /// Spearman rank correlations of every run (`sensitivity.parquet`).
+    #[default]
+    Spearman,
+    /// Sobol' indices from a Saltelli design (`auvmc sobol`, `sobol.parquet`).
+    Sobol,
+}
+
+/// `[sensitivity]`, resolved.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SensitivitySpec {
+    pub method: SensitivityMethod,
+    /// Rows of the Saltelli design (a power of two, 2 ..= 65536; default 1024): it costs
+    /// `n_base (d + 2)` runs per controller for `d` uncertain quantities.
+    pub n_base: u64,
+}
+
+/// The default `[sensitivity] n_base`.
+pub const DEFAULT_N_BASE: u64 = 1024;
+
 /// How samples `1..samples` are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -141,6 +164,8 @@ pub struct Study {
     pub quantities: Vec<Quantity>,
     pub requirements: Requirements,
     pub output: OutputSpec,
+    /// `[sensitivity]`.
+    pub sensitivity: SensitivitySpec,
     /// The loop at sea (`[actuators]`, `[control]`, `[sensors]`, `[current]`).
     pub sea: sea::SeaSpec,
     /// The file name the study came from (as given to [`load_study`] / [`parse_study`]).

@@ -557,6 +557,18 @@ pub(crate) fn resolve(
         quantities,
         requirements,
         output,
+        sensitivity: super::SensitivitySpec {
+            method: f
+                .sensitivity
+                .as_ref()
+                .and_then(|x| x.method)
+                .unwrap_or_default(),
+            n_base: f
+                .sensitivity
+                .as_ref()
+                .and_then(|x| x.n_base)
+                .unwrap_or(super::DEFAULT_N_BASE),
+        },
         sea,
         source_name: file_name.to_string(),
     })

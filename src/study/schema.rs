@@ -35,6 +35,8 @@ pub struct StudyFile {
     pub requirements: Option<RequirementsSection>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub output: Option<OutputSection>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sensitivity: Option<SensitivitySection>,
     /// The loop at sea (walked by `study::sea` against the one field list `sea_fields!`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub actuators: Option<toml::Table>,
@@ -519,6 +521,16 @@ pub struct OutputSection {
     pub trace_interval_s: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub worst_cases: Option<u32>,
+}
+
+/// `[sensitivity]`: how the sensitivity of the metrics to the quantities is measured.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensitivitySection {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub method: Option<super::SensitivityMethod>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub n_base: Option<u64>,
 }
 
 /// A distribution as written: the mean / mu / value may be left out (then taken from the

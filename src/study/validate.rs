@@ -57,6 +57,7 @@ pub(crate) fn validate(s: &Study) -> Result<(), Issue> {
     quantities(s)?;
     requirements(s)?;
     output(s)?;
+    sensitivity(s)?;
     super::sea::validate(s)?;
     Ok(())
 }
@@ -576,6 +577,41 @@ fn output(s: &Study) -> Result<(), Issue> {
             "trace rows fall on step points: use trace_interval_s >= {}",
             s.dt_s
         )));
+    }
+    Ok(())
+}
+
+fn sensitivity(s: &Study) -> Result<(), Issue> {
+    use crate::stats::sobol::{check_n_base, SobolError, MAX_INPUTS, MAX_N_BASE};
+    let n = s.sensitivity.n_base;
+    if let Err(e) = check_n_base(n) {
+        let hint = match e {
+            SobolError::NotPowerOfTwo(_) => {
+                let hi = n.next_power_of_two().min(MAX_N_BASE as u64);
+                format!(
+                    "the Saltelli design stands on a Sobol sequence, whose nets have 2^k points: use {} or {hi}",
+                    (hi / 2).max(2)
+                )
+            }
+            _ => format!("use a power of two from 2 to {MAX_N_BASE} (default 1024)"),
+        };
+        return Err(Issue::invalid(
+            p(&["sensitivity", "n_base"]),
+            format!("sensitivity.n_base = {n}: {e}"),
+        )
+        .hint(hint));
+    }
+    if s.sensitivity.method == super::SensitivityMethod::Sobol
+        && !(1..=MAX_INPUTS).contains(&s.quantities.len())
+    {
+        return Err(Issue::invalid(
+            p(&["sensitivity", "method"]),
+            format!(
+                "sensitivity.method = \"sobol\" needs 1 to {MAX_INPUTS} uncertain quantities; this study has {}",
+                s.quantities.len()
+            ),
+        )
+        .hint("list the uncertain quantities in [uncertainty], or use method = \"spearman\""));
     }
     Ok(())
 }

@@ -205,6 +205,14 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
         uncertainty: Some(uncertainty),
         requirements: Some(requirements),
         output: Some(output),
+        // Written only when it is not the default, so that the resolved file of a study without
+        // it is as before.
+        sensitivity: (s.sensitivity.method != super::SensitivityMethod::Spearman).then(|| {
+            super::schema::SensitivitySection {
+                method: Some(s.sensitivity.method),
+                n_base: Some(s.sensitivity.n_base),
+            }
+        }),
         actuators: None,
         control: None,
         sensors: None,
@@ -307,6 +315,7 @@ pub(crate) fn resolved_toml(s: &Study) -> String {
         "current",
         "requirements",
         "output",
+        "sensitivity",
     ] {
         match table.get(section) {
             Some(toml::Value::Table(t)) => {
