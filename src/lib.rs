@@ -27,6 +27,7 @@ pub mod run;
 pub mod scenario;
 pub mod sea;
 pub mod sim;
+pub mod sobol;
 pub mod stats;
 pub mod study;
 pub mod verify;

@@ -74,6 +74,29 @@ enum Command {
     Slurm(SlurmArgs),
     /// Print the Kubernetes Indexed Job that runs a study's shards (with --merge: the merge Job).
     K8s(K8sArgs),
+    /// Sobol' indices of the study's uncertain quantities from a Saltelli design (n_base (d + 2) runs per controller); writes DIR/sobol.parquet.
+    Sobol(SobolArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+struct SobolArgs {
+    /// The study file.
+    study: PathBuf,
+    /// Rows of the Saltelli design, a power of two (default: the study's [sensitivity] n_base).
+    #[arg(long, value_name = "N")]
+    n_base: Option<u64>,
+    /// The output directory (created; sobol.parquet and study.resolved.toml land in it).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Override the seed (it scrambles the Sobol sequence).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Where to integrate.
+    #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
+    backend: BackendChoice,
+    /// CPU threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -248,6 +271,7 @@ fn main() -> ExitCode {
         }) => cmd_merge(out_dir, shard_dirs),
         Some(Command::Slurm(args)) => cmd_slurm(args),
         Some(Command::K8s(args)) => cmd_k8s(args),
+        Some(Command::Sobol(args)) => cmd_sobol(args),
         None => cmd_run(cli.run),
     };
     match result {
@@ -387,6 +411,47 @@ fn cmd_verify(path: PathBuf, samples: Option<u32>, seed: Option<u64>) -> Result<
     let report = auvmc::verify::verify(&setups, &instances, &gpu).context("verify")?;
     println!("{report}");
     Ok(if report.passed() { 0 } else { 1 })
+}
+
+fn cmd_sobol(args: SobolArgs) -> Result<u8, Failure> {
+    let study = load(&args.study, None, args.seed)?;
+    let n_base = args.n_base.unwrap_or(study.sensitivity.n_base);
+    if let Err(e) = auvmc::stats::sobol::check_n_base(n_base) {
+        let hi = n_base.clamp(2, 1 << 16).next_power_of_two().min(1 << 16);
+        return Err(Failure {
+            code: 2,
+            error: anyhow::anyhow!(
+                "--n-base {n_base}: {e}\n  hint: use {} or {hi} (a Sobol sequence's nets have 2^k points)",
+                (hi / 2).max(2)
+            ),
+        });
+    }
+    if study.quantities.is_empty() {
+        return Err(Failure {
+            code: 2,
+            error: anyhow::anyhow!(
+                "{}: no uncertain quantity, so there is nothing to attribute variance to\n  hint: list the quantities in [uncertainty]",
+                args.study.display()
+            ),
+        });
+    }
+    let (backend, line) = backend::select(args.backend, args.threads).context("--backend gpu")?;
+    if let Some(line) = line {
+        eprintln!("{line}");
+    }
+    eprintln!(
+        "sobol: n_base = {n_base}, {} quantities, {} controllers: {} runs (n_base (d + 2) per controller)",
+        study.quantities.len(),
+        study.controllers.len(),
+        auvmc::sobol::cost(&study, n_base)
+    );
+    let res = auvmc::sobol::run_sobol(&study, backend.as_ref(), n_base, &args.out, false)?;
+    println!(
+        "sobol: {} runs; indices: {}",
+        res.runs,
+        res.dir.join(auvmc::sobol::SOBOL_FILE).display()
+    );
+    Ok(0)
 }
 
 fn cmd_bench(opts: auvmc::bench::BenchOptions) -> Result<u8, Failure> {

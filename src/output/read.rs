@@ -37,6 +37,8 @@ pub struct RunData {
     pub failures: DataFrame,
     /// The quantity shifts per cause ([`stats::failures::shifts_frame`]).
     pub failure_shifts: DataFrame,
+    /// Sobol' indices (`sobol.parquet`, written by `auvmc sobol STUDY --out DIR`), when present.
+    pub sobol: Option<DataFrame>,
     /// Saved traces by (controller, sample).
     pub traces: BTreeMap<(String, u32), Vec<TraceRow>>,
     pub controllers: Vec<String>,
@@ -168,6 +170,10 @@ pub fn load(dir: &Path) -> Result<RunData> {
             stats::failures::failure_tables(&rows, &controllers, &quantities)?
         }
     };
+    let sobol = match dir.join(crate::sobol::SOBOL_FILE) {
+        p if p.exists() => Some(read_parquet(&p)?),
+        _ => None,
+    };
     let traces = match traces_df {
         Some(t) => traces_from_frame(&t)?,
         None => BTreeMap::new(),
@@ -190,6 +196,7 @@ pub fn load(dir: &Path) -> Result<RunData> {
         sensitivity,
         failures,
         failure_shifts,
+        sobol,
         traces,
         controllers,
         quantities,

@@ -6,7 +6,7 @@ use super::svg::escape;
 use std::fmt::Write;
 
 /// The section ids, in page order.
-pub const SECTION_IDS: [&str; 8] = [
+pub const SECTION_IDS: [&str; 9] = [
     "overview",
     "controllers",
     "failures",
@@ -15,6 +15,7 @@ pub const SECTION_IDS: [&str; 8] = [
     "at-sea",
     "worst-cases",
     "sensitivity",
+    "sobol",
 ];
 
 /// One section of the page.

@@ -12,6 +12,7 @@ pub mod failures;
 pub mod funnels;
 pub mod overview;
 pub mod sensitivity;
+pub mod sobol;
 pub mod trajectories;
 pub mod worst_cases;
 
@@ -68,6 +69,7 @@ pub fn build(d: &RunData, x: &Extras) -> Page {
         section("at-sea", "The loop at sea", at_sea::body(d, x)),
         section("worst-cases", "Worst cases", worst_cases::body(d, x)),
         section("sensitivity", "Sensitivity", sensitivity::body(d)),
+        section("sobol", "Sobol' indices", sobol::body(d)),
     ];
     let st = &d.study;
     let subtitle = format!(
