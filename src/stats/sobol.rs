@@ -295,7 +295,7 @@ mod tests {
         }
         // Every coordinate is in (0, 1), and each column of A is stratified (one point per 1/8).
         for i in 0..3 {
-            let mut cells: Vec<usize> = (0..8).map(|j| (p[j][i] * 8.0) as usize).collect();
+            let mut cells: Vec<usize> = p[..8].iter().map(|x| (x[i] * 8.0) as usize).collect();
             cells.sort();
             assert_eq!(cells, (0..8).collect::<Vec<_>>());
         }

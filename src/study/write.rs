@@ -207,12 +207,12 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
         output: Some(output),
         // Written only when it is not the default, so that the resolved file of a study without
         // it is as before.
-        sensitivity: (s.sensitivity.method != super::SensitivityMethod::Spearman).then(|| {
+        sensitivity: (s.sensitivity.method != super::SensitivityMethod::Spearman).then_some(
             super::schema::SensitivitySection {
                 method: Some(s.sensitivity.method),
                 n_base: Some(s.sensitivity.n_base),
-            }
-        }),
+            },
+        ),
         actuators: None,
         control: None,
         sensors: None,

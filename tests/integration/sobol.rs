@@ -94,3 +94,106 @@ fn a_constant_output_has_no_indices_and_an_indicator_has_them() {
         "{idx:?}"
     );
 }
+
+/// A two-quantity, two-second study of tblf, with `extra` appended.
+fn tiny_study(dir: &std::path::Path, extra: &str) -> std::path::PathBuf {
+    let p = dir.join("tiny.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "[study]\nname = \"tiny\"\nseed = 5\nsamples = 4\nhorizon_s = 2.0\n\n\
+             [[controller]]\npreset = \"tblf\"\n\n\
+             [uncertainty]\n\"vehicle.m11\" = {{ dist = \"uniform_pct\", pct = 20 }}\n\
+             \"initial.psi\" = {{ dist = \"normal\", std = 0.1 }}\n\n{extra}"
+        ),
+    )
+    .unwrap();
+    p
+}
+
+fn temp(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("auvmc-sobol-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn auvmc(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_auvmc"))
+        .args(args)
+        .env("NODEVICE_SELECT", "1")
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn n_base_not_a_power_of_two_is_refused_with_exit_2() {
+    let dir = temp("refuse");
+    let p = tiny_study(&dir, "[sensitivity]\nmethod = \"sobol\"\nn_base = 1000\n");
+    let out = auvmc(&["validate", p.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("tiny.toml:16:10") && err.contains("not a power of two"),
+        "{err}"
+    );
+    assert!(
+        err.contains("hint: ") && err.contains("512 or 1024"),
+        "{err}"
+    );
+    let p = tiny_study(&dir, "");
+    let o = dir.join("o");
+    let out = auvmc(&[
+        "sobol",
+        p.to_str().unwrap(),
+        "--n-base",
+        "48",
+        "--out",
+        o.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--n-base 48") && err.contains("use 32 or 64"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn sobol_command_writes_the_indices_and_says_the_cost() {
+    let dir = temp("cmd");
+    let p = tiny_study(&dir, "[sensitivity]\nmethod = \"sobol\"\nn_base = 16\n");
+    let o = dir.join("o");
+    let out = auvmc(&[
+        "sobol",
+        p.to_str().unwrap(),
+        "--out",
+        o.to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    // n_base (d + 2) = 16 * 4 runs, said before running.
+    assert!(err.contains("64 runs"), "{err}");
+    let df = auvmc::output::read_parquet(&o.join("sobol.parquet")).unwrap();
+    let names: Vec<String> = df
+        .get_column_names()
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for c in [
+        "quantity", "metric", "S1", "S1_lo", "S1_hi", "ST", "ST_lo", "ST_hi",
+    ] {
+        assert!(names.iter().any(|n| n == c), "{c} in {names:?}");
+    }
+    // 1 controller x 2 quantities x 5 metrics; no NaN anywhere (a failed run is an outcome).
+    assert_eq!(df.height(), 2 * auvmc::sobol::SOBOL_METRICS.len());
+    for c in ["S1", "ST", "S1_lo", "ST_hi"] {
+        let v = auvmc::output::col_f64(&df, c);
+        assert!(v.iter().flatten().all(|x| x.is_finite()), "{c}: {v:?}");
+    }
+    assert!(o.join("study.resolved.toml").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
