@@ -367,6 +367,14 @@ fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
     }
     println!("{}", res.summary_md);
     println!("results: {}", res.dir.display());
+    if study.sensitivity.method == auvmc::study::SensitivityMethod::Sobol {
+        eprintln!(
+            "sensitivity.method = \"sobol\": this run computed the Spearman table; add the Sobol' indices ({} more runs) with: auvmc sobol {} --out {}",
+            auvmc::sobol::cost(&study, study.sensitivity.n_base),
+            study_path.display(),
+            res.dir.display()
+        );
+    }
     Ok(match res.verdict().passed() {
         Some(false) => 1,
         _ => 0,

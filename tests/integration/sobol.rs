@@ -195,5 +195,18 @@ fn sobol_command_writes_the_indices_and_says_the_cost() {
         assert!(v.iter().flatten().all(|x| x.is_finite()), "{c}: {v:?}");
     }
     assert!(o.join("study.resolved.toml").exists());
+    // Into a finished run directory of the same study: its report shows the indices.
+    let run = dir.join("run");
+    let (ps, rs) = (p.to_str().unwrap(), run.to_str().unwrap());
+    let out = auvmc(&["run", ps, "--out", rs, "--backend", "cpu", "--quiet"]);
+    assert_eq!(out.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("auvmc sobol"));
+    let html = std::fs::read_to_string(run.join("report.html")).unwrap();
+    assert!(html.contains("No Sobol' indices in this run directory"));
+    let out = auvmc(&["sobol", ps, "--out", rs, "--backend", "cpu"]);
+    assert_eq!(out.status.code(), Some(0));
+    assert_eq!(auvmc(&["report", rs]).status.code(), Some(0));
+    let html = std::fs::read_to_string(run.join("report.html")).unwrap();
+    assert!(html.contains("data-plot=\"sobol-tblf-margin\""));
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -55,7 +55,8 @@ pub fn body(d: &RunData) -> Result<String> {
         s.push_str("</ul>");
     }
     s.push_str("<p>Each run that left its funnel has one cause, how it ended: a divergence limit (<code>diverged_*</code>), a barrier breach in the channel that left its funnel first (<code>barrier_*</code>), a run that reached the horizon outside a funnel (<code>funnel_*</code>, the channel left first) or a start outside a funnel. Its time is the event time of a run that stopped, else the first violation. <code>failures.parquet</code> and <code>failure_shifts.parquet</code> in the run directory hold these tables.</p>");
-    s.push_str(&grid("two", &[ecdf_plot(d), cause_table(d, &rows)]));
+    s.push_str(&cause_table(d, &rows));
+    s.push_str(&grid("two", &[ecdf_plot(d)]));
     for (ci, c) in d.controllers.iter().enumerate() {
         let mine: Vec<&CauseRow> = rows
             .iter()
