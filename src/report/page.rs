@@ -6,14 +6,16 @@ use super::svg::escape;
 use std::fmt::Write;
 
 /// The section ids, in page order.
-pub const SECTION_IDS: [&str; 7] = [
+pub const SECTION_IDS: [&str; 9] = [
     "overview",
     "controllers",
+    "failures",
     "funnels",
     "trajectories",
     "at-sea",
     "worst-cases",
     "sensitivity",
+    "sobol",
 ];
 
 /// One section of the page.

@@ -1,0 +1,212 @@
+//! Sobol' indices (`auvmc::stats::sobol`): the Saltelli design and Jansen's estimators against
+//! functions with known indices (pure arithmetic, no simulation).
+
+use auvmc::stats::sobol::{estimate, jansen, Saltelli};
+use std::f64::consts::PI;
+
+/// Outputs of `f` over the design of `n_base` rows.
+fn outputs(n_base: u64, d: usize, seed: u64, f: impl Fn(&[f64]) -> f64) -> (Saltelli, Vec<f64>) {
+    let s = Saltelli::new(n_base, d, seed).unwrap();
+    let y = s.points().iter().map(|u| f(u)).collect();
+    (s, y)
+}
+
+fn ishigami(u: &[f64]) -> f64 {
+    let x: Vec<f64> = u.iter().map(|v| -PI + 2.0 * PI * v).collect();
+    let (a, b) = (7.0, 0.1);
+    x[0].sin() + a * x[1].sin().powi(2) + b * x[2].powi(4) * x[0].sin()
+}
+
+#[test]
+fn ishigami_indices_within_0_01_at_2_14() {
+    let (s, y) = outputs(1 << 14, 3, 1, ishigami);
+    let idx = jansen(&y, s.n_base as usize, 3).unwrap();
+    let s1 = [0.3139, 0.4424, 0.0];
+    let st = [0.5576, 0.4424, 0.2437];
+    for i in 0..3 {
+        assert!((idx.s1[i] - s1[i]).abs() < 0.01, "S1[{i}] = {}", idx.s1[i]);
+        assert!((idx.st[i] - st[i]).abs() < 0.01, "ST[{i}] = {}", idx.st[i]);
+    }
+    eprintln!("ishigami S1 {:?} ST {:?}", idx.s1, idx.st);
+    // Intervals hold the estimate; the first half agrees to 0.03.
+    let est = estimate(&y, s.n_base as usize, 3, 100, 0.95, 3).unwrap();
+    for (i, e) in est.iter().enumerate() {
+        assert!(e.s1_lo <= e.s1 && e.s1 <= e.s1_hi, "{e:?}");
+        assert!(e.st_lo <= e.st && e.st <= e.st_hi, "{e:?}");
+        assert!(e.st_hi - e.st_lo < 0.1, "{e:?}");
+        assert!((e.s1_half.unwrap() - s1[i]).abs() < 0.03, "{e:?}");
+        assert!((e.st_half.unwrap() - st[i]).abs() < 0.03, "{e:?}");
+    }
+}
+
+#[test]
+fn g_function_indices_match_the_closed_form() {
+    let a = [0.0, 1.0, 4.5, 9.0, 99.0, 99.0];
+    let g = |u: &[f64]| {
+        u.iter()
+            .zip(a)
+            .map(|(x, ai)| ((4.0 * x - 2.0).abs() + ai) / (1.0 + ai))
+            .product::<f64>()
+    };
+    let vi: Vec<f64> = a
+        .iter()
+        .map(|ai| 1.0 / (3.0 * (1.0 + ai) * (1.0 + ai)))
+        .collect();
+    let v = vi.iter().map(|x| 1.0 + x).product::<f64>() - 1.0;
+    let (s, y) = outputs(1 << 14, 6, 2, g);
+    let idx = jansen(&y, s.n_base as usize, 6).unwrap();
+    let mut worst: f64 = 0.0;
+    for i in 0..6 {
+        let s1 = vi[i] / v;
+        let st = vi[i]
+            * vi.iter()
+                .enumerate()
+                .filter(|(j, _)| *j != i)
+                .map(|(_, x)| 1.0 + x)
+                .product::<f64>()
+            / v;
+        worst = worst
+            .max((idx.s1[i] - s1).abs())
+            .max((idx.st[i] - st).abs());
+        assert!(
+            (idx.s1[i] - s1).abs() < 0.01,
+            "S1[{i}] = {} vs {s1}",
+            idx.s1[i]
+        );
+        assert!(
+            (idx.st[i] - st).abs() < 0.01,
+            "ST[{i}] = {} vs {st}",
+            idx.st[i]
+        );
+    }
+    eprintln!("G-function worst error {worst}");
+}
+
+#[test]
+fn a_constant_output_has_no_indices_and_an_indicator_has_them() {
+    let (s, y) = outputs(64, 2, 1, |_| 1.0);
+    assert!(jansen(&y, s.n_base as usize, 2).is_none());
+    // A failure indicator (1 when x0 > 0.8): only x0 matters.
+    let (s, y) = outputs(1 << 12, 2, 1, |u| f64::from(u8::from(u[0] > 0.8)));
+    let idx = jansen(&y, s.n_base as usize, 2).unwrap();
+    assert!(
+        (idx.s1[0] - 1.0).abs() < 0.02 && idx.st[1].abs() < 1e-12,
+        "{idx:?}"
+    );
+}
+
+/// A two-quantity, two-second study of tblf, with `extra` appended.
+fn tiny_study(dir: &std::path::Path, extra: &str) -> std::path::PathBuf {
+    let p = dir.join("tiny.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "[study]\nname = \"tiny\"\nseed = 5\nsamples = 4\nhorizon_s = 2.0\n\n\
+             [[controller]]\npreset = \"tblf\"\n\n\
+             [uncertainty]\n\"vehicle.m11\" = {{ dist = \"uniform_pct\", pct = 20 }}\n\
+             \"initial.psi\" = {{ dist = \"normal\", std = 0.1 }}\n\n{extra}"
+        ),
+    )
+    .unwrap();
+    p
+}
+
+fn temp(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("auvmc-sobol-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn auvmc(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_auvmc"))
+        .args(args)
+        .env("NODEVICE_SELECT", "1")
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn n_base_not_a_power_of_two_is_refused_with_exit_2() {
+    let dir = temp("refuse");
+    let p = tiny_study(&dir, "[sensitivity]\nmethod = \"sobol\"\nn_base = 1000\n");
+    let out = auvmc(&["validate", p.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("tiny.toml:16:10") && err.contains("not a power of two"),
+        "{err}"
+    );
+    assert!(
+        err.contains("hint: ") && err.contains("512 or 1024"),
+        "{err}"
+    );
+    let p = tiny_study(&dir, "");
+    let o = dir.join("o");
+    let out = auvmc(&[
+        "sobol",
+        p.to_str().unwrap(),
+        "--n-base",
+        "48",
+        "--out",
+        o.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--n-base 48") && err.contains("use 32 or 64"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn sobol_command_writes_the_indices_and_says_the_cost() {
+    let dir = temp("cmd");
+    let p = tiny_study(&dir, "[sensitivity]\nmethod = \"sobol\"\nn_base = 16\n");
+    let o = dir.join("o");
+    let out = auvmc(&[
+        "sobol",
+        p.to_str().unwrap(),
+        "--out",
+        o.to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    // n_base (d + 2) = 16 * 4 runs, said before running.
+    assert!(err.contains("64 runs"), "{err}");
+    let df = auvmc::output::read_parquet(&o.join("sobol.parquet")).unwrap();
+    let names: Vec<String> = df
+        .get_column_names()
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for c in [
+        "quantity", "metric", "S1", "S1_lo", "S1_hi", "ST", "ST_lo", "ST_hi",
+    ] {
+        assert!(names.iter().any(|n| n == c), "{c} in {names:?}");
+    }
+    // 1 controller x 2 quantities x 5 metrics; no NaN anywhere (a failed run is an outcome).
+    assert_eq!(df.height(), 2 * auvmc::sobol::SOBOL_METRICS.len());
+    for c in ["S1", "ST", "S1_lo", "ST_hi"] {
+        let v = auvmc::output::col_f64(&df, c);
+        assert!(v.iter().flatten().all(|x| x.is_finite()), "{c}: {v:?}");
+    }
+    assert!(o.join("study.resolved.toml").exists());
+    // Into a finished run directory of the same study: its report shows the indices.
+    let run = dir.join("run");
+    let (ps, rs) = (p.to_str().unwrap(), run.to_str().unwrap());
+    let out = auvmc(&["run", ps, "--out", rs, "--backend", "cpu", "--quiet"]);
+    assert_eq!(out.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("auvmc sobol"));
+    let html = std::fs::read_to_string(run.join("report.html")).unwrap();
+    assert!(html.contains("No Sobol' indices in this run directory"));
+    let out = auvmc(&["sobol", ps, "--out", rs, "--backend", "cpu"]);
+    assert_eq!(out.status.code(), Some(0));
+    assert_eq!(auvmc(&["report", rs]).status.code(), Some(0));
+    let html = std::fs::read_to_string(run.join("report.html")).unwrap();
+    assert!(html.contains("data-plot=\"sobol-tblf-margin\""));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
