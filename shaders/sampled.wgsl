@@ -71,7 +71,15 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
         let eta_m = array<f32, 5>(m[0], m[1], m[2], m[3], m[4]);
         let nu_m = array<f32, 5>(m[5], m[6], m[7], m[8], m[9]);
         if (k == 0u) {
-            init_controller(eta_m, nu_m, x);
+            // `run_sampled`: the start from the measured state, channel by channel where it is
+            // finite (a measured start outside a funnel keeps the true state's and breaches).
+            var xm = *x;
+            init_controller(eta_m, nu_m, &xm);
+            for (var c = STATE_ALPHA_C; c < STATE_N; c = c + 1u) {
+                if (is_finite(xm[c])) {
+                    (*x)[c] = xm[c];
+                }
+            }
         }
         let att_m = attitude_of(eta_m[3], eta_m[4]);
         let law = law_at(now, att_m, eta_m, nu_m, *x);

@@ -261,13 +261,23 @@ pub fn run_sampled<L: Num>(
                 }
                 let mi = lane.sensors.read(&sched, &truth);
                 if lane.active && lane.track.k == 0 {
-                    let mut xi = xi;
+                    // The filter starts from what the controller measures. Where that is outside
+                    // a funnel the barrier is undefined (its start is not finite): that channel
+                    // keeps the start from the true state, and the law's breach at this sample
+                    // ends the run as a measured barrier breach (not as a non-finite state).
+                    let mut xm = xi;
                     init_controller(
                         setup,
                         &[mi[0], mi[1], mi[2], mi[3], mi[4]],
                         &[mi[5], mi[6], mi[7], mi[8], mi[9]],
-                        &mut xi,
+                        &mut xm,
                     );
+                    let mut xi = xi;
+                    for c in state::ALPHA_C..state::N {
+                        if xm[c].is_finite() {
+                            xi[c] = xm[c];
+                        }
+                    }
                     set_lane(&mut x, i, &xi);
                 }
                 for c in 0..MEASURED_N {

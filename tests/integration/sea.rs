@@ -650,3 +650,35 @@ fn time_beyond_the_limits_is_a_fraction_of_the_integrated_window() {
         "some breach must happen at an inner RK4 stage for this test to mean anything"
     );
 }
+
+/// A controller that measures its start outside a funnel (a position fix metres off) breaches its
+/// barrier at its first sample, as measured; it never ends as a non-finite state.
+#[test]
+fn a_measured_start_outside_the_funnel_is_a_measured_breach() {
+    let study = sea_study(
+        "[control]\nrate_hz = 20.0\n[sensors.position]\nrate_hz = 10.0\nsigma_m = 4.0\n",
+        1.0,
+    );
+    let sampler = study.sampler();
+    let mut at_start = 0;
+    for c in 0..study.controllers.len() {
+        let setup = study.setup(c);
+        for s in 0..study.samples {
+            let (o, _) = simulate(&setup, &sampler.draw(&study, s).instance, None);
+            if o.event_time_s == Some(0.0) && setup.controller.has_barrier() {
+                assert_eq!(o.status, Status::BarrierBreached, "sample {s}: {o:?}");
+                assert_eq!(o.breach_source, Some(BreachSource::Measured));
+                at_start += 1;
+            }
+            assert_ne!(
+                o.diverge_cause,
+                Some(auvmc::sim::DivergeCause::NonFinite),
+                "sample {s}"
+            );
+        }
+    }
+    assert!(
+        at_start > 0,
+        "some measured start must be outside the funnel"
+    );
+}
