@@ -150,7 +150,7 @@ impl<S: Real> LoopLane<S> {
 }
 
 /// A per-lane input of the plant step (the current, the delivered inputs at a stage).
-type LaneInput<S> = dyn Fn(&LoopLane<S>) -> [S; 3];
+type LaneInput<'a, S> = dyn Fn(&LoopLane<S>) -> [S; 3] + 'a;
 
 fn lane_state<L: Num>(x: &State<L>, i: usize) -> State<L::Scalar> {
     State::<L::Scalar>::from_fn(|c, _| x[c].lane(i))
@@ -393,7 +393,7 @@ pub fn run_sampled<L: Num>(
         // The plant with the delivered inputs; the controller's states are constant in between.
         let gm: [L; 5] = std::array::from_fn(|c| from_fn(|i| lanes[i].track.gm.x[c]));
         // Per-lane values gathered into packs (fixed arrays: this runs once per plant step).
-        let per_lane = |f: &LaneInput<L::Scalar>| -> [L; 3] {
+        let per_lane = |f: &LaneInput<'_, L::Scalar>| -> [L; 3] {
             let mut v = [[L::Scalar::zero(); 3]; MAX_LANES];
             for (slot, lane) in v.iter_mut().zip(&lanes) {
                 *slot = f(lane);
