@@ -3,6 +3,45 @@
 //! such a binary dies of an illegal instruction somewhere in the middle of a run. `main` asks
 //! [`missing_target_features`] first and stops with exit 3 and [`advice`] instead.
 
+/// Calls `$m!` with the x86-64 instruction-set extensions that the SIMD packs and LLVM's code
+/// generation use, the one list of them.
+#[cfg(target_arch = "x86_64")]
+macro_rules! with_x86_features {
+    ($m:ident) => {
+        $m!(
+            "sse3",
+            "ssse3",
+            "sse4.1",
+            "sse4.2",
+            "popcnt",
+            "avx",
+            "avx2",
+            "fma",
+            "bmi1",
+            "bmi2",
+            "lzcnt",
+            "movbe",
+            "f16c",
+            "avx512f",
+            "avx512bw",
+            "avx512cd",
+            "avx512dq",
+            "avx512vl",
+            "avx512ifma",
+            "avx512vbmi",
+            "avx512vbmi2",
+            "avx512vnni",
+            "avx512bitalg",
+            "avx512vpopcntdq",
+            "avx512bf16",
+            "avx512fp16",
+            "gfni",
+            "vaes",
+            "vpclmulqdq",
+        )
+    };
+}
+
 /// The instruction-set extensions this binary was compiled to use (of those the SIMD packs and
 /// LLVM's code generation use) that the running CPU lacks; empty where it has them all, and on
 /// targets other than x86-64.
@@ -20,37 +59,7 @@ pub fn missing_target_features() -> Vec<&'static str> {
                 )*
             };
         }
-        check!(
-            "sse3",
-            "ssse3",
-            "sse4.1",
-            "sse4.2",
-            "popcnt",
-            "avx",
-            "avx2",
-            "fma",
-            "bmi1",
-            "bmi2",
-            "lzcnt",
-            "movbe",
-            "f16c",
-            "avx512f",
-            "avx512bw",
-            "avx512cd",
-            "avx512dq",
-            "avx512vl",
-            "avx512ifma",
-            "avx512vbmi",
-            "avx512vbmi2",
-            "avx512vnni",
-            "avx512bitalg",
-            "avx512vpopcntdq",
-            "avx512bf16",
-            "avx512fp16",
-            "gfni",
-            "vaes",
-            "vpclmulqdq",
-        );
+        with_x86_features!(check);
     }
     missing
 }
@@ -66,37 +75,7 @@ pub fn build_target() -> String {
         macro_rules! built {
             ($($f:tt),* $(,)?) => { $( if cfg!(target_feature = $f) { on.push($f); } )* };
         }
-        built!(
-            "sse3",
-            "ssse3",
-            "sse4.1",
-            "sse4.2",
-            "popcnt",
-            "avx",
-            "avx2",
-            "fma",
-            "bmi1",
-            "bmi2",
-            "lzcnt",
-            "movbe",
-            "f16c",
-            "avx512f",
-            "avx512bw",
-            "avx512cd",
-            "avx512dq",
-            "avx512vl",
-            "avx512ifma",
-            "avx512vbmi",
-            "avx512vbmi2",
-            "avx512vnni",
-            "avx512bitalg",
-            "avx512vpopcntdq",
-            "avx512bf16",
-            "avx512fp16",
-            "gfni",
-            "vaes",
-            "vpclmulqdq",
-        );
+        with_x86_features!(built);
     }
     let plus: Vec<String> = on.iter().map(|f| format!("+{f}")).collect();
     format!("{} {}", std::env::consts::ARCH, plus.join(","))
