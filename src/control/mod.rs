@@ -257,6 +257,15 @@ impl<T: Real> Controller<T> {
         g
     }
 
+    /// The stand-off `rho_d` [m] its rho channel steers to: `rho_standoff_m` for the pattern law,
+    /// 0 for an open-loop controller (which has no rho channel).
+    pub fn rho_d(&self) -> T {
+        match self.law {
+            Law::Pattern => self.rho_standoff_m,
+            Law::OpenLoop { .. } => T::zero(),
+        }
+    }
+
     /// Whether `|z| >= beta` stops the run (the controller is undefined there).
     pub fn has_barrier(&self) -> bool {
         matches!(self.law, Law::Pattern) && self.barrier.constrains()

@@ -258,7 +258,7 @@ pub fn law_at<T: Num>(
     x: &State<T>,
 ) -> LawEval<T> {
     let errors = tracking_errors_at(eta, att, &tt.pd, setup.convention);
-    let mut z = errors.channels();
+    let z = standoff_errors(&setup.controller, &errors);
     let mut tau = [T::zero(); 3];
     let mut breached = [T::mask_none(); 3];
     let mut dctrl = [T::zero(); 9];
@@ -267,9 +267,6 @@ pub fn law_at<T: Num>(
     match ctrl.law {
         Law::OpenLoop { tau: tau_ol } => tau = tau_ol.map(T::splat),
         Law::Pattern => {
-            if ctrl.rho_standoff_m != T::Scalar::zero() {
-                z[0] -= T::splat(ctrl.rho_standoff_m);
-            }
             let kin = error_kinematics_at(att, nu, &tt.pd_dot, &errors, setup.convention);
             let nominal = ctrl.nominal.splat::<T>();
             let f = nominal.drift_actuated_at(att.sth, nu);
@@ -324,10 +321,20 @@ pub fn funnel_errors<T: Num>(
     att: &Attitude<T>,
     pd: &[T; 3],
 ) -> [T; 3] {
-    let mut z = tracking_errors_at(eta, att, pd, setup.convention).channels();
-    let ctrl = &setup.controller;
-    if matches!(ctrl.law, Law::Pattern) && ctrl.rho_standoff_m != T::Scalar::zero() {
-        z[0] -= T::splat(ctrl.rho_standoff_m);
+    standoff_errors(
+        &setup.controller,
+        &tracking_errors_at(eta, att, pd, setup.convention),
+    )
+}
+
+/// The channel errors `(rho_e - rho_d, theta_e, psi_e)` of `errors` for controller `ctrl`
+/// (`rho_d` = [`Controller::rho_d`]; nothing is subtracted where it is 0).
+#[inline(always)]
+pub fn standoff_errors<T: Num>(ctrl: &Controller<T::Scalar>, errors: &TrackingErrors<T>) -> [T; 3] {
+    let mut z = errors.channels();
+    let rho_d = ctrl.rho_d();
+    if rho_d != T::Scalar::zero() {
+        z[0] -= T::splat(rho_d);
     }
     z
 }
@@ -423,8 +430,7 @@ pub fn init_controller<T: Real>(setup: &Setup<T>, eta: &[T; 5], nu: &[T; 5], x: 
         let (pd, pd_dot) = setup.reference.eval(T::zero());
         let errors = tracking_errors(eta, &pd, setup.convention);
         let kin = error_kinematics(eta, nu, &pd_dot, &errors, setup.convention);
-        let mut z = errors.channels();
-        z[0] -= ctrl.rho_standoff_m;
+        let z = standoff_errors(ctrl, &errors);
         for j in 0..3 {
             let gains = ctrl.effective_gains(j);
             let (beta, beta_dot) = setup.funnels.channels[j].eval(T::zero());
@@ -537,6 +543,11 @@ pub struct Track<T: Real> {
     pub k: u32,
     pub gm: GaussMarkov<T>,
     pub water: Water<T>,
+    /// The water current's earth-fixed velocity over the current step [m/s] (held over the step;
+    /// zero without `[current]`).
+    vc: [T; 3],
+    /// Whether the study has `[current]`.
+    current_on: bool,
     /// The instance's loop-at-sea parameters (for the saturation bookkeeping).
     pub sea: SeaParams<T>,
     acc: Accumulator<T>,
@@ -545,30 +556,34 @@ pub struct Track<T: Real> {
 
 impl<T: Real> Track<T> {
     pub fn new(setup: &Setup<T>, inst: &Instance<T>) -> Self {
-        Track {
+        let mut track = Track {
             k: 0,
             gm: GaussMarkov::new(&inst.disturbance, setup.dt, setup.seed, inst.sample),
             water: Water::new(&inst.sea, setup.dt, setup.seed, inst.sample),
+            vc: [T::zero(); 3],
+            current_on: setup.sea.current,
             sea: inst.sea,
             acc: Accumulator {
-                rho_d: match setup.controller.law {
-                    Law::Pattern => setup.controller.rho_standoff_m,
-                    Law::OpenLoop { .. } => T::zero(),
-                },
+                rho_d: setup.controller.rho_d(),
                 ..Accumulator::new()
             },
             band: std::array::from_fn(|j| setup.funnels.channels[j].settle_band),
+        };
+        track.update_current();
+        track
+    }
+
+    /// The current's velocity for the step now begun (once per step: it is held over the step).
+    fn update_current(&mut self) {
+        if self.current_on {
+            self.vc = self.water.velocity(&self.sea);
         }
     }
 
     /// The water current now (zero without `[current]`).
     #[inline]
-    pub fn current(&self, setup: &Setup<T>) -> [T; 3] {
-        if setup.sea.current {
-            self.water.velocity(&self.sea)
-        } else {
-            [T::zero(); 3]
-        }
+    pub fn current(&self) -> [T; 3] {
+        self.vc
     }
 
     fn done(&self, setup: &Setup<T>, end: End, event_k: Option<(u32, f64)>) -> Outcome {
@@ -645,6 +660,7 @@ impl<T: Real> Track<T> {
     pub fn advance(&mut self) {
         self.gm.advance(self.k);
         self.water.advance(self.k);
+        self.update_current();
         self.k += 1;
     }
 }
@@ -685,7 +701,7 @@ impl<'a, T: Real> Simulation<'a, T> {
 
     #[inline]
     fn eval(&self, tt: &TimeTerms<T>, x: &State<T>) -> Eval<T> {
-        let vc = self.track.current(self.setup);
+        let vc = self.track.current();
         dynamics_at(
             self.setup,
             &self.inst.vehicle,
@@ -719,7 +735,7 @@ impl<'a, T: Real> Simulation<'a, T> {
             &ev.beta,
             &ev.pd,
             &d,
-            &self.track.current(self.setup),
+            &self.track.current(),
         )
     }
 

@@ -82,7 +82,7 @@ pub fn simulate_pack<L: Num>(
 
     while lanes.iter().any(|l| l.active) {
         let gm: [L; 5] = std::array::from_fn(|c| from_fn(|i| lanes[i].track.gm.x[c]));
-        let vcs: Vec<[L::Scalar; 3]> = lanes.iter().map(|l| l.track.current(setup)).collect();
+        let vcs: Vec<[L::Scalar; 3]> = lanes.iter().map(|l| l.track.current()).collect();
         let vc: [L; 3] = std::array::from_fn(|c| from_fn(|i| vcs[i][c]));
         let ev = dynamics_at(setup, &vehicle, &sea, &now, &gm, &vc, &x);
         // Observe the step point in every lane that has not yet; a lane whose run ends there

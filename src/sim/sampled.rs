@@ -333,7 +333,7 @@ pub fn run_sampled<L: Num>(
             let mut xi = lane_state(&x, i);
             let gm = lane.track.gm.x;
             let d: [L::Scalar; 5] = std::array::from_fn(|c| now.d_det[c].lane(i) + gm[c]);
-            let vc = lane.track.current(setup);
+            let vc = lane.track.current();
             let (zt, beta, pd) = (lane3(&z_true, i), lane3(&now.beta, i), lane3(&now.pd, i));
             let ti = t.lane(i);
             let row = |lane: &LoopLane<L::Scalar>, xi: &State<L::Scalar>| {
@@ -400,7 +400,7 @@ pub fn run_sampled<L: Num>(
             }
             std::array::from_fn(|j| from_fn(|i| v[i][j]))
         };
-        let vc = per_lane(&|l| l.track.current(setup));
+        let vc = per_lane(&|l| l.track.current());
         let with_gm = |det: [L; 5]| -> [L; 5] { std::array::from_fn(|c| det[c] + gm[c]) };
         let d = with_gm(now.d_det);
         let d_mid = with_gm(dist.deterministic(t + L::splat(half)));
