@@ -117,18 +117,10 @@ fn loop_description(d: &RunData) -> String {
 /// One line on what the loop did to controller `c`'s runs.
 fn controller_line(d: &RunData, c: &str) -> String {
     let rows: Vec<_> = d.rows.iter().filter(|r| r.controller == c).collect();
-    let n = rows.len().max(1) as f64;
     let mut bits = Vec::new();
     if d.study.sea.actuators {
         let sat: Vec<String> = (0..3)
-            .map(|j| {
-                let m = rows
-                    .iter()
-                    .map(|r| r.outcome.inputs[j].sat_frac)
-                    .sum::<f64>()
-                    / n;
-                format!("{:.0} %", 100.0 * m)
-            })
+            .map(|j| format!("{:.0} %", 100.0 * mean_sat_frac(&rows, j)))
             .collect();
         let worst_ratio = rows
             .iter()
@@ -173,6 +165,12 @@ fn controller_line(d: &RunData, c: &str) -> String {
     bits.join("; ")
 }
 
+/// The mean over `runs` of input `j`'s fraction of time beyond its limits (0 without runs).
+fn mean_sat_frac(runs: &[&crate::stats::SampleRow], j: usize) -> f64 {
+    let sum: f64 = runs.iter().map(|r| r.outcome.inputs[j].sat_frac).sum();
+    sum / runs.len().max(1) as f64
+}
+
 fn saturation_table(d: &RunData) -> String {
     let mut headers = vec!["controller".to_string()];
     for (_, sym, _) in INPUTS {
@@ -194,15 +192,12 @@ fn saturation_table(d: &RunData) -> String {
         .iter()
         .map(|c| {
             let runs: Vec<_> = d.rows.iter().filter(|r| &r.controller == c).collect();
-            let n = runs.len().max(1) as f64;
             let mut cells = vec![Cell::Text(c.clone())];
             for j in 0..3 {
-                let m = runs
-                    .iter()
-                    .map(|r| r.outcome.inputs[j].sat_frac)
-                    .sum::<f64>()
-                    / n;
-                cells.push(Cell::Num(format!("{:.1} %", 100.0 * m)));
+                cells.push(Cell::Num(format!(
+                    "{:.1} %",
+                    100.0 * mean_sat_frac(&runs, j)
+                )));
             }
             for j in 0..3 {
                 let asked = p95(runs.iter().map(|r| r.outcome.inputs[j].peak_cmd).collect());
