@@ -176,19 +176,5 @@ fn step_chunk_sampled(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         over = sampled_step(i, &x, &gm, &k, traced, every);
     }
-    var turns = 0u;
-    loop {
-        turns = turns + 1u;
-        if (turns >= setup.loop_check) {
-            break;
-        }
-    }
-    states[i].x = x;
-    states[i].gm = gm;
-    states[i].k = k;
-    if (!completed || turns != setup.loop_check) {
-        atomicAdd(&control.truncated, 1u);
-    } else if (!over) {
-        atomicAdd(&control.running, 1u);
-    }
+    end_chunk(i, x, gm, k, completed, over);
 }

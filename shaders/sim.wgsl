@@ -526,6 +526,27 @@ fn init(@builtin(global_invocation_id) gid: vec3<u32>) {
 // also covers a budget spent in the last step, which the compiler's loop rotation can hide from
 // the first check). A cut invocation reports itself in `control.truncated`; the host then reruns
 // the chunk, shorter, from its copy of the state.
+// The end of a chunk of either entry point (`step_chunk`, `step_chunk_sampled`): the second
+// loop-cut check (the loop of `setup.loop_check` iterations), the state written back, and the
+// invocation counted as cut (`completed` false or the check cut), running or done (`over`).
+fn end_chunk(i: u32, x: array<f32, STATE_N>, gm: array<f32, DIST_CHANNELS>, k: u32, completed: bool, over: bool) {
+    var turns = 0u;
+    loop {
+        turns = turns + 1u;
+        if (turns >= setup.loop_check) {
+            break;
+        }
+    }
+    states[i].x = x;
+    states[i].gm = gm;
+    states[i].k = k;
+    if (!completed || turns != setup.loop_check) {
+        atomicAdd(&control.truncated, 1u);
+    } else if (!over) {
+        atomicAdd(&control.running, 1u);
+    }
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn step_chunk(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = gid.x;
@@ -565,19 +586,5 @@ fn step_chunk(@builtin(global_invocation_id) gid: vec3<u32>) {
             keep_trace_row(i);
         }
     }
-    var turns = 0u;
-    loop {
-        turns = turns + 1u;
-        if (turns >= setup.loop_check) {
-            break;
-        }
-    }
-    states[i].x = x;
-    states[i].gm = gm;
-    states[i].k = k;
-    if (!completed || turns != setup.loop_check) {
-        atomicAdd(&control.truncated, 1u);
-    } else if (!over) {
-        atomicAdd(&control.running, 1u);
-    }
+    end_chunk(i, x, gm, k, completed, over);
 }
