@@ -208,7 +208,7 @@ fn refill<L: Num>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::lanes::{PackF32, PackF64};
     use crate::scenario::{paper_instance, paper_setup};
@@ -257,29 +257,45 @@ mod tests {
             .take(take)
             .map(|i| i.cast::<L::Scalar>())
             .collect();
-        let packed = simulate_pack::<L>(&setup, &list);
-        assert_eq!(packed.len(), list.len());
+        assert_packs_equal_alone(
+            controller,
+            &list,
+            |l| simulate_pack::<L>(&setup, l),
+            |inst| simulate(&setup, inst, None).0,
+        );
+    }
+
+    /// Lane independence, for any pack driver: every outcome of `packed(list)` is bit for bit the
+    /// instance's run `alone`, also with the list reversed (other lanes, other neighbours), and a
+    /// list of 20 or more shows more than one kind of end.
+    pub(crate) fn assert_packs_equal_alone<S: Real>(
+        controller: &str,
+        list: &[Instance<S>],
+        packed: impl Fn(&[Instance<S>]) -> Vec<Outcome>,
+        alone: impl Fn(&Instance<S>) -> Outcome,
+    ) {
+        let forward = packed(list);
+        assert_eq!(forward.len(), list.len());
         let mut ends = std::collections::BTreeSet::new();
         for (i, inst) in list.iter().enumerate() {
-            let (alone, _) = simulate(&setup, inst, None);
+            let one = alone(inst);
             // Debug text compares NaN fields too; every float is printed exactly.
             assert_eq!(
-                format!("{:?}", packed[i]),
-                format!("{alone:?}"),
+                format!("{:?}", forward[i]),
+                format!("{one:?}"),
                 "{controller}, instance {i}"
             );
-            ends.insert(format!("{:?}", alone.status));
+            ends.insert(format!("{:?}", one.status));
         }
         assert!(
-            ends.len() >= 2 || take < 20,
+            ends.len() >= 2 || list.len() < 20,
             "{controller}: one kind of end only: {ends:?}"
         );
-        // The same instances in reverse order, so in other lanes with other neighbours.
-        let mut rev = list.clone();
+        let mut rev = list.to_vec();
         rev.reverse();
-        let back = simulate_pack::<L>(&setup, &rev);
+        let back = packed(&rev);
         for (i, o) in back.iter().rev().enumerate() {
-            assert_eq!(format!("{o:?}"), format!("{:?}", packed[i]));
+            assert_eq!(format!("{o:?}"), format!("{:?}", forward[i]));
         }
     }
 

@@ -517,28 +517,14 @@ mod tests {
             .take(take)
             .map(|i| i.cast::<L::Scalar>())
             .collect();
-        let packed = run_sampled::<L>(&setup, &list, None);
-        assert_eq!(packed.len(), list.len());
-        let mut ends = std::collections::BTreeSet::new();
-        for (i, inst) in list.iter().enumerate() {
-            let (alone, _) = simulate_sampled(&setup, inst, None);
-            assert_eq!(
-                format!("{:?}", packed[i].0),
-                format!("{alone:?}"),
-                "{controller}, instance {i}"
-            );
-            ends.insert(format!("{:?}", alone.status));
-        }
-        assert!(
-            ends.len() >= 2 || take < 20,
-            "{controller}: one kind of end only: {ends:?}"
+        let outcomes =
+            |rs: Vec<(Outcome, Option<Vec<TraceRow>>)>| rs.into_iter().map(|r| r.0).collect();
+        crate::sim::pack::tests::assert_packs_equal_alone(
+            controller,
+            &list,
+            |l| outcomes(run_sampled::<L>(&setup, l, None)),
+            |inst| simulate_sampled(&setup, inst, None).0,
         );
-        let mut rev = list.clone();
-        rev.reverse();
-        let back = run_sampled::<L>(&setup, &rev, None);
-        for (i, o) in back.iter().rev().enumerate() {
-            assert_eq!(format!("{:?}", o.0), format!("{:?}", packed[i].0));
-        }
     }
 
     #[test]
