@@ -152,6 +152,11 @@ impl<S: Real> LoopLane<S> {
 /// A per-lane input of the plant step (the current, the delivered inputs at a stage).
 type LaneInput<'a, S> = dyn Fn(&LoopLane<S>) -> [S; 3] + 'a;
 
+/// The measured components `(x, y, z, theta, psi, u, v, w, q, r)` of a true state.
+fn truth_of<S: Real>(x: &State<S>) -> [S; MEASURED_N] {
+    std::array::from_fn(|c| x[state::ETA + c])
+}
+
 fn lane_state<L: Num>(x: &State<L>, i: usize) -> State<L::Scalar> {
     State::<L::Scalar>::from_fn(|c, _| x[c].lane(i))
 }
@@ -246,23 +251,23 @@ pub fn run_sampled<L: Num>(
         let nu = state::nu(&x);
         let att = Attitude::of(eta[3], eta[4]);
         let z_true = super::funnel_errors(setup, &eta, &att, &now.pd);
+        // The sensors due at this step point, in every running lane.
+        if sched.sensors() {
+            for (i, lane) in lanes.iter_mut().enumerate() {
+                if lane.active {
+                    let truth = truth_of(&lane_state(&x, i));
+                    let sea = &instances[lane.index].sea;
+                    lane.sensors.update(sea, &sched, dt, lane.track.k, &truth);
+                }
+            }
+        }
         let mut breached = [0u32; MAX_LANES];
         if sample {
             // What each lane's controller reads: its sensors' held values, or the truth.
             let mut m = [L::zero(); MEASURED_N];
             for (i, lane) in lanes.iter_mut().enumerate() {
                 let xi = lane_state(&x, i);
-                let truth: [L::Scalar; MEASURED_N] = std::array::from_fn(|c| xi[state::ETA + c]);
-                if lane.active && sched.sensors() {
-                    lane.sensors.update(
-                        &instances[lane.index].sea,
-                        &sched,
-                        dt,
-                        lane.track.k,
-                        &truth,
-                    );
-                }
-                let mi = lane.sensors.read(&sched, &truth);
+                let mi = lane.sensors.read(&sched, &truth_of(&xi));
                 if lane.active && lane.track.k == 0 {
                     // The filter starts from what the controller measures. Where that is outside
                     // a funnel the barrier is undefined (its start is not finite): that channel
@@ -307,21 +312,6 @@ pub fn run_sampled<L: Num>(
                     law.channels
                         .map(|ch| std::array::from_fn(|j| ch[j].alpha_m.lane(i))),
                 ));
-            }
-        } else if sched.sensors() {
-            for (i, lane) in lanes.iter_mut().enumerate() {
-                if lane.active {
-                    let xi = lane_state(&x, i);
-                    let truth: [L::Scalar; MEASURED_N] =
-                        std::array::from_fn(|c| xi[state::ETA + c]);
-                    lane.sensors.update(
-                        &instances[lane.index].sea,
-                        &sched,
-                        dt,
-                        lane.track.k,
-                        &truth,
-                    );
-                }
             }
         }
         // Each lane's step point: trace row, bookkeeping, the controller's state update.
