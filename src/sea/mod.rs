@@ -181,9 +181,4 @@ impl Schedule {
     pub fn sensors(&self) -> bool {
         self.sensor_steps.iter().any(|&n| n > 0)
     }
-
-    /// Whether this is the ideal loop (nothing at sea).
-    pub fn ideal(&self) -> bool {
-        !self.sampled() && !self.sensors() && !self.actuators && !self.current
-    }
 }

@@ -15,7 +15,7 @@
 //! the counter-based RNG ([`crate::rng`], stream `Sensor`), so a sample is reproducible alone and
 //! the GPU draws the same numbers.
 
-use super::{Schedule, SeaParams, N_SENSOR_GROUPS, SENSOR_GROUP_OF};
+use super::{Schedule, SeaParams, SENSOR_GROUP_OF};
 use crate::rng::{self, Stream};
 use crate::Real;
 
@@ -126,11 +126,6 @@ impl<T: Real> Sensors<T> {
     }
 }
 
-/// Which groups a schedule measures.
-pub fn measured_groups(sched: &Schedule) -> [bool; N_SENSOR_GROUPS] {
-    sched.sensor_steps.map(|n| n > 0)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -138,7 +133,7 @@ mod tests {
     fn sched(n: u32) -> Schedule {
         Schedule {
             sample_steps: n,
-            sensor_steps: [n; N_SENSOR_GROUPS],
+            sensor_steps: [n; crate::sea::N_SENSOR_GROUPS],
             ..Schedule::default()
         }
     }
