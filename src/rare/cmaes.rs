@@ -79,6 +79,76 @@ fn project(x: &[f64], b: f64) -> Vec<f64> {
     x.iter().map(|v| v.clamp(-b, b)).collect()
 }
 
+/// What both searches keep of their evaluations: how many, the generation, the first failure,
+/// the best point and every generation's best score.
+struct Tally {
+    evaluations: usize,
+    generation: usize,
+    first_failure: Option<usize>,
+    best: Option<Evaluated>,
+    best_per_generation: Vec<f64>,
+}
+
+impl Tally {
+    fn new() -> Self {
+        Tally {
+            evaluations: 0,
+            generation: 0,
+            first_failure: None,
+            best: None,
+            best_per_generation: Vec::new(),
+        }
+    }
+
+    /// One generation: the points `pts` with their `scores`, recorded (`record`) and counted;
+    /// returns the generation's best score.
+    fn generation<E>(
+        &mut self,
+        pts: &[Vec<f64>],
+        scores: &[f64],
+        restart: usize,
+        record: &mut impl FnMut(&[Evaluated]) -> Result<(), E>,
+    ) -> Result<f64, E> {
+        let evaluated: Vec<Evaluated> = pts
+            .iter()
+            .zip(scores)
+            .enumerate()
+            .map(|(k, (z, &s))| Evaluated {
+                index: self.evaluations + k,
+                generation: self.generation,
+                restart,
+                z: z.clone(),
+                score: s,
+            })
+            .collect();
+        record(&evaluated)?;
+        for e in &evaluated {
+            if e.score < 0.0 && self.first_failure.is_none() {
+                self.first_failure = Some(e.index + 1);
+            }
+            if self.best.as_ref().is_none_or(|b| e.score < b.score) {
+                self.best = Some(e.clone());
+            }
+        }
+        self.evaluations += pts.len();
+        let gen_best = scores.iter().copied().fold(f64::INFINITY, f64::min);
+        self.best_per_generation.push(gen_best);
+        self.generation += 1;
+        Ok(gen_best)
+    }
+
+    fn result(self, restarts: usize) -> SearchResult {
+        SearchResult {
+            evaluations: self.evaluations,
+            generations: self.generation,
+            restarts,
+            first_failure: self.first_failure,
+            best: self.best.expect("a budget of at least one evaluation"),
+            best_per_generation: self.best_per_generation,
+        }
+    }
+}
+
 /// Minimises `f` by CMA-ES. `f` gets one generation of points and returns their scores;
 /// `record` sees every evaluated point as soon as its generation is scored (to write it out);
 /// an error of either stops the search.
@@ -118,13 +188,11 @@ pub fn cmaes<E>(
     let mut gen_in_run = 0usize;
     let (mut run_best, mut run_best_gen) = (f64::INFINITY, 0usize);
 
-    let mut evaluations = 0usize;
-    let (mut generation, mut restart) = (0usize, 0usize);
-    let mut first_failure = None;
-    let mut best: Option<Evaluated> = None;
-    let mut best_per_generation = Vec::new();
-    while evaluations < opts.budget {
-        let count = lambda.min(opts.budget - evaluations);
+    let mut tally = Tally::new();
+    let mut restart = 0usize;
+    while tally.evaluations < opts.budget {
+        let count = lambda.min(opts.budget - tally.evaluations);
+        let generation = tally.generation;
         // y_k = B D z_k, x_k = m + sigma y_k.
         let ys: Vec<DVector<f64>> = (0..count)
             .map(|k| {
@@ -141,32 +209,8 @@ pub fn cmaes<E>(
             .collect();
         let inside: Vec<Vec<f64>> = xs.iter().map(|x| project(x, opts.z_box)).collect();
         let scores = f(&inside)?;
-        let evaluated: Vec<Evaluated> = inside
-            .iter()
-            .zip(&scores)
-            .enumerate()
-            .map(|(k, (z, &s))| Evaluated {
-                index: evaluations + k,
-                generation,
-                restart,
-                z: z.clone(),
-                score: s,
-            })
-            .collect();
-        record(&evaluated)?;
-        for e in &evaluated {
-            if e.score < 0.0 && first_failure.is_none() {
-                first_failure = Some(e.index + 1);
-            }
-            if best.as_ref().is_none_or(|b| e.score < b.score) {
-                best = Some(e.clone());
-            }
-        }
-        evaluations += count;
-        let gen_best = scores.iter().copied().fold(f64::INFINITY, f64::min);
-        best_per_generation.push(gen_best);
-        generation += 1;
-        if (first_failure.is_some() && opts.stop_at_failure) || count < lambda {
+        let gen_best = tally.generation(&inside, &scores, restart, &mut record)?;
+        if (tally.first_failure.is_some() && opts.stop_at_failure) || count < lambda {
             break;
         }
         // Rank by the penalised score.
@@ -234,14 +278,7 @@ pub fn cmaes<E>(
             run_best_gen = 0;
         }
     }
-    Ok(SearchResult {
-        evaluations,
-        generations: generation,
-        restarts: restart,
-        first_failure,
-        best: best.expect("a budget of at least one evaluation"),
-        best_per_generation,
-    })
+    Ok(tally.result(restart))
 }
 
 /// Random search: batches of `population` points drawn from `N(0, I)` restricted to the box
@@ -257,11 +294,9 @@ pub fn random_search<E>(
     assert!(dim >= 1 && opts.population >= 1 && opts.budget >= 1);
     let draws = Draws::new(opts.seed, Purpose::RandomSearch);
     let lo = crate::study::normal_cdf(-opts.z_box);
-    let (mut evaluations, mut generation) = (0usize, 0usize);
-    let mut first_failure = None;
-    let mut best: Option<Evaluated> = None;
-    let mut best_per_generation = Vec::new();
-    while evaluations < opts.budget {
+    let mut tally = Tally::new();
+    while tally.evaluations < opts.budget {
+        let evaluations = tally.evaluations;
         let count = opts.population.min(opts.budget - evaluations);
         let pts: Vec<Vec<f64>> = (0..count)
             .map(|k| {
@@ -274,42 +309,12 @@ pub fn random_search<E>(
             })
             .collect();
         let scores = f(&pts)?;
-        let evaluated: Vec<Evaluated> = pts
-            .into_iter()
-            .zip(&scores)
-            .enumerate()
-            .map(|(k, (z, &s))| Evaluated {
-                index: evaluations + k,
-                generation,
-                restart: 0,
-                z,
-                score: s,
-            })
-            .collect();
-        record(&evaluated)?;
-        for e in &evaluated {
-            if e.score < 0.0 && first_failure.is_none() {
-                first_failure = Some(e.index + 1);
-            }
-            if best.as_ref().is_none_or(|b| e.score < b.score) {
-                best = Some(e.clone());
-            }
-        }
-        evaluations += count;
-        best_per_generation.push(scores.iter().copied().fold(f64::INFINITY, f64::min));
-        generation += 1;
-        if first_failure.is_some() && opts.stop_at_failure {
+        tally.generation(&pts, &scores, 0, &mut record)?;
+        if tally.first_failure.is_some() && opts.stop_at_failure {
             break;
         }
     }
-    Ok(SearchResult {
-        evaluations,
-        generations: generation,
-        restarts: 0,
-        first_failure,
-        best: best.expect("a budget of at least one evaluation"),
-        best_per_generation,
-    })
+    Ok(tally.result(0))
 }
 
 #[cfg(test)]
