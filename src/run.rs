@@ -395,31 +395,41 @@ pub fn aggregate_run(
     let dir = dir.to_path_buf();
     let controllers: Vec<String> = study.controllers.iter().map(|c| c.name.clone()).collect();
     let t3 = Instant::now();
-    // In a block: the gathered tables and rows are dropped before the directory is read back
-    // (holding both at once doubled the peak memory of a large run).
+    // Bounded memory: samples.parquet is streamed from the batches, and every statistic reads it
+    // a column at a time (or the batches one at a time), never the whole table.
     let mut requirements: Vec<RequirementCheck> = {
-        let (samples_df, traces_df) = output::gather(&dir)?;
-        let summary = stats::summarize(&samples_df, &controllers, study.requirements.confidence)?;
-        let sensitivity = stats::sensitivity(&samples_df, &controllers)?;
+        run_dir::write_samples_from_batches(&dir)?;
+        let table = stats::SampleTable::parquet(&dir.join(run_dir::SAMPLES))?;
+        let summary =
+            stats::summary::summarize_table(&table, &controllers, study.requirements.confidence)?;
+        let sensitivity = stats::sensitivity::sensitivity_table(&table, &controllers)?;
         run_dir::write_aggregates(
             &dir,
             &run_dir::Aggregates {
-                samples: &samples_df,
                 summary: &summary,
                 sensitivity: &sensitivity,
-                traces: &traces_df,
+                traces: &run_dir::gather_traces(&dir)?,
             },
         )?;
-        drop(traces_df);
-        let all_rows = stats::outcomes_from_frame(&samples_df)?;
-        let (failures, shifts) = stats::failures::failure_tables(
-            &all_rows,
+        let mut classes = vec![Vec::new(); controllers.len()];
+        run_dir::for_each_batch(&dir, |df| {
+            let rows = stats::outcomes_from_frame(&df)?;
+            for (c, v) in stats::failures::classify(&rows, &controllers)
+                .into_iter()
+                .enumerate()
+            {
+                classes[c].extend(v);
+            }
+            Ok(())
+        })?;
+        let (failures, shifts) = stats::failures::failure_tables_of(
+            &classes,
+            &table,
             &controllers,
-            &stats::quantities_of(&samples_df),
+            &table.quantities()?,
         )?;
         run_dir::write_failures(&dir, &failures, &shifts)?;
-        drop(samples_df);
-        stats::check_requirements(study, &all_rows)
+        stats::requirements::check_requirements_table(study, &table)?
     };
     // A sequential run's probability requirements were decided by its gate (gate.json).
     crate::rare::sequential::apply_saved(&dir, &mut requirements);

@@ -114,17 +114,138 @@ pub fn gather(dir: &Path) -> Result<(DataFrame, DataFrame)> {
     Ok((samples, traces))
 }
 
-/// The aggregated tables of a finished run.
+/// Rows per row group of a streamed samples.parquet (polars' default row-group size, so a table
+/// small enough for one group is the same file as one written whole).
+pub const ROW_GROUP_ROWS: usize = 512 * 512;
+
+/// Writes samples.parquet from the saved batches, in sample order (batch order on disk does not
+/// matter), holding at most one row group of [`ROW_GROUP_ROWS`] rows in memory: the file's
+/// bytes depend only on the rows, not on how the run was batched or sharded. Written beside its
+/// final name and renamed, as every file of a run. Returns the rows written.
+pub fn write_samples_from_batches(dir: &Path) -> Result<u64> {
+    let bd = dir.join(BATCH_DIR);
+    let ranges = saved_ranges(dir)?;
+    if ranges.is_empty() {
+        anyhow::bail!("no completed batch in the run directory {}", dir.display());
+    }
+    let path = dir.join(SAMPLES);
+    let tmp = dir.join(format!(".{SAMPLES}.tmp"));
+    let write = || -> Result<u64> {
+        let mut out = GroupWriter {
+            file: std::fs::File::create(&tmp)?,
+            writer: None,
+            rows: 0,
+        };
+        let mut pending: Option<DataFrame> = None;
+        for &(a, b) in &ranges {
+            let df = read_parquet(&bd.join(batch_name(a, b)))?;
+            let mut acc = match pending.take() {
+                Some(mut p) => {
+                    p.vstack_mut(&df)?;
+                    p
+                }
+                None => df,
+            };
+            while acc.height() >= ROW_GROUP_ROWS {
+                out.write(acc.slice(0, ROW_GROUP_ROWS))?;
+                acc = acc.slice(ROW_GROUP_ROWS as i64, acc.height() - ROW_GROUP_ROWS);
+            }
+            pending = Some(acc);
+        }
+        if let Some(rest) = pending.filter(|p| p.height() > 0) {
+            out.write(rest)?;
+        }
+        let rows = out.rows;
+        let file = out.finish()?;
+        file.sync_all()?;
+        std::fs::rename(&tmp, &path)?;
+        Ok(rows)
+    };
+    write()
+        .with_context(|| format!("writing {}", path.display()))
+        .inspect_err(|_| {
+            let _ = std::fs::remove_file(&tmp);
+        })
+}
+
+/// Calls `f` with each saved batch's samples table, in sample order (one batch in memory at a
+/// time).
+pub fn for_each_batch(dir: &Path, mut f: impl FnMut(DataFrame) -> Result<()>) -> Result<()> {
+    let bd = dir.join(BATCH_DIR);
+    for (a, b) in saved_ranges(dir)? {
+        f(read_parquet(&bd.join(batch_name(a, b)))?)?;
+    }
+    Ok(())
+}
+
+/// A Parquet file written one row group at a time.
+struct GroupWriter {
+    file: std::fs::File,
+    writer: Option<polars::io::parquet::write::BatchedWriter<std::fs::File>>,
+    rows: u64,
+}
+
+impl GroupWriter {
+    /// Writes `group` as one row group.
+    fn write(&mut self, mut group: DataFrame) -> Result<()> {
+        group.rechunk_mut();
+        if self.writer.is_none() {
+            let schema = group.schema().clone();
+            self.writer = Some(ParquetWriter::new(self.file.try_clone()?).batched(&schema)?);
+        }
+        self.rows += group.height() as u64;
+        self.writer
+            .as_mut()
+            .expect("set above")
+            .write_batch(&group)?;
+        Ok(())
+    }
+
+    /// Writes the footer; returns the file.
+    fn finish(self) -> Result<std::fs::File> {
+        if let Some(w) = self.writer {
+            w.finish()?;
+        }
+        Ok(self.file)
+    }
+}
+
+/// The saved traces of a run directory in one table, ordered by sample then controller (empty
+/// when no batch has traces).
+pub fn gather_traces(dir: &Path) -> Result<DataFrame> {
+    let bd = dir.join(BATCH_DIR);
+    let mut traces: Option<DataFrame> = None;
+    for (a, b) in saved_ranges(dir)? {
+        let tp = bd.join(traces_name(a, b));
+        if tp.exists() {
+            let df = read_parquet(&tp)?;
+            match traces.as_mut() {
+                Some(t) => {
+                    t.vstack_mut(&df)?;
+                }
+                None => traces = Some(df),
+            }
+        }
+    }
+    Ok(match traces {
+        Some(mut t) => {
+            t.rechunk_mut();
+            t
+        }
+        None => traces_frame(&[])?,
+    })
+}
+
+/// The aggregated tables of a finished run (samples.parquet is written apart, streamed from the
+/// batches by [`write_samples_from_batches`]).
 pub struct Aggregates<'a> {
-    pub samples: &'a DataFrame,
     pub summary: &'a DataFrame,
     pub sensitivity: &'a DataFrame,
     pub traces: &'a DataFrame,
 }
 
-/// Writes the aggregated tables (samples, summary as Parquet and CSV, sensitivity, traces).
+/// Writes the aggregated tables (summary as Parquet and CSV, sensitivity, traces).
 pub fn write_aggregates(dir: &Path, a: &Aggregates) -> Result<()> {
-    write_parquet(&dir.join(SAMPLES), a.samples)?;
     write_parquet(&dir.join(SUMMARY), a.summary)?;
     super::write_csv(&dir.join(SUMMARY_CSV), a.summary)?;
     write_parquet(&dir.join(SENSITIVITY), a.sensitivity)?;

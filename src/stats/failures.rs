@@ -214,6 +214,37 @@ fn median(v: &[f64]) -> Option<f64> {
     Some(quantile_linear(&s, 0.5))
 }
 
+/// What the failure table needs of one run: its cause and time ([`cause_of`]), where its funnel
+/// breach was seen, and the channel it left first.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunClass {
+    pub cause: Option<(Cause, f64)>,
+    pub breach_source: Option<BreachSource>,
+    pub first: Option<usize>,
+}
+
+impl RunClass {
+    pub fn of(o: &Outcome) -> RunClass {
+        RunClass {
+            cause: cause_of(o),
+            breach_source: o.breach_source,
+            first: first_channel(o),
+        }
+    }
+}
+
+/// The classes of `rows` per controller (in the order of `controllers`; rows of other
+/// controllers are ignored), each in row order.
+pub fn classify(rows: &[SampleRow], controllers: &[String]) -> Vec<Vec<RunClass>> {
+    let mut out = vec![Vec::new(); controllers.len()];
+    for r in rows {
+        if let Some(c) = controllers.iter().position(|c| *c == r.controller) {
+            out[c].push(RunClass::of(&r.outcome));
+        }
+    }
+    out
+}
+
 /// The failures and the shifts of `rows`, per controller (in the order of `controllers`), with
 /// the quantity values of `rows` in the order of `quantities`. Causes of a controller are ordered
 /// by count (descending; ties: [`Cause::all`] order), then [`OK`]; only causes with a run appear,
@@ -224,20 +255,38 @@ pub fn failures(
     controllers: &[String],
     quantities: &[String],
 ) -> (Vec<CauseRow>, Vec<ShiftRow>) {
+    let classes = classify(rows, controllers);
+    failures_of(&classes, controllers, quantities, |c, j| {
+        Ok(rows
+            .iter()
+            .filter(|r| r.controller == controllers[c])
+            .map(|r| r.values[j])
+            .collect())
+    })
+    .expect("reading rows cannot fail")
+}
+
+/// [`failures`] from the classes of each controller's runs ([`classify`]) and a reader of the
+/// values of quantity `j` over controller `c`'s runs, in the same order as its classes (NaN for a
+/// missing value): one quantity column in memory at a time.
+pub fn failures_of(
+    classes: &[Vec<RunClass>],
+    controllers: &[String],
+    quantities: &[String],
+    mut values: impl FnMut(usize, usize) -> PolarsResult<Vec<f64>>,
+) -> PolarsResult<(Vec<CauseRow>, Vec<ShiftRow>)> {
     let mut out = Vec::new();
     let mut shifts = Vec::new();
-    for c in controllers {
-        let mine: Vec<&SampleRow> = rows.iter().filter(|r| &r.controller == c).collect();
-        let runs = mine.len() as u32;
-        let classified: Vec<Option<(Cause, f64)>> =
-            mine.iter().map(|r| cause_of(&r.outcome)).collect();
-        let n_fail = classified.iter().filter(|x| x.is_some()).count() as u32;
+    for (ci, c) in controllers.iter().enumerate() {
+        let classified = &classes[ci];
+        let runs = classified.len() as u32;
+        let n_fail = classified.iter().filter(|x| x.cause.is_some()).count() as u32;
         let mut causes: Vec<(Cause, u32)> = Cause::all()
             .into_iter()
             .map(|k| {
                 let n = classified
                     .iter()
-                    .filter(|x| matches!(x, Some((kk, _)) if *kk == k))
+                    .filter(|x| matches!(x.cause, Some((kk, _)) if kk == k))
                     .count() as u32;
                 (k, n)
             })
@@ -245,21 +294,21 @@ pub fn failures(
             .collect();
         // Stable: ties keep the order of Cause::all.
         causes.sort_by_key(|x| std::cmp::Reverse(x.1));
-        let pass: Vec<usize> = (0..mine.len())
-            .filter(|&i| classified[i].is_none())
-            .collect();
+        // The groups whose quantities are compared with the passing runs: each cause, then all
+        // failures together.
+        let mut groups: Vec<(String, Vec<usize>)> = Vec::new();
         for &(k, n) in &causes {
-            let idx: Vec<usize> = (0..mine.len())
-                .filter(|&i| matches!(classified[i], Some((kk, _)) if kk == k))
+            let idx: Vec<usize> = (0..classified.len())
+                .filter(|&i| matches!(classified[i].cause, Some((kk, _)) if kk == k))
                 .collect();
             let mut times: Vec<f64> = idx
                 .iter()
-                .filter_map(|&i| classified[i].map(|x| x.1))
+                .filter_map(|&i| classified[i].cause.map(|x| x.1))
                 .collect();
             times.sort_by(f64::total_cmp);
             let src = |s: BreachSource| {
                 idx.iter()
-                    .filter(|&&i| mine[i].outcome.breach_source == Some(s))
+                    .filter(|&&i| classified[i].breach_source == Some(s))
                     .count() as u32
             };
             out.push(CauseRow {
@@ -274,20 +323,51 @@ pub fn failures(
                 n_true: src(BreachSource::True),
                 n_first: std::array::from_fn(|ch| {
                     idx.iter()
-                        .filter(|&&i| first_channel(&mine[i].outcome) == Some(ch))
+                        .filter(|&&i| classified[i].first == Some(ch))
                         .count() as u32
                 }),
                 time_min_s: times.first().copied(),
                 time_q_s: TIME_QUANTILES.map(|(_, p)| Some(quantile_linear(&times, p))),
                 time_max_s: times.last().copied(),
             });
-            shifts.extend(shift_rows(c, &k.name(), &mine, &idx, &pass, quantities));
+            groups.push((k.name(), idx));
         }
         if n_fail > 0 {
-            let idx: Vec<usize> = (0..mine.len())
-                .filter(|&i| classified[i].is_some())
+            let idx: Vec<usize> = (0..classified.len())
+                .filter(|&i| classified[i].cause.is_some())
                 .collect();
-            shifts.extend(shift_rows(c, ANY, &mine, &idx, &pass, quantities));
+            groups.push((ANY.to_string(), idx));
+        }
+        let pass: Vec<usize> = (0..classified.len())
+            .filter(|&i| classified[i].cause.is_none())
+            .collect();
+        // One quantity column at a time, for every group of this controller.
+        let mut per_group: Vec<Vec<ShiftRow>> = vec![Vec::new(); groups.len()];
+        if !groups.is_empty() {
+            for (j, q) in quantities.iter().enumerate() {
+                let v = values(ci, j)?;
+                if v.len() != classified.len() {
+                    polars_bail!(ShapeMismatch: "{} values of {} for {} runs of {}", v.len(), q, classified.len(), c);
+                }
+                let b: Vec<f64> = pass.iter().map(|&i| v[i]).filter(|x| !x.is_nan()).collect();
+                for (g, (cause, idx)) in groups.iter().enumerate() {
+                    let a: Vec<f64> = idx.iter().map(|&i| v[i]).filter(|x| !x.is_nan()).collect();
+                    per_group[g].push(ShiftRow {
+                        controller: c.to_string(),
+                        cause: cause.clone(),
+                        quantity: q.clone(),
+                        n_fail: a.len() as u32,
+                        n_pass: b.len() as u32,
+                        median_fail: median(&a),
+                        median_pass: median(&b),
+                        delta: cliffs_delta(&a, &b),
+                        rank: 0,
+                    });
+                }
+            }
+        }
+        for v in per_group {
+            shifts.extend(ranked(v));
         }
         let n_ok = runs - n_fail;
         out.push(CauseRow {
@@ -310,44 +390,11 @@ pub fn failures(
             time_max_s: None,
         });
     }
-    (out, shifts)
+    Ok((out, shifts))
 }
 
-fn shift_rows(
-    c: &str,
-    cause: &str,
-    mine: &[&SampleRow],
-    fail: &[usize],
-    pass: &[usize],
-    quantities: &[String],
-) -> Vec<ShiftRow> {
-    let mut v: Vec<ShiftRow> = quantities
-        .iter()
-        .enumerate()
-        .map(|(j, q)| {
-            let a: Vec<f64> = fail
-                .iter()
-                .map(|&i| mine[i].values[j])
-                .filter(|x| !x.is_nan())
-                .collect();
-            let b: Vec<f64> = pass
-                .iter()
-                .map(|&i| mine[i].values[j])
-                .filter(|x| !x.is_nan())
-                .collect();
-            ShiftRow {
-                controller: c.to_string(),
-                cause: cause.to_string(),
-                quantity: q.clone(),
-                n_fail: a.len() as u32,
-                n_pass: b.len() as u32,
-                median_fail: median(&a),
-                median_pass: median(&b),
-                delta: cliffs_delta(&a, &b),
-                rank: 0,
-            }
-        })
-        .collect();
+/// The shift rows of one (controller, cause) by |delta| descending, ranked.
+fn ranked(mut v: Vec<ShiftRow>) -> Vec<ShiftRow> {
     // Stable: ties keep the quantity order; nulls last.
     v.sort_by(|a, b| match (a.delta, b.delta) {
         (Some(x), Some(y)) => y.abs().total_cmp(&x.abs()),
@@ -465,6 +512,25 @@ pub fn shifts_frame(rows: &[ShiftRow]) -> PolarsResult<DataFrame> {
             u("rank", &|r| r.rank),
         ],
     )
+}
+
+/// Both tables from the classes of each controller's runs ([`classify`] of the table's rows,
+/// e.g. batch by batch) and the table itself for the quantity columns (read one at a time, in
+/// table order, which must be the order of the classes).
+pub fn failure_tables_of(
+    classes: &[Vec<RunClass>],
+    table: &super::table::SampleTable,
+    controllers: &[String],
+    quantities: &[String],
+) -> PolarsResult<(DataFrame, DataFrame)> {
+    let (c, s) = failures_of(classes, controllers, quantities, |c, j| {
+        Ok(table
+            .f64_of(&controllers[c], &columns::quantity(&quantities[j]))?
+            .into_iter()
+            .map(|v| v.unwrap_or(f64::NAN))
+            .collect())
+    })?;
+    Ok((failures_frame(&c)?, shifts_frame(&s)?))
 }
 
 /// Both tables of `rows` (the samples table's rows), per controller.

@@ -16,6 +16,7 @@ pub mod requirements;
 pub mod sensitivity;
 pub mod sobol;
 pub mod summary;
+pub mod table;
 
 pub use frame::{
     columns, outcomes_from_frame, quantities_of, samples_frame, samples_schema, SampleRow,
@@ -27,3 +28,4 @@ pub use intervals::{
 pub use requirements::{check_requirements, quantile_linear, RequirementCheck, Verdict};
 pub use sensitivity::{average_ranks, sensitivity, spearman, MIN_PAIRS, SENSITIVITY_METRICS};
 pub use summary::{status_count_column, summarize, summary_columns, QUANTILE_METHOD};
+pub use table::SampleTable;

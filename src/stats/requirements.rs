@@ -1,11 +1,13 @@
 //! The study's requirements judged against the outcomes, and the verdict of a run: one
 //! [`Verdict::of`] used by the driver (exit code, run.json), the markdown summary and the report.
 
-use super::frame::SampleRow;
+use super::frame::{columns, SampleRow};
 use super::intervals::clopper_pearson;
+use super::table::SampleTable;
 use crate::channels::ErrorChannel;
 use crate::sim::Status;
 use crate::study::Study;
+use polars::prelude::*;
 
 /// One requirement evaluated for one controller.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -61,10 +63,107 @@ impl Verdict {
     }
 }
 
+/// What the requirements need of one controller's runs.
+struct Tally {
+    /// Runs.
+    n: u64,
+    /// Runs that left a funnel (any status but `ok`).
+    left: u64,
+    /// Runs that breached a barrier or diverged.
+    failed: u64,
+    /// Per channel with a settling requirement: every run's settling time [s], unsettled runs
+    /// as infinity, sorted.
+    settle: [Option<Vec<f64>>; 3],
+}
+
 /// The study's requirements against the outcomes. Probabilities are judged by their one-sided
 /// upper Clopper-Pearson limit at the study's confidence (the two-sided interval at `2c - 1`);
 /// settling quantiles count unsettled runs as infinitely slow.
 pub fn check_requirements(study: &Study, rows: &[SampleRow]) -> Vec<RequirementCheck> {
+    let wanted = settle_wanted(study);
+    judge(study, |ctrl| {
+        let mine: Vec<&SampleRow> = rows.iter().filter(|r| r.controller == ctrl).collect();
+        let settle = std::array::from_fn(|j| {
+            wanted[j].then(|| {
+                sorted(
+                    mine.iter()
+                        .map(|r| {
+                            r.outcome.channels[j]
+                                .settling_time_s
+                                .unwrap_or(f64::INFINITY)
+                        })
+                        .collect(),
+                )
+            })
+        });
+        Ok(Tally {
+            n: mine.len() as u64,
+            left: mine
+                .iter()
+                .filter(|r| r.outcome.status.left_funnel())
+                .count() as u64,
+            failed: mine
+                .iter()
+                .filter(|r| matches!(r.outcome.status, Status::BarrierBreached | Status::Diverged))
+                .count() as u64,
+            settle,
+        })
+    })
+    .expect("counting rows cannot fail")
+}
+
+/// [`check_requirements`] from a samples table, read a column at a time (the status column,
+/// and the settling column of each channel with a settling requirement): the same checks as
+/// from the table's rows.
+pub fn check_requirements_table(
+    study: &Study,
+    table: &SampleTable,
+) -> PolarsResult<Vec<RequirementCheck>> {
+    let wanted = settle_wanted(study);
+    judge(study, |ctrl| {
+        let st = table.select_of(ctrl, &[columns::STATUS])?;
+        let st = st.column(columns::STATUS)?.strict_cast(&DataType::String)?;
+        let (mut n, mut left, mut failed) = (0u64, 0u64, 0u64);
+        for v in st.str()?.iter() {
+            let s = v
+                .and_then(Status::from_name)
+                .ok_or_else(|| polars_err!(ComputeError: "status {:?} is not a status", v))?;
+            n += 1;
+            left += s.left_funnel() as u64;
+            failed += matches!(s, Status::BarrierBreached | Status::Diverged) as u64;
+        }
+        let mut settle: [Option<Vec<f64>>; 3] = [None, None, None];
+        for ch in ErrorChannel::ALL {
+            if wanted[ch.index()] {
+                let t = table.f64_of(ctrl, &columns::settle(ch))?;
+                settle[ch.index()] = Some(sorted(
+                    t.into_iter().map(|v| v.unwrap_or(f64::INFINITY)).collect(),
+                ));
+            }
+        }
+        Ok(Tally {
+            n,
+            left,
+            failed,
+            settle,
+        })
+    })
+}
+
+fn settle_wanted(study: &Study) -> [bool; 3] {
+    std::array::from_fn(|j| study.requirements.max_settling_p95_s[j].is_some())
+}
+
+fn sorted(mut v: Vec<f64>) -> Vec<f64> {
+    v.sort_by(f64::total_cmp);
+    v
+}
+
+/// The checks of every controller the requirements apply to, from its [`Tally`].
+fn judge(
+    study: &Study,
+    mut tally_of: impl FnMut(&str) -> PolarsResult<Tally>,
+) -> PolarsResult<Vec<RequirementCheck>> {
     let req = &study.requirements;
     let applies: Vec<&str> = if req.controllers.is_empty() {
         study.controllers.iter().map(|c| c.name.as_str()).collect()
@@ -81,16 +180,12 @@ pub fn check_requirements(study: &Study, rows: &[SampleRow]) -> Vec<RequirementC
         .map(|c| c.name.as_str())
         .filter(|c| applies.contains(c))
     {
-        let mine: Vec<&SampleRow> = rows.iter().filter(|r| r.controller == ctrl).collect();
-        let n = mine.len() as u64;
-        let left = mine
-            .iter()
-            .filter(|r| r.outcome.status.left_funnel())
-            .count() as u64;
-        let failed = mine
-            .iter()
-            .filter(|r| matches!(r.outcome.status, Status::BarrierBreached | Status::Diverged))
-            .count() as u64;
+        let Tally {
+            n,
+            left,
+            failed,
+            settle,
+        } = tally_of(ctrl)?;
         if let Some(limit) = req.max_p_leave_funnel {
             let v = upper(left, n);
             out.push(RequirementCheck { controller: ctrl.into(), requirement: format!("P(leave funnel) < {limit} at {pct}% confidence ({left} of {n} left; one-sided upper limit)"), value: v, limit, pass: v < limit });
@@ -100,17 +195,10 @@ pub fn check_requirements(study: &Study, rows: &[SampleRow]) -> Vec<RequirementC
             out.push(RequirementCheck { controller: ctrl.into(), requirement: format!("P(breach or diverge) < {limit} at {pct}% confidence ({failed} of {n}; one-sided upper limit)"), value: v, limit, pass: v < limit });
         }
         for ch in ErrorChannel::ALL {
-            if let Some(limit) = req.max_settling_p95_s[ch.index()] {
-                let mut t: Vec<f64> = mine
-                    .iter()
-                    .map(|r| {
-                        r.outcome.channels[ch.index()]
-                            .settling_time_s
-                            .unwrap_or(f64::INFINITY)
-                    })
-                    .collect();
-                t.sort_by(f64::total_cmp);
-                let v = quantile_linear(&t, 0.95);
+            if let (Some(limit), Some(t)) =
+                (req.max_settling_p95_s[ch.index()], &settle[ch.index()])
+            {
+                let v = quantile_linear(t, 0.95);
                 out.push(RequirementCheck {
                     controller: ctrl.into(),
                     requirement: format!(
@@ -124,7 +212,7 @@ pub fn check_requirements(study: &Study, rows: &[SampleRow]) -> Vec<RequirementC
             }
         }
     }
-    out
+    Ok(out)
 }
 
 /// Linear-interpolation quantile of sorted data (NaN for no data; infinities propagate): the

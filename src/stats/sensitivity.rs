@@ -11,6 +11,12 @@ use std::collections::HashMap;
 use polars::prelude::*;
 
 use super::frame::columns;
+use super::table::SampleTable;
+
+/// The memory [B] the metric columns of one controller and their ranks may take to be kept
+/// across the quantities by [`sensitivity_table`] (256 MiB: tables up to about 7.6e5 rows per
+/// controller).
+const KEEP_METRICS_BYTES: usize = 256 << 20;
 
 /// The metrics correlated against every `q:` column, in output order.
 pub const SENSITIVITY_METRICS: [&str; 11] = [
@@ -110,11 +116,6 @@ pub fn spearman(x: &[Option<f64>], y: &[Option<f64>]) -> (Option<f64>, u64) {
     )
 }
 
-fn opt_f64(df: &DataFrame, name: &str) -> PolarsResult<Vec<Option<f64>>> {
-    let c = df.column(name)?.strict_cast(&DataType::Float64)?;
-    Ok(c.f64()?.iter().collect())
-}
-
 /// Spearman rank correlation of every `q:` column of `samples` with every metric of
 /// [`SENSITIVITY_METRICS`], per controller (in the order of `controllers`), in long format:
 /// `controller` (str), `quantity` (str, without `q:`), `metric` (str), `spearman` (f64, null with
@@ -122,46 +123,48 @@ fn opt_f64(df: &DataFrame, name: &str) -> PolarsResult<Vec<Option<f64>>> {
 /// value is null or NaN are dropped). Rows are ordered by controller, quantity (column order),
 /// metric.
 pub fn sensitivity(samples: &DataFrame, controllers: &[String]) -> PolarsResult<DataFrame> {
-    let quantities = super::frame::quantities_of(samples);
+    sensitivity_table(&SampleTable::frame(samples.clone()), controllers)
+}
+
+/// [`sensitivity`] of a table in memory or in a Parquet file, holding two source columns and
+/// their ranks at a time (one quantity, one metric), never the table; the same table as
+/// [`sensitivity`].
+pub fn sensitivity_table(samples: &SampleTable, controllers: &[String]) -> PolarsResult<DataFrame> {
+    let quantities = samples.quantities()?;
     let mut out_c: Vec<&str> = Vec::new();
     let mut out_q: Vec<&str> = Vec::new();
     let mut out_m: Vec<&str> = Vec::new();
     let mut out_r: Vec<Option<f64>> = Vec::new();
     let mut out_n: Vec<u64> = Vec::new();
-    let mut needed: Vec<Expr> = quantities
-        .iter()
-        .map(|q| col(columns::quantity(q).as_str()))
-        .collect();
-    needed.extend(SENSITIVITY_METRICS.iter().map(|m| col(*m)));
+    // Below this size the metric columns of a controller and their ranks are kept across the
+    // quantities (one read and one ranking each); above it, each is read and ranked per quantity.
+    let keep_metrics = samples.height() * SENSITIVITY_METRICS.len() * 2 * 16 <= KEEP_METRICS_BYTES;
     for c in controllers {
-        let sub = samples
-            .clone()
-            .lazy()
-            .filter(
-                col(columns::CONTROLLER)
-                    .strict_cast(DataType::String)
-                    .eq(lit(c.as_str())),
-            )
-            .select(needed.clone())
-            .collect()?;
-        let metrics: Vec<Vec<Option<f64>>> = SENSITIVITY_METRICS
-            .iter()
-            .map(|m| opt_f64(&sub, m))
-            .collect::<PolarsResult<_>>()?;
-        let metric_present: Vec<Vec<bool>> = metrics.iter().map(|m| present(m)).collect();
-        // Ranks are cached by the set of rows used, so that each metric and each quantity is
-        // ranked once per distinct null pattern (typically: all rows, or the settled ones).
-        let mut metric_ranks: Vec<HashMap<Vec<bool>, Vec<f64>>> =
-            vec![HashMap::new(); metrics.len()];
+        let mut kept: Vec<Option<Vec<Option<f64>>>> = vec![None; SENSITIVITY_METRICS.len()];
+        let mut kept_ranks: Vec<HashMap<Vec<bool>, Vec<f64>>> =
+            vec![HashMap::new(); SENSITIVITY_METRICS.len()];
         for q in &quantities {
-            let x = opt_f64(&sub, &columns::quantity(q))?;
+            let x = samples.f64_of(c, &columns::quantity(q))?;
             let x_present = present(&x);
+            // The quantity's ranks are cached by the set of rows used, so that it is ranked once
+            // per distinct null pattern of the metrics (typically: all rows, or the settled ones).
             let mut x_ranks: HashMap<Vec<bool>, Vec<f64>> = HashMap::new();
             for (j, m) in SENSITIVITY_METRICS.iter().enumerate() {
+                let read;
+                let y = match &kept[j] {
+                    Some(y) => y,
+                    None => {
+                        read = samples.f64_of(c, m)?;
+                        if keep_metrics {
+                            kept[j] = Some(read.clone());
+                        }
+                        &read
+                    }
+                };
                 let mask: Vec<bool> = x_present
                     .iter()
-                    .zip(&metric_present[j])
-                    .map(|(a, b)| *a && *b)
+                    .zip(present(y))
+                    .map(|(a, b)| *a && b)
                     .collect();
                 let n = mask.iter().filter(|&&v| v).count();
                 let r = if n < MIN_PAIRS {
@@ -170,10 +173,14 @@ pub fn sensitivity(samples: &DataFrame, controllers: &[String]) -> PolarsResult<
                     let rx = x_ranks
                         .entry(mask.clone())
                         .or_insert_with(|| ranks_at(&x, &mask));
-                    let ry = metric_ranks[j]
-                        .entry(mask.clone())
-                        .or_insert_with(|| ranks_at(&metrics[j], &mask));
-                    rank_correlation(rx, ry)
+                    if keep_metrics {
+                        let ry = kept_ranks[j]
+                            .entry(mask.clone())
+                            .or_insert_with(|| ranks_at(y, &mask));
+                        rank_correlation(rx, ry)
+                    } else {
+                        rank_correlation(rx, &ranks_at(y, &mask))
+                    }
                 };
                 out_c.push(c.as_str());
                 out_q.push(q.as_str());

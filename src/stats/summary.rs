@@ -14,6 +14,7 @@ use polars::prelude::*;
 
 use super::frame::columns;
 use super::intervals::{clopper_pearson, samples_to_demonstrate, samples_to_estimate};
+use super::table::SampleTable;
 use crate::channels::{ErrorChannel, Input};
 use crate::sim::Status;
 
@@ -247,6 +248,21 @@ pub fn summarize(
     controllers: &[String],
     confidence: f64,
 ) -> PolarsResult<DataFrame> {
+    summarize_table(
+        &SampleTable::frame(samples.clone()),
+        controllers,
+        confidence,
+    )
+}
+
+/// [`summarize`] of a table in memory or in a Parquet file, one source column at a time (each
+/// query reads the controller column and one other, so a table of 10^7 rows is never whole in
+/// memory); the same table as [`summarize`].
+pub fn summarize_table(
+    samples: &SampleTable,
+    controllers: &[String],
+    confidence: f64,
+) -> PolarsResult<DataFrame> {
     if !(confidence > 0.0 && confidence < 1.0) {
         polars_bail!(InvalidOperation: "confidence {} is not in (0, 1)", confidence);
     }
@@ -257,28 +273,8 @@ pub fn summarize(
         }
     }
 
-    let mut float_cols = Vec::new();
-    for ch in ErrorChannel::ALL {
-        float_cols.extend([
-            columns::settle(ch),
-            columns::peak_ratio(ch),
-            columns::margin(ch),
-        ]);
-    }
-    for i in Input::ALL {
-        float_cols.extend([columns::peak(i), columns::rms(i)]);
-    }
-    float_cols.extend([
-        columns::MARGIN.to_string(),
-        columns::MIN_RHO_E_M.to_string(),
-    ]);
-    let mut casts: Vec<Expr> = float_cols
-        .iter()
-        .map(|c| col(c.as_str()).strict_cast(DataType::Float64))
-        .collect();
-    casts.push(col(columns::CONTROLLER).strict_cast(DataType::String));
-    casts.push(col(columns::STATUS).strict_cast(DataType::String));
-
+    // (source column, its cast, the aggregations of it): one query each.
+    let mut groups: Vec<(String, DataType, Vec<Expr>)> = Vec::new();
     let mut count_cols = vec![self::col::N.to_string()];
     let mut aggs = vec![len().cast(DataType::UInt64).alias(self::col::N)];
     for s in Status::ALL {
@@ -292,27 +288,30 @@ pub fn summarize(
         );
         count_cols.push(name);
     }
+    groups.push((columns::STATUS.to_string(), DataType::String, aggs));
     let mut unsettled = Vec::new();
     for ch in ErrorChannel::ALL {
         let s = columns::settle(ch);
         let name = |st: Stat| self::col::settle(ch, st);
         let n_name = name(Stat::N);
-        aggs.push(
+        let mut aggs = vec![
             col(s.as_str())
                 .count()
                 .cast(DataType::UInt64)
                 .alias(n_name.as_str()),
-        );
-        aggs.push(col(s.as_str()).mean().alias(name(Stat::Mean)));
-        aggs.push(col(s.as_str()).std(1).alias(name(Stat::Std)));
+            col(s.as_str()).mean().alias(name(Stat::Mean)),
+            col(s.as_str()).std(1).alias(name(Stat::Std)),
+        ];
         for (q, p) in SETTLE_QUANTILES {
             aggs.push(quantile(&s, p).alias(name(q)));
         }
         aggs.push(col(s.as_str()).max().alias(name(Stat::Max)));
+        groups.push((s.clone(), DataType::Float64, aggs));
         unsettled.push((col(self::col::N) - col(n_name.as_str())).alias(name(Stat::Unsettled)));
         count_cols.push(n_name);
 
         let pr = columns::peak_ratio(ch);
+        let mut aggs = Vec::new();
         for (q, p) in PEAK_QUANTILES {
             aggs.push(quantile(&pr, p).alias(self::col::peak_ratio(ch, q)));
         }
@@ -321,31 +320,36 @@ pub fn summarize(
                 .max()
                 .alias(self::col::peak_ratio(ch, Stat::Max)),
         );
+        groups.push((pr, DataType::Float64, aggs));
         let m = columns::margin(ch);
-        aggs.push(col(m.as_str()).min().alias(self::col::margin_min(ch)));
+        let aggs = vec![col(m.as_str()).min().alias(self::col::margin_min(ch))];
+        groups.push((m, DataType::Float64, aggs));
     }
     for i in Input::ALL {
         let p = columns::peak(i);
+        let mut aggs = Vec::new();
         for (q, pq) in PEAK_QUANTILES {
             aggs.push(quantile(&p, pq).alias(self::col::peak(i, q)));
         }
         aggs.push(col(p.as_str()).max().alias(self::col::peak(i, Stat::Max)));
+        groups.push((p, DataType::Float64, aggs));
         let r = columns::rms(i);
-        aggs.push(col(r.as_str()).mean().alias(self::col::rms_mean(i)));
+        let aggs = vec![col(r.as_str()).mean().alias(self::col::rms_mean(i))];
+        groups.push((r, DataType::Float64, aggs));
     }
-    aggs.push(col(columns::MARGIN).min().alias(self::col::MARGIN_MIN));
-    aggs.push(
-        col(columns::MIN_RHO_E_M)
+    groups.push((
+        columns::MARGIN.to_string(),
+        DataType::Float64,
+        vec![col(columns::MARGIN).min().alias(self::col::MARGIN_MIN)],
+    ));
+    groups.push((
+        columns::MIN_RHO_E_M.to_string(),
+        DataType::Float64,
+        vec![col(columns::MIN_RHO_E_M)
             .min()
-            .alias(self::col::MIN_RHO_E_M_MIN),
-    );
+            .alias(self::col::MIN_RHO_E_M_MIN)],
+    ));
 
-    let grouped = samples
-        .clone()
-        .lazy()
-        .with_columns(casts)
-        .group_by([col(columns::CONTROLLER)])
-        .agg(aggs);
     let order = DataFrame::new(
         controllers.len(),
         vec![
@@ -366,9 +370,24 @@ pub fn summarize(
         .iter()
         .map(|c| col(c.as_str()).fill_null(lit(0u64)))
         .collect();
-    let mut out = order
-        .lazy()
-        .left_join(grouped, col(columns::CONTROLLER), col(columns::CONTROLLER))
+    let mut joined = order.lazy();
+    for (source, dtype, aggs) in groups {
+        let grouped = samples
+            .lazy()?
+            .select([
+                col(columns::CONTROLLER).strict_cast(DataType::String),
+                col(source.as_str()).strict_cast(dtype),
+            ])
+            .group_by([col(columns::CONTROLLER)])
+            .agg(aggs)
+            .collect()?;
+        joined = joined.left_join(
+            grouped.lazy(),
+            col(columns::CONTROLLER),
+            col(columns::CONTROLLER),
+        );
+    }
+    let mut out = joined
         .sort([ORDER], SortMultipleOptions::default())
         .with_columns(fills)
         .with_columns(unsettled)
