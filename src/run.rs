@@ -471,7 +471,7 @@ impl<'a> Resilient<'a> {
         Resilient {
             primary,
             cpu: crate::backend::cpu::CpuBackend::new(crate::backend::cpu::Precision::F64),
-            on_cpu: primary.name() == "cpu",
+            on_cpu: false,
             quiet,
             events: Vec::new(),
         }
@@ -492,6 +492,10 @@ impl<'a> Resilient<'a> {
         traces: &[TraceRequest],
     ) -> Result<crate::backend::BatchResult> {
         use crate::backend::BackendError;
+        if self.primary.name() == "cpu" {
+            // The CPU path is its own fallback (with its own threads and precision).
+            return Ok(self.primary.run(setup, instances, traces)?);
+        }
         if self.on_cpu {
             return Ok(self.cpu.run(setup, instances, traces)?);
         }

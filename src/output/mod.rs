@@ -15,7 +15,7 @@ pub mod run_dir;
 pub mod traces;
 
 pub use meta::{RunMeta, RunStatus};
-pub use read::{col_f64, col_str, load, load_run_study, summary_value, RunData};
+pub use read::{col_f64, col_str, load, load_run_study, load_with_cap, summary_value, RunData};
 pub use run_dir::gather;
 
 use anyhow::{bail, Context, Result};

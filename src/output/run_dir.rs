@@ -123,6 +123,12 @@ pub const ROW_GROUP_ROWS: usize = 512 * 512;
 /// bytes depend only on the rows, not on how the run was batched or sharded. Written beside its
 /// final name and renamed, as every file of a run. Returns the rows written.
 pub fn write_samples_from_batches(dir: &Path) -> Result<u64> {
+    write_samples_in_groups(dir, ROW_GROUP_ROWS)
+}
+
+/// [`write_samples_from_batches`] with row groups of `group_rows` rows.
+pub fn write_samples_in_groups(dir: &Path, group_rows: usize) -> Result<u64> {
+    let group_rows = group_rows.max(1);
     let bd = dir.join(BATCH_DIR);
     let ranges = saved_ranges(dir)?;
     if ranges.is_empty() {
@@ -146,9 +152,9 @@ pub fn write_samples_from_batches(dir: &Path) -> Result<u64> {
                 }
                 None => df,
             };
-            while acc.height() >= ROW_GROUP_ROWS {
-                out.write(acc.slice(0, ROW_GROUP_ROWS))?;
-                acc = acc.slice(ROW_GROUP_ROWS as i64, acc.height() - ROW_GROUP_ROWS);
+            while acc.height() >= group_rows {
+                out.write(acc.slice(0, group_rows))?;
+                acc = acc.slice(group_rows as i64, acc.height() - group_rows);
             }
             pending = Some(acc);
         }

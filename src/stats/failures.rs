@@ -26,7 +26,6 @@ use polars::prelude::*;
 
 use super::frame::{columns, SampleRow};
 use super::requirements::quantile_linear;
-use super::sensitivity::average_ranks;
 use crate::sim::{BreachSource, DivergeCause, Outcome, Status};
 
 /// The channel names, in channel order.
@@ -194,15 +193,33 @@ pub struct ShiftRow {
 
 /// Cliff's delta of `a` against `b` (module docs); `None` when either is empty.
 pub fn cliffs_delta(a: &[f64], b: &[f64]) -> Option<f64> {
+    let mut b = b.to_vec();
+    b.sort_by(f64::total_cmp);
+    cliffs_delta_sorted(a, &b)
+}
+
+/// [`cliffs_delta`] against `b` sorted ascending (no NaN): `2U = sum over a of 2 #(b < x) +
+/// #(b = x)`, counted by binary search, which is the Mann-Whitney U of the pooled average ranks
+/// exactly (both are sums of half-integers), without ranking the pooled values.
+pub fn cliffs_delta_sorted(a: &[f64], b: &[f64]) -> Option<f64> {
     if a.is_empty() || b.is_empty() {
         return None;
     }
-    let pooled: Vec<f64> = a.iter().chain(b).copied().collect();
-    let r = average_ranks(&pooled);
+    let two_u: u64 = a
+        .iter()
+        .map(|&x| {
+            let lt = b.partition_point(|&y| y < x);
+            let le = b.partition_point(|&y| y <= x);
+            (2 * lt + (le - lt)) as u64
+        })
+        .sum();
     let (na, nb) = (a.len() as f64, b.len() as f64);
-    let ra: f64 = r[..a.len()].iter().sum();
-    let u = ra - na * (na + 1.0) / 2.0;
-    Some((2.0 * u / (na * nb) - 1.0).clamp(-1.0, 1.0))
+    Some((two_u as f64 / (na * nb) - 1.0).clamp(-1.0, 1.0))
+}
+
+/// The median of `v` sorted ascending.
+fn median_sorted(v: &[f64]) -> Option<f64> {
+    (!v.is_empty()).then(|| quantile_linear(v, 0.5))
 }
 
 fn median(v: &[f64]) -> Option<f64> {
@@ -214,22 +231,66 @@ fn median(v: &[f64]) -> Option<f64> {
     Some(quantile_linear(&s, 0.5))
 }
 
-/// What the failure table needs of one run: its cause and time ([`cause_of`]), where its funnel
-/// breach was seen, and the channel it left first.
+/// What the failure table needs of one run, in 16 bytes (10^7 runs: 160 MB): its cause and time
+/// ([`cause_of`]), where its funnel breach was seen, and the channel it left first.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunClass {
-    pub cause: Option<(Cause, f64)>,
-    pub breach_source: Option<BreachSource>,
-    pub first: Option<usize>,
+    /// The failure time [s] (0 for an `ok` run).
+    time_s: f64,
+    /// 0: `ok`; k + 1: `Cause::all()[k]`.
+    cause: u8,
+    /// 0: never; 1: measured; 2: true only.
+    source: u8,
+    /// 0: no funnel left; ch + 1: channel `ch` first.
+    first: u8,
 }
 
 impl RunClass {
     pub fn of(o: &Outcome) -> RunClass {
+        let (cause, time_s) = match cause_of(o) {
+            Some((k, t)) => {
+                let code = Cause::all()
+                    .iter()
+                    .position(|c| *c == k)
+                    .expect("every cause is in Cause::all");
+                (code as u8 + 1, t)
+            }
+            None => (0, 0.0),
+        };
         RunClass {
-            cause: cause_of(o),
-            breach_source: o.breach_source,
-            first: first_channel(o),
+            time_s,
+            cause,
+            source: match o.breach_source {
+                None => 0,
+                Some(BreachSource::Measured) => 1,
+                Some(BreachSource::True) => 2,
+            },
+            first: first_channel(o).map_or(0, |ch| ch as u8 + 1),
         }
+    }
+
+    /// The cause and time [s] ([`cause_of`]); `None` for an `ok` run.
+    pub fn cause(&self) -> Option<(Cause, f64)> {
+        (self.cause > 0).then(|| (Cause::all()[self.cause as usize - 1], self.time_s))
+    }
+
+    /// Whether the run failed (any cause).
+    pub fn failed(&self) -> bool {
+        self.cause > 0
+    }
+
+    /// Where the funnel breach was seen.
+    pub fn breach_source(&self) -> Option<BreachSource> {
+        match self.source {
+            1 => Some(BreachSource::Measured),
+            2 => Some(BreachSource::True),
+            _ => None,
+        }
+    }
+
+    /// The channel left first ([`first_channel`]).
+    pub fn first(&self) -> Option<usize> {
+        (self.first > 0).then(|| self.first as usize - 1)
     }
 }
 
@@ -280,35 +341,32 @@ pub fn failures_of(
     for (ci, c) in controllers.iter().enumerate() {
         let classified = &classes[ci];
         let runs = classified.len() as u32;
-        let n_fail = classified.iter().filter(|x| x.cause.is_some()).count() as u32;
-        let mut causes: Vec<(Cause, u32)> = Cause::all()
+        let n_fail = classified.iter().filter(|x| x.failed()).count() as u32;
+        let mut count = vec![0u32; Cause::all().len() + 1];
+        for x in classified {
+            count[x.cause as usize] += 1;
+        }
+        // (cause, its code, runs)
+        let mut causes: Vec<(Cause, u8, u32)> = Cause::all()
             .into_iter()
-            .map(|k| {
-                let n = classified
-                    .iter()
-                    .filter(|x| matches!(x.cause, Some((kk, _)) if kk == k))
-                    .count() as u32;
-                (k, n)
-            })
-            .filter(|x| x.1 > 0)
+            .enumerate()
+            .map(|(k, c)| (c, k as u8 + 1, count[k + 1]))
+            .filter(|x| x.2 > 0)
             .collect();
         // Stable: ties keep the order of Cause::all.
-        causes.sort_by_key(|x| std::cmp::Reverse(x.1));
+        causes.sort_by_key(|x| std::cmp::Reverse(x.2));
         // The groups whose quantities are compared with the passing runs: each cause, then all
         // failures together.
-        let mut groups: Vec<(String, Vec<usize>)> = Vec::new();
-        for &(k, n) in &causes {
-            let idx: Vec<usize> = (0..classified.len())
-                .filter(|&i| matches!(classified[i].cause, Some((kk, _)) if kk == k))
+        let mut groups: Vec<(String, Vec<u32>)> = Vec::new();
+        for &(k, code, n) in &causes {
+            let idx: Vec<u32> = (0..classified.len() as u32)
+                .filter(|&i| classified[i as usize].cause == code)
                 .collect();
-            let mut times: Vec<f64> = idx
-                .iter()
-                .filter_map(|&i| classified[i].cause.map(|x| x.1))
-                .collect();
+            let mut times: Vec<f64> = idx.iter().map(|&i| classified[i as usize].time_s).collect();
             times.sort_by(f64::total_cmp);
             let src = |s: BreachSource| {
                 idx.iter()
-                    .filter(|&&i| classified[i].breach_source == Some(s))
+                    .filter(|&&i| classified[i as usize].breach_source() == Some(s))
                     .count() as u32
             };
             out.push(CauseRow {
@@ -323,7 +381,7 @@ pub fn failures_of(
                 n_true: src(BreachSource::True),
                 n_first: std::array::from_fn(|ch| {
                     idx.iter()
-                        .filter(|&&i| classified[i].first == Some(ch))
+                        .filter(|&&i| classified[i as usize].first() == Some(ch))
                         .count() as u32
                 }),
                 time_min_s: times.first().copied(),
@@ -333,13 +391,13 @@ pub fn failures_of(
             groups.push((k.name(), idx));
         }
         if n_fail > 0 {
-            let idx: Vec<usize> = (0..classified.len())
-                .filter(|&i| classified[i].cause.is_some())
+            let idx: Vec<u32> = (0..classified.len() as u32)
+                .filter(|&i| classified[i as usize].failed())
                 .collect();
             groups.push((ANY.to_string(), idx));
         }
-        let pass: Vec<usize> = (0..classified.len())
-            .filter(|&i| classified[i].cause.is_none())
+        let pass: Vec<u32> = (0..classified.len() as u32)
+            .filter(|&i| !classified[i as usize].failed())
             .collect();
         // One quantity column at a time, for every group of this controller.
         let mut per_group: Vec<Vec<ShiftRow>> = vec![Vec::new(); groups.len()];
@@ -349,9 +407,19 @@ pub fn failures_of(
                 if v.len() != classified.len() {
                     polars_bail!(ShapeMismatch: "{} values of {} for {} runs of {}", v.len(), q, classified.len(), c);
                 }
-                let b: Vec<f64> = pass.iter().map(|&i| v[i]).filter(|x| !x.is_nan()).collect();
+                let mut b: Vec<f64> = pass
+                    .iter()
+                    .map(|&i| v[i as usize])
+                    .filter(|x| !x.is_nan())
+                    .collect();
+                b.sort_by(f64::total_cmp);
+                let median_pass = median_sorted(&b);
                 for (g, (cause, idx)) in groups.iter().enumerate() {
-                    let a: Vec<f64> = idx.iter().map(|&i| v[i]).filter(|x| !x.is_nan()).collect();
+                    let a: Vec<f64> = idx
+                        .iter()
+                        .map(|&i| v[i as usize])
+                        .filter(|x| !x.is_nan())
+                        .collect();
                     per_group[g].push(ShiftRow {
                         controller: c.to_string(),
                         cause: cause.clone(),
@@ -359,8 +427,8 @@ pub fn failures_of(
                         n_fail: a.len() as u32,
                         n_pass: b.len() as u32,
                         median_fail: median(&a),
-                        median_pass: median(&b),
-                        delta: cliffs_delta(&a, &b),
+                        median_pass,
+                        delta: cliffs_delta_sorted(&a, &b),
                         rank: 0,
                     });
                 }

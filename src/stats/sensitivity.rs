@@ -40,19 +40,21 @@ pub const MIN_PAIRS: usize = 3;
 /// last (callers drop NaN first).
 pub fn average_ranks(x: &[f64]) -> Vec<f64> {
     let n = x.len();
-    let mut idx: Vec<usize> = (0..n).collect();
-    idx.sort_by(|&a, &b| x[a].total_cmp(&x[b]));
+    // (value, index) pairs sorted in place: contiguous, and unstable is enough (tied values get
+    // the same rank whatever their order), several times faster than sorting indices at 10^7.
+    let mut p: Vec<(f64, u32)> = x.iter().enumerate().map(|(i, &v)| (v, i as u32)).collect();
+    p.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
     let mut ranks = vec![0.0; n];
     let mut i = 0;
     while i < n {
         let mut j = i + 1;
-        while j < n && x[idx[j]] == x[idx[i]] {
+        while j < n && p[j].0 == p[i].0 {
             j += 1;
         }
         // Positions i..j hold ranks i+1 ..= j.
         let r = (i + 1 + j) as f64 / 2.0;
-        for &k in &idx[i..j] {
-            ranks[k] = r;
+        for &(_, k) in &p[i..j] {
+            ranks[k as usize] = r;
         }
         i = j;
     }

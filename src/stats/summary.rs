@@ -21,8 +21,6 @@ use crate::sim::Status;
 /// The quantile convention of the summary (linear interpolation between order statistics).
 pub const QUANTILE_METHOD: QuantileMethod = QuantileMethod::Linear;
 
-const ORDER: &str = "__controller_order";
-
 /// Settling-time quantiles reported, with their p.
 const SETTLE_QUANTILES: [(Stat, f64); 4] = [
     (Stat::P50, 0.5),
@@ -350,48 +348,53 @@ pub fn summarize_table(
             .alias(self::col::MIN_RHO_E_M_MIN)],
     ));
 
-    let order = DataFrame::new(
-        controllers.len(),
-        vec![
-            Column::new(
-                columns::CONTROLLER.into(),
-                controllers
-                    .iter()
-                    .map(String::as_str)
-                    .collect::<Vec<&str>>(),
-            ),
-            Column::new(
-                ORDER.into(),
-                (0..controllers.len() as u32).collect::<Vec<u32>>(),
-            ),
-        ],
-    )?;
     let fills: Vec<Expr> = count_cols
         .iter()
         .map(|c| col(c.as_str()).fill_null(lit(0u64)))
         .collect();
-    let mut joined = order.lazy();
-    for (source, dtype, aggs) in groups {
-        let grouped = samples
-            .lazy()?
-            .select([
-                col(columns::CONTROLLER).strict_cast(DataType::String),
-                col(source.as_str()).strict_cast(dtype),
-            ])
-            .group_by([col(columns::CONTROLLER)])
-            .agg(aggs)
-            .collect()?;
-        joined = joined.left_join(
-            grouped.lazy(),
-            col(columns::CONTROLLER),
-            col(columns::CONTROLLER),
-        );
+    // Memory: polars evaluates the aggregations of one query in parallel, each quantile on its
+    // own copy of the column, and a group-by holds more (measured at 10^7 rows, one controller:
+    // a quantile 725 MB and a standard deviation 728 MB in a group-by, 275 MB each over the
+    // controller's rows alone). So each source column is read once per controller (its rows
+    // only), in one chunk (sums and means then do not depend on how the file was cut into
+    // chunks or on the thread count), and its statistics are evaluated one at a time.
+    let mut out: Option<DataFrame> = None;
+    for c in controllers {
+        let mut parts = vec![Column::new(columns::CONTROLLER.into(), [c.as_str()])];
+        for (source, dtype, aggs) in &groups {
+            let mut values = samples.select_of(c, &[source.as_str()])?;
+            values.rechunk_mut();
+            let values = values
+                .lazy()
+                .select([col(source.as_str()).strict_cast(dtype.clone())])
+                .collect()?;
+            // The status counts are cheap (one pass each): evaluated together.
+            let per_query: Vec<Vec<Expr>> = if *dtype == DataType::Float64 {
+                aggs.iter().map(|a| vec![a.clone()]).collect()
+            } else {
+                vec![aggs.clone()]
+            };
+            for aggs in per_query {
+                let one = values.clone().lazy().select(aggs).collect()?;
+                parts.extend(one.columns().iter().cloned());
+            }
+        }
+        let row = DataFrame::new(1, parts)?;
+        match out.as_mut() {
+            Some(o) => {
+                o.vstack_mut(&row)?;
+            }
+            None => out = Some(row),
+        }
     }
-    let mut out = joined
-        .sort([ORDER], SortMultipleOptions::default())
-        .with_columns(fills)
-        .with_columns(unsettled)
-        .collect()?;
+    let mut out = match out {
+        Some(o) => o
+            .lazy()
+            .with_columns(fills)
+            .with_columns(unsettled)
+            .collect()?,
+        None => polars_bail!(NoData: "no controller to summarize"),
+    };
 
     // Probabilities and exact intervals (not polars expressions).
     let n = u64s(&out, self::col::N)?;

@@ -8,7 +8,11 @@
 //! `rms_tau_*_mean`, and nothing else (checked column by column). And once more for the loop at sea
 //! (issue 11): `samples.parquet` gained `peak_cmd_tau_*`, `sat_frac_tau_*` and `breach_source`,
 //! `traces.parquet` `tau_*_cmd`, `*_e_meas` and `current_*`; every column the files had before is
-//! identical (compared column by column with pyarrow). Made with
+//! identical (compared column by column with pyarrow). And once for the statistics in bounded
+//! memory (issue 14): the summary's means and standard deviations are evaluated over one
+//! controller's rows in one chunk instead of in a polars group-by, which moves the last bits of
+//! `settle_*_mean`, `settle_*_std` and `rms_tau_*_mean` (at most 4e-15 relative) and nothing else
+//! (`summary.parquet` only; checked column by column with pyarrow; summary.md unchanged). Made with
 //!
 //!     ./target/release/auvmc run studies/quick.toml --backend cpu --out /tmp/before-quick --quiet
 //!

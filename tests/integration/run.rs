@@ -85,6 +85,51 @@ fn same_seed_gives_identical_samples_whatever_threads_and_batches() {
     }
 }
 
+/// The driver runs the CPU backend it is given (its precision and threads), not a default one:
+/// a run with the f32 backend saves exactly what that backend computes for the drawn instances,
+/// which is not what the f64 backend computes.
+#[test]
+fn the_driver_runs_the_cpu_backend_it_is_given() {
+    use auvmc::backend::Backend;
+    let study = small_quick();
+    let (d32, d64) = (temp_dir("given-f32"), temp_dir("given-f64"));
+    let f32_backend = CpuBackend::with_threads(Precision::F32, 1);
+    run_study(&study, &f32_backend, &opts(&d32, 12)).unwrap();
+    run_study(&study, &CpuBackend::new(Precision::F64), &opts(&d64, 12)).unwrap();
+    let read = |d: &Path| {
+        auvmc::stats::outcomes_from_frame(
+            &auvmc::output::read_parquet(&d.join("samples.parquet")).unwrap(),
+        )
+        .unwrap()
+    };
+    let (r32, r64) = (read(&d32), read(&d64));
+    let sampler = study.sampler();
+    let instances: Vec<_> = (0..study.samples)
+        .map(|i| sampler.draw(&study, i).instance)
+        .collect();
+    for (c, ctrl) in study.controllers.iter().enumerate() {
+        let direct = f32_backend.run(&study.setup(c), &instances, &[]).unwrap();
+        let saved: Vec<_> = r32
+            .iter()
+            .filter(|r| r.controller == ctrl.name)
+            .map(|r| r.outcome)
+            .collect();
+        assert_eq!(
+            saved, direct.outcomes,
+            "{}: not the f32 backend's outcomes",
+            ctrl.name
+        );
+    }
+    assert_ne!(
+        r32.iter().map(|r| r.outcome).collect::<Vec<_>>(),
+        r64.iter().map(|r| r.outcome).collect::<Vec<_>>(),
+        "f32 and f64 runs saved the same outcomes"
+    );
+    for d in [d32, d64] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
 #[test]
 fn run_directory_has_every_output_and_refuses_reuse() {
     let study = small_quick();

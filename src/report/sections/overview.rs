@@ -149,7 +149,7 @@ fn study_table(d: &RunData) -> String {
                 st.samples,
                 st.controllers.len(),
                 st.samples as u64 * st.controllers.len() as u64,
-                d.rows.len(),
+                d.table_rows,
                 st.design.name(),
                 st.seed
             ),
