@@ -19,6 +19,12 @@ pub mod subset;
 
 pub use score::{score, Event};
 
+/// Reads a number that JSON wrote as `null` (serde_json writes NaN and infinities so) back as NaN.
+pub(crate) fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    use serde::Deserialize;
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
 /// Bad input to `auvmc rare` / `auvmc falsify` (exit code 2), with a hint.
 #[derive(Debug, thiserror::Error)]
 #[error("{message}")]
