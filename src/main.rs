@@ -35,9 +35,10 @@ enum Command {
         /// The study file.
         study: PathBuf,
     },
-    /// Regenerate report.html of a run directory from its saved data (no re-simulation).
+    /// Regenerate report.html of a run directory from its saved data (no re-simulation); of the
+    /// --out directory of `rare` / `falsify`, their sections (from rare.json / falsify.json).
     Report {
-        /// The run directory.
+        /// The run directory (or a `rare` / `falsify` output directory).
         run_dir: PathBuf,
     },
     /// Replay one sample of a run alone on the CPU reference path, with a full trace.
@@ -525,11 +526,12 @@ fn cmd_rare(args: RareArgs) -> Result<u8, Failure> {
     auvmc::rare::drive::check_rare(&study, &opts).map_err(|e| rare_failure(e.into()))?;
     let r = auvmc::rare::drive::rare(&study, backend.as_ref(), &opts).map_err(rare_failure)?;
     println!(
-        "P({}) of {} = {:.3e} (cov {:.2}, up to {:.2} with correlated levels) from {} runs in {}{}",
+        "P({}) of {} = {:.3e} (cov {:.2}; Au-Beck {:.2}, up to {:.2} with correlated levels) from {} runs in {}{}",
         r.event.name(),
         r.controller,
         r.p,
         r.cov,
+        r.cov_au_beck,
         r.cov_upper,
         r.runs,
         match r.replicas.len() {
@@ -542,6 +544,9 @@ fn cmd_rare(args: RareArgs) -> Result<u8, Failure> {
             " (stopped at --max-levels before the failure domain)"
         }
     );
+    for w in &r.warnings {
+        eprintln!("warning: {w}");
+    }
     if let Some(c) = r.cov_between_replicas {
         println!(
             "{} replicas: cov of the mean {c:.2} measured from their scatter",

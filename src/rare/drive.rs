@@ -279,12 +279,13 @@ fn num(x: f64) -> String {
 }
 
 /// A failing (or best) point as reported.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct PointReport {
     /// Quantity name -> value.
     pub values: std::collections::BTreeMap<String, f64>,
     /// The standard-normal coordinates.
     pub z: Vec<f64>,
+    #[serde(deserialize_with = "super::nan_if_null")]
     pub score: f64,
     pub status: String,
     /// Time [s] the run stopped early, if it did.
@@ -345,7 +346,7 @@ impl Problem<'_> {
 }
 
 /// What `auvmc rare` writes in rare.json.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct RareReport {
     pub study: String,
     pub source: String,
@@ -356,11 +357,25 @@ pub struct RareReport {
     pub per_level: usize,
     pub quantities: Vec<String>,
     /// The estimate of P(event).
+    #[serde(deserialize_with = "super::nan_if_null")]
     pub p: f64,
-    /// Its coefficient of variation (Au-Beck, levels uncorrelated: a lower bound).
+    /// Its coefficient of variation, from the lineages of the levels (`rare::subset`: it sees
+    /// the correlation along the chains, between chains of common descent and between levels).
+    #[serde(deserialize_with = "super::nan_if_null")]
     pub cov: f64,
-    /// The same with fully correlated levels (an upper bound).
+    /// Au and Beck's cov (levels uncorrelated), measured below the real scatter.
+    #[serde(deserialize_with = "super::nan_if_null")]
+    pub cov_au_beck: f64,
+    /// Au and Beck's with fully correlated levels (an upper bound).
+    #[serde(deserialize_with = "super::nan_if_null")]
     pub cov_upper: f64,
+    /// Distinct level-0 ancestors of the first replica's last level (the clusters `cov` is
+    /// estimated from).
+    pub lineages: usize,
+    /// What makes the estimate or its cov doubtful (every replica's, prefixed by its seed when
+    /// there are several): low Metropolis acceptance, thresholds tied by a plateau of the score,
+    /// few lineages, no convergence. Empty when nothing is.
+    pub warnings: Vec<String>,
     /// With `--replicas 2` or more: the cov of the mean measured from the replicas' scatter
     /// (`sd / sqrt(replicas) / mean`), which sees what the Au-Beck formula does not.
     pub cov_between_replicas: Option<f64>,
@@ -383,18 +398,29 @@ pub struct RareReport {
     pub failures: Vec<PointReport>,
     pub backend: String,
     pub device: String,
+    /// What the backend's recovery did (a batch split to fit the device, the move to the CPU
+    /// reference path after a device failure), in order, also said on stderr; empty when every
+    /// batch ran on `backend` as asked.
+    #[serde(default)]
+    pub backend_events: Vec<String>,
     pub wall_s: f64,
 }
 
 /// One independent subset simulation of `auvmc rare --replicas K`.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Replica {
     pub seed: u64,
+    #[serde(deserialize_with = "super::nan_if_null")]
     pub p: f64,
+    #[serde(deserialize_with = "super::nan_if_null")]
     pub cov: f64,
+    #[serde(deserialize_with = "super::nan_if_null")]
+    pub cov_au_beck: f64,
+    #[serde(deserialize_with = "super::nan_if_null")]
     pub cov_upper: f64,
     pub runs: usize,
     pub levels: usize,
+    pub lineages: usize,
     pub converged: bool,
 }
 
@@ -444,7 +470,7 @@ pub fn rare(study: &Study, backend: &dyn Backend, opts: &RareOptions) -> Result<
     header.extend(["status", "score", "margin", "event_time_s"].map(String::from));
     let csv_path = opts.out.join("evaluations.csv");
     let mut log = CsvLog::create(&csv_path, &header)?;
-    let mut resilient = Resilient::new(backend, true);
+    let mut resilient = Resilient::new(backend, false);
     let mut batch = 0usize;
     let mut failing: Vec<(Vec<f64>, Vec<f64>, Outcome)> = Vec::new();
     let mut results: Vec<SubsetResult> = Vec::new();
@@ -494,7 +520,23 @@ pub fn rare(study: &Study, backend: &dyn Backend, opts: &RareOptions) -> Result<
             / (k * p_mean)
     };
     let cov = sd_of(&|r| r.cov);
+    let cov_au_beck = sd_of(&|r| r.cov_au_beck);
     let cov_upper = sd_of(&|r| r.cov_upper);
+    let several = results.len() > 1;
+    let warnings: Vec<String> = results
+        .iter()
+        .enumerate()
+        .flat_map(|(i, r)| {
+            let seed = opts.subset.seed.wrapping_add(i as u64);
+            r.warnings.iter().map(move |w| {
+                if several {
+                    format!("seed {seed}: {w}")
+                } else {
+                    w.clone()
+                }
+            })
+        })
+        .collect();
     let cov_between = (results.len() >= 2).then(|| {
         let var = results.iter().map(|r| (r.p - p_mean).powi(2)).sum::<f64>() / (k - 1.0);
         (var / k).sqrt() / p_mean
@@ -506,9 +548,11 @@ pub fn rare(study: &Study, backend: &dyn Backend, opts: &RareOptions) -> Result<
             seed: opts.subset.seed.wrapping_add(i as u64),
             p: r.p,
             cov: r.cov,
+            cov_au_beck: r.cov_au_beck,
             cov_upper: r.cov_upper,
             runs: r.runs,
             levels: r.levels.len(),
+            lineages: r.lineages,
             converged: r.converged,
         })
         .collect();
@@ -548,7 +592,10 @@ pub fn rare(study: &Study, backend: &dyn Backend, opts: &RareOptions) -> Result<
         quantities: names,
         p: p_mean,
         cov,
+        cov_au_beck,
         cov_upper,
+        lineages: result.lineages,
+        warnings,
         cov_between_replicas: cov_between,
         runs: runs_total,
         converged,
@@ -560,6 +607,7 @@ pub fn rare(study: &Study, backend: &dyn Backend, opts: &RareOptions) -> Result<
         levels: result.levels,
         backend: backend.name().to_string(),
         device: backend.device(),
+        backend_events: resilient.events.clone(),
         wall_s: t0.elapsed().as_secs_f64(),
     };
     let json = serde_json::to_string_pretty(&report).context("rare.json")?;
@@ -584,7 +632,7 @@ pub struct FalsifyOptions {
 }
 
 /// One search's summary in falsify.json.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct SearchSummary {
     pub method: String,
     pub evaluations: usize,
@@ -597,7 +645,7 @@ pub struct SearchSummary {
 }
 
 /// What `auvmc falsify` writes in falsify.json.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct FalsifyReport {
     pub study: String,
     pub source: String,
@@ -612,6 +660,11 @@ pub struct FalsifyReport {
     pub random_search: Option<SearchSummary>,
     pub backend: String,
     pub device: String,
+    /// What the backend's recovery did (a batch split to fit the device, the move to the CPU
+    /// reference path after a device failure), in order, also said on stderr; empty when every
+    /// batch ran on `backend` as asked.
+    #[serde(default)]
+    pub backend_events: Vec<String>,
     pub wall_s: f64,
 }
 
@@ -665,7 +718,7 @@ pub fn falsify(
     header.extend(["status", "score", "margin", "event_time_s"].map(String::from));
     let csv_path = opts.out.join("falsify.csv");
     let mut log = CsvLog::create(&csv_path, &header)?;
-    let mut resilient = Resilient::new(backend, true);
+    let mut resilient = Resilient::new(backend, false);
     let mut table: Vec<(String, Evaluated, Vec<f64>, Outcome)> = Vec::new();
 
     let mut run_one = |method: &str,
@@ -752,22 +805,14 @@ pub fn falsify(
         random_search: rs,
         backend: backend.name().to_string(),
         device: backend.device(),
+        backend_events: resilient.events.clone(),
         wall_s: t0.elapsed().as_secs_f64(),
     };
     let json = serde_json::to_string_pretty(&report).context("falsify.json")?;
     crate::output::atomic_write(&opts.out.join("falsify.json"), json.as_bytes())?;
     // The counterexample replayed from its pinned study, for the page.
     let trace = report.cmaes.best.pinned.as_ref().and_then(|d| {
-        let s = crate::output::load_run_study(Path::new(d)).ok()?;
-        let (_, rows) = crate::replay::replay_with(
-            &s,
-            &s.sampler(),
-            POINT_SAMPLE,
-            &report.controller,
-            s.trace_every(),
-        )
-        .ok()?;
-        Some(rows)
+        crate::report::sections::search::replay_pinned(Path::new(d), &report.controller).ok()
     });
     crate::output::atomic_write(
         &opts.out.join("falsify.html"),

@@ -1,8 +1,10 @@
-//! The pages `auvmc rare` and `auvmc falsify` write next to their JSON (`rare.html`,
-//! `falsify.html`), drawn with the report's plot code (`crate::report::svg`): for subset
-//! simulation the levels and thresholds and the estimate against plain Monte Carlo at equal cost;
-//! for the search the best score per generation of both methods and the counterexample replayed
-//! (its three errors inside their funnels and its inputs).
+//! What a subset simulation and a falsification search show, drawn with the report's plot code
+//! (`crate::report::svg`): for subset simulation the estimate against plain Monte Carlo at equal
+//! cost and the levels and thresholds; for the search the best score per generation of both
+//! methods and the counterexample replayed (its three errors inside their funnels and its
+//! inputs). [`rare_body`] and [`falsify_body`] are the sections of `report.html`
+//! (`crate::report::sections::search`, from rare.json / falsify.json); [`rare_page`] and
+//! [`falsify_page`] wrap the same bodies as the `rare.html` / `falsify.html` the commands write.
 
 use super::drive::{FalsifyReport, PointReport, RareReport};
 use crate::report::svg::{color, escape, fmt_sig, Layer, Plot, Stroke};
@@ -26,6 +28,19 @@ fn g(v: f64) -> String {
     } else {
         "-".into()
     }
+}
+
+/// The backend's recovery events (empty: nothing).
+fn events(ev: &[String]) -> String {
+    if ev.is_empty() {
+        return String::new();
+    }
+    let mut s = String::from("<p><b>Backend</b>: not every batch ran where asked:</p><ul>");
+    for e in ev {
+        s.push_str(&format!("<li>{}</li>", escape(e)));
+    }
+    s.push_str("</ul>");
+    s
 }
 
 fn points_table(points: &[PointReport]) -> String {
@@ -54,6 +69,13 @@ fn points_table(points: &[PointReport]) -> String {
 
 /// The page of a subset simulation.
 pub fn rare_page(r: &RareReport) -> String {
+    page(&format!("Subset simulation: {}", r.study), &rare_body(r))
+}
+
+/// What a subset simulation shows (HTML): the estimate against plain Monte Carlo at equal cost
+/// (`table.rare-estimate`), the warnings, the levels and thresholds (plots and
+/// `table.rare-levels`) and the failing points.
+pub fn rare_body(r: &RareReport) -> String {
     let mut b = format!(
         "<p>Study <code>{}</code>, controller <code>{}</code>, event <code>{}</code>, p0 = {}, {} points per level, seed {}; {} on {}.</p>",
         escape(&r.source),
@@ -66,13 +88,14 @@ pub fn rare_page(r: &RareReport) -> String {
         escape(&r.device)
     );
     b.push_str(&format!(
-        "<table><tr><th></th><th>runs</th><th>estimate of P</th><th>cov</th><th>expected failures</th></tr>\
-         <tr><td>subset simulation</td><td>{}</td><td>{}</td><td>{} (up to {}{})</td><td>-</td></tr>\
+        "<table class=\"rare-estimate\"><tr><th></th><th>runs</th><th>estimate of P</th><th>cov</th><th>expected failures</th></tr>\
+         <tr><td>subset simulation</td><td>{}</td><td>{}</td><td>{} (Au-Beck {}, up to {}{})</td><td>-</td></tr>\
          <tr><td>plain Monte Carlo, same runs</td><td>{}</td><td>-</td><td>{}</td><td>{} (none seen with probability {})</td></tr></table>\
          <p>Plain Monte Carlo needs {} runs for the same cov.</p>",
         r.runs,
         g(r.p),
         g(r.cov),
+        g(r.cov_au_beck),
         g(r.cov_upper),
         r.cov_between_replicas
             .map(|c| format!("; {} from {} replicas", g(c), r.replicas.len()))
@@ -83,17 +106,25 @@ pub fn rare_page(r: &RareReport) -> String {
         g(r.plain_mc.p_no_failure),
         g(r.plain_mc.runs_for_same_cov),
     ));
+    b.push_str(&events(&r.backend_events));
+    if !r.warnings.is_empty() {
+        b.push_str("<p><b>Warnings</b> (the estimate or its cov is doubtful):</p><ul class=\"rare-warnings\">");
+        for w in &r.warnings {
+            b.push_str(&format!("<li>{}</li>", escape(w)));
+        }
+        b.push_str("</ul>");
+    }
     // Levels: the probability reached and the threshold of each.
     let mut cum = 1.0;
     let (mut lx, mut lp, mut lt) = (Vec::new(), Vec::new(), Vec::new());
-    let mut rows = String::from("<table><tr><th>level</th><th>threshold (score)</th><th>conditional p</th><th>P reached</th><th>cov</th><th>gamma</th><th>runs</th><th>acceptance</th></tr>");
+    let mut rows = String::from("<table class=\"rare-levels\"><tr><th>level</th><th>threshold (score)</th><th>conditional p</th><th>P reached</th><th>cov (Au-Beck)</th><th>gamma</th><th>runs</th><th>acceptance</th><th>lineages</th></tr>");
     for l in &r.levels {
         cum *= l.p_conditional;
         lx.push(l.level as f64);
         lp.push(cum);
         lt.push(l.threshold);
         rows.push_str(&format!(
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
             l.level,
             g(l.threshold),
             g(l.p_conditional),
@@ -101,7 +132,8 @@ pub fn rare_page(r: &RareReport) -> String {
             g(l.cov),
             g(l.gamma),
             l.runs,
-            g(l.acceptance)
+            g(l.acceptance),
+            l.lineages
         ));
     }
     rows.push_str("</table>");
@@ -134,20 +166,29 @@ pub fn rare_page(r: &RareReport) -> String {
         label: Some("failure".into()),
     });
     b.push_str(&format!(
-        "<h2>Levels</h2><div class=\"plots\">{}{}</div>{rows}",
+        "<h3>Levels</h3><div class=\"plots\">{}{}</div>{rows}",
         p_plot.render(),
         t_plot.render()
     ));
     b.push_str(&format!(
-        "<h2>Failing points ({} distinct found; the most severe)</h2>{}",
+        "<h3>Failing points ({} distinct found; the most severe)</h3>{}",
         r.failures_found,
         points_table(&r.failures)
     ));
-    page(&format!("Subset simulation: {}", r.study), &b)
+    b
 }
 
 /// The page of a falsification search; `trace` is the best point replayed (when it could be).
 pub fn falsify_page(r: &FalsifyReport, trace: Option<&[TraceRow]>) -> String {
+    page(
+        &format!("Falsification: {}", r.study),
+        &falsify_body(r, trace),
+    )
+}
+
+/// What a falsification search shows (HTML): both methods (`table.falsify-summary`), the best
+/// score so far against simulations, the best point and, with `trace`, its run replayed.
+pub fn falsify_body(r: &FalsifyReport, trace: Option<&[TraceRow]>) -> String {
     let first = |s: &super::drive::SearchSummary| match s.first_failure {
         Some(n) => format!("first failure after {n} simulations"),
         None => format!("no failure in {} simulations", s.evaluations),
@@ -176,6 +217,23 @@ pub fn falsify_page(r: &FalsifyReport, trace: Option<&[TraceRow]>) -> String {
         ));
     }
     b.push_str("</ul>");
+    b.push_str(&events(&r.backend_events));
+    b.push_str("<table class=\"falsify-summary\"><tr><th>method</th><th>evaluations</th><th>first failure after</th><th>generations</th><th>restarts</th><th>best score</th></tr>");
+    for (name, s) in std::iter::once(("CMA-ES", &r.cmaes))
+        .chain(r.random_search.as_ref().map(|s| ("random search", s)))
+    {
+        b.push_str(&format!(
+            "<tr><td>{name}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            s.evaluations,
+            s.first_failure
+                .map(|n| n.to_string())
+                .unwrap_or_else(|| "-".into()),
+            s.generations,
+            s.restarts,
+            g(s.best.score)
+        ));
+    }
+    b.push_str("</table>");
     let series = |s: &super::drive::SearchSummary| {
         let mut best = f64::INFINITY;
         let mut x = Vec::new();
@@ -219,7 +277,7 @@ pub fn falsify_page(r: &FalsifyReport, trace: Option<&[TraceRow]>) -> String {
     }
     b.push_str(&format!("<div class=\"plots\">{}</div>", plot.render()));
     b.push_str(&format!(
-        "<h2>Best point</h2>{}",
+        "<h3>Best point</h3>{}",
         points_table(std::slice::from_ref(&r.cmaes.best))
     ));
     if let Some(rows) = trace {
@@ -271,5 +329,5 @@ pub fn falsify_page(r: &FalsifyReport, trace: Option<&[TraceRow]>) -> String {
             "<h3>Replayed (CPU f64 reference path)</h3><div class=\"plots\">{plots}</div>"
         ));
     }
-    page(&format!("Falsification: {}", r.study), &b)
+    b
 }

@@ -141,8 +141,21 @@ fn nominal_traces(d: &data::RunData, sampler: &Sampler) -> Vec<Result<(Vec<Trace
 }
 
 /// Renders `report.html` in `run_dir` from the saved data (replaying only the worst cases), writes
-/// it atomically and returns its path.
+/// it atomically and returns its path. A directory with the results of `auvmc rare` / `auvmc
+/// falsify` (rare.json, falsify.json) and no run gets their sections alone
+/// ([`sections::search`]); a run directory that also holds them gets them after its own.
 pub fn render(run_dir: &Path) -> Result<PathBuf> {
+    if !run_dir
+        .join(crate::output::run_dir::STUDY_RESOLVED)
+        .is_file()
+        && sections::search::present(run_dir)
+    {
+        // The output directory of `auvmc rare` / `auvmc falsify`: their sections alone.
+        let html = page::html(&sections::search_page(run_dir));
+        let path = run_dir.join(REPORT_FILE);
+        crate::output::atomic_write(&path, html.as_bytes())?;
+        return Ok(path);
+    }
     let d = data::load(run_dir)
         .with_context(|| format!("reading the run directory {}", run_dir.display()))?;
     render_data(&d)

@@ -1,6 +1,7 @@
 //! `auvmc rare` and `auvmc falsify` through the built binary on a tiny study (3 s, the CPU
-//! path): the files they write, that every reported point replays to the same run, and the
-//! refusals of bad input (exit 2).
+//! path): the files they write, that every reported point replays to the same run, that
+//! `auvmc report` on their directories shows their numbers (read back from report.html and
+//! compared with rare.json / falsify.json), and the refusals of bad input (exit 2).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -71,6 +72,134 @@ fn replay(dir: &str) -> (String, Option<f64>) {
         v["status"].as_str().unwrap().to_string(),
         v["event_time_s"].as_f64(),
     )
+}
+
+/// The rows of the table `<table class="{class}">` of `html`: the cells' text of each row
+/// (header cells `<th>` are skipped).
+fn table_rows(html: &str, class: &str) -> Vec<Vec<String>> {
+    let head = format!("<table class=\"{class}\">");
+    let at = html
+        .find(&head)
+        .unwrap_or_else(|| panic!("no table {class}"));
+    let t = &html[at..];
+    let t = &t[..t.find("</table>").unwrap()];
+    t.split("<tr>")
+        .map(|r| {
+            r.split("<td")
+                .skip(1)
+                .map(|c| {
+                    let c = &c[c.find('>').unwrap() + 1..];
+                    c[..c.find("</td>").unwrap()].to_string()
+                })
+                .collect::<Vec<_>>()
+        })
+        .filter(|cells| !cells.is_empty())
+        .collect()
+}
+
+/// The numbers of a cell in order (`-`, printed for a missing value, as nothing).
+fn numbers(cell: &str) -> Vec<f64> {
+    let mut out = Vec::new();
+    let mut tok = String::new();
+    for ch in cell.chars().chain(std::iter::once(' ')) {
+        if ch.is_ascii_digit() || ".-+e".contains(ch) {
+            tok.push(ch);
+        } else {
+            if let Ok(v) = tok.parse::<f64>() {
+                out.push(v);
+            }
+            tok.clear();
+        }
+    }
+    out
+}
+
+/// `printed` is `want` to the 4 significant digits the page prints (a NaN or null: "-").
+#[track_caller]
+fn same4(what: &str, printed: Option<f64>, want: Option<f64>) {
+    match (printed, want.filter(|w| w.is_finite())) {
+        (None, None) => {}
+        (Some(p), Some(w)) => assert!(
+            (p - w).abs() <= 5.0001e-4 * w.abs().max(f64::MIN_POSITIVE) + 1e-300,
+            "{what}: printed {p} vs {w}"
+        ),
+        (p, w) => panic!("{what}: printed {p:?} vs {w:?}"),
+    }
+}
+
+/// `auvmc report DIR` on the output of `auvmc rare`: report.html has the subset-simulation
+/// section whose estimate, plain Monte Carlo and levels are those of rare.json.
+fn check_rare_report(out: &Path, r: &serde_json::Value) -> String {
+    let o = auvmc(&["report", out.to_str().unwrap()]);
+    expect(&o, 0, "report of a rare directory");
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("<section id=\"rare\""), "no rare section");
+    assert!(html.contains("<svg"), "no plot");
+    let est = table_rows(&html, "rare-estimate");
+    assert_eq!(est.len(), 2);
+    let ss: Vec<f64> = est[0][1..4].iter().flat_map(|c| numbers(c)).collect();
+    assert_eq!(ss[0] as u64, r["runs"].as_u64().unwrap());
+    same4("p", Some(ss[1]), r["p"].as_f64());
+    same4("cov", Some(ss[2]), r["cov"].as_f64());
+    same4("cov_au_beck", Some(ss[3]), r["cov_au_beck"].as_f64());
+    same4("cov_upper", Some(ss[4]), r["cov_upper"].as_f64());
+    let mc = &r["plain_mc"];
+    assert_eq!(numbers(&est[1][1])[0] as u64, mc["runs"].as_u64().unwrap());
+    same4(
+        "plain cov",
+        numbers(&est[1][3]).first().copied(),
+        mc["cov"].as_f64(),
+    );
+    let e = numbers(&est[1][4]);
+    same4(
+        "expected failures",
+        Some(e[0]),
+        mc["expected_failures"].as_f64(),
+    );
+    same4("P(no failure)", Some(e[1]), mc["p_no_failure"].as_f64());
+    let rows = table_rows(&html, "rare-levels");
+    let levels = r["levels"].as_array().unwrap();
+    assert_eq!(rows.len(), levels.len());
+    let mut reached = 1.0;
+    for (row, l) in rows.iter().zip(levels) {
+        let n = |i: usize| numbers(&row[i]).first().copied();
+        assert_eq!(n(0), l["level"].as_f64());
+        same4("threshold", n(1), l["threshold"].as_f64());
+        same4("p_conditional", n(2), l["p_conditional"].as_f64());
+        reached *= l["p_conditional"].as_f64().unwrap();
+        same4("P reached", n(3), Some(reached));
+        same4("level cov", n(4), l["cov"].as_f64());
+        same4("gamma", n(5), l["gamma"].as_f64());
+        assert_eq!(n(6), l["runs"].as_f64());
+        same4("acceptance", n(7), l["acceptance"].as_f64());
+        assert_eq!(n(8), l["lineages"].as_f64());
+    }
+    html
+}
+
+/// `auvmc report DIR` on the output of `auvmc falsify`: report.html has the search section with
+/// both methods' numbers from falsify.json and the counterexample replayed (three errors in
+/// their funnels and three inputs, besides the best-score plot).
+fn check_falsify_report(out: &Path, r: &serde_json::Value) {
+    let o = auvmc(&["report", out.to_str().unwrap()]);
+    expect(&o, 0, "report of a falsify directory");
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(
+        html.contains("<section id=\"falsify\""),
+        "no falsify section"
+    );
+    assert!(html.contains("Replayed") && html.matches("<svg").count() >= 7);
+    let rows = table_rows(&html, "falsify-summary");
+    let methods = [&r["cmaes"], &r["random_search"]];
+    assert_eq!(rows.len(), 2);
+    for (row, m) in rows.iter().zip(methods) {
+        let n = |i: usize| numbers(&row[i]).first().copied();
+        assert_eq!(n(1), m["evaluations"].as_f64());
+        assert_eq!(n(2), m["first_failure"].as_f64());
+        assert_eq!(n(3), m["generations"].as_f64());
+        assert_eq!(n(4), m["restarts"].as_f64());
+        same4("best score", n(5), m["best"]["score"].as_f64());
+    }
 }
 
 #[test]
@@ -146,6 +275,16 @@ fn rare_writes_an_estimate_whose_failures_replay() {
     let df = auvmc::output::read_parquet(&run_dir.join("samples.parquet")).unwrap();
     let status = auvmc::output::str_column(&df, "status").unwrap();
     assert_eq!(status[1], failures[0]["status"].as_str().unwrap());
+    // The report of the rare directory shows rare.json's numbers.
+    check_rare_report(&out, &r);
+    // A run directory that holds rare.json gets the section after its own.
+    std::fs::copy(out.join("rare.json"), run_dir.join("rare.json")).unwrap();
+    let html = check_rare_report(&run_dir, &r);
+    let (sobol, rare) = (
+        html.find("<section id=\"sobol\"").unwrap(),
+        html.find("<section id=\"rare\"").unwrap(),
+    );
+    assert!(sobol < rare);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -198,6 +337,7 @@ fn falsify_finds_pins_and_logs_every_point() {
     let (status, t) = replay(best["pinned"].as_str().unwrap());
     assert_eq!(status, best["status"].as_str().unwrap());
     assert_eq!(t, best["event_time_s"].as_f64());
+    check_falsify_report(&out, &r);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -354,5 +494,76 @@ fn an_interrupted_search_keeps_every_evaluated_point() {
         .inspect(|r| assert_eq!(r.split(',').count(), width, "{r}"))
         .count();
     assert!(n >= 3 * 16 && n.is_multiple_of(16), "{n} rows");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// SIGTERM in the middle of a subset simulation stops it after the batch in flight with exit
+/// code 130, and every point evaluated until then is in evaluations.csv: complete rows, and the
+/// batches numbered without a gap.
+#[test]
+fn an_interrupted_subset_simulation_keeps_every_evaluated_point() {
+    let dir = temp("rare-term");
+    let s = study(&dir, true);
+    let out = dir.join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_auvmc"))
+        .args([
+            "rare",
+            s.to_str().unwrap(),
+            "--per-level",
+            "100",
+            "--replicas",
+            "1000000",
+            "--backend",
+            "cpu",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("NODEVICE_SELECT", "1")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let csv = out.join("evaluations.csv");
+    let lines = || {
+        std::fs::read_to_string(&csv)
+            .map(|t| t.lines().count())
+            .unwrap_or(0)
+    };
+    let t0 = std::time::Instant::now();
+    while lines() < 1 + 300 {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the estimate ended early"
+        );
+        assert!(t0.elapsed().as_secs() < 120, "no batch in 120 s");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let st = child.wait().unwrap();
+    assert_eq!(st.code(), Some(130));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.ends_with('\n'));
+    let mut rows = text.lines();
+    let width = rows.next().unwrap().split(',').count();
+    let mut last_batch = 0u64;
+    let mut n = 0;
+    for r in rows {
+        let cells: Vec<&str> = r.split(',').collect();
+        assert_eq!(cells.len(), width, "{r}");
+        let b: u64 = cells[1].parse().unwrap();
+        assert!(
+            b == last_batch || b == last_batch + 1,
+            "batch {b} after {last_batch}"
+        );
+        last_batch = b;
+        n += 1;
+    }
+    assert!(
+        n >= 300 && last_batch >= 2,
+        "{n} rows, {last_batch} batches"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
