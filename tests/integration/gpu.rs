@@ -1335,3 +1335,52 @@ fn gpu_sea_throughput() {
         eprintln!("{line}");
     }
 }
+
+/// The searches' batches go through the backend they are given: on the GPU (lavapipe on CI) a
+/// batch of points gets the statuses of the CPU f32 path and scores within 1e-3 of it, and
+/// nothing falls back to the CPU (`auvmc rare` and `auvmc falsify` evaluate through
+/// `Problem::evaluate`).
+#[test]
+fn gpu_runs_the_batches_of_a_search() {
+    use auvmc::rare::drive::Problem;
+    let Some(g) = gpu() else { return };
+    // The tiny study of tests/integration/rare.rs: tblf over 3 s, ln m11 ~ N(ln 25, 0.003^2).
+    let dir = std::env::temp_dir().join(format!("auvmc-gpu-search-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("tiny.toml");
+    std::fs::write(
+        &path,
+        "[study]\nname = \"tiny\"\nseed = 5\nsamples = 10\nhorizon_s = 3.0\n\n\
+         [[controller]]\npreset = \"tblf\"\n\n[uncertainty]\n\
+         \"vehicle.m11\" = { dist = \"log_normal\", sigma = 0.003 }\n\
+         \"initial.psi\" = { dist = \"normal\", std = 0.002 }\n",
+    )
+    .unwrap();
+    let study = auvmc::study::load_study(&path).unwrap();
+    let problem = Problem::new(&study, Some("tblf"), auvmc::rare::Event::BreachOrDiverge).unwrap();
+    // m11 from -2 to 4 standard deviations (the divergence starts near +2.1), the heading spread.
+    let zs: Vec<Vec<f64>> = (0..16)
+        .map(|i| {
+            vec![
+                -2.0 + 6.0 * i as f64 / 15.0,
+                ((i * 7) % 11) as f64 / 5.0 - 1.0,
+            ]
+        })
+        .collect();
+    let mut resilient = auvmc::run::Resilient::new(g, true);
+    let on_gpu = problem.evaluate(&mut resilient, &zs).unwrap();
+    assert!(resilient.events.is_empty(), "{:?}", resilient.events);
+    let instances: Vec<_> = on_gpu.iter().map(|(v, _)| problem.instance(v)).collect();
+    let cpu = cpu32()
+        .run(&study.setup(problem.controller), &instances, &[])
+        .unwrap();
+    let mut failing = 0;
+    for ((v, g), c) in on_gpu.iter().zip(&cpu.outcomes) {
+        assert_eq!(g.status, c.status, "{v:?}");
+        let (sg, sc) = (problem.score(g), problem.score(c));
+        assert!((sg - sc).abs() < 1e-3, "{v:?}: {sg} vs {sc}");
+        failing += usize::from(sg < 0.0);
+    }
+    assert!(failing > 0 && failing < zs.len(), "{failing} failing");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
