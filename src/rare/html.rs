@@ -88,7 +88,7 @@ pub fn rare_body(r: &RareReport) -> String {
         escape(&r.device)
     );
     b.push_str(&format!(
-        "<table class=\"rare-estimate\"><tr><th></th><th>runs</th><th>estimate of P</th><th>cov</th><th>expected failures</th></tr>\
+        "<table class=\"rare-estimate\"><tr><th></th><th>runs</th><th>estimate of P</th><th>cov (lineages)</th><th>expected failures</th></tr>\
          <tr><td>subset simulation</td><td>{}</td><td>{}</td><td>{} (Au-Beck {}, up to {}{})</td><td>-</td></tr>\
          <tr><td>plain Monte Carlo, same runs</td><td>{}</td><td>-</td><td>{}</td><td>{} (none seen with probability {})</td></tr></table>\
          <p>Plain Monte Carlo needs {} runs for the same cov.</p>",
