@@ -31,6 +31,7 @@ pub mod sim;
 pub mod sobol;
 pub mod stats;
 pub mod study;
+pub mod sweep;
 pub mod verify;
 
 pub use real::{Num, Real};

@@ -431,6 +431,9 @@ fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
         command_line: std::env::args().collect(),
         shard,
     };
+    if study.sweep.is_some() {
+        return cmd_sweep(&study, &study_path, backend.as_ref(), &opts);
+    }
     let res = run_study(&study, backend.as_ref(), &opts)?;
     if res.interrupted {
         eprintln!(
@@ -464,6 +467,41 @@ fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
             res.dir.display()
         );
     }
+    Ok(match res.verdict().passed() {
+        Some(false) => 1,
+        _ => 0,
+    })
+}
+
+/// `auvmc run` of a study with `[sweep]`: one run directory per point, then sweep.parquet and the
+/// sweep's report. Exit 0 when every requirement holds at every point (or none is stated), 1 when
+/// one fails at some point.
+fn cmd_sweep(
+    study: &Study,
+    study_path: &std::path::Path,
+    backend: &dyn Backend,
+    opts: &RunOptions,
+) -> Result<u8, Failure> {
+    let (points, one, all) = auvmc::sweep::cost(study);
+    if !opts.quiet || opts.resume.is_none() {
+        eprintln!(
+            "sweep: {points} points x {one} runs ({} samples x {} controllers, the same draws at every point) = {all} runs",
+            study.samples,
+            study.controllers.len()
+        );
+    }
+    let res = auvmc::sweep::run_sweep(study, backend, opts)?;
+    if res.interrupted {
+        eprintln!(
+            "interrupted after {} of {points} points; resume with: auvmc run {} --resume {}",
+            res.points_done,
+            study_path.display(),
+            res.dir.display()
+        );
+        return Ok(130);
+    }
+    println!("{}", res.summary_md);
+    println!("results: {}", res.dir.display());
     Ok(match res.verdict().passed() {
         Some(false) => 1,
         _ => 0,
@@ -701,6 +739,13 @@ fn cmd_bench(opts: auvmc::bench::BenchOptions) -> Result<u8, Failure> {
 }
 
 fn cmd_report(run_dir: PathBuf) -> Result<u8, Failure> {
+    if auvmc::sweep::is_sweep_dir(&run_dir) {
+        let d = auvmc::sweep::load(&run_dir)
+            .with_context(|| format!("reading the sweep directory {}", run_dir.display()))?;
+        let path = auvmc::report::sweep::render(&d)?;
+        println!("report: {}", path.display());
+        return Ok(0);
+    }
     let path = auvmc::report::render(&run_dir)
         .with_context(|| format!("rendering the report of {}", run_dir.display()))?;
     println!("report: {}", path.display());

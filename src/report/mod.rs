@@ -18,6 +18,7 @@ pub mod data;
 pub mod page;
 pub mod sections;
 pub mod svg;
+pub mod sweep;
 
 pub use crate::replay::{replay, replay_with, reproduce_command, shell_quote};
 

@@ -16,6 +16,7 @@ mod resolve;
 pub mod sampler;
 pub mod schema;
 pub mod sea;
+pub mod sweep;
 mod validate;
 mod write;
 
@@ -171,6 +172,8 @@ pub struct Study {
     pub sensitivity: SensitivitySpec,
     /// The loop at sea (`[actuators]`, `[control]`, `[sensors]`, `[current]`).
     pub sea: sea::SeaSpec,
+    /// `[sweep]`: the keys swept and their values (`None`: a single study).
+    pub sweep: Option<sweep::SweepSpec>,
     /// The file name the study came from (as given to [`load_study`] / [`parse_study`]).
     pub source_name: String,
 }
@@ -294,7 +297,10 @@ pub fn parse_study(text: &str, file_name: &str) -> Result<Study, StudyError> {
     };
     let study = resolve::resolve(&file, raw_quantities, file_name).map_err(located)?;
     validate::validate(&study).map_err(located)?;
-    Ok(study)
+    match doc.get_ref().get("sweep") {
+        Some(v) => sweep::attach(study, v, text, file_name),
+        None => Ok(study),
+    }
 }
 
 /// A toml / serde error as a [`StudyError`], with a "did you mean" for unknown keys and names.

@@ -571,6 +571,7 @@ pub(crate) fn resolve(
                 .unwrap_or(super::DEFAULT_N_BASE),
         },
         sea,
+        sweep: None,
         source_name: file_name.to_string(),
     })
 }

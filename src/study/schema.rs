@@ -46,6 +46,9 @@ pub struct StudyFile {
     pub sensors: Option<toml::Table>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub current: Option<toml::Table>,
+    /// `[sweep]` (walked by `study::sweep` from the spanned document).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<toml::Table>,
 }
 
 /// A study seed: a TOML integer (0 ..= 2^63-1) or a string of decimal digits (any `u64`).

@@ -218,6 +218,8 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
         control: None,
         sensors: None,
         current: None,
+        // Written by `resolved_toml` itself, in the order of its axes.
+        sweep: None,
     }
     .with_sea(&s.sea)
 }
@@ -330,6 +332,13 @@ pub(crate) fn resolved_toml(s: &Study) -> String {
                 }
             }
             _ => {}
+        }
+    }
+    // `[sweep]` in the order of its axes (a table would sort them; the order is the grid's).
+    if let Some(sw) = &s.sweep {
+        out.push_str("\n[sweep]\n");
+        for (k, v) in super::sweep::to_table(sw) {
+            let _ = writeln!(out, "{} = {}", key(&k), value(&v));
         }
     }
     out

@@ -28,4 +28,5 @@ mod sobol;
 mod stats;
 mod study;
 mod study_fuzz;
+mod sweep;
 mod verdict;

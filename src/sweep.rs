@@ -1,0 +1,591 @@
+//! Sweeps (`[sweep]`): one run directory per point, each an ordinary run of the study with the
+//! swept keys set ([`crate::study::sweep::point_study`]), made by [`crate::run::run_study`]; then
+//! `sweep.parquet` and the sweep's report, aggregated from the points' directories alone.
+//!
+//! Layout of a sweep directory:
+//! - `study.resolved.toml`: the study with its `[sweep]` (what `--resume` compares);
+//! - `sweep.json`: status (running, interrupted, complete), points done, command line, timings;
+//! - `points/<k>/`: point `k` (0-based, 4 digits; the first key varies slowest), a complete run
+//!   directory (samples, summary, report.html, run.json with its requirement checks);
+//! - `sweep.parquet`: one row per (point, controller) ([`sweep_table`]);
+//! - `summary.md`, `report.html`.
+//!
+//! Every point runs the same samples (the same seed, count and uncertain quantities: common
+//! random numbers), so a difference between points is the swept key's, not sampling noise. A
+//! sweep of P points costs P times the runs of one point. Requirements are judged at every point.
+//! An interrupted sweep resumes point by point: complete points are kept, the interrupted one
+//! resumes its batches, the rest run.
+
+use crate::backend::Backend;
+use crate::output::meta::{RunMeta, RunStatus};
+use crate::output::run_dir::{SAMPLES, STUDY_RESOLVED, SUMMARY, SUMMARY_MD};
+use crate::output::{self, read::col_f64, read::col_str};
+use crate::run::{run_study, RunOptions};
+use crate::stats::{quantile_linear, RequirementCheck, Verdict};
+use crate::study::sweep::{point_study, SweepSpec};
+use crate::study::Study;
+use anyhow::{Context, Result};
+use polars::prelude::*;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The folder of the points' run directories.
+pub const POINTS_DIR: &str = "points";
+/// The aggregated table.
+pub const SWEEP_FILE: &str = "sweep.parquet";
+/// The sweep's status.
+pub const SWEEP_JSON: &str = "sweep.json";
+
+/// The run directory of point `k`.
+pub fn point_dir(dir: &Path, k: usize) -> PathBuf {
+    dir.join(POINTS_DIR).join(format!("{k:04}"))
+}
+
+/// `sweep.json`.
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
+pub struct SweepMeta {
+    pub status: RunStatus,
+    pub points: usize,
+    pub points_done: usize,
+    pub samples_per_point: u32,
+    pub controllers: Vec<String>,
+    /// Runs of the whole sweep: points x samples x controllers.
+    pub runs: u64,
+    pub command_line: Vec<String>,
+    /// Wall time of this invocation [s] (a resumed sweep: of the resume).
+    pub total_s: Option<f64>,
+    /// Every requirement holds at every point (`None`: no requirement stated).
+    pub requirements_pass: Option<bool>,
+}
+
+impl SweepMeta {
+    fn write(&self, dir: &Path) -> Result<()> {
+        output::atomic_write(
+            &dir.join(SWEEP_JSON),
+            serde_json::to_string_pretty(self)?.as_bytes(),
+        )
+    }
+
+    pub fn read(dir: &Path) -> Option<SweepMeta> {
+        serde_json::from_str(&std::fs::read_to_string(dir.join(SWEEP_JSON)).ok()?).ok()
+    }
+}
+
+/// (points, runs of one point, runs of the sweep): a sweep of P points costs P times one point.
+pub fn cost(study: &Study) -> (usize, u64, u64) {
+    let p = study.sweep.as_ref().map_or(1, SweepSpec::n_points);
+    let one = study.samples as u64 * study.controllers.len() as u64;
+    (p, one, p as u64 * one)
+}
+
+/// What a sweep produced.
+#[derive(Debug, Clone)]
+pub struct SweepResult {
+    pub dir: PathBuf,
+    pub interrupted: bool,
+    pub points_done: usize,
+    /// Every point's requirement checks (in point order).
+    pub requirements: Vec<Vec<RequirementCheck>>,
+    pub summary_md: String,
+}
+
+impl SweepResult {
+    /// Every check of every point: the sweep passes when each requirement holds at every point.
+    pub fn verdict(&self) -> Verdict {
+        Verdict::of(&self.requirements.concat())
+    }
+}
+
+/// Whether `dir` is a sweep directory (its resolved study has a `[sweep]`).
+pub fn is_sweep_dir(dir: &Path) -> bool {
+    dir.join(SWEEP_JSON).exists()
+}
+
+/// Runs (or, with `opts.resume`, resumes) the sweep of `study`.
+pub fn run_sweep(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Result<SweepResult> {
+    let t0 = Instant::now();
+    let spec = study
+        .sweep
+        .as_ref()
+        .context("run_sweep needs a study with [sweep]")?;
+    if opts.shard.is_some() {
+        return Err(crate::cluster::Refused(
+            "--shard is not supported for a sweep: each point is a run of its own; run the points' studies as separate sharded runs, or run the sweep without --shard (it resumes point by point)".into(),
+        )
+        .into());
+    }
+    let dir = match &opts.resume {
+        Some(d) => d.clone(),
+        None => output::create_run_dir(opts.out.as_deref(), &study.output.dir, &study.name)?,
+    };
+    if opts.resume.is_none() {
+        output::atomic_write(&dir.join(STUDY_RESOLVED), study.resolved_toml().as_bytes())?;
+    }
+    std::fs::create_dir_all(dir.join(POINTS_DIR))
+        .with_context(|| format!("creating {}", dir.join(POINTS_DIR).display()))?;
+    let (points, _, runs) = cost(study);
+    let mut meta = SweepMeta {
+        status: RunStatus::Running,
+        points,
+        points_done: 0,
+        samples_per_point: study.samples,
+        controllers: study.controllers.iter().map(|c| c.name.clone()).collect(),
+        runs,
+        command_line: opts.command_line.clone(),
+        total_s: None,
+        requirements_pass: None,
+    };
+    meta.write(&dir)?;
+    let done = |meta: &mut SweepMeta| -> Result<usize> {
+        let n = (0..points)
+            .filter(|&k| {
+                RunMeta::read(&point_dir(&dir, k)).is_some_and(|m| m.status == RunStatus::Complete)
+            })
+            .count();
+        meta.points_done = n;
+        Ok(n)
+    };
+    for k in 0..points {
+        let pd = point_dir(&dir, k);
+        if RunMeta::read(&pd).is_some_and(|m| m.status == RunStatus::Complete) {
+            continue;
+        }
+        if opts.interrupt.load(std::sync::atomic::Ordering::SeqCst) {
+            let n = done(&mut meta)?;
+            return interrupted(&dir, &mut meta, n, t0);
+        }
+        let values = spec.point(k);
+        let ps = point_study(study, &values)?;
+        let started = pd.join(STUDY_RESOLVED).exists();
+        if !opts.quiet {
+            let label: Vec<String> = spec
+                .axes
+                .iter()
+                .zip(&values)
+                .map(|(a, v)| format!("{} = {v}", a.key))
+                .collect();
+            eprintln!(
+                "sweep point {}/{points}: {}{}",
+                k + 1,
+                label.join(", "),
+                if started { " (resumed)" } else { "" }
+            );
+        }
+        let popts = RunOptions {
+            out: (!started).then(|| pd.clone()),
+            resume: started.then(|| pd.clone()),
+            shard: None,
+            ..opts.clone()
+        };
+        let res = run_study(&ps, backend, &popts)
+            .with_context(|| format!("sweep point {k} ({})", pd.display()))?;
+        if res.interrupted {
+            let n = done(&mut meta)?;
+            return interrupted(&dir, &mut meta, n, t0);
+        }
+    }
+    done(&mut meta)?;
+    let (requirements, summary_md) = aggregate_sweep(&dir)?;
+    meta.status = RunStatus::Complete;
+    meta.total_s = Some(t0.elapsed().as_secs_f64());
+    meta.requirements_pass = Verdict::of(&requirements.concat()).passed();
+    meta.write(&dir)?;
+    Ok(SweepResult {
+        dir,
+        interrupted: false,
+        points_done: points,
+        requirements,
+        summary_md,
+    })
+}
+
+fn interrupted(dir: &Path, meta: &mut SweepMeta, n: usize, t0: Instant) -> Result<SweepResult> {
+    meta.status = RunStatus::Interrupted;
+    meta.total_s = Some(t0.elapsed().as_secs_f64());
+    meta.write(dir)?;
+    Ok(SweepResult {
+        dir: dir.to_path_buf(),
+        interrupted: true,
+        points_done: n,
+        requirements: Vec::new(),
+        summary_md: String::new(),
+    })
+}
+
+/// Writes `sweep.parquet`, `summary.md` and `report.html` of a sweep directory whose points are
+/// complete, from the directory alone. Returns every point's requirement checks and the summary.
+pub fn aggregate_sweep(dir: &Path) -> Result<(Vec<Vec<RequirementCheck>>, String)> {
+    let d = load(dir)?;
+    output::write_parquet(&dir.join(SWEEP_FILE), &d.table)?;
+    let summary_md = summary_markdown(&d);
+    output::atomic_write(&dir.join(SUMMARY_MD), summary_md.as_bytes())?;
+    if let Err(e) = crate::report::sweep::render(&d) {
+        eprintln!(
+            "warning: report.html not written: {e:#} (retry with: auvmc report {})",
+            dir.display()
+        );
+    }
+    Ok((d.checks.clone(), summary_md))
+}
+
+/// A sweep directory as read back.
+#[derive(Debug, Clone)]
+pub struct SweepData {
+    pub dir: PathBuf,
+    /// The sweep's study (with its `[sweep]`).
+    pub study: Study,
+    pub spec: SweepSpec,
+    /// [`sweep_table`] of the points.
+    pub table: DataFrame,
+    /// Every point's requirement checks (from its run.json).
+    pub checks: Vec<Vec<RequirementCheck>>,
+    /// The requirement ids of [`requirement_ids`].
+    pub requirement_ids: Vec<String>,
+}
+
+/// Reads a sweep directory whose points are complete (their `run.json`, `summary.parquet` and
+/// `samples.parquet`).
+pub fn load(dir: &Path) -> Result<SweepData> {
+    let study = output::read::load_run_study(dir)?;
+    let spec = study
+        .sweep
+        .clone()
+        .with_context(|| format!("{} is not a sweep directory (no [sweep])", dir.display()))?;
+    let mut checks = Vec::new();
+    let mut points = Vec::new();
+    for k in 0..spec.n_points() {
+        let pd = point_dir(dir, k);
+        let meta = RunMeta::read(&pd)
+            .filter(|m| m.status == RunStatus::Complete)
+            .with_context(|| {
+                format!(
+                    "sweep point {k} ({}) is not complete: resume with auvmc run STUDY --resume {}",
+                    pd.display(),
+                    dir.display()
+                )
+            })?;
+        let summary = output::read_parquet(&pd.join(SUMMARY))?;
+        let samples = output::read_parquet(&pd.join(SAMPLES))?;
+        let ctrl = col_str(&samples, "controller");
+        let margin = col_f64(&samples, "margin");
+        checks.push(meta.extra.requirements.clone().unwrap_or_default());
+        points.push(PointData {
+            summary,
+            margins: ctrl.into_iter().zip(margin).collect(),
+        });
+    }
+    let ids = requirement_ids(&study);
+    let table = sweep_table(&study, &spec, &points, &checks, &ids)?;
+    Ok(SweepData {
+        dir: dir.to_path_buf(),
+        study,
+        spec,
+        table,
+        checks,
+        requirement_ids: ids,
+    })
+}
+
+/// One point as read: its summary table and every run's (controller, margin).
+pub struct PointData {
+    pub summary: DataFrame,
+    pub margins: Vec<(Option<String>, Option<f64>)>,
+}
+
+/// Stable names of the study's requirements, in the order a controller's checks come in
+/// ([`crate::stats::check_requirements`]): `max_p_leave_funnel`, `max_p_breach_or_diverge`,
+/// `max_settling_p95_s.<ch>`.
+pub fn requirement_ids(study: &Study) -> Vec<String> {
+    let r = &study.requirements;
+    let mut ids = Vec::new();
+    if r.max_p_leave_funnel.is_some() {
+        ids.push("max_p_leave_funnel".to_string());
+    }
+    if r.max_p_breach_or_diverge.is_some() {
+        ids.push("max_p_breach_or_diverge".to_string());
+    }
+    for ch in crate::channels::ErrorChannel::ALL {
+        if r.max_settling_p95_s[ch.index()].is_some() {
+            ids.push(format!("max_settling_p95_s.{}", ch.name()));
+        }
+    }
+    ids
+}
+
+/// The checks of `controller` by requirement id (`None` where the requirement does not apply).
+pub fn checks_by_id<'a>(
+    checks: &'a [RequirementCheck],
+    controller: &str,
+    ids: &[String],
+) -> Vec<Option<&'a RequirementCheck>> {
+    let mine: Vec<&RequirementCheck> = checks
+        .iter()
+        .filter(|c| c.controller == controller)
+        .collect();
+    if mine.len() == ids.len() {
+        mine.into_iter().map(Some).collect()
+    } else {
+        vec![None; ids.len()]
+    }
+}
+
+/// The summary columns copied into `sweep.parquet` (see [`crate::stats::summary`]).
+pub const COPIED: [&str; 22] = [
+    "n",
+    "n_ok",
+    "n_bound_violated",
+    "n_barrier_breached",
+    "n_diverged",
+    "n_infeasible_at_t0",
+    "p_leave_funnel",
+    "p_leave_funnel_lo",
+    "p_leave_funnel_hi",
+    "p_breach_or_diverge",
+    "p_breach_or_diverge_lo",
+    "p_breach_or_diverge_hi",
+    "settle_rho_p50",
+    "settle_rho_p95",
+    "settle_rho_unsettled",
+    "settle_theta_p50",
+    "settle_theta_p95",
+    "settle_theta_unsettled",
+    "settle_psi_p50",
+    "settle_psi_p95",
+    "settle_psi_unsettled",
+    "margin_min",
+];
+
+/// `sweep.parquet`: one row per (point, controller): `point`, one column per swept key (named by
+/// the key, its value at the point), `controller`, the [`COPIED`] summary columns (counts,
+/// probabilities with their Clopper-Pearson intervals at the study's confidence, settling
+/// quantiles [s] and unsettled counts), `margin_p05` / `margin_p50` (quantiles of the run margin),
+/// `requirements_pass` (every requirement of the controller holds at this point; null when none
+/// applies), and per requirement id `<id>:value` and `<id>:pass`.
+pub fn sweep_table(
+    study: &Study,
+    spec: &SweepSpec,
+    points: &[PointData],
+    checks: &[Vec<RequirementCheck>],
+    ids: &[String],
+) -> Result<DataFrame> {
+    let controllers: Vec<String> = study.controllers.iter().map(|c| c.name.clone()).collect();
+    let mut point = Vec::new();
+    let mut axis: Vec<Vec<f64>> = vec![Vec::new(); spec.axes.len()];
+    let mut ctrl = Vec::new();
+    let mut copied: Vec<Vec<Option<f64>>> = vec![Vec::new(); COPIED.len()];
+    let (mut m05, mut m50) = (Vec::new(), Vec::new());
+    let mut all_pass: Vec<Option<bool>> = Vec::new();
+    let mut req_v: Vec<Vec<Option<f64>>> = vec![Vec::new(); ids.len()];
+    let mut req_p: Vec<Vec<Option<bool>>> = vec![Vec::new(); ids.len()];
+    for (k, p) in points.iter().enumerate() {
+        let values = spec.point(k);
+        for c in &controllers {
+            point.push(k as u32);
+            for (a, v) in axis.iter_mut().zip(&values) {
+                a.push(*v);
+            }
+            ctrl.push(c.clone());
+            for (col, name) in copied.iter_mut().zip(COPIED) {
+                col.push(output::read::summary_value(&p.summary, c, name));
+            }
+            let mut m: Vec<f64> = p
+                .margins
+                .iter()
+                .filter(|(cc, _)| cc.as_deref() == Some(c.as_str()))
+                .filter_map(|(_, m)| *m)
+                .filter(|m| !m.is_nan())
+                .collect();
+            m.sort_by(f64::total_cmp);
+            let q = |x: f64| (!m.is_empty()).then(|| quantile_linear(&m, x));
+            m05.push(q(0.05));
+            m50.push(q(0.5));
+            let mine = checks_by_id(&checks[k], c, ids);
+            let applies: Vec<bool> = mine.iter().flatten().map(|c| c.pass).collect();
+            all_pass.push((!applies.is_empty()).then(|| applies.iter().all(|&x| x)));
+            for (i, ch) in mine.iter().enumerate() {
+                req_v[i].push(ch.map(|c| c.value).filter(|v| v.is_finite()));
+                req_p[i].push(ch.map(|c| c.pass));
+            }
+        }
+    }
+    let mut cols = vec![Column::new("point".into(), point)];
+    for (a, v) in spec.axes.iter().zip(axis) {
+        cols.push(Column::new(a.key.as_str().into(), v));
+    }
+    cols.push(Column::new("controller".into(), ctrl));
+    for (name, v) in COPIED.iter().zip(copied) {
+        if name.starts_with("n") || name.ends_with("_unsettled") {
+            let counts: Vec<Option<u32>> = v.iter().map(|x| x.map(|c| c as u32)).collect();
+            cols.push(Column::new((*name).into(), counts));
+        } else {
+            cols.push(Column::new((*name).into(), v));
+        }
+    }
+    cols.push(Column::new("margin_p05".into(), m05));
+    cols.push(Column::new("margin_p50".into(), m50));
+    cols.push(Column::new("requirements_pass".into(), all_pass));
+    for (i, id) in ids.iter().enumerate() {
+        cols.push(Column::new(format!("{id}:value").into(), req_v[i].clone()));
+        cols.push(Column::new(format!("{id}:pass").into(), req_p[i].clone()));
+    }
+    let height = cols.first().map_or(0, Column::len);
+    Ok(DataFrame::new(height, cols)?)
+}
+
+/// Where along one axis a requirement holds.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Holds {
+    /// At every swept value.
+    Everywhere,
+    /// At no swept value.
+    Nowhere,
+    /// From this value up (it fails below): the smallest value at which it holds.
+    From(f64),
+    /// Up to this value (it fails above): the largest value at which it holds.
+    UpTo(f64),
+    /// Holds and fails alternately along the axis (not monotone): the smallest and largest values
+    /// at which it holds.
+    NotMonotone { smallest: f64, largest: f64 },
+}
+
+/// Where a requirement holds along an axis, from its pass/fail at each value (any order).
+pub fn where_holds(values: &[f64], pass: &[bool]) -> Holds {
+    let mut v: Vec<(f64, bool)> = values.iter().copied().zip(pass.iter().copied()).collect();
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let holding: Vec<f64> = v.iter().filter(|x| x.1).map(|x| x.0).collect();
+    if holding.is_empty() {
+        return Holds::Nowhere;
+    }
+    if holding.len() == v.len() {
+        return Holds::Everywhere;
+    }
+    // The number of pass/fail changes along the sorted axis.
+    let changes = v.windows(2).filter(|w| w[0].1 != w[1].1).count();
+    let (smallest, largest) = (holding[0], holding[holding.len() - 1]);
+    match (changes, v[0].1) {
+        (1, false) => Holds::From(smallest),
+        (1, true) => Holds::UpTo(largest),
+        _ => Holds::NotMonotone { smallest, largest },
+    }
+}
+
+impl Holds {
+    /// In words, for `key`.
+    pub fn describe(&self, key: &str) -> String {
+        match self {
+            Holds::Everywhere => "holds at every swept value".into(),
+            Holds::Nowhere => "holds at no swept value".into(),
+            Holds::From(v) => format!("holds for {key} >= {v} (the smallest swept value at which it holds; it fails below)"),
+            Holds::UpTo(v) => format!("holds for {key} <= {v} (the largest swept value at which it holds; it fails above)"),
+            Holds::NotMonotone { smallest, largest } => format!("holds between {smallest} and {largest} but not at every value in between: the curve is not monotone, so no single threshold answers (see the points table)"),
+        }
+    }
+}
+
+/// Per (controller, requirement id): where it holds along the one axis of a 1-D sweep (empty for a
+/// 2-D sweep).
+pub fn thresholds(d: &SweepData) -> Vec<(String, String, Holds)> {
+    if d.spec.axes.len() != 1 {
+        return Vec::new();
+    }
+    let values = &d.spec.axes[0].values;
+    let mut out = Vec::new();
+    for c in d.study.controllers.iter().map(|c| &c.name) {
+        for (i, id) in d.requirement_ids.iter().enumerate() {
+            let pass: Vec<Option<bool>> = d
+                .checks
+                .iter()
+                .map(|ch| checks_by_id(ch, c, &d.requirement_ids)[i].map(|x| x.pass))
+                .collect();
+            if pass.iter().any(Option::is_none) {
+                continue;
+            }
+            let pass: Vec<bool> = pass.into_iter().flatten().collect();
+            out.push((c.clone(), id.clone(), where_holds(values, &pass)));
+        }
+    }
+    out
+}
+
+/// The sweep's summary.md.
+pub fn summary_markdown(d: &SweepData) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let (p, one, all) = cost(&d.study);
+    let _ = writeln!(s, "# Sweep `{}`\n", d.study.name);
+    for a in &d.spec.axes {
+        let _ = writeln!(
+            s,
+            "- `{}`: {} values{} ({})",
+            a.key,
+            a.values.len(),
+            if a.log { ", log scale" } else { "" },
+            a.values
+                .iter()
+                .map(|v| v.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let _ = writeln!(
+        s,
+        "- {p} points x {one} runs ({} samples x {} controllers, the same draws at every point) = {all} runs",
+        d.study.samples,
+        d.study.controllers.len()
+    );
+    let verdict = Verdict::of(&d.checks.concat());
+    let _ = writeln!(
+        s,
+        "- requirements: {}",
+        match verdict {
+            Verdict::NoneStated => "none stated".to_string(),
+            Verdict::Pass => "every requirement holds at every point".to_string(),
+            Verdict::Fail { failed, of } =>
+                format!("{failed} of {of} checks fail (over all points): FAIL"),
+        }
+    );
+    let th = thresholds(d);
+    if !th.is_empty() {
+        let _ = writeln!(s, "\n## Where each requirement holds\n");
+        for (c, id, h) in th {
+            let _ = writeln!(s, "- {c}, {id}: {}", h.describe(&d.spec.axes[0].key));
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\nTable: {SWEEP_FILE}; report: report.html; points: {POINTS_DIR}/<k>/."
+    );
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn where_holds_finds_thresholds_and_flags_non_monotone_curves() {
+        let v = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(where_holds(&v, &[true; 4]), Holds::Everywhere);
+        assert_eq!(where_holds(&v, &[false; 4]), Holds::Nowhere);
+        assert_eq!(
+            where_holds(&v, &[false, false, true, true]),
+            Holds::From(3.0)
+        );
+        assert_eq!(
+            where_holds(&v, &[true, false, false, false]),
+            Holds::UpTo(1.0)
+        );
+        assert_eq!(
+            where_holds(&v, &[false, true, false, true]),
+            Holds::NotMonotone {
+                smallest: 2.0,
+                largest: 4.0
+            }
+        );
+        // Values in any order: judged along the sorted axis.
+        assert_eq!(
+            where_holds(&[4.0, 1.0, 3.0, 2.0], &[true, false, true, false]),
+            Holds::From(3.0)
+        );
+    }
+}
