@@ -337,3 +337,65 @@ fn report_replay_and_verify_exit_codes() {
     }
     let _ = std::fs::remove_dir_all(d);
 }
+
+/// `[sweep]` through the binary: 0 when the requirement holds at every point, 1 when it fails at
+/// one, 2 (with file:line:col) for a bad sweep; `auvmc report` re-renders a sweep directory.
+#[test]
+fn sweep_exit_codes() {
+    let dir = temp("sweep");
+    let with_sweep = |name: &str, limit: f64, sweep: &str| {
+        let p = study_file(&dir, name, limit);
+        let mut text = std::fs::read_to_string(&p).unwrap();
+        text.push_str(&format!("\n[sweep]\n{sweep}\n"));
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let ok = with_sweep("sw-pass", 0.6, "\"funnel.psi.settle_band\" = [0.05, 0.1]");
+    let out_dir = dir.join("pass");
+    let out = auvmc(
+        &[
+            "run",
+            ok.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "-q",
+        ],
+        &[],
+    );
+    let err = expect(&out, 0, "a sweep whose requirement holds at every point");
+    assert!(err.contains("2 points x 4 runs"), "{err}");
+    assert!(out_dir.join("sweep.parquet").exists());
+    let out = auvmc(&["report", out_dir.to_str().unwrap()], &[]);
+    expect(&out, 0, "report of a sweep directory");
+    let fail = with_sweep("sw-fail", 0.5, "\"funnel.psi.settle_band\" = [0.05, 0.1]");
+    let out = auvmc(
+        &[
+            "run",
+            fail.to_str().unwrap(),
+            "--out",
+            dir.join("fail").to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "-q",
+        ],
+        &[],
+    );
+    expect(&out, 1, "a sweep whose requirement fails at a point");
+    let bad = with_sweep("sw-bad", 0.5, "\"funnel.psi.settle_bnd\" = [0.05, 0.1]");
+    let out = auvmc(&["validate", bad.to_str().unwrap()], &[]);
+    let err = expect(&out, 2, "a sweep of a key the study does not have");
+    let line = std::fs::read_to_string(&bad)
+        .unwrap()
+        .lines()
+        .position(|l| l.contains("settle_bnd"))
+        .unwrap()
+        + 1;
+    assert!(
+        err.contains(&format!("sw-bad.toml:{line}:1:"))
+            && err.contains("did you mean `funnel.psi.settle_band`"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
