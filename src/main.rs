@@ -431,8 +431,21 @@ fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
         command_line: std::env::args().collect(),
         shard,
     };
+    let sobol = study.sensitivity.method == auvmc::study::SensitivityMethod::Sobol;
     if study.sweep.is_some() {
+        if sobol {
+            eprintln!("warning: [sensitivity] method = \"sobol\" is not evaluated at the points of a sweep (each point gets its Spearman table); run auvmc sobol on a point's study for its indices");
+        }
         return cmd_sweep(&study, &study_path, backend.as_ref(), &opts);
+    }
+    if sobol && shard.is_none() {
+        eprintln!(
+            "sensitivity: method = \"sobol\": after the {} samples, a Saltelli design of n_base = {} rows: {} more runs (n_base (d + 2) per controller, d = {} quantities)",
+            study.samples,
+            study.sensitivity.n_base,
+            auvmc::sobol::cost(&study, study.sensitivity.n_base),
+            study.quantities.len()
+        );
     }
     let res = run_study(&study, backend.as_ref(), &opts)?;
     if res.interrupted {
@@ -449,6 +462,9 @@ fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
         return Ok(130);
     }
     if let Some(s) = res.shard {
+        if sobol {
+            eprintln!("sensitivity: method = \"sobol\": a shard computes no indices; after the merge: auvmc sobol {} --out MERGED_DIR", study_path.display());
+        }
         let (a, b) = s.range(study.samples);
         println!(
             "shard {s}: samples {a}..{b} of {} done; merge every shard with: auvmc merge OUT_DIR SHARD_DIR...",
@@ -457,16 +473,17 @@ fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
         println!("shard: {}", res.dir.display());
         return Ok(0);
     }
-    println!("{}", res.summary_md);
-    println!("results: {}", res.dir.display());
-    if study.sensitivity.method == auvmc::study::SensitivityMethod::Sobol {
+    if sobol {
+        let s = auvmc::sobol::add_to_run(&study, backend.as_ref(), &res.dir, args.quiet)
+            .context("the Sobol' indices of [sensitivity] method = \"sobol\"")?;
         eprintln!(
-            "sensitivity.method = \"sobol\": this run computed the Spearman table; add the Sobol' indices ({} more runs) with: auvmc sobol {} --out {}",
-            auvmc::sobol::cost(&study, study.sensitivity.n_base),
-            study_path.display(),
-            res.dir.display()
+            "sensitivity: Sobol' indices from {} runs: {}",
+            s.runs,
+            res.dir.join(auvmc::sobol::SOBOL_FILE).display()
         );
     }
+    println!("{}", res.summary_md);
+    println!("results: {}", res.dir.display());
     Ok(match res.verdict().passed() {
         Some(false) => 1,
         _ => 0,

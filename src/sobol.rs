@@ -196,3 +196,22 @@ pub fn run_sobol(
         table,
     })
 }
+
+/// `[sensitivity] method = "sobol"` in `auvmc run`: the Saltelli design of `study` (its
+/// `n_base`) evaluated into the finished run directory `dir` (`sobol.parquet`), then the run's
+/// `report.html` made again from the directory, which then shows the indices.
+pub fn add_to_run(
+    study: &Study,
+    backend: &dyn Backend,
+    dir: &Path,
+    quiet: bool,
+) -> Result<SobolRun> {
+    let res = run_sobol(study, backend, study.sensitivity.n_base, dir, quiet)?;
+    if let Err(e) = crate::report::render(dir) {
+        eprintln!(
+            "warning: report.html not written: {e:#} (retry with: auvmc report {})",
+            dir.display()
+        );
+    }
+    Ok(res)
+}

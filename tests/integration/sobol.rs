@@ -195,18 +195,37 @@ fn sobol_command_writes_the_indices_and_says_the_cost() {
         assert!(v.iter().flatten().all(|x| x.is_finite()), "{c}: {v:?}");
     }
     assert!(o.join("study.resolved.toml").exists());
-    // Into a finished run directory of the same study: its report shows the indices.
+    // `auvmc run` of a study with method = "sobol": the same indices land in the run directory
+    // (the cost said before running), and its report shows them.
     let run = dir.join("run");
     let (ps, rs) = (p.to_str().unwrap(), run.to_str().unwrap());
     let out = auvmc(&["run", ps, "--out", rs, "--backend", "cpu", "--quiet"]);
-    assert_eq!(out.status.code(), Some(0));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("auvmc sobol"));
-    let html = std::fs::read_to_string(run.join("report.html")).unwrap();
-    assert!(html.contains("No Sobol' indices in this run directory"));
-    let out = auvmc(&["sobol", ps, "--out", rs, "--backend", "cpu"]);
-    assert_eq!(out.status.code(), Some(0));
-    assert_eq!(auvmc(&["report", rs]).status.code(), Some(0));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    let said = err.find("64 more runs").expect(&err);
+    assert!(
+        said < err.find("Sobol' indices from 64 runs").expect(&err),
+        "{err}"
+    );
+    let in_run = auvmc::output::read_parquet(&run.join("sobol.parquet")).unwrap();
+    assert!(in_run.equals_missing(&df), "{in_run}\n{df}");
     let html = std::fs::read_to_string(run.join("report.html")).unwrap();
     assert!(html.contains("data-plot=\"sobol-tblf-margin\""));
+    assert!(!html.contains("No Sobol' indices in this run directory"));
+    // A Spearman study (the default) gets no indices.
+    let spear = dir.join("spearman");
+    let p2 = tiny_study(&dir, "");
+    let out = auvmc(&[
+        "run",
+        p2.to_str().unwrap(),
+        "--out",
+        spear.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--quiet",
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    assert!(!spear.join("sobol.parquet").exists());
+    assert!(spear.join("sensitivity.parquet").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
