@@ -43,7 +43,7 @@ fn rows(df: &DataFrame) -> Vec<Row> {
 pub fn body(d: &RunData) -> Result<String> {
     let Some(df) = &d.sobol else {
         return Ok(format!(
-            "<p>No Sobol' indices in this run directory. <code>auvmc sobol {} --n-base N --out {}</code> evaluates a Saltelli design (n_base (d + 2) runs per controller) and writes <code>sobol.parquet</code> here; <code>auvmc report</code> then shows it.</p>",
+            "<p>No Sobol' indices in this run directory. <code>auvmc sobol {} --n-base N --out {}</code> evaluates a Saltelli design (n_base (d + 2) runs per controller) and writes <code>sobol.parquet</code> here; <code>auvmc report</code> then shows it. (A study with <code>[sensitivity] method = \"sobol\"</code> gets them from <code>auvmc run</code>.)</p>",
             escape(&d.study.source_name),
             escape(&d.dir.display().to_string())
         ));
