@@ -517,6 +517,13 @@ fn cmd_sweep(
         );
         return Ok(130);
     }
+    if let Some(s) = res.shard {
+        println!(
+            "shard {s} of every point of the sweep done; merge every shard with: auvmc merge OUT_DIR SHARD_DIR..."
+        );
+        println!("shard: {}", res.dir.display());
+        return Ok(0);
+    }
     println!("{}", res.summary_md);
     println!("results: {}", res.dir.display());
     Ok(match res.verdict().passed() {
@@ -794,6 +801,22 @@ fn cmd_replay(
 }
 
 fn cmd_merge(out_dir: PathBuf, shard_dirs: Vec<PathBuf>) -> Result<u8, Failure> {
+    if shard_dirs
+        .first()
+        .is_some_and(|d| auvmc::sweep::is_sweep_dir(d))
+    {
+        let res = auvmc::sweep::merge_sweep(&out_dir, &shard_dirs, std::env::args().collect())?;
+        println!("{}", res.summary_md);
+        println!(
+            "merged {} shards of a sweep: {}",
+            shard_dirs.len(),
+            res.dir.display()
+        );
+        return Ok(match res.verdict().passed() {
+            Some(false) => 1,
+            _ => 0,
+        });
+    }
     let res = auvmc::cluster::merge::merge(&out_dir, &shard_dirs, std::env::args().collect())?;
     println!("{}", res.summary_md);
     println!("merged {} shards: {}", res.shards, res.dir.display());

@@ -54,8 +54,11 @@ pub struct SweepMeta {
     pub command_line: Vec<String>,
     /// Wall time of this invocation [s] (a resumed sweep: of the resume).
     pub total_s: Option<f64>,
-    /// Every requirement holds at every point (`None`: no requirement stated).
+    /// Every requirement holds at every point (`None`: no requirement stated, or a shard).
     pub requirements_pass: Option<bool>,
+    /// The shard of every point this directory ran (`auvmc merge` joins the shards' sweeps).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<crate::cluster::shard::Shard>,
 }
 
 impl SweepMeta {
@@ -87,6 +90,8 @@ pub struct SweepResult {
     /// Every point's requirement checks (in point order).
     pub requirements: Vec<Vec<RequirementCheck>>,
     pub summary_md: String,
+    /// The shard this sweep ran at every point (no aggregated tables; `auvmc merge` makes them).
+    pub shard: Option<crate::cluster::shard::Shard>,
 }
 
 impl SweepResult {
@@ -108,12 +113,6 @@ pub fn run_sweep(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         .sweep
         .as_ref()
         .context("run_sweep needs a study with [sweep]")?;
-    if opts.shard.is_some() {
-        return Err(crate::cluster::Refused(
-            "--shard is not supported for a sweep: each point is a run of its own; run the points' studies as separate sharded runs, or run the sweep without --shard (it resumes point by point)".into(),
-        )
-        .into());
-    }
     let dir = match &opts.resume {
         Some(d) => d.clone(),
         None => output::create_run_dir(opts.out.as_deref(), &study.output.dir, &study.name)?,
@@ -134,7 +133,27 @@ pub fn run_sweep(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         command_line: opts.command_line.clone(),
         total_s: None,
         requirements_pass: None,
+        shard: opts.shard,
     };
+    // On a resume, the directory's own shard (a --shard given must be the same).
+    let shard = match &opts.resume {
+        None => opts.shard,
+        Some(d) => {
+            let saved = SweepMeta::read(d).and_then(|m| m.shard);
+            match (opts.shard, saved) {
+                (Some(a), b) if Some(a) != b => {
+                    return Err(crate::cluster::Refused(format!(
+                        "{} is not shard {a} of this sweep (it ran {}): resume it without --shard or with its own",
+                        d.display(),
+                        b.map_or("no shard".to_string(), |x| x.to_string())
+                    ))
+                    .into())
+                }
+                _ => saved,
+            }
+        }
+    };
+    meta.shard = shard;
     meta.write(&dir)?;
     let done = |meta: &mut SweepMeta| -> Result<usize> {
         let n = (0..points)
@@ -174,7 +193,7 @@ pub fn run_sweep(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         let popts = RunOptions {
             out: (!started).then(|| pd.clone()),
             resume: started.then(|| pd.clone()),
-            shard: None,
+            shard,
             ..opts.clone()
         };
         let res = run_study(&ps, backend, &popts)
@@ -185,6 +204,20 @@ pub fn run_sweep(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         }
     }
     done(&mut meta)?;
+    if let Some(s) = shard {
+        // Every point's shard is done: `auvmc merge` joins the shards' sweeps.
+        meta.status = RunStatus::Complete;
+        meta.total_s = Some(t0.elapsed().as_secs_f64());
+        meta.write(&dir)?;
+        return Ok(SweepResult {
+            dir,
+            interrupted: false,
+            points_done: points,
+            requirements: Vec::new(),
+            summary_md: String::new(),
+            shard: Some(s),
+        });
+    }
     let (requirements, summary_md) = aggregate_sweep(&dir)?;
     meta.status = RunStatus::Complete;
     meta.total_s = Some(t0.elapsed().as_secs_f64());
@@ -196,6 +229,7 @@ pub fn run_sweep(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         points_done: points,
         requirements,
         summary_md,
+        shard: None,
     })
 }
 
@@ -209,6 +243,107 @@ fn interrupted(dir: &Path, meta: &mut SweepMeta, n: usize, t0: Instant) -> Resul
         points_done: n,
         requirements: Vec::new(),
         summary_md: String::new(),
+        shard: meta.shard,
+    })
+}
+
+/// `auvmc merge OUT SHARD_DIR...` of sweeps run with `--shard K/M`: every point merged by
+/// [`crate::cluster::merge::merge`] from the shards' point directories (which refuses a missing,
+/// repeated, unfinished or mismatched shard), then the sweep aggregated as an unsharded one.
+pub fn merge_sweep(
+    out: &Path,
+    shard_dirs: &[PathBuf],
+    command_line: Vec<String>,
+) -> Result<SweepResult> {
+    use crate::cluster::Refused;
+    let t0 = Instant::now();
+    let first = shard_dirs.first().context("no shard directory")?;
+    let body = |d: &Path| -> Result<String> {
+        let text = std::fs::read_to_string(d.join(STUDY_RESOLVED))
+            .with_context(|| format!("{} is not a sweep directory", d.display()))?;
+        Ok(text
+            .lines()
+            .filter(|l| !l.starts_with('#'))
+            .collect::<Vec<_>>()
+            .join("\n"))
+    };
+    let want = body(first)?;
+    for d in shard_dirs {
+        let meta = SweepMeta::read(d).ok_or_else(|| {
+            Refused(format!(
+                "{} is not a sweep directory (no {SWEEP_JSON})",
+                d.display()
+            ))
+        })?;
+        if meta.shard.is_none() {
+            return Err(Refused(format!(
+                "{} is a whole sweep, not a shard of one",
+                d.display()
+            ))
+            .into());
+        }
+        if meta.status != RunStatus::Complete {
+            return Err(Refused(format!(
+                "{} is not finished ({} of {} points): resume it with auvmc run STUDY --shard {} --resume {}",
+                d.display(),
+                meta.points_done,
+                meta.points,
+                meta.shard.map_or(String::new(), |s| s.to_string()),
+                d.display()
+            ))
+            .into());
+        }
+        if body(d)? != want {
+            return Err(Refused(format!(
+                "{} is a shard of another sweep than {}",
+                d.display(),
+                first.display()
+            ))
+            .into());
+        }
+    }
+    let study = output::read::load_run_study(first)?;
+    let spec = study
+        .sweep
+        .clone()
+        .context("the shards' study has no [sweep]")?;
+    let out = output::create_run_dir(Some(out), &study.output.dir, &study.name)?;
+    std::fs::copy(first.join(STUDY_RESOLVED), out.join(STUDY_RESOLVED))
+        .with_context(|| format!("writing {}", out.join(STUDY_RESOLVED).display()))?;
+    std::fs::create_dir_all(out.join(POINTS_DIR))?;
+    let merged = (0..spec.n_points()).try_for_each(|k| {
+        let shards: Vec<PathBuf> = shard_dirs.iter().map(|d| point_dir(d, k)).collect();
+        crate::cluster::merge::merge(&point_dir(&out, k), &shards, command_line.clone())
+            .map(|_| ())
+            .with_context(|| format!("merging point {k}"))
+    });
+    if let Err(e) = merged {
+        // A refused merge writes nothing: the directory was new (or empty) before.
+        let _ = std::fs::remove_dir_all(&out);
+        return Err(e);
+    }
+    let (requirements, summary_md) = aggregate_sweep(&out)?;
+    let (points, _, runs) = cost(&study);
+    SweepMeta {
+        status: RunStatus::Complete,
+        points,
+        points_done: points,
+        samples_per_point: study.samples,
+        controllers: study.controllers.iter().map(|c| c.name.clone()).collect(),
+        runs,
+        command_line,
+        total_s: Some(t0.elapsed().as_secs_f64()),
+        requirements_pass: Verdict::of(&requirements.concat()).passed(),
+        shard: None,
+    }
+    .write(&out)?;
+    Ok(SweepResult {
+        dir: out,
+        interrupted: false,
+        points_done: points,
+        requirements,
+        summary_md,
+        shard: None,
     })
 }
 

@@ -158,7 +158,7 @@ pub fn manifests(study: &Study, o: &K8sOptions) -> Result<Vec<Value>> {
     let study_file = format!("{STUDY_MOUNT}/study.toml");
     let script = format!(
         "D={data}/shards/shard-$JOB_COMPLETION_INDEX; \
-         if [ -e \"$D/shard.json\" ]; then \
+         if [ -e \"$D/shard.json\" ] || [ -e \"$D/sweep.json\" ]; then \
          exec auvmc run {study_file} --shard auto --resume \"$D\" --backend {b} --quiet{threads}; \
          else exec auvmc run {study_file} --shard auto --out \"$D\" --backend {b} --quiet{threads}; fi",
         b = o.backend

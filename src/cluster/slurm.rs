@@ -152,7 +152,8 @@ fn shards_script(study: &Study, o: &SlurmOptions, dir: &Path) -> String {
     );
     s += "# As many threads as CPUs given to the task (all of the node's otherwise).\n";
     s += "THREADS=${SLURM_CPUS_PER_TASK:+--threads $SLURM_CPUS_PER_TASK}\n";
-    s += "if [ -e \"$SHARD/shard.json\" ]; then\n";
+    // A sweep shard directory has sweep.json (its points hold the shard.json files).
+    s += "if [ -e \"$SHARD/shard.json\" ] || [ -e \"$SHARD/sweep.json\" ]; then\n";
     s += &format!(
         "  exec \"$AUVMC\" run \"$STUDY\" --shard auto --resume \"$SHARD\" --backend {} --quiet $THREADS\n",
         o.backend

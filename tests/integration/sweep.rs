@@ -1,5 +1,6 @@
 //! Sweeps (`[sweep]`): common random numbers at every point, a key whose effect is known, a 2-D
-//! grid, resume of an interrupted sweep, and bad input refused at its line and column.
+//! grid, resume of an interrupted sweep, shards merged, and bad input refused at its line and
+//! column.
 
 use auvmc::backend::cpu::{CpuBackend, Precision};
 use auvmc::backend::{Backend, BackendError, BatchResult, TraceRequest};
@@ -277,7 +278,7 @@ impl Backend for StopAfter {
 }
 
 #[test]
-fn an_interrupted_sweep_resumes_point_by_point_to_the_same_table() {
+fn an_interrupted_or_sharded_sweep_ends_in_the_same_table() {
     let s = study(r#""funnel.rho.rate" = [0.01, 0.3, 1.0]"#);
     let full = temp("full");
     run(&s, &full);
@@ -329,20 +330,35 @@ fn an_interrupted_sweep_resumes_point_by_point_to_the_same_table() {
     // Another sweep is not resumed into this directory.
     let other = study(r#""funnel.rho.rate" = [0.01, 0.3, 2.0]"#);
     assert!(auvmc::run::resume_study(&part, &other, Path::new("x.toml")).is_err());
-    // A sweep cannot be sharded.
-    let sharded = run_sweep(
-        &s,
-        &cpu(),
-        &RunOptions {
-            out: Some(temp("shard")),
-            shard: Some(auvmc::cluster::shard::Shard::new(0, 2).unwrap()),
-            ..Default::default()
-        },
-    );
-    assert!(sharded
-        .unwrap_err()
-        .downcast_ref::<auvmc::cluster::Refused>()
-        .is_some());
+    // Shards of the same sweep (--shard K/M at every point), merged: the unsharded table.
+    let shards: Vec<PathBuf> = (0..2)
+        .map(|k| {
+            let d = temp(&format!("shard{k}"));
+            let res = run_sweep(
+                &s,
+                &cpu(),
+                &RunOptions {
+                    out: Some(d.clone()),
+                    shard: Some(auvmc::cluster::shard::Shard::new(k, 2).unwrap()),
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            assert_eq!(res.shard.map(|x| x.index), Some(k));
+            assert!(!d.join("sweep.parquet").exists());
+            d
+        })
+        .collect();
+    let lone = auvmc::sweep::merge_sweep(&temp("lone"), &shards[..1], Vec::new());
+    assert!(lone.is_err(), "a merge of one shard of two was accepted");
+    let merged = temp("merged");
+    let res = auvmc::sweep::merge_sweep(&merged, &shards, Vec::new()).unwrap();
+    assert_eq!(res.requirements.len(), 3);
+    let m = read_parquet(&merged.join("sweep.parquet")).unwrap();
+    assert!(a.equals_missing(&m), "{a}\n{m}");
+    for d in shards.iter().chain([&merged]) {
+        std::fs::remove_dir_all(d).unwrap();
+    }
     std::fs::remove_dir_all(&full).unwrap();
     std::fs::remove_dir_all(&part).unwrap();
 }
