@@ -450,3 +450,87 @@ fn report_of_quick_study_from_batches_alone() {
     }
     let _ = std::fs::remove_dir_all(&res.dir);
 }
+
+/// The report of a sweep (1-D curves with bands, 2-D heat maps) loads in the browser: no script
+/// error, every plot sized, no horizontal overflow at 1280 px, the plots the HTML holds.
+#[test]
+fn sweep_reports_load_in_the_browser() {
+    let base = "[study]\nname = \"sw\"\nseed = 3\nsamples = 6\nhorizon_s = 3.0\n\n\
+                [[controller]]\npreset = \"tblf\"\n\n[[controller]]\npreset = \"backstepping\"\n\n\
+                [uncertainty]\n\"initial.x\" = { dist = \"normal\", std = 0.5 }\n\n\
+                [requirements]\nmax_p_leave_funnel = 0.6\n\n[sweep]\n";
+    for (tag, sweep, want) in [
+        (
+            "sweep1",
+            "\"funnel.rho.rate\" = { from = 0.01, to = 1.0, steps = 3, scale = \"log\" }",
+            vec!["sweep-p_leave_funnel", "sweep-p_breach_or_diverge"],
+        ),
+        (
+            "sweep2",
+            "\"funnel.rho.rate\" = [0.01, 1.0]\n\"funnel.rho.beta_inf\" = [1.25, 4.0]",
+            vec![
+                "sweep-heat-tblf-p_leave_funnel",
+                "sweep-heat-backstepping-p_breach_or_diverge",
+            ],
+        ),
+    ] {
+        let study = auvmc::study::parse_study(&format!("{base}{sweep}\n"), "sw.toml").unwrap();
+        let dir = fresh_dir(tag);
+        let res = auvmc::sweep::run_sweep(
+            &study,
+            &auvmc::backend::cpu::CpuBackend::new(auvmc::backend::cpu::Precision::F64),
+            &auvmc::run::RunOptions {
+                out: Some(dir.clone()),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let path = res.dir.join("report.html");
+        let html = std::fs::read_to_string(&path).unwrap();
+        let plots: Vec<String> = plots_in(&html).into_iter().map(|p| p.0).collect();
+        for w in &want {
+            assert!(
+                plots.iter().any(|p| p == w),
+                "{tag}: no plot {w} in {plots:?}"
+            );
+        }
+        if !Path::new(CHROMIUM).exists() {
+            if std::env::var("CI").as_deref() == Ok("true") {
+                panic!("{CHROMIUM} is missing under CI=true");
+            }
+            println!("skipping the browser check: {CHROMIUM} not found");
+            continue;
+        }
+        let url = format!("file://{}", path.canonicalize().unwrap().display());
+        let profile = fresh_dir(&format!("{tag}-profile"));
+        std::fs::create_dir_all(&profile).unwrap();
+        let (ok, dom, err) = run_with_timeout(
+            chromium(
+                &profile,
+                &["--dump-dom".into(), "--window-size=1280,1000".into()],
+                &url,
+            ),
+            Duration::from_secs(180),
+        );
+        let _ = std::fs::remove_dir_all(&profile);
+        assert!(ok && dom.contains("</html>"), "{tag}: chromium:\n{err}");
+        assert_eq!(
+            body_attr(&dom, "data-check").as_deref(),
+            Some("ok"),
+            "{tag}: js errors {:?}, unsized plots {:?}",
+            body_attr(&dom, "data-js-error"),
+            body_attr(&dom, "data-plots-unsized")
+        );
+        assert_eq!(
+            body_attr(&dom, "data-overflow").as_deref(),
+            Some("no"),
+            "{tag}"
+        );
+        assert_eq!(
+            body_attr(&dom, "data-plots"),
+            Some(plots.len().to_string()),
+            "{tag}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
