@@ -17,9 +17,9 @@
 //! resumes its batches, the rest run.
 
 use crate::backend::Backend;
+use crate::output;
 use crate::output::meta::{RunMeta, RunStatus};
 use crate::output::run_dir::{SAMPLES, STUDY_RESOLVED, SUMMARY, SUMMARY_MD};
-use crate::output::{self, read::col_f64, read::col_str};
 use crate::run::{run_study, RunOptions};
 use crate::stats::{quantile_linear, RequirementCheck, Verdict};
 use crate::study::sweep::{point_study, SweepSpec};
@@ -400,14 +400,22 @@ pub fn load(dir: &Path) -> Result<SweepData> {
                 )
             })?;
         let summary = output::read_parquet(&pd.join(SUMMARY))?;
-        let samples = output::read_parquet(&pd.join(SAMPLES))?;
-        let ctrl = col_str(&samples, "controller");
-        let margin = col_f64(&samples, "margin");
+        // One column of one controller at a time: a point's samples are never all in memory.
+        let samples = crate::stats::SampleTable::parquet(&pd.join(SAMPLES))?;
+        let mut margin_q = Vec::new();
+        for c in &study.controllers {
+            let mut m: Vec<f64> = samples
+                .f64_of(&c.name, "margin")?
+                .into_iter()
+                .flatten()
+                .filter(|m| !m.is_nan())
+                .collect();
+            m.sort_by(f64::total_cmp);
+            let q = |x: f64| (!m.is_empty()).then(|| quantile_linear(&m, x));
+            margin_q.push((q(0.05), q(0.5)));
+        }
         checks.push(meta.extra.requirements.clone().unwrap_or_default());
-        points.push(PointData {
-            summary,
-            margins: ctrl.into_iter().zip(margin).collect(),
-        });
+        points.push(PointData { summary, margin_q });
     }
     let ids = requirement_ids(&study);
     let table = sweep_table(&study, &spec, &points, &checks, &ids)?;
@@ -421,10 +429,11 @@ pub fn load(dir: &Path) -> Result<SweepData> {
     })
 }
 
-/// One point as read: its summary table and every run's (controller, margin).
+/// One point as read: its summary table and, per controller (in study order), the 5 % and 50 %
+/// quantiles of the run margin.
 pub struct PointData {
     pub summary: DataFrame,
-    pub margins: Vec<(Option<String>, Option<f64>)>,
+    pub margin_q: Vec<(Option<f64>, Option<f64>)>,
 }
 
 /// Stable names of the study's requirements, in the order a controller's checks come in
@@ -514,7 +523,7 @@ pub fn sweep_table(
     let mut req_p: Vec<Vec<Option<bool>>> = vec![Vec::new(); ids.len()];
     for (k, p) in points.iter().enumerate() {
         let values = spec.point(k);
-        for c in &controllers {
+        for (ci, c) in controllers.iter().enumerate() {
             point.push(k as u32);
             for (a, v) in axis.iter_mut().zip(&values) {
                 a.push(*v);
@@ -523,17 +532,8 @@ pub fn sweep_table(
             for (col, name) in copied.iter_mut().zip(COPIED) {
                 col.push(output::read::summary_value(&p.summary, c, name));
             }
-            let mut m: Vec<f64> = p
-                .margins
-                .iter()
-                .filter(|(cc, _)| cc.as_deref() == Some(c.as_str()))
-                .filter_map(|(_, m)| *m)
-                .filter(|m| !m.is_nan())
-                .collect();
-            m.sort_by(f64::total_cmp);
-            let q = |x: f64| (!m.is_empty()).then(|| quantile_linear(&m, x));
-            m05.push(q(0.05));
-            m50.push(q(0.5));
+            m05.push(p.margin_q[ci].0);
+            m50.push(p.margin_q[ci].1);
             let mine = checks_by_id(&checks[k], c, ids);
             let applies: Vec<bool> = mine.iter().flatten().map(|c| c.pass).collect();
             all_pass.push((!applies.is_empty()).then(|| applies.iter().all(|&x| x)));

@@ -169,9 +169,21 @@ fn every_point_runs_the_same_draws_and_a_faster_funnel_fails_more_runs() {
     );
     let x = f64s(&t, "funnel.rho.rate");
     let point = f64s(&t, "point");
+    let (m05, m50) = (f64s(&t, "margin_p05"), f64s(&t, "margin_p50"));
     for i in 0..t.height() {
         let k = point[i] as usize;
         assert_eq!(x[i], [0.01, 0.1, 0.3, 1.0][k]);
+        // The margin quantiles, from the point's own samples.
+        let pc = strs(&samples[k], "controller");
+        let mut m: Vec<f64> = f64s(&samples[k], "margin")
+            .into_iter()
+            .zip(&pc)
+            .filter(|(_, c)| **c == ctrl[i])
+            .map(|(v, _)| v)
+            .collect();
+        m.sort_by(f64::total_cmp);
+        assert_eq!(m05[i], auvmc::stats::quantile_linear(&m, 0.05));
+        assert_eq!(m50[i], auvmc::stats::quantile_linear(&m, 0.5));
         if ctrl[i] == "backstepping" {
             assert_eq!(nok[i] as usize, n_ok[k]);
             let left = 8 - n_ok[k] as u64;
