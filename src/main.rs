@@ -684,6 +684,10 @@ fn cmd_validate(path: PathBuf) -> Result<u8, Failure> {
         study.horizon_s,
         study.dt_s
     );
+    if study.sweep.is_some() {
+        let (points, one, all) = auvmc::sweep::cost(&study);
+        println!("sweep: {points} points x {one} runs = {all} runs");
+    }
     Ok(0)
 }
 
