@@ -387,6 +387,13 @@ fn load(path: &std::path::Path, samples: Option<u32>, seed: Option<u64>) -> Resu
     Ok(study)
 }
 
+/// Commands other than `run` take a sweep study at its written values: say so.
+fn warn_sweep(study: &Study, command: &str) {
+    if study.sweep.is_some() {
+        eprintln!("warning: auvmc {command} ignores [sweep]: it uses the study's own values of the swept keys (auvmc run runs the sweep)");
+    }
+}
+
 fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
     let resume = args.resume.clone();
     let study_path = args.study.clone().context("a study file is required")?;
@@ -550,6 +557,7 @@ fn search_interrupt() -> Arc<AtomicBool> {
 /// The study, the seed and the backend of a search; hints of bad input on stderr.
 fn search_setup(a: &SearchArgs) -> Result<(Study, u64, Box<dyn Backend>), Failure> {
     let study = load(&a.study, None, None)?;
+    warn_sweep(&study, "rare/falsify");
     let seed = a.seed.unwrap_or(study.seed);
     let (backend, line) = backend::select(a.backend, a.threads).context("--backend gpu")?;
     if let Some(line) = line {
@@ -693,6 +701,7 @@ fn cmd_validate(path: PathBuf) -> Result<u8, Failure> {
 
 fn cmd_verify(path: PathBuf, samples: Option<u32>, seed: Option<u64>) -> Result<u8, Failure> {
     let mut study = load(&path, None, seed)?;
+    warn_sweep(&study, "verify");
     study.samples = samples.unwrap_or(study.samples.min(256));
     study.validate()?;
     let gpu = auvmc::backend::gpu::GpuBackend::new()
@@ -719,6 +728,7 @@ fn cmd_verify(path: PathBuf, samples: Option<u32>, seed: Option<u64>) -> Result<
 
 fn cmd_sobol(args: SobolArgs) -> Result<u8, Failure> {
     let study = load(&args.study, None, args.seed)?;
+    warn_sweep(&study, "sobol");
     let n_base = args.n_base.unwrap_or(study.sensitivity.n_base);
     if let Err(e) = auvmc::stats::sobol::check_n_base(n_base) {
         let hi = n_base.clamp(2, 1 << 16).next_power_of_two().min(1 << 16);
@@ -760,6 +770,7 @@ fn cmd_sobol(args: SobolArgs) -> Result<u8, Failure> {
 
 fn cmd_bench(opts: auvmc::bench::BenchOptions) -> Result<u8, Failure> {
     let study = load(&opts.study, None, None)?;
+    warn_sweep(&study, "bench");
     let report = auvmc::bench::run(&study, &opts, |line| println!("{line}"))?;
     let path = auvmc::bench::write_json(&report, opts.json.as_deref())?;
     println!("bench results: {}", path.display());
