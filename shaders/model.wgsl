@@ -215,12 +215,14 @@ fn derivatives_at(m: VehicleGpu, att: Attitude, nu: array<f32, 5>, tau: array<f3
         r / cth,
     );
     let f = drift_actuated_at(m, sth, nu);
+    // The quadratic damping (absent from the nominal drift, docs/model.md#1-plant) joins the
+    // input or the linear damping under its division: no division more.
     out.nu_dot = array<f32, 5>(
-        f[0] + tau[0] / m.m11 + d[0],
-        -m.m11 / m.m22 * u * r - m.d22 / m.m22 * v + d[1],
-        m.m11 / m.m33 * u * q - m.d33 / m.m33 * w + d[2],
-        f[1] + tau[1] / m.m55 + d[3],
-        f[2] + tau[2] / m.m66 + d[4],
+        f[0] + (tau[0] - m.d11q * abs(u) * u) / m.m11 + d[0],
+        -m.m11 / m.m22 * u * r - (m.d22 + m.d22q * abs(v)) / m.m22 * v + d[1],
+        m.m11 / m.m33 * u * q - (m.d33 + m.d33q * abs(w)) / m.m33 * w + d[2],
+        f[1] + (tau[1] - m.d55q * abs(q) * q) / m.m55 + d[3],
+        f[2] + (tau[2] - m.d66q * abs(r) * r) / m.m66 + d[4],
     );
     return out;
 }

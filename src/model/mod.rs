@@ -11,7 +11,7 @@ pub use disturbance::{Disturbance, DisturbanceChannel, GaussMarkov};
 pub use errors::{error_kinematics, tracking_errors, Convention, ErrorKinematics, TrackingErrors};
 pub use funnel::{Funnel, Funnels};
 pub use reference::{Reference, Signal, Sine, MAX_SINES};
-pub use vehicle::{Vehicle, VehicleField, VEHICLE_FIELDS, VEHICLE_N, VEHICLE_PARAMS};
+pub use vehicle::{Sign, Vehicle, VehicleField, VEHICLE_FIELDS, VEHICLE_N, VEHICLE_PARAMS};
 
 /// `sin` and `cos` of the pitch and yaw angles, computed once per evaluation and shared by the
 /// kinematics, the errors and the plant.

@@ -2,28 +2,33 @@
 
 use crate::{Num, Real};
 
-/// The vehicle's parameters, the one list: `name: "unit", must_be_positive, "meaning";` in field
+/// The vehicle's parameters, the one list: `name: "unit", Sign, "meaning";` in field
 /// order. Every CPU-side spelling of the fields is generated from it: the [`Vehicle`] struct,
 /// [`VEHICLE_PARAMS`], [`VEHICLE_FIELDS`], [`Vehicle::to_array`] / [`Vehicle::from_array`], the
 /// study file's `[vehicle]` table (`study::schema::VehicleSection`) and the units of the
 /// `vehicle.*` quantities and their domains. `vehicle_fields!(my_macro)` calls
-/// `my_macro! { m11: "kg", true, "..."; ... }`, for a generator (such as the GPU layout) that
+/// `my_macro! { m11: "kg", Positive, "..."; ... }` (the sign rule a [`Sign`] variant), for a generator (such as the GPU layout) that
 /// needs the fields as tokens.
 #[macro_export]
 macro_rules! vehicle_fields {
     ($callback:ident) => {
         $callback! {
-            m11: "kg", true, "mass plus added mass in surge";
-            m22: "kg", true, "mass plus added mass in sway";
-            m33: "kg", true, "mass plus added mass in heave";
-            m55: "kg m²", true, "pitch inertia plus added inertia";
-            m66: "kg m²", true, "yaw inertia plus added inertia";
-            d11: "kg/s", true, "linear damping in surge";
-            d22: "kg/s", true, "linear damping in sway";
-            d33: "kg/s", true, "linear damping in heave";
-            d55: "kg m²/s", true, "linear damping in pitch";
-            d66: "kg m²/s", true, "linear damping in yaw";
-            rho_g_gml: "N m", false, "metacentric restoring moment coefficient rho g nabla GM_L (may be negative)";
+            m11: "kg", Positive, "mass plus added mass in surge";
+            m22: "kg", Positive, "mass plus added mass in sway";
+            m33: "kg", Positive, "mass plus added mass in heave";
+            m55: "kg m²", Positive, "pitch inertia plus added inertia";
+            m66: "kg m²", Positive, "yaw inertia plus added inertia";
+            d11: "kg/s", Positive, "linear damping in surge";
+            d22: "kg/s", Positive, "linear damping in sway";
+            d33: "kg/s", Positive, "linear damping in heave";
+            d55: "kg m²/s", Positive, "linear damping in pitch";
+            d66: "kg m²/s", Positive, "linear damping in yaw";
+            rho_g_gml: "N m", Any, "metacentric restoring moment coefficient rho g nabla GM_L (may be negative)";
+            d11q: "kg/m", NonNegative, "quadratic damping in surge, on |u| u (0: none; the controllers do not know it)";
+            d22q: "kg/m", NonNegative, "quadratic damping in sway, on |v| v (0: none)";
+            d33q: "kg/m", NonNegative, "quadratic damping in heave, on |w| w (0: none)";
+            d55q: "kg m²", NonNegative, "quadratic damping in pitch, on |q| q (0: none; the controllers do not know it)";
+            d66q: "kg m²", NonNegative, "quadratic damping in yaw, on |r| r (0: none; the controllers do not know it)";
         }
     };
 }
@@ -33,14 +38,25 @@ macro_rules! vehicle_fields {
 pub struct VehicleField {
     pub name: &'static str,
     pub unit: &'static str,
-    /// Must be positive (masses, inertias, damping); `false`: any finite value (the metacentric
-    /// coefficient: an unstable metacentre is a physical possibility).
-    pub positive: bool,
+    /// The values the parameter may take (besides being finite).
+    pub sign: Sign,
     pub doc: &'static str,
 }
 
+/// The sign rule of a vehicle parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sign {
+    /// `> 0`: masses, inertias, linear damping.
+    Positive,
+    /// `>= 0`: the quadratic damping terms (0: the term is absent).
+    NonNegative,
+    /// Any finite value: the metacentric coefficient (an unstable metacentre is a physical
+    /// possibility).
+    Any,
+}
+
 macro_rules! define_vehicle {
-    ($($f:ident : $unit:literal, $positive:literal, $doc:literal;)*) => {
+    ($($f:ident : $unit:literal, $sign:ident, $doc:literal;)*) => {
         /// Rigid-body and hydrodynamic parameters of the vehicle (fields and units: see
         /// [`VEHICLE_FIELDS`]).
         #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -50,7 +66,7 @@ macro_rules! define_vehicle {
 
         /// The vehicle parameters in field order (the order of [`Vehicle::to_array`]).
         pub const VEHICLE_FIELDS: [VehicleField; VEHICLE_N] = [
-            $(VehicleField { name: stringify!($f), unit: $unit, positive: $positive, doc: $doc },)*
+            $(VehicleField { name: stringify!($f), unit: $unit, sign: Sign::$sign, doc: $doc },)*
         ];
 
         /// Names of the vehicle parameters in field order (the order of [`Vehicle::to_array`]).
@@ -72,7 +88,7 @@ macro_rules! define_vehicle {
 }
 
 /// Number of vehicle parameters.
-pub const VEHICLE_N: usize = 11;
+pub const VEHICLE_N: usize = 16;
 
 vehicle_fields!(define_vehicle);
 
@@ -90,6 +106,11 @@ impl Vehicle<f64> {
         d55: 20.0,
         d66: 20.0,
         rho_g_gml: 5.0,
+        d11q: 0.0,
+        d22q: 0.0,
+        d33q: 0.0,
+        d55q: 0.0,
+        d66q: 0.0,
     };
 }
 
@@ -170,12 +191,15 @@ impl<T: Num> Vehicle<T> {
             r / cth,
         ];
         let [f_u, f_q, f_r] = self.drift_actuated_at(sth, nu);
+        // The quadratic damping (absent from the nominal drift, docs/model.md#1-plant) joins the
+        // input or the linear damping under its division (as the shader, where a division more
+        // costs registers); with the coefficients 0 the arithmetic is exactly the linear plant's.
         let nu_dot = [
-            f_u + tau[0] / self.m11 + d[0],
-            -self.m11 / self.m22 * u * r - self.d22 / self.m22 * v + d[1],
-            self.m11 / self.m33 * u * q - self.d33 / self.m33 * w + d[2],
-            f_q + tau[1] / self.m55 + d[3],
-            f_r + tau[2] / self.m66 + d[4],
+            f_u + (tau[0] - self.d11q * u.abs() * u) / self.m11 + d[0],
+            -self.m11 / self.m22 * u * r - (self.d22 + self.d22q * v.abs()) / self.m22 * v + d[1],
+            self.m11 / self.m33 * u * q - (self.d33 + self.d33q * w.abs()) / self.m33 * w + d[2],
+            f_q + (tau[1] - self.d55q * q.abs() * q) / self.m55 + d[3],
+            f_r + (tau[2] - self.d66q * r.abs() * r) / self.m66 + d[4],
         ];
         (eta_dot, nu_dot)
     }
@@ -199,8 +223,13 @@ mod tests {
             assert_eq!(VEHICLE_PARAMS[i], f.name);
             assert_eq!(obj[f.name].as_f64(), Some(a[i]), "{}", f.name);
             assert!(!f.unit.is_empty() && !f.doc.is_empty());
-            // Only the metacentric coefficient may be negative (or zero).
-            assert_eq!(f.positive, f.name != "rho_g_gml");
+            // Only the metacentric coefficient may be negative; the quadratic terms may be zero.
+            let want = match f.name {
+                "rho_g_gml" => Sign::Any,
+                n if n.ends_with('q') => Sign::NonNegative,
+                _ => Sign::Positive,
+            };
+            assert_eq!(f.sign, want, "{}", f.name);
         }
         assert_eq!(v.m11, 1.0);
         assert_eq!(v.rho_g_gml, 11.0);

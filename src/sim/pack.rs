@@ -214,7 +214,7 @@ mod tests {
     use crate::scenario::{paper_instance, paper_setup};
     use crate::sim::simulate;
 
-    /// A varied list: perturbed masses and starts, Gauss-Markov currents, an infeasible start and
+    /// A varied list: perturbed masses and starts, quadratic damping, Gauss-Markov currents, an infeasible start and
     /// runs that end early (breach, divergence) next to runs that reach the horizon.
     fn instances() -> Vec<Instance<f64>> {
         (0..23u32)
@@ -224,6 +224,14 @@ mod tests {
                 let f = (s as f64 * 0.7).sin();
                 inst.vehicle.m11 *= 1.0 + 0.05 * f;
                 inst.vehicle.d22 *= 1.0 - 0.2 * (s as f64 * 1.3).cos();
+                if s % 2 == 0 {
+                    // Quadratic damping on every other lane, zero on the rest.
+                    inst.vehicle.d11q = 5.0 * (1.0 + f);
+                    inst.vehicle.d22q = 40.0;
+                    inst.vehicle.d33q = 30.0 + s as f64;
+                    inst.vehicle.d55q = 3.0;
+                    inst.vehicle.d66q = 2.0 + 0.1 * s as f64;
+                }
                 inst.eta0[0] += 2.0 * f;
                 inst.eta0[4] += 0.3 * (s as f64 * 0.4).cos();
                 inst.nu0[0] = 0.2 * f;

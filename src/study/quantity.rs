@@ -6,7 +6,7 @@
 //! are made uncertain or certain.
 
 use crate::model::disturbance::{CHANNEL_NAMES, DISTURBANCE_CHANNELS};
-use crate::model::{Disturbance, Vehicle, MAX_SINES, VEHICLE_FIELDS, VEHICLE_PARAMS};
+use crate::model::{Disturbance, Sign, Vehicle, MAX_SINES, VEHICLE_FIELDS, VEHICLE_PARAMS};
 use crate::sea::{SeaParams, SEA_FIELDS, SEA_N};
 use crate::sim::{Instance, Limits};
 
@@ -211,10 +211,11 @@ impl QuantityRef {
     pub fn domain(&self, limits: &Limits<f64>) -> (f64, f64, bool) {
         let sym = |x: f64| (-x, x, false);
         match *self {
-            QuantityRef::Vehicle(i) if !VEHICLE_FIELDS[i].positive => {
-                (f64::NEG_INFINITY, f64::INFINITY, false)
-            }
-            QuantityRef::Vehicle(_) => (0.0, f64::INFINITY, true),
+            QuantityRef::Vehicle(i) => match VEHICLE_FIELDS[i].sign {
+                Sign::Any => (f64::NEG_INFINITY, f64::INFINITY, false),
+                Sign::NonNegative => (0.0, f64::INFINITY, false),
+                Sign::Positive => (0.0, f64::INFINITY, true),
+            },
             QuantityRef::Initial(0..=2) => sym(limits.max_abs_position_m),
             QuantityRef::Initial(3) => sym(limits.max_abs_pitch_rad),
             QuantityRef::Initial(5..=7) => sym(limits.max_speed_mps),
@@ -233,6 +234,9 @@ impl QuantityRef {
     /// What the domain means, for messages.
     pub fn domain_reason(&self) -> &'static str {
         match *self {
+            QuantityRef::Vehicle(i) if VEHICLE_FIELDS[i].sign == Sign::NonNegative => {
+                "a quadratic damping coefficient cannot be negative"
+            }
             QuantityRef::Vehicle(_) => "masses, inertias and damping coefficients must be positive",
             QuantityRef::Initial(_) => "an initial state outside [limits] diverges at t = 0",
             QuantityRef::Disturbance(_, DistField::GmSigma) => {

@@ -111,7 +111,7 @@ pub struct StudySection {
 }
 
 macro_rules! define_vehicle_section {
-    ($($f:ident : $unit:literal, $positive:literal, $doc:literal;)*) => {
+    ($($f:ident : $unit:literal, $sign:ident, $doc:literal;)*) => {
         /// The `[vehicle]` table: any of the vehicle's parameters (the fields of
         /// [`crate::vehicle_fields`]), the others taken from the paper's vehicle.
         #[derive(Debug, Clone, Default, Deserialize, Serialize)]

@@ -7,7 +7,7 @@ use super::sampler::unit_bounds;
 use super::{Distribution, Study};
 use crate::control::{Law, MAX_RBF_LEVELS};
 use crate::model::disturbance::CHANNEL_NAMES;
-use crate::model::{tracking_errors, VEHICLE_PARAMS};
+use crate::model::{tracking_errors, Sign, VEHICLE_FIELDS};
 use crate::study::quantity::INITIAL_NAMES;
 use crate::study::schema::{gains_to_array, GAIN_NAMES};
 
@@ -112,12 +112,20 @@ fn study_section(s: &Study) -> Result<(), Issue> {
 }
 
 fn vehicle(s: &Study) -> Result<(), Issue> {
-    for (name, x) in VEHICLE_PARAMS.iter().zip(s.nominal_vehicle.to_array()) {
+    for (f, x) in VEHICLE_FIELDS.iter().zip(s.nominal_vehicle.to_array()) {
+        let name = f.name;
         let at = p(&["vehicle", name]);
         finite(at.clone(), &format!("vehicle.{name}"), x)?;
-        if *name != "rho_g_gml" && x <= 0.0 {
-            return Err(Issue::invalid(at, format!("vehicle.{name} = {x} must be positive"))
-                .hint("masses, inertias (m..) and damping coefficients (d..) are > 0; only rho_g_gml may be negative"));
+        match f.sign {
+            Sign::Positive if x <= 0.0 => {
+                return Err(Issue::invalid(at, format!("vehicle.{name} = {x} must be positive"))
+                .hint("masses, inertias (m..) and linear damping coefficients (d..) are > 0; only rho_g_gml may be negative, the quadratic terms (d..q) zero"));
+            }
+            Sign::NonNegative if x < 0.0 => {
+                return Err(Issue::invalid(at, format!("vehicle.{name} = {x} must be >= 0"))
+                .hint("a quadratic damping coefficient (d..q) is the magnitude of the drag on |x| x: 0 (none) or positive, a negative one would push the vehicle faster"));
+            }
+            _ => {}
         }
     }
     Ok(())

@@ -228,3 +228,42 @@ pub fn mirrored_start(mut inst: Instance<f64>) -> Instance<f64> {
     inst.eta0[4] += std::f64::consts::PI;
     inst
 }
+
+/// A coasting vehicle with only quadratic damping in one channel (`0`: surge, `4`: yaw): the
+/// open-loop preset with zero inputs, no linear damping, no disturbance, started with velocity
+/// `x0` in that channel alone (the others stay 0: their equations are then identically 0). The
+/// closed form of `m x' = -dq |x| x` is `x(t) = x0 / (1 + dq x0 t / m)` (`x0 > 0`); returns the
+/// setup, the instance and `(m, dq)`.
+pub fn quadratic_coast(
+    channel: usize,
+    x0: f64,
+    horizon_s: f64,
+) -> (Setup<f64>, Instance<f64>, f64, f64) {
+    let (mut setup, mut inst) = open_loop([0.0; 3], horizon_s);
+    setup.limits.max_abs_position_m = 1e6;
+    setup.limits.max_speed_mps = 100.0;
+    setup.limits.max_rate_radps = 100.0;
+    inst.nu0 = [0.0; 5];
+    inst.nu0[channel] = x0;
+    let mut v = Vehicle {
+        d11: 0.0,
+        d22: 0.0,
+        d33: 0.0,
+        d55: 0.0,
+        d66: 0.0,
+        ..Vehicle::PAPER
+    };
+    let (m, dq) = match channel {
+        0 => {
+            v.d11q = 16.0;
+            (v.m11, v.d11q)
+        }
+        4 => {
+            v.d66q = 9.4;
+            (v.m66, v.d66q)
+        }
+        _ => unreachable!("surge (0) or yaw (4)"),
+    };
+    inst.vehicle = v;
+    (setup, inst, m, dq)
+}

@@ -145,3 +145,33 @@ fn constant_pitch_torque_settles_where_the_restoring_moment_balances_it() {
     );
     assert!(last.state[state::NU + 3].abs() < 1e-9);
 }
+
+/// Quadratic damping against the closed form of a coasting vehicle, `x(t) = x0 / (1 + dq x0 t /
+/// m)`, in surge (`d11q`, kg/m) and yaw (`d66q`, kg m²), on the f64 CPU path (RK4 at dt = 0.01 s:
+/// the error is O(dt^4), far below 1e-9).
+#[test]
+fn quadratic_damping_coasts_like_its_closed_form() {
+    for (channel, x0) in [(0usize, 1.5), (4, 0.3)] {
+        let (setup, inst, m, dq) = crate::cases::quadratic_coast(channel, x0, 10.0);
+        let (out, rows) = simulate(&setup, &inst, Some(1));
+        assert!(matches!(out.status, Status::Ok | Status::BoundViolated), "{out:?}");
+        let rows = rows.unwrap();
+        assert!(rows.len() > 900, "{} rows", rows.len());
+        let mut worst = 0.0f64;
+        for r in &rows {
+            let want = x0 / (1.0 + dq * x0 * r.t / m);
+            worst = worst.max((r.state[state::NU + channel] - want).abs());
+            for k in (0..5).filter(|&k| k != channel) {
+                assert_eq!(r.state[state::NU + k], 0.0, "channel {k} at t = {}", r.t);
+            }
+        }
+        let last = rows.last().unwrap();
+        let end = last.state[state::NU + channel];
+        assert!(
+            end < 0.5 * x0,
+            "channel {channel}: {end} at t = {} has barely slowed",
+            last.t
+        );
+        assert!(worst < 1e-9, "channel {channel}: largest error {worst:e}");
+    }
+}

@@ -1335,3 +1335,38 @@ fn gpu_sea_throughput() {
         eprintln!("{line}");
     }
 }
+
+/// The shader's quadratic damping is the CPU's: coasting in surge and yaw (`cases::
+/// quadratic_coast`), the GPU trace against the f32 CPU trace and both against the closed form.
+#[test]
+fn gpu_quadratic_damping_matches_cpu_f32_and_the_closed_form() {
+    let Some(g) = gpu() else { return };
+    let c32 = cpu32();
+    for (channel, x0) in [(0usize, 1.5), (4, 0.3)] {
+        let (setup, inst, m, dq) = crate::cases::quadratic_coast(channel, x0, 10.0);
+        let traces = [TraceRequest {
+            index: 0,
+            every_steps: 10,
+        }];
+        let a = g.run(&setup, &[inst], &traces).unwrap();
+        let b = c32.run(&setup, &[inst], &traces).unwrap();
+        assert_eq!(a.outcomes[0].status, b.outcomes[0].status);
+        assert!(matches!(b.outcomes[0].status, Status::Ok | Status::BoundViolated));
+        let (ta, tb) = (&a.traces[0].1, &b.traces[0].1);
+        assert_eq!(ta.len(), tb.len());
+        assert!(ta.len() > 90, "{} rows", ta.len());
+        for (ra, rb) in ta.iter().zip(tb) {
+            let (x, y) = (
+                ra.state[auvmc::sim::state::NU + channel],
+                rb.state[auvmc::sim::state::NU + channel],
+            );
+            let want = x0 / (1.0 + dq * x0 * rb.t / m);
+            assert!((x - y).abs() < 1e-5 * x0, "t = {}: gpu {x}, cpu {y}", rb.t);
+            assert!(
+                (y - want).abs() < 1e-5 * x0,
+                "t = {}: cpu {y}, closed form {want}",
+                rb.t
+            );
+        }
+    }
+}

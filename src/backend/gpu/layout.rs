@@ -168,6 +168,11 @@ gpu_structs! {
         pub d55: f32,
         pub d66: f32,
         pub rho_g_gml: f32,
+        pub d11q: f32,
+        pub d22q: f32,
+        pub d33q: f32,
+        pub d55q: f32,
+        pub d66q: f32,
     }
 
     /// `Limits` of src/sim/mod.rs.
@@ -449,7 +454,7 @@ impl RbfGpu {
 /// `VehicleGpu::from_vehicle`, field by field from the vehicle's one list (`vehicle_fields!`): a
 /// parameter added there and not to `VehicleGpu` (or the reverse) does not compile.
 macro_rules! vehicle_gpu_from {
-    ($($f:ident : $unit:literal, $positive:literal, $doc:literal;)*) => {
+    ($($f:ident : $unit:literal, $sign:ident, $doc:literal;)*) => {
         impl VehicleGpu {
             pub fn from_vehicle(v: &Vehicle<f32>) -> Self {
                 VehicleGpu { $($f: v.$f,)* }
