@@ -484,6 +484,15 @@ fn out_of_range_values_get_lines() {
         "must be positive",
     );
     assert_bad("[vehicle]\nm11 = nan\n", ErrorKind::Invalid, 2, "finite");
+    // A quadratic damping term may be 0 (the default) but not negative.
+    let e = assert_bad(
+        "[vehicle]\nd11q = 0.0\nd66q = -9.4\n",
+        ErrorKind::Invalid,
+        3,
+        "vehicle.d66q = -9.4 must be >= 0",
+    );
+    assert!(e.to_string().contains("quadratic damping"), "{e}");
+    parse("[vehicle]\nd11q = 0.0\nd22q = 131.0\n");
     assert_bad(
         "[study]\nname = \"x\"\ndt_s = 0\n",
         ErrorKind::Invalid,
