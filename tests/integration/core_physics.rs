@@ -154,7 +154,10 @@ fn quadratic_damping_coasts_like_its_closed_form() {
     for (channel, x0) in [(0usize, 1.5), (4, 0.3)] {
         let (setup, inst, m, dq) = crate::cases::quadratic_coast(channel, x0, 10.0);
         let (out, rows) = simulate(&setup, &inst, Some(1));
-        assert!(matches!(out.status, Status::Ok | Status::BoundViolated), "{out:?}");
+        assert!(
+            matches!(out.status, Status::Ok | Status::BoundViolated),
+            "{out:?}"
+        );
         let rows = rows.unwrap();
         assert!(rows.len() > 900, "{} rows", rows.len());
         let mut worst = 0.0f64;

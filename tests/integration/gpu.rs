@@ -53,7 +53,9 @@ fn varied(n: usize, seed: u64) -> Vec<Instance<f64>> {
             let mut inst = paper_instance();
             inst.sample = i as u32;
             let mut v = inst.vehicle.to_array();
-            for x in &mut v {
+            // The parameters the paper's vehicle has (the quadratic damping, 0, is left out and
+            // draws nothing: the instances are those from before it existed).
+            for x in v.iter_mut().filter(|x| **x != 0.0) {
                 *x *= p.uniform(0.8, 1.2);
             }
             inst.vehicle = auvmc::model::Vehicle::from_array(v);
@@ -1351,7 +1353,10 @@ fn gpu_quadratic_damping_matches_cpu_f32_and_the_closed_form() {
         let a = g.run(&setup, &[inst], &traces).unwrap();
         let b = c32.run(&setup, &[inst], &traces).unwrap();
         assert_eq!(a.outcomes[0].status, b.outcomes[0].status);
-        assert!(matches!(b.outcomes[0].status, Status::Ok | Status::BoundViolated));
+        assert!(matches!(
+            b.outcomes[0].status,
+            Status::Ok | Status::BoundViolated
+        ));
         let (ta, tb) = (&a.traces[0].1, &b.traces[0].1);
         assert_eq!(ta.len(), tb.len());
         assert!(ta.len() > 90, "{} rows", ta.len());
