@@ -390,46 +390,40 @@ fn sim_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<function, 
     if (at_point(inst, k, *x, ev.z, ev.beta, ev.tau, ev.tau_cmd, ev.breached)) {
         return true;
     }
-    // `rk4_step`; a barrier breach at an inner stage stops the run at that stage's time.
-    let t = f32(k) * dt;
-    let mid = time_terms_at(inst, t + dt / 2.0);
-    let half = dt / 2.0;
-    var xs: array<f32, STATE_N>;
-    for (var i = 0u; i < STATE_N; i = i + 1u) {
-        xs[i] = (*x)[i] + ev.dx[i] * half;
-    }
-    let e2 = dynamics_at(inst, mid, *gm, xs);
-    if (e2.breached != 0u) {
-        sim_done(inst, STATUS_BARRIER_BREACHED, e2.breached, k, 0.5, k);
-        return true;
-    }
+    // `rk4_step`; a barrier breach at an inner stage stops the run at that stage's time. Stages
+    // 2-4 are one loop: one copy of the closed loop in the kernel, and each stage evaluates its
+    // time terms afresh (stage 3 repeats stage 2's), so nothing of a stage but the running sum
+    // stays live into the next (docs/gpu.md#fit-on-real-gpus-registers-spills-occupancy).
     // The slopes are summed as they come (`k1 + 2 k2`, then `+ 2 k3`, then `+ k4`), so that one
     // running sum, not three slopes, stays live through the later stages: the last bits differ
     // from the CPU's `x + (k1 + (k2 + k3) 2 + k4) dt/6`, within `auvmc verify`'s tolerances.
-    var acc: array<f32, STATE_N>;
-    for (var i = 0u; i < STATE_N; i = i + 1u) {
-        xs[i] = (*x)[i] + e2.dx[i] * half;
-        acc[i] = ev.dx[i] + e2.dx[i] * 2.0;
-    }
-    let e3 = dynamics_at(inst, mid, *gm, xs);
-    if (e3.breached != 0u) {
-        sim_done(inst, STATUS_BARRIER_BREACHED, e3.breached, k, 0.5, k);
-        return true;
-    }
-    for (var i = 0u; i < STATE_N; i = i + 1u) {
-        xs[i] = (*x)[i] + e3.dx[i] * dt;
-        acc[i] = acc[i] + e3.dx[i] * 2.0;
-    }
-    // Stage 4 sits at t + dt, the next step point at (k + 1) dt: equal but for rounding, and both
-    // are kept as they are (as on the CPU).
-    let e4 = dynamics_at(inst, time_terms_at(inst, t + dt), *gm, xs);
-    if (e4.breached != 0u) {
-        sim_done(inst, STATUS_BARRIER_BREACHED, e4.breached, k, 1.0, k);
-        return true;
+    let t = f32(k) * dt;
+    var acc = ev.dx;
+    var slope = ev.dx;
+    for (var s = 1u; s < 4u; s = s + 1u) {
+        // Stage 4 sits at t + dt, the next step point at (k + 1) dt: equal but for rounding, and
+        // both are kept as they are (as on the CPU).
+        let last = s == 3u;
+        let h = select(dt / 2.0, dt, last);
+        var xs: array<f32, STATE_N>;
+        for (var i = 0u; i < STATE_N; i = i + 1u) {
+            xs[i] = (*x)[i] + slope[i] * h;
+        }
+        let e = dynamics_at(inst, time_terms_at(inst, t + h), *gm, xs);
+        if (e.breached != 0u) {
+            sim_done(inst, STATUS_BARRIER_BREACHED, e.breached, k, select(0.5, 1.0, last), k);
+            return true;
+        }
+        // Weight 2 for stages 2 and 3, 1 for stage 4 (exact: the sum is the one written out).
+        let w = select(2.0, 1.0, last);
+        for (var i = 0u; i < STATE_N; i = i + 1u) {
+            acc[i] = acc[i] + e.dx[i] * w;
+        }
+        slope = e.dx;
     }
     let w6 = dt / 6.0;
     for (var i = 0u; i < STATE_N; i = i + 1u) {
-        (*x)[i] = (*x)[i] + (acc[i] + e4.dx[i]) * w6;
+        (*x)[i] = (*x)[i] + acc[i] * w6;
     }
     track_advance(inst, gm, k);
     *kp = k + 1u;
