@@ -4,10 +4,12 @@
 
 pub mod barrier;
 pub mod channel;
+pub mod los_pid;
 pub mod presets;
 
 pub use barrier::{Barrier, BarrierEval};
 pub use channel::{channel_law, virtual_law, ChannelInput, ChannelOutput, LawFlags};
+pub use los_pid::{LosPid, Pid};
 
 use crate::model::Vehicle;
 use crate::{Num, Real};
@@ -197,6 +199,9 @@ pub enum Law<T = f64> {
     Pattern,
     /// Constant inputs `(tau_u [N], tau_q [N m], tau_r [N m])`, for plant checks.
     OpenLoop { tau: [T; 3] },
+    /// LOS guidance with PID autopilots (docs/model.md#15-the-los-pid-baseline): no barrier, no
+    /// funnel in the law; the funnel outcomes are measured on its errors all the same.
+    LosPid(LosPid<T>),
 }
 
 /// A fully resolved controller: the law, its switches, its gains and the nominal model it uses.
@@ -231,6 +236,7 @@ impl<T: Real> Controller<T> {
                 Law::OpenLoop { tau } => Law::OpenLoop {
                     tau: tau.map(|x| U::c(x.to_f64())),
                 },
+                Law::LosPid(g) => Law::LosPid(g.cast()),
             },
             barrier: self.barrier,
             finite_time: self.finite_time,
@@ -258,11 +264,11 @@ impl<T: Real> Controller<T> {
     }
 
     /// The stand-off `rho_d` [m] its rho channel steers to: `rho_standoff_m` for the pattern law,
-    /// 0 for an open-loop controller (which has no rho channel).
+    /// 0 for an open-loop or LOS + PID controller (which have no rho channel).
     pub fn rho_d(&self) -> T {
         match self.law {
             Law::Pattern => self.rho_standoff_m,
-            Law::OpenLoop { .. } => T::zero(),
+            Law::OpenLoop { .. } | Law::LosPid(_) => T::zero(),
         }
     }
 

@@ -1,4 +1,5 @@
-//! Named controllers: the four of the paper's comparison and an open-loop one.
+//! Named controllers: the four of the paper's comparison, the LOS + PID baseline practitioners fly
+//! and an open-loop one.
 //!
 //! All four closed-loop presets are the same pattern with the gains of
 //! docs/model.md#8-controllers-and-presets (the paper's, plus the stated defaults for what it
@@ -6,11 +7,12 @@
 //! MLP compensation and the nominal-model compensation are on in all four so that the comparison
 //! isolates the barrier and the finite-time terms.
 
-use super::{Barrier, ChannelGains, Controller, Law, Rbf};
+use super::los_pid::DESIGN_OMEGA_RADPS;
+use super::{Barrier, ChannelGains, Controller, Law, LosPid, Rbf};
 use crate::model::Vehicle;
 
 /// A preset's name and one line about it.
-pub const PRESETS: [(&str, &str); 5] = [
+pub const PRESETS: [(&str, &str); 6] = [
     (
         "tblf",
         "the proposed controller: tan-type barrier, finite-time terms, MLP compensation",
@@ -26,6 +28,10 @@ pub const PRESETS: [(&str, &str); 5] = [
     (
         "backstepping",
         "traditional backstepping: quadratic V, no finite-time terms",
+    ),
+    (
+        "los_pid",
+        "LOS guidance towards the moving target with PID autopilots of speed, pitch and heading (pole-placement gains)",
     ),
     (
         "open_loop",
@@ -98,6 +104,10 @@ pub fn preset(name: &str, nominal: Vehicle<f64>) -> Option<Controller<f64>> {
         "backstepping" => Controller {
             barrier: Barrier::Quadratic,
             finite_time: false,
+            ..base
+        },
+        "los_pid" => Controller {
+            law: Law::LosPid(LosPid::design(&nominal, DESIGN_OMEGA_RADPS)),
             ..base
         },
         "open_loop" => Controller {

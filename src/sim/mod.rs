@@ -16,7 +16,7 @@ pub use outcome::{
 pub use state::State;
 
 use crate::control::channel::{channel_law, virtual_law, ChannelInput, ChannelOutput, LawFlags};
-use crate::control::{Controller, Law};
+use crate::control::{los_pid, Controller, Law};
 use crate::model::errors::{error_kinematics_at, tracking_errors_at};
 use crate::model::{
     error_kinematics, tracking_errors, Attitude, Convention, Disturbance, Funnels, GaussMarkov,
@@ -247,10 +247,12 @@ pub struct LawEval<T: Num> {
 }
 
 /// The controller at the time terms `tt`, reading the pose `eta`, the velocities `nu` (true or
-/// measured) and its own states from `x` (`state::ALPHA_C ..`).
+/// measured) and its own states from `x` (`state::ALPHA_C ..`); `sea` holds the actuators' limits
+/// the LOS + PID law's anti-windup knows (when the study has actuators).
 #[inline(always)]
 pub fn law_at<T: Num>(
     setup: &Setup<T::Scalar>,
+    sea: &SeaParams<T>,
     tt: &TimeTerms<T>,
     att: &Attitude<T>,
     eta: &[T; 5],
@@ -266,6 +268,22 @@ pub fn law_at<T: Num>(
     let ctrl = &setup.controller;
     match ctrl.law {
         Law::OpenLoop { tau: tau_ol } => tau = tau_ol.map(T::splat),
+        Law::LosPid(g) => {
+            let sp = los_pid::guidance(&g, &[eta[0], eta[1], eta[2]], &tt.pd, &tt.pd_dot);
+            let e = los_pid::loop_errors(&sp, eta, nu);
+            let rate = los_pid::loop_rates(nu);
+            for j in 0..3 {
+                tau[j] = los_pid::pid_command(&g.loops[j], e[j], rate[j], x[state::LAMBDA + j]);
+            }
+            let sat = if setup.sea.actuators {
+                actuator::saturate(sea, &tau, nu[0])
+            } else {
+                tau
+            };
+            for j in 0..3 {
+                dctrl[3 + j] = los_pid::pid_integral_rate(&g.loops[j], e[j], tau[j], sat[j]);
+            }
+        }
         Law::Pattern => {
             let kin = error_kinematics_at(att, nu, &tt.pd_dot, &errors, setup.convention);
             let nominal = ctrl.nominal.splat::<T>();
@@ -378,7 +396,7 @@ pub fn dynamics_at<T: Num>(
     let eta = state::eta(x);
     let nu = state::nu(x);
     let att = Attitude::of(eta[3], eta[4]);
-    let law = law_at(setup, tt, &att, &eta, &nu, x);
+    let law = law_at(setup, sea, tt, &att, &eta, &nu, x);
     let mut dx = State::<T>::from_element(T::zero());
     for i in 0..9 {
         dx[state::ALPHA_C + i] = law.dctrl[i];

@@ -309,7 +309,7 @@ pub(crate) mod tests {
 
     #[test]
     fn f64_packs_equal_scalar_runs_bit_for_bit() {
-        for c in ["tblf", "log_blf", "ft_quadratic", "backstepping"] {
+        for c in ["tblf", "log_blf", "ft_quadratic", "backstepping", "los_pid"] {
             check::<PackF64>(c, 400, 23);
         }
         check::<PackF64>("tblf", 50, 2); // fewer instances than lanes
@@ -324,6 +324,7 @@ pub(crate) mod tests {
             "ft_quadratic",
             "backstepping",
             "open_loop",
+            "los_pid",
         ] {
             check::<PackF32>(c, 400, 23);
         }

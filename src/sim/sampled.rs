@@ -21,7 +21,7 @@ use super::{
 use crate::lanes::{from_fn, MAX_LANES};
 use crate::model::{Attitude, Disturbance, Vehicle};
 use crate::sea::sensor::{Sensors, MEASURED_N};
-use crate::sea::{actuator, MAX_DELAY_SAMPLES};
+use crate::sea::{actuator, SeaParams, MAX_DELAY_SAMPLES};
 use crate::{Num, Real};
 
 /// The actuator chain of one run: the delay line, the rate limiter's last output and the lag.
@@ -224,9 +224,12 @@ pub fn run_sampled<L: Num>(
         let vehicle = Vehicle::from_array(std::array::from_fn(|p| {
             from_fn(|i| inst(i).vehicle.to_array()[p])
         }));
-        (vehicle, Disturbance::gather(|i| &inst(i).disturbance))
+        let sea = SeaParams::from_array(std::array::from_fn(|p| {
+            from_fn(|i| inst(i).sea.to_array()[p])
+        }));
+        (vehicle, Disturbance::gather(|i| &inst(i).disturbance), sea)
     };
-    let (mut vehicle, mut dist) = gather(&lanes);
+    let (mut vehicle, mut dist, mut sea_pack) = gather(&lanes);
     let lane3 = |a: &[L; 3], i: usize| -> [L::Scalar; 3] { a.map(|v| v.lane(i)) };
     let mut g = 0u32; // the pack's step count: every running lane has k = g (mod ns)
     while lanes.iter().any(|l| l.active) || next < instances.len() {
@@ -242,7 +245,7 @@ pub fn run_sampled<L: Num>(
                 }
             }
             if refilled {
-                (vehicle, dist) = gather(&lanes);
+                (vehicle, dist, sea_pack) = gather(&lanes);
             }
         }
         let t: L = from_fn(|i| L::Scalar::of_u32(lanes[i].track.k) * dt);
@@ -295,7 +298,7 @@ pub fn run_sampled<L: Num>(
             let eta_m = [m[0], m[1], m[2], m[3], m[4]];
             let nu_m = [m[5], m[6], m[7], m[8], m[9]];
             let att_m = Attitude::of(eta_m[3], eta_m[4]);
-            let law = law_at(setup, &now, &att_m, &eta_m, &nu_m, &x);
+            let law = law_at(setup, &sea_pack, &now, &att_m, &eta_m, &nu_m, &x);
             for (i, lane) in lanes.iter_mut().enumerate() {
                 if !lane.active {
                     continue;
@@ -525,6 +528,7 @@ mod tests {
             "ft_quadratic",
             "backstepping",
             "open_loop",
+            "los_pid",
         ] {
             check::<PackF64>(c, 600, 21);
             check::<PackF32>(c, 600, 21);

@@ -350,7 +350,7 @@ pub(crate) fn resolve(
                 if let Some(tau) = c.open_loop_tau {
                     match &mut ctrl.law {
                         crate::control::Law::OpenLoop { tau: t } => *t = tau,
-                        crate::control::Law::Pattern => {
+                        crate::control::Law::Pattern | crate::control::Law::LosPid(_) => {
                             return Err(Issue::invalid(
                                 at.k("open_loop_tau"),
                                 format!(
@@ -359,6 +359,21 @@ pub(crate) fn resolve(
                             ),
                             )
                             .hint("remove open_loop_tau, or set preset = \"open_loop\""))
+                        }
+                    }
+                }
+                if let Some(spec) = &c.los_pid {
+                    match &mut ctrl.law {
+                        crate::control::Law::LosPid(g) => spec.apply(g),
+                        _ => {
+                            return Err(Issue::invalid(
+                                at.k("los_pid"),
+                                format!(
+                                    "[controller.los_pid] applies only to the preset `los_pid`, not `{}`",
+                                    c.preset
+                                ),
+                            )
+                            .hint("remove the los_pid table, or set preset = \"los_pid\""))
                         }
                     }
                 }

@@ -481,6 +481,90 @@ pub struct ControllerSection {
     pub psi: Option<GainsSpec>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rbf: Option<RbfSpec>,
+    /// The guidance and autopilot gains of the preset `los_pid`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub los_pid: Option<LosPidSpec>,
+}
+
+/// Overrides of the `los_pid` preset's parameters (`[controller.los_pid]`, studies/README.md).
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LosPidSpec {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lookahead_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub approach_speed_mps: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_pitch_rad: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kp_u: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ki_u: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tt_u_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kp_theta: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ki_theta: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kd_theta: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tt_theta_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kp_psi: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ki_psi: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kd_psi: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tt_psi_s: Option<f64>,
+}
+
+impl LosPidSpec {
+    /// Every key given here written into `g`.
+    pub fn apply(&self, g: &mut crate::control::LosPid<f64>) {
+        let set = |dst: &mut f64, src: Option<f64>| {
+            if let Some(x) = src {
+                *dst = x;
+            }
+        };
+        set(&mut g.lookahead_m, self.lookahead_m);
+        set(&mut g.approach_speed_mps, self.approach_speed_mps);
+        set(&mut g.max_pitch_rad, self.max_pitch_rad);
+        let [u, q, r] = &mut g.loops;
+        set(&mut u.kp, self.kp_u);
+        set(&mut u.ki, self.ki_u);
+        set(&mut u.tt_s, self.tt_u_s);
+        set(&mut q.kp, self.kp_theta);
+        set(&mut q.ki, self.ki_theta);
+        set(&mut q.kd, self.kd_theta);
+        set(&mut q.tt_s, self.tt_theta_s);
+        set(&mut r.kp, self.kp_psi);
+        set(&mut r.ki, self.ki_psi);
+        set(&mut r.kd, self.kd_psi);
+        set(&mut r.tt_s, self.tt_psi_s);
+    }
+
+    /// Every parameter of `g` as a key (the resolved file).
+    pub fn from_law(g: &crate::control::LosPid<f64>) -> Self {
+        let [u, q, r] = g.loops;
+        LosPidSpec {
+            lookahead_m: Some(g.lookahead_m),
+            approach_speed_mps: Some(g.approach_speed_mps),
+            max_pitch_rad: Some(g.max_pitch_rad),
+            kp_u: Some(u.kp),
+            ki_u: Some(u.ki),
+            tt_u_s: Some(u.tt_s),
+            kp_theta: Some(q.kp),
+            ki_theta: Some(q.ki),
+            kd_theta: Some(q.kd),
+            tt_theta_s: Some(q.tt_s),
+            kp_psi: Some(r.kp),
+            ki_psi: Some(r.ki),
+            kd_psi: Some(r.kd),
+            tt_psi_s: Some(r.tt_s),
+        }
+    }
 }
 
 /// Per-channel settling requirements.

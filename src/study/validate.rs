@@ -344,6 +344,59 @@ fn controllers(s: &Study) -> Result<(), Issue> {
                     )?;
                 }
             }
+            Law::LosPid(g) => {
+                let at = base.clone().k("los_pid");
+                let issue = |key: &str, msg: String| {
+                    Issue::invalid(at.clone().k(key), msg).or_at(base.clone().k("preset"))
+                };
+                let name = &nc.name;
+                if !(g.lookahead_m > 0.0 && g.lookahead_m.is_finite()) {
+                    return Err(issue(
+                        "lookahead_m",
+                        format!("controller `{name}` los_pid.lookahead_m = {} must be a distance > 0 m", g.lookahead_m),
+                    )
+                    .hint("the look-ahead Delta fades the approach term near the target; with 0 the desired course jumps as the vehicle passes it (a few vehicle lengths is usual)"));
+                }
+                if !(g.approach_speed_mps >= 0.0 && g.approach_speed_mps.is_finite()) {
+                    return Err(issue(
+                        "approach_speed_mps",
+                        format!("controller `{name}` los_pid.approach_speed_mps = {} must be a speed >= 0 m/s", g.approach_speed_mps),
+                    ));
+                }
+                if !(g.max_pitch_rad > 0.0 && g.max_pitch_rad < std::f64::consts::FRAC_PI_2) {
+                    return Err(issue(
+                        "max_pitch_rad",
+                        format!("controller `{name}` los_pid.max_pitch_rad = {} must lie in (0, pi/2) rad", g.max_pitch_rad),
+                    ));
+                }
+                for (l, ch) in g.loops.iter().zip(["u", "theta", "psi"]) {
+                    let mut gains = vec![("kp", l.kp), ("ki", l.ki)];
+                    if ch != "u" {
+                        gains.push(("kd", l.kd));
+                    }
+                    for (k, x) in gains {
+                        if !(x >= 0.0 && x.is_finite()) {
+                            let key = format!("{k}_{ch}");
+                            return Err(issue(
+                                &key,
+                                format!("controller `{name}` los_pid.{key} = {x} must be a finite gain >= 0"),
+                            )
+                            .hint("a negative gain destabilises the loop; the defaults come from pole placement (docs/model.md#15-the-los-pid-baseline)"));
+                        }
+                    }
+                    if !(l.tt_s > 0.0 && l.tt_s.is_finite()) {
+                        let key = format!("tt_{ch}_s");
+                        return Err(issue(
+                            &key,
+                            format!(
+                                "controller `{name}` los_pid.{key} = {} must be a time > 0 s",
+                                l.tt_s
+                            ),
+                        )
+                        .hint("the anti-windup tracking time; about 1/bandwidth of the loop"));
+                    }
+                }
+            }
             Law::Pattern => {
                 let rbf = &c.rbf;
                 if rbf.n_levels == 0 || rbf.n_levels as usize > MAX_RBF_LEVELS {

@@ -3,7 +3,7 @@
 
 use super::schema::{
     ChannelSpec, ControllerSection, DistSpec, DisturbanceSection, FunnelSection, FunnelSpec,
-    GainsSpec, InitialSection, LimitsSection, OutputSection, RbfSpec, ReferenceSection,
+    GainsSpec, InitialSection, LimitsSection, LosPidSpec, OutputSection, RbfSpec, ReferenceSection,
     RequirementsSection, Seed, SettlingSpec, SignalSpec, SineSpec, StudyFile, StudySection,
     VehicleSection,
 };
@@ -35,10 +35,12 @@ fn preset_of(c: &Controller<f64>) -> &'static str {
         if let Some(p) = presets::preset(name, Vehicle::PAPER) {
             let same_law = matches!(
                 (p.law, c.law),
-                (Law::Pattern, Law::Pattern) | (Law::OpenLoop { .. }, Law::OpenLoop { .. })
+                (Law::Pattern, Law::Pattern)
+                    | (Law::OpenLoop { .. }, Law::OpenLoop { .. })
+                    | (Law::LosPid(_), Law::LosPid(_))
             );
             if same_law
-                && (matches!(c.law, Law::OpenLoop { .. })
+                && (matches!(c.law, Law::OpenLoop { .. } | Law::LosPid(_))
                     || (p.barrier == c.barrier && p.finite_time == c.finite_time))
             {
                 return name;
@@ -111,7 +113,11 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
                 rho_standoff_m: Some(c.rho_standoff_m),
                 open_loop_tau: match c.law {
                     Law::OpenLoop { tau } => Some(tau),
-                    Law::Pattern => None,
+                    Law::Pattern | Law::LosPid(_) => None,
+                },
+                los_pid: match &c.law {
+                    Law::LosPid(g) => Some(LosPidSpec::from_law(g)),
+                    _ => None,
                 },
                 gains: None,
                 rho: Some(GainsSpec::from_gains(&c.channels[0])),

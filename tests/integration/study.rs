@@ -493,6 +493,41 @@ fn out_of_range_values_get_lines() {
     );
     assert!(e.to_string().contains("quadratic damping"), "{e}");
     parse("[vehicle]\nd11q = 0.0\nd22q = 131.0\n");
+    // The los_pid preset: a look-ahead of 0, a negative gain, a zero anti-windup time, and its
+    // table under another preset.
+    let e = assert_bad(
+        "[[controller]]\npreset = \"los_pid\"\n[controller.los_pid]\nkp_u = 3.0\nlookahead_m = 0.0\n",
+        ErrorKind::Invalid,
+        5,
+        "los_pid.lookahead_m = 0 must be a distance > 0 m",
+    );
+    assert!(e.to_string().contains("hint: the look-ahead"), "{e}");
+    let e = assert_bad(
+        "[[controller]]\npreset = \"los_pid\"\n[controller.los_pid]\nkd_psi = -2.0\n",
+        ErrorKind::Invalid,
+        4,
+        "los_pid.kd_psi = -2 must be a finite gain >= 0",
+    );
+    assert!(e.to_string().contains("pole placement"), "{e}");
+    assert_bad(
+        "[[controller]]\npreset = \"los_pid\"\nlos_pid = { tt_theta_s = 0.0 }\n",
+        ErrorKind::Invalid,
+        3,
+        "los_pid.tt_theta_s = 0 must be a time > 0 s",
+    );
+    assert_bad(
+        "[[controller]]\npreset = \"los_pid\"\nlos_pid = { max_pitch_rad = 1.6 }\n",
+        ErrorKind::Invalid,
+        3,
+        "(0, pi/2)",
+    );
+    assert_bad(
+        "[[controller]]\npreset = \"tblf\"\nlos_pid = { kp_u = 1.0 }\n",
+        ErrorKind::Invalid,
+        3,
+        "applies only to the preset `los_pid`",
+    );
+    parse("[[controller]]\npreset = \"los_pid\"\nlos_pid = { kp_u = 0.0, lookahead_m = 2.0 }\n");
     assert_bad(
         "[study]\nname = \"x\"\ndt_s = 0\n",
         ErrorKind::Invalid,

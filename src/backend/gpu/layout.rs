@@ -25,6 +25,8 @@ pub const NONE_U32: u32 = u32::MAX;
 pub const LAW_PATTERN: u32 = 0;
 /// `SetupGpu::law` of [`Law::OpenLoop`].
 pub const LAW_OPEN_LOOP: u32 = 1;
+/// `SetupGpu::law` of [`Law::LosPid`] (no WGSL law yet: `GpuBackend::run` refuses it).
+pub const LAW_LOS_PID: u32 = 2;
 /// `SetupGpu::loop_check`: a loop of this many iterations runs once on a driver that has cut the
 /// invocation's loops (see `step_chunk` in `shaders/sim.wgsl`). Read from the buffer so that no
 /// compiler can fold the loop away.
@@ -514,6 +516,7 @@ impl SetupGpu {
         let (law, open_loop_tau) = match c.law {
             Law::Pattern => (LAW_PATTERN, [0.0; 3]),
             Law::OpenLoop { tau } => (LAW_OPEN_LOOP, tau),
+            Law::LosPid(_) => (LAW_LOS_PID, [0.0; 3]),
         };
         SetupGpu {
             reference: s.reference.axes.map(|a| SignalGpu::from_signal(&a)),

@@ -749,6 +749,12 @@ impl Backend for GpuBackend {
         if instances.is_empty() {
             return Ok(out);
         }
+        if let crate::control::Law::LosPid(_) = setup.controller.law {
+            return Err(BackendError::Gpu(
+                "the controller los_pid has no GPU path yet (docs/gpu.md); run it with --backend cpu"
+                    .into(),
+            ));
+        }
         let packed = SetupGpu::from_setup(setup);
         // The first request of an index counts, as on the CPU path.
         let trace_of: Vec<Option<u32>> = (0..instances.len())
