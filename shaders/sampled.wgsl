@@ -82,7 +82,7 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
             }
         }
         let att_m = attitude_of(eta_m[3], eta_m[4]);
-        let law = law_at(now, att_m, eta_m, nu_m, *x);
+        let law = law_at(inst, now, att_m, eta_m, nu_m, *x);
         breached = law.breached;
         states[inst].cmd = law.tau;
         states[inst].z_meas = law.z;

@@ -98,13 +98,17 @@ struct LawEval {
     alpha_m: array<f32, 3>,
 }
 
-// `law_at`: the controller at the time terms `tt`, reading the pose `eta`, the velocities `nu`
-// (true or measured) and its own states from `x`.
-fn law_at(tt: TimeTerms, att: Attitude, eta: array<f32, 5>, nu: array<f32, 5>, x: array<f32, STATE_N>) -> LawEval {
+// `law_at`: the controller of instance `inst` at the time terms `tt`, reading the pose `eta`, the
+// velocities `nu` (true or measured) and its own states from `x`. `LAW_BUILD` (a constant of the
+// module, `shader::source_for`) keeps the LOS + PID law and the pattern out of each other's
+// kernels: the compiler drops the branch the constant rules out.
+fn law_at(inst: u32, tt: TimeTerms, att: Attitude, eta: array<f32, 5>, nu: array<f32, 5>, x: array<f32, STATE_N>) -> LawEval {
     let errors = tracking_errors_at(eta, att, tt.pd, setup.sign);
     var z = error_channels(errors);
     var law: LawEval;
-    if (setup.law == LAW_OPEN_LOOP) {
+    if (LAW_BUILD == LAW_LOS_PID) {
+        law = los_pid_law(inst, tt, eta, nu, x);
+    } else if (setup.law == LAW_OPEN_LOOP) {
         law.tau = setup.open_loop_tau;
     } else {
         if (setup.rho_standoff_m != 0.0) {
@@ -150,7 +154,7 @@ fn dynamics_at(inst: u32, tt: TimeTerms, gm: array<f32, DIST_CHANNELS>, x: array
     let eta = state_eta(x);
     let nu = state_nu(x);
     let att = attitude_of(eta[3], eta[4]);
-    let law = law_at(tt, att, eta, nu, x);
+    let law = law_at(inst, tt, att, eta, nu, x);
     var ev: Eval;
     for (var i = 0u; i < 3u; i = i + 1u) {
         ev.dx[STATE_ALPHA_C + i] = law.dctrl[i];

@@ -25,6 +25,8 @@
 //!
 //! Default gains: pole placement on each linearised channel of the nominal model
 //! ([`LosPid::design`]).
+//!
+//! The GPU twin is `shaders/los_pid.wgsl`, in a module of its own (`shader::source_for`).
 
 use crate::model::Vehicle;
 use crate::{Num, Real};

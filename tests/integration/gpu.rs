@@ -154,7 +154,7 @@ fn gpu_struct_layouts_match_wgsl() {
         STRUCTS.iter().find(|d| d.name == "SetupGpu").unwrap().size,
         size_of::<SetupGpu>()
     );
-    assert_eq!(STRUCTS.len(), 14, "every shared struct is in the list");
+    assert_eq!(STRUCTS.len(), 16, "every shared struct is in the list");
     let rust: Vec<Layout> = STRUCTS
         .iter()
         .map(|d| {
@@ -539,6 +539,26 @@ fn gpu_agrees_with_cpu_f32_mirrored_convention() {
 #[test]
 fn gpu_agrees_with_cpu_f32_backstepping() {
     agree("backstepping", 32, 5.0);
+}
+
+/// The LOS + PID baseline runs in its own module (`shader::source_for(LAW_LOS_PID)`): the paper's
+/// convention and the mirrored one from starts that face the target.
+#[test]
+fn gpu_agrees_with_cpu_f32_los_pid() {
+    agree("los_pid", 32, 5.0);
+    let Some(g) = gpu() else { return };
+    let mut setup = short("los_pid", 5.0);
+    setup.convention = auvmc::model::Convention::Mirrored;
+    let instances: Vec<Instance<f64>> = varied(16, 13)
+        .into_iter()
+        .map(crate::cases::mirrored_start)
+        .collect();
+    let report = verify(&[("los_pid".to_string(), setup)], &instances, g).unwrap();
+    eprintln!("{report}");
+    let c = &report.controllers[0];
+    assert_eq!(c.vs_f32.status_agree, 16, "{report}");
+    assert!(c.vs_f32.failures().is_empty(), "{:?}", c.vs_f32.failures());
+    assert!(c.vs_f64.failures().is_empty(), "{:?}", c.vs_f64.failures());
 }
 
 #[test]
@@ -1120,6 +1140,23 @@ fn gpu_sea_sampled_agrees_with_cpu_f32() {
         let (sat, _) = sea_summary(name, &out);
         assert!(sat >= 4, "{name}: the limits bind on too few runs ({sat})");
     }
+    assert!(bad.is_empty(), "{bad:#?}");
+}
+
+/// The LOS + PID baseline at sea against CPU f32: continuous with saturation (its anti-windup
+/// active) and sampled with a delay.
+#[test]
+fn gpu_sea_los_pid_agrees_with_cpu_f32() {
+    let (setup, instances) = sea_continuous("los_pid", 32, 5.0);
+    let (out, mut bad) = sea_agree("los_pid", &setup, &instances);
+    if out.is_empty() {
+        return;
+    }
+    let (sat, _) = sea_summary("los_pid", &out);
+    assert!(sat >= 4, "los_pid: the limits bind on too few runs ({sat})");
+    let (setup, instances) = sea_sampled("los_pid", 64, 5.0, 5, 1);
+    let (_, b) = sea_agree("los_pid sampled", &setup, &instances);
+    bad.extend(b);
     assert!(bad.is_empty(), "{bad:#?}");
 }
 

@@ -25,7 +25,7 @@ pub const NONE_U32: u32 = u32::MAX;
 pub const LAW_PATTERN: u32 = 0;
 /// `SetupGpu::law` of [`Law::OpenLoop`].
 pub const LAW_OPEN_LOOP: u32 = 1;
-/// `SetupGpu::law` of [`Law::LosPid`] (no WGSL law yet: `GpuBackend::run` refuses it).
+/// `SetupGpu::law` of [`Law::LosPid`] (its own module: `shader::source_for`).
 pub const LAW_LOS_PID: u32 = 2;
 /// `SetupGpu::loop_check`: a loop of this many iterations runs once on a driver that has cut the
 /// invocation's loops (see `step_chunk` in `shaders/sim.wgsl`). Read from the buffer so that no
@@ -129,6 +129,23 @@ gpu_structs! {
         pub beta_inf: f32,
         pub rate: f32,
         pub settle_band: f32,
+    }
+
+    /// `Pid` of src/control/los_pid.rs.
+    pub struct PidGpu {
+        pub kp: f32,
+        pub ki: f32,
+        pub kd: f32,
+        pub tt_s: f32,
+    }
+
+    /// `LosPid` of src/control/los_pid.rs (zero unless the law is `LosPid`).
+    pub struct LosPidGpu {
+        pub lookahead_m: f32,
+        pub approach_speed_mps: f32,
+        pub max_pitch_rad: f32,
+        /// Surge, pitch, heading.
+        pub loops: [PidGpu; 3],
     }
 
     /// `ChannelGains` of src/control/mod.rs, as `Controller::effective_gains` returns them.
@@ -242,6 +259,9 @@ gpu_structs! {
         pub actuators: u32,
         /// `Schedule::current`.
         pub current: u32,
+        /// The `los_pid` law's parameters (read only by the module built for it,
+        /// `shader::source_for(LAW_LOS_PID)`).
+        pub los_pid: LosPidGpu,
     }
 
     /// `SeaParams` of src/sea/mod.rs, field by field from `sea_fields!`.
@@ -518,6 +538,20 @@ impl SetupGpu {
             Law::OpenLoop { tau } => (LAW_OPEN_LOOP, tau),
             Law::LosPid(_) => (LAW_LOS_PID, [0.0; 3]),
         };
+        let los_pid = match c.law {
+            Law::LosPid(g) => LosPidGpu {
+                lookahead_m: g.lookahead_m,
+                approach_speed_mps: g.approach_speed_mps,
+                max_pitch_rad: g.max_pitch_rad,
+                loops: g.loops.map(|l| PidGpu {
+                    kp: l.kp,
+                    ki: l.ki,
+                    kd: l.kd,
+                    tt_s: l.tt_s,
+                }),
+            },
+            _ => LosPidGpu::zeroed(),
+        };
         SetupGpu {
             reference: s.reference.axes.map(|a| SignalGpu::from_signal(&a)),
             funnels: s.funnels.channels.map(|x| FunnelGpu::from_funnel(&x)),
@@ -549,6 +583,7 @@ impl SetupGpu {
             sensors: b(s.sea.sensors()),
             actuators: b(s.sea.actuators),
             current: b(s.sea.current),
+            los_pid,
         }
     }
 }

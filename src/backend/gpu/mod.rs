@@ -21,7 +21,9 @@ pub mod layout;
 pub mod shader;
 
 use self::device::{AdapterRequest, Gpu};
-use self::layout::{trace_row, ControlGpu, InstanceGpu, OutcomeGpu, SetupGpu, StateGpu, TRACE_ROW};
+use self::layout::{
+    trace_row, ControlGpu, InstanceGpu, OutcomeGpu, SetupGpu, StateGpu, LAW_LOS_PID, TRACE_ROW,
+};
 use crate::backend::cpu::{CpuBackend, Precision};
 use crate::backend::{Backend, BackendError, BatchResult, TraceRequest};
 use crate::sim::{Instance, Setup};
@@ -99,6 +101,9 @@ pub struct GpuBackend {
     step: wgpu::ComputePipeline,
     /// `step_chunk_sampled`: a sampled controller (`Schedule::sampled`).
     step_sampled: wgpu::ComputePipeline,
+    /// `init`, `step_chunk`, `step_chunk_sampled` of the module built for the LOS + PID law
+    /// (`shader::source_for(LAW_LOS_PID)`), compiled when a study first runs it.
+    los_pid: OnceLock<Result<[wgpu::ComputePipeline; 3], String>>,
     probe: OnceLock<Result<Probe, String>>,
     config: DispatchConfig,
     /// Most steps per dispatch that the driver runs without cutting loops (learnt, only shrinks).
@@ -130,6 +135,23 @@ fn compute_kernels<const N: usize>(
     entries: &[wgpu::BindGroupLayoutEntry],
     entry_points: [&str; N],
 ) -> (wgpu::BindGroupLayout, [wgpu::ComputePipeline; N]) {
+    let layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some(label),
+        entries,
+    });
+    let pipelines = module_pipelines(d, checks, label, source, &layout, entry_points);
+    (layout, pipelines)
+}
+
+/// A WGSL module's compute pipelines, one per entry point, on the bind group layout `layout`.
+fn module_pipelines<const N: usize>(
+    d: &wgpu::Device,
+    checks: wgpu::ShaderRuntimeChecks,
+    label: &str,
+    source: String,
+    layout: &wgpu::BindGroupLayout,
+    entry_points: [&str; N],
+) -> [wgpu::ComputePipeline; N] {
     // SAFETY: `create_shader_module_trusted` trusts the module with what the checks it leaves out
     // would have caught; `shader::runtime_checks` leaves out at most loop bounding, and every loop
     // of the project's own shaders ends by construction (see `shader::RUNTIME_CHECKS`).
@@ -142,16 +164,12 @@ fn compute_kernels<const N: usize>(
             checks,
         )
     };
-    let layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some(label),
-        entries,
-    });
     let pl = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some(label),
-        bind_group_layouts: &[Some(&layout)],
+        bind_group_layouts: &[Some(layout)],
         immediate_size: 0,
     });
-    let pipelines = entry_points.map(|entry| {
+    entry_points.map(|entry| {
         d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(entry),
             layout: Some(&pl),
@@ -160,8 +178,7 @@ fn compute_kernels<const N: usize>(
             compilation_options: Default::default(),
             cache: None,
         })
-    });
-    (layout, pipelines)
+    })
 }
 
 fn scope_error(e: Option<wgpu::Error>) -> Result<(), BackendError> {
@@ -235,6 +252,7 @@ impl GpuBackend {
             init,
             step,
             step_sampled,
+            los_pid: OnceLock::new(),
             probe: OnceLock::new(),
             config,
             loop_cap: AtomicU32::new(MAX_STEPS_PER_DISPATCH),
@@ -250,6 +268,7 @@ impl GpuBackend {
             init: self.init.clone(),
             step: self.step.clone(),
             step_sampled: self.step_sampled.clone(),
+            los_pid: OnceLock::new(),
             probe: OnceLock::new(),
             config,
             loop_cap: AtomicU32::new(MAX_STEPS_PER_DISPATCH),
@@ -411,6 +430,7 @@ impl GpuBackend {
         let d = &self.gpu.device;
         let q = &self.gpu.queue;
         let n = instances.len();
+        let kernels = self.kernels(setup.law)?;
         let mut setup = *setup;
         let mut slots = Vec::new();
         let packed: Vec<InstanceGpu> = instances
@@ -488,7 +508,7 @@ impl GpuBackend {
             let mut enc = d.create_command_encoder(&Default::default());
             {
                 let mut pass = enc.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&self.init);
+                pass.set_pipeline(&kernels[0]);
                 pass.set_bind_group(0, &bind, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
             }
@@ -540,9 +560,9 @@ impl GpuBackend {
             {
                 let mut pass = enc.begin_compute_pass(&Default::default());
                 pass.set_pipeline(if setup.sample_steps > 0 {
-                    &self.step_sampled
+                    &kernels[2]
                 } else {
-                    &self.step
+                    &kernels[1]
                 });
                 pass.set_bind_group(0, &bind, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
@@ -634,6 +654,32 @@ impl GpuBackend {
             }
         }
         Ok(())
+    }
+
+    /// `init`, `step_chunk`, `step_chunk_sampled` for a setup of law `law` (`SetupGpu::law`): the
+    /// LOS + PID law's own module, built at its first use, or the pattern's.
+    fn kernels(&self, law: u32) -> Result<[&wgpu::ComputePipeline; 3], BackendError> {
+        if law != LAW_LOS_PID {
+            return Ok([&self.init, &self.step, &self.step_sampled]);
+        }
+        let d = &self.gpu.device;
+        let k = self.los_pid.get_or_init(|| {
+            scoped(d, || {
+                Ok(module_pipelines(
+                    d,
+                    shader::runtime_checks(self.gpu.info.device_type),
+                    "auvmc sim los_pid",
+                    shader::source_for(LAW_LOS_PID),
+                    &self.layout,
+                    ["init", "step_chunk", "step_chunk_sampled"],
+                ))
+            })
+            .map_err(|e| e.to_string())
+        });
+        match k {
+            Ok([i, s, ss]) => Ok([i, s, ss]),
+            Err(e) => Err(BackendError::Gpu(e.clone())),
+        }
     }
 
     fn probe(&self) -> Result<&Probe, BackendError> {
@@ -748,12 +794,6 @@ impl Backend for GpuBackend {
         let mut out = BatchResult::default();
         if instances.is_empty() {
             return Ok(out);
-        }
-        if let crate::control::Law::LosPid(_) = setup.controller.law {
-            return Err(BackendError::Gpu(
-                "the controller los_pid has no GPU path yet (docs/gpu.md); run it with --backend cpu"
-                    .into(),
-            ));
         }
         let packed = SetupGpu::from_setup(setup);
         // The first request of an index counts, as on the CPU path.

@@ -3,7 +3,7 @@
 //! of the structs shared with the host, from [`super::layout::STRUCTS`]) followed by the parts under
 //! `shaders/`, in dependency order.
 
-use super::layout::{LAW_OPEN_LOOP, LAW_PATTERN, NONE_U32, TRACE_ROW};
+use super::layout::{LAW_LOS_PID, LAW_OPEN_LOOP, LAW_PATTERN, NONE_U32, TRACE_ROW};
 use crate::control::{Barrier, MAX_RBF_LEVELS};
 use crate::model::disturbance::DISTURBANCE_CHANNELS;
 use crate::model::MAX_SINES;
@@ -18,7 +18,7 @@ use std::fmt::Write;
 pub const WORKGROUP_SIZE: u32 = 64;
 
 /// The parts of the simulator, in the order they are concatenated.
-pub const PARTS: [(&str, &str); 7] = [
+pub const PARTS: [(&str, &str); 8] = [
     ("real.wgsl", include_str!("../../../shaders/real.wgsl")),
     ("rng.wgsl", include_str!("../../../shaders/rng.wgsl")),
     ("model.wgsl", include_str!("../../../shaders/model.wgsl")),
@@ -27,6 +27,10 @@ pub const PARTS: [(&str, &str); 7] = [
         include_str!("../../../shaders/control.wgsl"),
     ),
     ("sea.wgsl", include_str!("../../../shaders/sea.wgsl")),
+    (
+        "los_pid.wgsl",
+        include_str!("../../../shaders/los_pid.wgsl"),
+    ),
     ("sim.wgsl", include_str!("../../../shaders/sim.wgsl")),
     (
         "sampled.wgsl",
@@ -74,6 +78,7 @@ pub fn header() -> String {
     u("BARRIER_QUADRATIC", Barrier::Quadratic.code());
     u("LAW_PATTERN", LAW_PATTERN);
     u("LAW_OPEN_LOOP", LAW_OPEN_LOOP);
+    u("LAW_LOS_PID", LAW_LOS_PID);
     u("STREAM_SAMPLER", Stream::Sampler as u32);
     u("STREAM_LHS", Stream::Lhs as u32);
     u("STREAM_CURRENT", Stream::Current as u32);
@@ -109,29 +114,51 @@ pub fn header() -> String {
     h
 }
 
-fn assemble(parts: &[(&str, &str)]) -> String {
+fn assemble(parts: &[(&str, &str)], law_build: u32) -> String {
     let mut s = header();
+    let _ = writeln!(
+        s,
+        "\n// The law family this module is built for (`source_for`).\nconst LAW_BUILD: u32 = {law_build}u;"
+    );
     for (name, text) in parts {
         let _ = write!(s, "\n// ---- shaders/{name} ----\n\n{text}");
     }
     s
 }
 
-/// The simulator's WGSL source (entry points `init`, `step_chunk` and `step_chunk_sampled`).
+/// The simulator's WGSL source (entry points `init`, `step_chunk` and `step_chunk_sampled`) for
+/// the barrier family and the open-loop law (`source_for(LAW_PATTERN)`).
 pub fn source() -> String {
-    assemble(&PARTS)
+    source_for(LAW_PATTERN)
+}
+
+/// The simulator's WGSL source built for one law family: `LAW_LOS_PID` (the LOS + PID baseline
+/// alone) or any other code (the pattern and the open-loop law). The modules differ only in the
+/// constant `LAW_BUILD`, so each kernel holds one law and its registers are allocated for it.
+pub fn source_for(law_build: u32) -> String {
+    let build = if law_build == LAW_LOS_PID {
+        LAW_LOS_PID
+    } else {
+        LAW_PATTERN
+    };
+    assemble(&PARTS, build)
 }
 
 /// The simulator plus the self-test kernels `probe_rng` and `probe_math`.
 pub fn probe_source() -> String {
     let mut parts = PARTS.to_vec();
     parts.push(PROBE);
-    assemble(&parts)
+    assemble(&parts, LAW_PATTERN)
 }
 
-/// Every compute module the host builds, by name: the simulator and the probe kernels.
+/// Every compute module the host builds, by name: the simulator for each law family and the
+/// probe kernels.
 pub fn modules() -> Vec<(&'static str, String)> {
-    vec![("sim", source()), ("probe", probe_source())]
+    vec![
+        ("sim", source()),
+        ("sim_los_pid", source_for(LAW_LOS_PID)),
+        ("probe", probe_source()),
+    ]
 }
 
 /// What the host asks of wgpu's shader translation on a hardware GPU (passed to
@@ -249,6 +276,7 @@ mod tests {
     #[test]
     fn gpu_shaders_parse_and_validate() {
         validate(&source());
+        validate(&source_for(LAW_LOS_PID));
         validate(&probe_source());
     }
 
