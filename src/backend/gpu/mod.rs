@@ -508,7 +508,7 @@ impl GpuBackend {
             let mut enc = d.create_command_encoder(&Default::default());
             {
                 let mut pass = enc.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&kernels[0]);
+                pass.set_pipeline(kernels[0]);
                 pass.set_bind_group(0, &bind, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
             }
@@ -560,9 +560,9 @@ impl GpuBackend {
             {
                 let mut pass = enc.begin_compute_pass(&Default::default());
                 pass.set_pipeline(if setup.sample_steps > 0 {
-                    &kernels[2]
+                    kernels[2]
                 } else {
-                    &kernels[1]
+                    kernels[1]
                 });
                 pass.set_bind_group(0, &bind, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
