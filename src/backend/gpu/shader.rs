@@ -301,7 +301,7 @@ mod tests {
                 "{name}: shader-stats binds storage buffers only"
             );
             let expect: &[&str] = match name {
-                "sim" => &["init", "step_chunk", "step_chunk_sampled"],
+                "sim" | "sim_los_pid" => &["init", "step_chunk", "step_chunk_sampled"],
                 _ => &[
                     "init",
                     "step_chunk",
@@ -311,7 +311,11 @@ mod tests {
                 ],
             };
             assert_eq!(m.entries, expect, "{name}");
-            assert_eq!(m.storage_bindings, if name == "sim" { 6 } else { 8 });
+            assert_eq!(
+                m.storage_bindings,
+                if name == "probe" { 8 } else { 6 },
+                "{name}"
+            );
         }
     }
 
