@@ -138,6 +138,22 @@ fn run_and_validate_exit_codes() {
         2,
         "run: unknown key",
     );
+    // A look-ahead of zero for the LOS + PID baseline: 2, located, with a hint.
+    let los = d.join("los.toml");
+    std::fs::write(
+        &los,
+        "[[controller]]\npreset = \"los_pid\"\n[controller.los_pid]\nlookahead_m = 0.0\n",
+    )
+    .unwrap();
+    let err = expect(
+        &auvmc(&["run", &s(&los), "--backend", "cpu", "--quiet"], &[]),
+        2,
+        "run: los_pid look-ahead 0",
+    );
+    assert!(
+        err.contains("los.toml:4:") && err.contains("hint:"),
+        "located, with a hint: {err}"
+    );
     expect(
         &auvmc(&["validate", &s(&d.join("missing.toml"))], &[]),
         2,
