@@ -214,7 +214,7 @@ pub(crate) mod tests {
     use crate::scenario::{paper_instance, paper_setup};
     use crate::sim::simulate;
 
-    /// A varied list: perturbed masses and starts, Gauss-Markov currents, an infeasible start and
+    /// A varied list: perturbed masses and starts, quadratic damping, Gauss-Markov currents, an infeasible start and
     /// runs that end early (breach, divergence) next to runs that reach the horizon.
     fn instances() -> Vec<Instance<f64>> {
         (0..23u32)
@@ -224,6 +224,14 @@ pub(crate) mod tests {
                 let f = (s as f64 * 0.7).sin();
                 inst.vehicle.m11 *= 1.0 + 0.05 * f;
                 inst.vehicle.d22 *= 1.0 - 0.2 * (s as f64 * 1.3).cos();
+                if s % 2 == 0 {
+                    // Quadratic damping on every other lane, zero on the rest.
+                    inst.vehicle.d11q = 5.0 * (1.0 + f);
+                    inst.vehicle.d22q = 40.0;
+                    inst.vehicle.d33q = 30.0 + s as f64;
+                    inst.vehicle.d55q = 3.0;
+                    inst.vehicle.d66q = 2.0 + 0.1 * s as f64;
+                }
                 inst.eta0[0] += 2.0 * f;
                 inst.eta0[4] += 0.3 * (s as f64 * 0.4).cos();
                 inst.nu0[0] = 0.2 * f;
@@ -301,7 +309,7 @@ pub(crate) mod tests {
 
     #[test]
     fn f64_packs_equal_scalar_runs_bit_for_bit() {
-        for c in ["tblf", "log_blf", "ft_quadratic", "backstepping"] {
+        for c in ["tblf", "log_blf", "ft_quadratic", "backstepping", "los_pid"] {
             check::<PackF64>(c, 400, 23);
         }
         check::<PackF64>("tblf", 50, 2); // fewer instances than lanes
@@ -316,6 +324,7 @@ pub(crate) mod tests {
             "ft_quadratic",
             "backstepping",
             "open_loop",
+            "los_pid",
         ] {
             check::<PackF32>(c, 400, 23);
         }

@@ -53,7 +53,9 @@ fn varied(n: usize, seed: u64) -> Vec<Instance<f64>> {
             let mut inst = paper_instance();
             inst.sample = i as u32;
             let mut v = inst.vehicle.to_array();
-            for x in &mut v {
+            // The parameters the paper's vehicle has (the quadratic damping, 0, is left out and
+            // draws nothing: the instances are those from before it existed).
+            for x in v.iter_mut().filter(|x| **x != 0.0) {
                 *x *= p.uniform(0.8, 1.2);
             }
             inst.vehicle = auvmc::model::Vehicle::from_array(v);
@@ -152,7 +154,7 @@ fn gpu_struct_layouts_match_wgsl() {
         STRUCTS.iter().find(|d| d.name == "SetupGpu").unwrap().size,
         size_of::<SetupGpu>()
     );
-    assert_eq!(STRUCTS.len(), 14, "every shared struct is in the list");
+    assert_eq!(STRUCTS.len(), 16, "every shared struct is in the list");
     let rust: Vec<Layout> = STRUCTS
         .iter()
         .map(|d| {
@@ -537,6 +539,26 @@ fn gpu_agrees_with_cpu_f32_mirrored_convention() {
 #[test]
 fn gpu_agrees_with_cpu_f32_backstepping() {
     agree("backstepping", 32, 5.0);
+}
+
+/// The LOS + PID baseline runs in its own module (`shader::source_for(LAW_LOS_PID)`): the paper's
+/// convention and the mirrored one from starts that face the target.
+#[test]
+fn gpu_agrees_with_cpu_f32_los_pid() {
+    agree("los_pid", 32, 5.0);
+    let Some(g) = gpu() else { return };
+    let mut setup = short("los_pid", 5.0);
+    setup.convention = auvmc::model::Convention::Mirrored;
+    let instances: Vec<Instance<f64>> = varied(16, 13)
+        .into_iter()
+        .map(crate::cases::mirrored_start)
+        .collect();
+    let report = verify(&[("los_pid".to_string(), setup)], &instances, g).unwrap();
+    eprintln!("{report}");
+    let c = &report.controllers[0];
+    assert_eq!(c.vs_f32.status_agree, 16, "{report}");
+    assert!(c.vs_f32.failures().is_empty(), "{:?}", c.vs_f32.failures());
+    assert!(c.vs_f64.failures().is_empty(), "{:?}", c.vs_f64.failures());
 }
 
 #[test]
@@ -1121,6 +1143,23 @@ fn gpu_sea_sampled_agrees_with_cpu_f32() {
     assert!(bad.is_empty(), "{bad:#?}");
 }
 
+/// The LOS + PID baseline at sea against CPU f32: continuous with saturation (its anti-windup
+/// active) and sampled with a delay.
+#[test]
+fn gpu_sea_los_pid_agrees_with_cpu_f32() {
+    let (setup, instances) = sea_continuous("los_pid", 32, 5.0);
+    let (out, mut bad) = sea_agree("los_pid", &setup, &instances);
+    if out.is_empty() {
+        return;
+    }
+    let (sat, _) = sea_summary("los_pid", &out);
+    assert!(sat >= 4, "los_pid: the limits bind on too few runs ({sat})");
+    let (setup, instances) = sea_sampled("los_pid", 64, 5.0, 5, 1);
+    let (_, b) = sea_agree("los_pid sampled", &setup, &instances);
+    bad.extend(b);
+    assert!(bad.is_empty(), "{bad:#?}");
+}
+
 /// Traces at sea, every column against CPU f32 (the new ones included: the command, the measured
 /// errors, the current), on the runs that reach the horizon; the row structure (times, count) on
 /// every run, the early stops included.
@@ -1383,4 +1422,42 @@ fn gpu_runs_the_batches_of_a_search() {
     }
     assert!(failing > 0 && failing < zs.len(), "{failing} failing");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The shader's quadratic damping is the CPU's: coasting in surge and yaw (`cases::
+/// quadratic_coast`), the GPU trace against the f32 CPU trace and both against the closed form.
+#[test]
+fn gpu_quadratic_damping_matches_cpu_f32_and_the_closed_form() {
+    let Some(g) = gpu() else { return };
+    let c32 = cpu32();
+    for (channel, x0) in [(0usize, 1.5), (4, 0.3)] {
+        let (setup, inst, m, dq) = crate::cases::quadratic_coast(channel, x0, 10.0);
+        let traces = [TraceRequest {
+            index: 0,
+            every_steps: 10,
+        }];
+        let a = g.run(&setup, &[inst], &traces).unwrap();
+        let b = c32.run(&setup, &[inst], &traces).unwrap();
+        assert_eq!(a.outcomes[0].status, b.outcomes[0].status);
+        assert!(matches!(
+            b.outcomes[0].status,
+            Status::Ok | Status::BoundViolated
+        ));
+        let (ta, tb) = (&a.traces[0].1, &b.traces[0].1);
+        assert_eq!(ta.len(), tb.len());
+        assert!(ta.len() > 90, "{} rows", ta.len());
+        for (ra, rb) in ta.iter().zip(tb) {
+            let (x, y) = (
+                ra.state[auvmc::sim::state::NU + channel],
+                rb.state[auvmc::sim::state::NU + channel],
+            );
+            let want = x0 / (1.0 + dq * x0 * rb.t / m);
+            assert!((x - y).abs() < 1e-5 * x0, "t = {}: gpu {x}, cpu {y}", rb.t);
+            assert!(
+                (y - want).abs() < 1e-5 * x0,
+                "t = {}: cpu {y}, closed form {want}",
+                rb.t
+            );
+        }
+    }
 }
