@@ -215,3 +215,95 @@ fn switches_act_in_the_closed_loop() {
     let d = (a.last().unwrap().tau[0] - last.tau[0]).abs();
     assert!(d > 1e-3, "tau_u moved by {d}");
 }
+
+/// The presets and their gains as docs/model.md section 8 prints them (both tables read from the
+/// document): each closed-loop preset's barrier and finite-time switch, `mlp` and the nominal
+/// compensation on, the gains per channel, and what `effective_gains` leaves of the finite-time
+/// gains; every preset of `PRESETS` in the table and an unknown name refused.
+#[test]
+fn presets_are_the_documented_tables() {
+    use auvmc::control::{presets, Law};
+    let doc =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/model.md")).unwrap();
+    let rows = |header: &str| -> Vec<Vec<String>> {
+        let start = doc
+            .find(header)
+            .unwrap_or_else(|| panic!("{header} in docs/model.md"));
+        doc[start..]
+            .lines()
+            .skip(2)
+            .take_while(|l| l.starts_with('|'))
+            .map(|l| {
+                l.trim_matches('|')
+                    .split('|')
+                    .map(|c| c.trim().trim_matches('`').to_string())
+                    .collect()
+            })
+            .collect()
+    };
+    let nominal = paper_setup("tblf").controller.nominal;
+    let table = rows("| preset | barrier | finite-time terms |");
+    assert_eq!(
+        table.iter().map(|r| r[0].as_str()).collect::<Vec<_>>(),
+        presets::PRESETS.iter().map(|p| p.0).collect::<Vec<_>>()
+    );
+    let gain_rows = rows("| gain | field |");
+    for r in &table {
+        let c = presets::preset(&r[0], nominal).unwrap_or_else(|| panic!("preset {}", r[0]));
+        if r[0] == "open_loop" {
+            assert_eq!(c.law, Law::OpenLoop { tau: [0.0; 3] });
+            continue;
+        }
+        assert_eq!(c.law, Law::Pattern, "{}", r[0]);
+        let barrier = match r[1].as_str() {
+            "tan" => Barrier::Tan,
+            "log" => Barrier::Log,
+            "quadratic" => Barrier::Quadratic,
+            other => panic!("barrier {other}"),
+        };
+        let ft = r[2] == "on";
+        assert_eq!((c.barrier, c.finite_time), (barrier, ft), "{}", r[0]);
+        assert!(c.mlp && c.nominal_compensation && !c.exact_e1, "{}", r[0]);
+        for ch in 0..3 {
+            let g = c.effective_gains(ch);
+            let mut checked = 0;
+            for gr in &gain_rows {
+                for field in gr[1].split(',').map(|f| f.trim().trim_matches('`')) {
+                    let got = match field {
+                        "k" => g.k,
+                        "k1" => g.k1,
+                        "kc" => g.kc,
+                        "kc1" => g.kc1,
+                        "kappa" => g.kappa,
+                        "k_lambda" => g.k_lambda,
+                        "k_h" => g.k_h,
+                        "kappa1" => g.kappa1,
+                        "k_lambda1" => g.k_lambda1,
+                        "k_h1" => g.k_h1,
+                        "l" => g.l,
+                        "mlp_b" => g.mlp_b,
+                        "eps" => g.eps,
+                        "lambda0" => g.lambda0,
+                        "h0" => g.h0,
+                        _ => continue,
+                    };
+                    let text = gr[2].replace("$10^{-3}$", "0.001");
+                    let values: Vec<f64> =
+                        text.split('/').map(|v| v.trim().parse().unwrap()).collect();
+                    let doc_value = values[if values.len() == 3 { ch } else { 0 }];
+                    let finite_time_gain =
+                        ["k1", "kc1", "kappa1", "k_lambda1", "k_h1"].contains(&field);
+                    let want = if finite_time_gain && !ft {
+                        0.0
+                    } else {
+                        doc_value
+                    };
+                    assert_eq!(got, want, "{}, channel {ch}, {field}", r[0]);
+                    checked += 1;
+                }
+            }
+            assert_eq!(checked, 15, "every gain of ChannelGains in the table");
+        }
+    }
+    assert!(presets::preset("tblf2", nominal).is_none());
+}

@@ -6,6 +6,7 @@ mod cli;
 mod cluster;
 mod common;
 mod core_barrier;
+mod core_disturbance;
 mod core_kinematics;
 mod core_lyapunov;
 mod core_metrics;

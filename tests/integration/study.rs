@@ -966,6 +966,85 @@ fn latin_hypercube_puts_one_draw_in_each_stratum() {
     }
 }
 
+/// The Latin-hypercube permutation of the sampler's documentation (`study::sampler`), written out
+/// here: an 8-round Feistel network on the smallest even number of bits `2h >= 2` with
+/// `4^h >= samples - 1`, round `k` keyed on `Stream::Lhs` at counter `(id, k << 16 | right half)`,
+/// cycle-walked into `0..samples-1`; and `u = (stratum + jitter) / (samples - 1)` with the jitter of
+/// the Monte Carlo draw.
+#[test]
+fn latin_hypercube_is_the_documented_feistel_permutation() {
+    fn feistel(seed: u64, id: u32, h: u32, x: u32) -> u32 {
+        let mask = (1u32 << h) - 1;
+        let (mut l, mut r) = (x >> h, x & mask);
+        for round in 0..8u32 {
+            let f = rng::words(seed, Stream::Lhs, id, (round << 16) | r)[0] & mask;
+            (l, r) = (r, l ^ f);
+        }
+        (l << h) | r
+    }
+    for n in [2u32, 3, 4, 6, 17, 40, 65, 257, 1000, 5000] {
+        let s = uniform_study("latin_hypercube", n);
+        let sampler = s.sampler();
+        let m = n - 1;
+        let h = (1..=16u32).find(|h| 4u64.pow(*h) >= m as u64).unwrap();
+        for (q, quantity) in s.quantities.iter().enumerate() {
+            let id = quantity_id(&quantity.name).unwrap();
+            for pos in 0..m {
+                let mut x = feistel(s.seed, id, h, pos);
+                while x >= m {
+                    x = feistel(s.seed, id, h, x);
+                }
+                assert_eq!(
+                    sampler.stratum(q, pos),
+                    x,
+                    "n {n}, {}, {pos}",
+                    quantity.name
+                );
+                let i = pos + 1;
+                let jitter: f64 = rng::unit_open(rng::words(s.seed, Stream::Sampler, i, id)[0]);
+                assert_eq!(sampler.unit(i, q), (x as f64 + jitter) / m as f64);
+            }
+        }
+    }
+}
+
+/// `unit_bounds` against its closed form: the smallest `u` is `unit_open(0) = 2^-24` (Monte Carlo)
+/// or that divided by the `samples - 1` strata (Latin hypercube, at least one stratum), and the
+/// bounds are symmetric; every draw lies within them.
+#[test]
+fn unit_bounds_are_the_extreme_draws() {
+    use auvmc::study::sampler::unit_bounds;
+    let u0 = 2f64.powi(-24);
+    assert_eq!(unit_bounds(40, Design::MonteCarlo), (u0, 1.0 - u0));
+    assert_eq!(unit_bounds(1, Design::MonteCarlo), (u0, 1.0 - u0));
+    for (n, strata) in [
+        (0u32, 1.0),
+        (1, 1.0),
+        (2, 1.0),
+        (3, 2.0),
+        (24, 23.0),
+        (1001, 1000.0),
+    ] {
+        let lo = u0 / strata;
+        assert_eq!(
+            unit_bounds(n, Design::LatinHypercube),
+            (lo, 1.0 - lo),
+            "n {n}"
+        );
+    }
+    for design in ["monte_carlo", "latin_hypercube"] {
+        let s = uniform_study(design, 40);
+        let (lo, hi) = unit_bounds(40, s.design);
+        let sampler = s.sampler();
+        for i in 1..40 {
+            for q in 0..s.quantities.len() {
+                let u = sampler.unit(i, q);
+                assert!(lo <= u && u <= hi, "{design}: u {u} outside [{lo}, {hi}]");
+            }
+        }
+    }
+}
+
 #[test]
 fn every_controller_sees_the_same_draws() {
     let s = shipped("paper.toml");
