@@ -121,14 +121,8 @@ fn gauss_markov_follows_its_documented_recursion_and_counters() {
                 *w = a * *w + c.gm_sigma * (1.0 - a * a).sqrt() * n(step + 1, k as u32);
             }
         }
-        for k in 0..5 {
-            assert!(
-                close(gm.x[k], want[k]),
-                "step {}, channel {k}: {} vs {}",
-                step + 1,
-                gm.x[k],
-                want[k]
-            );
+        for (k, (x, w)) in gm.x.iter().zip(&want).enumerate() {
+            assert!(close(*x, *w), "step {}, channel {k}: {x} vs {w}", step + 1);
         }
     }
     assert_eq!((gm.x[0], gm.x[2], gm.x[4]), (0.0, 0.0, 0.0));
