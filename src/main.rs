@@ -35,9 +35,10 @@ enum Command {
         /// The study file.
         study: PathBuf,
     },
-    /// Regenerate report.html of a run directory from its saved data (no re-simulation).
+    /// Regenerate report.html of a run directory from its saved data (no re-simulation); of the
+    /// --out directory of `rare` / `falsify`, their sections (from rare.json / falsify.json).
     Report {
-        /// The run directory.
+        /// The run directory (or a `rare` / `falsify` output directory).
         run_dir: PathBuf,
     },
     /// Replay one sample of a run alone on the CPU reference path, with a full trace.
@@ -387,6 +388,13 @@ fn load(path: &std::path::Path, samples: Option<u32>, seed: Option<u64>) -> Resu
     Ok(study)
 }
 
+/// Commands other than `run` take a sweep study at its written values: say so.
+fn warn_sweep(study: &Study, command: &str) {
+    if study.sweep.is_some() {
+        eprintln!("warning: auvmc {command} ignores [sweep]: it uses the study's own values of the swept keys (auvmc run runs the sweep)");
+    }
+}
+
 fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
     let resume = args.resume.clone();
     let study_path = args.study.clone().context("a study file is required")?;
@@ -431,6 +439,22 @@ fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
         command_line: std::env::args().collect(),
         shard,
     };
+    let sobol = study.sensitivity.method == auvmc::study::SensitivityMethod::Sobol;
+    if study.sweep.is_some() {
+        if sobol {
+            eprintln!("warning: [sensitivity] method = \"sobol\" is not evaluated at the points of a sweep (each point gets its Spearman table); run auvmc sobol on a point's study for its indices");
+        }
+        return cmd_sweep(&study, &study_path, backend.as_ref(), &opts);
+    }
+    if sobol && shard.is_none() {
+        eprintln!(
+            "sensitivity: method = \"sobol\": after the {} samples, a Saltelli design of n_base = {} rows: {} more runs (n_base (d + 2) per controller, d = {} quantities)",
+            study.samples,
+            study.sensitivity.n_base,
+            auvmc::sobol::cost(&study, study.sensitivity.n_base),
+            study.quantities.len()
+        );
+    }
     let res = run_study(&study, backend.as_ref(), &opts)?;
     if res.interrupted {
         eprintln!(
@@ -446,6 +470,9 @@ fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
         return Ok(130);
     }
     if let Some(s) = res.shard {
+        if sobol {
+            eprintln!("sensitivity: method = \"sobol\": a shard computes no indices; after the merge: auvmc sobol {} --out MERGED_DIR", study_path.display());
+        }
         let (a, b) = s.range(study.samples);
         println!(
             "shard {s}: samples {a}..{b} of {} done; merge every shard with: auvmc merge OUT_DIR SHARD_DIR...",
@@ -454,16 +481,59 @@ fn cmd_run(args: RunArgs) -> Result<u8, Failure> {
         println!("shard: {}", res.dir.display());
         return Ok(0);
     }
+    if sobol {
+        let s = auvmc::sobol::add_to_run(&study, backend.as_ref(), &res.dir, args.quiet)
+            .context("the Sobol' indices of [sensitivity] method = \"sobol\"")?;
+        eprintln!(
+            "sensitivity: Sobol' indices from {} runs: {}",
+            s.runs,
+            res.dir.join(auvmc::sobol::SOBOL_FILE).display()
+        );
+    }
     println!("{}", res.summary_md);
     println!("results: {}", res.dir.display());
-    if study.sensitivity.method == auvmc::study::SensitivityMethod::Sobol {
+    Ok(match res.verdict().passed() {
+        Some(false) => 1,
+        _ => 0,
+    })
+}
+
+/// `auvmc run` of a study with `[sweep]`: one run directory per point, then sweep.parquet and the
+/// sweep's report. Exit 0 when every requirement holds at every point (or none is stated), 1 when
+/// one fails at some point.
+fn cmd_sweep(
+    study: &Study,
+    study_path: &std::path::Path,
+    backend: &dyn Backend,
+    opts: &RunOptions,
+) -> Result<u8, Failure> {
+    let (points, one, all) = auvmc::sweep::cost(study);
+    if !opts.quiet || opts.resume.is_none() {
         eprintln!(
-            "sensitivity.method = \"sobol\": this run computed the Spearman table; add the Sobol' indices ({} more runs) with: auvmc sobol {} --out {}",
-            auvmc::sobol::cost(&study, study.sensitivity.n_base),
+            "sweep: {points} points x {one} runs ({} samples x {} controllers, the same draws at every point) = {all} runs",
+            study.samples,
+            study.controllers.len()
+        );
+    }
+    let res = auvmc::sweep::run_sweep(study, backend, opts)?;
+    if res.interrupted {
+        eprintln!(
+            "interrupted after {} of {points} points; resume with: auvmc run {} --resume {}",
+            res.points_done,
             study_path.display(),
             res.dir.display()
         );
+        return Ok(130);
     }
+    if let Some(s) = res.shard {
+        println!(
+            "shard {s} of every point of the sweep done; merge every shard with: auvmc merge OUT_DIR SHARD_DIR..."
+        );
+        println!("shard: {}", res.dir.display());
+        return Ok(0);
+    }
+    println!("{}", res.summary_md);
+    println!("results: {}", res.dir.display());
     Ok(match res.verdict().passed() {
         Some(false) => 1,
         _ => 0,
@@ -488,6 +558,7 @@ fn search_interrupt() -> Arc<AtomicBool> {
 /// The study, the seed and the backend of a search; hints of bad input on stderr.
 fn search_setup(a: &SearchArgs) -> Result<(Study, u64, Box<dyn Backend>), Failure> {
     let study = load(&a.study, None, None)?;
+    warn_sweep(&study, "rare/falsify");
     let seed = a.seed.unwrap_or(study.seed);
     let (backend, line) = backend::select(a.backend, a.threads).context("--backend gpu")?;
     if let Some(line) = line {
@@ -525,11 +596,12 @@ fn cmd_rare(args: RareArgs) -> Result<u8, Failure> {
     auvmc::rare::drive::check_rare(&study, &opts).map_err(|e| rare_failure(e.into()))?;
     let r = auvmc::rare::drive::rare(&study, backend.as_ref(), &opts).map_err(rare_failure)?;
     println!(
-        "P({}) of {} = {:.3e} (cov {:.2}, up to {:.2} with correlated levels) from {} runs in {}{}",
+        "P({}) of {} = {:.3e} (cov {:.2}; Au-Beck {:.2}, up to {:.2} with correlated levels) from {} runs in {}{}",
         r.event.name(),
         r.controller,
         r.p,
         r.cov,
+        r.cov_au_beck,
         r.cov_upper,
         r.runs,
         match r.replicas.len() {
@@ -542,6 +614,9 @@ fn cmd_rare(args: RareArgs) -> Result<u8, Failure> {
             " (stopped at --max-levels before the failure domain)"
         }
     );
+    for w in &r.warnings {
+        eprintln!("warning: {w}");
+    }
     if let Some(c) = r.cov_between_replicas {
         println!(
             "{} replicas: cov of the mean {c:.2} measured from their scatter",
@@ -622,11 +697,16 @@ fn cmd_validate(path: PathBuf) -> Result<u8, Failure> {
         study.horizon_s,
         study.dt_s
     );
+    if study.sweep.is_some() {
+        let (points, one, all) = auvmc::sweep::cost(&study);
+        println!("sweep: {points} points x {one} runs = {all} runs");
+    }
     Ok(0)
 }
 
 fn cmd_verify(path: PathBuf, samples: Option<u32>, seed: Option<u64>) -> Result<u8, Failure> {
     let mut study = load(&path, None, seed)?;
+    warn_sweep(&study, "verify");
     study.samples = samples.unwrap_or(study.samples.min(256));
     study.validate()?;
     let gpu = auvmc::backend::gpu::GpuBackend::new()
@@ -653,6 +733,7 @@ fn cmd_verify(path: PathBuf, samples: Option<u32>, seed: Option<u64>) -> Result<
 
 fn cmd_sobol(args: SobolArgs) -> Result<u8, Failure> {
     let study = load(&args.study, None, args.seed)?;
+    warn_sweep(&study, "sobol");
     let n_base = args.n_base.unwrap_or(study.sensitivity.n_base);
     if let Err(e) = auvmc::stats::sobol::check_n_base(n_base) {
         let hi = n_base.clamp(2, 1 << 16).next_power_of_two().min(1 << 16);
@@ -694,6 +775,7 @@ fn cmd_sobol(args: SobolArgs) -> Result<u8, Failure> {
 
 fn cmd_bench(opts: auvmc::bench::BenchOptions) -> Result<u8, Failure> {
     let study = load(&opts.study, None, None)?;
+    warn_sweep(&study, "bench");
     let report = auvmc::bench::run(&study, &opts, |line| println!("{line}"))?;
     let path = auvmc::bench::write_json(&report, opts.json.as_deref())?;
     println!("bench results: {}", path.display());
@@ -701,6 +783,13 @@ fn cmd_bench(opts: auvmc::bench::BenchOptions) -> Result<u8, Failure> {
 }
 
 fn cmd_report(run_dir: PathBuf) -> Result<u8, Failure> {
+    if auvmc::sweep::is_sweep_dir(&run_dir) {
+        let d = auvmc::sweep::load(&run_dir)
+            .with_context(|| format!("reading the sweep directory {}", run_dir.display()))?;
+        let path = auvmc::report::sweep::render(&d)?;
+        println!("report: {}", path.display());
+        return Ok(0);
+    }
     let path = auvmc::report::render(&run_dir)
         .with_context(|| format!("rendering the report of {}", run_dir.display()))?;
     println!("report: {}", path.display());
@@ -732,6 +821,22 @@ fn cmd_replay(
 }
 
 fn cmd_merge(out_dir: PathBuf, shard_dirs: Vec<PathBuf>) -> Result<u8, Failure> {
+    if shard_dirs
+        .first()
+        .is_some_and(|d| auvmc::sweep::is_sweep_dir(d))
+    {
+        let res = auvmc::sweep::merge_sweep(&out_dir, &shard_dirs, std::env::args().collect())?;
+        println!("{}", res.summary_md);
+        println!(
+            "merged {} shards of a sweep: {}",
+            shard_dirs.len(),
+            res.dir.display()
+        );
+        return Ok(match res.verdict().passed() {
+            Some(false) => 1,
+            _ => 0,
+        });
+    }
     let res = auvmc::cluster::merge::merge(&out_dir, &shard_dirs, std::env::args().collect())?;
     println!("{}", res.summary_md);
     println!("merged {} shards: {}", res.shards, res.dir.display());
