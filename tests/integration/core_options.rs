@@ -254,6 +254,10 @@ fn presets_are_the_documented_tables() {
             assert_eq!(c.law, Law::OpenLoop { tau: [0.0; 3] });
             continue;
         }
+        if r[0] == "los_pid" {
+            assert!(matches!(c.law, Law::LosPid(_)), "{:?}", c.law);
+            continue;
+        }
         assert_eq!(c.law, Law::Pattern, "{}", r[0]);
         let barrier = match r[1].as_str() {
             "tan" => Barrier::Tan,
