@@ -466,28 +466,7 @@ fn an_interrupted_search_keeps_every_evaluated_point() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    let csv = out.join("falsify.csv");
-    let lines = || {
-        std::fs::read_to_string(&csv)
-            .map(|t| t.lines().count())
-            .unwrap_or(0)
-    };
-    let t0 = std::time::Instant::now();
-    while lines() < 1 + 3 * 16 {
-        assert!(
-            child.try_wait().unwrap().is_none(),
-            "the search ended early"
-        );
-        assert!(t0.elapsed().as_secs() < 120, "no batch in 120 s");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    let st = child.wait().unwrap();
-    assert_eq!(st.code(), Some(130));
-    let text = std::fs::read_to_string(&csv).unwrap();
+    let text = terminate_after_lines(&mut child, &out.join("falsify.csv"), 1 + 3 * 16);
     let mut rows = text.lines();
     let width = rows.next().unwrap().split(',').count();
     let n = rows
@@ -523,28 +502,7 @@ fn an_interrupted_subset_simulation_keeps_every_evaluated_point() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    let csv = out.join("evaluations.csv");
-    let lines = || {
-        std::fs::read_to_string(&csv)
-            .map(|t| t.lines().count())
-            .unwrap_or(0)
-    };
-    let t0 = std::time::Instant::now();
-    while lines() < 1 + 300 {
-        assert!(
-            child.try_wait().unwrap().is_none(),
-            "the estimate ended early"
-        );
-        assert!(t0.elapsed().as_secs() < 120, "no batch in 120 s");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    let st = child.wait().unwrap();
-    assert_eq!(st.code(), Some(130));
-    let text = std::fs::read_to_string(&csv).unwrap();
+    let text = terminate_after_lines(&mut child, &out.join("evaluations.csv"), 1 + 300);
     assert!(text.ends_with('\n'));
     let mut rows = text.lines();
     let width = rows.next().unwrap().split(',').count();
@@ -566,4 +524,33 @@ fn an_interrupted_subset_simulation_keeps_every_evaluated_point() {
         "{n} rows, {last_batch} batches"
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Waits until `csv` (written by `child` as it evaluates) has `lines` lines, sends SIGTERM,
+/// asserts exit code 130 and returns the file as the child left it.
+fn terminate_after_lines(
+    child: &mut std::process::Child,
+    csv: &std::path::Path,
+    lines: usize,
+) -> String {
+    let count = || {
+        std::fs::read_to_string(csv)
+            .map(|t| t.lines().count())
+            .unwrap_or(0)
+    };
+    let t0 = std::time::Instant::now();
+    while count() < lines {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the search ended early"
+        );
+        assert!(t0.elapsed().as_secs() < 120, "no batch in 120 s");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert_eq!(child.wait().unwrap().code(), Some(130));
+    std::fs::read_to_string(csv).unwrap()
 }
