@@ -473,34 +473,25 @@ pub fn checks_by_id<'a>(
     }
 }
 
-/// The summary columns copied into `sweep.parquet` (see [`crate::stats::summary`]).
-pub const COPIED: [&str; 22] = [
-    "n",
-    "n_ok",
-    "n_bound_violated",
-    "n_barrier_breached",
-    "n_diverged",
-    "n_infeasible_at_t0",
-    "p_leave_funnel",
-    "p_leave_funnel_lo",
-    "p_leave_funnel_hi",
-    "p_breach_or_diverge",
-    "p_breach_or_diverge_lo",
-    "p_breach_or_diverge_hi",
-    "settle_rho_p50",
-    "settle_rho_p95",
-    "settle_rho_unsettled",
-    "settle_theta_p50",
-    "settle_theta_p95",
-    "settle_theta_unsettled",
-    "settle_psi_p50",
-    "settle_psi_p95",
-    "settle_psi_unsettled",
-    "margin_min",
-];
+/// The summary columns copied into `sweep.parquet` (see [`crate::stats::summary`]): the run and
+/// status counts, both failure probabilities with their intervals, each channel's settling p50,
+/// p95 and unsettled count, and the smallest margin; named by [`crate::stats::summary::col`].
+pub fn copied_columns() -> Vec<String> {
+    use crate::stats::summary::{col, Failure, Stat};
+    let mut v = vec![col::N.to_string()];
+    v.extend(crate::sim::Status::ALL.iter().map(|&s| col::count(s)));
+    for f in [Failure::LeaveFunnel, Failure::BreachOrDiverge] {
+        v.extend([col::p(f).to_string(), col::p_lo(f), col::p_hi(f)]);
+    }
+    for ch in crate::channels::ErrorChannel::ALL {
+        v.extend([Stat::P50, Stat::P95, Stat::Unsettled].map(|s| col::settle(ch, s)));
+    }
+    v.push(col::MARGIN_MIN.to_string());
+    v
+}
 
 /// `sweep.parquet`: one row per (point, controller): `point`, one column per swept key (named by
-/// the key, its value at the point), `controller`, the [`COPIED`] summary columns (counts,
+/// the key, its value at the point), `controller`, the [`copied_columns`] of the summary (counts,
 /// probabilities with their Clopper-Pearson intervals at the study's confidence, settling
 /// quantiles [s] and unsettled counts), `margin_p05` / `margin_p50` (quantiles of the run margin),
 /// `requirements_pass` (every requirement of the controller holds at this point; null when none
@@ -516,7 +507,8 @@ pub fn sweep_table(
     let mut point = Vec::new();
     let mut axis: Vec<Vec<f64>> = vec![Vec::new(); spec.axes.len()];
     let mut ctrl = Vec::new();
-    let mut copied: Vec<Vec<Option<f64>>> = vec![Vec::new(); COPIED.len()];
+    let names = copied_columns();
+    let mut copied: Vec<Vec<Option<f64>>> = vec![Vec::new(); names.len()];
     let (mut m05, mut m50) = (Vec::new(), Vec::new());
     let mut all_pass: Vec<Option<bool>> = Vec::new();
     let mut req_v: Vec<Vec<Option<f64>>> = vec![Vec::new(); ids.len()];
@@ -529,7 +521,7 @@ pub fn sweep_table(
                 a.push(*v);
             }
             ctrl.push(c.clone());
-            for (col, name) in copied.iter_mut().zip(COPIED) {
+            for (col, name) in copied.iter_mut().zip(&names) {
                 col.push(output::read::summary_value(&p.summary, c, name));
             }
             m05.push(p.margin_q[ci].0);
@@ -548,12 +540,12 @@ pub fn sweep_table(
         cols.push(Column::new(a.key.as_str().into(), v));
     }
     cols.push(Column::new("controller".into(), ctrl));
-    for (name, v) in COPIED.iter().zip(copied) {
+    for (name, v) in names.iter().zip(copied) {
         if name.starts_with("n") || name.ends_with("_unsettled") {
             let counts: Vec<Option<u32>> = v.iter().map(|x| x.map(|c| c as u32)).collect();
-            cols.push(Column::new((*name).into(), counts));
+            cols.push(Column::new(name.as_str().into(), counts));
         } else {
-            cols.push(Column::new((*name).into(), v));
+            cols.push(Column::new(name.as_str().into(), v));
         }
     }
     cols.push(Column::new("margin_p05".into(), m05));
