@@ -64,6 +64,23 @@ impl Cause {
         v
     }
 
+    /// The position of this cause in [`Cause::all`] (without building the list: it is taken once
+    /// per run of a table).
+    pub fn index(self) -> usize {
+        let nd = DivergeCause::ALL.len();
+        match self {
+            Cause::Infeasible => 0,
+            Cause::Diverged(d) => {
+                1 + DivergeCause::ALL
+                    .iter()
+                    .position(|x| *x == d)
+                    .expect("every divergence cause is in DivergeCause::ALL")
+            }
+            Cause::Barrier(ch) => 1 + nd + ch,
+            Cause::Funnel(ch) => 1 + nd + 3 + ch,
+        }
+    }
+
     /// The name in the table: `infeasible_at_t0`, `diverged_pitch`, `barrier_theta`, `funnel_rho`.
     pub fn name(self) -> String {
         match self {
@@ -248,13 +265,7 @@ pub struct RunClass {
 impl RunClass {
     pub fn of(o: &Outcome) -> RunClass {
         let (cause, time_s) = match cause_of(o) {
-            Some((k, t)) => {
-                let code = Cause::all()
-                    .iter()
-                    .position(|c| *c == k)
-                    .expect("every cause is in Cause::all");
-                (code as u8 + 1, t)
-            }
+            Some((k, t)) => (k.index() as u8 + 1, t),
             None => (0, 0.0),
         };
         RunClass {
@@ -732,6 +743,13 @@ mod tests {
         // A tie counts half: (1,1) =, (1,0) > -> 1/2
         assert_eq!(cliffs_delta(&[1.0], &[1.0, 0.0]), Some(0.5));
         assert_eq!(cliffs_delta(&[], &[1.0]), None);
+    }
+
+    #[test]
+    fn cause_index_is_the_position_in_all() {
+        for (i, c) in Cause::all().into_iter().enumerate() {
+            assert_eq!(c.index(), i, "{c:?}");
+        }
     }
 
     #[test]
