@@ -363,23 +363,7 @@ fn report_of_quick_study_end_to_end() {
         ok && dom.contains("</html>"),
         "chromium could not load the page:\n{err}"
     );
-    assert_eq!(
-        body_attr(&dom, "data-check").as_deref(),
-        Some("ok"),
-        "the in-page check failed: js errors {:?}, unsized plots {:?}",
-        body_attr(&dom, "data-js-error"),
-        body_attr(&dom, "data-plots-unsized")
-    );
-    assert_eq!(
-        body_attr(&dom, "data-overflow").as_deref(),
-        Some("no"),
-        "the page is wider than a 1280 px window"
-    );
-    assert_eq!(
-        body_attr(&dom, "data-plots"),
-        Some(plots.len().to_string()),
-        "the browser sees another number of plots"
-    );
+    assert_page_checks(&dom, plots.len(), "report");
     assert!(body_attr(&dom, "data-js-error").is_none());
     for id in SECTION_IDS {
         assert!(
@@ -514,23 +498,30 @@ fn sweep_reports_load_in_the_browser() {
         );
         let _ = std::fs::remove_dir_all(&profile);
         assert!(ok && dom.contains("</html>"), "{tag}: chromium:\n{err}");
-        assert_eq!(
-            body_attr(&dom, "data-check").as_deref(),
-            Some("ok"),
-            "{tag}: js errors {:?}, unsized plots {:?}",
-            body_attr(&dom, "data-js-error"),
-            body_attr(&dom, "data-plots-unsized")
-        );
-        assert_eq!(
-            body_attr(&dom, "data-overflow").as_deref(),
-            Some("no"),
-            "{tag}"
-        );
-        assert_eq!(
-            body_attr(&dom, "data-plots"),
-            Some(plots.len().to_string()),
-            "{tag}"
-        );
+        assert_page_checks(&dom, plots.len(), tag);
         let _ = std::fs::remove_dir_all(&dir);
     }
+}
+
+/// The page's own checks as the browser left them on `<body>`: the in-page check passed (no
+/// script error, every plot sized), nothing wider than the 1280 px window, and the browser sees
+/// `plots` plots.
+fn assert_page_checks(dom: &str, plots: usize, tag: &str) {
+    assert_eq!(
+        body_attr(dom, "data-check").as_deref(),
+        Some("ok"),
+        "{tag}: the in-page check failed: js errors {:?}, unsized plots {:?}",
+        body_attr(dom, "data-js-error"),
+        body_attr(dom, "data-plots-unsized")
+    );
+    assert_eq!(
+        body_attr(dom, "data-overflow").as_deref(),
+        Some("no"),
+        "{tag}: the page is wider than a 1280 px window"
+    );
+    assert_eq!(
+        body_attr(dom, "data-plots"),
+        Some(plots.to_string()),
+        "{tag}: the browser sees another number of plots"
+    );
 }
