@@ -214,16 +214,33 @@ fn derivatives_at(m: VehicleGpu, att: Attitude, nu: array<f32, 5>, tau: array<f3
         q,
         r / cth,
     );
-    let f = drift_actuated_at(m, sth, nu);
-    // The quadratic damping (absent from the nominal drift, docs/model.md#1-plant) joins the
-    // input or the linear damping under its division: no division more.
-    out.nu_dot = array<f32, 5>(
-        f[0] + (tau[0] - m.d11q * abs(u) * u) / m.m11 + d[0],
-        -m.m11 / m.m22 * u * r - (m.d22 + m.d22q * abs(v)) / m.m22 * v + d[1],
-        m.m11 / m.m33 * u * q - (m.d33 + m.d33q * abs(w)) / m.m33 * w + d[2],
-        f[1] + (tau[1] - m.d55q * abs(q) * q) / m.m55 + d[3],
-        f[2] + (tau[2] - m.d66q * abs(r) * r) / m.m66 + d[4],
-    );
+    if (LIFT_BUILD) {
+        // The plant's drift: the nominal drift's form with the lift terms (absent from the
+        // controllers' drift, docs/model.md#1-plant) folded into its coefficients, as
+        // `Vehicle::derivatives_at`. Only in the modules built for them (`LIFT_BUILD`,
+        // `shader::source_for`): the four registers they need stay out of the other kernels.
+        let f_u = m.m22 / m.m11 * v * r - m.m33 / m.m11 * w * q - m.d11 / m.m11 * u;
+        let f_q = (m.m33 - m.m11 + m.m_uw) / m.m55 * u * w - (m.d55 - m.m_uq * u) / m.m55 * q - m.rho_g_gml / m.m55 * sth;
+        let f_r = (m.m11 - m.m22 + m.n_uv) / m.m66 * u * v - (m.d66 - m.n_ur * u) / m.m66 * r;
+        out.nu_dot = array<f32, 5>(
+            f_u + (tau[0] - m.d11q * abs(u) * u) / m.m11 + d[0],
+            -(m.m11 - m.y_ur) / m.m22 * u * r - (m.d22 + m.d22q * abs(v) - m.y_uv * u) / m.m22 * v + d[1],
+            (m.m11 + m.z_uq) / m.m33 * u * q - (m.d33 + m.d33q * abs(w) - m.z_uw * u) / m.m33 * w + d[2],
+            f_q + (tau[1] - m.d55q * abs(q) * q) / m.m55 + d[3],
+            f_r + (tau[2] - m.d66q * abs(r) * r) / m.m66 + d[4],
+        );
+    } else {
+        let f = drift_actuated_at(m, sth, nu);
+        // The quadratic damping (absent from the nominal drift, docs/model.md#1-plant) joins the
+        // input or the linear damping under its division: no division more.
+        out.nu_dot = array<f32, 5>(
+            f[0] + (tau[0] - m.d11q * abs(u) * u) / m.m11 + d[0],
+            -m.m11 / m.m22 * u * r - (m.d22 + m.d22q * abs(v)) / m.m22 * v + d[1],
+            m.m11 / m.m33 * u * q - (m.d33 + m.d33q * abs(w)) / m.m33 * w + d[2],
+            f[1] + (tau[1] - m.d55q * abs(q) * q) / m.m55 + d[3],
+            f[2] + (tau[2] - m.d66q * abs(r) * r) / m.m66 + d[4],
+        );
+    }
     return out;
 }
 

@@ -29,6 +29,14 @@ macro_rules! vehicle_fields {
             d33q: "kg/m", NonNegative, "quadratic damping in heave, on |w| w (0: none)";
             d55q: "kg m²", NonNegative, "quadratic damping in pitch, on |q| q (0: none; the controllers do not know it)";
             d66q: "kg m²", NonNegative, "quadratic damping in yaw, on |r| r (0: none; the controllers do not know it)";
+            y_uv: "kg/m", Any, "sway force on u v beyond the added-mass terms: body and fin lift, Y_uv (0: none; the controllers do not know it)";
+            y_ur: "kg", Any, "sway force on u r beyond the added-mass terms: fin lift, Y_ur (0: none)";
+            z_uw: "kg/m", Any, "heave force on u w beyond the added-mass terms: body and fin lift, Z_uw (0: none)";
+            z_uq: "kg", Any, "heave force on u q beyond the added-mass terms: fin lift, Z_uq (0: none)";
+            m_uw: "kg", Any, "pitch moment on u w beyond the Munk moment: body and fin lift, M_uw (0: none; the controllers do not know it)";
+            m_uq: "kg m", Any, "pitch moment on u q beyond the added-mass terms: fin lift, M_uq (0: none)";
+            n_uv: "kg", Any, "yaw moment on u v beyond the Munk moment: body and fin lift, N_uv (0: none; the controllers do not know it)";
+            n_ur: "kg m", Any, "yaw moment on u r beyond the added-mass terms: fin lift, N_ur (0: none)";
         }
     };
 }
@@ -51,7 +59,7 @@ pub enum Sign {
     /// `>= 0`: the quadratic damping terms (0: the term is absent).
     NonNegative,
     /// Any finite value: the metacentric coefficient (an unstable metacentre is a physical
-    /// possibility).
+    /// possibility) and the lift coefficients (their signs are the body's and the fins').
     Any,
 }
 
@@ -88,7 +96,7 @@ macro_rules! define_vehicle {
 }
 
 /// Number of vehicle parameters.
-pub const VEHICLE_N: usize = 16;
+pub const VEHICLE_N: usize = 24;
 
 vehicle_fields!(define_vehicle);
 
@@ -111,6 +119,14 @@ impl Vehicle<f64> {
         d33q: 0.0,
         d55q: 0.0,
         d66q: 0.0,
+        y_uv: 0.0,
+        y_ur: 0.0,
+        z_uw: 0.0,
+        z_uq: 0.0,
+        m_uw: 0.0,
+        m_uq: 0.0,
+        n_uv: 0.0,
+        n_ur: 0.0,
     };
 }
 
@@ -124,6 +140,15 @@ impl<T: Real> Vehicle<T> {
     /// Every parameter splatted to the lanes of `L`.
     pub fn splat<L: Num<Scalar = T>>(&self) -> Vehicle<L> {
         Vehicle::from_array(self.to_array().map(L::splat))
+    }
+
+    /// Whether a lift coefficient (`y_uv` .. `n_ur`) is not 0.
+    pub fn has_lift(&self) -> bool {
+        [
+            self.y_uv, self.y_ur, self.z_uw, self.z_uq, self.m_uw, self.m_uq, self.n_uv, self.n_ur,
+        ]
+        .iter()
+        .any(|&c| c.to_f64() != 0.0)
     }
 
     /// The same parameters in another float type.
@@ -190,14 +215,26 @@ impl<T: Num> Vehicle<T> {
             q,
             r / cth,
         ];
-        let [f_u, f_q, f_r] = self.drift_actuated_at(sth, nu);
-        // The quadratic damping (absent from the nominal drift, docs/model.md#1-plant) joins the
-        // input or the linear damping under its division (as the shader, where a division more
-        // costs registers); with the coefficients 0 the arithmetic is exactly the linear plant's.
+        // The plant's drift: the nominal drift's form with the lift terms (absent from the
+        // controllers' drift, docs/model.md#1-plant) folded into its coefficients, and the
+        // quadratic damping joining the input or the linear damping under its division (as the
+        // shader, where a division more costs registers). With the coefficients 0 every
+        // operation's result is the linear plant's, bit for bit (`x + 0 = x`, `d - 0 u = d`).
+        let f_u =
+            self.m22 / self.m11 * v * r - self.m33 / self.m11 * w * q - self.d11 / self.m11 * u;
+        let f_q = (self.m33 - self.m11 + self.m_uw) / self.m55 * u * w
+            - (self.d55 - self.m_uq * u) / self.m55 * q
+            - self.rho_g_gml / self.m55 * sth;
+        let f_r = (self.m11 - self.m22 + self.n_uv) / self.m66 * u * v
+            - (self.d66 - self.n_ur * u) / self.m66 * r;
         let nu_dot = [
             f_u + (tau[0] - self.d11q * u.abs() * u) / self.m11 + d[0],
-            -self.m11 / self.m22 * u * r - (self.d22 + self.d22q * v.abs()) / self.m22 * v + d[1],
-            self.m11 / self.m33 * u * q - (self.d33 + self.d33q * w.abs()) / self.m33 * w + d[2],
+            -(self.m11 - self.y_ur) / self.m22 * u * r
+                - (self.d22 + self.d22q * v.abs() - self.y_uv * u) / self.m22 * v
+                + d[1],
+            (self.m11 + self.z_uq) / self.m33 * u * q
+                - (self.d33 + self.d33q * w.abs() - self.z_uw * u) / self.m33 * w
+                + d[2],
             f_q + (tau[1] - self.d55q * q.abs() * q) / self.m55 + d[3],
             f_r + (tau[2] - self.d66q * r.abs() * r) / self.m66 + d[4],
         ];
@@ -223,9 +260,10 @@ mod tests {
             assert_eq!(VEHICLE_PARAMS[i], f.name);
             assert_eq!(obj[f.name].as_f64(), Some(a[i]), "{}", f.name);
             assert!(!f.unit.is_empty() && !f.doc.is_empty());
-            // Only the metacentric coefficient may be negative; the quadratic terms may be zero.
+            // Only the metacentric and lift coefficients may be negative; the quadratic terms may be zero.
             let want = match f.name {
                 "rho_g_gml" => Sign::Any,
+                n if n.contains('_') => Sign::Any,
                 n if n.ends_with('q') => Sign::NonNegative,
                 _ => Sign::Positive,
             };

@@ -214,7 +214,7 @@ pub(crate) mod tests {
     use crate::scenario::{paper_instance, paper_setup};
     use crate::sim::simulate;
 
-    /// A varied list: perturbed masses and starts, quadratic damping, Gauss-Markov currents, an infeasible start and
+    /// A varied list: perturbed masses and starts, quadratic damping, lift terms, Gauss-Markov currents, an infeasible start and
     /// runs that end early (breach, divergence) next to runs that reach the horizon.
     fn instances() -> Vec<Instance<f64>> {
         (0..23u32)
@@ -231,6 +231,12 @@ pub(crate) mod tests {
                     inst.vehicle.d33q = 30.0 + s as f64;
                     inst.vehicle.d55q = 3.0;
                     inst.vehicle.d66q = 2.0 + 0.1 * s as f64;
+                }
+                if s % 3 == 1 {
+                    // Lift terms (REMUS-like signs) on every third lane.
+                    let v = &mut inst.vehicle;
+                    (v.y_uv, v.y_ur, v.z_uw, v.z_uq) = (-28.6 * (1.0 + f), 6.15, -28.6, -6.15);
+                    (v.m_uw, v.m_uq, v.n_uv, v.n_ur) = (-10.6, -3.92, 10.6 + f, -3.92);
                 }
                 inst.eta0[0] += 2.0 * f;
                 inst.eta0[4] += 0.3 * (s as f64 * 0.4).cos();

@@ -32,6 +32,12 @@ const DIST_BASE: u32 = 32;
 const DIST_STRIDE: u32 = 64;
 /// First id of the loop-at-sea parameters (after the five disturbance channels).
 const SEA_BASE: u32 = 512;
+/// The vehicle parameters past the first [`VEHICLE_IDS_LOW`] (the lift coefficients, added after
+/// the ids of the others were fixed) have ids from here: an id keys a quantity's random numbers,
+/// so the ids of the existing quantities, and every study's draws, stay as they were.
+const VEHICLE_EXTRA_BASE: u32 = 1024;
+/// Vehicle parameters with ids `0..VEHICLE_IDS_LOW` (below `INITIAL_BASE`).
+const VEHICLE_IDS_LOW: usize = INITIAL_BASE as usize;
 
 /// Which field of a disturbance channel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -140,7 +146,8 @@ impl QuantityRef {
     /// The catalogue id (stable across studies; keys the quantity's random numbers).
     pub fn id(&self) -> u32 {
         match *self {
-            QuantityRef::Vehicle(i) => i as u32,
+            QuantityRef::Vehicle(i) if i < VEHICLE_IDS_LOW => i as u32,
+            QuantityRef::Vehicle(i) => VEHICLE_EXTRA_BASE + (i - VEHICLE_IDS_LOW) as u32,
             QuantityRef::Initial(i) => INITIAL_BASE + i as u32,
             QuantityRef::Disturbance(c, f) => {
                 let off = match f {
@@ -237,7 +244,9 @@ impl QuantityRef {
             QuantityRef::Vehicle(i) if VEHICLE_FIELDS[i].sign == Sign::NonNegative => {
                 "a quadratic damping coefficient cannot be negative"
             }
-            QuantityRef::Vehicle(_) => "masses, inertias and damping coefficients must be positive",
+            QuantityRef::Vehicle(_) => {
+                "masses, inertias and linear damping coefficients must be positive"
+            }
             QuantityRef::Initial(_) => "an initial state outside [limits] diverges at t = 0",
             QuantityRef::Disturbance(_, DistField::GmSigma) => {
                 "a standard deviation cannot be negative"
@@ -305,12 +314,22 @@ mod tests {
     fn names_round_trip_and_ids_are_unique() {
         let all = catalogue();
         let mut ids: Vec<u32> = all.iter().map(|q| q.id()).collect();
-        assert!(
-            ids.windows(2).all(|w| w[0] < w[1]),
-            "ids in catalogue order"
-        );
+        ids.sort_unstable();
         ids.dedup();
-        assert_eq!(ids.len(), all.len());
+        assert_eq!(ids.len(), all.len(), "ids are unique");
+        // Ids key the random numbers: those fixed before the lift coefficients came stay.
+        for (name, id) in [
+            ("vehicle.m11", 0),
+            ("vehicle.d66q", 15),
+            ("initial.x", 16),
+            ("disturbance.u.bias", 32),
+            ("vehicle.y_uv", 1024),
+            ("vehicle.n_ur", 1031),
+        ] {
+            assert_eq!(quantity_id(name), Some(id), "{name}");
+        }
+        assert_eq!(quantity_id(SEA_FIELDS[0].key), Some(SEA_BASE));
+        assert!(SEA_BASE as usize + SEA_N <= VEHICLE_EXTRA_BASE as usize);
         for q in &all {
             assert_eq!(QuantityRef::parse(&q.name()), Some(*q), "{}", q.name());
         }

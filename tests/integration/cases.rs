@@ -267,3 +267,79 @@ pub fn quadratic_coast(
     inst.vehicle = v;
     (setup, inst, m, dq)
 }
+
+/// Surge speed [m/s] of [`lift_glide`].
+pub const GLIDE_U_MPS: f64 = 1.5;
+
+/// A vehicle gliding at a constant surge speed `U` ([`GLIDE_U_MPS`], held by the open-loop
+/// thrust `d11 U`) with one transverse velocity or rate `x0` in `channel` (1: sway v, 2: heave w,
+/// 3: pitch q, 4: yaw r), no disturbance, no restoring moment, and the lift terms of that channel
+/// (docs/model.md#1-plant):
+///
+/// - sway: `Y_uv = -28.6`, and `N_uv = m22 - m11`, which cancels the Munk yaw moment
+///   `(m11 - m22) u v` exactly, so `r` stays 0;
+/// - heave: `Z_uw = -28.6`, and `M_uw = m11 - m33` (the pitch Munk moment cancelled: `q` stays 0);
+/// - pitch: `M_uq = -3.92`, and `Z_uq = -m11` (the heave coupling `m11 u q` cancelled: `w` stays 0);
+/// - yaw: `N_ur = -3.92`, and `Y_ur = m11` (the sway coupling `-m11 u r` cancelled: `v` stays 0).
+///
+/// The channel then obeys `m x' = -(d - c U) x` (`m`, `d` its inertia and linear damping, `c` its
+/// lift coefficient), whose closed form is `x(t) = x0 exp(-(d - c U) t / m)`. Returns the setup,
+/// the instance, the decay rate `(d - c U) / m` and the rate without the lift `d / m` [1/s].
+pub fn lift_glide(
+    channel: usize,
+    x0: f64,
+    horizon_s: f64,
+) -> (Setup<f64>, Instance<f64>, f64, f64) {
+    let u = GLIDE_U_MPS;
+    let v = Vehicle {
+        rho_g_gml: 0.0,
+        ..Vehicle::PAPER
+    };
+    let (mut setup, mut inst) = open_loop([v.d11 * u, 0.0, 0.0], horizon_s);
+    setup.limits.max_abs_position_m = 1e6;
+    setup.limits.max_speed_mps = 100.0;
+    setup.limits.max_rate_radps = 100.0;
+    inst.nu0 = [u, 0.0, 0.0, 0.0, 0.0];
+    inst.nu0[channel] = x0;
+    let (vehicle, rate, linear) = match channel {
+        1 => {
+            let c = -28.6;
+            let w = Vehicle {
+                y_uv: c,
+                n_uv: v.m22 - v.m11,
+                ..v
+            };
+            (w, (v.d22 - c * u) / v.m22, v.d22 / v.m22)
+        }
+        2 => {
+            let c = -28.6;
+            let w = Vehicle {
+                z_uw: c,
+                m_uw: v.m11 - v.m33,
+                ..v
+            };
+            (w, (v.d33 - c * u) / v.m33, v.d33 / v.m33)
+        }
+        3 => {
+            let c = -3.92;
+            let w = Vehicle {
+                m_uq: c,
+                z_uq: -v.m11,
+                ..v
+            };
+            (w, (v.d55 - c * u) / v.m55, v.d55 / v.m55)
+        }
+        4 => {
+            let c = -3.92;
+            let w = Vehicle {
+                n_ur: c,
+                y_ur: v.m11,
+                ..v
+            };
+            (w, (v.d66 - c * u) / v.m66, v.d66 / v.m66)
+        }
+        _ => unreachable!("sway (1), heave (2), pitch (3) or yaw (4)"),
+    };
+    inst.vehicle = vehicle;
+    (setup, inst, rate, linear)
+}

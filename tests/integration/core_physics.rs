@@ -178,3 +178,47 @@ fn quadratic_damping_coasts_like_its_closed_form() {
         assert!(worst < 1e-9, "channel {channel}: largest error {worst:e}");
     }
 }
+
+/// The lift terms against the closed form of a glide (`cases::lift_glide`): at constant surge
+/// speed each transverse channel decays as `x0 exp(-(d - c U) t / m)` with its lift coefficient
+/// `c`, while the coupled channel, whose Munk or Coriolis coupling the case cancels with the other
+/// lift coefficient, stays exactly 0 (so each coefficient's sign and place in the equations is
+/// checked, on the f64 CPU path; RK4 at dt = 0.01 s).
+#[test]
+fn lift_terms_decay_like_the_closed_form_of_a_glide() {
+    for (channel, x0, coupled) in [(1usize, 0.2, 4usize), (2, 0.2, 3), (3, 0.1, 2), (4, 0.1, 1)] {
+        let (setup, inst, rate, linear) = crate::cases::lift_glide(channel, x0, 5.0);
+        let (out, rows) = simulate(&setup, &inst, Some(1));
+        assert!(
+            matches!(out.status, Status::Ok | Status::BoundViolated),
+            "{out:?}"
+        );
+        let rows = rows.unwrap();
+        assert!(rows.len() > 450, "{} rows", rows.len());
+        let (mut worst, mut lift_effect) = (0.0f64, 0.0f64);
+        for r in &rows {
+            let x = r.state[state::NU + channel];
+            worst = worst.max((x - x0 * (-rate * r.t).exp()).abs());
+            // Without the lift the channel would be `x0 exp(-d t / m)`.
+            lift_effect = lift_effect.max((x - x0 * (-linear * r.t).exp()).abs());
+            assert_eq!(
+                r.state[state::NU + coupled],
+                0.0,
+                "channel {coupled} at t = {}",
+                r.t
+            );
+            let du = r.state[state::NU] - crate::cases::GLIDE_U_MPS;
+            assert!(du.abs() < 1e-12, "surge drifted by {du:e} at t = {}", r.t);
+        }
+        assert!(
+            lift_effect > 0.05 * x0,
+            "channel {channel}: the lift did nothing ({lift_effect:e})"
+        );
+        // RK4's error for `x' = -a x` is `x0 t a (a dt)^4 / 120` to leading order: at most
+        // 5 s * 4.2/s * 0.042^4 / 120 = 5e-7 relative here (sway, the fastest), about 1e-8 seen.
+        assert!(
+            worst < 1e-7 * x0,
+            "channel {channel}: largest error {worst:e}"
+        );
+    }
+}

@@ -541,7 +541,7 @@ fn gpu_agrees_with_cpu_f32_backstepping() {
     agree("backstepping", 32, 5.0);
 }
 
-/// The LOS + PID baseline runs in its own module (`shader::source_for(LAW_LOS_PID)`): the paper's
+/// The LOS + PID baseline runs in its own module (`shader::source_for(LAW_LOS_PID, _)`): the paper's
 /// convention and the mirrored one from starts that face the target.
 #[test]
 fn gpu_agrees_with_cpu_f32_los_pid() {
@@ -1452,6 +1452,41 @@ fn gpu_quadratic_damping_matches_cpu_f32_and_the_closed_form() {
                 rb.state[auvmc::sim::state::NU + channel],
             );
             let want = x0 / (1.0 + dq * x0 * rb.t / m);
+            assert!((x - y).abs() < 1e-5 * x0, "t = {}: gpu {x}, cpu {y}", rb.t);
+            assert!(
+                (y - want).abs() < 1e-5 * x0,
+                "t = {}: cpu {y}, closed form {want}",
+                rb.t
+            );
+        }
+    }
+}
+
+/// The shader's lift terms (the module built with `LIFT_BUILD`) are the CPU's: the glides of
+/// `cases::lift_glide` on the GPU against the f32 CPU path and both against the closed form.
+#[test]
+fn gpu_lift_terms_match_cpu_f32_and_the_closed_form() {
+    let Some(g) = gpu() else { return };
+    let c32 = cpu32();
+    for (channel, x0) in [(1usize, 0.2), (2, 0.2), (3, 0.1), (4, 0.1)] {
+        let (setup, inst, rate, _) = crate::cases::lift_glide(channel, x0, 3.0);
+        assert!(inst.vehicle.has_lift());
+        let traces = [TraceRequest {
+            index: 0,
+            every_steps: 10,
+        }];
+        let a = g.run(&setup, &[inst], &traces).unwrap();
+        let b = c32.run(&setup, &[inst], &traces).unwrap();
+        assert_eq!(a.outcomes[0].status, b.outcomes[0].status);
+        let (ta, tb) = (&a.traces[0].1, &b.traces[0].1);
+        assert_eq!(ta.len(), tb.len());
+        assert!(ta.len() > 25, "{} rows", ta.len());
+        for (ra, rb) in ta.iter().zip(tb) {
+            let (x, y) = (
+                ra.state[auvmc::sim::state::NU + channel],
+                rb.state[auvmc::sim::state::NU + channel],
+            );
+            let want = x0 * (-rate * rb.t).exp();
             assert!((x - y).abs() < 1e-5 * x0, "t = {}: gpu {x}, cpu {y}", rb.t);
             assert!(
                 (y - want).abs() < 1e-5 * x0,

@@ -192,6 +192,14 @@ gpu_structs! {
         pub d33q: f32,
         pub d55q: f32,
         pub d66q: f32,
+        pub y_uv: f32,
+        pub y_ur: f32,
+        pub z_uw: f32,
+        pub z_uq: f32,
+        pub m_uw: f32,
+        pub m_uq: f32,
+        pub n_uv: f32,
+        pub n_ur: f32,
     }
 
     /// `Limits` of src/sim/mod.rs.
@@ -260,7 +268,7 @@ gpu_structs! {
         /// `Schedule::current`.
         pub current: u32,
         /// The `los_pid` law's parameters (read only by the module built for it,
-        /// `shader::source_for(LAW_LOS_PID)`).
+        /// `shader::source_for(LAW_LOS_PID, _)`).
         pub los_pid: LosPidGpu,
     }
 

@@ -22,7 +22,8 @@ pub mod shader;
 
 use self::device::{AdapterRequest, Gpu};
 use self::layout::{
-    trace_row, ControlGpu, InstanceGpu, OutcomeGpu, SetupGpu, StateGpu, LAW_LOS_PID, TRACE_ROW,
+    trace_row, ControlGpu, InstanceGpu, OutcomeGpu, SetupGpu, StateGpu, LAW_LOS_PID, LAW_PATTERN,
+    TRACE_ROW,
 };
 use crate::backend::cpu::{CpuBackend, Precision};
 use crate::backend::{Backend, BackendError, BatchResult, TraceRequest};
@@ -45,6 +46,14 @@ pub const FIRST_STEPS_PER_DISPATCH: u32 = 16;
 /// Device memory one batch may take by default (instances, states, outcomes and their copies;
 /// traces apart).
 pub const BATCH_MEMORY_BYTES: u64 = 256 << 20;
+
+/// The modules besides the one built at start (the pattern law without lift), as
+/// `(LAW_BUILD, LIFT_BUILD)` of `shader::source_for`, in the order of `GpuBackend::variants`.
+const VARIANTS: [(u32, bool); 3] = [
+    (LAW_PATTERN, true),
+    (LAW_LOS_PID, false),
+    (LAW_LOS_PID, true),
+];
 
 /// How a batch is cut into dispatches.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -101,9 +110,9 @@ pub struct GpuBackend {
     step: wgpu::ComputePipeline,
     /// `step_chunk_sampled`: a sampled controller (`Schedule::sampled`).
     step_sampled: wgpu::ComputePipeline,
-    /// `init`, `step_chunk`, `step_chunk_sampled` of the module built for the LOS + PID law
-    /// (`shader::source_for(LAW_LOS_PID)`), compiled when a study first runs it.
-    los_pid: OnceLock<Result<[wgpu::ComputePipeline; 3], String>>,
+    /// `init`, `step_chunk`, `step_chunk_sampled` of the other modules (`shader::source_for`),
+    /// each compiled when a batch first needs it: [`VARIANTS`] in order.
+    variants: [OnceLock<Result<[wgpu::ComputePipeline; 3], String>>; 3],
     probe: OnceLock<Result<Probe, String>>,
     config: DispatchConfig,
     /// Most steps per dispatch that the driver runs without cutting loops (learnt, only shrinks).
@@ -252,7 +261,7 @@ impl GpuBackend {
             init,
             step,
             step_sampled,
-            los_pid: OnceLock::new(),
+            variants: Default::default(),
             probe: OnceLock::new(),
             config,
             loop_cap: AtomicU32::new(MAX_STEPS_PER_DISPATCH),
@@ -268,7 +277,7 @@ impl GpuBackend {
             init: self.init.clone(),
             step: self.step.clone(),
             step_sampled: self.step_sampled.clone(),
-            los_pid: OnceLock::new(),
+            variants: Default::default(),
             probe: OnceLock::new(),
             config,
             loop_cap: AtomicU32::new(MAX_STEPS_PER_DISPATCH),
@@ -430,7 +439,8 @@ impl GpuBackend {
         let d = &self.gpu.device;
         let q = &self.gpu.queue;
         let n = instances.len();
-        let kernels = self.kernels(setup.law)?;
+        let lift = instances.iter().any(|i| i.vehicle.has_lift());
+        let kernels = self.kernels(setup.law, lift)?;
         let mut setup = *setup;
         let mut slots = Vec::new();
         let packed: Vec<InstanceGpu> = instances
@@ -658,18 +668,24 @@ impl GpuBackend {
 
     /// `init`, `step_chunk`, `step_chunk_sampled` for a setup of law `law` (`SetupGpu::law`): the
     /// LOS + PID law's own module, built at its first use, or the pattern's.
-    fn kernels(&self, law: u32) -> Result<[&wgpu::ComputePipeline; 3], BackendError> {
-        if law != LAW_LOS_PID {
+    /// The kernels for a batch of `law` whose plant has the lift terms or not (`lift`).
+    fn kernels(&self, law: u32, lift: bool) -> Result<[&wgpu::ComputePipeline; 3], BackendError> {
+        let law = if law == LAW_LOS_PID {
+            LAW_LOS_PID
+        } else {
+            LAW_PATTERN
+        };
+        let Some(v) = VARIANTS.iter().position(|&b| b == (law, lift)) else {
             return Ok([&self.init, &self.step, &self.step_sampled]);
-        }
+        };
         let d = &self.gpu.device;
-        let k = self.los_pid.get_or_init(|| {
+        let k = self.variants[v].get_or_init(|| {
             scoped(d, || {
                 Ok(module_pipelines(
                     d,
                     shader::runtime_checks(self.gpu.info.device_type),
-                    "auvmc sim los_pid",
-                    shader::source_for(LAW_LOS_PID),
+                    &format!("auvmc sim law {law} lift {lift}"),
+                    shader::source_for(law, lift),
                     &self.layout,
                     ["init", "step_chunk", "step_chunk_sampled"],
                 ))

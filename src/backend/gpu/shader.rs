@@ -114,11 +114,12 @@ pub fn header() -> String {
     h
 }
 
-fn assemble(parts: &[(&str, &str)], law_build: u32) -> String {
+fn assemble(parts: &[(&str, &str)], law_build: u32, lift: bool) -> String {
     let mut s = header();
     let _ = writeln!(
         s,
-        "\n// The law family this module is built for (`source_for`).\nconst LAW_BUILD: u32 = {law_build}u;"
+        "\n// The law family this module is built for, and whether its plant has the lift terms\n\
+         // (`source_for`).\nconst LAW_BUILD: u32 = {law_build}u;\nconst LIFT_BUILD: bool = {lift};"
     );
     for (name, text) in parts {
         let _ = write!(s, "\n// ---- shaders/{name} ----\n\n{text}");
@@ -127,28 +128,32 @@ fn assemble(parts: &[(&str, &str)], law_build: u32) -> String {
 }
 
 /// The simulator's WGSL source (entry points `init`, `step_chunk` and `step_chunk_sampled`) for
-/// the barrier family and the open-loop law (`source_for(LAW_PATTERN)`).
+/// the barrier family and the open-loop law, without the plant's lift terms
+/// (`source_for(LAW_PATTERN, false)`).
 pub fn source() -> String {
-    source_for(LAW_PATTERN)
+    source_for(LAW_PATTERN, false)
 }
 
-/// The simulator's WGSL source built for one law family: `LAW_LOS_PID` (the LOS + PID baseline
-/// alone) or any other code (the pattern and the open-loop law). The modules differ only in the
-/// constant `LAW_BUILD`, so each kernel holds one law and its registers are allocated for it.
-pub fn source_for(law_build: u32) -> String {
+/// The simulator's WGSL source built for one law family, `LAW_LOS_PID` (the LOS + PID baseline
+/// alone) or any other code (the pattern and the open-loop law), with or without the plant's lift
+/// terms (`Vehicle::has_lift`; a batch where every lift coefficient is 0 runs the module without,
+/// whose plant is the linear one's operations exactly). The modules differ only in the constants
+/// `LAW_BUILD` and `LIFT_BUILD`, so each kernel holds one law and one plant and its registers
+/// are allocated for them.
+pub fn source_for(law_build: u32, lift: bool) -> String {
     let build = if law_build == LAW_LOS_PID {
         LAW_LOS_PID
     } else {
         LAW_PATTERN
     };
-    assemble(&PARTS, build)
+    assemble(&PARTS, build, lift)
 }
 
 /// The simulator plus the self-test kernels `probe_rng` and `probe_math`.
 pub fn probe_source() -> String {
     let mut parts = PARTS.to_vec();
     parts.push(PROBE);
-    assemble(&parts, LAW_PATTERN)
+    assemble(&parts, LAW_PATTERN, false)
 }
 
 /// Every compute module the host builds, by name: the simulator for each law family and the
@@ -156,7 +161,9 @@ pub fn probe_source() -> String {
 pub fn modules() -> Vec<(&'static str, String)> {
     vec![
         ("sim", source()),
-        ("sim_los_pid", source_for(LAW_LOS_PID)),
+        ("sim_lift", source_for(LAW_PATTERN, true)),
+        ("sim_los_pid", source_for(LAW_LOS_PID, false)),
+        ("sim_los_pid_lift", source_for(LAW_LOS_PID, true)),
         ("probe", probe_source()),
     ]
 }
@@ -276,7 +283,9 @@ mod tests {
     #[test]
     fn gpu_shaders_parse_and_validate() {
         validate(&source());
-        validate(&source_for(LAW_LOS_PID));
+        validate(&source_for(LAW_LOS_PID, false));
+        validate(&source_for(LAW_PATTERN, true));
+        validate(&source_for(LAW_LOS_PID, true));
         validate(&probe_source());
     }
 
@@ -301,14 +310,14 @@ mod tests {
                 "{name}: shader-stats binds storage buffers only"
             );
             let expect: &[&str] = match name {
-                "sim" | "sim_los_pid" => &["init", "step_chunk", "step_chunk_sampled"],
-                _ => &[
+                "probe" => &[
                     "init",
                     "step_chunk",
                     "step_chunk_sampled",
                     "probe_rng",
                     "probe_math",
                 ],
+                _ => &["init", "step_chunk", "step_chunk_sampled"],
             };
             assert_eq!(m.entries, expect, "{name}");
             assert_eq!(
