@@ -493,6 +493,14 @@ fn out_of_range_values_get_lines() {
     );
     assert!(e.to_string().contains("quadratic damping"), "{e}");
     parse("[vehicle]\nd11q = 0.0\nd22q = 131.0\n");
+    // A lift coefficient may have either sign, but must be finite.
+    parse("[vehicle]\ny_uv = -28.6\nm_uw = -10.57\nn_uv = 10.57\n");
+    assert_bad(
+        "[vehicle]\ny_uv = -28.6\n\nn_ur = inf\n",
+        ErrorKind::Invalid,
+        4,
+        "vehicle.n_ur = inf is not a finite number",
+    );
     // The los_pid preset: a look-ahead of 0, a negative gain, a zero anti-windup time, and its
     // table under another preset.
     let e = assert_bad(
