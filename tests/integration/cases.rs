@@ -2,7 +2,7 @@
 //! the scalar, SIMD-pack and GPU classification tests.
 
 use auvmc::control::{presets, Law};
-use auvmc::model::{Disturbance, Vehicle};
+use auvmc::model::{Disturbance, Vehicle, VEHICLE_PARAMS};
 use auvmc::scenario::{paper_instance, paper_setup};
 use auvmc::sim::{DivergeCause, Instance, Setup, Status};
 
@@ -301,45 +301,21 @@ pub fn lift_glide(
     setup.limits.max_rate_radps = 100.0;
     inst.nu0 = [u, 0.0, 0.0, 0.0, 0.0];
     inst.nu0[channel] = x0;
-    let (vehicle, rate, linear) = match channel {
-        1 => {
-            let c = -28.6;
-            let w = Vehicle {
-                y_uv: c,
-                n_uv: v.m22 - v.m11,
-                ..v
-            };
-            (w, (v.d22 - c * u) / v.m22, v.d22 / v.m22)
-        }
-        2 => {
-            let c = -28.6;
-            let w = Vehicle {
-                z_uw: c,
-                m_uw: v.m11 - v.m33,
-                ..v
-            };
-            (w, (v.d33 - c * u) / v.m33, v.d33 / v.m33)
-        }
-        3 => {
-            let c = -3.92;
-            let w = Vehicle {
-                m_uq: c,
-                z_uq: -v.m11,
-                ..v
-            };
-            (w, (v.d55 - c * u) / v.m55, v.d55 / v.m55)
-        }
-        4 => {
-            let c = -3.92;
-            let w = Vehicle {
-                n_ur: c,
-                y_ur: v.m11,
-                ..v
-            };
-            (w, (v.d66 - c * u) / v.m66, v.d66 / v.m66)
-        }
+    // (lift coefficient, its value, the coefficient that cancels the coupling, its value, the
+    // channel's linear damping and inertia)
+    let (lift, c, cancel, by, d, m) = match channel {
+        1 => ("y_uv", -28.6, "n_uv", v.m22 - v.m11, v.d22, v.m22),
+        2 => ("z_uw", -28.6, "m_uw", v.m11 - v.m33, v.d33, v.m33),
+        3 => ("m_uq", -3.92, "z_uq", -v.m11, v.d55, v.m55),
+        4 => ("n_ur", -3.92, "y_ur", v.m11, v.d66, v.m66),
         _ => unreachable!("sway (1), heave (2), pitch (3) or yaw (4)"),
     };
+    let mut a = v.to_array();
+    let at = |name: &str| VEHICLE_PARAMS.iter().position(|&p| p == name).unwrap();
+    a[at(lift)] = c;
+    a[at(cancel)] = by;
+    let vehicle = Vehicle::from_array(a);
+    let (rate, linear) = ((d - c * u) / m, d / m);
     inst.vehicle = vehicle;
     (setup, inst, rate, linear)
 }

@@ -1424,41 +1424,60 @@ fn gpu_runs_the_batches_of_a_search() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// One instance traced every 10 steps on the GPU and on CPU f32: both reach the same status, the
+/// GPU's `nu[channel]` is CPU f32's within `1e-5 scale` at every row (at least `min_rows`), and
+/// CPU f32's is `want(t)` within the same.
+fn gpu_and_cpu32_follow(
+    setup: &Setup<f64>,
+    inst: Instance<f64>,
+    channel: usize,
+    min_rows: usize,
+    scale: f64,
+    want: impl Fn(f64) -> f64,
+) {
+    let Some(g) = gpu() else { return };
+    let traces = [TraceRequest {
+        index: 0,
+        every_steps: 10,
+    }];
+    let a = g.run(setup, &[inst], &traces).unwrap();
+    let b = cpu32().run(setup, &[inst], &traces).unwrap();
+    assert_eq!(a.outcomes[0].status, b.outcomes[0].status);
+    assert!(matches!(
+        b.outcomes[0].status,
+        Status::Ok | Status::BoundViolated
+    ));
+    let (ta, tb) = (&a.traces[0].1, &b.traces[0].1);
+    assert_eq!(ta.len(), tb.len());
+    assert!(ta.len() > min_rows, "{} rows", ta.len());
+    for (ra, rb) in ta.iter().zip(tb) {
+        let (x, y) = (
+            ra.state[auvmc::sim::state::NU + channel],
+            rb.state[auvmc::sim::state::NU + channel],
+        );
+        let w = want(rb.t);
+        assert!(
+            (x - y).abs() < 1e-5 * scale,
+            "t = {}: gpu {x}, cpu {y}",
+            rb.t
+        );
+        assert!(
+            (y - w).abs() < 1e-5 * scale,
+            "t = {}: cpu {y}, closed form {w}",
+            rb.t
+        );
+    }
+}
+
 /// The shader's quadratic damping is the CPU's: coasting in surge and yaw (`cases::
 /// quadratic_coast`), the GPU trace against the f32 CPU trace and both against the closed form.
 #[test]
 fn gpu_quadratic_damping_matches_cpu_f32_and_the_closed_form() {
-    let Some(g) = gpu() else { return };
-    let c32 = cpu32();
     for (channel, x0) in [(0usize, 1.5), (4, 0.3)] {
         let (setup, inst, m, dq) = crate::cases::quadratic_coast(channel, x0, 10.0);
-        let traces = [TraceRequest {
-            index: 0,
-            every_steps: 10,
-        }];
-        let a = g.run(&setup, &[inst], &traces).unwrap();
-        let b = c32.run(&setup, &[inst], &traces).unwrap();
-        assert_eq!(a.outcomes[0].status, b.outcomes[0].status);
-        assert!(matches!(
-            b.outcomes[0].status,
-            Status::Ok | Status::BoundViolated
-        ));
-        let (ta, tb) = (&a.traces[0].1, &b.traces[0].1);
-        assert_eq!(ta.len(), tb.len());
-        assert!(ta.len() > 90, "{} rows", ta.len());
-        for (ra, rb) in ta.iter().zip(tb) {
-            let (x, y) = (
-                ra.state[auvmc::sim::state::NU + channel],
-                rb.state[auvmc::sim::state::NU + channel],
-            );
-            let want = x0 / (1.0 + dq * x0 * rb.t / m);
-            assert!((x - y).abs() < 1e-5 * x0, "t = {}: gpu {x}, cpu {y}", rb.t);
-            assert!(
-                (y - want).abs() < 1e-5 * x0,
-                "t = {}: cpu {y}, closed form {want}",
-                rb.t
-            );
-        }
+        gpu_and_cpu32_follow(&setup, inst, channel, 90, x0, |t| {
+            x0 / (1.0 + dq * x0 * t / m)
+        });
     }
 }
 
@@ -1466,33 +1485,9 @@ fn gpu_quadratic_damping_matches_cpu_f32_and_the_closed_form() {
 /// `cases::lift_glide` on the GPU against the f32 CPU path and both against the closed form.
 #[test]
 fn gpu_lift_terms_match_cpu_f32_and_the_closed_form() {
-    let Some(g) = gpu() else { return };
-    let c32 = cpu32();
     for (channel, x0) in [(1usize, 0.2), (2, 0.2), (3, 0.1), (4, 0.1)] {
         let (setup, inst, rate, _) = crate::cases::lift_glide(channel, x0, 3.0);
         assert!(inst.vehicle.has_lift());
-        let traces = [TraceRequest {
-            index: 0,
-            every_steps: 10,
-        }];
-        let a = g.run(&setup, &[inst], &traces).unwrap();
-        let b = c32.run(&setup, &[inst], &traces).unwrap();
-        assert_eq!(a.outcomes[0].status, b.outcomes[0].status);
-        let (ta, tb) = (&a.traces[0].1, &b.traces[0].1);
-        assert_eq!(ta.len(), tb.len());
-        assert!(ta.len() > 25, "{} rows", ta.len());
-        for (ra, rb) in ta.iter().zip(tb) {
-            let (x, y) = (
-                ra.state[auvmc::sim::state::NU + channel],
-                rb.state[auvmc::sim::state::NU + channel],
-            );
-            let want = x0 * (-rate * rb.t).exp();
-            assert!((x - y).abs() < 1e-5 * x0, "t = {}: gpu {x}, cpu {y}", rb.t);
-            assert!(
-                (y - want).abs() < 1e-5 * x0,
-                "t = {}: cpu {y}, closed form {want}",
-                rb.t
-            );
-        }
+        gpu_and_cpu32_follow(&setup, inst, channel, 25, x0, |t| x0 * (-rate * t).exp());
     }
 }
