@@ -449,7 +449,8 @@ mod tests {
     use crate::scenario::{paper_instance, paper_setup};
     use crate::sea::{Schedule, SeaParams, N_SENSOR_GROUPS};
 
-    /// A varied list of at-sea instances: limits, lags, sensor noise and biases, currents, and
+    /// A varied list of at-sea instances: limits, lags, sensor noise and biases, currents, quadratic
+    /// drag and lift, and
     /// runs that end early next to runs that reach the horizon.
     fn instances() -> Vec<Instance<f64>> {
         (0..21u32)
@@ -458,6 +459,12 @@ mod tests {
                 inst.sample = s;
                 let f = (s as f64 * 0.7).sin();
                 inst.vehicle.m11 *= 1.0 + 0.1 * f;
+                if s % 3 == 2 {
+                    // Quadratic drag and lift (REMUS-like) on every third lane.
+                    let v = &mut inst.vehicle;
+                    (v.d22q, v.d55q, v.y_uv, v.z_uw) = (131.0, 9.4, -28.6, -28.6 * (1.0 + f));
+                    (v.z_uq, v.m_uw, v.m_uq, v.n_ur) = (-6.15, -10.6, -3.92 + f, -3.92);
+                }
                 inst.eta0[4] += 0.3 * (s as f64 * 0.4).cos();
                 inst.sea = SeaParams {
                     u_min: -50.0 - 30.0 * f,

@@ -1491,3 +1491,33 @@ fn gpu_lift_terms_match_cpu_f32_and_the_closed_form() {
         gpu_and_cpu32_follow(&setup, inst, channel, 25, x0, |t| x0 * (-rate * t).exp());
     }
 }
+
+/// The modules built with the plant's lift terms (`LIFT_BUILD`) at sea, against CPU f32 and f64:
+/// the pattern law and los_pid, continuous and sampled, REMUS-like lift coefficients on every
+/// other instance. A batch with lift runs the lift module for all its instances, so the half
+/// without (all coefficients 0) checks that the module computes the plant without lift too.
+#[test]
+fn gpu_lift_modules_agree_with_cpu_at_sea() {
+    let mut bad = Vec::new();
+    for name in ["tblf", "los_pid"] {
+        for sampled in [false, true] {
+            let (setup, mut instances) = if sampled {
+                sea_sampled(name, 16, 2.0, 5, 1)
+            } else {
+                sea_continuous(name, 16, 2.0)
+            };
+            for inst in instances.iter_mut().step_by(2) {
+                let v = &mut inst.vehicle;
+                (v.y_uv, v.y_ur, v.z_uw, v.z_uq) = (-28.6, 6.15, -28.6, -6.15);
+                (v.m_uw, v.m_uq, v.n_uv, v.n_ur) = (-10.57, -3.92, 10.57, -3.92);
+            }
+            let label = format!("{name} with lift, sampled: {sampled}");
+            let (out, b) = sea_agree(&label, &setup, &instances);
+            if out.is_empty() {
+                return;
+            }
+            bad.extend(b);
+        }
+    }
+    assert!(bad.is_empty(), "{bad:#?}");
+}
