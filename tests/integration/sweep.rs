@@ -467,3 +467,74 @@ fn a_sweep_round_trips_through_the_resolved_file_in_its_axis_order() {
         s.controllers[1].controller.channels[0].k
     );
 }
+
+/// `[requirements] sequential = true` in a sweep: every point runs under its own gate (its
+/// `gate.json`), stops once its probability requirements are decided, and the sweep's table and
+/// verdict carry the gate's decisions: a harsh funnel fails after a few batches, a lax one
+/// passes, and neither runs all 400 samples. The rows a point ran are the first of the fixed
+/// plan's draws (common random numbers: the same samples as without the gate).
+#[test]
+fn a_sequential_sweep_decides_every_point_with_its_own_gate() {
+    let text = BASE
+        .replace("samples = 8", "samples = 400")
+        .replace("horizon_s = 4.0", "horizon_s = 2.0")
+        .replace(
+            "max_p_leave_funnel = 0.5",
+            "max_p_leave_funnel = 0.5\nsequential = true",
+        );
+    let study = parse_study(
+        &format!("{text}\n[sweep]\n\"funnel.rho.rate\" = [0.001, 30.0]\n"),
+        "sweep-test.toml",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let dir = temp("sequential");
+    let res = run_sweep(
+        &study,
+        &cpu(),
+        &RunOptions {
+            out: Some(dir.clone()),
+            batch_size: 8,
+            ..Default::default()
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e:#}"));
+    assert!(!res.interrupted);
+    let table = read_parquet(&dir.join("sweep.parquet")).unwrap();
+    let pass = table.column("requirements_pass").unwrap().bool().unwrap();
+    let n = f64s(&table, "n");
+    let ctrl = strs(&table, "controller");
+    let point = f64s(&table, "point");
+    let mut decisions = Vec::new();
+    for k in 0..2 {
+        let pd = point_dir(&dir, k);
+        let gate: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(pd.join("gate.json")).unwrap()).unwrap();
+        let samples = read_parquet(&pd.join("samples.parquet")).unwrap();
+        for t in gate["tracked"].as_array().unwrap() {
+            let c = t["controller"].as_str().unwrap();
+            let decision = t["decision"].as_str().unwrap().to_string();
+            let runs = t["runs"].as_u64().unwrap();
+            assert_ne!(decision, "undecided", "point {k} {c}");
+            assert!(runs < 400 && runs % 8 == 0, "point {k} {c}: {runs} runs");
+            let row = (0..table.height())
+                .find(|&i| point[i] == k as f64 && ctrl[i] == c)
+                .unwrap();
+            assert_eq!(
+                n[row], runs as f64,
+                "point {k} {c}: the table's n is the gate's runs"
+            );
+            assert_eq!(pass.get(row), Some(decision == "pass"), "point {k} {c}");
+            decisions.push(decision);
+        }
+        // The samples a point ran are 0, 1, 2, ...: the head of the fixed plan.
+        let s = f64s(&samples, "sample");
+        let mut ids: Vec<u32> = s.iter().map(|&x| x as u32).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        assert_eq!(ids, (0..ids.len() as u32).collect::<Vec<_>>(), "point {k}");
+    }
+    // The lax funnel (point 0) passes and the harsh one (point 1) fails, for both controllers.
+    assert_eq!(decisions, ["pass", "pass", "fail", "fail"]);
+    assert!(!res.verdict().passed().unwrap());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
