@@ -528,3 +528,50 @@ fn empty_tables() {
     let sens = sensitivity(&df, &names(&["a"])).unwrap();
     assert_eq!(sens.height(), 0);
 }
+
+/// `P(X >= k)` and `P(X <= k)` of `X ~ Binomial(n, p)`, summed term by term in log space (the
+/// binomial coefficients built up as `ln C(n, j+1) = ln C(n, j) + ln(n - j) - ln(j + 1)`): code of
+/// its own, sharing nothing with the incomplete beta function the intervals invert.
+fn binomial_tails(k: u64, n: u64, p: f64) -> (f64, f64) {
+    let (lp, lq) = (p.ln(), (-p).ln_1p());
+    let mut ln_c = 0.0;
+    let (mut upper, mut lower) = (0.0, 0.0);
+    for j in 0..=n {
+        let pmf = (ln_c + j as f64 * lp + (n - j) as f64 * lq).exp();
+        if j >= k {
+            upper += pmf;
+        }
+        if j <= k {
+            lower += pmf;
+        }
+        ln_c += ((n - j) as f64).ln() - ((j + 1) as f64).ln();
+    }
+    (upper, lower)
+}
+
+/// Clopper-Pearson limits where the incomplete beta function's parameters are near 10^4 (where
+/// its continued fraction needs the most terms of its iteration budget), against their defining
+/// equations evaluated by direct binomial summation: `P(X >= k | lo) = P(X <= k | hi) = 0.025`.
+#[test]
+fn clopper_pearson_near_ten_thousand_runs_solves_its_binomial_equations() {
+    for (k, n) in [
+        (9850u64, 9900u64),
+        (50, 9900),
+        (4950, 9900),
+        (10_000, 10_100),
+        (100, 10_100),
+    ] {
+        let (lo, hi) = clopper_pearson(k, n, 0.95);
+        assert!(0.0 < lo && lo < k as f64 / n as f64 && hi > k as f64 / n as f64 && hi < 1.0);
+        let (sf_lo, _) = binomial_tails(k, n, lo);
+        let (_, cdf_hi) = binomial_tails(k, n, hi);
+        assert!(
+            close(sf_lo, 0.025, 1e-12),
+            "k = {k}, n = {n}: P(X >= k | {lo}) = {sf_lo}"
+        );
+        assert!(
+            close(cdf_hi, 0.025, 1e-12),
+            "k = {k}, n = {n}: P(X <= k | {hi}) = {cdf_hi}"
+        );
+    }
+}
