@@ -401,8 +401,21 @@ fn sensitivity_rows() -> Vec<SampleRow> {
 #[test]
 fn sensitivity_spearman_values() {
     let q = names(&["k", "flat", "tied"]);
-    let df = samples_frame(&q, &sensitivity_rows()).unwrap();
-    let sens = sensitivity(&df, &names(&["a", "b"])).unwrap();
+    let mut rows = sensitivity_rows();
+    // Controller "c": exactly MIN_PAIRS (3) runs, the fewest for which a correlation is reported.
+    assert_eq!(MIN_PAIRS, 3);
+    for s in 0..3u32 {
+        let k = s as f64 + 1.0;
+        let pr = [0.1 * k, 0.1 * k + 0.01, 0.1 * k + 0.02];
+        rows.push(SampleRow {
+            sample: s,
+            controller: "c".into(),
+            values: vec![k, 0.5, k],
+            outcome: outcome(Status::Ok, [None; 3], pr, [k, k, k]),
+        });
+    }
+    let df = samples_frame(&q, &rows).unwrap();
+    let sens = sensitivity(&df, &names(&["a", "b", "c"])).unwrap();
     let cols: Vec<String> = sens
         .get_column_names()
         .iter()
@@ -412,7 +425,7 @@ fn sensitivity_spearman_values() {
         cols,
         names(&["controller", "quantity", "metric", "spearman", "n"])
     );
-    assert_eq!(sens.height(), 2 * 3 * SENSITIVITY_METRICS.len());
+    assert_eq!(sens.height(), 3 * 3 * SENSITIVITY_METRICS.len());
     let ctrl = strs(&sens, "controller");
     let quantity = strs(&sens, "quantity");
     let metric = strs(&sens, "metric");
@@ -466,8 +479,10 @@ fn sensitivity_spearman_values() {
         "{r:?}"
     );
     assert!(close(r.unwrap(), 0.922_172_221_7, 1e-9), "{r:?}");
-    // b has 2 runs: too few pairs.
+    // b has 2 runs: too few pairs; c has 3: enough.
     assert_eq!(get("b", "k", "margin"), (None, 2));
+    assert_eq!(get("c", "k", "margin"), (Some(-1.0), 3));
+    assert_eq!(get("c", "k", "peak_tau_u"), (Some(1.0), 3));
     // No NaN anywhere.
     assert!(rho.iter().flatten().all(|v| !v.is_nan()));
 }
