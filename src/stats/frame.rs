@@ -131,14 +131,6 @@ pub mod columns {
         v.extend(outcome());
         v
     }
-
-    /// Whether an outcome column may hold nulls.
-    pub fn is_nullable(column: &str) -> bool {
-        column == EVENT_TIME_S
-            || column == DIVERGE_CAUSE
-            || column == BREACH_SOURCE
-            || (0..3).any(|ch| column == settle(ch) || column == first_violation(ch))
-    }
 }
 
 /// One run: a sample index, the controller that ran it, the sampled quantities (in the order of
@@ -526,8 +518,6 @@ mod tests {
             &all[38..],
             ["min_rho_e_m", "margin", "diverge_cause", "breach_source"]
         );
-        assert!(columns::is_nullable("settle_psi_s") && columns::is_nullable("event_time_s"));
-        assert!(!columns::is_nullable("margin"));
         assert_eq!(samples_schema(&q).len(), all.len());
     }
 
