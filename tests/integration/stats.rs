@@ -195,6 +195,18 @@ fn outcomes_from_frame_accepts_reader_types() {
         samples_schema(&names(&["k"])).get("first_violation_theta_s"),
         Some(&DataType::Float64)
     );
+    // The declared schema is the one the table has: every column's name and type, in order.
+    let schema = samples_schema(&names(&["k"]));
+    let fields: Vec<(String, DataType)> = schema
+        .iter()
+        .map(|(n, t)| (n.to_string(), t.clone()))
+        .collect();
+    let built: Vec<(String, DataType)> = df
+        .schema()
+        .iter()
+        .map(|(n, t)| (n.to_string(), t.clone()))
+        .collect();
+    assert_eq!(fields, built);
 }
 
 #[test]
