@@ -127,3 +127,56 @@ fn gauss_markov_follows_its_documented_recursion_and_counters() {
     }
     assert_eq!((gm.x[0], gm.x[2], gm.x[4]), (0.0, 0.0, 0.0));
 }
+
+/// The trace's disturbance column at step point `k` is what the plant receives there: the
+/// deterministic part at `t_k = k dt` plus the Gauss-Markov state of step `k`, both recomputed here
+/// from the documented formulas (the recursion and its counters as above).
+#[test]
+fn the_trace_disturbance_is_the_deterministic_part_plus_the_gauss_markov_state() {
+    let setup = crate::cases::with_horizon(auvmc::scenario::paper_setup("tblf"), 2.0);
+    let mut inst = auvmc::scenario::paper_instance();
+    inst.sample = 5;
+    let mut d = varied(0.2);
+    d.channels[0].gm_sigma = 0.1;
+    d.channels[0].gm_tau = 1.5;
+    d.channels[4].gm_sigma = 0.02;
+    d.channels[4].gm_tau = 0.4;
+    inst.disturbance = d;
+    let (out, rows) = auvmc::sim::simulate(&setup, &inst, Some(1));
+    let rows = rows.unwrap();
+    assert_eq!(out.status, auvmc::sim::Status::Ok, "{out:?}");
+    assert_eq!(rows.len() as u32, setup.steps + 1);
+    let (dt, seed) = (setup.dt, setup.seed);
+    let n = |step: u32, ch: u32| -> f64 {
+        rng::normal(rng::words(
+            seed,
+            Stream::Current,
+            inst.sample,
+            5 * step + ch,
+        ))
+    };
+    let mut gm: [f64; 5] = std::array::from_fn(|c| d.channels[c].gm_sigma * n(0, c as u32));
+    for (k, row) in rows.iter().enumerate() {
+        if k > 0 {
+            for (c, g) in gm.iter_mut().enumerate() {
+                let ch = &d.channels[c];
+                if ch.gm_sigma != 0.0 {
+                    let a = (-dt / ch.gm_tau).exp();
+                    *g = a * *g + ch.gm_sigma * (1.0 - a * a).sqrt() * n(k as u32, c as u32);
+                }
+            }
+        }
+        let t = k as f64 * dt;
+        assert_eq!(row.t, t);
+        let det = by_hand(&d, t);
+        for c in 0..5 {
+            let want = det[c] + gm[c];
+            assert!(
+                (row.disturbance[c] - want).abs() <= 1e-13 * (1.0 + want.abs()),
+                "step {k}, channel {c}: {} vs {want}",
+                row.disturbance[c]
+            );
+        }
+    }
+    assert!(gm[0] != 0.0 && gm[4] != 0.0);
+}

@@ -205,3 +205,65 @@ fn assert_outcome_finite(out: &auvmc::sim::Outcome) {
     }
     assert!(out.min_rho_e_m.is_finite());
 }
+
+/// A trace with `trace_every = n` holds the step points `k = 0, n, 2n, ...`, the last step point
+/// and the point where an early end stops the run, each once, in order, at `t = k dt` (the rule
+/// of `sim::simulate`'s documentation), on the continuous and on the sampled loop: completed runs
+/// whose horizon is not a multiple of `n`, and early ends on and off the grid.
+#[test]
+fn traces_hold_every_nth_point_the_last_and_the_stop_point() {
+    use crate::cases;
+    let by_name = |name: &str| {
+        cases::all()
+            .into_iter()
+            .find(|c| c.name == name)
+            .unwrap_or_else(|| panic!("no case {name}"))
+    };
+    let mut checked_off_grid_end = false;
+    let mut checked_on_grid_end = false;
+    for name in ["ok", "position", "tan breach", "infeasible"] {
+        let c = by_name(name);
+        for sample_steps in [0, 5] {
+            let mut setup = c.setup;
+            setup.sea.sample_steps = sample_steps;
+            let (out, _) = simulate(&setup, &c.inst, None);
+            let stop = out.steps;
+            let completed = matches!(out.status, Status::Ok | Status::BoundViolated);
+            assert_eq!(stop == setup.steps, completed, "{name}: {out:?}");
+            // Grids the stop point is off (7, 11) and, for an early end, one it is on.
+            let mut grids = vec![7u32, 11];
+            if !completed && stop > 0 {
+                let on = (2..=stop)
+                    .find(|n| stop % n == 0 && stop / n >= 2)
+                    .unwrap_or(stop);
+                grids.push(on);
+            }
+            for n in grids {
+                let (again, rows) = simulate(&setup, &c.inst, Some(n));
+                assert_eq!(
+                    format!("{again:?}"),
+                    format!("{out:?}"),
+                    "{name}: tracing changes the run"
+                );
+                let mut want: Vec<u32> = (0..=stop).filter(|k| k % n == 0).collect();
+                if stop % n != 0 {
+                    want.push(stop);
+                }
+                if !completed && stop > 0 {
+                    if stop % n == 0 {
+                        checked_on_grid_end = true;
+                    } else {
+                        checked_off_grid_end = true;
+                    }
+                }
+                let got: Vec<f64> = rows.unwrap().iter().map(|r| r.t).collect();
+                let want: Vec<f64> = want.iter().map(|&k| k as f64 * setup.dt).collect();
+                assert_eq!(got, want, "{name}, sample_steps {sample_steps}, every {n}");
+            }
+        }
+    }
+    assert!(checked_off_grid_end && checked_on_grid_end);
+    // A horizon that is not a multiple of the grid, so the last point is extra.
+    let c = by_name("ok");
+    assert!(c.setup.steps % 7 != 0 && c.setup.steps % 11 != 0);
+}

@@ -235,3 +235,145 @@ fn the_mirrored_convention_runs_alike_on_the_scalar_driver_and_in_packs() {
         assert_ne!(bits(&simulate(&paper, &insts[0], None).0), bits(&scalar[0]));
     }
 }
+
+/// `divergence` against docs/model.md section 10.2: a non-finite component of the state first,
+/// then `|x|`, `|y|` or `|z|` past the position limit, `|theta|` past the pitch limit, `|u|`, `|v|`
+/// or `|w|` past the speed limit, `|q|` or `|r|` past the rate limit, in that order. The
+/// comparisons are strict (a component exactly at its limit is inside), on either sign; `psi` and
+/// the controller's states have no limit.
+#[test]
+fn divergence_follows_the_documented_limits_and_order() {
+    use auvmc::sim::{divergence, state, Limits, State};
+    use DivergeCause::*;
+    let limits = Limits {
+        max_abs_position_m: 100.0,
+        max_speed_mps: 2.0,
+        max_rate_radps: 0.5,
+        max_abs_pitch_rad: 1.25,
+    };
+    // Each component's limit and cause, from the documentation (state order x y z theta psi u v w q r).
+    let limit_of = |i: usize| match i {
+        0..=2 => Some((100.0, Position)),
+        3 => Some((1.25, Pitch)),
+        5..=7 => Some((2.0, Speed)),
+        8 | 9 => Some((0.5, Rate)),
+        _ => None,
+    };
+    let order = [Position, Pitch, Speed, Rate];
+    let rank = |c: DivergeCause| order.iter().position(|&o| o == c).unwrap();
+    let zero = State::<f64>::from_element(0.0);
+    assert_eq!(divergence(&zero, &limits), None);
+    for i in 0..state::N {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut x = zero;
+            x[i] = bad;
+            assert_eq!(
+                divergence(&x, &limits),
+                Some(NonFinite),
+                "{} = {bad}",
+                state::NAMES[i]
+            );
+        }
+        for sign in [1.0, -1.0] {
+            let mut x = zero;
+            match limit_of(i) {
+                Some((lim, cause)) => {
+                    x[i] = sign * lim;
+                    assert_eq!(
+                        divergence(&x, &limits),
+                        None,
+                        "{} at its limit",
+                        state::NAMES[i]
+                    );
+                    x[i] = sign * lim.next_up();
+                    assert_eq!(
+                        divergence(&x, &limits),
+                        Some(cause),
+                        "{} past",
+                        state::NAMES[i]
+                    );
+                    x[i] = sign * 1e300;
+                    assert_eq!(
+                        divergence(&x, &limits),
+                        Some(cause),
+                        "{} far",
+                        state::NAMES[i]
+                    );
+                }
+                None => {
+                    x[i] = sign * 1e300;
+                    assert_eq!(
+                        divergence(&x, &limits),
+                        None,
+                        "{} has no limit",
+                        state::NAMES[i]
+                    );
+                }
+            }
+        }
+    }
+    // Two components past their limits: the cause earlier in the documented order; a non-finite
+    // component before any.
+    for i in 0..10 {
+        for j in 0..10 {
+            let (Some((li, ci)), Some((lj, cj))) = (limit_of(i), limit_of(j)) else {
+                continue;
+            };
+            let mut x = zero;
+            x[i] = 2.0 * li;
+            x[j] = -2.0 * lj;
+            let want = if rank(ci) <= rank(cj) { ci } else { cj };
+            assert_eq!(
+                divergence(&x, &limits),
+                Some(want),
+                "{} and {}",
+                state::NAMES[i],
+                state::NAMES[j]
+            );
+            x[state::ALPHA_C + j % 9] = f64::NAN;
+            assert_eq!(divergence(&x, &limits), Some(NonFinite));
+        }
+    }
+}
+
+/// `infeasible_at_t0` is `|z_j(0)| >= beta_j(0)` (docs/model.md section 10.2): a start exactly on
+/// the funnel's edge is infeasible; one a float inside is integrated. A controller without a
+/// barrier, so that nothing else ends the run at t = 0; on the scalar driver and in packs.
+#[test]
+fn a_start_exactly_on_the_funnel_is_infeasible() {
+    use auvmc::model::Attitude;
+    use auvmc::sim::funnel_errors;
+    let base = cases::with_horizon(auvmc::scenario::paper_setup("ft_quadratic"), 1.0);
+    let inst = paper_instance();
+    let e = inst.eta0;
+    let z0 = funnel_errors(
+        &base,
+        &e,
+        &Attitude::of(e[3], e[4]),
+        &base.reference.eval(0.0).0,
+    );
+    let packs = CpuBackend::new(Precision::F64);
+    for j in 0..3 {
+        let edge = z0[j].abs();
+        assert!(
+            edge > 0.0 && edge < base.funnels.channels[j].beta_0,
+            "channel {j}"
+        );
+        for (beta_0, infeasible) in [(edge, true), (edge.next_up(), false)] {
+            let mut setup = base;
+            // beta_inf = beta_0: a constant funnel, beta(0) = beta_0 exactly.
+            setup.funnels.channels[j].beta_0 = beta_0;
+            setup.funnels.channels[j].beta_inf = beta_0;
+            let (out, _) = simulate(&setup, &inst, None);
+            let packed = packs.run(&setup, &[inst], &[]).unwrap().outcomes[0];
+            assert_eq!(bits(&packed), bits(&out), "channel {j}");
+            if infeasible {
+                assert_eq!(out.status, Status::InfeasibleAtT0, "channel {j}: {out:?}");
+                assert_eq!((out.event_time_s, out.steps), (Some(0.0), 0), "channel {j}");
+            } else {
+                assert_ne!(out.status, Status::InfeasibleAtT0, "channel {j}: {out:?}");
+                assert!(out.steps > 0, "channel {j}: {out:?}");
+            }
+        }
+    }
+}

@@ -341,6 +341,9 @@ fn summary_at_99_percent_and_bad_confidence() {
     assert_eq!(u64s(&s, "n_to_estimate_1pct"), [26_492]);
     assert_eq!(u64s(&s, "n_to_demonstrate_1pct"), [459]);
     assert!(summarize(&df, &names(&["a"]), 1.0).is_err());
+    // The confidence is in the open interval (0, 1): both ends and NaN are refused.
+    assert!(summarize(&df, &names(&["a"]), 0.0).is_err());
+    assert!(summarize(&df, &names(&["a"]), f64::NAN).is_err());
     assert!(summarize(&df, &names(&["a", "a"]), 0.95).is_err());
 }
 
