@@ -343,6 +343,14 @@ mod tests {
         let rho = 10_100f64.sqrt();
         let want = g.approach_speed_mps * rho / (rho * rho + g.lookahead_m.powi(2)).sqrt();
         assert!((sp[0] - want).abs() < 1e-12);
+        // A moving target: its velocity's component along the line of sight is added,
+        // `v_t . d / rho` (d = (60, 80, -10), v_t = (0.3, -0.2, 0.1): (18 - 16 - 1) / rho).
+        let moving = guidance::<f64>(&g, &[0.0; 3], &[60.0, 80.0, -10.0], &[0.3, -0.2, 0.1]);
+        assert!((moving[0] - (1.0 / rho + want)).abs() < 1e-12, "{moving:?}");
+        assert_eq!((moving[1], moving[2]), (sp[1], sp[2]));
+        // Below the target's depth by more than the limit allows: the lower pitch limit.
+        let sp_down = guidance::<f64>(&g, &[0.0; 3], &[1.0, 0.0, 50.0], &[0.0; 3]);
+        assert_eq!(sp_down[1], -g.max_pitch_rad);
         // On the target: its speed along nothing, no approach, level, heading 0.
         let sp = guidance::<f64>(&g, &[1.0, 2.0, 3.0], &[1.0, 2.0, 3.0], &[1.0, 0.0, 0.0]);
         assert_eq!(sp, [0.0, 0.0, 0.0]);
