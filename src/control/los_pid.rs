@@ -244,17 +244,44 @@ mod tests {
 
     #[test]
     fn linearised_loops_have_the_designed_poles() {
-        let s = straight_setup();
-        let g = law(&s);
+        // The preset's design (omega = 1 rad/s) and another one, where `omega` and `1/omega` and
+        // the powers of omega differ.
+        for omega in [DESIGN_OMEGA_RADPS, [1.5, 2.0, 1.25]] {
+            let mut s = straight_setup();
+            let m = Vehicle::PAPER;
+            if omega != DESIGN_OMEGA_RADPS {
+                s.controller.law = crate::control::Law::LosPid(LosPid::design(&m, omega));
+            }
+            let g = law(&s);
+            // The anti-windup tracking time of the documentation, 1/omega.
+            for j in 0..3 {
+                assert_eq!(g.loops[j].tt_s, 1.0 / omega[j], "loop {j} of {omega:?}");
+            }
+            designed_poles(&s, &g, omega);
+        }
+        // The design reaches the plant's own damping: a slower design for the heading loop of a
+        // vehicle with more damping than 3 omega m66 clips kd at 0 (no negative gain).
+        let m = Vehicle::PAPER;
+        let slow = LosPid::design(&m, [1.0, 1.0, 0.1]);
+        assert_eq!(slow.loops[2].kd, 0.0);
+        assert!(slow
+            .loops
+            .iter()
+            .all(|l| l.kp >= 0.0 && l.ki > 0.0 && l.kd >= 0.0));
+    }
+
+    /// The closed loop `s` (law `g`, designed for `omega`) linearised on the design's operating
+    /// point has the poles of the design.
+    fn designed_poles(s: &Setup<f64>, g: &LosPid<f64>, omega: [f64; 3]) {
         let m = Vehicle::PAPER;
         // On the design's operating point: on course, level, at the set speed.
         let mut x0 = State::<f64>::from_element(0.0);
-        let u_d = guidance::<f64>(&g, &[0.0; 3], &[1e5, 0.0, 0.0], &[1.0, 0.0, 0.0])[0];
+        let u_d = guidance::<f64>(g, &[0.0; 3], &[1e5, 0.0, 0.0], &[1.0, 0.0, 0.0])[0];
         x0[state::NU] = u_d;
         x0[state::LAMBDA] = m.d11 * u_d;
-        let [wu, wq, wr] = DESIGN_OMEGA_RADPS;
+        let [wu, wq, wr] = omega;
         // Surge: (u, I_u), a double pole at -omega_u: s^2 + 2 w s + w^2.
-        let j = jacobian(&s, &x0, [state::NU, state::LAMBDA]);
+        let j = jacobian(s, &x0, [state::NU, state::LAMBDA]);
         let (tr, det) = (j[0][0] + j[1][1], j[0][0] * j[1][1] - j[0][1] * j[1][0]);
         assert!((-tr - 2.0 * wu).abs() < 1e-6, "surge trace {tr}");
         assert!((det - wu * wu).abs() < 1e-6, "surge det {det}");
@@ -264,20 +291,12 @@ mod tests {
             (wq, [state::ETA + 3, state::NU + 3, state::LAMBDA + 1]),
             (wr, [state::ETA + 4, state::NU + 4, state::LAMBDA + 2]),
         ] {
-            let c = char_poly3(jacobian(&s, &x0, ix));
+            let c = char_poly3(jacobian(s, &x0, ix));
             let want = [3.0 * w, 3.0 * w * w, w * w * w];
             for k in 0..3 {
                 assert!((c[k] - want[k]).abs() < 1e-6, "{ix:?}: {c:?} vs {want:?}");
             }
         }
-        // The design reaches the plant's own damping: a slower design for the heading loop of a
-        // vehicle with more damping than 3 omega m66 clips kd at 0 (no negative gain).
-        let slow = LosPid::design(&m, [1.0, 1.0, 0.1]);
-        assert_eq!(slow.loops[2].kd, 0.0);
-        assert!(slow
-            .loops
-            .iter()
-            .all(|l| l.kp >= 0.0 && l.ki > 0.0 && l.kd >= 0.0));
     }
 
     /// The integral of the heading loop under a heading error the yaw moment cannot correct:
