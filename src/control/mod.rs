@@ -330,4 +330,50 @@ mod tests {
             assert!((direct - odd.phi_norm2(c, cd)).abs() < 1e-14 * direct);
         }
     }
+
+    /// `|phi|^2` on grids other than the paper's (whose unit spacing hides a `* h` against a
+    /// `/ h`): a spacing of 0.75 off centre, a decreasing grid (the study may list the levels in
+    /// any order) and a single level, against the direct double sum over the centres.
+    #[test]
+    fn rbf_on_other_grids_equals_direct_sum() {
+        let grid = |lv: &[f64], width: f64| {
+            let mut levels = [0.0; MAX_RBF_LEVELS];
+            levels[..lv.len()].copy_from_slice(lv);
+            Rbf {
+                n_levels: lv.len() as u32,
+                levels,
+                width,
+            }
+        };
+        for rbf in [
+            grid(&[-1.0, -0.25, 0.5, 1.25], 1.5),
+            grid(&[3.0, 1.5, 0.0, -1.5, -3.0], 2.0),
+            grid(&[0.7], 1.0),
+        ] {
+            let lv = &rbf.levels[..rbf.n_levels as usize];
+            let w2 = rbf.width * rbf.width;
+            for &(c, cd) in &[
+                (0.3, -1.7),
+                (4.0, 0.0),
+                (-2.5, 2.5),
+                (0.0, 0.0),
+                (1.25, -1.0),
+                (30.0, -1.0),
+                (-400.0, 1e6),
+            ] {
+                let mut direct = 0.0f64;
+                for &a in lv {
+                    for &b in lv {
+                        direct += (-2.0 * ((c - a) * (c - a) + (cd - b) * (cd - b)) / w2).exp();
+                    }
+                }
+                let got = rbf.phi_norm2(c, cd);
+                assert!(got.is_finite(), "{lv:?} ({c}, {cd})");
+                assert!(
+                    (direct - got).abs() <= 1e-13 * direct + 1e-300,
+                    "{lv:?} ({c}, {cd}): {direct} vs {got}"
+                );
+            }
+        }
+    }
 }
