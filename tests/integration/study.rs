@@ -793,6 +793,15 @@ fn inconsistent_distributions_are_rejected() {
         3,
         "no probability",
     );
+    // The lower tail (both bounds below the mean): the mass Phi(-37.5) - Phi(-38.5) is less than
+    // the density at 37.5 standard deviations times the width 1, exp(-703.125)/sqrt(2 pi), about
+    // 2.5e-306: no probability. The message names the quantity and its distribution.
+    assert_bad(
+        &u("{ dist = \"truncated_normal\", mean = 15, std = 1, low = -23.5, high = -22.5 }"),
+        ErrorKind::Invalid,
+        3,
+        "`initial.x` (truncated_normal): [-23.5, -22.5] lies so far in the tail",
+    );
     assert_bad(
         &u("{ dist = \"uniform_pct\", pct = 120 }"),
         ErrorKind::Invalid,
