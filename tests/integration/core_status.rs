@@ -353,8 +353,8 @@ fn a_start_exactly_on_the_funnel_is_infeasible() {
         &base.reference.eval(0.0).0,
     );
     let packs = CpuBackend::new(Precision::F64);
-    for j in 0..3 {
-        let edge = z0[j].abs();
+    for (j, z0j) in z0.iter().enumerate() {
+        let edge = z0j.abs();
         assert!(
             edge > 0.0 && edge < base.funnels.channels[j].beta_0,
             "channel {j}"
