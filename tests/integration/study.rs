@@ -802,6 +802,14 @@ fn inconsistent_distributions_are_rejected() {
         3,
         "`initial.x` (truncated_normal): [-23.5, -22.5] lies so far in the tail",
     );
+    // Around the mean but so narrow for its std that the mass is at most the peak density times
+    // the width, 2 / (1e300 sqrt(2 pi)) < 1e-300: no probability either.
+    assert_bad(
+        &u("{ dist = \"truncated_normal\", mean = 15, std = 1e300, low = 14, high = 16 }"),
+        ErrorKind::Invalid,
+        3,
+        "no probability",
+    );
     assert_bad(
         &u("{ dist = \"uniform_pct\", pct = 120 }"),
         ErrorKind::Invalid,
