@@ -137,6 +137,9 @@ fn failures_of_a_known_composition_are_exact() {
         .find(|r| r.controller == "a" && r.cause == "diverged_pitch" && r.quantity == "y")
         .unwrap();
     assert_eq!(y.delta, Some(-1.0));
+    // Medians of an even and an odd group: y over samples 0-3 is 0, 0.5, 1, 1.5 (0.75); over the
+    // ok runs 7-9 it is 3.5, 4, 4.5 (4).
+    assert_eq!((y.median_fail, y.median_pass), (Some(0.75), Some(4.0)));
     assert!(shifts.iter().any(|r| r.cause == failures::ANY));
     assert!(!shifts.iter().any(|r| r.controller == "b"));
     // The headline, and the table read back.
@@ -150,6 +153,104 @@ fn failures_of_a_known_composition_are_exact() {
     );
     let (df, _) = failure_tables(&rows, &ctrl, &q).unwrap();
     assert_eq!(cause_rows_from_frame(&df).unwrap(), causes);
+    // The status and channel columns follow each row's cause.
+    let text = |name: &str| -> Vec<Option<String>> {
+        let c = df.column(name).unwrap().str().unwrap().clone();
+        c.iter().map(|v| v.map(str::to_string)).collect()
+    };
+    let some =
+        |v: &[&str]| -> Vec<Option<String>> { v.iter().map(|s| Some(s.to_string())).collect() };
+    assert_eq!(
+        text("status"),
+        some(&["diverged", "barrier_breached", "bound_violated", "ok", "ok"])
+    );
+    assert_eq!(
+        text("channel"),
+        [
+            None,
+            Some("theta".to_string()),
+            Some("psi".to_string()),
+            None,
+            None
+        ]
+    );
+}
+
+/// An outcome of status `s` with no event time, no first violation, and peak ratios `peak`.
+fn unrecorded(s: Status, peak: [f64; 3]) -> Outcome {
+    let mut o = outcome(s, None, [None; 3]);
+    for (ch, p) in peak.into_iter().enumerate() {
+        o.channels[ch].peak_ratio = p;
+    }
+    o.diverge_cause = None;
+    o
+}
+
+#[test]
+fn causes_fall_back_to_the_largest_peak_and_the_compact_class_keeps_them() {
+    // Without a recorded first violation, a breach or funnel cause is the channel of the largest
+    // peak ratio (ties: the first channel), at the end of the run; a divergence without a cause
+    // is a non-finite one.
+    let t_end = 30.0;
+    let cases = [
+        (
+            unrecorded(Status::BarrierBreached, [0.5, 0.9, 0.7]),
+            Cause::Barrier(1),
+        ),
+        (
+            unrecorded(Status::BarrierBreached, [0.9, 0.5, 0.9]),
+            Cause::Barrier(0),
+        ),
+        (
+            unrecorded(Status::BoundViolated, [0.1, 0.2, 0.3]),
+            Cause::Funnel(2),
+        ),
+        (
+            unrecorded(Status::BoundViolated, [0.1, 0.3, 0.3]),
+            Cause::Funnel(1),
+        ),
+        (
+            unrecorded(Status::Diverged, [0.0; 3]),
+            Cause::Diverged(DivergeCause::NonFinite),
+        ),
+        (
+            unrecorded(Status::InfeasibleAtT0, [2.0, 0.0, 0.0]),
+            Cause::Infeasible,
+        ),
+    ];
+    for (o, want) in &cases {
+        assert_eq!(failures::cause_of(o), Some((*want, t_end)), "{o:?}");
+    }
+    assert_eq!(failures::cause_of(&unrecorded(Status::Ok, [0.1; 3])), None);
+    // The 16-byte class of a run gives back its cause, time, breach source and first channel,
+    // for every cause.
+    let mut runs: Vec<Outcome> = cases.iter().map(|(o, _)| o.clone()).collect();
+    for (k, cause) in Cause::all().into_iter().enumerate() {
+        let t = 1.0 + k as f64 * 0.25;
+        let (status, ch) = match cause {
+            Cause::Infeasible => (Status::InfeasibleAtT0, None),
+            Cause::Diverged(_) => (Status::Diverged, None),
+            Cause::Barrier(ch) => (Status::BarrierBreached, Some(ch)),
+            Cause::Funnel(ch) => (Status::BoundViolated, Some(ch)),
+        };
+        let fv = std::array::from_fn(|c| (Some(c) == ch).then_some(t));
+        let mut o = outcome(status, Some(t), fv);
+        o.diverge_cause = match cause {
+            Cause::Diverged(d) => Some(d),
+            _ => None,
+        };
+        o.breach_source = [None, Some(BreachSource::Measured), Some(BreachSource::True)][k % 3];
+        assert_eq!(failures::cause_of(&o), Some((cause, t)), "{cause:?}");
+        runs.push(o);
+    }
+    runs.push(unrecorded(Status::Ok, [0.1; 3]));
+    for o in &runs {
+        let class = failures::RunClass::of(o);
+        assert_eq!(class.cause(), failures::cause_of(o), "{o:?}");
+        assert_eq!(class.failed(), o.status != Status::Ok);
+        assert_eq!(class.breach_source(), o.breach_source);
+        assert_eq!(class.first(), failures::first_channel(o));
+    }
 }
 
 #[test]
