@@ -301,4 +301,22 @@ mod tests {
         }
         assert!(p.iter().flatten().all(|&u| u > 0.0 && u < 1.0));
     }
+
+    #[test]
+    fn bootstrap_generator_is_splitmix64() {
+        // The first outputs of Vigna's reference splitmix64.c from the state 1234567, as
+        // published with it (and reproduced by every port).
+        let mut g = SplitMix(1234567);
+        let got: Vec<u64> = (0..5).map(|_| g.next()).collect();
+        assert_eq!(
+            got,
+            [
+                6457827717110365317,
+                3203168211198807973,
+                9817491932198370423,
+                4593380528125082431,
+                16408922859458223821
+            ]
+        );
+    }
 }

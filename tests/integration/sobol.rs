@@ -95,6 +95,38 @@ fn a_constant_output_has_no_indices_and_an_indicator_has_them() {
     );
 }
 
+#[test]
+fn bootstrap_percentiles_and_the_half_check_follow_their_definitions() {
+    let (s, y) = outputs(1 << 8, 3, 4, ishigami);
+    let n = s.n_base as usize;
+    let full = jansen(&y, n, 3).unwrap();
+    // With two resamples r1 <= r2, the linear percentile interval at confidence c is
+    // [r1 + a (r2 - r1), r2 - a (r2 - r1)], a = (1 - c) / 2: its width is c (r2 - r1) and its
+    // midpoint (r1 + r2) / 2, whatever c. The same seed gives the same resamples.
+    let e90 = estimate(&y, n, 3, 2, 0.9, 11).unwrap();
+    let e50 = estimate(&y, n, 3, 2, 0.5, 11).unwrap();
+    for (i, (a, b)) in e90.iter().zip(&e50).enumerate() {
+        assert_eq!((a.s1, a.st), (full.s1[i], full.st[i]));
+        for (lo9, hi9, lo5, hi5) in [
+            (a.s1_lo, a.s1_hi, b.s1_lo, b.s1_hi),
+            (a.st_lo, a.st_hi, b.st_lo, b.st_hi),
+        ] {
+            let w9 = hi9 - lo9;
+            assert!(w9 > 1e-6, "{a:?}");
+            assert!(((hi5 - lo5) - w9 * 0.5 / 0.9).abs() < 1e-12, "{a:?} {b:?}");
+            assert!(((lo9 + hi9) - (lo5 + hi5)).abs() < 1e-12, "{a:?} {b:?}");
+        }
+    }
+    // The convergence check is the estimate of the study of half the size: that design's rows
+    // are the first half of these (a prefix of the same sequence), so the values are the same
+    // bit for bit.
+    let (sh, yh) = outputs(1 << 7, 3, 4, ishigami);
+    let half = jansen(&yh, sh.n_base as usize, 3).unwrap();
+    for (i, e) in e90.iter().enumerate() {
+        assert_eq!((e.s1_half, e.st_half), (Some(half.s1[i]), Some(half.st[i])));
+    }
+}
+
 /// A two-quantity, two-second study of tblf, with `extra` appended.
 fn tiny_study(dir: &std::path::Path, extra: &str) -> std::path::PathBuf {
     let p = dir.join("tiny.toml");
