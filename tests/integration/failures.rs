@@ -224,7 +224,7 @@ fn causes_fall_back_to_the_largest_peak_and_the_compact_class_keeps_them() {
     assert_eq!(failures::cause_of(&unrecorded(Status::Ok, [0.1; 3])), None);
     // The 16-byte class of a run gives back its cause, time, breach source and first channel,
     // for every cause.
-    let mut runs: Vec<Outcome> = cases.iter().map(|(o, _)| o.clone()).collect();
+    let mut runs: Vec<Outcome> = cases.iter().map(|(o, _)| *o).collect();
     for (k, cause) in Cause::all().into_iter().enumerate() {
         let t = 1.0 + k as f64 * 0.25;
         let (status, ch) = match cause {
