@@ -625,7 +625,8 @@ pub fn failure_tables(
 /// The one-sentence answer for controller `c` from its rows of the failures table (`n`, `runs`,
 /// `cause`, time quantiles): "38 % of tblf's runs (9 of 24) end at the pitch limit, between
 /// t = 4.1 and t = 9.8 s (5th to 95th percentile)". The top cause is the first failure row of the
-/// controller (the table orders them by count).
+/// controller (the table orders them by count). Where the 5th and 95th percentiles print the same
+/// (always so for a single run), one time is given: "..., at t = 3 s".
 pub fn headline(rows: &[CauseRow], c: &str) -> String {
     let mine: Vec<&CauseRow> = rows.iter().filter(|r| r.controller == c).collect();
     let runs = mine.first().map_or(0, |r| r.runs);
@@ -636,7 +637,7 @@ pub fn headline(rows: &[CauseRow], c: &str) -> String {
     let pct = fmt_pct(top.share_of_runs);
     let (a, b) = (top.time_q_s[0], top.time_q_s[4]);
     let when = match (a, b) {
-        (Some(a), Some(b)) if top.n > 1 && fmt_t(a) != fmt_t(b) => format!(
+        (Some(a), Some(b)) if fmt_t(a) != fmt_t(b) => format!(
             ", between t = {} and t = {} s (5th to 95th percentile)",
             fmt_t(a),
             fmt_t(b)

@@ -313,3 +313,39 @@ fn failures_section_of_a_real_run_matches_its_table() {
     assert!(plain.contains(&top.cause_kind.unwrap().phrase()), "{plain}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_headline_gives_one_time_when_the_failures_share_it() {
+    // c: 1 of 10 runs diverges at the pitch limit at 2.5 s; d: 2 of 40 breach the rho barrier,
+    // both at 3 s, and 1 diverges at the speed limit.
+    let mut rows = Vec::new();
+    rows.push(row(
+        0,
+        "c",
+        0.0,
+        outcome(Status::Diverged, Some(2.5), [None; 3]),
+    ));
+    for s in 1..10 {
+        rows.push(row(s, "c", 0.0, outcome(Status::Ok, None, [None; 3])));
+    }
+    for s in 0..2 {
+        let o = outcome(Status::BarrierBreached, Some(3.0), [Some(3.0), None, None]);
+        rows.push(row(s, "d", 0.0, o));
+    }
+    let mut o = outcome(Status::Diverged, Some(4.0), [None; 3]);
+    o.diverge_cause = Some(DivergeCause::Speed);
+    rows.push(row(2, "d", 0.0, o));
+    for s in 3..40 {
+        rows.push(row(s, "d", 0.0, outcome(Status::Ok, None, [None; 3])));
+    }
+    let ctrl = vec!["c".to_string(), "d".to_string()];
+    let (causes, _) = failures::failures(&rows, &ctrl, &["x".to_string()]);
+    assert_eq!(
+        failures::headline(&causes, "c"),
+        "10 % of c's runs (1 of 10) end at the pitch limit, at t = 2.5 s."
+    );
+    assert_eq!(
+        failures::headline(&causes, "d"),
+        "5.0 % of d's runs (2 of 40) end at the rho barrier, at t = 3 s. Other failures: 1 end at the speed limit."
+    );
+}
