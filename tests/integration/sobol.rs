@@ -127,6 +127,23 @@ fn bootstrap_percentiles_and_the_half_check_follow_their_definitions() {
     }
 }
 
+#[test]
+fn every_bit_of_the_seed_changes_the_bootstrap() {
+    // The bootstrap stream starts from the whole 64-bit seed: seeds that differ in any one bit
+    // resample different rows, so their intervals differ (the estimates themselves do not).
+    let (s, y) = outputs(64, 3, 1, ishigami);
+    let n = s.n_base as usize;
+    let base = estimate(&y, n, 3, 3, 0.9, 0).unwrap();
+    for k in 0..64 {
+        let e = estimate(&y, n, 3, 3, 0.9, 1u64 << k).unwrap();
+        assert_ne!(e, base, "seed bit {k}");
+        assert!(e
+            .iter()
+            .zip(&base)
+            .all(|(a, b)| (a.s1, a.st) == (b.s1, b.st)));
+    }
+}
+
 /// A two-quantity, two-second study of tblf, with `extra` appended.
 fn tiny_study(dir: &std::path::Path, extra: &str) -> std::path::PathBuf {
     let p = dir.join("tiny.toml");
