@@ -303,6 +303,21 @@ mod tests {
     }
 
     #[test]
+    fn coordinates_are_the_middles_of_the_sequences_cells() {
+        // The crate's values are multiples of 2^-23 in [0, 1); each coordinate is its value
+        // moved up by half a cell, 2^-24, exactly.
+        let s = Saltelli::new(256, 4, 9).unwrap();
+        let half_cell = 2f64.powi(-24);
+        for j in 0..256 {
+            for dim in 0..8 {
+                let raw = f64::from(sobol_burley::sample(j, dim as u32, s.seed));
+                assert_eq!((raw * 2f64.powi(23)).fract(), 0.0, "{raw}");
+                assert_eq!(s.unit(j, dim) - raw, half_cell, "row {j} dim {dim}");
+            }
+        }
+    }
+
+    #[test]
     fn bootstrap_generator_is_splitmix64() {
         // The first outputs of Vigna's reference splitmix64.c from the state 1234567, as
         // published with it (and reproduced by every port).
