@@ -196,17 +196,8 @@ fn outcomes_from_frame_accepts_reader_types() {
         Some(&DataType::Float64)
     );
     // The declared schema is the one the table has: every column's name and type, in order.
-    let schema = samples_schema(&names(&["k"]));
-    let fields: Vec<(String, DataType)> = schema
-        .iter()
-        .map(|(n, t)| (n.to_string(), t.clone()))
-        .collect();
-    let built: Vec<(String, DataType)> = df
-        .schema()
-        .iter()
-        .map(|(n, t)| (n.to_string(), t.clone()))
-        .collect();
-    assert_eq!(fields, built);
+    // (Polars compares schemas in column order.)
+    assert_eq!(&samples_schema(&names(&["k"])), df.schema().as_ref());
 }
 
 #[test]
