@@ -1199,6 +1199,151 @@ fn normal_quantiles_match_known_values() {
     assert!((n.quantile(0.0, 0.975) - (2.0 + 3.0 * 1.959963984540054)).abs() < 1e-12);
 }
 
+/// `Distribution::check` on each parameter of each kind: the exact message for a non-finite value,
+/// for a bound or width on the wrong side, and acceptance just inside every edge.
+#[test]
+fn distribution_checks_name_each_bad_parameter_and_accept_just_inside() {
+    use Distribution::*;
+    let (inf, nan) = (f64::INFINITY, f64::NAN);
+    let msg = |d: Distribution| match d.check() {
+        Err((m, _)) => m,
+        Ok(()) => panic!("{d:?} should be rejected"),
+    };
+    let ok = |d: Distribution| assert_eq!(d.check(), Ok(()), "{d:?}");
+    assert_eq!(msg(Fixed { value: inf }), "value = inf is not finite");
+    ok(Fixed { value: -3.5 });
+    assert_eq!(
+        msg(Uniform {
+            low: -inf,
+            high: 1.0
+        }),
+        "low = -inf is not finite"
+    );
+    assert_eq!(
+        msg(Uniform {
+            low: 0.0,
+            high: nan
+        }),
+        "high = NaN is not finite"
+    );
+    ok(Uniform {
+        low: 1.0,
+        high: 1.0 + f64::EPSILON,
+    });
+    for pct in [0.0, 100.0, -1.0, nan] {
+        let d = UniformPct { pct };
+        assert_eq!(msg(d), format!("pct = {pct} must lie in (0, 100)"));
+        let hint = d.check().unwrap_err().1.expect("a hint");
+        assert!(hint.contains("half-width in percent"), "{hint}");
+    }
+    ok(UniformPct { pct: 1e-9 });
+    ok(UniformPct { pct: 99.999 });
+    assert_eq!(
+        msg(Normal {
+            mean: nan,
+            std: 1.0
+        }),
+        "mean = NaN is not finite"
+    );
+    assert_eq!(
+        msg(Normal {
+            mean: 0.0,
+            std: inf
+        }),
+        "std = inf must be positive"
+    );
+    ok(Normal {
+        mean: 0.0,
+        std: 1e-300,
+    });
+    let tn = |mean, std, low, high| TruncatedNormal {
+        mean,
+        std,
+        low,
+        high,
+    };
+    assert_eq!(msg(tn(inf, 1.0, 0.0, 1.0)), "mean = inf is not finite");
+    assert_eq!(msg(tn(0.0, 1.0, nan, 1.0)), "low = NaN is not finite");
+    assert_eq!(msg(tn(0.0, 1.0, 0.0, -inf)), "high = -inf is not finite");
+    assert_eq!(msg(tn(0.0, -1.0, 0.0, 1.0)), "std = -1 must be positive");
+    assert_eq!(msg(tn(0.0, nan, 0.0, 1.0)), "std = NaN must be positive");
+    assert_eq!(
+        msg(tn(0.0, 1.0, 2.0, 2.0)),
+        "truncation bounds need low < high, got low = 2, high = 2"
+    );
+    // Both bounds far in the upper tail: Phi(-8) - Phi(-9) = 6.2e-16 of probability, which the
+    // mirrored difference keeps and 1 - 1 in the upper tail would lose.
+    ok(tn(0.0, 1.0, 8.0, 9.0));
+    ok(tn(0.0, 1.0, -9.0, -8.0));
+    ok(tn(0.0, 1.0, 0.0, 1e-3));
+    let tail = msg(tn(0.0, 1.0, 40.0, 41.0));
+    assert!(
+        tail.starts_with("[40, 41] lies so far in the tail of N(0, 1^2)"),
+        "{tail}"
+    );
+    assert_eq!(
+        msg(LogNormal {
+            mu: -inf,
+            sigma: 1.0
+        }),
+        "mu = -inf is not finite"
+    );
+    assert_eq!(
+        msg(LogNormal {
+            mu: 0.0,
+            sigma: 0.0
+        }),
+        "sigma = 0 must be positive"
+    );
+    assert_eq!(
+        msg(LogNormal {
+            mu: 0.0,
+            sigma: inf
+        }),
+        "sigma = inf must be positive"
+    );
+    ok(LogNormal {
+        mu: 0.0,
+        sigma: 1e-300,
+    });
+}
+
+/// The standard normal density against mpmath (50 digits), on both sides of 0.
+#[test]
+fn normal_density_matches_known_values() {
+    use auvmc::study::dist::normal_pdf;
+    for (z, want) in [
+        (0.0, 0.398_942_280_401_432_68),
+        (1.0, 0.241_970_724_519_143_35),
+        (-2.0, 0.053_990_966_513_188_052),
+        (3.5, 8.726_826_950_457_600_7e-4),
+    ] {
+        let got = normal_pdf(z);
+        assert!(
+            ((got - want) / want).abs() < 1e-15,
+            "pdf({z}) = {got:e}, want {want:e}"
+        );
+    }
+}
+
+/// The normal quantile at and outside the ends of (0, 1), and in the subnormal tail, where the
+/// Halley step's scale `exp(x^2/2)` overflows and the step must be left out.
+#[test]
+fn normal_quantile_ends_and_the_subnormal_tail() {
+    assert_eq!(normal_quantile(0.0), f64::NEG_INFINITY);
+    assert_eq!(normal_quantile(1.0), f64::INFINITY);
+    for p in [-1e-300, 1.0 + f64::EPSILON, f64::NAN, f64::INFINITY] {
+        assert!(normal_quantile(p).is_nan(), "{p}");
+    }
+    // The smallest subnormal 2^-1074 and the smallest normal 2^-1022: their quantiles -38.467406
+    // and -37.519379 (mpmath at 50 digits; the CDF itself has few bits left there, hence 1e-3).
+    let x = normal_quantile(f64::from_bits(1));
+    assert!(x.is_finite() && (x + 38.4674).abs() < 1e-3, "{x}");
+    let x = normal_quantile(f64::MIN_POSITIVE);
+    assert!((x + 37.5194).abs() < 1e-3, "{x}");
+    assert_eq!(normal_quantile(0.5), 0.0);
+}
+
 #[test]
 fn uniform_pct_and_other_distributions_have_the_right_bounds_and_medians() {
     let d = Distribution::UniformPct { pct: 20.0 };
