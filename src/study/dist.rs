@@ -165,22 +165,16 @@ pub fn erfc(x: f64) -> f64 {
         return 0.0;
     }
     // Continued fraction erfc(x) = exp(-x^2)/sqrt(pi) / (x + (1/2)/(x + 1/(x + (3/2)/(x + ...)))),
-    // by the modified Lentz algorithm.
-    let tiny = 1e-300;
+    // by the modified Lentz algorithm. Its guards against a zero denominator are left out because
+    // they cannot fire here: with x >= 1.5 and every a > 0, `c = x + a/c` starts at x and stays
+    // >= x, and `d` starts at 0 and stays > 0, so `x + a d >= x` as well.
     let mut f = x;
     let mut c = x;
     let mut d = 0.0;
     for n in 1..500 {
         let a = n as f64 / 2.0;
-        d = x + a * d;
-        if d.abs() < tiny {
-            d = tiny;
-        }
+        d = 1.0 / (x + a * d);
         c = x + a / c;
-        if c.abs() < tiny {
-            c = tiny;
-        }
-        d = 1.0 / d;
         let delta = c * d;
         f *= delta;
         if (delta - 1.0).abs() < 1e-16 {

@@ -1267,6 +1267,7 @@ fn distribution_checks_name_each_bad_parameter_and_accept_just_inside() {
     assert_eq!(msg(tn(0.0, 1.0, 0.0, -inf)), "high = -inf is not finite");
     assert_eq!(msg(tn(0.0, -1.0, 0.0, 1.0)), "std = -1 must be positive");
     assert_eq!(msg(tn(0.0, nan, 0.0, 1.0)), "std = NaN must be positive");
+    assert_eq!(msg(tn(0.0, 0.0, 0.0, 1.0)), "std = 0 must be positive");
     assert_eq!(
         msg(tn(0.0, 1.0, 2.0, 2.0)),
         "truncation bounds need low < high, got low = 2, high = 2"
@@ -1275,6 +1276,11 @@ fn distribution_checks_name_each_bad_parameter_and_accept_just_inside() {
     // mirrored difference keeps and 1 - 1 in the upper tail would lose.
     ok(tn(0.0, 1.0, 8.0, 9.0));
     ok(tn(0.0, 1.0, -9.0, -8.0));
+    // Phi(-10) - Phi(-11) = 7.6e-24; Phi(11) - Phi(10) is 1 - 1 = 0 in f64.
+    ok(tn(0.0, 1.0, 10.0, 11.0));
+    // Above the mean and so narrow for its std that the mass is 0.5 - 0.5 in f64: none.
+    let narrow = msg(tn(15.0, 1e300, 16.0, 17.0));
+    assert!(narrow.contains("has no probability"), "{narrow}");
     ok(tn(0.0, 1.0, 0.0, 1e-3));
     let tail = msg(tn(0.0, 1.0, 40.0, 41.0));
     assert!(
@@ -1329,7 +1335,7 @@ fn normal_density_matches_known_values() {
 /// The normal quantile at and outside the ends of (0, 1), and in the subnormal tail, where the
 /// Halley step's scale `exp(x^2/2)` overflows and the step must be left out.
 #[test]
-fn normal_quantile_ends_and_the_subnormal_tail() {
+fn normal_quantile_and_cdf_at_the_ends_and_the_subnormal_tail() {
     assert_eq!(normal_quantile(0.0), f64::NEG_INFINITY);
     assert_eq!(normal_quantile(1.0), f64::INFINITY);
     for p in [-1e-300, 1.0 + f64::EPSILON, f64::NAN, f64::INFINITY] {
@@ -1342,6 +1348,11 @@ fn normal_quantile_ends_and_the_subnormal_tail() {
     let x = normal_quantile(f64::MIN_POSITIVE);
     assert!((x + 37.5194).abs() < 1e-3, "{x}");
     assert_eq!(normal_quantile(0.5), 0.0);
+    // The CDF's limits, which the continued fraction alone would turn into inf/inf = NaN.
+    assert_eq!(normal_cdf(f64::NEG_INFINITY), 0.0);
+    assert_eq!(normal_cdf(f64::INFINITY), 1.0);
+    assert_eq!(auvmc::study::dist::erfc(f64::INFINITY), 0.0);
+    assert!(normal_cdf(f64::NAN).is_nan());
 }
 
 #[test]
@@ -1374,6 +1385,10 @@ fn uniform_pct_and_other_distributions_have_the_right_bounds_and_medians() {
         (0.0, 1.0, 2.0, 3.0),
         (5.0, 2.0, -10.0, 4.0),
         (0.0, 1.0, 8.0, 9.0),
+        // std != 1 with both bounds within a few std of the mean: the standardised bounds
+        // (low - mean)/std and (high - mean)/std both matter (in either tail).
+        (1.0, 2.0, 0.0, 5.0),
+        (3.0, 0.5, 3.2, 4.0),
     ] {
         let t = Distribution::TruncatedNormal {
             mean,
