@@ -1319,10 +1319,10 @@ fn distribution_checks_name_each_bad_parameter_and_accept_just_inside() {
 fn normal_density_matches_known_values() {
     use auvmc::study::dist::normal_pdf;
     for (z, want) in [
-        (0.0, 0.398_942_280_401_432_68),
+        (0.0, 0.398_942_280_401_432_7),
         (1.0, 0.241_970_724_519_143_35),
-        (-2.0, 0.053_990_966_513_188_052),
-        (3.5, 8.726_826_950_457_600_7e-4),
+        (-2.0, 0.053_990_966_513_188_05),
+        (3.5, 8.726_826_950_457_6e-4),
     ] {
         let got = normal_pdf(z);
         assert!(
