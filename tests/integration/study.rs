@@ -1272,8 +1272,8 @@ fn distribution_checks_name_each_bad_parameter_and_accept_just_inside() {
         msg(tn(0.0, 1.0, 2.0, 2.0)),
         "truncation bounds need low < high, got low = 2, high = 2"
     );
-    // Both bounds far in the upper tail: Phi(-8) - Phi(-9) = 6.2e-16 of probability, which the
-    // mirrored difference keeps and 1 - 1 in the upper tail would lose.
+    // Both bounds far in the upper tail: Phi(-8) - Phi(-9) = 6.2e-16 of probability (in f64,
+    // Phi(9) - Phi(8) is already only one ulp of 1).
     ok(tn(0.0, 1.0, 8.0, 9.0));
     ok(tn(0.0, 1.0, -9.0, -8.0));
     // Phi(-10) - Phi(-11) = 7.6e-24; Phi(11) - Phi(10) is 1 - 1 = 0 in f64.
