@@ -198,6 +198,17 @@ mod tests {
         }
     }
 
+    /// The shaders dispatch on these codes (constants generated from them in
+    /// `backend::gpu::shader`), so they must tell the three barriers apart.
+    #[test]
+    fn codes_tell_the_barriers_apart() {
+        for (i, a) in ALL.iter().enumerate() {
+            for b in &ALL[..i] {
+                assert_ne!(a.code(), b.code(), "{a:?} and {b:?}");
+            }
+        }
+    }
+
     /// The tan barrier tends to the quadratic one as b grows.
     #[test]
     fn tan_tends_to_quadratic() {
