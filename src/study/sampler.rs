@@ -75,14 +75,6 @@ impl Sampler {
         }
     }
 
-    pub fn samples(&self) -> u32 {
-        self.samples
-    }
-
-    pub fn design(&self) -> Design {
-        self.design
-    }
-
     /// The Feistel permutation of `[0, 4^half_bits)` for quantity id `id`.
     fn feistel(&self, id: u32, x: u32) -> u32 {
         let h = self.half_bits;
