@@ -682,3 +682,178 @@ fn a_measured_start_outside_the_funnel_is_a_measured_breach() {
         "some measured start must be outside the funnel"
     );
 }
+
+/// The discrete controller of docs/model.md section 14, recomputed at every control sample of a
+/// traced run (ideal sensors, no actuators, every plant step traced): at sample `s` the law is
+/// evaluated on the state the trace holds there; its command reaches the plant at sample
+/// `s + delay` and is held for the whole sample period (0 before the first arrives); the DSC
+/// filter then advances exactly for its held input, `alpha_c <- alpha_m + (alpha_c - alpha_m)
+/// exp(-Ts/kappa)`, and the adaptive estimates (the PID integrals for LOS + PID) by forward
+/// Euler, `x <- x + Ts x_dot`, and stay constant until the next sample. Delays 0 and 1 or 2, for
+/// a barrier pattern controller, one without a barrier and LOS + PID.
+#[test]
+fn the_sampled_controller_steps_its_states_and_delays_its_commands_as_documented() {
+    use auvmc::model::Attitude;
+    use auvmc::scenario::{paper_instance, paper_setup};
+    use auvmc::sea::Schedule;
+    use auvmc::sim::{law_at, state, TimeTerms};
+    let ns = 5u32;
+    for name in ["tblf", "backstepping", "los_pid"] {
+        // With a delay of two samples the tan barrier is breached within 1.2 s.
+        let delays: &[u32] = if name == "tblf" { &[0, 1] } else { &[0, 2] };
+        for &delay in delays {
+            // A 100 Hz controller on a 500 Hz plant over 2 s (at 20 Hz the paper's gains make
+            // the sampled loop diverge within a second).
+            let mut setup = paper_setup(name);
+            setup.dt = 0.002;
+            setup.steps = 1000;
+            setup.sea = Schedule {
+                sample_steps: ns,
+                delay_samples: delay,
+                ..Schedule::default()
+            };
+            let inst = paper_instance();
+            let (o, rows) = trace(&setup, &inst);
+            let what = format!("{name}, delay {delay}");
+            assert!(
+                matches!(o.status, Status::Ok | Status::BoundViolated),
+                "{what}: the whole horizon is checked, {:?}",
+                o.status
+            );
+            assert_eq!(rows.len(), 1001, "{what}");
+            let ts = f64::from(ns) * setup.dt;
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + a.abs().max(b.abs()));
+            let mut commands: Vec<[f64; 3]> = Vec::new();
+            for (k, r) in rows.iter().enumerate() {
+                // Between samples the held input stands still, and so do the controller's states
+                // from the step after a sample (they are updated after its step point) on.
+                if k % ns as usize > 1 {
+                    let prev = &rows[k - 1];
+                    assert_eq!(r.state[state::ALPHA_C..], prev.state[state::ALPHA_C..]);
+                }
+                if k % ns as usize != 0 {
+                    let prev = &rows[k - 1];
+                    assert_eq!((r.tau, r.tau_cmd), (prev.tau, prev.tau_cmd), "{what}");
+                    continue;
+                }
+                if k > 0 {
+                    let prev = &rows[k - 1];
+                    assert_eq!(r.state[state::ALPHA_C..], prev.state[state::ALPHA_C..]);
+                }
+                let x = auvmc::sim::State::<f64>::from_row_slice(&r.state);
+                let eta = [x[0], x[1], x[2], x[3], x[4]];
+                let nu = [x[5], x[6], x[7], x[8], x[9]];
+                let tt = TimeTerms::at(&setup, &inst.disturbance, r.t);
+                let law = law_at(
+                    &setup,
+                    &inst.sea,
+                    &tt,
+                    &Attitude::of(x[3], x[4]),
+                    &eta,
+                    &nu,
+                    &x,
+                );
+                assert_eq!(r.tau_cmd, law.tau, "{what}: the command at t = {}", r.t);
+                commands.push(law.tau);
+                let s = commands.len() - 1;
+                let due = if s >= delay as usize {
+                    commands[s - delay as usize]
+                } else {
+                    [0.0; 3]
+                };
+                assert_eq!(r.tau, due, "{what}: the input delivered at t = {}", r.t);
+                let Some(next) = rows.get(k + 1) else {
+                    continue;
+                };
+                for j in 0..3 {
+                    let (c, l, h) = (state::ALPHA_C + j, state::LAMBDA + j, state::H_HAT + j);
+                    let alpha_c = match law.channels {
+                        Some(ch) => {
+                            let a = ch[j].alpha_m;
+                            let decay = (-ts / setup.controller.effective_gains(j).kappa).exp();
+                            a + (x[c] - a) * decay
+                        }
+                        None => x[c],
+                    };
+                    let lambda = x[l] + ts * law.dctrl[3 + j];
+                    let h_hat = x[h] + ts * law.dctrl[6 + j];
+                    for (i, want) in [(c, alpha_c), (l, lambda), (h, h_hat)] {
+                        assert!(
+                            close(next.state[i], want),
+                            "{what}: {} after t = {}: {} vs {want}",
+                            state::NAMES[i],
+                            r.t,
+                            next.state[i]
+                        );
+                    }
+                }
+            }
+            // The states moved (the check is not of constants).
+            let (first, last) = (&rows[0].state, &rows[1000].state);
+            assert!(
+                (state::LAMBDA..state::N).any(|i| first[i] != last[i]),
+                "{what}: the estimates never moved"
+            );
+            if name != "los_pid" {
+                assert!((0..3).all(|j| first[state::ALPHA_C + j] != last[state::ALPHA_C + j]));
+            }
+        }
+    }
+}
+
+/// The lag between the RK4 stages: an open-loop surge command `A` through a lag `T` starting at
+/// the delay `d Ts` drives `m11 u' = -d11 u + A (1 - exp(-s/T))` (s = t - d Ts; the paper's
+/// vehicle, level, no disturbance), whose solution is
+/// `u = (b/a) (1 - e^{-a s}) - b/(a - 1/T) (e^{-s/T} - e^{-a s})`, `a = d11/m11`, `b = A/m11`.
+/// RK4 meets it to 1e-9 only if the plant sees the lag's exact value at the half and full
+/// stages of every step, not the step point's.
+#[test]
+fn a_lagged_surge_command_drives_the_closed_form_surge_speed() {
+    use auvmc::control::Law;
+    use auvmc::model::Disturbance;
+    use auvmc::scenario::{paper_instance, paper_setup};
+    use auvmc::sea::Schedule;
+    use auvmc::sim::state;
+    let (amp, lag) = (80.0, 0.5);
+    for (dt, delay) in [(0.01, 0u32), (0.01, 2), (0.005, 1)] {
+        let mut setup = paper_setup("open_loop");
+        setup.controller.law = Law::OpenLoop {
+            tau: [amp, 0.0, 0.0],
+        };
+        setup.dt = dt;
+        setup.steps = (3.0 / dt).round() as u32;
+        let ns = (0.05 / dt).round() as u32;
+        setup.sea = Schedule {
+            sample_steps: ns,
+            delay_samples: delay,
+            actuators: true,
+            ..Schedule::default()
+        };
+        let mut inst = paper_instance();
+        inst.disturbance = Disturbance::none();
+        inst.eta0 = [10.0, 0.0, -10.0, 0.0, 0.3];
+        inst.sea.u_lag_s = lag;
+        let (_, rows) = trace(&setup, &inst);
+        assert_eq!(rows.len() as u32, setup.steps + 1);
+        let v = &inst.vehicle;
+        let (a, b) = (v.d11 / v.m11, amp / v.m11);
+        let t0 = f64::from(delay) * 0.05;
+        let mut far = 0.0f64;
+        for r in &rows {
+            let s = (r.t - t0).max(0.0);
+            let u = b / a * (1.0 - (-a * s).exp())
+                - b / (a - 1.0 / lag) * ((-s / lag).exp() - (-a * s).exp());
+            assert!(
+                (r.state[state::NU] - u).abs() < 1e-9,
+                "dt {dt} delay {delay} t {}: u {} vs {u}",
+                r.t,
+                r.state[state::NU]
+            );
+            far = far.max(u);
+            for i in (state::NU + 1)..(state::NU + 5) {
+                assert!(r.state[i].abs() < 1e-12, "velocity {i} at t = {}", r.t);
+            }
+        }
+        assert!(far > 0.5, "the surge speed grew: {far}");
+    }
+}
