@@ -130,7 +130,8 @@ fn delivered_inputs_respect_limits_and_rate_limits() {
 }
 
 /// The open-loop command through the lag: the delivered input is the closed form
-/// `tau (1 - exp(-(t - d Ts)/T))` from the delay `d Ts` on (0 before), at any plant step.
+/// `tau (1 - exp(-(t - d Ts)/T))` from the delay `d Ts` on (0 before), at any plant step; an
+/// input without a lag is its clipped command from the delay on.
 #[test]
 fn lag_step_response_in_the_loop_is_the_closed_form() {
     for (dt, delay) in [(0.01, 0u32), (0.01, 2), (0.002, 1)] {
@@ -140,11 +141,12 @@ fn lag_step_response_in_the_loop_is_the_closed_form() {
         let study = parse(&format!(
             "{text}\n[control]\nrate_hz = 20.0\ndelay_samples = {delay}\n\
              [actuators.tau_u]\nmin = -50.0\nmax = 100.0\nlag_s = 0.5\n\
+             [actuators.tau_q]\nmin = -0.5\nmax = 0.5\n\
              [actuators.tau_r]\nmin = -5.0\nmax = 5.0\nlag_s = 0.25\n"
         ));
         let mut setup = study.setup(0);
         setup.controller.law = auvmc::control::Law::OpenLoop {
-            tau: [80.0, 0.0, -9.0],
+            tau: [80.0, 2.0, -9.0],
         };
         let mut inst = study.nominal_instance();
         inst.eta0[3] = 0.0; // level, so the open-loop run stays far from every limit
@@ -152,14 +154,17 @@ fn lag_step_response_in_the_loop_is_the_closed_form() {
         let t0 = delay as f64 * 0.05;
         assert!(rows.len() as f64 >= 3.0 / dt);
         for r in &rows {
-            let (u, rr) = if r.t + 1e-9 < t0 {
-                (0.0, 0.0)
+            // tau_q has no lag: the clipped command from the delay on, at once.
+            let (u, q, rr) = if r.t + 1e-9 < t0 {
+                (0.0, 0.0, 0.0)
             } else {
                 (
                     80.0 * (1.0 - (-(r.t - t0) / 0.5).exp()),
+                    0.5,
                     -5.0 * (1.0 - (-(r.t - t0) / 0.25).exp()),
                 )
             };
+            assert_eq!(r.tau[1], q, "dt {dt} delay {delay} t {}", r.t);
             assert!(
                 (r.tau[0] - u).abs() < 1e-9,
                 "dt {dt} delay {delay} t {}: {} vs {u}",
@@ -172,7 +177,7 @@ fn lag_step_response_in_the_loop_is_the_closed_form() {
                 r.t,
                 r.tau[2]
             );
-            assert_eq!(r.tau_cmd, [80.0, 0.0, -9.0]);
+            assert_eq!(r.tau_cmd, [80.0, 2.0, -9.0]);
         }
     }
 }
@@ -801,20 +806,23 @@ fn the_sampled_controller_steps_its_states_and_delays_its_commands_as_documented
     }
 }
 
-/// The lag between the RK4 stages: an open-loop surge command `A` through a lag `T` starting at
-/// the delay `d Ts` drives `m11 u' = -d11 u + A (1 - exp(-s/T))` (s = t - d Ts; the paper's
-/// vehicle, level, no disturbance), whose solution is
-/// `u = (b/a) (1 - e^{-a s}) - b/(a - 1/T) (e^{-s/T} - e^{-a s})`, `a = d11/m11`, `b = A/m11`.
-/// RK4 meets it to 1e-9 only if the plant sees the lag's exact value at the half and full
-/// stages of every step, not the step point's.
+/// The inputs between the RK4 stages: an open-loop surge command `A` through a lag `T` starting
+/// at the delay `d Ts`, with a surge disturbance `c sin(w t + phi)`, drives
+/// `u' = -a u + b (1 - exp(-s/T)) + c sin(w t + phi)` (s = t - d Ts, `a = d11/m11`, `b = A/m11`;
+/// the paper's vehicle, level, no other disturbance), whose solution from rest is the sum of
+/// `(b/a) (1 - e^{-a s}) - b/(a - 1/T) (e^{-s/T} - e^{-a s})` and
+/// `c/(a^2 + w^2) (a sin(w t + phi) - w cos(w t + phi) - (a sin phi - w cos phi) e^{-a t})`.
+/// RK4 meets it to 1e-9 only if the plant sees the lag's and the disturbance's exact values at
+/// the half and full stages of every step, not the step point's.
 #[test]
 fn a_lagged_surge_command_drives_the_closed_form_surge_speed() {
     use auvmc::control::Law;
-    use auvmc::model::Disturbance;
+    use auvmc::model::{Disturbance, Sine};
     use auvmc::scenario::{paper_instance, paper_setup};
     use auvmc::sea::Schedule;
     use auvmc::sim::state;
     let (amp, lag) = (80.0, 0.5);
+    let (c_d, w, phi) = (0.5, 2.0, 0.3);
     for (dt, delay) in [(0.01, 0u32), (0.01, 2), (0.005, 1)] {
         let mut setup = paper_setup("open_loop");
         setup.controller.law = Law::OpenLoop {
@@ -831,6 +839,11 @@ fn a_lagged_surge_command_drives_the_closed_form_surge_speed() {
         };
         let mut inst = paper_instance();
         inst.disturbance = Disturbance::none();
+        inst.disturbance.channels[0].sines[0] = Sine {
+            amp: c_d,
+            freq: w,
+            phase: phi,
+        };
         inst.eta0 = [10.0, 0.0, -10.0, 0.0, 0.3];
         inst.sea.u_lag_s = lag;
         let (_, rows) = trace(&setup, &inst);
@@ -841,8 +854,13 @@ fn a_lagged_surge_command_drives_the_closed_form_surge_speed() {
         let mut far = 0.0f64;
         for r in &rows {
             let s = (r.t - t0).max(0.0);
+            let t = r.t;
             let u = b / a * (1.0 - (-a * s).exp())
-                - b / (a - 1.0 / lag) * ((-s / lag).exp() - (-a * s).exp());
+                - b / (a - 1.0 / lag) * ((-s / lag).exp() - (-a * s).exp())
+                + c_d / (a * a + w * w)
+                    * (a * (w * t + phi).sin()
+                        - w * (w * t + phi).cos()
+                        - (a * phi.sin() - w * phi.cos()) * (-a * t).exp());
             assert!(
                 (r.state[state::NU] - u).abs() < 1e-9,
                 "dt {dt} delay {delay} t {}: u {} vs {u}",
@@ -856,4 +874,60 @@ fn a_lagged_surge_command_drives_the_closed_form_surge_speed() {
         }
         assert!(far > 0.5, "the surge speed grew: {far}");
     }
+}
+
+/// An open-loop controller has nothing to sample: the sampled loop (with a delay of zero and
+/// actuators that neither clip nor lag) integrates the same plant as the continuous one, with the
+/// sinusoidal and Gauss-Markov disturbances and a current that wanders, so the two runs agree at
+/// every step point to rounding, and their disturbance and current columns bit for bit.
+#[test]
+fn an_open_loop_run_is_the_same_sampled_or_continuous() {
+    use auvmc::control::Law;
+    use auvmc::scenario::{paper_instance, paper_setup};
+    use auvmc::sea::Schedule;
+    let mut cont = paper_setup("open_loop");
+    cont.controller.law = Law::OpenLoop {
+        tau: [30.0, 0.4, -2.0],
+    };
+    cont.steps = 400;
+    cont.seed = 9;
+    cont.sea = Schedule {
+        current: true,
+        ..Schedule::default()
+    };
+    let mut inst = paper_instance();
+    for (c, ch) in inst.disturbance.channels.iter_mut().enumerate() {
+        ch.gm_sigma = 0.05 * (c + 1) as f64;
+        ch.gm_tau = 3.0;
+        ch.bias = 0.01 * c as f64;
+    }
+    inst.sea.current_speed_mps = 0.3;
+    inst.sea.current_direction_rad = 1.0;
+    inst.sea.current_speed_sigma_mps = 0.05;
+    inst.sea.current_direction_sigma_rad = 0.2;
+    let mut sampled = cont;
+    sampled.sea.sample_steps = 5;
+    sampled.sea.actuators = true; // the instance's limits are infinite and its lags zero
+    let (oa, a) = trace(&cont, &inst);
+    let (ob, b) = trace(&sampled, &inst);
+    assert_eq!(a.len(), 401, "{oa:?}");
+    assert_eq!(b.len(), a.len(), "{ob:?}");
+    let mut moved = 0.0f64;
+    for (ra, rb) in a.iter().zip(&b) {
+        assert_eq!(ra.t, rb.t);
+        assert_eq!((ra.disturbance, ra.current), (rb.disturbance, rb.current));
+        assert_eq!((ra.tau, rb.tau), ([30.0, 0.4, -2.0], [30.0, 0.4, -2.0]));
+        for i in 0..10 {
+            let (x, y) = (ra.state[i], rb.state[i]);
+            assert!(
+                (x - y).abs() <= 1e-11 * (1.0 + x.abs()),
+                "component {i} at t = {}: {x} vs {y}",
+                ra.t
+            );
+            moved = moved.max((x - a[0].state[i]).abs());
+        }
+    }
+    assert!(moved > 1.0, "the vehicle moved: {moved}");
+    let gm_seen = a.iter().any(|r| r.disturbance[4] != a[0].disturbance[4]);
+    assert!(gm_seen && a[0].current != a[400].current);
 }
