@@ -730,9 +730,9 @@ fn the_sampled_controller_steps_its_states_and_delays_its_commands_as_documented
             let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + a.abs().max(b.abs()));
             let mut commands: Vec<[f64; 3]> = Vec::new();
             for (k, r) in rows.iter().enumerate() {
-                // Between samples the held input stands still, and so do the controller's states
-                // from the step after a sample (they are updated after its step point) on.
-                if k % ns as usize > 1 {
+                // The controller's states change only from a sample's step point to the next
+                // (they are updated after it), the held input only at a sample.
+                if k > 0 && k % ns as usize != 1 {
                     let prev = &rows[k - 1];
                     assert_eq!(r.state[state::ALPHA_C..], prev.state[state::ALPHA_C..]);
                 }
@@ -740,10 +740,6 @@ fn the_sampled_controller_steps_its_states_and_delays_its_commands_as_documented
                     let prev = &rows[k - 1];
                     assert_eq!((r.tau, r.tau_cmd), (prev.tau, prev.tau_cmd), "{what}");
                     continue;
-                }
-                if k > 0 {
-                    let prev = &rows[k - 1];
-                    assert_eq!(r.state[state::ALPHA_C..], prev.state[state::ALPHA_C..]);
                 }
                 let x = auvmc::sim::State::<f64>::from_row_slice(&r.state);
                 let eta = [x[0], x[1], x[2], x[3], x[4]];
