@@ -4,7 +4,13 @@
 
 use auvmc::backend::cpu::{CpuBackend, Precision};
 use auvmc::backend::{Backend, TraceRequest};
-use auvmc::sim::{simulate, BreachSource, Instance, Outcome, Setup, Status, TraceRow};
+use auvmc::control::Law;
+use auvmc::model::{Attitude, Disturbance, Sine};
+use auvmc::scenario::{paper_instance, paper_setup};
+use auvmc::sea::Schedule;
+use auvmc::sim::{
+    law_at, simulate, state, BreachSource, Instance, Outcome, Setup, Status, TimeTerms, TraceRow,
+};
 use auvmc::study::{parse_study, ErrorKind, Study};
 
 fn parse(text: &str) -> Study {
@@ -145,7 +151,7 @@ fn lag_step_response_in_the_loop_is_the_closed_form() {
              [actuators.tau_r]\nmin = -5.0\nmax = 5.0\nlag_s = 0.25\n"
         ));
         let mut setup = study.setup(0);
-        setup.controller.law = auvmc::control::Law::OpenLoop {
+        setup.controller.law = Law::OpenLoop {
             tau: [80.0, 2.0, -9.0],
         };
         let mut inst = study.nominal_instance();
@@ -200,7 +206,7 @@ fn a_constant_current_carries_the_vehicle_with_the_water() {
     inst.nu0 = [0.4, 0.1, -0.05, 0.02, 0.1];
     let run = |s: &Study| {
         let mut setup = s.setup(0);
-        setup.controller.law = auvmc::control::Law::OpenLoop {
+        setup.controller.law = Law::OpenLoop {
             tau: [20.0, 1.0, -2.0],
         };
         let mut i = inst;
@@ -229,9 +235,9 @@ fn a_constant_current_carries_the_vehicle_with_the_water() {
     }
     // And a vehicle at rest relative to the water drifts with it exactly.
     let mut setup = moving.setup(0);
-    setup.controller.law = auvmc::control::Law::OpenLoop { tau: [0.0; 3] };
+    setup.controller.law = Law::OpenLoop { tau: [0.0; 3] };
     let mut i = moving.nominal_instance();
-    (i.nu0, i.eta0[3], i.disturbance) = ([0.0; 5], 0.0, auvmc::model::Disturbance::none());
+    (i.nu0, i.eta0[3], i.disturbance) = ([0.0; 5], 0.0, Disturbance::none());
     let (_, rows) = trace(&setup, &i);
     let last = rows.last().unwrap();
     assert!((last.state[0] - (i.eta0[0] + vx * last.t)).abs() < 1e-9);
@@ -698,10 +704,6 @@ fn a_measured_start_outside_the_funnel_is_a_measured_breach() {
 /// a barrier pattern controller, one without a barrier and LOS + PID.
 #[test]
 fn the_sampled_controller_steps_its_states_and_delays_its_commands_as_documented() {
-    use auvmc::model::Attitude;
-    use auvmc::scenario::{paper_instance, paper_setup};
-    use auvmc::sea::Schedule;
-    use auvmc::sim::{law_at, state, TimeTerms};
     let ns = 5u32;
     for name in ["tblf", "backstepping", "los_pid"] {
         // With a delay of two samples the tan barrier is breached within 1.2 s.
@@ -812,11 +814,6 @@ fn the_sampled_controller_steps_its_states_and_delays_its_commands_as_documented
 /// the half and full stages of every step, not the step point's.
 #[test]
 fn a_lagged_surge_command_drives_the_closed_form_surge_speed() {
-    use auvmc::control::Law;
-    use auvmc::model::{Disturbance, Sine};
-    use auvmc::scenario::{paper_instance, paper_setup};
-    use auvmc::sea::Schedule;
-    use auvmc::sim::state;
     let (amp, lag) = (80.0, 0.5);
     let (c_d, w, phi) = (0.5, 2.0, 0.3);
     for (dt, delay) in [(0.01, 0u32), (0.01, 2), (0.005, 1)] {
@@ -878,9 +875,6 @@ fn a_lagged_surge_command_drives_the_closed_form_surge_speed() {
 /// every step point to rounding, and their disturbance and current columns bit for bit.
 #[test]
 fn an_open_loop_run_is_the_same_sampled_or_continuous() {
-    use auvmc::control::Law;
-    use auvmc::scenario::{paper_instance, paper_setup};
-    use auvmc::sea::Schedule;
     let mut cont = paper_setup("open_loop");
     cont.controller.law = Law::OpenLoop {
         tau: [30.0, 0.4, -2.0],
