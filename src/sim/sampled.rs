@@ -542,5 +542,9 @@ mod tests {
         }
         check::<PackF64>("tblf", 50, 2);
         check::<PackF32>("tblf", 50, 0);
+        // A horizon off the sample grid (53 steps, samples every 5): the first pack's 4 runs end
+        // together at step 53 with instances left, so the whole pack idles to step 55 before it
+        // takes the next ones.
+        check::<PackF64>("tblf", 53, 9);
     }
 }
