@@ -17,6 +17,8 @@ fn gains() -> ChannelGains<f64> {
     g.kappa1 = 0.5;
     g.k_lambda1 = 0.2;
     g.k_h1 = 0.3;
+    // And not the preset's 1, where `2 b` and `2 / b` agree.
+    g.mlp_b = 0.8;
     g
 }
 
