@@ -30,7 +30,8 @@ fn input(c: f64) -> ChannelInput<f64> {
         g: -0.8,
         r: 0.2,
         c,
-        alpha_c: 0.1,
+        // Near alpha_m (about 0.93), so that alpha_c_dot (about 1) lies on the RBF grid and D shows.
+        alpha_c: 0.92,
         lambda_hat: 0.7,
         h_hat: 0.5,
         f: 0.25,
@@ -96,6 +97,10 @@ fn the_actual_law_with_every_term_is_assembled_as_written() {
             e1.abs().powf(1.5) * e / (e * e + g.eps * g.eps)
         };
         let d = d_direct(x.c, alpha_c_dot, g.mlp_b);
+        assert!(
+            d > 1e-3,
+            "D {d} at alpha_c_dot {alpha_c_dot}: too small to show"
+        );
         let mut u = -g.kc * e - g.kc1 * sig_sqrt(e) - g.kappa1 * inject + alpha_c_dot - gamma;
         if nominal {
             u -= x.f;
@@ -312,4 +317,47 @@ fn presets_are_the_documented_tables() {
         }
     }
     assert!(presets::preset("tblf2", nominal).is_none());
+}
+
+/// The controller's states at t = 0 (docs/model.md section 7): the DSC filter starts on its input,
+/// `alpha_c(0) = alpha_m(0)`, so `alpha_c'(0) = 0` (the law at the start, through `law_at`, is the
+/// independent path), and each channel's estimates at its own `lambda0`, `h0` (all different here:
+/// the preset's are all 0, where a state written to the wrong slot cannot show).
+#[test]
+fn the_controller_starts_on_its_filter_input_with_each_channels_initial_estimates() {
+    use auvmc::model::Attitude;
+    use auvmc::scenario::paper_instance;
+    use auvmc::sim::{initial_state, law_at, TimeTerms};
+    let mut s = paper_setup("tblf");
+    let (lambda0, h0) = ([0.1, 1.1, 2.1], [-0.3, -1.3, -2.3]);
+    for (j, ch) in s.controller.channels.iter_mut().enumerate() {
+        (ch.lambda0, ch.h0) = (lambda0[j], h0[j]);
+    }
+    let inst = paper_instance();
+    let x = initial_state(&s, &inst);
+    let eta: [f64; 5] = std::array::from_fn(|k| x[state::ETA + k]);
+    let nu: [f64; 5] = std::array::from_fn(|k| x[state::NU + k]);
+    assert_eq!((eta, nu), (inst.eta0, inst.nu0));
+    let tt = TimeTerms::at(&s, &inst.disturbance, 0.0);
+    let law = law_at(
+        &s,
+        &inst.sea,
+        &tt,
+        &Attitude::of(eta[3], eta[4]),
+        &eta,
+        &nu,
+        &x,
+    );
+    let ch = law.channels.expect("the pattern law's channels");
+    for j in 0..3 {
+        assert_eq!(x[state::LAMBDA + j], lambda0[j], "lambda_hat_{j}(0)");
+        assert_eq!(x[state::H_HAT + j], h0[j], "h_hat_{j}(0)");
+        let a = x[state::ALPHA_C + j];
+        assert!(
+            close(a, ch[j].alpha_m),
+            "alpha_c_{j}(0) {a} vs {}",
+            ch[j].alpha_m
+        );
+        assert!(ch[j].alpha_c_dot.abs() < 1e-9 * (1.0 + a.abs()) / 0.01);
+    }
 }
