@@ -358,6 +358,7 @@ fn the_controller_starts_on_its_filter_input_with_each_channels_initial_estimate
             "alpha_c_{j}(0) {a} vs {}",
             ch[j].alpha_m
         );
-        assert!(ch[j].alpha_c_dot.abs() < 1e-9 * (1.0 + a.abs()) / 0.01);
+        let kappa = s.controller.effective_gains(j).kappa;
+        assert!(ch[j].alpha_c_dot.abs() < 1e-9 * (1.0 + a.abs()) / kappa);
     }
 }
