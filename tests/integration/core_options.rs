@@ -335,8 +335,7 @@ fn the_controller_starts_on_its_filter_input_with_each_channels_initial_estimate
     }
     let inst = paper_instance();
     let x = initial_state(&s, &inst);
-    let eta: [f64; 5] = std::array::from_fn(|k| x[state::ETA + k]);
-    let nu: [f64; 5] = std::array::from_fn(|k| x[state::NU + k]);
+    let (eta, nu) = (state::eta(&x), state::nu(&x));
     assert_eq!((eta, nu), (inst.eta0, inst.nu0));
     let tt = TimeTerms::at(&s, &inst.disturbance, 0.0);
     let law = law_at(

@@ -744,8 +744,7 @@ fn the_sampled_controller_steps_its_states_and_delays_its_commands_as_documented
                     continue;
                 }
                 let x = auvmc::sim::State::<f64>::from_row_slice(&r.state);
-                let eta = [x[0], x[1], x[2], x[3], x[4]];
-                let nu = [x[5], x[6], x[7], x[8], x[9]];
+                let (eta, nu) = (state::eta(&x), state::nu(&x));
                 let tt = TimeTerms::at(&setup, &inst.disturbance, r.t);
                 let law = law_at(
                     &setup,
