@@ -90,6 +90,51 @@ fn dsc_filter_and_adaptive_laws_integrate_as_written() {
     }
 }
 
+/// `rk4_step` against two closed forms of the classical RK4 step: on a field of time alone,
+/// `x' = f(t)`, the step is Simpson's rule, `dt/6 (f(t) + 4 f(t + dt/2) + f(t + dt))`, exact for
+/// a cubic (so the stages' times are checked: the simulator's own fields only tell the end stage
+/// from the middle ones); on `x' = a x` it is the Taylor polynomial of `exp(a dt)` to fourth order.
+/// An undefined field stops the step at the fraction of `dt` of the stage that met it.
+#[test]
+fn rk4_steps_a_cubic_in_time_exactly_and_x_dot_ax_to_fourth_order() {
+    let cubic = |t: f64| 2.0 * t * t * t - 3.0 * t * t + 0.5 * t - 4.0;
+    let integral = |t: f64| 0.5 * t.powi(4) - t.powi(3) + 0.25 * t * t - 4.0 * t;
+    for (t, dt) in [(1.3, 0.5), (-2.0, 0.25), (7.0, 0.125)] {
+        let x = SVector::<f64, 1>::new(0.7);
+        let f = |ts: f64, _: &SVector<f64, 1>| Ok::<_, ()>(SVector::<f64, 1>::new(cubic(ts)));
+        let k1 = f(t, &x).unwrap();
+        let stepped = rk4_step(f, t, &x, k1, dt).unwrap()[0];
+        let exact = 0.7 + integral(t + dt) - integral(t);
+        assert!(
+            (stepped - exact).abs() < 1e-12 * (1.0 + exact.abs()),
+            "t = {t}, dt = {dt}: {stepped} vs {exact}"
+        );
+    }
+    for (a, dt) in [(-0.8, 0.3), (1.7, 0.05)] {
+        let x = SVector::<f64, 2>::new(1.5, -0.25);
+        let f = |_: f64, xs: &SVector<f64, 2>| Ok::<_, ()>(xs * a);
+        let y = rk4_step(f, 0.0, &x, x * a, dt).unwrap();
+        let h = a * dt;
+        let taylor = 1.0 + h + h * h / 2.0 + h * h * h / 6.0 + h.powi(4) / 24.0;
+        for i in 0..2 {
+            assert!((y[i] - x[i] * taylor).abs() < 1e-14, "{a} {dt}: {y:?}");
+        }
+    }
+    // The stages sit at t + dt/2, t + dt/2, t + dt: a field undefined from a time on stops the
+    // step at the first stage past it, with that stage's fraction of dt.
+    let x = SVector::<f64, 1>::new(0.0);
+    for (from, frac) in [(10.2, 0.5), (10.6, 1.0)] {
+        let f = |ts: f64, _: &SVector<f64, 1>| {
+            if ts >= from {
+                Err(ts)
+            } else {
+                Ok(SVector::<f64, 1>::new(1.0))
+            }
+        };
+        assert_eq!(rk4_step(f, 10.0, &x, x, 1.0), Err((frac, 10.0 + frac)));
+    }
+}
+
 #[test]
 fn a_run_that_breaches_its_barrier_is_stopped_and_classified() {
     // A psi funnel that closes faster than the vehicle can turn.
