@@ -39,11 +39,28 @@ pub const COLLAPSE_RATE: f64 = 200.0;
 /// `setup` with a psi funnel that falls from pi/2 to 0.58 rad in half a step (dt = 0.01 s), below
 /// the paper start's `|psi_e(0)| = 0.83 rad`: every barrier controller breaches it at the second
 /// RK4 stage of the first step, whatever it does.
-pub fn collapsing_psi_funnel(mut setup: Setup<f64>) -> Setup<f64> {
-    setup.funnels.channels[2].beta_inf = 0.005;
-    setup.funnels.channels[2].rate = COLLAPSE_RATE;
+pub fn collapsing_psi_funnel(setup: Setup<f64>) -> Setup<f64> {
+    collapsing_funnel(setup, 2, COLLAPSE_RATE)
+}
+
+/// `setup` with channel `j`'s funnel falling from its `beta_0` towards 0.005 at `rate` [1/s]. The
+/// rho and theta funnels of [`all`] (15 m and pi/6 rad at t = 0) fall to 5.5 m at rate 200 and to
+/// 0.075 rad at rate 400 in half a step, below the paper start's `rho_e(0) = 12.25` m and
+/// `|theta_e(0)| = 0.217` rad: breached at the second RK4 stage of the first step, in channel `j`
+/// alone.
+pub fn collapsing_funnel(mut setup: Setup<f64>, j: usize, rate: f64) -> Setup<f64> {
+    setup.funnels.channels[j].beta_inf = 0.005;
+    setup.funnels.channels[j].rate = rate;
     setup
 }
+
+/// The cases breached at the second stage of the first step: name and channel.
+pub const STEP_0_BREACHES: [(&str, usize); 4] = [
+    ("tan breach in step 0", 2),
+    ("log breach in step 0", 2),
+    ("tan breach of rho in step 0", 0),
+    ("log breach of theta in step 0", 1),
+];
 
 /// Speed past which [`all`]'s surge case diverges, and the input that drives it there.
 pub const SURGE_TAU_N: f64 = 12.0;
@@ -111,6 +128,25 @@ pub fn all() -> Vec<Case> {
                 "log breach in step 0"
             },
             collapsing_psi_funnel(with_horizon(paper_setup(name), 2.0)),
+            paper_instance(),
+            Status::BarrierBreached,
+            None,
+        ));
+    }
+    // The same in the rho and the theta channel alone (a pack's stage check looks at every
+    // channel, not only psi's).
+    for (name, preset, j, rate) in [
+        ("tan breach of rho in step 0", "tblf", 0, COLLAPSE_RATE),
+        (
+            "log breach of theta in step 0",
+            "log_blf",
+            1,
+            2.0 * COLLAPSE_RATE,
+        ),
+    ] {
+        out.push(case(
+            name,
+            collapsing_funnel(with_horizon(paper_setup(preset), 2.0), j, rate),
             paper_instance(),
             Status::BarrierBreached,
             None,

@@ -231,6 +231,8 @@ fn metrics_and_event_times_of_runs_that_stop_agree_with_the_trace() {
         ("tan breach at a step point", true),
         ("tan breach in step 0", false),
         ("log breach in step 0", false),
+        ("tan breach of rho in step 0", false),
+        ("log breach of theta in step 0", false),
     ] {
         let c = cases::all().into_iter().find(|c| c.name == name).unwrap();
         let (out, rows) = every_step(&c.setup, &c.inst);

@@ -76,23 +76,25 @@ fn every_status_and_cause_on_the_scalar_driver_and_in_packs() {
     }
 }
 
-/// The funnel falls below `|psi_e(0)|` between t = 0 and the second RK4 stage at dt/2: the breach
-/// is at t = dt/2 exactly, in the psi channel alone, for both barriers.
+/// The funnel falls below `|z_j(0)|` between t = 0 and the second RK4 stage at dt/2: the breach
+/// is at t = dt/2 exactly, in channel `j` alone, for both barriers and in each channel.
 #[test]
 fn a_collapsing_funnel_is_breached_at_the_second_stage_of_the_first_step() {
-    for name in ["tan breach in step 0", "log breach in step 0"] {
+    for (name, j) in cases::STEP_0_BREACHES {
         let c = case(name);
-        let psi_e0 = tracking_errors(
+        let e = tracking_errors(
             &c.inst.eta0,
             &c.setup.reference.eval(0.0).0,
             c.setup.convention,
-        )
-        .psi_e
-        .abs();
-        let f = c.setup.funnels.channels[2];
+        );
+        let z0 = [e.rho_e - c.setup.controller.rho_d(), e.theta_e, e.psi_e][j].abs();
+        let f = c.setup.funnels.channels[j];
         let beta = |t: f64| (f.beta_0 - f.beta_inf) * (-f.rate * t).exp() + f.beta_inf;
         // Hand check of the premise: inside at t = 0, outside by a wide margin at dt/2.
-        assert!(psi_e0 < beta(0.0) && psi_e0 > beta(c.setup.dt / 2.0) + 0.2);
+        assert!(
+            z0 < beta(0.0) && beta(c.setup.dt / 2.0) < 0.75 * z0,
+            "{name}"
+        );
         for out in [
             simulate(&c.setup, &c.inst, None).0,
             CpuBackend::new(Precision::F64)
@@ -103,9 +105,10 @@ fn a_collapsing_funnel_is_breached_at_the_second_stage_of_the_first_step() {
             assert_eq!(out.status, Status::BarrierBreached, "{name}");
             assert_eq!(out.event_time_s, Some(0.5 * c.setup.dt), "{name}");
             assert_eq!((out.steps, out.t_end_s), (0, 0.0), "{name}");
-            assert_eq!(out.channels[2].first_violation_s, Some(0.5 * c.setup.dt));
-            assert_eq!(out.channels[0].first_violation_s, None);
-            assert_eq!(out.channels[1].first_violation_s, None);
+            for (i, ch) in out.channels.iter().enumerate() {
+                let want = (i == j).then_some(0.5 * c.setup.dt);
+                assert_eq!(ch.first_violation_s, want, "{name}: channel {i}");
+            }
         }
     }
     // Without a barrier the same funnel is left, not breached: first violation at the first step
