@@ -54,14 +54,19 @@ pub fn collapsing_funnel(mut setup: Setup<f64>, j: usize, rate: f64) -> Setup<f6
     setup
 }
 
-/// The cases breached at the second stage of the first step: name and channel.
-pub const STEP_0_BREACHES: [(&str, usize); 4] = [
-    ("tan breach in step 0", 2),
-    ("log breach in step 0", 2),
-    ("tan breach of rho in step 0", 0),
-    ("log breach of theta in step 0", 1),
+/// The cases of [`all`] breached at the second stage of the first step: name, preset, the
+/// channel whose funnel collapses, and its rate [1/s].
+pub const STEP_0_BREACHES: [(&str, &str, usize, f64); 4] = [
+    ("tan breach in step 0", "tblf", 2, COLLAPSE_RATE),
+    ("log breach in step 0", "log_blf", 2, COLLAPSE_RATE),
+    ("tan breach of rho in step 0", "tblf", 0, COLLAPSE_RATE),
+    (
+        "log breach of theta in step 0",
+        "log_blf",
+        1,
+        2.0 * COLLAPSE_RATE,
+    ),
 ];
-
 /// Speed past which [`all`]'s surge case diverges, and the input that drives it there.
 pub const SURGE_TAU_N: f64 = 12.0;
 pub const SURGE_LIMIT_MPS: f64 = 0.3;
@@ -120,30 +125,9 @@ pub fn all() -> Vec<Case> {
         Status::BarrierBreached,
         None,
     ));
-    for name in ["tblf", "log_blf"] {
-        out.push(case(
-            if name == "tblf" {
-                "tan breach in step 0"
-            } else {
-                "log breach in step 0"
-            },
-            collapsing_psi_funnel(with_horizon(paper_setup(name), 2.0)),
-            paper_instance(),
-            Status::BarrierBreached,
-            None,
-        ));
-    }
-    // The same in the rho and the theta channel alone (a pack's stage check looks at every
-    // channel, not only psi's).
-    for (name, preset, j, rate) in [
-        ("tan breach of rho in step 0", "tblf", 0, COLLAPSE_RATE),
-        (
-            "log breach of theta in step 0",
-            "log_blf",
-            1,
-            2.0 * COLLAPSE_RATE,
-        ),
-    ] {
+    // Funnels that collapse within half a step, in the psi channel for both barriers and in the
+    // rho and the theta channel alone (a pack's stage check looks at every channel).
+    for (name, preset, j, rate) in STEP_0_BREACHES {
         out.push(case(
             name,
             collapsing_funnel(with_horizon(paper_setup(preset), 2.0), j, rate),

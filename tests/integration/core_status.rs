@@ -80,7 +80,7 @@ fn every_status_and_cause_on_the_scalar_driver_and_in_packs() {
 /// is at t = dt/2 exactly, in channel `j` alone, for both barriers and in each channel.
 #[test]
 fn a_collapsing_funnel_is_breached_at_the_second_stage_of_the_first_step() {
-    for (name, j) in cases::STEP_0_BREACHES {
+    for (name, _, j, _) in cases::STEP_0_BREACHES {
         let c = case(name);
         let e = tracking_errors(
             &c.inst.eta0,
