@@ -153,9 +153,7 @@ impl<T: Num> Eval<T> {
     /// Lane `lane`'s breach bits: bit `j` set where channel `j` is breached (0: no breach).
     #[inline]
     pub fn breach_bits(&self, lane: usize) -> u32 {
-        (0..3).fold(0, |b, j| {
-            b | (((T::bits(self.breached[j]) >> lane) & 1) << j)
-        })
+        breach_bits::<T>(&self.breached, lane)
     }
 
     /// Whether any lane of any channel is breached.
@@ -163,6 +161,13 @@ impl<T: Num> Eval<T> {
     pub fn any_breach(&self) -> bool {
         (self.breached[0] | self.breached[1] | self.breached[2]).any()
     }
+}
+
+/// Lane `lane`'s breach bits of the per-channel masks `breached`: bit `j` set where channel `j`
+/// is breached (0: no breach).
+#[inline]
+pub fn breach_bits<T: Num>(breached: &[T::Mask; 3], lane: usize) -> u32 {
+    (0..3).fold(0, |b, j| b | (((T::bits(breached[j]) >> lane) & 1) << j))
 }
 
 fn law_flags<T: Real>(c: &Controller<T>) -> LawFlags {

@@ -15,8 +15,8 @@
 //! undefined; a true excursion it did not see is a funnel left, `breach_source = true`).
 
 use super::{
-    init_controller, law_at, plant_at, rk4_step, state, trace_row, Instance, Outcome, PointView,
-    Setup, State, TimeTerms, TraceRow, Track,
+    breach_bits, init_controller, law_at, plant_at, rk4_step, state, trace_row, Instance, Outcome,
+    PointView, Setup, State, TimeTerms, TraceRow, Track,
 };
 use crate::lanes::{from_fn, MAX_LANES};
 use crate::model::{Attitude, Disturbance, Vehicle};
@@ -303,8 +303,7 @@ pub fn run_sampled<L: Num>(
                 if !lane.active {
                     continue;
                 }
-                breached[i] =
-                    (0..3).fold(0, |b, j| b | (((L::bits(law.breached[j]) >> i) & 1) << j));
+                breached[i] = breach_bits::<L>(&law.breached, i);
                 lane.cmd = lane3(&law.tau, i);
                 lane.z_meas = lane3(&law.z, i);
                 let u = nu[0].lane(i);
