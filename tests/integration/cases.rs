@@ -249,9 +249,15 @@ pub fn mirrored_start(mut inst: Instance<f64>) -> Instance<f64> {
     inst
 }
 
-/// A coasting vehicle with only quadratic damping in one channel (`0`: surge, `4`: yaw): the
-/// open-loop preset with zero inputs, no linear damping, no disturbance, started with velocity
-/// `x0` in that channel alone (the others stay 0: their equations are then identically 0). The
+/// The coasts of [`quadratic_coast`] the tests run, `(channel, x0)` [m/s or rad/s]: every channel,
+/// each `x0` large enough that the velocity halves within 10 s (`dq x0 t / m > 1`), pitch's small
+/// enough that `theta` stays below 0.6 rad.
+pub const QUADRATIC_COASTS: [(usize, f64); 5] = [(0, 1.5), (1, 0.5), (2, 0.4), (3, 0.1), (4, 0.3)];
+
+/// A coasting vehicle with only quadratic damping in one channel (`0` surge, `1` sway, `2` heave,
+/// `3` pitch, `4` yaw): the open-loop preset with zero inputs, no linear damping, no restoring
+/// moment, no disturbance, started with velocity `x0` in that channel alone (the others stay 0:
+/// with one velocity non-zero every coupling term is a product with a zero). The
 /// closed form of `m x' = -dq |x| x` is `x(t) = x0 / (1 + dq x0 t / m)` (`x0 > 0`); returns the
 /// setup, the instance and `(m, dq)`.
 pub fn quadratic_coast(
@@ -271,6 +277,7 @@ pub fn quadratic_coast(
         d33: 0.0,
         d55: 0.0,
         d66: 0.0,
+        rho_g_gml: 0.0,
         ..Vehicle::PAPER
     };
     let (m, dq) = match channel {
@@ -278,11 +285,23 @@ pub fn quadratic_coast(
             v.d11q = 16.0;
             (v.m11, v.d11q)
         }
+        1 => {
+            v.d22q = 12.0;
+            (v.m22, v.d22q)
+        }
+        2 => {
+            v.d33q = 20.0;
+            (v.m33, v.d33q)
+        }
+        3 => {
+            v.d55q = 40.0;
+            (v.m55, v.d55q)
+        }
         4 => {
             v.d66q = 9.4;
             (v.m66, v.d66q)
         }
-        _ => unreachable!("surge (0) or yaw (4)"),
+        _ => unreachable!("a velocity channel, 0 to 4"),
     };
     inst.vehicle = v;
     (setup, inst, m, dq)

@@ -147,11 +147,11 @@ fn constant_pitch_torque_settles_where_the_restoring_moment_balances_it() {
 }
 
 /// Quadratic damping against the closed form of a coasting vehicle, `x(t) = x0 / (1 + dq x0 t /
-/// m)`, in surge (`d11q`, kg/m) and yaw (`d66q`, kg m²), on the f64 CPU path (RK4 at dt = 0.01 s:
-/// the error is O(dt^4), far below 1e-9).
+/// m)`, in each of the five channels alone (`d11q` .. `d66q`, `cases::QUADRATIC_COASTS`), on the
+/// f64 CPU path (RK4 at dt = 0.01 s: the error is O(dt^4), far below 1e-9).
 #[test]
 fn quadratic_damping_coasts_like_its_closed_form() {
-    for (channel, x0) in [(0usize, 1.5), (4, 0.3)] {
+    for (channel, x0) in crate::cases::QUADRATIC_COASTS {
         let (setup, inst, m, dq) = crate::cases::quadratic_coast(channel, x0, 10.0);
         let (out, rows) = simulate(&setup, &inst, Some(1));
         assert!(

@@ -1469,11 +1469,11 @@ fn gpu_and_cpu32_follow(
     }
 }
 
-/// The shader's quadratic damping is the CPU's: coasting in surge and yaw (`cases::
-/// quadratic_coast`), the GPU trace against the f32 CPU trace and both against the closed form.
+/// The shader's quadratic damping is the CPU's: coasting in each channel (`cases::
+/// quadratic_coast`, `cases::QUADRATIC_COASTS`), the GPU trace against the f32 CPU trace and both against the closed form.
 #[test]
 fn gpu_quadratic_damping_matches_cpu_f32_and_the_closed_form() {
-    for (channel, x0) in [(0usize, 1.5), (4, 0.3)] {
+    for (channel, x0) in crate::cases::QUADRATIC_COASTS {
         let (setup, inst, m, dq) = crate::cases::quadratic_coast(channel, x0, 10.0);
         gpu_and_cpu32_follow(&setup, inst, channel, 90, x0, |t| {
             x0 / (1.0 + dq * x0 * t / m)
