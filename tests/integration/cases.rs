@@ -280,29 +280,15 @@ pub fn quadratic_coast(
         rho_g_gml: 0.0,
         ..Vehicle::PAPER
     };
-    let (m, dq) = match channel {
-        0 => {
-            v.d11q = 16.0;
-            (v.m11, v.d11q)
-        }
-        1 => {
-            v.d22q = 12.0;
-            (v.m22, v.d22q)
-        }
-        2 => {
-            v.d33q = 20.0;
-            (v.m33, v.d33q)
-        }
-        3 => {
-            v.d55q = 40.0;
-            (v.m55, v.d55q)
-        }
-        4 => {
-            v.d66q = 9.4;
-            (v.m66, v.d66q)
-        }
-        _ => unreachable!("a velocity channel, 0 to 4"),
-    };
+    // The quadratic coefficient of each channel [kg/m or kg m²]; the fields `d11q` .. `d66q` are
+    // consecutive, in channel order, as the masses `m11` .. `m66` are.
+    const DQ: [f64; 5] = [16.0, 12.0, 20.0, 40.0, 9.4];
+    assert!(channel < 5, "a velocity channel, 0 to 4: {channel}");
+    let at = |name: &str| VEHICLE_PARAMS.iter().position(|&n| n == name).unwrap();
+    let mut a = v.to_array();
+    a[at("d11q") + channel] = DQ[channel];
+    v = Vehicle::from_array(a);
+    let (m, dq) = (a[at("m11") + channel], DQ[channel]);
     inst.vehicle = v;
     (setup, inst, m, dq)
 }
