@@ -1470,7 +1470,8 @@ fn gpu_and_cpu32_follow(
 }
 
 /// The shader's quadratic damping is the CPU's: coasting in each channel (`cases::
-/// quadratic_coast`, `cases::QUADRATIC_COASTS`), the GPU trace against the f32 CPU trace and both against the closed form.
+/// quadratic_coast`, `cases::QUADRATIC_COASTS`), the GPU trace against the f32 CPU trace and both
+/// against the closed form.
 #[test]
 fn gpu_quadratic_damping_matches_cpu_f32_and_the_closed_form() {
     for (channel, x0) in crate::cases::QUADRATIC_COASTS {
