@@ -67,6 +67,7 @@ pub const STEP_0_BREACHES: [(&str, &str, usize, f64); 4] = [
         2.0 * COLLAPSE_RATE,
     ),
 ];
+
 /// Speed past which [`all`]'s surge case diverges, and the input that drives it there.
 pub const SURGE_TAU_N: f64 = 12.0;
 pub const SURGE_LIMIT_MPS: f64 = 0.3;
@@ -269,9 +270,10 @@ pub fn quadratic_coast(
     setup.limits.max_abs_position_m = 1e6;
     setup.limits.max_speed_mps = 100.0;
     setup.limits.max_rate_radps = 100.0;
+    assert!(channel < 5, "a velocity channel, 0 to 4: {channel}");
     inst.nu0 = [0.0; 5];
     inst.nu0[channel] = x0;
-    let mut v = Vehicle {
+    let undamped = Vehicle {
         d11: 0.0,
         d22: 0.0,
         d33: 0.0,
@@ -283,14 +285,11 @@ pub fn quadratic_coast(
     // The quadratic coefficient of each channel [kg/m or kg m²]; the fields `d11q` .. `d66q` are
     // consecutive, in channel order, as the masses `m11` .. `m66` are.
     const DQ: [f64; 5] = [16.0, 12.0, 20.0, 40.0, 9.4];
-    assert!(channel < 5, "a velocity channel, 0 to 4: {channel}");
     let at = |name: &str| VEHICLE_PARAMS.iter().position(|&n| n == name).unwrap();
-    let mut a = v.to_array();
+    let mut a = undamped.to_array();
     a[at("d11q") + channel] = DQ[channel];
-    v = Vehicle::from_array(a);
-    let (m, dq) = (a[at("m11") + channel], DQ[channel]);
-    inst.vehicle = v;
-    (setup, inst, m, dq)
+    inst.vehicle = Vehicle::from_array(a);
+    (setup, inst, a[at("m11") + channel], DQ[channel])
 }
 
 /// Surge speed [m/s] of [`lift_glide`].

@@ -226,14 +226,11 @@ fn breach_stage_by_hand(setup: &Setup<f64>, inst: &Instance<f64>, row: &TraceRow
 
 #[test]
 fn metrics_and_event_times_of_runs_that_stop_agree_with_the_trace() {
-    for (name, point) in [
-        ("tan breach", false),
-        ("tan breach at a step point", true),
-        ("tan breach in step 0", false),
-        ("log breach in step 0", false),
-        ("tan breach of rho in step 0", false),
-        ("log breach of theta in step 0", false),
-    ] {
+    let step_0 = cases::STEP_0_BREACHES.map(|(name, ..)| (name, false));
+    for (name, point) in [("tan breach", false), ("tan breach at a step point", true)]
+        .into_iter()
+        .chain(step_0)
+    {
         let c = cases::all().into_iter().find(|c| c.name == name).unwrap();
         let (out, rows) = every_step(&c.setup, &c.inst);
         assert_eq!(out.status, Status::BarrierBreached, "{name}");
