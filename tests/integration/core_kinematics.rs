@@ -144,8 +144,11 @@ fn tracking_errors_match_a_rotation_matrix_and_the_angle_definitions() {
             // Eq. 6: the body error from the distance and the two angles.
             let (ct, st, cp, sp) = (e.cos_theta_e, e.sin_theta_e, e.cos_psi_e, e.sin_psi_e);
             let eq6 = [rho * ct * cp, rho * ct * sp, rho * st];
-            for i in 0..3 {
-                assert!((e.body[i] - eq6[i]).abs() < 1e-12 * (1.0 + rho));
+            for (got, want) in e.body.into_iter().zip(eq6) {
+                assert!(
+                    (got - want).abs() < 1e-12 * (1.0 + rho),
+                    "eq. 6: {got} vs {want}"
+                );
             }
             angles.push((e.rho_e, e.theta_e, e.psi_e));
         }
