@@ -11,19 +11,34 @@ fn eta_dot(eta: &[f64; 5], nu: &[f64; 5]) -> [f64; 5] {
         .0
 }
 
+/// A position [m]: x and y in [-20, 20], z in [-20, 0].
+fn position(pts: &mut Points) -> [f64; 3] {
+    [
+        pts.uniform(-20.0, 20.0),
+        pts.uniform(-20.0, 20.0),
+        pts.uniform(-20.0, 0.0),
+    ]
+}
+
+/// A pose: a [`position`], pitch in `[-pitch_max, pitch_max]` and yaw in `[-yaw_max, yaw_max]` [rad].
+fn pose(pts: &mut Points, pitch_max: f64, yaw_max: f64) -> [f64; 5] {
+    let [x, y, z] = position(pts);
+    [
+        x,
+        y,
+        z,
+        pts.uniform(-pitch_max, pitch_max),
+        pts.uniform(-yaw_max, yaw_max),
+    ]
+}
+
 #[test]
 fn g_and_r_match_finite_differences_of_the_error_definitions() {
     let mut pts = Points(1);
     let mut checked = 0;
     for conv in [Convention::Paper, Convention::Mirrored] {
         for _ in 0..500 {
-            let eta = [
-                pts.uniform(-20.0, 20.0),
-                pts.uniform(-20.0, 20.0),
-                pts.uniform(-20.0, 0.0),
-                pts.uniform(-1.2, 1.2),
-                pts.uniform(-3.0, 3.0),
-            ];
+            let eta = pose(&mut pts, 1.2, 3.0);
             let nu = [
                 pts.uniform(-2.0, 2.0),
                 pts.uniform(-1.0, 1.0),
@@ -31,11 +46,7 @@ fn g_and_r_match_finite_differences_of_the_error_definitions() {
                 pts.uniform(-1.0, 1.0),
                 pts.uniform(-1.0, 1.0),
             ];
-            let pd = [
-                pts.uniform(-20.0, 20.0),
-                pts.uniform(-20.0, 20.0),
-                pts.uniform(-20.0, 0.0),
-            ];
+            let pd = position(&mut pts);
             let pd_dot = [
                 pts.uniform(-1.0, 1.0),
                 pts.uniform(-1.0, 1.0),
@@ -92,18 +103,8 @@ fn tracking_errors_match_a_rotation_matrix_and_the_angle_definitions() {
     use std::f64::consts::PI;
     let mut pts = Points(7);
     for _ in 0..300 {
-        let eta = [
-            pts.uniform(-20.0, 20.0),
-            pts.uniform(-20.0, 20.0),
-            pts.uniform(-20.0, 0.0),
-            pts.uniform(-1.4, 1.4),
-            pts.uniform(-PI, PI),
-        ];
-        let pd = [
-            pts.uniform(-20.0, 20.0),
-            pts.uniform(-20.0, 20.0),
-            pts.uniform(-20.0, 0.0),
-        ];
+        let eta = pose(&mut pts, 1.4, PI);
+        let pd = position(&mut pts);
         let to_body = Rotation3::from_euler_angles(0.0, eta[3], eta[4]).inverse();
         let mut angles = Vec::new();
         for (conv, s) in [(Convention::Paper, 1.0), (Convention::Mirrored, -1.0)] {
