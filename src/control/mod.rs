@@ -333,7 +333,8 @@ mod tests {
 
     /// `|phi|^2` on grids other than the paper's (whose unit spacing hides a `* h` against a
     /// `/ h`): a spacing of 0.75 off centre, a decreasing grid (the study may list the levels in
-    /// any order) and a single level, against the direct double sum over the centres.
+    /// any order), a single level and two grids far from the origin, against the direct double
+    /// sum over the centres.
     #[test]
     fn rbf_on_other_grids_equals_direct_sum() {
         let grid = |lv: &[f64], width: f64| {
@@ -349,6 +350,12 @@ mod tests {
             grid(&[-1.0, -0.25, 0.5, 1.25], 1.5),
             grid(&[3.0, 1.5, 0.0, -1.5, -3.0], 2.0),
             grid(&[0.7], 1.0),
+            // Far from the origin: which end is nearer to `x` is decided by the grid's own
+            // middle (11.5), not by the origin's side, and from the far end the first term
+            // underflows (`x = +-30`: the sum is ~1e-251, not 0) or meets an infinite ratio
+            // (`x = +-200`: 0 * inf).
+            grid(&[10.0, 11.0, 12.0, 13.0], 1.0),
+            grid(&[-13.0, -12.0, -11.0, -10.0], 1.0),
         ] {
             let lv = &rbf.levels[..rbf.n_levels as usize];
             let w2 = rbf.width * rbf.width;
@@ -360,6 +367,10 @@ mod tests {
                 (1.25, -1.0),
                 (30.0, -1.0),
                 (-400.0, 1e6),
+                (30.0, 11.5),
+                (-30.0, -11.5),
+                (200.0, 11.5),
+                (-200.0, -11.5),
             ] {
                 let mut direct = 0.0f64;
                 for &a in lv {
