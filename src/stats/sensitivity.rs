@@ -132,6 +132,16 @@ pub fn sensitivity(samples: &DataFrame, controllers: &[String]) -> PolarsResult<
 /// their ranks at a time (one quantity, one metric), never the table; the same table as
 /// [`sensitivity`].
 pub fn sensitivity_table(samples: &SampleTable, controllers: &[String]) -> PolarsResult<DataFrame> {
+    sensitivity_within(samples, controllers, KEEP_METRICS_BYTES)
+}
+
+/// [`sensitivity_table`], keeping a controller's metric columns and their ranks across the
+/// quantities only where they take at most `keep_bytes` [B]; the table does not depend on it.
+fn sensitivity_within(
+    samples: &SampleTable,
+    controllers: &[String],
+    keep_bytes: usize,
+) -> PolarsResult<DataFrame> {
     let quantities = samples.quantities()?;
     let mut out_c: Vec<&str> = Vec::new();
     let mut out_q: Vec<&str> = Vec::new();
@@ -140,7 +150,7 @@ pub fn sensitivity_table(samples: &SampleTable, controllers: &[String]) -> Polar
     let mut out_n: Vec<u64> = Vec::new();
     // Below this size the metric columns of a controller and their ranks are kept across the
     // quantities (one read and one ranking each); above it, each is read and ranked per quantity.
-    let keep_metrics = samples.height() * SENSITIVITY_METRICS.len() * 2 * 16 <= KEEP_METRICS_BYTES;
+    let keep_metrics = samples.height() * SENSITIVITY_METRICS.len() * 2 * 16 <= keep_bytes;
     for c in controllers {
         let mut kept: Vec<Option<Vec<Option<f64>>>> = vec![None; SENSITIVITY_METRICS.len()];
         let mut kept_ranks: Vec<HashMap<Vec<bool>, Vec<f64>>> =
@@ -220,6 +230,78 @@ mod tests {
         }
     }
 
+    /// Both ways of reading the metrics (kept across the quantities, or read again for each) give
+    /// the same table, bit for bit, and the same values as [`spearman`] of the columns. Runs
+    /// bigger than the budget take the second way; no test table is that big, so the budget is
+    /// set to 0 here.
+    #[test]
+    fn reading_metrics_once_or_per_quantity_gives_the_same_table() {
+        let rows = 23;
+        let controller: Vec<&str> = (0..rows).map(|i| ["a", "b"][i % 2]).collect();
+        let value = |k: usize, i: usize| ((k * 7 + 3) as f64 * (i as f64 + 0.5)).sin();
+        let mut cols = vec![
+            Column::new(columns::CONTROLLER.into(), controller),
+            Column::new(
+                columns::quantity("mass").into(),
+                (0..rows).map(|i| value(1, i)).collect::<Vec<f64>>(),
+            ),
+            Column::new(
+                columns::quantity("current").into(),
+                (0..rows)
+                    .map(|i| (i % 5 != 2).then(|| value(2, i)))
+                    .collect::<Vec<Option<f64>>>(),
+            ),
+        ];
+        for (k, m) in SENSITIVITY_METRICS.iter().enumerate() {
+            // Nulls on a pattern of each metric's own, NaN in some rows, ties in others.
+            let v: Vec<Option<f64>> = (0..rows)
+                .map(|i| match (i + k) % 6 {
+                    0 => None,
+                    1 if k % 2 == 0 => Some(f64::NAN),
+                    2 => Some((value(k + 3, i) * 2.0).round()),
+                    _ => Some(value(k + 3, i)),
+                })
+                .collect();
+            cols.push(Column::new((*m).into(), v));
+        }
+        let df = DataFrame::new(rows, cols).unwrap();
+        let table = SampleTable::frame(df);
+        let ctrl = vec!["a".to_string(), "b".to_string()];
+        let kept = sensitivity_within(&table, &ctrl, usize::MAX).unwrap();
+        let each = sensitivity_within(&table, &ctrl, 0).unwrap();
+        assert_eq!(kept.shape(), (2 * 2 * SENSITIVITY_METRICS.len(), 5));
+        for (x, y) in kept.columns().iter().zip(each.columns()) {
+            assert!(
+                x.as_materialized_series()
+                    .equals_missing(y.as_materialized_series()),
+                "{}: {x:?} vs {y:?}",
+                x.name()
+            );
+        }
+        let r = kept.column("spearman").unwrap().f64().unwrap();
+        let n = kept.column("n").unwrap().u64().unwrap();
+        let mut row = 0;
+        for c in &ctrl {
+            for q in ["mass", "current"] {
+                let x = table.f64_of(c, &columns::quantity(q)).unwrap();
+                for m in SENSITIVITY_METRICS {
+                    let y = table.f64_of(c, m).unwrap();
+                    let (want, pairs) = spearman(&x, &y);
+                    assert_eq!(
+                        (r.get(row).map(f64::to_bits), n.get(row)),
+                        (want.map(f64::to_bits), Some(pairs)),
+                        "{c} {q} {m}"
+                    );
+                    row += 1;
+                }
+            }
+        }
+        assert!(
+            r.iter().flatten().count() > 30,
+            "most correlations are defined"
+        );
+    }
+
     #[test]
     fn ranks_with_ties() {
         assert_eq!(
@@ -227,6 +309,9 @@ mod tests {
             [2.0, 5.0, 3.5, 3.5, 1.0]
         );
         assert_eq!(average_ranks(&[1.0, 1.0, 1.0]), [2.0, 2.0, 2.0]);
+        // NaN sorts last, and is equal to nothing, itself included.
+        assert_eq!(average_ranks(&[f64::NAN, 2.0, 1.0])[1..], [2.0, 1.0]);
+        assert_eq!(average_ranks(&[f64::NAN, 2.0, 1.0])[0], 3.0);
         assert!(average_ranks(&[]).is_empty());
     }
 
