@@ -310,8 +310,7 @@ mod tests {
         );
         assert_eq!(average_ranks(&[1.0, 1.0, 1.0]), [2.0, 2.0, 2.0]);
         // NaN sorts last, and is equal to nothing, itself included.
-        assert_eq!(average_ranks(&[f64::NAN, 2.0, 1.0])[1..], [2.0, 1.0]);
-        assert_eq!(average_ranks(&[f64::NAN, 2.0, 1.0])[0], 3.0);
+        assert_eq!(average_ranks(&[f64::NAN, 2.0, 1.0]), [3.0, 2.0, 1.0]);
         assert!(average_ranks(&[]).is_empty());
     }
 
