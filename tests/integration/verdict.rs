@@ -1,11 +1,12 @@
 //! The requirement verdict against hand-computed cases at its boundaries: the one-sided upper
 //! Clopper-Pearson limit (found here by bisection of the binomial distribution), which statuses
 //! count, the 95th percentile with unsettled runs as infinitely slow, and which controllers the
-//! requirements apply to.
+//! requirements apply to. Every case is judged on both paths, the rows in memory and the samples
+//! table read a column at a time (what a run over its memory budget takes), which must agree.
 
 use auvmc::sim::{ChannelOutcome, InputOutcome, Outcome, Status};
 use auvmc::stats::SampleRow;
-use auvmc::stats::{check_requirements, RequirementCheck};
+use auvmc::stats::{requirements, samples_frame, RequirementCheck, SampleTable};
 use auvmc::study::{parse_study, Study};
 
 fn study() -> Study {
@@ -94,6 +95,21 @@ fn upper_by_hand(k: u64, n: u64, c: f64) -> f64 {
         }
     }
     0.5 * (lo + hi)
+}
+
+/// The checks of these rows, from the rows and from their samples table column by column, which
+/// must be the same (compared as printed, where a controller without rows gives NaN on both, and
+/// `{:?}` prints every other float exactly).
+fn check_requirements(study: &Study, rows: &[SampleRow]) -> Vec<RequirementCheck> {
+    let by_rows = auvmc::stats::check_requirements(study, rows);
+    let table = SampleTable::frame(samples_frame(&[], rows).unwrap());
+    let by_columns = requirements::check_requirements_table(study, &table).unwrap();
+    assert_eq!(
+        format!("{by_columns:?}"),
+        format!("{by_rows:?}"),
+        "the table's checks against the rows'"
+    );
+    by_rows
 }
 
 fn find<'a>(checks: &'a [RequirementCheck], ctrl: &str, prefix: &str) -> &'a RequirementCheck {
