@@ -293,8 +293,9 @@ fn metrics_and_event_times_of_runs_that_stop_agree_with_the_trace() {
     }
 }
 
-/// Runs that end at t = 0 integrate nothing: no integral, and the RMS of an input is its peak (0,
-/// the inputs there being unused), never 0/0.
+/// Runs that end at t = 0 integrate nothing: no integral, the RMS of an input is its peak (0,
+/// the inputs there being unused), and the fraction of the time beyond the limits is 0 (of no
+/// step interval), never 0/0.
 #[test]
 fn runs_that_end_at_t0_integrate_nothing() {
     for name in ["infeasible", "non-finite start", "non-finite inputs"] {
@@ -306,7 +307,7 @@ fn runs_that_end_at_t0_integrate_nothing() {
         let want = recompute(&c.setup, &rows, observed, 0, 0, false);
         assert_matches(name, &out, &want);
         for i in &out.inputs {
-            assert_eq!((i.peak_abs, i.rms), (0.0, 0.0), "{name}");
+            assert_eq!((i.peak_abs, i.rms, i.sat_frac), (0.0, 0.0, 0.0), "{name}");
         }
     }
 }
