@@ -2,7 +2,7 @@
 //! Clopper-Pearson limit (found here by bisection of the binomial distribution), which statuses
 //! count, the 95th percentile with unsettled runs as infinitely slow, and which controllers the
 //! requirements apply to. Every case is judged on both paths, the rows in memory and the samples
-//! table read a column at a time (what a run over its memory budget takes), which must agree.
+//! table read a column at a time (how a run judges its `samples.parquet`), which must agree.
 
 use auvmc::sim::{ChannelOutcome, InputOutcome, Outcome, Status};
 use auvmc::stats::SampleRow;
