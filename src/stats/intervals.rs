@@ -454,4 +454,29 @@ mod tests {
         assert_eq!(samples_to_demonstrate(0.5, 0.95), 5);
         assert_eq!(samples_to_demonstrate(1.0, 0.95), 1);
     }
+
+    /// The smallest `n` by a search from 1 (the definition, in the comparison's own float form)
+    /// at confidences put exactly where `n` runs just suffice, `c = 1 - (1 - p)^n`. There the
+    /// closed form `ceil(ln(1 - c) / ln(1 - p))` often rounds one too high, and the function
+    /// must step it down.
+    #[test]
+    fn samples_to_demonstrate_is_the_smallest_sufficient_count() {
+        let mut overshoots = 0;
+        for k in [40u32, 137, 1000, 2515, 2740, 3168] {
+            let p = 1.0 / f64::from(k);
+            let ln_q = (-p).ln_1p();
+            for n in (1..=3000u32).step_by(7) {
+                let c = 1.0 - (f64::from(n) * ln_q).exp();
+                if !(c > 0.0 && c < 1.0) {
+                    continue;
+                }
+                let target = (1.0 - c).ln();
+                let want = (1u64..).find(|&m| m as f64 * ln_q <= target).unwrap();
+                assert_eq!(samples_to_demonstrate(p, c), want, "p = 1/{k}, c = {c}");
+                overshoots += usize::from((target / ln_q).ceil() as u64 > want);
+            }
+        }
+        // The cases include ones where the closed form alone would be wrong.
+        assert!(overshoots > 0);
+    }
 }
