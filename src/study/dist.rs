@@ -321,6 +321,54 @@ mod tests {
         }
     }
 
+    /// Acklam's approximation on its own, before the Halley step, within its published relative
+    /// error of 1.15e-9 on both branches, from `p = 1e-300` to 0.5 and on both sides of the break
+    /// at `p = 0.02425`. The reference is found by bisection on `normal_cdf` (checked against
+    /// mpmath in `erfc_known_values`), not by `normal_quantile`, which starts from this function.
+    /// The Halley step's accuracy, and the argument that its second-order term is negligible
+    /// (docs/testing.md, "Surviving mutants"), rest on this bound.
+    #[test]
+    fn acklam_lower_is_within_its_published_error() {
+        fn by_bisection(p: f64) -> f64 {
+            let (mut lo, mut hi) = (-40.0f64, 0.0f64);
+            loop {
+                let mid = 0.5 * (lo + hi);
+                if mid <= lo || mid >= hi {
+                    return if p - normal_cdf(lo) < normal_cdf(hi) - p {
+                        lo
+                    } else {
+                        hi
+                    };
+                }
+                if normal_cdf(mid) < p {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+        }
+        let mut ps: Vec<f64> = (1..=300).map(|k| 10f64.powf(-(k as f64))).collect();
+        ps.extend((1..=50).map(|k| 0.5 - 0.49 * k as f64 / 50.0));
+        ps.extend([0.499, 0.4999, 0.49999]);
+        ps.extend((-20..=20).map(|k| 0.02425 * (1.0 + k as f64 * 1e-3)));
+        let (mut worst, mut at) = (0.0f64, 0.0);
+        for &p in &ps {
+            let want = by_bisection(p);
+            let rel = ((acklam_lower(p) - want) / want).abs();
+            if rel > worst {
+                (worst, at) = (rel, p);
+            }
+        }
+        println!("worst relative error {worst:e} at p = {at:e}");
+        assert!(
+            worst < 1.15e-9,
+            "worst relative error {worst:e} at p = {at:e}"
+        );
+        // The grid reaches the error's peak (1.13e-9, at the break): a grid that missed it would
+        // test a looser approximation than the one Acklam published.
+        assert!(worst > 1e-9, "{worst:e}");
+    }
+
     #[test]
     fn quantile_inverts_cdf() {
         for &p in &[
