@@ -365,6 +365,29 @@ mod tests {
         assert_eq!(reg_inc_beta(3.0, 4.0, 1.0), 1.0);
     }
 
+    /// `I_x(a, b)` for a small `a` and a large `b`, just above the mean `a / (a + b)`, on the
+    /// direct continued fraction's side of the switch at `x = (a + 1) / (a + b + 2)`, against
+    /// mpmath (`betainc(a, b, 0, x, regularized=True)` at 40 digits, rounded to f64). There the
+    /// mirrored fraction `1 - I_{1-x}(b, a)` does not converge within its iteration budget (off by
+    /// up to 1e-6 at these points), so the place of the switch is checked. The closed forms above
+    /// have `a, b >= 1`, where both fractions converge near the mean: they passed with the switch
+    /// moved to `a / (a + b + 2)`.
+    #[test]
+    fn incomplete_beta_small_a_just_above_the_mean() {
+        for (a, b, x, want) in [
+            (1e-3, 100.0, 2e-5, 0.9943707093081077),
+            (1e-3, 1e3, 2e-6, 0.9943751698362214),
+            (1e-3, 1e4, 2e-7, 0.994375615154057),
+            (1e-2, 1e4, 2e-6, 0.9669316716021293),
+        ] {
+            let got = reg_inc_beta(a, b, x);
+            assert!(
+                close(got, want, 1e-13),
+                "I_{x}({a}, {b}) = {got}, want {want}"
+            );
+        }
+    }
+
     #[test]
     fn inverse_incomplete_beta_round_trips() {
         for &(a, b) in &[
