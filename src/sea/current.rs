@@ -91,6 +91,52 @@ mod tests {
         assert!(v[0].abs() < 1e-15 && (v[1] - 0.5).abs() < 1e-15 && v[2] == 0.1);
     }
 
+    /// The variations and the velocity recomputed from their definitions (docs/model.md, section
+    /// 14.1, "Current"): `dV` and `dbeta` start from their stationary laws and step as
+    /// `x_{k+1} = a x_k + sigma sqrt(1 - a^2) n_{k+1}`, `a = exp(-dt/tau)`, each normal Threefry of
+    /// `(seed, stream Water, sample, 2 k + c)` (`c` = 0 speed, 1 direction), and the water moves
+    /// at `((V + dV) cos(beta + dbeta), (V + dV) sin(beta + dbeta), w_c)`. The statistics test
+    /// below cannot see the sign of an innovation or of a variation (both are symmetric); this
+    /// can.
+    #[test]
+    fn variations_and_velocity_are_their_recursion_from_the_rng() {
+        let p = SeaParams {
+            current_speed_mps: 0.4,
+            current_direction_rad: 0.7,
+            current_vertical_mps: -0.05,
+            current_speed_sigma_mps: 0.1,
+            current_speed_tau_s: 5.0,
+            current_direction_sigma_rad: 0.3,
+            current_direction_tau_s: 2.0,
+            ..SeaParams::default()
+        };
+        let (dt, seed, sample) = (0.05f64, 11u64, 4u32);
+        let normal = |k: u32, c: u32| -> f64 {
+            rng::normal(rng::words(seed, Stream::Water, sample, 2 * k + c))
+        };
+        let sig = [0.1f64, 0.3];
+        let a = [(-dt / 5.0f64).exp(), (-dt / 2.0f64).exp()];
+        let mut x = [sig[0] * normal(0, 0), sig[1] * normal(0, 1)];
+        let mut w = Water::<f64>::new(&p, dt, seed, sample);
+        for k in 0..40u32 {
+            let v = w.velocity(&p);
+            let (speed, dir) = (0.4 + x[0], 0.7 + x[1]);
+            let want = [speed * dir.cos(), speed * dir.sin(), -0.05];
+            for c in 0..3 {
+                assert!(
+                    (v[c] - want[c]).abs() < 1e-14,
+                    "step {k}: {v:?} vs {want:?}"
+                );
+            }
+            for c in 0..2 {
+                let innovation = sig[c] * (1.0 - a[c] * a[c]).sqrt() * normal(k + 1, c as u32);
+                x[c] = a[c] * x[c] + innovation;
+            }
+            w.advance(k);
+        }
+        assert!(x[0] != 0.0 && x[1] != 0.0);
+    }
+
     /// The speed variation keeps its stationary variance and its autocorrelation at a fixed lag
     /// whatever the step.
     #[test]

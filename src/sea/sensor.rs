@@ -184,6 +184,92 @@ mod tests {
         }
     }
 
+    /// Each group's keys reach its own components and no other: with only group `g`'s noise,
+    /// bias and bias time constant set (distinct for every group), the error of component `i` at
+    /// updates 0 and 1 is `b_{i,j} + sigma w_{i,j}` recomputed from docs/model.md (section 14.1,
+    /// "Sensors": the groups position (x, y), depth (z), pitch, heading, velocity (u, v, w) and
+    /// rates (q, r); the bias started from `N(0, sigma_b^2)` and stepped with `a = exp(-P/tau_b)`;
+    /// the normals Threefry of `(seed, stream Sensor, sample, 32 j + 2 i + kind)`), and 0 for
+    /// every component of the other groups.
+    #[test]
+    fn each_group_reads_its_own_keys() {
+        const GROUP_OF: [usize; MEASURED_N] = [0, 0, 1, 2, 3, 4, 4, 4, 5, 5];
+        let (dt, seed, sample) = (0.02f64, 5u64, 3u32);
+        let normal = |j: u32, i: usize, kind: u32| -> f64 {
+            let counter = 32 * j + 2 * i as u32 + kind;
+            rng::normal(rng::words(seed, Stream::Sensor, sample, counter))
+        };
+        for g in 0..6 {
+            let (sigma, bias_sigma, tau) = (
+                0.01 * (g + 1) as f64,
+                0.003 * (g + 2) as f64,
+                g as f64 + 1.5,
+            );
+            let mut p = SeaParams::<f64>::default();
+            let keys = match g {
+                0 => [
+                    &mut p.pos_sigma,
+                    &mut p.pos_bias_sigma,
+                    &mut p.pos_bias_tau_s,
+                ],
+                1 => [
+                    &mut p.depth_sigma,
+                    &mut p.depth_bias_sigma,
+                    &mut p.depth_bias_tau_s,
+                ],
+                2 => [
+                    &mut p.pitch_sigma,
+                    &mut p.pitch_bias_sigma,
+                    &mut p.pitch_bias_tau_s,
+                ],
+                3 => [
+                    &mut p.heading_sigma,
+                    &mut p.heading_bias_sigma,
+                    &mut p.heading_bias_tau_s,
+                ],
+                4 => [
+                    &mut p.vel_sigma,
+                    &mut p.vel_bias_sigma,
+                    &mut p.vel_bias_tau_s,
+                ],
+                _ => [
+                    &mut p.rates_sigma,
+                    &mut p.rates_bias_sigma,
+                    &mut p.rates_bias_tau_s,
+                ],
+            };
+            let [k_sigma, k_bias, k_tau] = keys;
+            (*k_sigma, *k_bias, *k_tau) = (sigma, bias_sigma, tau);
+            let s = sched(1);
+            let truth: [f64; MEASURED_N] = std::array::from_fn(|i| 0.1 * i as f64);
+            let mut sen = Sensors::<f64>::new(&p, seed, sample);
+            let a = (-dt / tau).exp();
+            let mut bias = [0.0; MEASURED_N];
+            for j in 0..2u32 {
+                sen.update(&p, &s, dt, j, &truth);
+                let read = sen.read(&s, &truth);
+                for i in 0..MEASURED_N {
+                    let want = if GROUP_OF[i] == g {
+                        let nb = normal(j, i, 1);
+                        bias[i] = if j == 0 {
+                            bias_sigma * nb
+                        } else {
+                            a * bias[i] + bias_sigma * (1.0 - a * a).sqrt() * nb
+                        };
+                        bias[i] + sigma * normal(j, i, 0)
+                    } else {
+                        0.0
+                    };
+                    let got = read[i] - truth[i];
+                    assert!(
+                        (got - want).abs() < 1e-15,
+                        "group {g}, component {i}, update {j}: error {got:e}, want {want:e}"
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn held_between_updates_and_truth_without_a_rate() {
         let p = SeaParams {
