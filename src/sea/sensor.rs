@@ -185,12 +185,13 @@ mod tests {
     }
 
     /// Each group's keys reach its own components and no other: with only group `g`'s noise,
-    /// bias and bias time constant set (distinct for every group), the error of component `i` at
-    /// updates 0 and 1 is `b_{i,j} + sigma w_{i,j}` recomputed from docs/model.md (section 14.1,
-    /// "Sensors": the groups position (x, y), depth (z), pitch, heading, velocity (u, v, w) and
-    /// rates (q, r); the bias started from `N(0, sigma_b^2)` and stepped with `a = exp(-P/tau_b)`;
-    /// the normals Threefry of `(seed, stream Sensor, sample, 32 j + 2 i + kind)`), and 0 for
-    /// every component of the other groups.
+    /// bias and bias time constant set (distinct for every group), and the velocity scale factor,
+    /// the error of component `i` at updates 0 and 1 is `(s_i - 1) x_i + b_{i,j} + sigma w_{i,j}`
+    /// recomputed from docs/model.md (section 14.1, "Sensors": the groups position (x, y), depth
+    /// (z), pitch, heading, velocity (u, v, w) and rates (q, r); the bias started from
+    /// `N(0, sigma_b^2)` and stepped with `a = exp(-P/tau_b)`; `s = 1 + scale_sigma w''` for the
+    /// velocities only, 1 elsewhere; the normals Threefry of `(seed, stream Sensor, sample,
+    /// 32 j + 2 i + kind)`, `w''` at `i = SCALE_SLOT`), with `b + sigma w = 0` outside group `g`.
     #[test]
     fn each_group_reads_its_own_keys() {
         const GROUP_OF: [usize; MEASURED_N] = [0, 0, 1, 2, 3, 4, 4, 4, 5, 5];
@@ -205,7 +206,10 @@ mod tests {
                 0.003 * (g + 2) as f64,
                 g as f64 + 1.5,
             );
-            let mut p = SeaParams::<f64>::default();
+            let mut p = SeaParams::<f64> {
+                vel_scale_sigma: 0.02,
+                ..SeaParams::default()
+            };
             let keys = match g {
                 0 => [
                     &mut p.pos_sigma,
@@ -244,12 +248,18 @@ mod tests {
             let truth: [f64; MEASURED_N] = std::array::from_fn(|i| 0.1 * i as f64);
             let mut sen = Sensors::<f64>::new(&p, seed, sample);
             let a = (-dt / tau).exp();
+            let scale = 1.0 + 0.02 * normal(0, SCALE_SLOT as usize, 0);
             let mut bias = [0.0; MEASURED_N];
             for j in 0..2u32 {
                 sen.update(&p, &s, dt, j, &truth);
                 let read = sen.read(&s, &truth);
                 for i in 0..MEASURED_N {
-                    let want = if GROUP_OF[i] == g {
+                    let scaled = if GROUP_OF[i] == 4 {
+                        (scale - 1.0) * truth[i]
+                    } else {
+                        0.0
+                    };
+                    let noise = if GROUP_OF[i] == g {
                         let nb = normal(j, i, 1);
                         bias[i] = if j == 0 {
                             bias_sigma * nb
@@ -260,6 +270,7 @@ mod tests {
                     } else {
                         0.0
                     };
+                    let want = scaled + noise;
                     let got = read[i] - truth[i];
                     assert!(
                         (got - want).abs() < 1e-15,
