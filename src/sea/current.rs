@@ -114,14 +114,18 @@ mod tests {
         let normal = |k: u32, c: u32| -> f64 {
             rng::normal(rng::words(seed, Stream::Water, sample, 2 * k + c))
         };
-        let sig = [0.1f64, 0.3];
-        let a = [(-dt / 5.0f64).exp(), (-dt / 2.0f64).exp()];
+        let sig = [p.current_speed_sigma_mps, p.current_direction_sigma_rad];
+        let a = [
+            (-dt / p.current_speed_tau_s).exp(),
+            (-dt / p.current_direction_tau_s).exp(),
+        ];
         let mut x = [sig[0] * normal(0, 0), sig[1] * normal(0, 1)];
         let mut w = Water::<f64>::new(&p, dt, seed, sample);
         for k in 0..40u32 {
             let v = w.velocity(&p);
-            let (speed, dir) = (0.4 + x[0], 0.7 + x[1]);
-            let want = [speed * dir.cos(), speed * dir.sin(), -0.05];
+            let speed = p.current_speed_mps + x[0];
+            let dir = p.current_direction_rad + x[1];
+            let want = [speed * dir.cos(), speed * dir.sin(), p.current_vertical_mps];
             for c in 0..3 {
                 assert!(
                     (v[c] - want[c]).abs() < 1e-14,

@@ -210,7 +210,7 @@ mod tests {
                 vel_scale_sigma: 0.02,
                 ..SeaParams::default()
             };
-            let keys = match g {
+            let [k_sigma, k_bias, k_tau] = match g {
                 0 => [
                     &mut p.pos_sigma,
                     &mut p.pos_bias_sigma,
@@ -242,13 +242,12 @@ mod tests {
                     &mut p.rates_bias_tau_s,
                 ],
             };
-            let [k_sigma, k_bias, k_tau] = keys;
             (*k_sigma, *k_bias, *k_tau) = (sigma, bias_sigma, tau);
             let s = sched(1);
             let truth: [f64; MEASURED_N] = std::array::from_fn(|i| 0.1 * i as f64);
             let mut sen = Sensors::<f64>::new(&p, seed, sample);
             let a = (-dt / tau).exp();
-            let scale = 1.0 + 0.02 * normal(0, SCALE_SLOT as usize, 0);
+            let scale = 1.0 + p.vel_scale_sigma * normal(0, SCALE_SLOT as usize, 0);
             let mut bias = [0.0; MEASURED_N];
             for j in 0..2u32 {
                 sen.update(&p, &s, dt, j, &truth);
