@@ -9,12 +9,14 @@
 // violation, never as inside.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod analysis;
 pub mod backend;
 pub mod bench;
 pub mod channels;
 pub mod cluster;
 pub mod control;
 pub mod cpu;
+pub mod engine;
 pub mod lanes;
 pub mod markdown;
 pub mod model;
@@ -24,14 +26,12 @@ pub mod real;
 pub mod replay;
 pub mod report;
 pub mod rng;
-pub mod run;
 pub mod scenario;
 pub mod sea;
+pub mod shell;
 pub mod sim;
-pub mod sobol;
 pub mod stats;
 pub mod study;
-pub mod sweep;
 pub mod verify;
 
 pub use real::{Num, Real};

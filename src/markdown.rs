@@ -150,3 +150,55 @@ pub fn summary_markdown(d: &RunData) -> Result<String> {
     }
     Ok(s)
 }
+/// The summary.md of a sweep directory, from the directory as read back.
+pub fn sweep_summary(d: &crate::output::sweep::SweepData) -> String {
+    use crate::output::sweep::{thresholds, POINTS_DIR, SWEEP_FILE};
+    use crate::stats::Verdict;
+    use std::fmt::Write;
+    let mut s = String::new();
+    let (p, one, all) = crate::study::sweep::cost(&d.study);
+    let _ = writeln!(s, "# Sweep `{}`\n", d.study.name);
+    for a in &d.spec.axes {
+        let _ = writeln!(
+            s,
+            "- `{}`: {} values{} ({})",
+            a.key,
+            a.values.len(),
+            if a.log { ", log scale" } else { "" },
+            a.values
+                .iter()
+                .map(|v| v.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let _ = writeln!(
+        s,
+        "- {p} points x {one} runs ({} samples x {} controllers, the same draws at every point) = {all} runs",
+        d.study.samples,
+        d.study.controllers.len()
+    );
+    let verdict = Verdict::of(&d.checks.concat());
+    let _ = writeln!(
+        s,
+        "- requirements: {}",
+        match verdict {
+            Verdict::NoneStated => "none stated".to_string(),
+            Verdict::Pass => "every requirement holds at every point".to_string(),
+            Verdict::Fail { failed, of } =>
+                format!("{failed} of {of} checks fail (over all points): FAIL"),
+        }
+    );
+    let th = thresholds(d);
+    if !th.is_empty() {
+        let _ = writeln!(s, "\n## Where each requirement holds\n");
+        for (c, id, h) in th {
+            let _ = writeln!(s, "- {c}, {id}: {}", h.describe(&d.spec.axes[0].key));
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\nTable: {SWEEP_FILE}; report: report.html; points: {POINTS_DIR}/<k>/."
+    );
+    s
+}

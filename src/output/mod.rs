@@ -12,7 +12,13 @@
 pub mod meta;
 pub mod read;
 pub mod run_dir;
+pub mod search;
+pub mod shard;
+pub mod sweep;
 pub mod traces;
+
+/// The Sobol' indices of a run directory (or of `auvmc sobol --out DIR`).
+pub const SOBOL_FILE: &str = "sobol.parquet";
 
 pub use meta::{RunMeta, RunStatus};
 pub use read::{col_f64, col_str, load, load_run_study, load_with_cap, summary_value, RunData};

@@ -216,7 +216,7 @@ pub fn load_with_cap(dir: &Path, cap: usize) -> Result<RunData> {
             stats::failures::failure_tables(&rows, &controllers, &quantities)?
         }
     };
-    let sobol = match dir.join(crate::sobol::SOBOL_FILE) {
+    let sobol = match dir.join(super::SOBOL_FILE) {
         p if p.exists() => Some(read_parquet(&p)?),
         _ => None,
     };
@@ -232,7 +232,7 @@ pub fn load_with_cap(dir: &Path, cap: usize) -> Result<RunData> {
         (true, None) => stats::check_requirements(&study, &rows),
     };
     // A sequential run's probability requirements were decided by its gate (gate.json).
-    crate::rare::sequential::apply_saved(dir, &mut requirements);
+    crate::stats::sequential::apply_saved(dir, &mut requirements);
     Ok(RunData {
         dir: dir.to_path_buf(),
         study,

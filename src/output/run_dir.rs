@@ -28,7 +28,7 @@ pub const TRACES: &str = "traces.parquet";
 pub const SUMMARY_MD: &str = "summary.md";
 /// The folder of completed batches.
 pub const BATCH_DIR: &str = "batches";
-/// The manifest of a shard directory ([`crate::cluster::shard::ShardManifest`]).
+/// The manifest of a shard directory ([`crate::output::shard::ShardManifest`]).
 pub const SHARD_MANIFEST: &str = "shard.json";
 
 /// The samples file of batch `[start, end)` (its presence marks the batch complete).

@@ -1,19 +1,16 @@
-//! Rare failures: subset simulation (the probability of a failure too rare for plain Monte
-//! Carlo), falsification (a search for one failing run) and a sequential requirement gate.
+//! The numerics of rare failures: subset simulation (the probability of a failure too rare for
+//! plain Monte Carlo) and falsification (a search for one failing run).
 //!
 //! The estimators know nothing of the vehicle: [`subset`] and [`cmaes`] work on a batch function
 //! `points in standard-normal space -> scores` (below 0 a failure) and are tested on functions
-//! with known answers; [`gate`] is a confidence sequence for a Bernoulli rate. [`space`] maps a
-//! point to the study's quantities through their quantile functions, [`score`] turns a
-//! simulation outcome into a score, and [`drive`] connects them to a study and a backend and
-//! writes the results (`auvmc rare`, `auvmc falsify`). docs/rare.md says how to use them.
+//! with known answers. [`space`] maps a point to the study's quantities through their quantile
+//! functions and [`score`] turns a simulation outcome into a score. The analyses
+//! `crate::analysis::{rare, falsify}` connect them to a study and the evaluation engine and write
+//! the results (`auvmc rare`, `auvmc falsify`); the sequential requirement gate is
+//! `crate::stats::sequential`. docs/rare.md says how to use them.
 
 pub mod cmaes;
-pub mod drive;
-pub mod gate;
-pub mod html;
 pub mod score;
-pub mod sequential;
 pub mod space;
 pub mod subset;
 

@@ -16,6 +16,7 @@
 
 pub mod data;
 pub mod page;
+pub mod search_page;
 pub mod sections;
 pub mod svg;
 pub mod sweep;

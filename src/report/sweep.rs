@@ -1,5 +1,5 @@
 //! The report of a sweep directory (`report.html` next to `sweep.parquet`), made from
-//! [`crate::sweep::SweepData`] alone: the sweep at a glance with where each requirement holds;
+//! [`crate::output::sweep::SweepData`] alone: the sweep at a glance with where each requirement holds;
 //! for a 1-D sweep the failure probabilities against the swept value with their Clopper-Pearson
 //! bands (one curve per controller, the requirement's limit as a dashed line), the settling
 //! quantiles and margins; for a 2-D sweep a heat map per controller and probability; and the
@@ -8,7 +8,7 @@
 use super::page::{self, badge, figure, grid, kv_table, swatch, table, Cell, Page, Section};
 use super::svg::{color, escape, fmt_sig, Layer, Plot, Stroke};
 use crate::output::read::{col_f64, col_str};
-use crate::sweep::{thresholds, Holds, SweepData, POINTS_DIR};
+use crate::output::sweep::{thresholds, Holds, SweepData, POINTS_DIR};
 use anyhow::Result;
 use std::fmt::Write;
 use std::path::PathBuf;
@@ -100,7 +100,7 @@ pub fn build(d: &SweepData) -> Page {
 }
 
 fn overview(d: &SweepData) -> String {
-    let (p, one, all) = crate::sweep::cost(&d.study);
+    let (p, one, all) = crate::study::sweep::cost(&d.study);
     let mut kv: Vec<(&str, String)> = Vec::new();
     let axes: Vec<String> = d
         .spec

@@ -11,9 +11,11 @@
 
 pub mod failures;
 pub mod frame;
+pub mod gate;
 pub mod intervals;
 pub mod requirements;
 pub mod sensitivity;
+pub mod sequential;
 pub mod sobol;
 pub mod summary;
 pub mod table;

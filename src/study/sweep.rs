@@ -609,6 +609,13 @@ pub(crate) fn to_table(spec: &SweepSpec) -> Vec<(String, toml::Value)> {
     t
 }
 
+/// (points, runs of one point, runs of the sweep): a sweep of P points costs P times one point.
+pub fn cost(study: &Study) -> (usize, u64, u64) {
+    let p = study.sweep.as_ref().map_or(1, SweepSpec::n_points);
+    let one = study.samples as u64 * study.controllers.len() as u64;
+    (p, one, p as u64 * one)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

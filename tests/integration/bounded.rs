@@ -3,8 +3,8 @@
 //! not depend on how the run was batched, whatever its row-group size; a reader holding only the
 //! first samples in memory still judges and summarises all of them.
 
+use auvmc::analysis::run::{run_study, RunOptions};
 use auvmc::output::{self, read_parquet, run_dir};
-use auvmc::run::{run_study, RunOptions};
 use auvmc::stats::{self, failures, requirements, sensitivity, summary, SampleTable};
 use auvmc::study::{load_study, Study};
 use polars::prelude::*;

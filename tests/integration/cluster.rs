@@ -3,9 +3,9 @@
 //! the M finished shards of one study (exit 2, naming the shard); the Slurm jobs run on a real
 //! Slurm (`.ci/slurm-up.sh`); the Kubernetes manifest parses as the Indexed Job it must be.
 
+use auvmc::analysis::run::{run_study, RunOptions};
 use auvmc::backend::cpu::{CpuBackend, Precision};
-use auvmc::cluster::shard::{Shard, ShardManifest};
-use auvmc::run::{run_study, RunOptions};
+use auvmc::output::shard::{Shard, ShardManifest};
 use auvmc::study::{parse_study, Study};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -134,7 +134,13 @@ fn merged_shards_are_byte_identical_to_one_machine() {
         let mut given = dirs.clone();
         given.reverse();
         let merged = d.join(format!("merged-{m}"));
-        let r = auvmc::cluster::merge::merge(&merged, &given, vec!["test".into()]).unwrap();
+        let r = auvmc::analysis::merge::merge(
+            &merged,
+            &given,
+            vec!["test".into()],
+            &auvmc::backend::cpu_backend(None),
+        )
+        .unwrap();
         assert_eq!(r.shards, m);
         for f in [
             "samples.parquet",
@@ -189,7 +195,7 @@ fn shard_cli_fixed_and_auto_from_slurm_and_kubernetes() {
     assert_eq!((m.shard, m.shards, m.samples, m.seed), (1, 3, 20, 11));
     assert_eq!(m.ranges, vec![(6, 13)]);
     assert!(m.complete && m.auvmc_version == env!("CARGO_PKG_VERSION"));
-    assert_eq!(m.study_hash, auvmc::cluster::shard::study_hash(&tiny()));
+    assert_eq!(m.study_hash, auvmc::output::shard::study_hash(&tiny()));
     assert!(!m.build_cpu_target.is_empty());
     // No aggregated tables in a shard directory: the merge makes them.
     assert!(!d.join("a").join("samples.parquet").exists());
@@ -490,8 +496,8 @@ fn slurm_scripts_carry_the_flags() {
     // The job directory's study is the study (every default filled in).
     let back = auvmc::study::load_study(&jobs.join("study.toml")).unwrap();
     assert_eq!(
-        auvmc::cluster::shard::study_hash(&back),
-        auvmc::cluster::shard::study_hash(&tiny())
+        auvmc::output::shard::study_hash(&back),
+        auvmc::output::shard::study_hash(&tiny())
     );
     for (args, says) in [
         (vec!["--time", "90 minutes"], "--time"),
@@ -668,8 +674,8 @@ fn k8s_prints_an_indexed_job_and_its_merge() {
     assert_eq!(config["kind"], "ConfigMap");
     let toml = config["data"]["study.toml"].as_str().unwrap();
     assert_eq!(
-        auvmc::cluster::shard::study_hash(&parse_study(toml, "configmap").unwrap()),
-        auvmc::cluster::shard::study_hash(&tiny())
+        auvmc::output::shard::study_hash(&parse_study(toml, "configmap").unwrap()),
+        auvmc::output::shard::study_hash(&tiny())
     );
     assert_eq!(job["apiVersion"], "batch/v1");
     assert_eq!(job["kind"], "Job");

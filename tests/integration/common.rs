@@ -20,11 +20,14 @@ impl Points {
 
 /// Runs `study` to completion on the CPU f64 path into the run directory `dir` (which must not
 /// exist or be empty): the whole-study run the report, golden and report-number tests read.
-pub fn run_cpu_f64(study: &auvmc::study::Study, dir: &std::path::Path) -> auvmc::run::RunResult {
-    let res = auvmc::run::run_study(
+pub fn run_cpu_f64(
+    study: &auvmc::study::Study,
+    dir: &std::path::Path,
+) -> auvmc::analysis::run::RunResult {
+    let res = auvmc::analysis::run::run_study(
         study,
         &auvmc::backend::cpu::CpuBackend::new(auvmc::backend::cpu::Precision::F64),
-        &auvmc::run::RunOptions {
+        &auvmc::analysis::run::RunOptions {
             out: Some(dir.to_path_buf()),
             ..Default::default()
         },

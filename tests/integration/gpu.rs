@@ -1381,7 +1381,7 @@ fn gpu_sea_throughput() {
 /// `Problem::evaluate`).
 #[test]
 fn gpu_runs_the_batches_of_a_search() {
-    use auvmc::rare::drive::Problem;
+    use auvmc::analysis::search::Problem;
     let Some(g) = gpu() else { return };
     // The tiny study of tests/integration/rare.rs: tblf over 3 s, ln m11 ~ N(ln 25, 0.003^2).
     let dir = std::env::temp_dir().join(format!("auvmc-gpu-search-{}", std::process::id()));
@@ -1406,9 +1406,9 @@ fn gpu_runs_the_batches_of_a_search() {
             ]
         })
         .collect();
-    let mut resilient = auvmc::run::Resilient::new(g, true);
-    let on_gpu = problem.evaluate(&mut resilient, &zs).unwrap();
-    assert!(resilient.events.is_empty(), "{:?}", resilient.events);
+    let mut engine = auvmc::engine::Engine::new(g, true);
+    let on_gpu = problem.evaluate(&mut engine, &zs).unwrap();
+    assert!(engine.events.is_empty(), "{:?}", engine.events);
     let instances: Vec<_> = on_gpu.iter().map(|(v, _)| problem.instance(v)).collect();
     let cpu = cpu32()
         .run(&study.setup(problem.controller), &instances, &[])

@@ -12,9 +12,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use auvmc::analysis::run::{run_study, RunOptions};
 use auvmc::backend::cpu::{CpuBackend, Precision};
 use auvmc::report::page::SECTION_IDS;
-use auvmc::run::{run_study, RunOptions};
 use auvmc::study::load_study;
 
 const CHROMIUM: &str = "/usr/bin/chromium";
@@ -460,10 +460,10 @@ fn sweep_reports_load_in_the_browser() {
     ] {
         let study = auvmc::study::parse_study(&format!("{base}{sweep}\n"), "sw.toml").unwrap();
         let dir = fresh_dir(tag);
-        let res = auvmc::sweep::run_sweep(
+        let res = auvmc::analysis::sweep::run_sweep(
             &study,
             &auvmc::backend::cpu::CpuBackend::new(auvmc::backend::cpu::Precision::F64),
-            &auvmc::run::RunOptions {
+            &auvmc::analysis::run::RunOptions {
                 out: Some(dir.clone()),
                 ..Default::default()
             },

@@ -2,9 +2,9 @@
 //! sentinel planted in a saved batch has to reach the resumed `samples.parquet` (a resume that
 //! recomputed everything would give the fresh value instead, results being deterministic).
 
+use auvmc::analysis::run::{run_study, RunOptions};
 use auvmc::backend::cpu::{CpuBackend, Precision};
 use auvmc::output::{read_parquet, write_parquet};
-use auvmc::run::{run_study, RunOptions};
 use auvmc::stats::outcomes_from_frame;
 use auvmc::study::load_study;
 use polars::prelude::{Column, DataFrame};

@@ -1,8 +1,8 @@
 //! The study driver end to end: reproducibility across seeds, thread counts and batch sizes, an
 //! interrupted run resumed to the same data, and the files of a run directory.
 
+use auvmc::analysis::run::{run_study, RunOptions};
 use auvmc::backend::cpu::{CpuBackend, Precision};
-use auvmc::run::{run_study, RunOptions};
 use auvmc::study::{load_study, Study};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;

@@ -238,7 +238,7 @@ fn sobol_command_writes_the_indices_and_says_the_cost() {
         assert!(names.iter().any(|n| n == c), "{c} in {names:?}");
     }
     // 1 controller x 2 quantities x 5 metrics; no NaN anywhere (a failed run is an outcome).
-    assert_eq!(df.height(), 2 * auvmc::sobol::SOBOL_METRICS.len());
+    assert_eq!(df.height(), 2 * auvmc::analysis::sobol::SOBOL_METRICS.len());
     for c in ["S1", "ST", "S1_lo", "ST_hi"] {
         let v = auvmc::output::col_f64(&df, c);
         assert!(v.iter().flatten().all(|x| x.is_finite()), "{c}: {v:?}");

@@ -1140,10 +1140,10 @@ fn every_controller_sees_the_same_draws() {
         std::process::id(),
         auvmc::output::utc_stamp()
     ));
-    auvmc::run::run_study(
+    auvmc::analysis::run::run_study(
         &q,
         &auvmc::backend::cpu::CpuBackend::new(auvmc::backend::cpu::Precision::F64),
-        &auvmc::run::RunOptions {
+        &auvmc::analysis::run::RunOptions {
             out: Some(dir.clone()),
             ..Default::default()
         },

@@ -2,13 +2,14 @@
 //! grid, resume of an interrupted sweep, shards merged, and bad input refused at its line and
 //! column.
 
+use auvmc::analysis::run::RunOptions;
+use auvmc::analysis::sweep::{point_dir, run_sweep};
 use auvmc::backend::cpu::{CpuBackend, Precision};
 use auvmc::backend::{Backend, BackendError, BatchResult, TraceRequest};
 use auvmc::output::read_parquet;
-use auvmc::run::RunOptions;
+use auvmc::output::sweep::Holds;
 use auvmc::sim::{Instance, Setup};
 use auvmc::study::{parse_study, ErrorKind, Study};
-use auvmc::sweep::{point_dir, run_sweep, Holds};
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -58,7 +59,7 @@ fn cpu() -> CpuBackend {
     CpuBackend::new(Precision::F64)
 }
 
-fn run(study: &Study, dir: &Path) -> auvmc::sweep::SweepResult {
+fn run(study: &Study, dir: &Path) -> auvmc::analysis::sweep::SweepResult {
     let res = run_sweep(
         study,
         &cpu(),
@@ -194,7 +195,7 @@ fn every_point_runs_the_same_draws_and_a_faster_funnel_fails_more_runs() {
         }
     }
     // Where the requirement holds for backstepping: from the points' own checks.
-    let d = auvmc::sweep::load(&dir).unwrap();
+    let d = auvmc::analysis::sweep::load(&dir).unwrap();
     let pass: Vec<bool> = (0..4)
         .map(|k| {
             d.checks[k]
@@ -204,12 +205,15 @@ fn every_point_runs_the_same_draws_and_a_faster_funnel_fails_more_runs() {
                 .pass
         })
         .collect();
-    let th = auvmc::sweep::thresholds(&d);
+    let th = auvmc::output::sweep::thresholds(&d);
     let (_, _, h) = th
         .iter()
         .find(|(c, id, _)| c == "backstepping" && id == "max_p_leave_funnel")
         .unwrap();
-    assert_eq!(*h, auvmc::sweep::where_holds(&[0.01, 0.1, 0.3, 1.0], &pass));
+    assert_eq!(
+        *h,
+        auvmc::output::sweep::where_holds(&[0.01, 0.1, 0.3, 1.0], &pass)
+    );
     assert!(
         !matches!(h, Holds::NotMonotone { .. }),
         "a monotone effect gave {h:?}"
@@ -314,11 +318,12 @@ fn an_interrupted_or_sharded_sweep_ends_in_the_same_table() {
     assert!(res.interrupted);
     assert_eq!(res.points_done, 1);
     assert!(!point_dir(&part, 2).exists());
-    let meta = auvmc::sweep::SweepMeta::read(&part).unwrap();
+    let meta = auvmc::analysis::sweep::SweepMeta::read(&part).unwrap();
     assert_eq!(meta.status, auvmc::output::meta::RunStatus::Interrupted);
     let point0 = std::fs::read(point_dir(&part, 0).join("run.json")).unwrap();
     // Resume: the saved study is the same; point 0 is kept as it is, the rest is computed.
-    let again = auvmc::run::resume_study(&part, &s, Path::new("sweep-test.toml")).unwrap();
+    let again =
+        auvmc::analysis::run::resume_study(&part, &s, Path::new("sweep-test.toml")).unwrap();
     flag.store(false, Ordering::SeqCst);
     let res = run_sweep(
         &again,
@@ -341,7 +346,7 @@ fn an_interrupted_or_sharded_sweep_ends_in_the_same_table() {
     assert!(a.equals_missing(&b), "{a}\n{b}");
     // Another sweep is not resumed into this directory.
     let other = study(r#""funnel.rho.rate" = [0.01, 0.3, 2.0]"#);
-    assert!(auvmc::run::resume_study(&part, &other, Path::new("x.toml")).is_err());
+    assert!(auvmc::analysis::run::resume_study(&part, &other, Path::new("x.toml")).is_err());
     // Shards of the same sweep (--shard K/M at every point), merged: the unsharded table.
     let shards: Vec<PathBuf> = (0..2)
         .map(|k| {
@@ -351,7 +356,7 @@ fn an_interrupted_or_sharded_sweep_ends_in_the_same_table() {
                 &cpu(),
                 &RunOptions {
                     out: Some(d.clone()),
-                    shard: Some(auvmc::cluster::shard::Shard::new(k, 2).unwrap()),
+                    shard: Some(auvmc::output::shard::Shard::new(k, 2).unwrap()),
                     ..Default::default()
                 },
             )
@@ -361,10 +366,10 @@ fn an_interrupted_or_sharded_sweep_ends_in_the_same_table() {
             d
         })
         .collect();
-    let lone = auvmc::sweep::merge_sweep(&temp("lone"), &shards[..1], Vec::new());
+    let lone = auvmc::analysis::sweep::merge_sweep(&temp("lone"), &shards[..1], Vec::new(), &cpu());
     assert!(lone.is_err(), "a merge of one shard of two was accepted");
     let merged = temp("merged");
-    let res = auvmc::sweep::merge_sweep(&merged, &shards, Vec::new()).unwrap();
+    let res = auvmc::analysis::sweep::merge_sweep(&merged, &shards, Vec::new(), &cpu()).unwrap();
     assert_eq!(res.requirements.len(), 3);
     let m = read_parquet(&merged.join("sweep.parquet")).unwrap();
     assert!(a.equals_missing(&m), "{a}\n{m}");

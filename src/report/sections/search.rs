@@ -7,41 +7,17 @@
 //! with these sections; a run directory that holds the files gets them after its own.
 
 use super::{page::Section, section};
-use crate::rare::drive::{FalsifyReport, RareReport, POINT_SAMPLE};
-use crate::rare::html::{falsify_body, rare_body};
+use crate::output::search::POINT_SAMPLE;
+pub use crate::output::search::{
+    present, read_falsify, read_rare, BEST_DIR, FALSIFY_JSON, RARE_JSON,
+};
+use crate::report::search_page::{falsify_body, rare_body};
 use crate::sim::TraceRow;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::path::Path;
 
-/// What `auvmc rare` writes.
-pub const RARE_JSON: &str = "rare.json";
-/// What `auvmc falsify` writes.
-pub const FALSIFY_JSON: &str = "falsify.json";
-/// The folder of the falsification's best point (its pinned study).
-pub const BEST_DIR: &str = "best";
 /// The ids of these sections, in page order.
 pub const SEARCH_SECTION_IDS: [&str; 2] = ["rare", "falsify"];
-
-/// Whether `dir` holds the results of `auvmc rare` or `auvmc falsify`.
-pub fn present(dir: &Path) -> bool {
-    dir.join(RARE_JSON).is_file() || dir.join(FALSIFY_JSON).is_file()
-}
-
-/// `rare.json` of `dir`.
-pub fn read_rare(dir: &Path) -> Result<RareReport> {
-    let path = dir.join(RARE_JSON);
-    let text =
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
-}
-
-/// `falsify.json` of `dir`.
-pub fn read_falsify(dir: &Path) -> Result<FalsifyReport> {
-    let path = dir.join(FALSIFY_JSON);
-    let text =
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
-}
 
 /// The best point of a falsification replayed from its pinned study `pinned` (sample
 /// [`POINT_SAMPLE`] is the point) on the CPU f64 reference path.

@@ -1,12 +1,12 @@
 //! `auvmc merge OUT_DIR SHARD_DIR...`: the shards of a study, checked against each other, made
 //! into one complete run directory. The merged directory holds every shard's saved batches and is
-//! aggregated by the same code as a single-machine run ([`crate::run::aggregate_run`]), so its
+//! aggregated by the same code as a single-machine run ([`crate::analysis::run::aggregate_run`]), so its
 //! `samples.parquet` and `summary.parquet` are byte-identical to that run's.
 
-use super::refuse;
-use super::shard::{study_hash, ShardManifest};
 use crate::output::meta::{Extra, RunMeta, RunStatus, ShardRecord, Timings};
 use crate::output::run_dir::{saved_ranges, BATCH_DIR, SHARD_MANIFEST, STUDY_RESOLVED};
+use crate::output::shard::refuse;
+use crate::output::shard::{study_hash, ShardManifest};
 use crate::stats::{RequirementCheck, Verdict};
 use anyhow::{Context, Result};
 use std::collections::BTreeMap;
@@ -58,7 +58,7 @@ fn covered((lo, hi): (u32, u32), done: &[(u32, u32)]) -> u64 {
 /// Reads and checks the shard directories: each is a shard of one study (same study hash,
 /// seed, samples, shard count, and this auvmc's version), with the ranges of its index, given
 /// once, finished; and together they are every shard. The first problem is refused
-/// ([`super::Refused`], exit 2), naming the shard directory.
+/// ([`crate::output::shard::Refused`], exit 2), naming the shard directory.
 fn check(shard_dirs: &[PathBuf]) -> Result<Vec<Given>> {
     if shard_dirs.is_empty() {
         refuse!("no shard directory given: auvmc merge OUT_DIR SHARD_DIR...");
@@ -109,7 +109,7 @@ fn check(shard_dirs: &[PathBuf]) -> Result<Vec<Given>> {
             );
         }
         let study = crate::output::load_run_study(dir)
-            .map_err(|e| super::Refused(format!("{name} (shard {shard}): {e:#}")))?;
+            .map_err(|e| crate::output::shard::Refused(format!("{name} (shard {shard}): {e:#}")))?;
         if study_hash(&study) != m.study_hash {
             refuse!("{name} (shard {shard}): its {STUDY_RESOLVED} is not the study its {SHARD_MANIFEST} was written for (changed since the shard ran?)");
         }
@@ -166,7 +166,12 @@ fn link_or_copy(from: &Path, to: &Path) -> Result<()> {
 
 /// Merges the shard directories into the new run directory `out` (which must not exist or be
 /// empty). `command_line` goes to run.json.
-pub fn merge(out: &Path, shard_dirs: &[PathBuf], command_line: Vec<String>) -> Result<MergeResult> {
+pub fn merge(
+    out: &Path,
+    shard_dirs: &[PathBuf],
+    command_line: Vec<String>,
+    backend: &dyn crate::backend::Backend,
+) -> Result<MergeResult> {
     let t_start = Instant::now();
     let given = check(shard_dirs)?;
     if out.exists()
@@ -262,7 +267,8 @@ pub fn merge(out: &Path, shard_dirs: &[PathBuf], command_line: Vec<String>) -> R
         timings_s: Timings::default(),
     };
     meta.write(&out)?;
-    let (requirements, summary_md) = crate::run::aggregate_run(&out, &study, &mut meta, t_start)?;
+    let (requirements, summary_md) = super::run::aggregate_run(&out, &study, &mut meta, t_start)?;
+    super::run::sobol_if_asked(&study, backend, &out, true)?;
     Ok(MergeResult {
         dir: out,
         requirements,

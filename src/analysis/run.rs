@@ -5,16 +5,17 @@
 //! as `auvmc report`; nothing that reads a run depends on this module.
 
 use crate::backend::{Backend, TraceRequest};
-use crate::cluster::shard::{self, Shard, ShardManifest};
+use crate::engine::Engine;
 use crate::output::meta::{Extra, RunMeta, RunStatus, Timings};
 use crate::output::run_dir::{self, saved_ranges, BATCH_DIR, STUDY_RESOLVED, SUMMARY_MD};
+use crate::output::shard::{self, Shard, ShardManifest};
 use crate::output::{self, traces::SampleTrace};
 use crate::stats::{self, RequirementCheck, SampleRow, Verdict};
 use crate::study::Study;
 use anyhow::{Context, Result};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -65,6 +66,9 @@ pub struct RunResult {
     pub summary_md: String,
     /// The shard this run ran (its directory is a shard directory, with no aggregated tables).
     pub shard: Option<Shard>,
+    /// Runs of the Saltelli design whose Sobol' indices the run added (`[sensitivity] method =
+    /// "sobol"`; `None` otherwise, and for a shard).
+    pub sobol_runs: Option<usize>,
 }
 
 impl RunResult {
@@ -144,21 +148,6 @@ fn pending_in((lo, samples): (u32, u32), batch: u32, done: &[(u32, u32)]) -> Vec
     out
 }
 
-fn progress_bar(total: u64, quiet: bool) -> indicatif::ProgressBar {
-    use std::io::IsTerminal;
-    if quiet || !std::io::stderr().is_terminal() {
-        return indicatif::ProgressBar::hidden();
-    }
-    let pb = indicatif::ProgressBar::new(total);
-    pb.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} runs  {per_sec}  ETA {eta}  {msg}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    pb
-}
-
 /// Runs (or resumes) `study` on `backend`.
 pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Result<RunResult> {
     let t_start = Instant::now();
@@ -193,9 +182,6 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         .map(|&(a, b)| b.min(range.1).saturating_sub(a.max(range.0)) as u64)
         .sum::<u64>()
         * controllers.len() as u64;
-    let pb = progress_bar(total_runs, opts.quiet);
-    pb.set_position(already);
-    pb.set_message(format!("{} on {}", backend.name(), backend.device()));
     let mut meta = RunMeta {
         auvmc_version: env!("CARGO_PKG_VERSION").to_string(),
         backend: backend.name().to_string(),
@@ -212,11 +198,13 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
     };
     meta.write(&dir)?;
 
-    let mut resilient = Resilient::new(backend, opts.quiet);
+    let mut engine = Engine::new(backend, opts.quiet)
+        .with_interrupt(opts.interrupt.clone())
+        .with_progress(total_runs, already);
     // `[requirements] sequential = true`: stop once every probability requirement is decided.
     // (Not in a shard: `auvmc merge` needs every sample, and judges at the full count.)
     let mut gate = match shard {
-        None => crate::rare::sequential::Sequential::new(study),
+        None => crate::stats::sequential::Sequential::new(study),
         Some(_) => None,
     };
     if let (Some(g), false) = (gate.as_mut(), done.is_empty()) {
@@ -226,7 +214,7 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
     let (mut t_draw, mut t_integrate, mut t_save) = (0.0f64, 0.0f64, 0.0f64);
     let mut interrupted = false;
     for &(start, end) in &pending {
-        if opts.interrupt.load(Ordering::SeqCst) {
+        if engine.interrupted() {
             interrupted = true;
             break;
         }
@@ -255,15 +243,14 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         let mut traces = Vec::new();
         let mut per_ctrl = Vec::with_capacity(controllers.len());
         for (c, setup) in setups.iter().enumerate() {
-            let res = resilient
-                .run(setup, &instances, &trace_reqs)
+            let res = engine
+                .evaluate(setup, &instances, &trace_reqs)
                 .with_context(|| {
                     format!(
                         "integrating samples {start}..{end} of controller {}",
                         controllers[c]
                     )
                 })?;
-            pb.inc(instances.len() as u64);
             per_ctrl.push(res);
         }
         for (i, d) in draws.iter().enumerate() {
@@ -298,7 +285,7 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         }
         t_save += t2.elapsed().as_secs_f64();
     }
-    pb.finish_and_clear();
+    engine.finish();
     let timings = |t_agg: f64| Timings {
         aggregate_and_write: Some(t_agg),
         draw: Some(t_draw),
@@ -313,7 +300,7 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         meta.extra = Extra {
             samples_done: Some(done_now),
             resume: Some(format!("auvmc run STUDY --resume {}", dir.display())),
-            backend_events: Some(resilient.events),
+            backend_events: Some(engine.events.clone()),
             ..Extra::default()
         };
         meta.write(&dir)?;
@@ -324,6 +311,7 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
             requirements: Vec::new(),
             summary_md: String::new(),
             shard,
+            sobol_runs: None,
         });
     }
     if let Some(s) = shard {
@@ -334,7 +322,7 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
             ..timings(0.0)
         };
         meta.extra = Extra {
-            backend_events: Some(resilient.events),
+            backend_events: Some(engine.events.clone()),
             ..Extra::default()
         };
         meta.write(&dir)?;
@@ -348,17 +336,18 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
             requirements: Vec::new(),
             summary_md: String::new(),
             shard,
+            sobol_runs: None,
         });
     }
     meta.timings_s = timings(0.0);
     meta.extra = Extra {
-        backend_events: Some(resilient.events),
+        backend_events: Some(engine.events.clone()),
         ..Extra::default()
     };
     // A sequential gate's decisions, which `aggregate_run` applies to the requirement checks.
     if let Some(g) = &gate {
         output::atomic_write(
-            &dir.join(crate::rare::sequential::GATE_JSON),
+            &dir.join(crate::stats::sequential::GATE_JSON),
             serde_json::to_string_pretty(g)?.as_bytes(),
         )?;
         if !opts.quiet {
@@ -366,6 +355,7 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         }
     }
     let (requirements, summary_md) = aggregate_run(&dir, study, &mut meta, t_start)?;
+    let sobol_runs = sobol_if_asked(study, backend, &dir, opts.quiet)?;
     let samples_done = match &gate {
         Some(_) => saved_ranges(&dir)?.iter().map(|&(a, b)| b - a).sum(),
         None => study.samples,
@@ -377,7 +367,26 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         requirements,
         summary_md,
         shard: None,
+        sobol_runs,
     })
+}
+
+/// `[sensitivity] method = "sobol"`: the Saltelli design of `study` (its `n_base`) evaluated into
+/// the finished run directory `dir` ([`super::sobol::add_to_run`]); the runs it took. `None` when
+/// the study does not ask for the indices. (A run and a merge end with it, so every finished run
+/// directory of such a study has its `sobol.parquet`; a shard has none.)
+pub fn sobol_if_asked(
+    study: &Study,
+    backend: &dyn Backend,
+    dir: &Path,
+    quiet: bool,
+) -> Result<Option<usize>> {
+    if study.sensitivity.method != crate::study::SensitivityMethod::Sobol {
+        return Ok(None);
+    }
+    let s = super::sobol::add_to_run(study, backend, dir, quiet)
+        .context("the Sobol' indices of [sensitivity] method = \"sobol\"")?;
+    Ok(Some(s.runs))
 }
 
 /// Makes a run directory whose saved batches cover every sample of `study` into a finished
@@ -432,7 +441,7 @@ pub fn aggregate_run(
         stats::requirements::check_requirements_table(study, &table)?
     };
     // A sequential run's probability requirements were decided by its gate (gate.json).
-    crate::rare::sequential::apply_saved(&dir, &mut requirements);
+    crate::stats::sequential::apply_saved(&dir, &mut requirements);
     // The readers' view of the run: everything below is made from the directory alone.
     meta.status = RunStatus::Complete;
     meta.timings_s.aggregate_and_write = Some(t3.elapsed().as_secs_f64());
@@ -454,96 +463,11 @@ pub fn aggregate_run(
     Ok((requirements, summary_md))
 }
 
-/// A backend with the recovery rules of a long study: a batch that does not fit the device is
-/// split in halves and retried; any other device failure moves this batch and every later one to
-/// the CPU reference path. Every such event is said once on stderr and kept for run.json.
-pub struct Resilient<'a> {
-    primary: &'a dyn Backend,
-    cpu: crate::backend::cpu::CpuBackend,
-    on_cpu: bool,
-    quiet: bool,
-    /// What happened, in words.
-    pub events: Vec<String>,
-}
-
-impl<'a> Resilient<'a> {
-    pub fn new(primary: &'a dyn Backend, quiet: bool) -> Self {
-        Resilient {
-            primary,
-            cpu: crate::backend::cpu::CpuBackend::new(crate::backend::cpu::Precision::F64),
-            on_cpu: false,
-            quiet,
-            events: Vec::new(),
-        }
-    }
-
-    fn say(&mut self, msg: String) {
-        if !self.quiet {
-            eprintln!("{msg}");
-        }
-        self.events.push(msg);
-    }
-
-    /// Runs one batch, recovering as described above.
-    pub fn run(
-        &mut self,
-        setup: &crate::sim::Setup<f64>,
-        instances: &[crate::sim::Instance<f64>],
-        traces: &[TraceRequest],
-    ) -> Result<crate::backend::BatchResult> {
-        use crate::backend::BackendError;
-        if self.primary.name() == "cpu" {
-            // The CPU path is its own fallback (with its own threads and precision).
-            return Ok(self.primary.run(setup, instances, traces)?);
-        }
-        if self.on_cpu {
-            return Ok(self.cpu.run(setup, instances, traces)?);
-        }
-        match self.primary.run(setup, instances, traces) {
-            Ok(r) => Ok(r),
-            Err(BackendError::OutOfMemory(m)) if instances.len() > 1 => {
-                let half = instances.len() / 2;
-                self.say(format!(
-                    "{}: a batch of {} instances does not fit ({m}); retrying as two of {} and {}",
-                    self.primary.name(),
-                    instances.len(),
-                    half,
-                    instances.len() - half
-                ));
-                let (ta, tb): (Vec<TraceRequest>, Vec<TraceRequest>) =
-                    traces.iter().partition(|t| t.index < half);
-                let tb: Vec<_> = tb
-                    .into_iter()
-                    .map(|t: TraceRequest| TraceRequest {
-                        index: t.index - half,
-                        ..t
-                    })
-                    .collect();
-                let mut a = self.run(setup, &instances[..half], &ta)?;
-                let b = self.run(setup, &instances[half..], &tb)?;
-                a.outcomes.extend(b.outcomes);
-                a.traces
-                    .extend(b.traces.into_iter().map(|(i, r)| (i + half, r)));
-                Ok(a)
-            }
-            Err(BackendError::Interrupted) => Err(BackendError::Interrupted.into()),
-            Err(e) => {
-                self.say(format!(
-                    "{} failed ({e}); this batch and the rest run on the CPU reference path",
-                    self.primary.name()
-                ));
-                self.on_cpu = true;
-                Ok(self.cpu.run(setup, instances, traces)?)
-            }
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    const QUICK: &str = include_str!("../studies/quick.toml");
+    const QUICK: &str = include_str!("../../studies/quick.toml");
 
     /// A run directory holding `study`'s resolved file, as a run leaves it.
     fn run_dir_with(study: &Study, tag: &str) -> PathBuf {

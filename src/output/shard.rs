@@ -5,12 +5,25 @@
 //! depends only on (N, M, K), and a sample's result only on (study, seed, sample), so M shards
 //! run anywhere give, merged, the run of one machine.
 
-use super::{refuse, Refused};
 use crate::output::{self, run_dir::SHARD_MANIFEST};
 use crate::study::Study;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+
+/// Bad input to a cluster command (a shard spec, a shard directory, a merge that cannot be
+/// made): exit code 2, the message names what is wrong.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Refused(pub String);
+
+/// Returns a [`Refused`] error (as `anyhow`) with the formatted message.
+macro_rules! refuse {
+    ($($arg:tt)*) => {
+        return Err(anyhow::Error::from($crate::output::shard::Refused(format!($($arg)*))))
+    };
+}
+pub(crate) use refuse;
 
 /// Shard `index` of `count` (0-based: `index` in `0..count`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -4,9 +4,10 @@
 //! methods and the counterexample replayed (its three errors inside their funnels and its
 //! inputs). [`rare_body`] and [`falsify_body`] are the sections of `report.html`
 //! (`crate::report::sections::search`, from rare.json / falsify.json); [`rare_page`] and
-//! [`falsify_page`] wrap the same bodies as the `rare.html` / `falsify.html` the commands write.
+//! [`falsify_page`] wrap the same bodies as the `rare.html` / `falsify.html` the commands write
+//! ([`write_rare_page`], [`write_falsify_page`], from the JSON files alone).
 
-use super::drive::{FalsifyReport, PointReport, RareReport};
+use crate::output::search::{read_falsify, read_rare, FalsifyReport, PointReport, RareReport};
 use crate::report::svg::{color, escape, fmt_sig, Layer, Plot, Stroke};
 use crate::sim::TraceRow;
 
@@ -189,7 +190,7 @@ pub fn falsify_page(r: &FalsifyReport, trace: Option<&[TraceRow]>) -> String {
 /// What a falsification search shows (HTML): both methods (`table.falsify-summary`), the best
 /// score so far against simulations, the best point and, with `trace`, its run replayed.
 pub fn falsify_body(r: &FalsifyReport, trace: Option<&[TraceRow]>) -> String {
-    let first = |s: &super::drive::SearchSummary| match s.first_failure {
+    let first = |s: &crate::output::search::SearchSummary| match s.first_failure {
         Some(n) => format!("first failure after {n} simulations"),
         None => format!("no failure in {} simulations", s.evaluations),
     };
@@ -234,7 +235,7 @@ pub fn falsify_body(r: &FalsifyReport, trace: Option<&[TraceRow]>) -> String {
         ));
     }
     b.push_str("</table>");
-    let series = |s: &super::drive::SearchSummary| {
+    let series = |s: &crate::output::search::SearchSummary| {
         let mut best = f64::INFINITY;
         let mut x = Vec::new();
         let mut y = Vec::new();
@@ -330,4 +331,23 @@ pub fn falsify_body(r: &FalsifyReport, trace: Option<&[TraceRow]>) -> String {
         ));
     }
     b
+}
+
+/// Writes `dir/rare.html` from `dir/rare.json`.
+pub fn write_rare_page(dir: &std::path::Path) -> anyhow::Result<()> {
+    let r = read_rare(dir)?;
+    crate::output::atomic_write(&dir.join("rare.html"), rare_page(&r).as_bytes())
+}
+
+/// Writes `dir/falsify.html` from `dir/falsify.json`, with the best point replayed from its
+/// pinned study (where falsify.json says it was written) when it has one.
+pub fn write_falsify_page(dir: &std::path::Path) -> anyhow::Result<()> {
+    let r = read_falsify(dir)?;
+    let trace = r.cmaes.best.pinned.as_ref().and_then(|d| {
+        super::sections::search::replay_pinned(std::path::Path::new(d), &r.controller).ok()
+    });
+    crate::output::atomic_write(
+        &dir.join("falsify.html"),
+        falsify_page(&r, trace.as_deref()).as_bytes(),
+    )
 }

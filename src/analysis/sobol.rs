@@ -13,8 +13,8 @@
 //! or stopped counts as settling at the horizon).
 
 use crate::backend::Backend;
+use crate::engine::Engine;
 use crate::output::{atomic_write, write_parquet};
-use crate::run::Resilient;
 use crate::sim::{Instance, Outcome, Status};
 use crate::stats::sobol::{estimate, Saltelli};
 use crate::study::Study;
@@ -34,8 +34,7 @@ pub const SOBOL_METRICS: [&str; 5] = [
 ];
 /// Bootstrap resamples of the intervals.
 pub const N_BOOT: usize = 200;
-/// The file written.
-pub const SOBOL_FILE: &str = "sobol.parquet";
+pub use crate::output::SOBOL_FILE;
 /// Instances per backend call.
 const BATCH: usize = 4096;
 
@@ -118,7 +117,7 @@ pub fn run_sobol(
     // A run directory of the same study may take the indices (its report then shows them).
     let resolved = out.join(crate::output::run_dir::STUDY_RESOLVED);
     if resolved.exists() {
-        crate::run::resume_study(out, study, Path::new(&study.source_name))?;
+        crate::analysis::run::resume_study(out, study, Path::new(&study.source_name))?;
     }
     let d = study.quantities.len();
     let design = Saltelli::new(n_base, d, study.seed)
@@ -126,7 +125,7 @@ pub fn run_sobol(
     let instances: Vec<Instance<f64>> = (0..design.runs())
         .map(|r| instance_at(study, &design.point(r)))
         .collect();
-    let mut resilient = Resilient::new(backend, quiet);
+    let mut engine = Engine::new(backend, quiet);
     let (mut c_col, mut q_col, mut m_col) = (Vec::new(), Vec::new(), Vec::new());
     let mut vals: [Vec<Option<f64>>; 8] = Default::default();
     let mut runs = 0;
@@ -134,8 +133,8 @@ pub fn run_sobol(
         let setup = study.setup(c);
         let mut outcomes = Vec::with_capacity(instances.len());
         for chunk in instances.chunks(BATCH) {
-            let res = resilient
-                .run(&setup, chunk, &[])
+            let res = engine
+                .evaluate(&setup, chunk, &[])
                 .with_context(|| format!("integrating the Sobol design of {}", nc.name))?;
             outcomes.extend(res.outcomes);
         }
