@@ -17,7 +17,6 @@ pub mod cluster;
 pub mod control;
 pub mod cpu;
 pub mod engine;
-pub mod lanes;
 pub mod markdown;
 pub mod model;
 pub mod output;

@@ -6,7 +6,7 @@
 //! so does the scalar mode ([`CpuBackend::scalar`]), kept as the benchmark's baseline.
 
 use super::{Backend, BackendError, BatchResult, TraceRequest};
-use crate::lanes::{PackF32, PackF64};
+use crate::real::lanes::{PackF32, PackF64};
 use crate::sim::pack::simulate_pack;
 use crate::sim::sampled::run_sampled;
 use crate::sim::{simulate, Instance, Outcome, Setup};

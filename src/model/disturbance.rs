@@ -91,7 +91,8 @@ impl<T: Real> Disturbance<T> {
     pub fn gather<'a, L: Num<Scalar = T>>(
         lane: impl Fn(usize) -> &'a Disturbance<T>,
     ) -> Disturbance<L> {
-        let field = |f: &dyn Fn(&Disturbance<T>) -> T| crate::lanes::from_fn::<L>(|i| f(lane(i)));
+        let field =
+            |f: &dyn Fn(&Disturbance<T>) -> T| crate::real::lanes::from_fn::<L>(|i| f(lane(i)));
         Disturbance {
             channels: std::array::from_fn(|c| DisturbanceChannel {
                 bias: field(&|d| d.channels[c].bias),

@@ -12,8 +12,8 @@ use super::{
     dynamics_at, initial_state, rk4_step, state, Instance, Outcome, PointView, Setup, State,
     TimeTerms, Track,
 };
-use crate::lanes::{from_fn, MAX_LANES};
 use crate::model::{Disturbance, Vehicle};
+use crate::real::lanes::{from_fn, MAX_LANES};
 use crate::real::Mask as _;
 use crate::sea::SeaParams;
 use crate::{Num, Real};
@@ -210,7 +210,7 @@ fn refill<L: Num>(
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::lanes::{PackF32, PackF64};
+    use crate::real::lanes::{PackF32, PackF64};
     use crate::scenario::{paper_instance, paper_setup};
     use crate::sim::simulate;
 

@@ -18,8 +18,8 @@ use super::{
     breach_bits, init_controller, law_at, plant_at, rk4_step, state, trace_row, Instance, Outcome,
     PointView, Setup, State, TimeTerms, TraceRow, Track,
 };
-use crate::lanes::{from_fn, MAX_LANES};
 use crate::model::{Attitude, Disturbance, Vehicle};
+use crate::real::lanes::{from_fn, MAX_LANES};
 use crate::sea::sensor::{Sensors, MEASURED_N};
 use crate::sea::{actuator, SeaParams, MAX_DELAY_SAMPLES};
 use crate::{Num, Real};
@@ -444,7 +444,7 @@ pub fn run_sampled<L: Num>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lanes::{PackF32, PackF64};
+    use crate::real::lanes::{PackF32, PackF64};
     use crate::scenario::{paper_instance, paper_setup};
     use crate::sea::{Schedule, SeaParams, N_SENSOR_GROUPS};
 

@@ -5,8 +5,8 @@
 //! `x_0 = sigma n_0`, `x_{k+1} = a x_k + sigma sqrt(1 - a^2) n_{k+1}`, `a = exp(-dt/T)`, with `n_k`
 //! the normal of the Threefry words at counter `(sample, 5 step + channel)` on `Stream::Current`.
 
-use auvmc::lanes::{PackF32, PackF64};
 use auvmc::model::{Disturbance, GaussMarkov, Sine};
+use auvmc::real::lanes::{PackF32, PackF64};
 use auvmc::rng::{self, Stream};
 use auvmc::{Num, Real};
 

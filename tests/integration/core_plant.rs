@@ -2,8 +2,8 @@
 //! controllers' model of the plant (its drift and input gain) against the plant and eq. (2).
 
 use auvmc::control::Law;
-use auvmc::lanes::PackF64;
 use auvmc::model::{Disturbance, Vehicle, VEHICLE_PARAMS};
+use auvmc::real::lanes::PackF64;
 use auvmc::scenario::{paper_instance, paper_setup};
 use auvmc::sim::{simulate, state, Instance, Setup, Status};
 use auvmc::Num;

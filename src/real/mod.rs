@@ -3,7 +3,7 @@
 //! [`Num`] is what the closed loop needs: arithmetic, a handful of transcendental functions,
 //! lane-wise comparisons giving a mask, and a select. It is implemented by the scalars `f64` (the
 //! reference) and `f32` (the mirror of the GPU shaders), and by SIMD packs of them
-//! ([`crate::lanes`]: 4 `f64` or 8 `f32` instances per register), so that one implementation of
+//! ([`crate::real::lanes`]: 4 `f64` or 8 `f32` instances per register), so that one implementation of
 //! the model and the controller integrates one instance or a pack of instances in lockstep.
 //!
 //! [`Real`] is a scalar [`Num`]: it adds ordering and the conversions that the drivers, the
@@ -14,6 +14,8 @@
 //! rounded value). The scalars evaluate them on a splatted pack and take lane 0, so that an
 //! instance integrated alone and the same instance integrated in any lane of a pack give
 //! bit-identical results (tested in `sim::pack`).
+
+pub mod lanes;
 
 use std::ops::{
     Add, AddAssign, BitAnd, BitOr, Div, DivAssign, Mul, MulAssign, Neg, Not, Sub, SubAssign,
@@ -254,8 +256,8 @@ macro_rules! scalar_num {
 }
 
 // The one-argument functions that go through a splatted pack.
-scalar_num!(f64, crate::lanes::PackF64, exp, ln, ln_1p, tanh);
-scalar_num!(f32, crate::lanes::PackF32, exp, ln, ln_1p, tanh);
+scalar_num!(f64, crate::real::lanes::PackF64, exp, ln, ln_1p, tanh);
+scalar_num!(f32, crate::real::lanes::PackF32, exp, ln, ln_1p, tanh);
 
 /// `sign(x) sqrt(|x|)`, the finite-time power `sig(x)^(1/2)` (0 at 0).
 #[inline(always)]
