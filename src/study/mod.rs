@@ -13,6 +13,7 @@ pub mod dist;
 pub mod error;
 pub mod quantity;
 mod resolve;
+pub mod saltelli;
 pub mod sampler;
 pub mod schema;
 pub mod sea;
@@ -119,7 +120,7 @@ pub struct Requirements {
     /// The controllers the requirements apply to (default: all).
     pub controllers: Vec<String>,
     /// Stop sampling as soon as every probability requirement is decided by the anytime-valid
-    /// gate of `crate::rare::gate` (default false).
+    /// gate of `crate::stats::gate` (default false).
     pub sequential: bool,
 }
 

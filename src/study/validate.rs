@@ -643,7 +643,7 @@ fn output(s: &Study) -> Result<(), Issue> {
 }
 
 fn sensitivity(s: &Study) -> Result<(), Issue> {
-    use crate::stats::sobol::{check_n_base, SobolError, MAX_INPUTS, MAX_N_BASE};
+    use super::saltelli::{check_n_base, SobolError, MAX_INPUTS, MAX_N_BASE};
     let n = s.sensitivity.n_base;
     if let Err(e) = check_n_base(n) {
         let hint = match e {
