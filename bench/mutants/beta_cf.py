@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""Probes of `beta_cf` and `reg_inc_beta` (src/stats/intervals.rs) behind three entries of
-docs/testing.md ("Fourteenth round" and "Surviving mutants"). A replica in Python floats (the
+"""Probes of `beta_cf` and `reg_inc_beta` (src/stats/intervals.rs) behind the entries of
+`src/stats/intervals.rs` in docs/testing.md ("Surviving mutants") and the unit test
+`incomplete_beta_small_a_just_above_the_mean`. A replica in Python floats (the
 same operations in the same order as the Rust code; `math.lgamma` stands in for `ln_beta`).
 
     python3 bench/mutants/beta_cf.py            # all three probes, ~1 min

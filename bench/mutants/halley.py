@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """How much of a starting error one Halley step on Phi(x) - p removes: the step of
 `normal_quantile` (src/study/dist.rs) from a start x0 = x (1 + d), with Python's `math.erfc`
-for the CDF and `statistics.NormalDist` for the true quantile x. Behind the fourteenth round's
-`acklam_lower` paragraph in docs/testing.md.
+for the CDF and `statistics.NormalDist` for the true quantile x. Behind the `normal_quantile` and
+`acklam_lower` entries of docs/testing.md ("Surviving mutants").
 
     python3 bench/mutants/halley.py
 """
