@@ -1,6 +1,7 @@
 //! The one integration-test binary (ripgrep style: one binary, many modules, so polars and wgpu
 //! are linked once).
 
+mod architecture;
 mod bounded;
 mod cases;
 mod cli;

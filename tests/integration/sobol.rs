@@ -278,3 +278,90 @@ fn sobol_command_writes_the_indices_and_says_the_cost() {
     assert!(spear.join("sensitivity.parquet").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_merged_run_and_every_sweep_point_get_the_indices_of_one_run() {
+    // `[sensitivity] method = "sobol"`: the run analysis computes the indices, so the merge of
+    // two shards and each point of a sweep give what one machine's run gives (the design depends
+    // on the study only), and a shard gives none.
+    let dir = temp("merge");
+    let p = tiny_study(&dir, "[sensitivity]\nmethod = \"sobol\"\nn_base = 8\n");
+    let ps = p.to_str().unwrap();
+    let one = dir.join("one");
+    let out = auvmc(&[
+        "run",
+        ps,
+        "--out",
+        one.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--quiet",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut shards = Vec::new();
+    for k in 0..2 {
+        let s = dir.join(format!("s{k}"));
+        let spec = format!("{k}/2");
+        let out = auvmc(&[
+            "run",
+            ps,
+            "--shard",
+            &spec,
+            "--out",
+            s.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--quiet",
+        ]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{err}");
+        assert!(err.contains("a shard computes no indices"), "{err}");
+        assert!(!s.join("sobol.parquet").exists());
+        shards.push(s.to_str().unwrap().to_string());
+    }
+    let merged = dir.join("merged");
+    let mut args = vec!["merge", merged.to_str().unwrap(), "--backend", "cpu"];
+    args.extend(shards.iter().map(String::as_str));
+    let out = auvmc(&args);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = |d: &std::path::Path| std::fs::read(d.join("sobol.parquet")).unwrap();
+    assert_eq!(
+        bytes(&merged),
+        bytes(&one),
+        "the merge's indices differ from one run's"
+    );
+    // A sweep of one key at two values: each point a run of its own study, with its indices;
+    // at the study's own value the point is the run above.
+    let sw = tiny_study(
+        &dir,
+        "[sensitivity]\nmethod = \"sobol\"\nn_base = 8\n\n[sweep]\n\"controller.tblf.rho.k\" = [1.0, 2.0]\n",
+    );
+    let swd = dir.join("sweep");
+    let out = auvmc(&[
+        "run",
+        sw.to_str().unwrap(),
+        "--out",
+        swd.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--quiet",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(matches!(out.status.code(), Some(0 | 1)), "{err}");
+    let (a, b) = (
+        bytes(&swd.join("points/0000")),
+        bytes(&swd.join("points/0001")),
+    );
+    assert_ne!(a, b, "the swept gain changed no index");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
