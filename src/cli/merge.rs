@@ -41,31 +41,24 @@ pub fn run(args: MergeArgs) -> Result<u8, Failure> {
     } else {
         Box::new(auvmc::backend::cpu_backend(threads))
     };
-    if shard_dirs
+    let command_line: Vec<String> = std::env::args().collect();
+    let b = backend.as_ref();
+    let (summary_md, dir, verdict, what) = if shard_dirs
         .first()
         .is_some_and(|d| auvmc::output::sweep::is_sweep_dir(d))
     {
-        let res = auvmc::analysis::sweep::merge_sweep(
-            &out_dir,
-            &shard_dirs,
-            std::env::args().collect(),
-            backend.as_ref(),
-        )?;
-        println!("{}", res.summary_md);
-        println!(
-            "merged {} shards of a sweep: {}",
-            shard_dirs.len(),
-            res.dir.display()
-        );
-        return Ok(verdict_code(res.verdict()));
-    }
-    let res = auvmc::analysis::merge::merge(
-        &out_dir,
-        &shard_dirs,
-        std::env::args().collect(),
-        backend.as_ref(),
-    )?;
-    println!("{}", res.summary_md);
-    println!("merged {} shards: {}", res.shards, res.dir.display());
-    Ok(verdict_code(res.verdict()))
+        let r = auvmc::analysis::sweep::merge_sweep(&out_dir, &shard_dirs, command_line, b)?;
+        (
+            r.summary_md.clone(),
+            r.dir.clone(),
+            r.verdict(),
+            "shards of a sweep",
+        )
+    } else {
+        let r = auvmc::analysis::merge::merge(&out_dir, &shard_dirs, command_line, b)?;
+        (r.summary_md.clone(), r.dir.clone(), r.verdict(), "shards")
+    };
+    println!("{summary_md}");
+    println!("merged {} {what}: {}", shard_dirs.len(), dir.display());
+    Ok(verdict_code(verdict))
 }

@@ -24,17 +24,17 @@ pub fn present(dir: &Path) -> bool {
 
 /// `rare.json` of `dir`.
 pub fn read_rare(dir: &Path) -> Result<RareReport> {
-    let path = dir.join(RARE_JSON);
-    let text =
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+    read_json(&dir.join(RARE_JSON))
 }
 
 /// `falsify.json` of `dir`.
 pub fn read_falsify(dir: &Path) -> Result<FalsifyReport> {
-    let path = dir.join(FALSIFY_JSON);
+    read_json(&dir.join(FALSIFY_JSON))
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     let text =
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
 }
 
