@@ -91,6 +91,20 @@ impl<'a> Engine<'a> {
         self.interrupt.load(Ordering::SeqCst)
     }
 
+    /// The progress bar's message (e.g. the best result so far).
+    pub fn message(&self, msg: &str) {
+        self.progress.set_message(msg.to_string());
+    }
+
+    /// A line on stderr that does not garble the progress bar.
+    pub fn println(&self, line: &str) {
+        if self.progress.is_hidden() {
+            eprintln!("{line}");
+        } else {
+            self.progress.println(line);
+        }
+    }
+
     /// Clears the progress bar (the evaluation is over).
     pub fn finish(&self) {
         self.progress.finish_and_clear();

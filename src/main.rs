@@ -50,6 +50,8 @@ enum Command {
     K8s(cli::k8s::K8sArgs),
     /// Sobol' indices of the study's uncertain quantities from a Saltelli design (n_base (d + 2) runs per controller); writes DIR/sobol.parquet.
     Sobol(cli::sobol::SobolArgs),
+    /// Tune the gains of [tune] for the requirement under uncertainty (CMA-ES on common random numbers), then validate them on fresh samples.
+    Tune(cli::tune::TuneArgs),
 }
 
 fn main() -> ExitCode {
@@ -78,6 +80,7 @@ fn main() -> ExitCode {
         Some(Command::Slurm(args)) => cli::slurm::run(args),
         Some(Command::K8s(args)) => cli::k8s::run(args),
         Some(Command::Sobol(args)) => cli::sobol::run(args),
+        Some(Command::Tune(args)) => cli::tune::run(args),
         None => cli::run::run(cli.run),
     };
     match result {

@@ -9,6 +9,8 @@
 //! - [`sobol`]: Sobol' indices from a Saltelli design;
 //! - [`rare`]: a rare failure probability by subset simulation;
 //! - [`falsify`]: a search for one failing run;
+//! - [`tune`]: gains that hold the requirement under uncertainty (CMA-ES on common random
+//!   numbers, then a validation run on fresh samples);
 //! - [`search`]: what `rare` and `falsify` share (the quantity space as a batch function).
 
 pub mod falsify;
@@ -18,3 +20,4 @@ pub mod run;
 pub mod search;
 pub mod sobol;
 pub mod sweep;
+pub mod tune;

@@ -18,6 +18,7 @@ pub mod run;
 pub mod search;
 pub mod slurm;
 pub mod sobol;
+pub mod tune;
 pub mod validate;
 pub mod verify;
 

@@ -15,6 +15,11 @@ pub struct ReportArgs {
 
 pub fn run(args: ReportArgs) -> Result<u8, Failure> {
     let run_dir = args.run_dir;
+    if auvmc::output::tune::is_tune_dir(&run_dir) {
+        let path = auvmc::report::tune::render(&run_dir)?;
+        println!("report: {}", path.display());
+        return Ok(0);
+    }
     if auvmc::output::sweep::is_sweep_dir(&run_dir) {
         let d = auvmc::output::sweep::load(&run_dir)
             .with_context(|| format!("reading the sweep directory {}", run_dir.display()))?;

@@ -16,6 +16,7 @@ pub mod search;
 pub mod shard;
 pub mod sweep;
 pub mod traces;
+pub mod tune;
 
 /// The Sobol' indices of a run directory (or of `auvmc sobol --out DIR`).
 pub const SOBOL_FILE: &str = "sobol.parquet";

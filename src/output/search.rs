@@ -32,7 +32,8 @@ pub fn read_falsify(dir: &Path) -> Result<FalsifyReport> {
     read_json(&dir.join(FALSIFY_JSON))
 }
 
-fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+/// A JSON file of the output directory, parsed.
+pub(crate) fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))

@@ -20,6 +20,7 @@ pub mod search_page;
 pub mod sections;
 pub mod svg;
 pub mod sweep;
+pub mod tune;
 
 pub use crate::replay::{replay, replay_with, reproduce_command, shell_quote};
 
@@ -165,6 +166,14 @@ pub fn render(run_dir: &Path) -> Result<PathBuf> {
 
 /// Renders `report.html` of a run directory already read (see [`render`]).
 pub fn render_data(d: &data::RunData) -> Result<PathBuf> {
+    let html = page::html(&run_page(d));
+    let path = d.dir.join(REPORT_FILE);
+    crate::output::atomic_write(&path, html.as_bytes())?;
+    Ok(path)
+}
+
+/// The page of a run directory already read (its worst cases replayed).
+pub fn run_page(d: &data::RunData) -> page::Page {
     let sampler = d.study.sampler();
     let k = d.study.output.worst_cases as usize;
     let (cases, left_out) = select_cases(&d.rows, &d.controllers, k, MAX_FAILURE_CASES);
@@ -177,7 +186,7 @@ pub fn render_data(d: &data::RunData) -> Result<PathBuf> {
         })
         .collect();
     let nominal = nominal_traces(d, &sampler);
-    let page = sections::build(
+    sections::build(
         d,
         &sections::Extras {
             cases: &cases,
@@ -185,11 +194,7 @@ pub fn render_data(d: &data::RunData) -> Result<PathBuf> {
             replays: &replays,
             nominal: &nominal,
         },
-    );
-    let html = page::html(&page);
-    let path = d.dir.join(REPORT_FILE);
-    crate::output::atomic_write(&path, html.as_bytes())?;
-    Ok(path)
+    )
 }
 
 #[cfg(test)]

@@ -18,6 +18,7 @@ pub mod sampler;
 pub mod schema;
 pub mod sea;
 pub mod sweep;
+pub mod tune;
 mod validate;
 mod write;
 
@@ -175,6 +176,8 @@ pub struct Study {
     pub sea: sea::SeaSpec,
     /// `[sweep]`: the keys swept and their values (`None`: a single study).
     pub sweep: Option<sweep::SweepSpec>,
+    /// `[tune]`: what `auvmc tune` moves and how it judges it (`None`: no tuning table).
+    pub tune: Option<tune::TuneSpec>,
     /// The file name the study came from (as given to [`load_study`] / [`parse_study`]).
     pub source_name: String,
 }
@@ -298,8 +301,12 @@ pub fn parse_study(text: &str, file_name: &str) -> Result<Study, StudyError> {
     };
     let study = resolve::resolve(&file, raw_quantities, file_name).map_err(located)?;
     validate::validate(&study).map_err(located)?;
-    match doc.get_ref().get("sweep") {
-        Some(v) => sweep::attach(study, v, text, file_name),
+    let study = match doc.get_ref().get("sweep") {
+        Some(v) => sweep::attach(study, v, text, file_name)?,
+        None => study,
+    };
+    match doc.get_ref().get("tune") {
+        Some(v) => tune::attach(study, v, text, file_name),
         None => Ok(study),
     }
 }

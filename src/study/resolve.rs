@@ -587,6 +587,7 @@ pub(crate) fn resolve(
         },
         sea,
         sweep: None,
+        tune: None,
         source_name: file_name.to_string(),
     })
 }

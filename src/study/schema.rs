@@ -49,6 +49,9 @@ pub struct StudyFile {
     /// `[sweep]` (walked by `study::sweep` from the spanned document).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sweep: Option<toml::Table>,
+    /// `[tune]` (walked by `study::tune` from the spanned document).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tune: Option<toml::Table>,
 }
 
 /// A study seed: a TOML integer (0 ..= 2^63-1) or a string of decimal digits (any `u64`).

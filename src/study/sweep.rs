@@ -95,9 +95,10 @@ const NOT_SWEPT: [(&str, &str); 6] = [
 ];
 
 /// A resolved study as a TOML table (without its sweep).
-fn base_table(study: &Study) -> toml::Table {
+pub(crate) fn base_table(study: &Study) -> toml::Table {
     let mut s = study.clone();
     s.sweep = None;
+    s.tune = None;
     toml::Table::try_from(super::write::to_file(&s)).expect("the study serialises")
 }
 
@@ -142,7 +143,11 @@ fn numeric_keys(t: &toml::Table) -> Vec<String> {
 }
 
 /// Why `key` cannot be swept in `study`, as (message, hint); `None` when it can.
-fn refusal(study: &Study, table: &toml::Table, key: &str) -> Option<(ErrorKind, String, String)> {
+pub(crate) fn refusal(
+    study: &Study,
+    table: &toml::Table,
+    key: &str,
+) -> Option<(ErrorKind, String, String)> {
     for (p, why) in NOT_SWEPT {
         if key == p || key.starts_with(&format!("{p}.")) {
             return Some((
@@ -185,6 +190,15 @@ fn refusal(study: &Study, table: &toml::Table, key: &str) -> Option<(ErrorKind, 
         ));
     }
     None
+}
+
+/// The number at dotted `key` of a study's table ([`base_table`]).
+pub(crate) fn value_of(t: &toml::Table, key: &str) -> Option<f64> {
+    match lookup(t, key)? {
+        toml::Value::Integer(i) => Some(*i as f64),
+        toml::Value::Float(f) => Some(*f),
+        _ => None,
+    }
 }
 
 /// The value at dotted `key` (controllers by name or index).
@@ -236,14 +250,31 @@ pub fn point_study(base: &Study, values: &[f64]) -> Result<Study, StudyError> {
             "the study has no [sweep]",
         )
     })?;
+    let keys: Vec<String> = spec.axes.iter().map(|a| a.key.clone()).collect();
+    let mut s = set_keys(base, &keys, values, "[sweep]")?;
+    s.sweep = None;
+    Ok(s)
+}
+
+/// `base` with every dotted key of `keys` set to its value of `values` (controllers by name or
+/// index; a whole-number key takes whole numbers only), re-read and validated as a study, so a
+/// value outside a key's domain is refused with the study's own message (prefixed by `what`, the
+/// table that asked: `[sweep]`, `[tune]`). Its sweep and tune are dropped; the seed, samples and
+/// quantities are `base`'s.
+pub fn set_keys(
+    base: &Study,
+    keys: &[String],
+    values: &[f64],
+    what: &str,
+) -> Result<Study, StudyError> {
     let mut table = base_table(base);
     let mut label = Vec::new();
-    for (axis, &v) in spec.axes.iter().zip(values) {
-        let slot = lookup_mut(&mut table, &axis.key).ok_or_else(|| {
+    for (key, &v) in keys.iter().zip(values) {
+        let slot = lookup_mut(&mut table, key).ok_or_else(|| {
             StudyError::new(
                 ErrorKind::UnknownKey,
                 &base.source_name,
-                format!("[sweep] `{}` is not a numeric key of this study", axis.key),
+                format!("{what} `{key}` is not a numeric key of this study"),
             )
         })?;
         *slot = match slot {
@@ -252,22 +283,26 @@ pub fn point_study(base: &Study, values: &[f64]) -> Result<Study, StudyError> {
                     return Err(StudyError::new(
                         ErrorKind::Invalid,
                         &base.source_name,
-                        format!("[sweep] `{}` = {v}: this key takes whole numbers", axis.key),
+                        format!("{what} `{key}` = {v}: this key takes whole numbers"),
                     ));
                 }
                 toml::Value::Integer(v as i64)
             }
             _ => toml::Value::Float(v),
         };
-        label.push(format!("{} = {v}", axis.key));
+        label.push(format!("{key} = {v}"));
     }
     let text = toml::to_string(&table).expect("a table serialises");
-    let name = format!("{} [sweep point {}]", base.source_name, label.join(", "));
+    let name = if what == "[sweep]" {
+        format!("{} [sweep point {}]", base.source_name, label.join(", "))
+    } else {
+        format!("{} [{what} {}]", base.source_name, label.join(", "))
+    };
     let mut s = super::parse_study(&text, &name).map_err(|e| {
         StudyError::new(
             ErrorKind::Invalid,
             &base.source_name,
-            format!("[sweep] {}: {}", label.join(", "), e.message()),
+            format!("{what} {}: {}", label.join(", "), e.message()),
         )
         .with_hint(e.hint().map(str::to_string))
     })?;

@@ -226,6 +226,8 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
         current: None,
         // Written by `resolved_toml` itself, in the order of its axes.
         sweep: None,
+        // Written by `resolved_toml` itself, in the order of its keys.
+        tune: None,
     }
     .with_sea(&s.sea)
 }
@@ -345,6 +347,13 @@ pub(crate) fn resolved_toml(s: &Study) -> String {
         out.push_str("\n[sweep]\n");
         for (k, v) in super::sweep::to_table(sw) {
             let _ = writeln!(out, "{} = {}", key(&k), value(&v));
+        }
+    }
+    // `[tune]` with its keys in the order of the file.
+    if let Some(t) = &s.tune {
+        out.push_str("\n[tune]\n");
+        for line in super::tune::to_lines(t) {
+            let _ = writeln!(out, "{line}");
         }
     }
     out

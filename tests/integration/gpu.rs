@@ -19,7 +19,7 @@ use std::sync::OnceLock;
 static GPU: OnceLock<Option<GpuBackend>> = OnceLock::new();
 
 /// The shared backend, or `None` (skip) without an adapter; under `CI=true` no adapter fails.
-fn gpu() -> Option<&'static GpuBackend> {
+pub fn gpu() -> Option<&'static GpuBackend> {
     GPU.get_or_init(|| match GpuBackend::new() {
         Ok(g) => {
             eprintln!("gpu tests on {}", g.device());

@@ -32,4 +32,5 @@ mod stats;
 mod study;
 mod study_fuzz;
 mod sweep;
+mod tune;
 mod verdict;
