@@ -9,6 +9,7 @@
 //! Errors are [`StudyError`]s with the file, line, column and a hint; nothing here panics on a
 //! bad file.
 
+pub mod correlation;
 pub mod dist;
 pub mod error;
 pub mod quantity;
@@ -22,6 +23,7 @@ mod write;
 
 use std::path::{Path as FsPath, PathBuf};
 
+pub use correlation::{Correlation, CorrelationKind};
 pub use dist::{normal_cdf, normal_quantile, Distribution};
 pub use error::{ErrorKind, StudyError};
 pub use quantity::{catalogue_names, quantity_id, QuantityRef};
@@ -166,6 +168,10 @@ pub struct Study {
     pub controllers: Vec<NamedController>,
     /// Uncertain quantities in catalogue-id order.
     pub quantities: Vec<Quantity>,
+    /// `[[correlation]]` blocks of quantities drawn with a Gaussian copula (empty: every
+    /// quantity independent).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub correlations: Vec<Correlation>,
     pub requirements: Requirements,
     pub output: OutputSpec,
     /// `[sensitivity]`.
@@ -243,6 +249,13 @@ impl Study {
     /// The semantic checks (also run by [`parse_study`]); errors carry no line or column.
     pub fn validate(&self) -> Result<(), StudyError> {
         validate::validate(self).map_err(|i| i.into_error(&self.source_name))
+    }
+
+    /// `Ok` when the uncertain quantities are drawn independently (no `[[correlation]]` block,
+    /// or only blocks with the identity matrix); else the error that refuses a method which
+    /// assumes independent inputs (Sobol' indices), located at the first such block.
+    pub fn independent_inputs(&self) -> Result<(), StudyError> {
+        validate::independent_inputs(self).map_err(|i| i.into_error(&self.source_name))
     }
 
     /// Things that are legal but probably not meant, one line each (e.g. requirements that the

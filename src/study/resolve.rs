@@ -571,6 +571,16 @@ pub(crate) fn resolve(
         funnels,
         controllers,
         quantities,
+        correlations: f
+            .correlation
+            .iter()
+            .flatten()
+            .map(|c| super::Correlation {
+                quantities: c.quantities.clone(),
+                matrix: c.matrix.clone(),
+                kind: c.kind.unwrap_or_default(),
+            })
+            .collect(),
         requirements,
         output,
         sensitivity: super::SensitivitySpec {

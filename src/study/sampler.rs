@@ -12,10 +12,34 @@
 //!   a bijection computed in O(1) memory; a lookup takes fewer than 4 network passes on average;
 //!
 //! and then `value = dist.quantile(nominal, u)`.
+//!
+//! **Correlated quantities** (`[[correlation]]`, [`super::correlation`]): a block whose matrix is
+//! not the identity couples its members `q_1 .. q_k` (in study order) through the lower Cholesky
+//! factor `L` of its normal-score matrix `R` (`R = L L^T`); every quantity in no block, and every
+//! block with the identity matrix, draws exactly as above.
+//! - Monte Carlo: with `z_m = Phi^-1(u_m)` of the independent draws above,
+//!   `u_j = Phi(sum_{m <= j} L[j][m] z_m)`, clamped to [`unit_bounds`]. Row `j` of `L` has unit
+//!   length, so `sum L[j][m] z_m` is standard normal and the marginal is exact; a member whose row
+//!   is `e_j` (the first, or one uncorrelated with those before it) keeps its draw bit for bit.
+//! - Latin hypercube (Iman-Conover): the members' strata are re-paired, not redrawn. With the
+//!   independent strata `s_m(p)` of the positions `p = 0 .. samples-2` and their scores
+//!   `z_m(p) = Phi^-1((s_m(p) + 1/2) / (samples - 1))`, the target scores are `y = L E^-1 z`, `E` the
+//!   lower Cholesky factor of the scores' sample correlation matrix (so the scores' sample
+//!   correlation is exactly `R`; `E = I` when that matrix is singular); member `j`'s stratum at
+//!   position `p` is the rank of `y_j(p)` among all positions (ties by position). Each member
+//!   keeps one draw per stratum, with the jitter of its independent draw:
+//!   `u = (stratum + unit_open(words(seed, Stream::Sampler, i, id_q)[0])) / (samples - 1)`. The
+//!   whole re-pairing is computed once from `(seed, samples)` when the sampler is made, so sample
+//!   `i` alone is still sample `i` of the full design; a member whose row of `L E^-1` is
+//!   diagonal (the first) keeps its strata.
 
+use std::sync::Arc;
+
+use super::correlation::CopulaBlock;
 use super::{Design, Study};
 use crate::rng::{self, Stream};
 use crate::sim::Instance;
+use crate::study::dist::{normal_cdf, normal_quantile};
 
 /// Rounds of the Feistel permutation.
 const FEISTEL_ROUNDS: u32 = 8;
@@ -30,6 +54,12 @@ pub struct Sampler {
     ids: Vec<u32>,
     /// Half-width in bits of the Feistel domain (LHS only; the domain is `4^half_bits`).
     half_bits: u32,
+    /// The `[[correlation]]` blocks that are not the identity, prepared.
+    blocks: Vec<CopulaBlock>,
+    /// Per study quantity: its (block, member) when it is in one of `blocks`.
+    member: Vec<Option<(usize, usize)>>,
+    /// Latin hypercube: the re-paired strata of every block member, `strata[b][j][pos]`.
+    strata: Vec<Vec<Arc<[u32]>>>,
 }
 
 /// One sample: the value of every uncertain quantity (in `study.quantities` order) and the
@@ -66,13 +96,140 @@ impl Sampler {
         while half_bits < 16 && (1u64 << (2 * half_bits)) < m as u64 {
             half_bits += 1;
         }
-        Sampler {
+        let names: Vec<&str> = study.quantities.iter().map(|q| q.name.as_str()).collect();
+        let blocks: Vec<CopulaBlock> = study
+            .correlations
+            .iter()
+            .filter(|c| !c.is_identity())
+            .map(|c| {
+                CopulaBlock::new(c, &names)
+                    .expect("a validated study's correlation blocks name its quantities and are positive definite")
+            })
+            .collect();
+        let mut member = vec![None; study.quantities.len()];
+        for (b, block) in blocks.iter().enumerate() {
+            for (j, &q) in block.members.iter().enumerate() {
+                member[q] = Some((b, j));
+            }
+        }
+        let mut sampler = Sampler {
             seed: study.seed,
             samples: study.samples,
             design: study.design,
             ids,
             half_bits,
+            blocks,
+            member,
+            strata: Vec::new(),
+        };
+        if sampler.design == Design::LatinHypercube {
+            sampler.strata = (0..sampler.blocks.len())
+                .map(|b| sampler.repaired_strata(b))
+                .collect();
         }
+        sampler
+    }
+
+    /// The independent (Feistel) stratum of position `pos` for quantity `q`.
+    fn feistel_stratum(&self, q: usize, pos: u32) -> u32 {
+        let m = self.samples - 1;
+        let id = self.ids[q];
+        let mut x = self.feistel(id, pos);
+        while x >= m {
+            x = self.feistel(id, x);
+        }
+        x
+    }
+
+    /// The Iman-Conover re-pairing of block `b`'s strata (module documentation).
+    fn repaired_strata(&self, b: usize) -> Vec<Arc<[u32]>> {
+        let block = &self.blocks[b];
+        let k = block.len();
+        let m = self.samples.saturating_sub(1);
+        let original: Vec<Vec<u32>> = block
+            .members
+            .iter()
+            .map(|&q| (0..m).map(|p| self.feistel_stratum(q, p)).collect())
+            .collect();
+        if m < 2 {
+            return original.into_iter().map(Arc::from).collect();
+        }
+        let mf = m as f64;
+        let z: Vec<Vec<f64>> = original
+            .iter()
+            .map(|s| {
+                s.iter()
+                    .map(|&x| normal_quantile((x as f64 + 0.5) / mf))
+                    .collect()
+            })
+            .collect();
+        // The scores' sample correlation matrix and its lower Cholesky factor E.
+        let mean: Vec<f64> = z.iter().map(|c| c.iter().sum::<f64>() / mf).collect();
+        let cov = |a: usize, c: usize| -> f64 {
+            z[a].iter()
+                .zip(&z[c])
+                .map(|(x, y)| (x - mean[a]) * (y - mean[c]))
+                .sum::<f64>()
+                / mf
+        };
+        let var: Vec<f64> = (0..k).map(|a| cov(a, a)).collect();
+        let corr: Vec<Vec<f64>> = (0..k)
+            .map(|a| {
+                (0..k)
+                    .map(|c| {
+                        if a == c {
+                            1.0
+                        } else {
+                            cov(a, c) / (var[a] * var[c]).sqrt()
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        // T = L E^-1 (lower triangular); E = I when the sample correlation is singular.
+        let l = nalgebra::DMatrix::from_fn(k, k, |i, j| block.at(i, j));
+        let t = super::correlation::cholesky(&corr)
+            .map(|e| nalgebra::DMatrix::from_row_slice(k, k, &e))
+            .and_then(|e| e.solve_lower_triangular(&nalgebra::DMatrix::identity(k, k)))
+            .map(|e_inv| &l * e_inv)
+            .unwrap_or(l);
+        (0..k)
+            .map(|j| {
+                if (0..j).all(|c| t[(j, c)] == 0.0) {
+                    // A positive multiple of its own scores: the same ranks.
+                    return Arc::from(original[j].clone());
+                }
+                let y: Vec<f64> = (0..m as usize)
+                    .map(|p| (0..=j).map(|c| t[(j, c)] * z[c][p]).sum())
+                    .collect();
+                let mut order: Vec<u32> = (0..m).collect();
+                order.sort_by(|&a, &c| y[a as usize].total_cmp(&y[c as usize]).then(a.cmp(&c)));
+                let mut strata = vec![0u32; m as usize];
+                for (rank, &p) in order.iter().enumerate() {
+                    strata[p as usize] = rank as u32;
+                }
+                Arc::from(strata)
+            })
+            .collect()
+    }
+
+    /// The independent probability of quantity `q` in sample `sample` (Monte Carlo).
+    fn raw_unit(&self, sample: u32, q: usize) -> f64 {
+        rng::unit_open(rng::words(self.seed, Stream::Sampler, sample, self.ids[q])[0])
+    }
+
+    /// The Monte Carlo copula: member `j` of block `b` from the normal scores `z` of members
+    /// `0 ..= j` (`z(c)`).
+    fn copula_unit(&self, b: usize, j: usize, z: impl Fn(usize) -> f64) -> f64 {
+        let block = &self.blocks[b];
+        let y: f64 = (0..=j).map(|c| block.at(j, c) * z(c)).sum();
+        let (lo, hi) = unit_bounds(self.samples, Design::MonteCarlo);
+        normal_cdf(y).clamp(lo, hi)
+    }
+
+    /// Whether study quantity `q` is a member of a non-identity block, as (block, member).
+    pub fn correlated(&self, q: usize) -> Option<(usize, usize)> {
+        self.member[q]
     }
 
     /// The Feistel permutation of `[0, 4^half_bits)` for quantity id `id`.
@@ -92,12 +249,10 @@ impl Sampler {
     pub fn stratum(&self, q: usize, pos: u32) -> u32 {
         let m = self.samples - 1;
         assert!(pos < m, "LHS position {pos} out of range 0..{m}");
-        let id = self.ids[q];
-        let mut x = self.feistel(id, pos);
-        while x >= m {
-            x = self.feistel(id, x);
+        match (self.member[q], self.strata.is_empty()) {
+            (Some((b, j)), false) => self.strata[b][j][pos as usize],
+            _ => self.feistel_stratum(q, pos),
         }
-        x
     }
 
     /// The probability `u` in (0, 1) of quantity `q` (index into `study.quantities`) in sample
@@ -108,10 +263,15 @@ impl Sampler {
             sample >= 1,
             "sample 0 is the nominal instance and draws nothing"
         );
-        let jitter: f64 =
-            rng::unit_open(rng::words(self.seed, Stream::Sampler, sample, self.ids[q])[0]);
+        let jitter = self.raw_unit(sample, q);
         match self.design {
-            Design::MonteCarlo => jitter,
+            Design::MonteCarlo => match self.member[q] {
+                Some((b, j)) if !self.blocks[b].row_is_unit(j) => {
+                    let members = &self.blocks[b].members;
+                    self.copula_unit(b, j, |c| normal_quantile(self.raw_unit(sample, members[c])))
+                }
+                _ => jitter,
+            },
             Design::LatinHypercube => {
                 assert!(
                     sample < self.samples,
@@ -123,6 +283,34 @@ impl Sampler {
         }
     }
 
+    /// [`Sampler::unit`] of every quantity of `sample >= 1` (the copula's normal scores computed
+    /// once per block).
+    pub fn units(&self, sample: u32) -> Vec<f64> {
+        if self.design == Design::LatinHypercube || self.blocks.is_empty() {
+            return (0..self.ids.len()).map(|q| self.unit(sample, q)).collect();
+        }
+        assert!(
+            sample >= 1,
+            "sample 0 is the nominal instance and draws nothing"
+        );
+        let mut u: Vec<f64> = (0..self.ids.len())
+            .map(|q| self.raw_unit(sample, q))
+            .collect();
+        for (b, block) in self.blocks.iter().enumerate() {
+            let z: Vec<f64> = block
+                .members
+                .iter()
+                .map(|&q| normal_quantile(u[q]))
+                .collect();
+            for (j, &q) in block.members.iter().enumerate() {
+                if !block.row_is_unit(j) {
+                    u[q] = self.copula_unit(b, j, |c| z[c]);
+                }
+            }
+        }
+        u
+    }
+
     /// The draw of `sample`: sample 0 is the nominal instance; for `i >= 1` every quantity is
     /// drawn as described in the module documentation. `study` must be the study this sampler
     /// was made from. Panics for `sample >= samples` in a Latin hypercube (there is no stratum
@@ -130,12 +318,12 @@ impl Sampler {
     pub fn draw(&self, study: &Study, sample: u32) -> Draw {
         let mut instance = study.nominal_instance();
         instance.sample = sample;
+        let units = (sample > 0).then(|| self.units(sample));
         let mut values = Vec::with_capacity(study.quantities.len());
         for (k, q) in study.quantities.iter().enumerate() {
-            let v = if sample == 0 {
-                q.nominal
-            } else {
-                q.dist.quantile(q.nominal, self.unit(sample, k))
+            let v = match &units {
+                None => q.nominal,
+                Some(u) => q.dist.quantile(q.nominal, u[k]),
             };
             if let Some(r) = q.quantity_ref() {
                 r.set(&mut instance, v);

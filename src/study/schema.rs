@@ -49,6 +49,20 @@ pub struct StudyFile {
     /// `[sweep]` (walked by `study::sweep` from the spanned document).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sweep: Option<toml::Table>,
+    /// `[[correlation]]` blocks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub correlation: Option<Vec<CorrelationSection>>,
+}
+
+/// One `[[correlation]]` block: quantities of `[uncertainty]` and their correlation matrix.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CorrelationSection {
+    pub quantities: Vec<String>,
+    pub matrix: Vec<Vec<f64>>,
+    /// `"spearman"` (default) or `"normal_scores"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kind: Option<super::CorrelationKind>,
 }
 
 /// A study seed: a TOML integer (0 ..= 2^63-1) or a string of decimal digits (any `u64`).

@@ -85,8 +85,9 @@ pub fn range_values(from: f64, to: f64, steps: usize, log: bool) -> Vec<f64> {
 }
 
 /// Sections whose keys are not swept, with why.
-const NOT_SWEPT: [(&str, &str); 6] = [
+const NOT_SWEPT: [(&str, &str); 7] = [
     ("uncertainty", "a distribution is not a study value; sweep the nominal key (e.g. `vehicle.m11`) of a quantity that is not drawn"),
+    ("correlation", "a correlation matrix is not a study value (one entry alone would break its symmetry); run one study per matrix"),
     ("requirements", "requirements are judged at every point; they change no run"),
     ("output", "output settings change no run"),
     ("sensitivity", "sensitivity settings change no run"),

@@ -55,6 +55,7 @@ pub(crate) fn validate(s: &Study) -> Result<(), Issue> {
     funnels(s)?;
     controllers(s)?;
     quantities(s)?;
+    correlations(s)?;
     requirements(s)?;
     output(s)?;
     sensitivity(s)?;
@@ -566,6 +567,185 @@ fn quantities(s: &Study) -> Result<(), Issue> {
     Ok(())
 }
 
+/// The most samples of a Latin hypercube with correlated quantities: its re-pairing holds every
+/// member's strata in memory (about 12 bytes per member and sample while it is computed).
+pub const MAX_CORRELATED_LHS_SAMPLES: u32 = (1 << 22) + 1;
+
+fn corr_at(b: usize) -> Path {
+    Path::of(&["correlation"]).i(b)
+}
+
+/// `[[correlation]]`: names, shape, entries, positive definiteness.
+fn correlations(s: &Study) -> Result<(), Issue> {
+    use super::correlation::{matrix_text, smallest_eigenvalue, suggestion, MIN_EIGENVALUE};
+    use super::CorrelationKind;
+    let names: Vec<&str> = s.quantities.iter().map(|q| q.name.as_str()).collect();
+    let mut seen: Vec<(&str, usize)> = Vec::new();
+    for (b, c) in s.correlations.iter().enumerate() {
+        let at = corr_at(b);
+        let k = c.quantities.len();
+        if k < 2 {
+            return Err(Issue::invalid(
+                at.clone().k("quantities"),
+                format!("correlation block {b} names {k} quantit{}: a block correlates at least two", if k == 1 { "y" } else { "ies" }),
+            )
+            .hint("list the quantities of [uncertainty] that move together, e.g. quantities = [\"vehicle.m22\", \"vehicle.m33\"]"));
+        }
+        for (n, name) in c.quantities.iter().enumerate() {
+            let here = at.clone().k("quantities").i(n);
+            let Some(q) = s.quantities.iter().find(|q| q.name == *name) else {
+                let hint = if QuantityRef::parse(name).is_some() {
+                    format!("`{name}` is not uncertain in this study: give it a distribution in [uncertainty] first")
+                } else {
+                    suggest(name, names.iter().copied())
+                };
+                return Err(Issue::invalid(
+                    here,
+                    format!("correlation block {b} names `{name}`, which is not a quantity of [uncertainty]"),
+                )
+                .kind(ErrorKind::UnknownName)
+                .hint(hint));
+            };
+            if c.quantities[..n].contains(name) {
+                return Err(Issue::invalid(
+                    here,
+                    format!("correlation block {b} names `{name}` twice"),
+                )
+                .kind(ErrorKind::Duplicate)
+                .hint("each quantity has one row and one column of the matrix: name it once"));
+            }
+            if let Some(&(_, other)) = seen.iter().find(|(x, _)| x == name) {
+                return Err(Issue::invalid(
+                    here,
+                    format!("`{name}` is in two correlation blocks ({other} and {b})"),
+                )
+                .kind(ErrorKind::Duplicate)
+                .or_at(corr_at(other))
+                .hint("merge the two blocks into one (a quantity's correlations with all the others belong in one matrix)"));
+            }
+            if let Distribution::Fixed { .. } = q.dist {
+                return Err(Issue::invalid(
+                    here,
+                    format!("`{name}` is fixed: a quantity that does not vary has no correlation"),
+                )
+                .or_at(at.clone())
+                .hint("remove it from the block, or give it a distribution in [uncertainty]"));
+            }
+            seen.push((name, b));
+        }
+        let m = &c.matrix;
+        let mat = at.clone().k("matrix");
+        if m.len() != k {
+            return Err(Issue::invalid(
+                mat,
+                format!("correlation block {b}: the matrix has {} rows for {k} quantities", m.len()),
+            )
+            .hint(format!("a {k} x {k} matrix: one row and one column per quantity, in the order of `quantities`")));
+        }
+        for (i, row) in m.iter().enumerate() {
+            if row.len() != k {
+                return Err(Issue::invalid(
+                    mat.clone().i(i),
+                    format!("correlation block {b}: matrix row {i} has {} entries, the matrix is not square ({k} quantities)", row.len()),
+                )
+                .or_at(mat.clone())
+                .hint(format!("a {k} x {k} matrix: one row and one column per quantity, in the order of `quantities`")));
+            }
+        }
+        for i in 0..k {
+            for j in 0..k {
+                let x = m[i][j];
+                let entry = mat.clone().i(i).i(j);
+                if !x.is_finite() || !(-1.0..=1.0).contains(&x) {
+                    return Err(Issue::invalid(
+                        entry,
+                        format!(
+                            "correlation block {b}: matrix[{i}][{j}] = {x} lies outside [-1, 1]"
+                        ),
+                    )
+                    .or_at(mat.clone())
+                    .hint("a correlation lies in [-1, 1]; 0 is none"));
+                }
+                if i == j && x != 1.0 {
+                    return Err(Issue::invalid(
+                        entry,
+                        format!("correlation block {b}: matrix[{i}][{i}] = {x}, the diagonal must be 1 (`{}` with itself)", c.quantities[i]),
+                    )
+                    .or_at(mat.clone())
+                    .hint("write 1.0 on the diagonal"));
+                }
+                if j > i && x != m[j][i] {
+                    return Err(Issue::invalid(
+                        entry,
+                        format!(
+                            "correlation block {b}: the matrix is not symmetric: matrix[{i}][{j}] = {x} but matrix[{j}][{i}] = {}",
+                            m[j][i]
+                        ),
+                    )
+                    .or_at(mat.clone())
+                    .hint(format!("the correlation of `{}` and `{}` is one number: write it in both places", c.quantities[i], c.quantities[j])));
+                }
+            }
+        }
+        let r = c.normal_scores();
+        let lambda = smallest_eigenvalue(&r);
+        if !(lambda > MIN_EIGENVALUE) || super::correlation::cholesky(&r).is_none() {
+            let what = match c.kind {
+                CorrelationKind::Spearman => {
+                    "the normal-score matrix 2 sin(pi rho / 6) of this Spearman matrix"
+                }
+                CorrelationKind::NormalScores => "the matrix",
+            };
+            let hint = match suggestion(c) {
+                Some(near) => format!(
+                    "no such joint distribution exists; the nearest valid matrix (not applied) is matrix = {}",
+                    matrix_text(&near)
+                ),
+                None => "no such joint distribution exists: weaken the correlations".to_string(),
+            };
+            return Err(Issue::invalid(
+                mat,
+                format!(
+                    "correlation block {b}: {what} is not positive definite: its smallest eigenvalue is {lambda:.4} (it must be > 0)"
+                ),
+            )
+            .hint(hint));
+        }
+        if s.design == super::Design::LatinHypercube
+            && s.samples > MAX_CORRELATED_LHS_SAMPLES
+            && !c.is_identity()
+        {
+            return Err(Issue::invalid(
+                p(&["study", "samples"]),
+                format!(
+                    "a Latin hypercube with correlated quantities allows at most {MAX_CORRELATED_LHS_SAMPLES} samples, this study has {}",
+                    s.samples
+                ),
+            )
+            .or_at(p(&["study", "design"]))
+            .hint("use design = \"monte_carlo\" (its copula needs no memory), or fewer samples"));
+        }
+    }
+    Ok(())
+}
+
+/// The first `[[correlation]]` block that is not the identity, as the refusal of a method that
+/// assumes independent inputs.
+pub(crate) fn independent_inputs(s: &Study) -> Result<(), Issue> {
+    match s.correlations.iter().position(|c| !c.is_identity()) {
+        None => Ok(()),
+        Some(b) => Err(Issue::invalid(
+            corr_at(b).k("quantities"),
+            format!(
+                "Sobol' indices assume independent inputs, and correlation block {b} makes {} dependent",
+                s.correlations[b].quantities.join(", ")
+            ),
+        )
+        .or_at(corr_at(b))
+        .hint("with correlated inputs the Spearman sensitivities (method = \"spearman\", the default) still apply; or remove the [[correlation]] block to compute Sobol' indices of the independent model")),
+    }
+}
+
 fn requirements(s: &Study) -> Result<(), Issue> {
     let r = &s.requirements;
     let at = |k: &str| p(&["requirements", k]);
@@ -673,6 +853,13 @@ fn sensitivity(s: &Study) -> Result<(), Issue> {
             ),
         )
         .hint("list the uncertain quantities in [uncertainty], or use method = \"spearman\""));
+    }
+    if s.sensitivity.method == super::SensitivityMethod::Sobol {
+        independent_inputs(s).map_err(|mut i| {
+            i.at.insert(0, p(&["sensitivity", "method"]));
+            i.message = format!("sensitivity.method = \"sobol\": {}", i.message);
+            i
+        })?;
     }
     Ok(())
 }

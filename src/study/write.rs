@@ -226,6 +226,16 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
         current: None,
         // Written by `resolved_toml` itself, in the order of its axes.
         sweep: None,
+        correlation: (!s.correlations.is_empty()).then(|| {
+            s.correlations
+                .iter()
+                .map(|c| super::schema::CorrelationSection {
+                    quantities: c.quantities.clone(),
+                    matrix: c.matrix.clone(),
+                    kind: Some(c.kind),
+                })
+                .collect()
+        }),
     }
     .with_sea(&s.sea)
 }
@@ -318,6 +328,7 @@ pub(crate) fn resolved_toml(s: &Study) -> String {
         "limits",
         "controller",
         "uncertainty",
+        "correlation",
         "actuators",
         "control",
         "sensors",

@@ -162,7 +162,8 @@ fn study_table(d: &RunData) -> String {
     ])
 }
 
-/// The uncertain quantities: unit, nominal, distribution and the range drawn.
+/// The uncertain quantities: unit, nominal, distribution and the range drawn; then the
+/// correlation blocks, if any.
 fn varied(d: &RunData) -> String {
     let st = &d.study;
     if st.quantities.is_empty() {
@@ -189,7 +190,7 @@ fn varied(d: &RunData) -> String {
             ]
         })
         .collect();
-    table(
+    let mut s = table(
         "",
         &[
             "quantity".into(),
@@ -199,7 +200,73 @@ fn varied(d: &RunData) -> String {
             "drawn range".into(),
         ],
         &rows,
-    )
+    );
+    s.push_str(&correlations(d));
+    s
+}
+
+/// The `[[correlation]]` blocks: every pair with the correlation asked for, the normal-score
+/// correlation the Gaussian copula uses, and the Spearman correlation of the draws (samples
+/// `>= 1` of the first controller's rows).
+fn correlations(d: &RunData) -> String {
+    let st = &d.study;
+    if st.correlations.is_empty() {
+        return String::new();
+    }
+    let first = d.controllers.first();
+    let keep: Vec<bool> = d
+        .rows
+        .iter()
+        .map(|r| r.sample > 0 && Some(&r.controller) == first)
+        .collect();
+    let column = |name: &str| -> Vec<Option<f64>> {
+        col_f64(&d.samples, &columns::quantity(name))
+            .into_iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(v, _)| v)
+            .collect()
+    };
+    let mut rows = Vec::new();
+    for (b, c) in st.correlations.iter().enumerate() {
+        let r = c.normal_scores();
+        for i in 0..c.quantities.len() {
+            for j in i + 1..c.quantities.len() {
+                let (x, y) = (column(&c.quantities[i]), column(&c.quantities[j]));
+                let drawn = if x.len() == y.len() {
+                    crate::stats::sensitivity::spearman(&x, &y).0
+                } else {
+                    None
+                };
+                rows.push(vec![
+                    Cell::Num(b.to_string()),
+                    Cell::Html(format!(
+                        "<code>{}</code> – <code>{}</code>",
+                        escape(&c.quantities[i]),
+                        escape(&c.quantities[j])
+                    )),
+                    Cell::Text(c.kind.name().to_string()),
+                    Cell::Num(fmt_sig(c.matrix[i][j], 4)),
+                    Cell::Num(fmt_sig(r[i][j], 4)),
+                    Cell::Num(drawn.map_or_else(|| "–".into(), |v| fmt_sig(v, 3))),
+                ]);
+            }
+        }
+    }
+    let mut s = String::from("<p>Correlated quantities (<code>[[correlation]]</code>, a Gaussian copula: each quantity keeps its distribution above; a pair's normal-score correlation r gives the Spearman correlation (6/π) asin(r/2)); the drawn Spearman is that of the samples run:</p>");
+    s.push_str(&table(
+        "",
+        &[
+            "block".into(),
+            "pair".into(),
+            "kind".into(),
+            "requested".into(),
+            "normal-score r".into(),
+            "drawn Spearman".into(),
+        ],
+        &rows,
+    ));
+    s
 }
 
 /// The verdict and the table of requirement checks.
