@@ -333,3 +333,68 @@ impl Sampler {
         Draw { values, instance }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn study(design: &str, samples: u32) -> Study {
+        let text = format!(
+            "[study]\nseed = 3\nsamples = {samples}\ndesign = \"{design}\"\n\
+             [uncertainty]\n\"vehicle.m11\" = {{ dist = \"uniform_pct\", pct = 10 }}\n\
+             \"vehicle.m22\" = {{ dist = \"uniform_pct\", pct = 10 }}\n\
+             \"vehicle.m33\" = {{ dist = \"uniform_pct\", pct = 10 }}\n\
+             [[correlation]]\nkind = \"normal_scores\"\n\
+             quantities = [\"vehicle.m22\", \"vehicle.m11\"]\nmatrix = [[1.0, 0.6], [0.6, 1.0]]\n"
+        );
+        super::super::parse_study(&text, "t.toml").unwrap()
+    }
+
+    /// Monte Carlo: the second member (study order) is `Phi(0.6 z_1 + 0.8 z_2)` of the independent
+    /// scores (the Cholesky factor of [[1, 0.6], [0.6, 1]] is [[1, 0], [0.6, 0.8]]); the first and
+    /// the unblocked quantity keep their independent draws bit for bit; `unit` and `units` agree.
+    #[test]
+    fn monte_carlo_copula_is_the_cholesky_map_of_the_scores() {
+        let s = study("monte_carlo", 50);
+        let sampler = s.sampler();
+        let (m11, m22, m33) = (0, 1, 2);
+        assert_eq!(sampler.correlated(m33), None);
+        for i in 1..50 {
+            let raw = |q: usize| sampler.raw_unit(i, q);
+            let z1 = normal_quantile(raw(m11));
+            let z2 = normal_quantile(raw(m22));
+            let want = normal_cdf(0.6 * z1 + 0.8 * z2);
+            let u = sampler.units(i);
+            assert!((u[m22] - want).abs() < 1e-13, "{i}: {} vs {want}", u[m22]);
+            assert_eq!(u[m11].to_bits(), raw(m11).to_bits());
+            assert_eq!(u[m33].to_bits(), raw(m33).to_bits());
+            for (q, &uq) in u.iter().enumerate() {
+                assert_eq!(sampler.unit(i, q).to_bits(), uq.to_bits());
+            }
+        }
+    }
+
+    /// Latin hypercube: the re-paired strata of every member are a permutation of the strata,
+    /// the first member's are its Feistel strata, and the second's are not.
+    #[test]
+    fn latin_hypercube_repairing_permutes_the_strata() {
+        for n in [2u32, 3, 4, 10, 101] {
+            let s = study("latin_hypercube", n);
+            let sampler = s.sampler();
+            let m = n - 1;
+            for q in 0..3 {
+                let mut got: Vec<u32> = (0..m).map(|p| sampler.stratum(q, p)).collect();
+                got.sort_unstable();
+                assert_eq!(got, (0..m).collect::<Vec<_>>(), "n {n} q {q}");
+            }
+            let feistel =
+                |q: usize| -> Vec<u32> { (0..m).map(|p| sampler.feistel_stratum(q, p)).collect() };
+            let strata = |q: usize| -> Vec<u32> { (0..m).map(|p| sampler.stratum(q, p)).collect() };
+            assert_eq!(strata(0), feistel(0));
+            assert_eq!(strata(2), feistel(2));
+            if n > 10 {
+                assert_ne!(strata(1), feistel(1));
+            }
+        }
+    }
+}

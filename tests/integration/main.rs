@@ -16,6 +16,7 @@ mod core_physics;
 mod core_plant;
 mod core_sim;
 mod core_status;
+mod correlation;
 mod errata;
 mod failures;
 mod golden;
