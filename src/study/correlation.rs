@@ -325,10 +325,10 @@ mod tests {
         ];
         assert!(smallest_eigenvalue(&bad) < 0.0);
         let near = nearest_correlation(&bad, 1e-3);
-        for i in 0..3 {
-            assert_eq!(near[i][i], 1.0);
-            for j in 0..3 {
-                assert!((near[i][j] - near[j][i]).abs() < 1e-12);
+        for (i, row) in near.iter().enumerate() {
+            assert_eq!(row[i], 1.0);
+            for (j, x) in row.iter().enumerate() {
+                assert!((x - near[j][i]).abs() < 1e-12);
             }
         }
         assert!(smallest_eigenvalue(&near) > 5e-4);

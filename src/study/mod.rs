@@ -258,6 +258,27 @@ impl Study {
         validate::independent_inputs(self).map_err(|i| i.into_error(&self.source_name))
     }
 
+    /// The standard-normal scores `z` of independent inputs (one per study quantity, in study
+    /// order) mapped in place to those of this study's Gaussian copula: `z <- L z` over the
+    /// members of every `[[correlation]]` block that is not the identity (`L` the lower Cholesky
+    /// factor of its normal-score matrix, members in study order, as the Monte Carlo sampler
+    /// does); the other entries are left as they are. For searches in standard-normal space
+    /// (`auvmc rare`, `falsify`). Panics when `z.len() != quantities.len()`.
+    pub fn correlate_scores(&self, z: &mut [f64]) {
+        assert_eq!(z.len(), self.quantities.len(), "one score per quantity");
+        let names: Vec<&str> = self.quantities.iter().map(|q| q.name.as_str()).collect();
+        for c in self.correlations.iter().filter(|c| !c.is_identity()) {
+            let block = correlation::CopulaBlock::new(c, &names)
+                .expect("a validated study's correlation blocks name its quantities and are positive definite");
+            let x: Vec<f64> = block.members.iter().map(|&q| z[q]).collect();
+            for (j, &q) in block.members.iter().enumerate() {
+                if !block.row_is_unit(j) {
+                    z[q] = (0..=j).map(|m| block.at(j, m) * x[m]).sum();
+                }
+            }
+        }
+    }
+
     /// Things that are legal but probably not meant, one line each (e.g. requirements that the
     /// sample count cannot demonstrate even with zero failures).
     pub fn warnings(&self) -> Vec<String> {

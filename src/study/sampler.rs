@@ -374,6 +374,27 @@ mod tests {
         }
     }
 
+    /// `Study::correlate_scores` is the Monte Carlo copula on the normal scores: mapping the
+    /// independent scores and applying `Phi` gives the sampler's probabilities.
+    #[test]
+    fn correlate_scores_is_the_monte_carlo_copula() {
+        let s = study("monte_carlo", 20);
+        let sampler = s.sampler();
+        for i in 1..20 {
+            let mut z: Vec<f64> = (0..3)
+                .map(|q| normal_quantile(sampler.raw_unit(i, q)))
+                .collect();
+            let before = z.clone();
+            s.correlate_scores(&mut z);
+            assert_eq!(z[0].to_bits(), before[0].to_bits());
+            assert_eq!(z[2].to_bits(), before[2].to_bits());
+            let u = sampler.units(i);
+            for q in 0..3 {
+                assert!((normal_cdf(z[q]) - u[q]).abs() < 1e-15, "{i} {q}");
+            }
+        }
+    }
+
     /// Latin hypercube: the re-paired strata of every member are a permutation of the strata,
     /// the first member's are its Feistel strata, and the second's are not.
     #[test]

@@ -652,9 +652,8 @@ fn correlations(s: &Study) -> Result<(), Issue> {
                 .hint(format!("a {k} x {k} matrix: one row and one column per quantity, in the order of `quantities`")));
             }
         }
-        for i in 0..k {
-            for j in 0..k {
-                let x = m[i][j];
+        for (i, row) in m.iter().enumerate() {
+            for (j, &x) in row.iter().enumerate() {
                 let entry = mat.clone().i(i).i(j);
                 if !x.is_finite() || !(-1.0..=1.0).contains(&x) {
                     return Err(Issue::invalid(

@@ -230,9 +230,9 @@ fn correlations(d: &RunData) -> String {
     let mut rows = Vec::new();
     for (b, c) in st.correlations.iter().enumerate() {
         let r = c.normal_scores();
-        for i in 0..c.quantities.len() {
-            for j in i + 1..c.quantities.len() {
-                let (x, y) = (column(&c.quantities[i]), column(&c.quantities[j]));
+        for (i, qi) in c.quantities.iter().enumerate() {
+            for (j, qj) in c.quantities.iter().enumerate().skip(i + 1) {
+                let (x, y) = (column(qi), column(qj));
                 let drawn = if x.len() == y.len() {
                     crate::stats::sensitivity::spearman(&x, &y).0
                 } else {
@@ -242,8 +242,8 @@ fn correlations(d: &RunData) -> String {
                     Cell::Num(b.to_string()),
                     Cell::Html(format!(
                         "<code>{}</code> – <code>{}</code>",
-                        escape(&c.quantities[i]),
-                        escape(&c.quantities[j])
+                        escape(qi),
+                        escape(qj)
                     )),
                     Cell::Text(c.kind.name().to_string()),
                     Cell::Num(fmt_sig(c.matrix[i][j], 4)),
