@@ -206,8 +206,8 @@ fn varied(d: &RunData) -> String {
 }
 
 /// The `[[correlation]]` blocks: every pair with the correlation asked for, the normal-score
-/// correlation the Gaussian copula uses, and the Spearman correlation of the draws (samples
-/// `>= 1` of the first controller's rows).
+/// correlation the Gaussian copula uses, the Spearman correlation that gives, and the Spearman
+/// correlation of the draws (samples `>= 1` of the first controller's rows).
 fn correlations(d: &RunData) -> String {
     let st = &d.study;
     if st.correlations.is_empty() {
@@ -248,6 +248,10 @@ fn correlations(d: &RunData) -> String {
                     Cell::Text(c.kind.name().to_string()),
                     Cell::Num(fmt_sig(c.matrix[i][j], 4)),
                     Cell::Num(fmt_sig(r[i][j], 4)),
+                    Cell::Num(fmt_sig(
+                        crate::study::correlation::normal_to_spearman(r[i][j]),
+                        3,
+                    )),
                     Cell::Num(drawn.map_or_else(|| "–".into(), |v| fmt_sig(v, 3))),
                 ]);
             }
@@ -262,6 +266,7 @@ fn correlations(d: &RunData) -> String {
             "kind".into(),
             "requested".into(),
             "normal-score r".into(),
+            "Spearman".into(),
             "drawn Spearman".into(),
         ],
         &rows,
