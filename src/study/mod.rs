@@ -9,6 +9,7 @@
 //! Errors are [`StudyError`]s with the file, line, column and a hint; nothing here panics on a
 //! bad file.
 
+pub mod correlation;
 pub mod dist;
 pub mod error;
 pub mod quantity;
@@ -24,6 +25,7 @@ mod write;
 
 use std::path::{Path as FsPath, PathBuf};
 
+pub use correlation::{Correlation, CorrelationKind};
 pub use dist::{normal_cdf, normal_quantile, Distribution};
 pub use error::{ErrorKind, StudyError};
 pub use quantity::{catalogue_names, quantity_id, QuantityRef};
@@ -168,6 +170,10 @@ pub struct Study {
     pub controllers: Vec<NamedController>,
     /// Uncertain quantities in catalogue-id order.
     pub quantities: Vec<Quantity>,
+    /// `[[correlation]]` blocks of quantities drawn with a Gaussian copula (empty: every
+    /// quantity independent).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub correlations: Vec<Correlation>,
     pub requirements: Requirements,
     pub output: OutputSpec,
     /// `[sensitivity]`.
@@ -247,6 +253,34 @@ impl Study {
     /// The semantic checks (also run by [`parse_study`]); errors carry no line or column.
     pub fn validate(&self) -> Result<(), StudyError> {
         validate::validate(self).map_err(|i| i.into_error(&self.source_name))
+    }
+
+    /// `Ok` when the uncertain quantities are drawn independently (no `[[correlation]]` block,
+    /// or only blocks with the identity matrix); else the error that refuses a method which
+    /// assumes independent inputs (Sobol' indices), located at the first such block.
+    pub fn independent_inputs(&self) -> Result<(), StudyError> {
+        validate::independent_inputs(self).map_err(|i| i.into_error(&self.source_name))
+    }
+
+    /// The standard-normal scores `z` of independent inputs (one per study quantity, in study
+    /// order) mapped in place to those of this study's Gaussian copula: `z <- L z` over the
+    /// members of every `[[correlation]]` block that is not the identity (`L` the lower Cholesky
+    /// factor of its normal-score matrix, members in study order, as the Monte Carlo sampler
+    /// does); the other entries are left as they are. For searches in standard-normal space
+    /// (`auvmc rare`, `falsify`). Panics when `z.len() != quantities.len()`.
+    pub fn correlate_scores(&self, z: &mut [f64]) {
+        assert_eq!(z.len(), self.quantities.len(), "one score per quantity");
+        let names: Vec<&str> = self.quantities.iter().map(|q| q.name.as_str()).collect();
+        for c in self.correlations.iter().filter(|c| !c.is_identity()) {
+            let block = correlation::CopulaBlock::new(c, &names)
+                .expect("a validated study's correlation blocks name its quantities and are positive definite");
+            let x: Vec<f64> = block.members.iter().map(|&q| z[q]).collect();
+            for (j, &q) in block.members.iter().enumerate() {
+                if !block.row_is_unit(j) {
+                    z[q] = (0..=j).map(|m| block.at(j, m) * x[m]).sum();
+                }
+            }
+        }
     }
 
     /// Things that are legal but probably not meant, one line each (e.g. requirements that the

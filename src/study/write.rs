@@ -228,6 +228,16 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
         sweep: None,
         // Written by `resolved_toml` itself, in the order of its keys.
         tune: None,
+        correlation: (!s.correlations.is_empty()).then(|| {
+            s.correlations
+                .iter()
+                .map(|c| super::schema::CorrelationSection {
+                    quantities: c.quantities.clone(),
+                    matrix: c.matrix.clone(),
+                    kind: Some(c.kind),
+                })
+                .collect()
+        }),
     }
     .with_sea(&s.sea)
 }
@@ -320,6 +330,7 @@ pub(crate) fn resolved_toml(s: &Study) -> String {
         "limits",
         "controller",
         "uncertainty",
+        "correlation",
         "actuators",
         "control",
         "sensors",
