@@ -118,10 +118,16 @@ impl<'s> Problem<'s> {
 
     /// The quantities' values at point `z`.
     pub fn values(&self, z: &[f64]) -> Vec<f64> {
+        // The point's scores as the study's copula correlates them (`[[correlation]]`; the
+        // identity without one), then each quantity's own quantile.
+        let mut full = vec![0.0; self.study.quantities.len()];
+        for (c, &zj) in self.coords.iter().zip(z) {
+            full[c.index] = zj;
+        }
+        self.study.correlate_scores(&mut full);
         self.coords
             .iter()
-            .zip(z)
-            .map(|(c, &zj)| space::value_at_z(&c.dist, c.nominal, zj))
+            .map(|c| space::value_at_z(&c.dist, c.nominal, full[c.index]))
             .collect()
     }
 
@@ -167,6 +173,8 @@ impl<'s> Problem<'s> {
         s.requirements.max_p_breach_or_diverge = None;
         s.requirements.max_settling_p95_s = [None; 3];
         s.requirements.controllers = Vec::new();
+        // The pins are exact values: no copula between them.
+        s.correlations.clear();
         let sampler = s.sampler();
         for (c, &v) in self.coords.iter().zip(values) {
             let q = &mut s.quantities[c.index];

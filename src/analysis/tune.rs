@@ -44,7 +44,7 @@ use crate::rare::cmaes::{self, Evaluated, SearchOptions};
 use crate::rare::score::Scale;
 use crate::sim::Outcome;
 use crate::stats::Verdict;
-use crate::study::tune::{fixed_study, Objective, TuneSpec};
+use crate::study::tune::{fixed_study, Event as TunedEvent, Objective, TuneSpec};
 use crate::study::Study;
 use anyhow::{Context, Result};
 use rayon::prelude::*;
@@ -139,7 +139,11 @@ impl Judged {
 pub fn judge(outcomes: &[Outcome], objective: Objective, scale: &Scale) -> Judged {
     let n = outcomes.len() as u32;
     match objective {
-        Objective::Probability(event) => {
+        Objective::Probability(e) => {
+            let event = match e {
+                TunedEvent::LeaveFunnel => crate::rare::Event::LeaveFunnel,
+                TunedEvent::BreachOrDiverge => crate::rare::Event::BreachOrDiverge,
+            };
             let n_fail = outcomes.iter().filter(|o| event.fails(o.status)).count() as u32;
             let g = outcomes
                 .iter()

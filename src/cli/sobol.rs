@@ -46,6 +46,8 @@ pub fn run(args: SobolArgs) -> Result<u8, Failure> {
             args.study.display()
         )));
     }
+    // The estimators assume independent inputs: a study with [[correlation]] is refused.
+    study.independent_inputs()?;
     let backend = select_backend(args.backend, args.threads)?;
     eprintln!(
         "sobol: n_base = {n_base}, {} quantities, {} controllers: {} runs (n_base (d + 2) per controller)",

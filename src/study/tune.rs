@@ -28,11 +28,20 @@ pub const MAX_POPULATION: usize = 4096;
 /// The default population (candidates per generation).
 pub const DEFAULT_POPULATION: usize = 16;
 
+/// The runs a probability objective counts (as the requirements of the same names do).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Event {
+    /// Every status but `ok`.
+    LeaveFunnel,
+    /// `barrier_breached` or `diverged`.
+    BreachOrDiverge,
+}
+
 /// What a candidate is judged by (on the tuned controller's training runs), smaller is better.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Objective {
     /// The fraction of runs with the event: `p_leave_funnel` or `p_breach_or_diverge`.
-    Probability(crate::rare::Event),
+    Probability(Event),
     /// The 95th percentile of one error channel's settling time [s] (`settle_p95.<ch>`), a run
     /// that did not settle or stopped counting as infinitely slow.
     SettleP95(crate::channels::ErrorChannel),
@@ -50,7 +59,6 @@ impl Objective {
 
     pub fn parse(s: &str) -> Option<Objective> {
         use crate::channels::ErrorChannel;
-        use crate::rare::Event;
         Some(match s {
             "p_breach_or_diverge" => Objective::Probability(Event::BreachOrDiverge),
             "p_leave_funnel" => Objective::Probability(Event::LeaveFunnel),
@@ -63,7 +71,8 @@ impl Objective {
 
     pub fn name(self) -> String {
         match self {
-            Objective::Probability(e) => format!("p_{}", e.name()),
+            Objective::Probability(Event::LeaveFunnel) => "p_leave_funnel".into(),
+            Objective::Probability(Event::BreachOrDiverge) => "p_breach_or_diverge".into(),
             Objective::SettleP95(ch) => format!("settle_p95.{}", ch.name()),
         }
     }
@@ -214,7 +223,7 @@ pub(crate) fn attach(
         },
     };
     let objective = match t.get_key_value("objective") {
-        None => Objective::Probability(crate::rare::Event::BreachOrDiverge),
+        None => Objective::Probability(Event::BreachOrDiverge),
         Some((_, o)) => match o.get_ref().as_str().map(|s| (s, Objective::parse(s))) {
             Some((_, Some(obj))) => obj,
             Some((s, None)) => {
@@ -335,7 +344,9 @@ pub(crate) fn attach(
         }
         // Both ends must make a valid study (the key's own domain).
         for (v, at) in [(p.from, from_span), (p.to, to_span)] {
-            if let Err(e) = super::sweep::set_keys(&study, &[p.key.clone()], &[v], "[tune]") {
+            if let Err(e) =
+                super::sweep::set_keys(&study, std::slice::from_ref(&p.key), &[v], "[tune]")
+            {
                 return Err(err(
                     ErrorKind::Invalid,
                     at,

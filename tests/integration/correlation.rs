@@ -4,9 +4,9 @@
 //! identity, keeps sample `i` reproducible alone (and shards byte-identical), refuses Sobol', and
 //! rejects bad matrices at their line and column.
 
+use auvmc::analysis::run::{run_study, RunOptions};
 use auvmc::backend::cpu::{CpuBackend, Precision};
-use auvmc::cluster::shard::Shard;
-use auvmc::run::{run_study, RunOptions};
+use auvmc::output::shard::Shard;
 use auvmc::stats::sensitivity::spearman;
 use auvmc::study::correlation::normal_to_spearman;
 use auvmc::study::{normal_cdf, parse_study, Distribution, ErrorKind, Study};
@@ -278,7 +278,13 @@ fn correlated_shards_merge_byte_identical_and_the_report_lists_the_pairs() {
         })
         .collect();
     let merged = d.join("merged");
-    auvmc::cluster::merge::merge(&merged, &dirs, vec!["test".into()]).unwrap();
+    auvmc::analysis::merge::merge(
+        &merged,
+        &dirs,
+        vec!["test".into()],
+        &auvmc::backend::cpu_backend(None),
+    )
+    .unwrap();
     for f in ["samples.parquet", "summary.parquet", "sensitivity.parquet"] {
         let (x, y) = (
             std::fs::read(single.join(f)).unwrap(),

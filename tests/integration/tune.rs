@@ -134,13 +134,13 @@ fn fitness_ranks_the_failure_count_first_then_the_graded_score() {
     .unwrap()
     .outcomes;
     let scale = auvmc::rare::score::Scale::of(&study);
-    let obj = Objective::Probability(auvmc::rare::Event::BreachOrDiverge);
+    let obj = Objective::Probability(auvmc::study::tune::Event::BreachOrDiverge);
     let all = judge(&res, obj, &scale);
     assert!(all.n_fail > 0 && all.n_fail < 24, "{all:?}");
     assert!((0.0..1.0).contains(&all.score), "{all:?}");
     assert_eq!(all.objective, all.n_fail as f64 / 24.0);
     // Drop one failing and one passing run: the subsets differ by one failure exactly.
-    let fail = res.iter().position(|o| obj_fails(o)).unwrap();
+    let fail = res.iter().position(obj_fails).unwrap();
     let pass = res.iter().position(|o| !obj_fails(o)).unwrap();
     let without = |k: usize| -> Vec<_> {
         res.iter()
@@ -267,7 +267,7 @@ fn a_tune_is_deterministic_across_threads_and_an_interrupt() {
         .unwrap()
         .height();
     assert!(
-        rows > 0 && rows < 64 && rows % 4 == 0,
+        rows > 0 && rows < 64 && rows.is_multiple_of(4),
         "{rows} rows: whole generations"
     );
     let r = auvmc(&[
