@@ -270,7 +270,9 @@ fn gm_advance(inst: u32, gm: ptr<function, array<f32, DIST_CHANNELS>>, step: u32
 
 // `Accumulator::observe`: records step point `k` in `outcomes[inst]` (the accumulator stays in
 // the storage buffer: kept in registers through the step, it costs more registers than a GPU has).
+// The step's integrands wait in `pend_*` until the step is complete (`acc_commit`).
 fn acc_observe(inst: u32, k: u32, z: array<f32, 3>, beta: array<f32, 3>, tau: array<f32, 3>, dt: f32, integrate: bool) {
+    var bits = 0u;
     for (var j = 0u; j < 3u; j = j + 1u) {
         let a = abs(z[j]);
         let ratio = a / beta[j];
@@ -282,7 +284,7 @@ fn acc_observe(inst: u32, k: u32, z: array<f32, 3>, beta: array<f32, 3>, tau: ar
                 outcomes[inst].first_violation[j] = k;
             }
             if (integrate) {
-                outcomes[inst].outside_steps[j] = outcomes[inst].outside_steps[j] + 1u;
+                bits = bits | (1u << j);
             }
         }
         if (a > setup.funnels[j].settle_band) {
@@ -292,11 +294,14 @@ fn acc_observe(inst: u32, k: u32, z: array<f32, 3>, beta: array<f32, 3>, tau: ar
         if (ta > outcomes[inst].tau_peak[j]) {
             outcomes[inst].tau_peak[j] = ta;
         }
+        var pend = vec2<f32>(0.0, 0.0);
         if (integrate) {
-            outcomes[inst].iae[j] = outcomes[inst].iae[j] + a * dt;
-            outcomes[inst].tau_sq[j] = outcomes[inst].tau_sq[j] + tau[j] * tau[j] * dt;
+            pend = vec2<f32>(a * dt, tau[j] * tau[j] * dt);
         }
+        outcomes[inst].pend_iae[j] = pend.x;
+        outcomes[inst].pend_tau_sq[j] = pend.y;
     }
+    outcomes[inst].pend_bits = bits;
     // `z[0]` is `rho_e - rho_d` (`rho_d`: the Pattern law's stand-off); the metric is of `rho_e`
     // itself (`Accumulator::rho_d`; the host's unpacker leaves it 0).
     var rho_d = 0.0;
@@ -333,10 +338,25 @@ fn acc_observe_command(inst: u32, cmd: array<f32, 3>, u: f32, integrate: bool) {
         if (integrate && setup.actuators != 0u) {
             let lim = actuator_limits(inst, j, u);
             if (cmd[j] < lim.x || cmd[j] > lim.y) {
-                outcomes[inst].sat_steps[j] = outcomes[inst].sat_steps[j] + 1u;
+                outcomes[inst].pend_bits = outcomes[inst].pend_bits | (8u << j);
             }
         }
     }
+}
+
+// `Accumulator::commit`: the step begun at the last recorded point is complete; its terms join
+// the integrals.
+fn acc_commit(inst: u32) {
+    let bits = outcomes[inst].pend_bits;
+    for (var j = 0u; j < 3u; j = j + 1u) {
+        outcomes[inst].iae[j] = outcomes[inst].iae[j] + outcomes[inst].pend_iae[j];
+        outcomes[inst].tau_sq[j] = outcomes[inst].tau_sq[j] + outcomes[inst].pend_tau_sq[j];
+        outcomes[inst].outside_steps[j] = outcomes[inst].outside_steps[j] + ((bits >> j) & 1u);
+        outcomes[inst].sat_steps[j] = outcomes[inst].sat_steps[j] + ((bits >> (3u + j)) & 1u);
+        outcomes[inst].pend_iae[j] = 0.0;
+        outcomes[inst].pend_tau_sq[j] = 0.0;
+    }
+    outcomes[inst].pend_bits = 0u;
 }
 
 // `Track::at_point`: observes step point `k` with the true state `x`, the true errors `z`, the
@@ -378,8 +398,10 @@ fn at_point(inst: u32, k: u32, x: array<f32, STATE_N>, z: array<f32, 3>, beta: a
     return false;
 }
 
-// `Track::advance`: the Gauss-Markov currents `gm` and the water current stepped from step `k`.
+// `Track::advance`: the step's integrals complete, the Gauss-Markov currents `gm` and the water
+// current stepped from step `k`.
 fn track_advance(inst: u32, gm: ptr<function, array<f32, DIST_CHANNELS>>, k: u32) {
+    acc_commit(inst);
     gm_advance(inst, gm, k);
     water_advance(inst, k);
 }
@@ -505,7 +527,10 @@ fn init(@builtin(global_invocation_id) gid: vec3<u32>) {
         o.tau_sq[j] = 0.0;
         o.cmd_peak[j] = 0.0;
         o.sat_steps[j] = 0u;
+        o.pend_iae[j] = 0.0;
+        o.pend_tau_sq[j] = 0.0;
     }
+    o.pend_bits = 0u;
     o.min_rho = f32_inf();
     water_new(i);
     sensors_new(i);

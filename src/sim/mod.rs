@@ -11,7 +11,8 @@ pub mod sampled;
 pub mod state;
 
 pub use outcome::{
-    Accumulator, BreachSource, ChannelOutcome, DivergeCause, End, InputOutcome, Outcome, Status,
+    Accumulator, BreachSource, ChannelOutcome, DivergeCause, End, InputOutcome, Outcome, Pending,
+    Status,
 };
 pub use state::State;
 
@@ -679,8 +680,10 @@ impl<T: Real> Track<T> {
         self.done(setup, End::Breach(mask), Some((self.k, frac.to_f64())))
     }
 
-    /// Moves on to the next step point: the currents are stepped.
+    /// Moves on to the next step point: the step's integrals are complete, the currents are
+    /// stepped.
     pub fn advance(&mut self) {
+        self.acc.commit();
         self.gm.advance(self.k);
         self.water.advance(self.k);
         self.update_current();

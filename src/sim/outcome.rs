@@ -163,13 +163,13 @@ impl ChannelOutcome {
 pub struct InputOutcome {
     /// Largest `|tau|` the plant received.
     pub peak_abs: f64,
-    /// Root mean square of what the plant received over the step intervals the run integrated
-    /// (`peak_abs` when none).
+    /// Root mean square of what the plant received over `[0, t_end_s]` (`peak_abs` when
+    /// `t_end_s` is 0).
     pub rms: f64,
     /// Largest `|tau|` the controller asked for.
     pub peak_cmd: f64,
-    /// Fraction of the integrated time (the window of `rms`) the command was beyond the actuator's
-    /// limits, in [0, 1] (0 when none was integrated).
+    /// Fraction of `[0, t_end_s]` (the window of `rms`) the actuator saturated: the command it
+    /// received was beyond the limits it applied, in [0, 1] (0 when `t_end_s` is 0).
     pub sat_frac: f64,
 }
 
@@ -217,11 +217,38 @@ pub struct Accumulator<T> {
     pub min_rho: T,
     /// Largest `|command|` per input.
     pub cmd_peak: [T; 3],
-    /// Step intervals with the command beyond the actuator's limits.
+    /// Step intervals with the actuator saturated.
     pub sat_steps: [u32; 3],
     /// The controller's stand-off `rho_d` [m] (0 but for `rho_standoff_m`): `z[0] + rho_d` is
     /// `rho_e`.
     pub rho_d: T,
+    /// The integrands of the step begun at the last recorded point, added by
+    /// [`Accumulator::commit`] once that step is complete: a run that stops inside the step
+    /// integrates over `[0, t_end]` alone.
+    pub pending: Pending<T>,
+}
+
+/// What one step interval adds to the integrals of an [`Accumulator`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pending<T> {
+    /// `|z_j| dt` and `tau_j^2 dt`.
+    pub iae: [T; 3],
+    pub tau_sq: [T; 3],
+    /// Whether the interval counts as outside funnel `j` / with input `j` saturated.
+    pub outside: [bool; 3],
+    pub sat: [bool; 3],
+}
+
+impl<T: Real> Pending<T> {
+    /// An interval that adds nothing.
+    pub fn none() -> Self {
+        Pending {
+            iae: [T::zero(); 3],
+            tau_sq: [T::zero(); 3],
+            outside: [false; 3],
+            sat: [false; 3],
+        }
+    }
 }
 
 impl<T: Real> Accumulator<T> {
@@ -238,12 +265,14 @@ impl<T: Real> Accumulator<T> {
             cmd_peak: [T::zero(); 3],
             sat_steps: [0; 3],
             rho_d: T::zero(),
+            pending: Pending::none(),
         }
     }
 
     /// Records step point `k` with errors `z`, bounds `beta`, settling bands `band` and inputs `tau`.
     /// `integrate` says whether the interval `[t_k, t_k + dt]` counts for the integrals (left
-    /// Riemann sums: every step point but the last).
+    /// Riemann sums: every step point but the last); its terms wait in [`Accumulator::pending`]
+    /// until the step is complete ([`Accumulator::commit`]).
     #[inline]
     #[allow(clippy::too_many_arguments)] // the shader's twin takes the same scalars; a struct would only rename them
     pub fn observe(
@@ -264,10 +293,8 @@ impl<T: Real> Accumulator<T> {
             }
             if ratio >= T::one() {
                 self.first_violation[j].get_or_insert(k);
-                if integrate {
-                    self.outside_steps[j] += 1;
-                }
             }
+            self.pending.outside[j] = integrate && ratio >= T::one();
             if a > band[j] {
                 self.last_outside_band[j] = Some(k);
             }
@@ -275,10 +302,11 @@ impl<T: Real> Accumulator<T> {
             if ta > self.tau_peak[j] {
                 self.tau_peak[j] = ta;
             }
-            if integrate {
-                self.iae[j] += a * dt;
-                self.tau_sq[j] += tau[j] * tau[j] * dt;
-            }
+            (self.pending.iae[j], self.pending.tau_sq[j]) = if integrate {
+                (a * dt, tau[j] * tau[j] * dt)
+            } else {
+                (T::zero(), T::zero())
+            };
         }
         // `z[0]` is `rho_e - rho_d`; the metric is of `rho_e` itself.
         let rho_e = if self.rho_d != T::zero() {
@@ -291,8 +319,8 @@ impl<T: Real> Accumulator<T> {
         }
     }
 
-    /// Records the controller's command `cmd` at a step point and whether each input is beyond
-    /// its limits there (`integrate`: as for [`Accumulator::observe`]).
+    /// Records the controller's command `cmd` at a step point and whether each actuator is
+    /// saturated over the interval from it (`integrate`: as for [`Accumulator::observe`]).
     #[inline]
     pub fn observe_command(&mut self, cmd: [T; 3], beyond: [bool; 3], integrate: bool) {
         for j in 0..3 {
@@ -300,9 +328,19 @@ impl<T: Real> Accumulator<T> {
             if a > self.cmd_peak[j] {
                 self.cmd_peak[j] = a;
             }
-            if integrate && beyond[j] {
-                self.sat_steps[j] += 1;
-            }
+            self.pending.sat[j] = integrate && beyond[j];
+        }
+    }
+
+    /// The step begun at the last recorded point is complete: its terms join the integrals.
+    #[inline]
+    pub fn commit(&mut self) {
+        let p = std::mem::replace(&mut self.pending, Pending::none());
+        for j in 0..3 {
+            self.iae[j] += p.iae[j];
+            self.tau_sq[j] += p.tau_sq[j];
+            self.outside_steps[j] += u32::from(p.outside[j]);
+            self.sat_steps[j] += u32::from(p.sat[j]);
         }
     }
 
@@ -325,18 +363,9 @@ impl<T: Real> Accumulator<T> {
             End::Infeasible => (Status::InfeasibleAtT0, None, 0),
         };
         let completed = matches!(status, Status::Ok | Status::BoundViolated);
+        // The integrals cover `[0, t_end]`: the `k_end` complete steps (a breach at an inner
+        // stage of the step from `k_end` leaves that step's terms pending, uncounted).
         let t_end = k_end as f64 * dt;
-        // The window the integrals cover: every step interval begun, so one step past `t_end`
-        // for a breach at an inner stage of the step from `k_end` (its event is after `t_end`).
-        let steps_integrated = match end {
-            End::Breach(_) if event_time_s.is_some_and(|t| t > t_end) => k_end + 1,
-            _ => k_end,
-        };
-        let t_integrated = if steps_integrated > k_end {
-            t_end + dt
-        } else {
-            t_end
-        };
         let channels = std::array::from_fn(|j| ChannelOutcome {
             settling_time_s: if !completed {
                 None
@@ -358,16 +387,14 @@ impl<T: Real> Accumulator<T> {
         });
         let inputs = std::array::from_fn(|j| InputOutcome {
             peak_abs: self.tau_peak[j].to_f64(),
-            rms: if t_integrated > 0.0 {
-                (self.tau_sq[j].to_f64() / t_integrated).sqrt()
+            rms: if t_end > 0.0 {
+                (self.tau_sq[j].to_f64() / t_end).sqrt()
             } else {
                 self.tau_peak[j].to_f64()
             },
             peak_cmd: self.cmd_peak[j].to_f64(),
-            // Over the window the integrals cover (the RMS's): a breach at an inner stage of the
-            // step from `k_end` counts that step, so `t_end` alone could give more than 1.
-            sat_frac: if steps_integrated > 0 {
-                self.sat_steps[j] as f64 / steps_integrated as f64
+            sat_frac: if k_end > 0 {
+                self.sat_steps[j] as f64 / k_end as f64
             } else {
                 0.0
             },

@@ -3,11 +3,11 @@
 //! of its own, from the definitions in `sim::outcome`:
 //!
 //! - peaks and first violations over the observed step points; `|z| >= beta` is a violation;
-//! - integrals as left Riemann sums over the step intervals the run integrated;
+//! - integrals as left Riemann sums over the step intervals of `[0, t_end]` (a step the run did
+//!   not complete, stopped at an inner RK4 stage, counts for none);
 //! - the settling time is the end of the last step interval that starts outside the band, 0 when
 //!   the run never is, none when it is outside at the horizon or stopped early;
-//! - the RMS of an input is the root of the mean of `tau^2` over the integrated window (for a run
-//!   that reached the horizon `sqrt(integral of tau^2 / t_end)`).
+//! - the RMS of an input is `sqrt(integral of tau^2 / t_end)`.
 
 use crate::cases;
 use auvmc::scenario::{paper_instance, paper_setup};
@@ -245,9 +245,10 @@ fn metrics_and_event_times_of_runs_that_stop_agree_with_the_trace() {
         assert_eq!(out.t_end_s, last.t, "{name}");
         let at_stage = frac > 0.0;
         assert_eq!(!at_stage, point, "{name}: breach at a step point");
-        // A breach at a stage: point k was observed in full and its interval integrated; a breach
-        // at point k: only its errors are looked at.
-        let (inputs, integrated) = if at_stage { (k + 1, k + 1) } else { (k, k) };
+        // A breach at a stage: point k was observed in full, but its interval (the step the run
+        // did not complete) is not integrated: every integral is over [0, t_end]. A breach at
+        // point k: only its errors are looked at.
+        let (inputs, integrated) = if at_stage { (k + 1, k) } else { (k, k) };
         let mut want = recompute(&c.setup, &rows, k + 1, inputs, integrated, false);
         for j in 0..3 {
             if want.first_violation[j].is_none() && out.channels[j].first_violation_s.is_some() {

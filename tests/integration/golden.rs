@@ -12,7 +12,11 @@
 //! memory (issue 14): the summary's means and standard deviations are evaluated over one
 //! controller's rows in one chunk instead of in a polars group-by, which moves the last bits of
 //! `settle_*_mean`, `settle_*_std` and `rms_tau_*_mean` (at most 4e-15 relative) and nothing else
-//! (`summary.parquet` only; checked column by column with pyarrow; summary.md unchanged). Made with
+//! (`summary.parquet` only; checked column by column with pyarrow; summary.md unchanged). And once
+//! for the integrals over `[0, t_end_s]` (issue 38): the two runs that breach at an inner RK4 stage
+//! no longer integrate the step they did not complete, which changes their `iae_*` and `rms_tau_*`
+//! and the summary's `rms_tau_*_mean`, and nothing else (checked column by column with polars;
+//! summary.md unchanged). Made with
 //!
 //!     ./target/release/auvmc run studies/quick.toml --backend cpu --out /tmp/before-quick --quiet
 //!

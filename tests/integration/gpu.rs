@@ -1522,3 +1522,40 @@ fn gpu_lift_modules_agree_with_cpu_at_sea() {
     }
     assert!(bad.is_empty(), "{bad:#?}");
 }
+
+/// A run its barrier stops inside an RK4 step integrates over `[0, t_end_s]` on the GPU as on
+/// the CPU (the step from `t_end_s` left out: `Accumulator::pending`): the paper's vehicle with
+/// saturation only under tblf, against CPU f32 (the same stop step and saturated steps, the
+/// integrals to f32 rounding) and CPU f64.
+#[test]
+fn gpu_run_stopped_inside_a_step_integrates_over_its_own_time() {
+    let Some(g) = gpu() else { return };
+    let mut setup = paper_setup("tblf");
+    setup.sea.actuators = true;
+    setup.steps = 400;
+    let mut inst = paper_instance();
+    let s = &mut inst.sea;
+    (s.u_min, s.u_max, s.q_min, s.q_max, s.r_min, s.r_max) =
+        (-50.0, 100.0, -20.0, 20.0, -15.0, 20.0);
+    let a = g.run(&setup, &[inst], &[]).unwrap().outcomes[0];
+    let b = cpu32().run(&setup, &[inst], &[]).unwrap().outcomes[0];
+    let c = CpuBackend::new(Precision::F64)
+        .run(&setup, &[inst], &[])
+        .unwrap()
+        .outcomes[0];
+    eprintln!("gpu {a:?}\ncpu f32 {b:?}\ncpu f64 {c:?}");
+    assert_eq!(a.status, Status::BarrierBreached);
+    assert!(a.event_time_s.unwrap() > a.t_end_s, "inside the step");
+    for o in [&b, &c] {
+        assert_eq!((a.status, a.steps), (o.status, o.steps));
+    }
+    let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1e-9);
+    for j in 0..3 {
+        assert_eq!(a.inputs[j].sat_frac, b.inputs[j].sat_frac, "sat_frac[{j}]");
+        assert_eq!(a.channels[j].time_outside_s, b.channels[j].time_outside_s);
+        for (o, tol) in [(&b, 1e-4), (&c, 1e-3)] {
+            assert!(rel(a.inputs[j].rms, o.inputs[j].rms) < tol, "rms[{j}]");
+            assert!(rel(a.channels[j].iae, o.channels[j].iae) < tol, "iae[{j}]");
+        }
+    }
+}

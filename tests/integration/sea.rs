@@ -631,10 +631,9 @@ fn the_report_shows_the_loop_at_sea_from_the_saved_data() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// The time beyond the limits is a fraction of the window the run integrated, so at most 1 even
-/// for a run that breaches at an inner RK4 stage of its last step (the continuous controller
-/// with saturation); and a saturated run's fraction is its steps beyond the limits over that
-/// window.
+/// The time beyond the limits is a fraction of `[0, t_end_s]`, the window the run integrated, so
+/// at most 1 even for a run that breaches at an inner RK4 stage of its last step (the continuous
+/// controller with saturation).
 #[test]
 fn time_beyond_the_limits_is_a_fraction_of_the_integrated_window() {
     let mut text = quick_text();
@@ -919,4 +918,69 @@ fn an_open_loop_run_is_the_same_sampled_or_continuous() {
     assert!(moved > 1.0, "the vehicle moved: {moved}");
     let gm_seen = a.iter().any(|r| r.disturbance[4] != a[0].disturbance[4]);
     assert!(gm_seen && a[0].current != a[400].current);
+}
+
+/// The paper's vehicle with saturation only (`tau_u` -50..100 N, `tau_q` +-20, `tau_r` -15..20
+/// N m) under tblf, continuous controller: its barrier stops the run inside an RK4 step.
+fn saturated_paper_run() -> (Setup<f64>, Instance<f64>) {
+    let mut setup = paper_setup("tblf");
+    setup.sea.actuators = true;
+    setup.steps = 400;
+    let mut inst = paper_instance();
+    let s = &mut inst.sea;
+    (s.u_min, s.u_max, s.q_min, s.q_max, s.r_min, s.r_max) =
+        (-50.0, 100.0, -20.0, 20.0, -15.0, 20.0);
+    (setup, inst)
+}
+
+/// A run that stops inside a step integrates over `[0, t_end_s]` (docs/model.md section 10.3):
+/// its IAE, time outside, RMS and `sat_frac`, recomputed by hand from its trace (the step points
+/// before `t_end_s`; the stop point's inputs enter only the peaks), are the reported ones.
+#[test]
+fn a_run_stopped_inside_a_step_integrates_over_its_own_time() {
+    let (setup, inst) = saturated_paper_run();
+    let (o, rows) = trace(&setup, &inst);
+    assert_eq!(o.status, Status::BarrierBreached, "{o:?}");
+    let n = o.steps as usize;
+    let dt = setup.dt;
+    assert_eq!(o.t_end_s, n as f64 * dt);
+    assert!(
+        o.event_time_s.unwrap() > o.t_end_s,
+        "the breach must be inside the step from t_end for this test to mean anything: {o:?}"
+    );
+    assert_eq!(
+        rows.len(),
+        n + 1,
+        "every step point, the stop point included"
+    );
+    let lim = [(-50.0, 100.0), (-20.0, 20.0), (-15.0, 20.0)];
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1e-300);
+    let before = &rows[..n];
+    let mut saturated = 0;
+    for j in 0..3 {
+        let iae: f64 = before.iter().map(|r| r.errors[j].abs() * dt).sum();
+        let outside = before
+            .iter()
+            .filter(|r| r.errors[j].abs() / r.beta[j] >= 1.0)
+            .count();
+        let c = &o.channels[j];
+        assert!(close(c.iae, iae), "iae[{j}] {} vs {iae}", c.iae);
+        assert_eq!(c.time_outside_s, outside as f64 * dt);
+        let sq: f64 = before.iter().map(|r| r.tau[j] * r.tau[j] * dt).sum();
+        let rms = (sq / o.t_end_s).sqrt();
+        let beyond = before
+            .iter()
+            .filter(|r| r.tau_cmd[j] < lim[j].0 || r.tau_cmd[j] > lim[j].1)
+            .count();
+        let peak = rows.iter().map(|r| r.tau[j].abs()).fold(0.0, f64::max);
+        let i = &o.inputs[j];
+        assert!(close(i.rms, rms), "rms[{j}] {} vs {rms}", i.rms);
+        assert_eq!(i.sat_frac, beyond as f64 / n as f64, "sat_frac[{j}]");
+        assert_eq!(i.peak_abs, peak, "peak[{j}]");
+        saturated += beyond;
+    }
+    assert!(
+        saturated > 0,
+        "the limits must bind for sat_frac to be checked"
+    );
 }

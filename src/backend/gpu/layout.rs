@@ -15,7 +15,8 @@ use crate::model::{DisturbanceChannel, Funnel, Signal, Sine, Vehicle, MAX_SINES}
 use crate::sea::sensor::MEASURED_N;
 use crate::sea::{SeaParams, MAX_DELAY_SAMPLES, N_SENSOR_GROUPS};
 use crate::sim::{
-    state, Accumulator, DivergeCause, End, Instance, Limits, Outcome, Setup, Status, TraceRow,
+    state, Accumulator, DivergeCause, End, Instance, Limits, Outcome, Pending, Setup, Status,
+    TraceRow,
 };
 use bytemuck::{Pod, Zeroable};
 
@@ -352,6 +353,12 @@ gpu_structs! {
         pub min_rho: f32,
         pub cmd_peak: [f32; 3],
         pub sat_steps: [u32; 3],
+        /// `Accumulator::pending`: the step's `|z| dt` and `tau^2 dt`, and its bits (`j`:
+        /// outside funnel `j`, `3 + j`: input `j` saturated), added at the step's end
+        /// (`acc_commit`).
+        pub pend_iae: [f32; 3],
+        pub pend_tau_sq: [f32; 3],
+        pub pend_bits: u32,
     }
 
     /// The control words of a batch, cleared before each `step_chunk`.
@@ -647,6 +654,8 @@ impl OutcomeGpu {
             sat_steps: self.sat_steps,
             // The shader's `min_rho` is already of rho_e (it adds the stand-off).
             rho_d: 0.0,
+            // A step still pending when the run ended is not integrated (`pend_*`).
+            pending: Pending::none(),
         }
     }
 
