@@ -96,7 +96,7 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
     if (traced) {
         write_trace_row(inst, k, *x, delivered, cmd, z_true, states[inst].z_meas, now.beta, now.pd, now.d_det, *gm);
     }
-    let over = at_point(inst, k, *x, z_true, now.beta, delivered, cmd, breached);
+    let over = at_point(inst, k, *x, z_true, now.beta, delivered, cmd, states[inst].sat_bits, breached);
     if (traced && (periodic || over)) {
         keep_trace_row(inst);
     }

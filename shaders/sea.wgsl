@@ -211,6 +211,7 @@ fn actuators_new(inst: u32) {
         states[inst].line[m] = 0.0;
     }
     states[inst].queued = 0u;
+    states[inst].sat_bits = 0u;
     let half = setup.dt / 2.0;
     for (var j = 0u; j < 3u; j = j + 1u) {
         states[inst].lag_target[j] = 0.0;
@@ -223,7 +224,7 @@ fn actuators_new(inst: u32) {
 }
 
 // `Actuators::sample`: `cmd` enters the delay line; the command due now goes through the limits
-// (at surge speed `u`) and the rate limit (period `ts`) and becomes the lag's target. With no
+// (at surge speed `u`; where they bind: `sat_bits`) and the rate limit (period `ts`) and becomes the lag's target. With no
 // actuators in the study the due command is delivered as it is.
 fn actuators_sample(inst: u32, cmd: array<f32, 3>, u: f32, ts: f32) {
     let delay = setup.delay_samples;
@@ -252,15 +253,21 @@ fn actuators_sample(inst: u32, cmd: array<f32, 3>, u: f32, ts: f32) {
         states[inst].delivered = due;
         return;
     }
-    let sat = actuator_saturate(inst, due, u);
+    var bits = 0u;
     for (var j = 0u; j < 3u; j = j + 1u) {
-        let tgt = actuator_rate_limit(inst, j, states[inst].lag_target[j], sat[j], ts);
+        let lim = actuator_limits(inst, j, u);
+        if (due[j] < lim.x || due[j] > lim.y) {
+            bits = bits | (1u << j);
+        }
+        let sat = actuator_clamp(due[j], lim.x, lim.y);
+        let tgt = actuator_rate_limit(inst, j, states[inst].lag_target[j], sat, ts);
         states[inst].lag_target[j] = tgt;
         // The lag's output is continuous; without a lag it is the target at once
         // (`Actuators::decay_zero`: exp(-0/T), 1 with a lag, 0 without).
         let d0 = select(1.0, 0.0, states[inst].decay_full[j] == 0.0);
         states[inst].delivered[j] = actuator_lag(states[inst].delivered[j], tgt, d0);
     }
+    states[inst].sat_bits = bits;
 }
 
 // `Actuators::at_stage`: the delivered inputs half a step (`half`) or a whole step on.

@@ -328,16 +328,22 @@ fn sim_done(inst: u32, status: u32, detail: u32, event_k: u32, event_frac: f32, 
 }
 
 // `Accumulator::observe_command`: the controller's command `cmd` at a step point, and whether
-// each input is beyond its limits at surge speed `u` (with actuators in the study).
-fn acc_observe_command(inst: u32, cmd: array<f32, 3>, u: f32, integrate: bool) {
+// each actuator saturates over the step from it (with actuators in the study): bit `j` of `sat`
+// (the sampled loop's `sat_bits`), or with `sat` NONE_U32 `cmd` beyond its limits at surge speed
+// `u` (the continuous loop; `PointView::saturated`).
+fn acc_observe_command(inst: u32, cmd: array<f32, 3>, u: f32, sat: u32, integrate: bool) {
     for (var j = 0u; j < 3u; j = j + 1u) {
         let a = abs(cmd[j]);
         if (a > outcomes[inst].cmd_peak[j]) {
             outcomes[inst].cmd_peak[j] = a;
         }
         if (integrate && setup.actuators != 0u) {
-            let lim = actuator_limits(inst, j, u);
-            if (cmd[j] < lim.x || cmd[j] > lim.y) {
+            var beyond = ((sat >> j) & 1u) != 0u;
+            if (sat == NONE_U32) {
+                let lim = actuator_limits(inst, j, u);
+                beyond = cmd[j] < lim.x || cmd[j] > lim.y;
+            }
+            if (beyond) {
                 outcomes[inst].pend_bits = outcomes[inst].pend_bits | (8u << j);
             }
         }
@@ -360,9 +366,10 @@ fn acc_commit(inst: u32) {
 }
 
 // `Track::at_point`: observes step point `k` with the true state `x`, the true errors `z`, the
-// funnels `beta`, the inputs the plant receives `tau`, the command `tau_cmd` and the barrier's
+// funnels `beta`, the inputs the plant receives `tau`, the command `tau_cmd`, the actuators'
+// saturation bits `sat` (NONE_U32: from `tau_cmd`, `acc_observe_command`) and the barrier's
 // breach bits. Returns true when the run ends there.
-fn at_point(inst: u32, k: u32, x: array<f32, STATE_N>, z: array<f32, 3>, beta: array<f32, 3>, tau: array<f32, 3>, tau_cmd: array<f32, 3>, breached: u32) -> bool {
+fn at_point(inst: u32, k: u32, x: array<f32, STATE_N>, z: array<f32, 3>, beta: array<f32, 3>, tau: array<f32, 3>, tau_cmd: array<f32, 3>, sat: u32, breached: u32) -> bool {
     let dt = setup.dt;
     if (k == 0u && (!(abs(z[0]) < beta[0]) || !(abs(z[1]) < beta[1]) || !(abs(z[2]) < beta[2]))) {
         // Not integrated: record only the errors (the inputs there are meaningless).
@@ -388,7 +395,7 @@ fn at_point(inst: u32, k: u32, x: array<f32, STATE_N>, z: array<f32, 3>, beta: a
     }
     let last = k == setup.steps;
     acc_observe(inst, k, z, beta, tau, dt, !last);
-    acc_observe_command(inst, tau_cmd, x[STATE_NU], !last);
+    acc_observe_command(inst, tau_cmd, x[STATE_NU], sat, !last);
     if (last) {
         let fv = outcomes[inst].first_violation;
         let violated = fv[0] != NONE_U32 || fv[1] != NONE_U32 || fv[2] != NONE_U32;
@@ -413,7 +420,7 @@ fn track_advance(inst: u32, gm: ptr<function, array<f32, DIST_CHANNELS>>, k: u32
 fn sim_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<function, array<f32, DIST_CHANNELS>>, kp: ptr<function, u32>, ev: Eval) -> bool {
     let k = *kp;
     let dt = setup.dt;
-    if (at_point(inst, k, *x, ev.z, ev.beta, ev.tau, ev.tau_cmd, ev.breached)) {
+    if (at_point(inst, k, *x, ev.z, ev.beta, ev.tau, ev.tau_cmd, NONE_U32, ev.breached)) {
         return true;
     }
     // `rk4_step`; a barrier breach at an inner stage stops the run at that stage's time. Stages

@@ -547,14 +547,19 @@ pub enum Flow {
 }
 
 /// What a step point shows the bookkeeping: the true errors `z` and funnels `beta`, the inputs
-/// the plant receives `tau` and the controller's command `tau_cmd`, and the breach bits of the
-/// controller's barrier (bit `j`: channel `j`).
+/// the plant receives `tau`, the controller's command `tau_cmd`, the actuators' saturation and
+/// the breach bits of the controller's barrier (bit `j`: channel `j`).
 #[derive(Debug, Clone, Copy)]
 pub struct PointView<T> {
     pub z: [T; 3],
     pub beta: [T; 3],
     pub tau: [T; 3],
     pub tau_cmd: [T; 3],
+    /// Whether each actuator saturates over the step from this point: the command it received
+    /// against the limits it applied (the sampled loop's actuators say, held from their last
+    /// sample); `None`: `tau_cmd` against the limits at this point's surge speed (the continuous
+    /// loop, whose actuators receive the command at once).
+    pub saturated: Option<[bool; 3]>,
     pub breached: u32,
 }
 
@@ -652,16 +657,18 @@ impl<T: Real> Track<T> {
         let last = k == setup.steps;
         self.acc
             .observe(k, z, beta, self.band, p.tau, setup.dt, !last);
-        if setup.sea.actuators {
-            let u = x[state::NU];
-            let sat = std::array::from_fn(|j| {
-                let (lo, hi) = actuator::limits(&self.sea, j, u);
-                actuator::beyond(p.tau_cmd[j], lo, hi)
-            });
-            self.acc.observe_command(p.tau_cmd, sat, !last);
-        } else {
-            self.acc.observe_command(p.tau_cmd, [false; 3], !last);
-        }
+        let sat = match p.saturated {
+            _ if !setup.sea.actuators => [false; 3],
+            Some(sat) => sat,
+            None => {
+                let u = x[state::NU];
+                std::array::from_fn(|j| {
+                    let (lo, hi) = actuator::limits(&self.sea, j, u);
+                    actuator::beyond(p.tau_cmd[j], lo, hi)
+                })
+            }
+        };
+        self.acc.observe_command(p.tau_cmd, sat, !last);
         if last {
             let violated = self.acc.first_violation.iter().any(|v| v.is_some());
             let end = if violated {
@@ -774,6 +781,7 @@ impl<'a, T: Real> Simulation<'a, T> {
             beta: ev.beta,
             tau: ev.tau,
             tau_cmd: ev.tau_cmd,
+            saturated: None,
             breached: ev.breach_bits(0),
         };
         if let Some(outcome) = self.track.at_point(setup, &self.x, &view) {

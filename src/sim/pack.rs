@@ -99,6 +99,7 @@ pub fn simulate_pack<L: Num>(
                 beta: lane_of(ev.beta),
                 tau: lane_of(ev.tau),
                 tau_cmd: lane_of(ev.tau_cmd),
+                saturated: None,
                 breached: ev.breach_bits(i),
             };
             let end = lane.track.at_point(setup, &xi, &view);

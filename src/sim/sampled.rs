@@ -35,6 +35,10 @@ pub struct Actuators<T> {
     pub target: [T; 3],
     /// The lag's output at the current step point: what the plant receives.
     pub delivered: [T; 3],
+    /// Whether each actuator saturated the command it received at the last sample (held to the
+    /// next; false before the first command arrives and without actuators): what `sat_frac`
+    /// counts.
+    pub saturated: [bool; 3],
     /// `exp(-dt/T)` and `exp(-dt/(2T))` per input (0 without a lag).
     decay_full: [T; 3],
     decay_half: [T; 3],
@@ -48,14 +52,16 @@ impl<T: Real> Actuators<T> {
             queued: 0,
             target: [T::zero(); 3],
             delivered: [T::zero(); 3],
+            saturated: [false; 3],
             decay_full: std::array::from_fn(|j| actuator::lag_decay(&inst.sea, j, dt)),
             decay_half: std::array::from_fn(|j| actuator::lag_decay(&inst.sea, j, half)),
         }
     }
 
     /// A control sample: `cmd` enters the delay line, the command due now goes through the limits
-    /// (at surge speed `u`) and the rate limit (period `ts`) and becomes the lag's target. With no
-    /// actuators in the study the due command is delivered as it is.
+    /// (at surge speed `u`; whether they bind is [`Actuators::saturated`]) and the rate limit
+    /// (period `ts`) and becomes the lag's target. With no actuators in the study the due command
+    /// is delivered as it is.
     pub fn sample(&mut self, setup: &Setup<T>, inst: &Instance<T>, cmd: [T; 3], u: T, ts: T) {
         let delay = setup.sea.delay_samples;
         let due = if delay == 0 {
@@ -78,8 +84,10 @@ impl<T: Real> Actuators<T> {
             self.delivered = due;
             return;
         }
-        let sat = actuator::saturate(&inst.sea, &due, u);
-        for (j, &sat_j) in sat.iter().enumerate() {
+        for j in 0..3 {
+            let (lo, hi) = actuator::limits(&inst.sea, j, u);
+            self.saturated[j] = actuator::beyond(due[j], lo, hi);
+            let sat_j = actuator::clamp(due[j], lo, hi);
             self.target[j] = actuator::rate_limit(&inst.sea, j, self.target[j], sat_j, ts);
             // The lag's output is continuous; without a lag it is the target at once.
             self.delivered[j] =
@@ -352,6 +360,7 @@ pub fn run_sampled<L: Num>(
                 beta,
                 tau: lane.act.delivered,
                 tau_cmd: lane.cmd,
+                saturated: Some(lane.act.saturated),
                 breached: breached[i],
             };
             if let Some(outcome) = lane.track.at_point(setup, &xi, &view) {

@@ -984,3 +984,60 @@ fn a_run_stopped_inside_a_step_integrates_over_its_own_time() {
         "the limits must bind for sat_frac to be checked"
     );
 }
+
+/// `sat_frac_tau_*` of a sampled loop with a delay is the actuators' saturation: over each
+/// sample period, the command the actuator received (the one computed `d` samples earlier; none
+/// before the first arrives) against the limits it applied (at the surge speed of the sample it
+/// arrived at). Recomputed from a trace of every step, tblf at 20 Hz with `d = 2` and fin-like
+/// yaw limits; the controller's newest command against the limits of each step would give
+/// another fraction.
+#[test]
+fn sat_frac_with_a_delay_is_the_command_received_against_the_limits_applied() {
+    let study = sea_study(
+        "[control]\nrate_hz = 20.0\ndelay_samples = 2\n\
+         [actuators.tau_u]\nmin = -50.0\nmax = 100.0\n\
+         [actuators.tau_q]\nmin = -20.0\nmax = 20.0\n\
+         [actuators.tau_r]\nmin = -15.0\nmax = 20.0\nfin_speed_mps = 1.0\nfin_floor = 0.2\n",
+        6.0,
+    );
+    let setup = study.setup(0);
+    assert_eq!(study.controllers[0].name, "tblf");
+    let (ns, d) = (
+        setup.sea.sample_steps as usize,
+        setup.sea.delay_samples as usize,
+    );
+    assert_eq!((ns, d), (5, 2));
+    let sampler = study.sampler();
+    let mut differ = 0;
+    for s in 0..4 {
+        let inst = sampler.draw(&study, s).instance;
+        let (o, rows) = trace(&setup, &inst);
+        let n = o.steps as usize;
+        assert!(n > 2 * d * ns, "sample {s}: {o:?}");
+        for j in 0..3 {
+            let beyond = |cmd: f64, u: f64| {
+                let (lo, hi) = auvmc::sea::actuator::limits(&inst.sea, j, u);
+                cmd < lo || cmd > hi
+            };
+            let received = (0..n)
+                .filter(|&k| {
+                    let at = k / ns;
+                    at >= d && beyond(rows[(at - d) * ns].tau_cmd[j], rows[at * ns].state[5])
+                })
+                .count();
+            let newest = (0..n)
+                .filter(|&k| beyond(rows[k].tau_cmd[j], rows[k].state[5]))
+                .count();
+            assert_eq!(
+                o.inputs[j].sat_frac,
+                received as f64 / n as f64,
+                "sample {s} input {j}"
+            );
+            differ += usize::from(received != newest);
+        }
+    }
+    assert!(
+        differ > 0,
+        "the delay must change the fraction for this test to mean anything"
+    );
+}

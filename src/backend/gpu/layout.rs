@@ -323,6 +323,9 @@ gpu_structs! {
         /// `exp(-dt/T)` and `exp(-dt/(2T))` per input (0 without a lag).
         pub decay_full: [f32; 3],
         pub decay_half: [f32; 3],
+        /// `Actuators::saturated`: bit `j` set where actuator `j` saturated the command it
+        /// received at the last sample.
+        pub sat_bits: u32,
         /// The controller's last command and measured errors, held between samples.
         pub cmd: [f32; 3],
         pub z_meas: [f32; 3],
