@@ -137,20 +137,23 @@ pub fn traces_from_frame(df: &DataFrame) -> PolarsResult<BTreeMap<(String, u32),
     Ok(out)
 }
 
-/// All traces as one long table.
+/// All traces as one long table. A value that is not a number (the inputs of a run's stop point
+/// where the law is undefined, `sim::finish_trace`; a state gone non-finite) is written as null,
+/// so no column mixes NaN with numbers; [`traces_from_frame`] reads a null back as NaN.
 pub fn traces_frame(traces: &[SampleTrace]) -> PolarsResult<DataFrame> {
     let n: usize = traces.iter().map(|t| t.rows.len()).sum();
     let mut sample = Vec::with_capacity(n);
     let mut controller = Vec::with_capacity(n);
     let mut t = Vec::with_capacity(n);
-    let mut cols: Vec<Vec<f64>> = (0..N_TRACE_VALUES).map(|_| Vec::with_capacity(n)).collect();
+    let mut cols: Vec<Vec<Option<f64>>> =
+        (0..N_TRACE_VALUES).map(|_| Vec::with_capacity(n)).collect();
     for tr in traces {
         for r in &tr.rows {
             sample.push(tr.sample);
             controller.push(tr.controller.as_str());
             t.push(r.t);
             for (c, v) in cols.iter_mut().zip(row_values(r)) {
-                c.push(v);
+                c.push((!v.is_nan()).then_some(v));
             }
         }
     }

@@ -518,9 +518,10 @@ pub struct TraceRow {
     pub t: f64,
     /// The augmented state, in the order of [`state::NAMES`].
     pub state: [f64; state::N],
-    /// `(tau_u, tau_q, tau_r)` the plant receives.
+    /// `(tau_u, tau_q, tau_r)` the plant receives (NaN: none, see [`finish_trace`]).
     pub tau: [f64; 3],
-    /// `(tau_u, tau_q, tau_r)` the controller asked for (held between control samples).
+    /// `(tau_u, tau_q, tau_r)` the controller asked for (held between control samples; NaN:
+    /// none, see [`finish_trace`]).
     pub tau_cmd: [f64; 3],
     /// `(rho_e - rho_d, theta_e, psi_e)` of the true state.
     pub errors: [f64; 3],
@@ -822,6 +823,23 @@ impl<'a, T: Real> Simulation<'a, T> {
     }
 }
 
+/// The trace of a run as it is kept, from the rows its driver wrote: where the run stopped at a
+/// step point for a barrier breach or an infeasible start, the law there is undefined (evaluated
+/// past its barrier, or never to be integrated), so that stop row (always the last) holds no
+/// command and no input: `tau` and `tau_cmd` NaN, null in `traces.parquet`. Both backends apply
+/// it, the CPU in [`simulate`], the GPU when it reads its traces back.
+pub fn finish_trace(outcome: &Outcome, rows: &mut [TraceRow]) {
+    let undefined = match outcome.status {
+        Status::BarrierBreached => outcome.event_time_s == Some(outcome.t_end_s),
+        Status::InfeasibleAtT0 => true,
+        _ => false,
+    };
+    if let (true, Some(last)) = (undefined, rows.last_mut()) {
+        last.tau = [f64::NAN; 3];
+        last.tau_cmd = [f64::NAN; 3];
+    }
+}
+
 /// A trace row from its parts (every array in the order of [`TraceRow`]'s fields).
 #[allow(clippy::too_many_arguments)] // one argument per column group of the row
 pub fn trace_row<T: Real>(
@@ -852,15 +870,19 @@ pub fn trace_row<T: Real>(
 }
 
 /// Runs one instance to its end. With `trace_every = Some(n)`, records a trace row every `n` steps
-/// and at the last step point. A study with a sampled controller runs through
-/// [`sampled::simulate_sampled`].
+/// and at the last step point ([`finish_trace`] applied). A study with a sampled controller runs
+/// through [`sampled::simulate_sampled`].
 pub fn simulate<T: Real>(
     setup: &Setup<T>,
     inst: &Instance<T>,
     trace_every: Option<u32>,
 ) -> (Outcome, Option<Vec<TraceRow>>) {
     if setup.sea.sampled() {
-        return sampled::simulate_sampled(setup, inst, trace_every);
+        let (outcome, mut trace) = sampled::simulate_sampled(setup, inst, trace_every);
+        if let Some(rows) = trace.as_mut() {
+            finish_trace(&outcome, rows);
+        }
+        return (outcome, trace);
     }
     let mut sim = Simulation::new(setup, inst);
     let mut trace = trace_every.map(|_| Vec::new());
@@ -880,6 +902,7 @@ pub fn simulate<T: Real>(
                     if !before.is_multiple_of(n.max(1)) && before != setup.steps {
                         rows.push(sim.trace_row(&ev));
                     }
+                    finish_trace(&outcome, rows);
                 }
                 return (outcome, trace);
             }

@@ -1559,3 +1559,33 @@ fn gpu_run_stopped_inside_a_step_integrates_over_its_own_time() {
         }
     }
 }
+
+/// The GPU's trace of a run its barrier stops at a step point ends, as the CPU's, in a row with
+/// no command and no input (`sim::finish_trace`), every row before it finite.
+#[test]
+fn gpu_trace_at_a_breach_holds_no_command() {
+    let Some(g) = gpu() else { return };
+    let c = crate::cases::all()
+        .into_iter()
+        .find(|c| c.name == "tan breach at a step point")
+        .unwrap();
+    let traces = [TraceRequest {
+        index: 0,
+        every_steps: 7,
+    }];
+    let a = g.run(&c.setup, &[c.inst], &traces).unwrap();
+    let b = cpu32().run(&c.setup, &[c.inst], &traces).unwrap();
+    let (o, rows) = (&a.outcomes[0], &a.traces[0].1);
+    assert_eq!(o.status, Status::BarrierBreached);
+    assert_eq!(o.event_time_s, Some(o.t_end_s), "at a step point");
+    assert_eq!(
+        (o.status, o.steps),
+        (b.outcomes[0].status, b.outcomes[0].steps)
+    );
+    assert_eq!(rows.len(), b.traces[0].1.len());
+    let (last, before) = rows.split_last().unwrap();
+    assert!(last.tau.iter().chain(&last.tau_cmd).all(|v| v.is_nan()));
+    assert!(before
+        .iter()
+        .all(|r| r.tau.iter().chain(&r.tau_cmd).all(|v| v.is_finite())));
+}

@@ -1041,3 +1041,72 @@ fn sat_frac_with_a_delay_is_the_command_received_against_the_limits_applied() {
         "the delay must change the fraction for this test to mean anything"
     );
 }
+
+/// The stop row of a run its barrier stops at a step point holds no command and no input
+/// (`sim::finish_trace`): past its barrier the law is undefined. In `traces.parquet` those six
+/// columns are null there, and no column holds a NaN beside its numbers. A sampled controller
+/// that measures its start outside the funnel (a position fix metres off), and the continuous one
+/// at a collapsing funnel (`cases`: "tan breach at a step point").
+#[test]
+fn the_trace_at_a_measured_breach_holds_no_command() {
+    use auvmc::output::traces::{traces_frame, SampleTrace};
+    let study = sea_study(
+        "[control]\nrate_hz = 20.0\n[sensors.position]\nrate_hz = 10.0\nsigma_m = 4.0\n",
+        1.0,
+    );
+    let sampler = study.sampler();
+    let setup = study.setup(0);
+    let mut runs: Vec<(Setup<f64>, Instance<f64>)> = (0..study.samples)
+        .map(|s| (setup, sampler.draw(&study, s).instance))
+        .collect();
+    let c = crate::cases::all()
+        .into_iter()
+        .find(|c| c.name == "tan breach at a step point")
+        .unwrap();
+    runs.push((c.setup, c.inst));
+    let (mut sampled, mut continuous) = (0, 0);
+    for (setup, inst) in &runs {
+        let (o, rows) = trace(setup, inst);
+        if o.status != Status::BarrierBreached || o.event_time_s != Some(o.t_end_s) {
+            continue;
+        }
+        let (last, before) = rows.split_last().unwrap();
+        assert_eq!(last.t, o.t_end_s);
+        assert!(last.tau.iter().chain(&last.tau_cmd).all(|v| v.is_nan()));
+        for r in before {
+            assert!(r.tau.iter().chain(&r.tau_cmd).all(|v| v.is_finite()));
+        }
+        let df = traces_frame(&[SampleTrace {
+            sample: inst.sample,
+            controller: "c".into(),
+            rows: rows.clone(),
+        }])
+        .unwrap();
+        for name in [
+            "tau_u",
+            "tau_q",
+            "tau_r",
+            "tau_u_cmd",
+            "tau_q_cmd",
+            "tau_r_cmd",
+        ] {
+            let col = df.column(name).unwrap().f64().unwrap().clone();
+            assert_eq!(col.null_count(), 1, "{name}");
+            assert!(col.get(rows.len() - 1).is_none(), "{name}: the stop row");
+        }
+        for col in df.columns() {
+            if let Ok(v) = col.f64() {
+                assert!(v.iter().flatten().all(|x| !x.is_nan()), "{}", col.name());
+            }
+        }
+        if setup.sea.sampled() {
+            sampled += 1;
+        } else {
+            continuous += 1;
+        }
+    }
+    assert!(
+        sampled > 0 && continuous == 1,
+        "{sampled} sampled, {continuous} continuous"
+    );
+}

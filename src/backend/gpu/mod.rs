@@ -657,9 +657,12 @@ impl GpuBackend {
             for (slot, &i) in slots.iter().enumerate() {
                 let rows = raw[i].trace_len as usize;
                 let base = slot * cap * TRACE_ROW;
-                let trace = (0..rows.min(cap))
+                let mut trace: Vec<_> = (0..rows.min(cap))
                     .map(|r| trace_row(&floats[base + r * TRACE_ROW..base + (r + 1) * TRACE_ROW]))
                     .collect();
+                if let Ok(o) = raw[i].to_outcome(&setup) {
+                    crate::sim::finish_trace(&o, &mut trace);
+                }
                 out.traces.push((offset + i, trace));
             }
         }
