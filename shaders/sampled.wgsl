@@ -1,7 +1,8 @@
 // The sampled loop: the twin of src/sim/sampled.rs (`simulate_sampled`). The controller runs
 // every `setup.sample_steps` plant steps on what its sensors give; its command is delayed, held,
-// limited, rate-limited and lagged by the actuators (`Actuators` of shaders/sea.wgsl); the plant
-// integrates the delivered input with RK4 on its own step. A separate entry point from
+// and becomes the actuators' deflection, limited, rate-limited and lagged (`Actuators` of
+// shaders/sea.wgsl); the plant integrates the input the deflection delivers at each RK4 stage's
+// speed (`actuators_moment`) on its own step. A separate entry point from
 // `step_chunk`, so that each kernel's registers are allocated for itself.
 
 // The true state's measured components `(x, y, z, theta, psi, u, v, w, q, r)`.
@@ -13,13 +14,14 @@ fn sampled_truth(x: array<f32, STATE_N>) -> array<f32, MEASURED_N> {
     return m;
 }
 
-// The plant's slope at `xs` with the inputs `tau` and the disturbance accelerations `d` (the
-// controller's states are constant between samples: their slope is 0).
-fn sampled_plant(inst: u32, tau: array<f32, 3>, d: array<f32, DIST_CHANNELS>, xs: array<f32, STATE_N>) -> array<f32, STATE_N> {
+// The plant's slope at `xs` with the inputs the deflections `defl` deliver at its surge speed and
+// the disturbance accelerations `d` (the controller's states are constant between samples: their
+// slope is 0).
+fn sampled_plant(inst: u32, defl: array<f32, 3>, d: array<f32, DIST_CHANNELS>, xs: array<f32, STATE_N>) -> array<f32, STATE_N> {
     let eta = state_eta(xs);
     let nu = state_nu(xs);
     let att = attitude_of(eta[3], eta[4]);
-    let der = plant_at(inst, att, nu, tau, d);
+    let der = plant_at(inst, att, nu, actuators_moment(inst, defl, nu[0]), d);
     var dx: array<f32, STATE_N>;
     for (var c = 0u; c < 5u; c = c + 1u) {
         dx[STATE_ETA + c] = der.eta_dot[c];
@@ -90,7 +92,8 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
         dctrl = law.dctrl;
         alpha_m = law.alpha_m;
     }
-    let delivered = states[inst].delivered;
+    let defl = states[inst].deflection;
+    let delivered = actuators_moment(inst, defl, u_true);
     let cmd = states[inst].cmd;
     let periodic = traced && (k % every == 0u || k == setup.steps);
     if (traced) {
@@ -122,7 +125,7 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
     for (var c = 0u; c < DIST_CHANNELS; c = c + 1u) {
         d[c] = d[c] + (*gm)[c];
     }
-    let k1 = sampled_plant(inst, delivered, d, *x);
+    let k1 = sampled_plant(inst, defl, d, *x);
     let d_mid = sampled_disturbance(inst, t + half, *gm);
     let tau_mid = actuators_at_stage(inst, true);
     var xs: array<f32, STATE_N>;
@@ -145,7 +148,7 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
         (*x)[i] = (*x)[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * w6;
     }
     // `Actuators::advance`: the lag's output one plant step on.
-    states[inst].delivered = tau_end;
+    states[inst].deflection = tau_end;
     track_advance(inst, gm, k);
     *kp = k + 1u;
     return false;

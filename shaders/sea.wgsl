@@ -34,6 +34,25 @@ fn actuator_limits(inst: u32, j: u32, u: f32) -> vec2<f32> {
     return vec2<f32>(a[0] * s, a[1] * s);
 }
 
+// `actuator::deflection`: the command `x` of input `j` received at surge speed `u` as a
+// deflection, `x / authority(u)` (with no authority left, the largest of its sign; 0 stays 0).
+fn actuator_deflection(inst: u32, j: u32, x: f32, u: f32) -> f32 {
+    let s = actuator_authority(inst, j, u);
+    let some = s > 0.0;
+    let inf = f32_inf();
+    let sign = select(select(x, -inf, x < 0.0), inf, x > 0.0);
+    return select(sign, x / select(1.0, s, some), some);
+}
+
+// `sampled::moments`: the inputs the deflections `defl` deliver at surge speed `u`,
+// `authority(u) defl` per input (`actuator::moment`); without actuators the deflections.
+fn actuators_moment(inst: u32, defl: array<f32, 3>, u: f32) -> array<f32, 3> {
+    if (setup.actuators == 0u) {
+        return defl;
+    }
+    return array<f32, 3>(actuator_authority(inst, 0u, u) * defl[0], actuator_authority(inst, 1u, u) * defl[1], actuator_authority(inst, 2u, u) * defl[2]);
+}
+
 // `actuator::clamp` (NaN stays NaN).
 fn actuator_clamp(x: f32, lo: f32, hi: f32) -> f32 {
     let y = select(x, lo, x < lo);
@@ -215,7 +234,7 @@ fn actuators_new(inst: u32) {
     let half = setup.dt / 2.0;
     for (var j = 0u; j < 3u; j = j + 1u) {
         states[inst].lag_target[j] = 0.0;
-        states[inst].delivered[j] = 0.0;
+        states[inst].deflection[j] = 0.0;
         states[inst].decay_full[j] = actuator_lag_decay(inst, j, setup.dt);
         states[inst].decay_half[j] = actuator_lag_decay(inst, j, half);
         states[inst].cmd[j] = 0.0;
@@ -223,9 +242,10 @@ fn actuators_new(inst: u32) {
     }
 }
 
-// `Actuators::sample`: `cmd` enters the delay line; the command due now goes through the limits
-// (at surge speed `u`; where they bind: `sat_bits`) and the rate limit (period `ts`) and becomes the lag's target. With no
-// actuators in the study the due command is delivered as it is.
+// `Actuators::sample`: `cmd` enters the delay line; the command due now, as a deflection at surge
+// speed `u`, goes through the full limits (where they bind: `sat_bits`) and the rate limit
+// (period `ts`) and becomes the lag's target. With no actuators in the study the due command is
+// delivered as it is.
 fn actuators_sample(inst: u32, cmd: array<f32, 3>, u: f32, ts: f32) {
     let delay = setup.delay_samples;
     var due = cmd;
@@ -250,32 +270,33 @@ fn actuators_sample(inst: u32, cmd: array<f32, 3>, u: f32, ts: f32) {
     }
     if (setup.actuators == 0u) {
         states[inst].lag_target = due;
-        states[inst].delivered = due;
+        states[inst].deflection = due;
         return;
     }
     var bits = 0u;
     for (var j = 0u; j < 3u; j = j + 1u) {
-        let lim = actuator_limits(inst, j, u);
-        if (due[j] < lim.x || due[j] > lim.y) {
+        let a = actuator_input(inst, j);
+        let d = actuator_deflection(inst, j, due[j], u);
+        if (d < a[0] || d > a[1]) {
             bits = bits | (1u << j);
         }
-        let sat = actuator_clamp(due[j], lim.x, lim.y);
+        let sat = actuator_clamp(d, a[0], a[1]);
         let tgt = actuator_rate_limit(inst, j, states[inst].lag_target[j], sat, ts);
         states[inst].lag_target[j] = tgt;
         // The lag's output is continuous; without a lag it is the target at once
         // (`Actuators::decay_zero`: exp(-0/T), 1 with a lag, 0 without).
         let d0 = select(1.0, 0.0, states[inst].decay_full[j] == 0.0);
-        states[inst].delivered[j] = actuator_lag(states[inst].delivered[j], tgt, d0);
+        states[inst].deflection[j] = actuator_lag(states[inst].deflection[j], tgt, d0);
     }
     states[inst].sat_bits = bits;
 }
 
-// `Actuators::at_stage`: the delivered inputs half a step (`half`) or a whole step on.
+// `Actuators::at_stage`: the deflections half a step (`half`) or a whole step on.
 fn actuators_at_stage(inst: u32, half: bool) -> array<f32, 3> {
     var out: array<f32, 3>;
     for (var j = 0u; j < 3u; j = j + 1u) {
         let d = select(states[inst].decay_full[j], states[inst].decay_half[j], half);
-        out[j] = actuator_lag(states[inst].delivered[j], states[inst].lag_target[j], d);
+        out[j] = actuator_lag(states[inst].deflection[j], states[inst].lag_target[j], d);
     }
     return out;
 }

@@ -2,6 +2,13 @@
 //! saturation (with an optional fin-like limit that falls with surge speed squared), a rate limit
 //! and a first-order lag, in that order.
 //!
+//! What is saturated, rate-limited and lagged is the actuator's deflection, written as the input
+//! it gives at full authority ([`deflection`]: the command over the [`authority`] at the speed it
+//! is received at); the input delivered is the authority at the current speed times it
+//! ([`moment`]). So a fin never delivers more than its limits at the speed it moves at, however
+//! fast the vehicle slows. With constant limits (no `fin_speed_mps`) the authority is exactly 1
+//! and the deflection is the input itself.
+//!
 //! The rate limit acts per control sample (the command is held between samples, so a rate limit
 //! in continuous time would only shape the jump at each sample). The lag
 //! `T y' = y_target - y` has the sample's (held) target as its input, so it is solved exactly:
@@ -61,6 +68,27 @@ pub fn limits<T: Num>(p: &SeaParams<T>, j: usize, u: T) -> (T, T) {
     let [lo, hi, ..] = input(p, j);
     let s = authority(p, j, u);
     (lo * s, hi * s)
+}
+
+/// The command `x` of input `j` received at surge speed `u` as a deflection: `x / authority(u)`,
+/// the input the same deflection gives at full authority (exactly `x` with constant limits). With
+/// no authority left (0: `fin_floor` 0 at rest) a command other than 0 asks for more than any
+/// deflection gives, so for the largest of its sign (`+-inf`, saturated next); 0 stays 0, NaN NaN.
+#[inline(always)]
+pub fn deflection<T: Num>(p: &SeaParams<T>, j: usize, x: T, u: T) -> T {
+    let s = authority(p, j, u);
+    let some = s.gt(T::zero());
+    let inf = T::c(f64::INFINITY);
+    let sign = T::select(x.gt(T::zero()), inf, T::select(x.lt(T::zero()), -inf, x));
+    T::select(some, x / T::select(some, s, T::one()), sign)
+}
+
+/// The input that deflection `d` of input `j` delivers at surge speed `u`: `authority(u) d`
+/// (exactly `d` with constant limits). For `d` within the full limits it lies within
+/// [`limits`]`(u)`.
+#[inline(always)]
+pub fn moment<T: Num>(p: &SeaParams<T>, j: usize, d: T, u: T) -> T {
+    authority(p, j, u) * d
 }
 
 /// `x` clamped to `[lo, hi]` (NaN stays NaN: a broken command is not hidden).
@@ -144,6 +172,48 @@ mod tests {
         assert_eq!(limits(&p, 0, 0.0), (-50.0, 100.0));
         assert!(saturate(&p, &[f64::NAN, 0.0, 0.0], 1.0)[0].is_nan());
         assert!(beyond(101.0f64, -50.0, 100.0) && !beyond(100.0f64, -50.0, 100.0));
+    }
+
+    /// A deflection is the command over the authority at the speed it is received at, and
+    /// delivers the authority at the current speed times it: the same command back at the same
+    /// speed, within the limits at any speed when it is within the full limits; with constant
+    /// limits both are the identity, bit for bit; with no authority left, the largest deflection
+    /// of the command's sign.
+    #[test]
+    fn a_deflection_delivers_the_authority_at_the_current_speed() {
+        let p = sea();
+        for &x in &[0.0, 1e-7, 2.2, -3.0, 17.5, -1234.5678] {
+            for &u in &[0.0, 0.3, -0.75, 1.0, 3.0] {
+                // tau_u has constant limits: the identity, exactly.
+                assert_eq!(deflection(&p, 0, x, u).to_bits(), x.to_bits());
+                assert_eq!(moment(&p, 0, x, u).to_bits(), x.to_bits());
+                let d = deflection(&p, 1, x, u);
+                assert!(
+                    (moment(&p, 1, d, u) - x).abs() <= 1e-15 * x.abs(),
+                    "{x} at {u}"
+                );
+                let d = clamp(d, -10.0, 10.0);
+                for &v in &[0.0, 0.2, -0.75, 1.4, 2.0] {
+                    let (lo, hi) = limits(&p, 1, v);
+                    let m = moment(&p, 1, d, v);
+                    assert!(
+                        lo <= m && m <= hi,
+                        "{x} received at {u}, delivered at {v}: {m}"
+                    );
+                }
+            }
+        }
+        let mut rest = sea();
+        rest.q_fin_floor = 0.0;
+        assert_eq!(authority(&rest, 1, 0.0), 0.0);
+        assert_eq!(deflection(&rest, 1, 3.0, 0.0), f64::INFINITY);
+        assert_eq!(deflection(&rest, 1, -3.0, 0.0), f64::NEG_INFINITY);
+        assert_eq!(deflection(&rest, 1, 0.0, 0.0), 0.0);
+        assert!(deflection(&rest, 1, f64::NAN, 0.0).is_nan());
+        assert_eq!(
+            moment(&rest, 1, clamp(f64::INFINITY, -10.0, 10.0), 0.0),
+            0.0
+        );
     }
 
     #[test]

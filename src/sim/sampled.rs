@@ -1,7 +1,8 @@
 //! The sampled loop (docs/model.md#14-the-loop-at-sea): the controller runs every
 //! `Schedule::sample_steps` plant steps on what its sensors give, its command is delayed by
-//! `delay_samples` samples, held (zero-order hold), limited, rate-limited and lagged by the
-//! actuators, and the plant integrates the delivered input with RK4 on its own step `dt`.
+//! `delay_samples` samples, held (zero-order hold), and becomes the actuators' deflection, limited,
+//! rate-limited and lagged; the plant integrates the input the deflection delivers at the current
+//! speed ([`actuator::moment`], at every RK4 stage) on its own step `dt`.
 //!
 //! The controller is a discrete-time system: at each sample it evaluates its law on the measured
 //! state (the paper's continuous-time expressions at that instant), and its internal states then
@@ -24,20 +25,23 @@ use crate::sea::sensor::{Sensors, MEASURED_N};
 use crate::sea::{actuator, SeaParams, MAX_DELAY_SAMPLES};
 use crate::{Num, Real};
 
-/// The actuator chain of one run: the delay line, the rate limiter's last output and the lag.
+/// The actuator chain of one run: the delay line, the rate limiter's last output and the lag, all
+/// on the deflections ([`actuator::deflection`]; the inputs themselves with constant limits).
 #[derive(Debug, Clone, Copy)]
 pub struct Actuators<T> {
     /// Commands waiting out the delay, oldest first.
     line: [[T; 3]; MAX_DELAY_SAMPLES as usize],
     /// Commands in the line.
     queued: u32,
-    /// The lag's input (the limited, rate-limited command of the last sample).
+    /// The lag's input (the limited, rate-limited deflection of the last sample).
     pub target: [T; 3],
-    /// The lag's output at the current step point: what the plant receives.
-    pub delivered: [T; 3],
-    /// Whether each actuator saturated the command it received at the last sample (held to the
-    /// next; false before the first command arrives and without actuators): what `sat_frac`
-    /// counts.
+    /// The lag's output at the current step point: the deflection whose input the plant receives
+    /// ([`moments`]).
+    pub deflection: [T; 3],
+    /// Whether each actuator saturated the command it received at the last sample (its
+    /// deflection beyond the full limits: the command beyond the limits at the sample's speed;
+    /// held to the next; false before the first command arrives and without actuators): what
+    /// `sat_frac` counts.
     pub saturated: [bool; 3],
     /// `exp(-dt/T)` and `exp(-dt/(2T))` per input (0 without a lag).
     decay_full: [T; 3],
@@ -51,17 +55,17 @@ impl<T: Real> Actuators<T> {
             line: [[T::zero(); 3]; MAX_DELAY_SAMPLES as usize],
             queued: 0,
             target: [T::zero(); 3],
-            delivered: [T::zero(); 3],
+            deflection: [T::zero(); 3],
             saturated: [false; 3],
             decay_full: std::array::from_fn(|j| actuator::lag_decay(&inst.sea, j, dt)),
             decay_half: std::array::from_fn(|j| actuator::lag_decay(&inst.sea, j, half)),
         }
     }
 
-    /// A control sample: `cmd` enters the delay line, the command due now goes through the limits
-    /// (at surge speed `u`; whether they bind is [`Actuators::saturated`]) and the rate limit
-    /// (period `ts`) and becomes the lag's target. With no actuators in the study the due command
-    /// is delivered as it is.
+    /// A control sample: `cmd` enters the delay line; the command due now, as a deflection at
+    /// surge speed `u`, goes through the full limits (whether they bind is
+    /// [`Actuators::saturated`]) and the rate limit (period `ts`) and becomes the lag's target.
+    /// With no actuators in the study the due command is delivered as it is.
     pub fn sample(&mut self, setup: &Setup<T>, inst: &Instance<T>, cmd: [T; 3], u: T, ts: T) {
         let delay = setup.sea.delay_samples;
         let due = if delay == 0 {
@@ -81,17 +85,18 @@ impl<T: Real> Actuators<T> {
         };
         if !setup.sea.actuators {
             self.target = due;
-            self.delivered = due;
+            self.deflection = due;
             return;
         }
         for j in 0..3 {
-            let (lo, hi) = actuator::limits(&inst.sea, j, u);
-            self.saturated[j] = actuator::beyond(due[j], lo, hi);
-            let sat_j = actuator::clamp(due[j], lo, hi);
+            let [lo, hi, ..] = actuator::input(&inst.sea, j);
+            let d = actuator::deflection(&inst.sea, j, due[j], u);
+            self.saturated[j] = actuator::beyond(d, lo, hi);
+            let sat_j = actuator::clamp(d, lo, hi);
             self.target[j] = actuator::rate_limit(&inst.sea, j, self.target[j], sat_j, ts);
             // The lag's output is continuous; without a lag it is the target at once.
-            self.delivered[j] =
-                actuator::lag(self.delivered[j], self.target[j], self.decay_zero(j));
+            self.deflection[j] =
+                actuator::lag(self.deflection[j], self.target[j], self.decay_zero(j));
         }
     }
 
@@ -104,7 +109,7 @@ impl<T: Real> Actuators<T> {
         }
     }
 
-    /// The delivered inputs at the RK4 stage `frac` (0, 1/2 or 1) of the step from the current
+    /// The deflections at the RK4 stage half a step (`half`) or a whole step on from the current
     /// point.
     #[inline]
     pub fn at_stage(&self, half: bool) -> [T; 3] {
@@ -113,12 +118,29 @@ impl<T: Real> Actuators<T> {
         } else {
             self.decay_full
         };
-        std::array::from_fn(|j| actuator::lag(self.delivered[j], self.target[j], d[j]))
+        std::array::from_fn(|j| actuator::lag(self.deflection[j], self.target[j], d[j]))
     }
 
     /// The lag's output one plant step on.
     pub fn advance(&mut self) {
-        self.delivered = self.at_stage(false);
+        self.deflection = self.at_stage(false);
+    }
+}
+
+/// The inputs the deflections `defl` deliver at surge speed `u` ([`actuator::moment`], for one
+/// instance or a pack): what the plant receives at a step point or an RK4 stage. Without actuators
+/// in the study the deflections are the inputs.
+#[inline(always)]
+pub fn moments<L: Num>(
+    setup: &Setup<L::Scalar>,
+    sea: &SeaParams<L>,
+    defl: &[L; 3],
+    u: L,
+) -> [L; 3] {
+    if setup.sea.actuators {
+        std::array::from_fn(|j| actuator::moment(sea, j, defl[j], u))
+    } else {
+        *defl
     }
 }
 
@@ -157,7 +179,7 @@ impl<S: Real> LoopLane<S> {
     }
 }
 
-/// A per-lane input of the plant step (the current, the delivered inputs at a stage).
+/// A per-lane input of the plant step (the current, the deflections at a stage).
 type LaneInput<'a, S> = dyn Fn(&LoopLane<S>) -> [S; 3] + 'a;
 
 /// The measured components `(x, y, z, theta, psi, u, v, w, q, r)` of a true state.
@@ -336,11 +358,14 @@ pub fn run_sampled<L: Num>(
             let vc = lane.track.current();
             let (zt, beta, pd) = (lane3(&z_true, i), lane3(&now.beta, i), lane3(&now.pd, i));
             let ti = t.lane(i);
+            // What the plant receives at this point: the deflection at the true surge speed.
+            let sea = &instances[lane.index].sea;
+            let tau = moments(setup, sea, &lane.act.deflection, xi[state::NU]);
             let row = |lane: &LoopLane<L::Scalar>, xi: &State<L::Scalar>| {
                 trace_row(
                     ti,
                     xi,
-                    &lane.act.delivered,
+                    &tau,
                     &lane.cmd,
                     &zt,
                     &lane.z_meas,
@@ -358,7 +383,7 @@ pub fn run_sampled<L: Num>(
             let view = PointView {
                 z: zt,
                 beta,
-                tau: lane.act.delivered,
+                tau,
                 tau_cmd: lane.cmd,
                 saturated: Some(lane.act.saturated),
                 breached: breached[i],
@@ -391,7 +416,8 @@ pub fn run_sampled<L: Num>(
             g += 1;
             continue;
         }
-        // The plant with the delivered inputs; the controller's states are constant in between.
+        // The plant with the inputs the deflections deliver at each stage's surge speed; the
+        // controller's states are constant in between.
         let gm: [L; 5] = std::array::from_fn(|c| from_fn(|i| lanes[i].track.gm.x[c]));
         // Per-lane values gathered into packs (fixed arrays: this runs once per plant step).
         let per_lane = |f: &LaneInput<'_, L::Scalar>| -> [L; 3] {
@@ -406,14 +432,15 @@ pub fn run_sampled<L: Num>(
         let d = with_gm(now.d_det);
         let d_mid = with_gm(dist.deterministic(t + L::splat(half)));
         let d_end = with_gm(dist.deterministic(t + L::splat(dt)));
-        let tau_now = per_lane(&|l| l.act.delivered);
-        let tau_mid = per_lane(&|l| l.act.at_stage(true));
-        let tau_end = per_lane(&|l| l.act.at_stage(false));
-        let plant = |tau: &[L; 3], d: &[L; 5], xs: &State<L>| -> State<L> {
+        let defl_now = per_lane(&|l| l.act.deflection);
+        let defl_mid = per_lane(&|l| l.act.at_stage(true));
+        let defl_end = per_lane(&|l| l.act.at_stage(false));
+        let plant = |defl: &[L; 3], d: &[L; 5], xs: &State<L>| -> State<L> {
             let eta = state::eta(xs);
             let nu = state::nu(xs);
             let att = Attitude::of(eta[3], eta[4]);
-            let (eta_dot, nu_dot) = plant_at(setup, &vehicle, &att, &nu, tau, d, &vc);
+            let tau = moments(setup, &sea_pack, defl, nu[0]);
+            let (eta_dot, nu_dot) = plant_at(setup, &vehicle, &att, &nu, &tau, d, &vc);
             let mut dx = State::<L>::from_element(L::zero());
             for c in 0..5 {
                 dx[state::ETA + c] = eta_dot[c];
@@ -421,15 +448,15 @@ pub fn run_sampled<L: Num>(
             }
             dx
         };
-        let k1 = plant(&tau_now, &d, &x);
+        let k1 = plant(&defl_now, &d, &x);
         let mut stage = 0;
         let stepped = rk4_step(
             |_, xs| {
                 stage += 1;
                 Ok::<_, std::convert::Infallible>(if stage == 3 {
-                    plant(&tau_end, &d_end, xs)
+                    plant(&defl_end, &d_end, xs)
                 } else {
-                    plant(&tau_mid, &d_mid, xs)
+                    plant(&defl_mid, &d_mid, xs)
                 })
             },
             t,
@@ -533,6 +560,83 @@ mod tests {
             |l| outcomes(run_sampled::<L>(&setup, l, None)),
             |inst| simulate_sampled(&setup, inst, None).0,
         );
+    }
+
+    /// The input delivered at a step point or an RK4 stage lies within the limits in force at
+    /// that stage's speed, whatever the speed did since the command was received: fin-like yaw
+    /// limits +-20 N m with a rate limit of 10 N m/s and a lag, pitch limits with a floor of 0 and
+    /// no rate limit, under commands far past the limits while the speed falls from 2 m/s to
+    /// astern and back within a few samples (a rate-limited moment could not follow such a fall).
+    #[test]
+    fn the_delivered_input_stays_within_the_limits_in_force_at_every_stage() {
+        let mut setup = paper_setup("backstepping");
+        setup.sea.actuators = true;
+        let mut inst = paper_instance();
+        inst.sea = SeaParams {
+            q_min: -30.0,
+            q_max: 30.0,
+            q_fin_speed_mps: 1.0,
+            q_fin_floor: 0.0,
+            q_lag_s: 0.05,
+            r_min: -20.0,
+            r_max: 20.0,
+            r_rate: 10.0,
+            r_lag_s: 0.1,
+            r_fin_speed_mps: 1.5,
+            r_fin_floor: 0.1,
+            ..SeaParams::default()
+        };
+        let (dt, ns) = (0.01, 2u32);
+        let ts = ns as f64 * dt;
+        let mut act = Actuators::new(&inst, dt);
+        let mut fell = false;
+        // A rate limit on the moment itself (saturated at the sample's limits, then limited).
+        let mut moment_chain = 0.0f64;
+        for s in 0..200u32 {
+            let u_s = 2.0 * (0.15 * s as f64).cos() - 0.4;
+            let cmd = [
+                0.0,
+                80.0 * (0.9 * s as f64).sin(),
+                -50.0 * (0.05 * s as f64).sin(),
+            ];
+            let (lo, hi) = actuator::limits(&inst.sea, 2, u_s);
+            let step = (cmd[2].clamp(lo, hi) - moment_chain).clamp(-10.0 * ts, 10.0 * ts);
+            moment_chain += step;
+            fell |= !(lo..=hi).contains(&moment_chain);
+            act.sample(&setup, &inst, cmd, u_s, ts);
+            for _ in 0..ns {
+                let stages = [act.deflection, act.at_stage(true), act.at_stage(false)];
+                for defl in &stages {
+                    for k in 0..=40 {
+                        let u = -2.5 + 0.125 * k as f64;
+                        let tau = moments(&setup, &inst.sea, defl, u);
+                        for j in 1..3 {
+                            let (lo, hi) = actuator::limits(&inst.sea, j, u);
+                            assert!(
+                                lo - 1e-12 <= tau[j] && tau[j] <= hi + 1e-12,
+                                "sample {s}, input {j} at {u} m/s: {} outside [{lo}, {hi}]",
+                                tau[j]
+                            );
+                        }
+                    }
+                }
+                act.advance();
+            }
+        }
+        assert!(
+            fell,
+            "the limits must shrink faster than a rate-limited moment can follow"
+        );
+        // Constant limits: the deflections are the inputs, bit for bit.
+        let mut fixed = inst;
+        (fixed.sea.q_fin_speed_mps, fixed.sea.r_fin_speed_mps) = (0.0, 0.0);
+        let mut act = Actuators::new(&fixed, dt);
+        act.sample(&setup, &fixed, [1.0, 12.3456789, -33.0], 0.37, ts);
+        for defl in [act.deflection, act.target] {
+            let tau = moments(&setup, &fixed.sea, &defl, -1.3);
+            assert_eq!(tau.map(f64::to_bits), defl.map(f64::to_bits));
+        }
+        assert_eq!(act.target[1], 12.3456789);
     }
 
     #[test]

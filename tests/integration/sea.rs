@@ -97,8 +97,12 @@ fn delivered_inputs_respect_limits_and_rate_limits() {
         let setup = study.setup(c);
         for s in 0..4 {
             let inst = sampler.draw(&study, s).instance;
-            let (o, rows) = trace(&setup, &inst);
+            let (o, mut rows) = trace(&setup, &inst);
             assert!(rows.len() > 10, "controller {c} sample {s}: {:?}", o.status);
+            // The stop row of a breach at a step point has no input (`sim::finish_trace`).
+            if o.status == Status::BarrierBreached && o.event_time_s == Some(o.t_end_s) {
+                assert!(rows.pop().unwrap().tau.iter().all(|t| t.is_nan()));
+            }
             for r in &rows {
                 for j in 0..3 {
                     assert!(
@@ -1108,5 +1112,53 @@ fn the_trace_at_a_measured_breach_holds_no_command() {
     assert!(
         sampled > 0 && continuous == 1,
         "{sampled} sampled, {continuous} continuous"
+    );
+}
+
+/// A fin delivers no more than its authority at the speed it moves at: the deflection is
+/// rate-limited and lagged, the moment is the authority times it. A 50 Hz loop with yaw limits
+/// +-20 N m, `rate_per_s = 10`, `fin_speed_mps = 1.5`, `fin_floor = 0.1`, under backstepping,
+/// whose vehicle slows to astern: at every step point the delivered `tau_r` lies within the
+/// limits at that point's surge speed, while those limits fall faster than a rate-limited moment
+/// could follow (the case a rate limit on the moment itself fails).
+#[test]
+fn a_fin_delivers_no_more_than_its_authority_as_the_vehicle_slows() {
+    let mut setup = paper_setup("backstepping");
+    setup.sea.actuators = true;
+    setup.sea.sample_steps = 2;
+    setup.steps = 1000;
+    let mut inst = paper_instance();
+    let s = &mut inst.sea;
+    (s.r_min, s.r_max, s.r_rate, s.r_fin_speed_mps, s.r_fin_floor) = (-20.0, 20.0, 10.0, 1.5, 0.1);
+    let (o, rows) = trace(&setup, &inst);
+    let ts = 2.0 * setup.dt;
+    let mut fell = 0;
+    let mut low = 0;
+    // A rate limit on the moment itself: the command saturated at each sample's limits, then
+    // moved at most 10 N m/s; where it leaves the limits in force, the old model would have too.
+    let mut chain = 0.0f64;
+    for (k, r) in rows.iter().enumerate() {
+        let u = r.state[state::NU];
+        let (lo, hi) = auvmc::sea::actuator::limits(&inst.sea, 2, u);
+        if k % 2 == 0 {
+            chain += (r.tau_cmd[2].clamp(lo, hi) - chain).clamp(-10.0 * ts, 10.0 * ts);
+        }
+        fell += usize::from(!(lo..=hi).contains(&chain));
+        assert!(
+            lo - 1e-12 <= r.tau[2] && r.tau[2] <= hi + 1e-12,
+            "t {}: tau_r {} outside [{lo}, {hi}] at u = {u}",
+            r.t,
+            r.tau[2]
+        );
+        low += usize::from(hi < 5.0 && r.tau[2].abs() > 0.5 * hi);
+    }
+    eprintln!(
+        "{:?} after {} steps; {fell} rows where a rate-limited moment would be outside the limits, {low} at low authority",
+        o.status, o.steps
+    );
+    assert!(o.steps > 500, "{o:?}");
+    assert!(
+        fell > 0 && low > 0,
+        "the limits must shrink fast under a working fin: {fell}, {low}"
     );
 }

@@ -317,9 +317,10 @@ gpu_structs! {
         /// oldest first) and how many it holds.
         pub line: [f32; 12],
         pub queued: u32,
-        /// The lag's target and its output at the current step point (what the plant receives).
+        /// The lag's target and its output at the current step point: deflections
+        /// (`actuator::deflection`; what the plant receives is `actuators_moment` of the output).
         pub lag_target: [f32; 3],
-        pub delivered: [f32; 3],
+        pub deflection: [f32; 3],
         /// `exp(-dt/T)` and `exp(-dt/(2T))` per input (0 without a lag).
         pub decay_full: [f32; 3],
         pub decay_half: [f32; 3],
