@@ -16,6 +16,15 @@
 //!    stop, peak ratios and input peaks and RMS, are reported but not judged (see
 //!    [`judged_when_stopped`]).
 //!
+//! 4. except that a sample beyond the `f32` tolerance on a metric counts as `f32` rounding, not as a
+//!    miss, where CPU `f32` and CPU `f64` differ on the same sample and metric by as much, within
+//!    [`ROUNDING_FACTOR`] (`f32` rounding alone moves CPU `f32` that far from the reference there:
+//!    a sample that sensitive cannot tell the backend's rounding from CPU `f32`'s;
+//!    [`MetricDiff::rounding`], listed with a note). A transcription defect moves the samples
+//!    whose rounding is small too, by far more than their rounding, so it still fails (test
+//!    `gpu::gpu_verify_fails_on_a_shader_broken_on_purpose`). This is what keeps a few sensitive
+//!    samples from failing a small run: with 40 samples the `f32` rule allows no miss at all.
+//!
 //! A controller whose CPU `f32` path itself fails the `f64` tolerance is chaotic under `f32`
 //! rounding (measured: the saturated loop of `studies/sea.toml` without a barrier over 60 s, where
 //! CPU `f32` and `f64` disagree in 14-18 of 256 statuses and most metrics): there the samples say
@@ -85,6 +94,15 @@ pub const TOL_VS_F64: Tolerance = Tolerance {
     abs_time_s: 0.5,
 };
 
+/// A sample's miss against CPU `f32` on a metric counts as `f32` rounding when CPU `f32` itself
+/// differs from CPU `f64` there by at least `1 / ROUNDING_FACTOR` of it. Two `f32` roundings of
+/// the same sensitive run (the GPU's and CPU `f32`'s) land at distances from the reference that
+/// differ by a random factor: measured on the sampled loop at sea of `gpu::gpu_sea_sampled_*`
+/// (100 samples, lavapipe), the misses were 0.8 to 3.7 times CPU `f32`'s own difference; the
+/// shader defects of `gpu::gpu_verify_fails_on_a_shader_broken_on_purpose` miss by 100 times or
+/// more on most samples.
+pub const ROUNDING_FACTOR: f64 = 10.0;
+
 /// Whether metric `name` is judged for a run that stopped early (breach, divergence,
 /// infeasibility). Peak ratios, input peaks and RMS, command peaks and the time beyond the actuator
 /// limits of such a run are taken at the stop (a run heading into its barrier asks for ever larger
@@ -151,8 +169,17 @@ pub struct MetricDiff {
     pub presence_mismatch: usize,
     /// Samples on which the metric is judged (see [`judged_when_stopped`]).
     pub judged: usize,
-    /// Judged samples outside the tolerance (presence mismatches included).
+    /// Judged samples outside the tolerance (presence mismatches included), but for those counted
+    /// in `rounding`.
     pub beyond: usize,
+    /// Judged samples outside the tolerance where CPU `f32` and CPU `f64` differ on the same metric
+    /// by as much, within [`ROUNDING_FACTOR`] (`f32` rounding, not the backend: not in `beyond`;
+    /// only with a rounding reference, see [`Comparison::new`]), with the sample, the difference
+    /// and CPU `f32`'s own difference from CPU `f64`.
+    pub rounding: Vec<(u32, f64, f64)>,
+    /// The samples counted in `beyond` with a value on both paths: the sample, the difference
+    /// and, where known, CPU `f32`'s own difference from CPU `f64` there.
+    pub misses: Vec<(u32, f64, Option<f64>)>,
     pub max_abs: f64,
     pub max_rel: f64,
     /// Sample index of `max_abs`.
@@ -187,11 +214,16 @@ pub struct Comparison {
 }
 
 impl Comparison {
+    /// The backend's outcomes `gpu` against `reference_out`. With `rounding = Some(f64_out)`
+    /// (`reference_out` being CPU `f32`'s), a judged sample beyond the tolerance on a metric whose
+    /// CPU `f32` value differs from CPU `f64`'s by as much (within [`ROUNDING_FACTOR`]) counts as
+    /// rounding, not as a miss ([`MetricDiff::rounding`]).
     fn new(
         reference: &str,
         tolerance: Tolerance,
         gpu: &[Outcome],
         reference_out: &[Outcome],
+        rounding: Option<&[Outcome]>,
         instances: &[Instance<f64>],
     ) -> Self {
         let mut c = Comparison {
@@ -226,10 +258,21 @@ impl Comparison {
             }
             c.status_agree += 1;
             let completed = matches!(g.status, Status::Ok | Status::BoundViolated);
-            for (m, ((name, a), (_, b))) in c
+            // CPU f32's own distance from CPU f64 on this sample, per metric (where they agree in
+            // status and both have the metric).
+            let own: Vec<Option<f64>> = match rounding {
+                Some(f64_out) if f64_out[i].status == r.status => metrics(r)
+                    .into_iter()
+                    .zip(metrics(&f64_out[i]))
+                    .map(|((_, a), (_, b))| Some((a? - b?).abs()))
+                    .collect(),
+                _ => Vec::new(),
+            };
+            for (k, (m, ((name, a), (_, b)))) in c
                 .metrics
                 .iter_mut()
                 .zip(metrics(g).into_iter().zip(metrics(r)))
+                .enumerate()
             {
                 let judged = judged(&name, completed);
                 m.judged += judged as usize;
@@ -254,7 +297,15 @@ impl Comparison {
                             tolerance.abs
                         };
                         if judged && !(d <= abs_tol + tolerance.rel * scale) {
-                            m.beyond += 1;
+                            match own.get(k).copied().flatten() {
+                                Some(o) if o * ROUNDING_FACTOR >= d => {
+                                    m.rounding.push((instances[i].sample, d, o));
+                                }
+                                o => {
+                                    m.beyond += 1;
+                                    m.misses.push((instances[i].sample, d, o));
+                                }
+                            }
                         }
                         if d > m.max_abs || m.worst_sample.is_none() {
                             if d > m.max_abs {
@@ -427,9 +478,9 @@ pub fn verify(
         }
         report.controllers.push(ControllerReport {
             controller: name.clone(),
-            vs_f32: Comparison::new("cpu f32", TOL_VS_F32, &g, &c32, instances),
-            vs_f64: Comparison::new("cpu f64", TOL_VS_F64, &g, &c64, instances),
-            f32_vs_f64: Comparison::new("cpu f64", TOL_VS_F64, &c32, &c64, instances),
+            vs_f32: Comparison::new("cpu f32", TOL_VS_F32, &g, &c32, Some(&c64), instances),
+            vs_f64: Comparison::new("cpu f64", TOL_VS_F64, &g, &c64, None, instances),
+            f32_vs_f64: Comparison::new("cpu f64", TOL_VS_F64, &c32, &c64, None, instances),
             status_counts,
         });
     }
@@ -549,6 +600,29 @@ impl fmt::Display for VerifyReport {
                 f,
                 "  (max abs/rel over every status-agreeing sample; beyond/judged: the peak ratios and input peaks and RMS of runs that stopped early are not judged)"
             )?;
+            // Per sample only where the samples are judged (not for a chaotic controller).
+            let judged_samples = if c.chaotic() {
+                &[][..]
+            } else {
+                &c.vs_f32.metrics[..]
+            };
+            for m in judged_samples {
+                for (sample, d, own) in &m.misses {
+                    let own = own.map_or("unknown".to_string(), |o| format!("{o:.3e}"));
+                    writeln!(
+                        f,
+                        "  miss: {} of sample {sample} differs from cpu f32 by {d:.3e}, beyond the tolerance (cpu f32 vs cpu f64 there: {own})",
+                        m.name
+                    )?;
+                }
+                for (sample, d, own) in &m.rounding {
+                    writeln!(
+                        f,
+                        "  note: {} of sample {sample} differs from cpu f32 by {d:.3e}, beyond the tolerance, but cpu f32 differs from cpu f64 there by {own:.3e} (as much, within a factor {ROUNDING_FACTOR}): f32 rounding, not counted",
+                        m.name
+                    )?;
+                }
+            }
         }
         let failures = self.failures();
         writeln!(f)?;
@@ -621,6 +695,44 @@ mod tests {
                 inst
             })
             .collect()
+    }
+
+    /// A miss against CPU f32 on one sample's metric is f32 rounding where CPU f32 differs from
+    /// CPU f64 there by as much (within `ROUNDING_FACTOR`), and a miss otherwise; rounding is
+    /// noted and not counted, a miss fails a run of 40 (whose f32 rule allows none).
+    #[test]
+    fn a_miss_as_large_as_the_samples_own_f32_rounding_is_rounding() {
+        let mut short = paper_setup("tblf");
+        short.steps = 100;
+        let insts = instances(40);
+        let base = CpuBackend::new(Precision::F64)
+            .run(&short, &insts, &[])
+            .unwrap()
+            .outcomes;
+        let iae = |o: &[Outcome], k: usize, x: f64| {
+            let mut o = o.to_vec();
+            o[k].channels[1].iae = x;
+            o
+        };
+        let v = base[7].channels[1].iae;
+        // CPU f32 is off CPU f64 by 2e-2 relative on sample 7; the backend is off CPU f32 by
+        // 1e-1 (5 times, rounding) or by 0.5 (25 times, a miss).
+        let (c64, c32) = (base.clone(), iae(&base, 7, v * 1.02));
+        for (gpu_rel, rounding) in [(0.1, true), (0.5, false)] {
+            let gpu = iae(&c32, 7, v * 1.02 + v * gpu_rel);
+            let c = Comparison::new("cpu f32", TOL_VS_F32, &gpu, &c32, Some(&c64), &insts);
+            let m = c.metrics.iter().find(|m| m.name == "theta_e.iae").unwrap();
+            assert_eq!(m.rounding.len(), usize::from(rounding), "{gpu_rel}");
+            assert_eq!(m.beyond, usize::from(!rounding), "{gpu_rel}");
+            assert_eq!(c.failures().is_empty(), rounding, "{:?}", c.failures());
+            if let Some(&(sample, d, own)) = m.rounding.first() {
+                assert_eq!(sample, 7);
+                assert!((d - v * gpu_rel).abs() < 1e-12 * v && (own - v * 0.02).abs() < 1e-12 * v);
+            }
+            // Without the rounding reference the same difference is a miss.
+            let plain = Comparison::new("cpu f32", TOL_VS_F32, &gpu, &c32, None, &insts);
+            assert!(!plain.failures().is_empty());
+        }
     }
 
     /// A chaotic controller (CPU f32 itself off CPU f64) is judged on its status distribution:

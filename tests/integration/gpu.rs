@@ -1589,3 +1589,48 @@ fn gpu_trace_at_a_breach_holds_no_command() {
         .iter()
         .all(|r| r.tau.iter().chain(&r.tau_cmd).all(|v| v.is_finite())));
 }
+
+/// The RK4 step's weight `dt/6` as `dt/5.99`, in both kernels.
+fn rk4_weight_off(s: String) -> String {
+    s.replace("let w6 = dt / 6.0;", "let w6 = dt / 5.99;")
+}
+
+/// The IAE's step 0.2 % too long.
+fn iae_step_off(s: String) -> String {
+    s.replace(
+        "pend = vec2<f32>(a * dt,",
+        "pend = vec2<f32>(a * dt * 1.002,",
+    )
+}
+
+/// `auvmc verify` still fails on a real defect, its rounding rule (a miss no larger than CPU
+/// f32's own distance from CPU f64 on that sample is f32 rounding) notwithstanding: the shaders
+/// broken on purpose in the dynamics and in a metric, each on 40 samples (where the f32 rule
+/// allows no miss at all), fail on the metrics they break, while the intact shaders pass.
+#[test]
+fn gpu_verify_fails_on_a_shader_broken_on_purpose() {
+    let Some(g) = gpu() else { return };
+    let setup = short("tblf", 5.0);
+    let instances = varied(40, 11);
+    let run = |b: &GpuBackend| verify(&[("tblf".to_string(), setup)], &instances, b).unwrap();
+    let good = run(g);
+    assert!(good.passed(), "{good}");
+    let defects: [(&str, fn(String) -> String, &str); 2] = [
+        ("RK4 weight dt/5.99", rk4_weight_off, ".iae"),
+        ("IAE step 0.2 % long", iae_step_off, "theta_e.iae"),
+    ];
+    for (what, patch, metric) in defects {
+        assert_ne!(
+            patch(shader::source()),
+            shader::source(),
+            "{what}: the patch applies"
+        );
+        let report = run(&g.with_source_patch(patch).unwrap());
+        eprintln!("{what}:\n{report}");
+        let failures = report.failures();
+        assert!(
+            failures.iter().any(|f| f.contains(metric)),
+            "{what}: verify must fail on {metric}: {failures:?}"
+        );
+    }
+}

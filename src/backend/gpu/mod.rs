@@ -115,6 +115,9 @@ pub struct GpuBackend {
     variants: [OnceLock<Result<[wgpu::ComputePipeline; 3], String>>; 3],
     probe: OnceLock<Result<Probe, String>>,
     config: DispatchConfig,
+    /// An edit of every simulator module's source ([`GpuBackend::with_source_patch`]; `None`:
+    /// the shaders as they are).
+    patch: Option<fn(String) -> String>,
     /// Most steps per dispatch that the driver runs without cutting loops (learnt, only shrinks).
     loop_cap: AtomicU32,
     /// One batch at a time (error scopes are per thread; the queue is shared).
@@ -264,8 +267,35 @@ impl GpuBackend {
             variants: Default::default(),
             probe: OnceLock::new(),
             config,
+            patch: None,
             loop_cap: AtomicU32::new(MAX_STEPS_PER_DISPATCH),
             lock: Mutex::new(()),
+        })
+    }
+
+    /// The same device with every simulator module built from `patch` of its source: a backend
+    /// whose shaders are broken on purpose, for the tests that `auvmc verify` catches a defect.
+    pub fn with_source_patch(
+        &self,
+        patch: fn(String) -> String,
+    ) -> Result<GpuBackend, BackendError> {
+        let d = &self.gpu.device;
+        let [init, step, step_sampled] = scoped(d, || {
+            Ok(module_pipelines(
+                d,
+                shader::runtime_checks(self.gpu.info.device_type),
+                "auvmc sim (patched)",
+                patch(shader::source()),
+                &self.layout,
+                ["init", "step_chunk", "step_chunk_sampled"],
+            ))
+        })?;
+        Ok(GpuBackend {
+            init,
+            step,
+            step_sampled,
+            patch: Some(patch),
+            ..self.with_dispatch(self.config)
         })
     }
 
@@ -280,6 +310,7 @@ impl GpuBackend {
             variants: Default::default(),
             probe: OnceLock::new(),
             config,
+            patch: self.patch,
             loop_cap: AtomicU32::new(MAX_STEPS_PER_DISPATCH),
             lock: Mutex::new(()),
         }
@@ -688,7 +719,10 @@ impl GpuBackend {
                     d,
                     shader::runtime_checks(self.gpu.info.device_type),
                     &format!("auvmc sim law {law} lift {lift}"),
-                    shader::source_for(law, lift),
+                    self.patch.map_or_else(
+                        || shader::source_for(law, lift),
+                        |p| p(shader::source_for(law, lift)),
+                    ),
                     &self.layout,
                     ["init", "step_chunk", "step_chunk_sampled"],
                 ))
