@@ -1533,3 +1533,39 @@ fn corrupted_shipped_studies_never_panic_and_always_locate_the_error() {
         );
     }
 }
+
+/// `studies/remus100_crossflow.toml` is `studies/remus100.toml` with the other cross-flow drag
+/// coefficients of Prestero's table (Y_v|v| = -1310 kg/m, M_q|q| = -188, N_r|r| = -94 kg m^2):
+/// with those three nominals (the vehicle's, the controllers' copies, the quantities') and the
+/// name set back, the two resolved studies are equal.
+#[test]
+fn the_crossflow_variant_differs_from_remus100_in_three_coefficients() {
+    let base = shipped("remus100.toml");
+    let mut alt = shipped("remus100_crossflow.toml");
+    let (b, a) = (&base.nominal_vehicle, &alt.nominal_vehicle);
+    assert_eq!((b.d22q, b.d55q, b.d66q), (131.0, 9.4, 9.4));
+    assert_eq!((a.d22q, a.d55q, a.d66q), (1310.0, 188.0, 94.0));
+    assert_eq!(a.d33q, b.d33q, "Z_w|w| is the same in every copy");
+    // The vehicle, and the copy of it each controller holds (whose laws use its linear part
+    // alone: `Vehicle::drift_actuated_at`).
+    let (d22q, d55q, d66q) = (b.d22q, b.d55q, b.d66q);
+    for v in std::iter::once(&mut alt.nominal_vehicle).chain(
+        alt.controllers
+            .iter_mut()
+            .map(|c| &mut c.controller.nominal),
+    ) {
+        (v.d22q, v.d55q, v.d66q) = (d22q, d55q, d66q);
+    }
+    for q in &mut alt.quantities {
+        if let Some(bq) = base.quantities.iter().find(|bq| bq.name == q.name) {
+            if ["vehicle.d22q", "vehicle.d55q", "vehicle.d66q"].contains(&q.name.as_str()) {
+                assert_ne!(q.nominal, bq.nominal, "{}", q.name);
+                q.nominal = bq.nominal;
+            }
+        }
+    }
+    assert_eq!(alt.name, "remus100_crossflow");
+    alt.name = base.name.clone();
+    alt.source_name = base.source_name.clone();
+    assert_eq!(alt, base);
+}
