@@ -137,8 +137,15 @@ fn law_at(inst: u32, tt: TimeTerms, att: Attitude, eta: array<f32, 5>, nu: array
 
 // `plant_at`: the plant's `(eta_dot, nu_dot)` with the inputs `tau` and the disturbance
 // accelerations `d`; the current (`states[inst].vc`, read here) moves the position.
+//
+// The vehicle is read at every evaluation from an index the compiler cannot prove the same at
+// every RK4 stage: `inst`, or 0 where the stage's surge speed is NaN (there every vehicle term
+// of the derivatives is NaN whatever the vehicle, so the results are the same). Read from `inst`
+// itself, its loads are hoisted out of the stage loop and its coefficients stay live across the
+// stages: 136 VGPRs for `sim_lift`'s `step_chunk` on navi21 (6 waves per SIMD), 120 with this
+// (docs/gpu.md).
 fn plant_at(inst: u32, att: Attitude, nu: array<f32, 5>, tau: array<f32, 3>, d: array<f32, DIST_CHANNELS>) -> Derivatives {
-    var der = derivatives_at(instances[inst].vehicle, att, nu, tau, d);
+    var der = derivatives_at(instances[inst * u32(nu[0] == nu[0])].vehicle, att, nu, tau, d);
     if (setup.current != 0u) {
         for (var k = 0u; k < 3u; k = k + 1u) {
             der.eta_dot[k] = der.eta_dot[k] + states[inst].vc[k];
