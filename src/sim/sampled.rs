@@ -88,9 +88,9 @@ impl<T: Real> Actuators<T> {
             self.deflection = due;
             return;
         }
-        for j in 0..3 {
+        for (j, &due_j) in due.iter().enumerate() {
             let [lo, hi, ..] = actuator::input(&inst.sea, j);
-            let d = actuator::deflection(&inst.sea, j, due[j], u);
+            let d = actuator::deflection(&inst.sea, j, due_j, u);
             self.saturated[j] = actuator::beyond(d, lo, hi);
             let sat_j = actuator::clamp(d, lo, hi);
             self.target[j] = actuator::rate_limit(&inst.sea, j, self.target[j], sat_j, ts);
@@ -610,12 +610,11 @@ mod tests {
                     for k in 0..=40 {
                         let u = -2.5 + 0.125 * k as f64;
                         let tau = moments(&setup, &inst.sea, defl, u);
-                        for j in 1..3 {
+                        for (j, &tau_j) in tau.iter().enumerate().skip(1) {
                             let (lo, hi) = actuator::limits(&inst.sea, j, u);
                             assert!(
-                                lo - 1e-12 <= tau[j] && tau[j] <= hi + 1e-12,
-                                "sample {s}, input {j} at {u} m/s: {} outside [{lo}, {hi}]",
-                                tau[j]
+                                lo - 1e-12 <= tau_j && tau_j <= hi + 1e-12,
+                                "sample {s}, input {j} at {u} m/s: {tau_j} outside [{lo}, {hi}]"
                             );
                         }
                     }

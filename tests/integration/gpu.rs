@@ -1590,6 +1590,9 @@ fn gpu_trace_at_a_breach_holds_no_command() {
         .all(|r| r.tau.iter().chain(&r.tau_cmd).all(|v| v.is_finite())));
 }
 
+/// A shader defect: what it is, the edit of the source that makes it, the metric it must fail.
+type Defect = (&'static str, fn(String) -> String, &'static str);
+
 /// The RK4 step's weight `dt/6` as `dt/5.99`, in both kernels.
 fn rk4_weight_off(s: String) -> String {
     s.replace("let w6 = dt / 6.0;", "let w6 = dt / 5.99;")
@@ -1615,7 +1618,7 @@ fn gpu_verify_fails_on_a_shader_broken_on_purpose() {
     let run = |b: &GpuBackend| verify(&[("tblf".to_string(), setup)], &instances, b).unwrap();
     let good = run(g);
     assert!(good.passed(), "{good}");
-    let defects: [(&str, fn(String) -> String, &str); 2] = [
+    let defects: [Defect; 2] = [
         ("RK4 weight dt/5.99", rk4_weight_off, ".iae"),
         ("IAE step 0.2 % long", iae_step_off, "theta_e.iae"),
     ];

@@ -961,7 +961,7 @@ fn a_run_stopped_inside_a_step_integrates_over_its_own_time() {
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1e-300);
     let before = &rows[..n];
     let mut saturated = 0;
-    for j in 0..3 {
+    for (j, &(lo, hi)) in lim.iter().enumerate() {
         let iae: f64 = before.iter().map(|r| r.errors[j].abs() * dt).sum();
         let outside = before
             .iter()
@@ -974,7 +974,7 @@ fn a_run_stopped_inside_a_step_integrates_over_its_own_time() {
         let rms = (sq / o.t_end_s).sqrt();
         let beyond = before
             .iter()
-            .filter(|r| r.tau_cmd[j] < lim[j].0 || r.tau_cmd[j] > lim[j].1)
+            .filter(|r| r.tau_cmd[j] < lo || r.tau_cmd[j] > hi)
             .count();
         let peak = rows.iter().map(|r| r.tau[j].abs()).fold(0.0, f64::max);
         let i = &o.inputs[j];
