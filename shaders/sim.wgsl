@@ -137,8 +137,15 @@ fn law_at(inst: u32, tt: TimeTerms, att: Attitude, eta: array<f32, 5>, nu: array
 
 // `plant_at`: the plant's `(eta_dot, nu_dot)` with the inputs `tau` and the disturbance
 // accelerations `d`; the current (`states[inst].vc`, read here) moves the position.
+//
+// The vehicle is read at every evaluation from an index the compiler cannot prove the same at
+// every RK4 stage: `inst`, or 0 where the stage's surge speed is NaN (there every vehicle term
+// of the derivatives is NaN whatever the vehicle, so the results are the same). Read from `inst`
+// itself, its loads are hoisted out of the stage loop and its coefficients stay live across the
+// stages: 136 VGPRs for `sim_lift`'s `step_chunk` on navi21 (6 waves per SIMD), 120 with this
+// (docs/gpu.md).
 fn plant_at(inst: u32, att: Attitude, nu: array<f32, 5>, tau: array<f32, 3>, d: array<f32, DIST_CHANNELS>) -> Derivatives {
-    var der = derivatives_at(instances[inst].vehicle, att, nu, tau, d);
+    var der = derivatives_at(instances[inst * u32(nu[0] == nu[0])].vehicle, att, nu, tau, d);
     if (setup.current != 0u) {
         for (var k = 0u; k < 3u; k = k + 1u) {
             der.eta_dot[k] = der.eta_dot[k] + states[inst].vc[k];
@@ -270,7 +277,9 @@ fn gm_advance(inst: u32, gm: ptr<function, array<f32, DIST_CHANNELS>>, step: u32
 
 // `Accumulator::observe`: records step point `k` in `outcomes[inst]` (the accumulator stays in
 // the storage buffer: kept in registers through the step, it costs more registers than a GPU has).
+// The step's integrands wait in `pend_*` until the step is complete (`acc_commit`).
 fn acc_observe(inst: u32, k: u32, z: array<f32, 3>, beta: array<f32, 3>, tau: array<f32, 3>, dt: f32, integrate: bool) {
+    var bits = 0u;
     for (var j = 0u; j < 3u; j = j + 1u) {
         let a = abs(z[j]);
         let ratio = a / beta[j];
@@ -282,7 +291,7 @@ fn acc_observe(inst: u32, k: u32, z: array<f32, 3>, beta: array<f32, 3>, tau: ar
                 outcomes[inst].first_violation[j] = k;
             }
             if (integrate) {
-                outcomes[inst].outside_steps[j] = outcomes[inst].outside_steps[j] + 1u;
+                bits = bits | (1u << j);
             }
         }
         if (a > setup.funnels[j].settle_band) {
@@ -292,11 +301,14 @@ fn acc_observe(inst: u32, k: u32, z: array<f32, 3>, beta: array<f32, 3>, tau: ar
         if (ta > outcomes[inst].tau_peak[j]) {
             outcomes[inst].tau_peak[j] = ta;
         }
+        var pend = vec2<f32>(0.0, 0.0);
         if (integrate) {
-            outcomes[inst].iae[j] = outcomes[inst].iae[j] + a * dt;
-            outcomes[inst].tau_sq[j] = outcomes[inst].tau_sq[j] + tau[j] * tau[j] * dt;
+            pend = vec2<f32>(a * dt, tau[j] * tau[j] * dt);
         }
+        outcomes[inst].pend_iae[j] = pend.x;
+        outcomes[inst].pend_tau_sq[j] = pend.y;
     }
+    outcomes[inst].pend_bits = bits;
     // `z[0]` is `rho_e - rho_d` (`rho_d`: the Pattern law's stand-off); the metric is of `rho_e`
     // itself (`Accumulator::rho_d`; the host's unpacker leaves it 0).
     var rho_d = 0.0;
@@ -323,26 +335,48 @@ fn sim_done(inst: u32, status: u32, detail: u32, event_k: u32, event_frac: f32, 
 }
 
 // `Accumulator::observe_command`: the controller's command `cmd` at a step point, and whether
-// each input is beyond its limits at surge speed `u` (with actuators in the study).
-fn acc_observe_command(inst: u32, cmd: array<f32, 3>, u: f32, integrate: bool) {
+// each actuator saturates over the step from it (with actuators in the study): bit `j` of `sat`
+// (the sampled loop's `sat_bits`), or with `sat` NONE_U32 `cmd` beyond its limits at surge speed
+// `u` (the continuous loop; `PointView::saturated`).
+fn acc_observe_command(inst: u32, cmd: array<f32, 3>, u: f32, sat: u32, integrate: bool) {
     for (var j = 0u; j < 3u; j = j + 1u) {
         let a = abs(cmd[j]);
         if (a > outcomes[inst].cmd_peak[j]) {
             outcomes[inst].cmd_peak[j] = a;
         }
         if (integrate && setup.actuators != 0u) {
-            let lim = actuator_limits(inst, j, u);
-            if (cmd[j] < lim.x || cmd[j] > lim.y) {
-                outcomes[inst].sat_steps[j] = outcomes[inst].sat_steps[j] + 1u;
+            var beyond = ((sat >> j) & 1u) != 0u;
+            if (sat == NONE_U32) {
+                let lim = actuator_limits(inst, j, u);
+                beyond = cmd[j] < lim.x || cmd[j] > lim.y;
+            }
+            if (beyond) {
+                outcomes[inst].pend_bits = outcomes[inst].pend_bits | (8u << j);
             }
         }
     }
 }
 
+// `Accumulator::commit`: the step begun at the last recorded point is complete; its terms join
+// the integrals.
+fn acc_commit(inst: u32) {
+    let bits = outcomes[inst].pend_bits;
+    for (var j = 0u; j < 3u; j = j + 1u) {
+        outcomes[inst].iae[j] = outcomes[inst].iae[j] + outcomes[inst].pend_iae[j];
+        outcomes[inst].tau_sq[j] = outcomes[inst].tau_sq[j] + outcomes[inst].pend_tau_sq[j];
+        outcomes[inst].outside_steps[j] = outcomes[inst].outside_steps[j] + ((bits >> j) & 1u);
+        outcomes[inst].sat_steps[j] = outcomes[inst].sat_steps[j] + ((bits >> (3u + j)) & 1u);
+        outcomes[inst].pend_iae[j] = 0.0;
+        outcomes[inst].pend_tau_sq[j] = 0.0;
+    }
+    outcomes[inst].pend_bits = 0u;
+}
+
 // `Track::at_point`: observes step point `k` with the true state `x`, the true errors `z`, the
-// funnels `beta`, the inputs the plant receives `tau`, the command `tau_cmd` and the barrier's
+// funnels `beta`, the inputs the plant receives `tau`, the command `tau_cmd`, the actuators'
+// saturation bits `sat` (NONE_U32: from `tau_cmd`, `acc_observe_command`) and the barrier's
 // breach bits. Returns true when the run ends there.
-fn at_point(inst: u32, k: u32, x: array<f32, STATE_N>, z: array<f32, 3>, beta: array<f32, 3>, tau: array<f32, 3>, tau_cmd: array<f32, 3>, breached: u32) -> bool {
+fn at_point(inst: u32, k: u32, x: array<f32, STATE_N>, z: array<f32, 3>, beta: array<f32, 3>, tau: array<f32, 3>, tau_cmd: array<f32, 3>, sat: u32, breached: u32) -> bool {
     let dt = setup.dt;
     if (k == 0u && (!(abs(z[0]) < beta[0]) || !(abs(z[1]) < beta[1]) || !(abs(z[2]) < beta[2]))) {
         // Not integrated: record only the errors (the inputs there are meaningless).
@@ -368,7 +402,7 @@ fn at_point(inst: u32, k: u32, x: array<f32, STATE_N>, z: array<f32, 3>, beta: a
     }
     let last = k == setup.steps;
     acc_observe(inst, k, z, beta, tau, dt, !last);
-    acc_observe_command(inst, tau_cmd, x[STATE_NU], !last);
+    acc_observe_command(inst, tau_cmd, x[STATE_NU], sat, !last);
     if (last) {
         let fv = outcomes[inst].first_violation;
         let violated = fv[0] != NONE_U32 || fv[1] != NONE_U32 || fv[2] != NONE_U32;
@@ -378,8 +412,10 @@ fn at_point(inst: u32, k: u32, x: array<f32, STATE_N>, z: array<f32, 3>, beta: a
     return false;
 }
 
-// `Track::advance`: the Gauss-Markov currents `gm` and the water current stepped from step `k`.
+// `Track::advance`: the step's integrals complete, the Gauss-Markov currents `gm` and the water
+// current stepped from step `k`.
 fn track_advance(inst: u32, gm: ptr<function, array<f32, DIST_CHANNELS>>, k: u32) {
+    acc_commit(inst);
     gm_advance(inst, gm, k);
     water_advance(inst, k);
 }
@@ -391,7 +427,7 @@ fn track_advance(inst: u32, gm: ptr<function, array<f32, DIST_CHANNELS>>, k: u32
 fn sim_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<function, array<f32, DIST_CHANNELS>>, kp: ptr<function, u32>, ev: Eval) -> bool {
     let k = *kp;
     let dt = setup.dt;
-    if (at_point(inst, k, *x, ev.z, ev.beta, ev.tau, ev.tau_cmd, ev.breached)) {
+    if (at_point(inst, k, *x, ev.z, ev.beta, ev.tau, ev.tau_cmd, NONE_U32, ev.breached)) {
         return true;
     }
     // `rk4_step`; a barrier breach at an inner stage stops the run at that stage's time. Stages
@@ -505,7 +541,10 @@ fn init(@builtin(global_invocation_id) gid: vec3<u32>) {
         o.tau_sq[j] = 0.0;
         o.cmd_peak[j] = 0.0;
         o.sat_steps[j] = 0u;
+        o.pend_iae[j] = 0.0;
+        o.pend_tau_sq[j] = 0.0;
     }
+    o.pend_bits = 0u;
     o.min_rho = f32_inf();
     water_new(i);
     sensors_new(i);

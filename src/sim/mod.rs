@@ -11,7 +11,8 @@ pub mod sampled;
 pub mod state;
 
 pub use outcome::{
-    Accumulator, BreachSource, ChannelOutcome, DivergeCause, End, InputOutcome, Outcome, Status,
+    Accumulator, BreachSource, ChannelOutcome, DivergeCause, End, InputOutcome, Outcome, Pending,
+    Status,
 };
 pub use state::State;
 
@@ -517,9 +518,10 @@ pub struct TraceRow {
     pub t: f64,
     /// The augmented state, in the order of [`state::NAMES`].
     pub state: [f64; state::N],
-    /// `(tau_u, tau_q, tau_r)` the plant receives.
+    /// `(tau_u, tau_q, tau_r)` the plant receives (NaN: none, see [`finish_trace`]).
     pub tau: [f64; 3],
-    /// `(tau_u, tau_q, tau_r)` the controller asked for (held between control samples).
+    /// `(tau_u, tau_q, tau_r)` the controller asked for (held between control samples; NaN:
+    /// none, see [`finish_trace`]).
     pub tau_cmd: [f64; 3],
     /// `(rho_e - rho_d, theta_e, psi_e)` of the true state.
     pub errors: [f64; 3],
@@ -546,14 +548,19 @@ pub enum Flow {
 }
 
 /// What a step point shows the bookkeeping: the true errors `z` and funnels `beta`, the inputs
-/// the plant receives `tau` and the controller's command `tau_cmd`, and the breach bits of the
-/// controller's barrier (bit `j`: channel `j`).
+/// the plant receives `tau`, the controller's command `tau_cmd`, the actuators' saturation and
+/// the breach bits of the controller's barrier (bit `j`: channel `j`).
 #[derive(Debug, Clone, Copy)]
 pub struct PointView<T> {
     pub z: [T; 3],
     pub beta: [T; 3],
     pub tau: [T; 3],
     pub tau_cmd: [T; 3],
+    /// Whether each actuator saturates over the step from this point: the command it received
+    /// against the limits it applied (the sampled loop's actuators say, held from their last
+    /// sample); `None`: `tau_cmd` against the limits at this point's surge speed (the continuous
+    /// loop, whose actuators receive the command at once).
+    pub saturated: Option<[bool; 3]>,
     pub breached: u32,
 }
 
@@ -651,16 +658,18 @@ impl<T: Real> Track<T> {
         let last = k == setup.steps;
         self.acc
             .observe(k, z, beta, self.band, p.tau, setup.dt, !last);
-        if setup.sea.actuators {
-            let u = x[state::NU];
-            let sat = std::array::from_fn(|j| {
-                let (lo, hi) = actuator::limits(&self.sea, j, u);
-                actuator::beyond(p.tau_cmd[j], lo, hi)
-            });
-            self.acc.observe_command(p.tau_cmd, sat, !last);
-        } else {
-            self.acc.observe_command(p.tau_cmd, [false; 3], !last);
-        }
+        let sat = match p.saturated {
+            _ if !setup.sea.actuators => [false; 3],
+            Some(sat) => sat,
+            None => {
+                let u = x[state::NU];
+                std::array::from_fn(|j| {
+                    let (lo, hi) = actuator::limits(&self.sea, j, u);
+                    actuator::beyond(p.tau_cmd[j], lo, hi)
+                })
+            }
+        };
+        self.acc.observe_command(p.tau_cmd, sat, !last);
         if last {
             let violated = self.acc.first_violation.iter().any(|v| v.is_some());
             let end = if violated {
@@ -679,8 +688,10 @@ impl<T: Real> Track<T> {
         self.done(setup, End::Breach(mask), Some((self.k, frac.to_f64())))
     }
 
-    /// Moves on to the next step point: the currents are stepped.
+    /// Moves on to the next step point: the step's integrals are complete, the currents are
+    /// stepped.
     pub fn advance(&mut self) {
+        self.acc.commit();
         self.gm.advance(self.k);
         self.water.advance(self.k);
         self.update_current();
@@ -771,6 +782,7 @@ impl<'a, T: Real> Simulation<'a, T> {
             beta: ev.beta,
             tau: ev.tau,
             tau_cmd: ev.tau_cmd,
+            saturated: None,
             breached: ev.breach_bits(0),
         };
         if let Some(outcome) = self.track.at_point(setup, &self.x, &view) {
@@ -811,6 +823,23 @@ impl<'a, T: Real> Simulation<'a, T> {
     }
 }
 
+/// The trace of a run as it is kept, from the rows its driver wrote: where the run stopped at a
+/// step point for a barrier breach or an infeasible start, the law there is undefined (evaluated
+/// past its barrier, or never to be integrated), so that stop row (always the last) holds no
+/// command and no input: `tau` and `tau_cmd` NaN, null in `traces.parquet`. Both backends apply
+/// it, the CPU in [`simulate`], the GPU when it reads its traces back.
+pub fn finish_trace(outcome: &Outcome, rows: &mut [TraceRow]) {
+    let undefined = match outcome.status {
+        Status::BarrierBreached => outcome.event_time_s == Some(outcome.t_end_s),
+        Status::InfeasibleAtT0 => true,
+        _ => false,
+    };
+    if let (true, Some(last)) = (undefined, rows.last_mut()) {
+        last.tau = [f64::NAN; 3];
+        last.tau_cmd = [f64::NAN; 3];
+    }
+}
+
 /// A trace row from its parts (every array in the order of [`TraceRow`]'s fields).
 #[allow(clippy::too_many_arguments)] // one argument per column group of the row
 pub fn trace_row<T: Real>(
@@ -841,15 +870,19 @@ pub fn trace_row<T: Real>(
 }
 
 /// Runs one instance to its end. With `trace_every = Some(n)`, records a trace row every `n` steps
-/// and at the last step point. A study with a sampled controller runs through
-/// [`sampled::simulate_sampled`].
+/// and at the last step point ([`finish_trace`] applied). A study with a sampled controller runs
+/// through [`sampled::simulate_sampled`].
 pub fn simulate<T: Real>(
     setup: &Setup<T>,
     inst: &Instance<T>,
     trace_every: Option<u32>,
 ) -> (Outcome, Option<Vec<TraceRow>>) {
     if setup.sea.sampled() {
-        return sampled::simulate_sampled(setup, inst, trace_every);
+        let (outcome, mut trace) = sampled::simulate_sampled(setup, inst, trace_every);
+        if let Some(rows) = trace.as_mut() {
+            finish_trace(&outcome, rows);
+        }
+        return (outcome, trace);
     }
     let mut sim = Simulation::new(setup, inst);
     let mut trace = trace_every.map(|_| Vec::new());
@@ -869,6 +902,7 @@ pub fn simulate<T: Real>(
                     if !before.is_multiple_of(n.max(1)) && before != setup.steps {
                         rows.push(sim.trace_row(&ev));
                     }
+                    finish_trace(&outcome, rows);
                 }
                 return (outcome, trace);
             }

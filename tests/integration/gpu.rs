@@ -1522,3 +1522,118 @@ fn gpu_lift_modules_agree_with_cpu_at_sea() {
     }
     assert!(bad.is_empty(), "{bad:#?}");
 }
+
+/// A run its barrier stops inside an RK4 step integrates over `[0, t_end_s]` on the GPU as on
+/// the CPU (the step from `t_end_s` left out: `Accumulator::pending`): the paper's vehicle with
+/// saturation only under tblf, against CPU f32 (the same stop step and saturated steps, the
+/// integrals to f32 rounding) and CPU f64.
+#[test]
+fn gpu_run_stopped_inside_a_step_integrates_over_its_own_time() {
+    let Some(g) = gpu() else { return };
+    let mut setup = paper_setup("tblf");
+    setup.sea.actuators = true;
+    setup.steps = 400;
+    let mut inst = paper_instance();
+    let s = &mut inst.sea;
+    (s.u_min, s.u_max, s.q_min, s.q_max, s.r_min, s.r_max) =
+        (-50.0, 100.0, -20.0, 20.0, -15.0, 20.0);
+    let a = g.run(&setup, &[inst], &[]).unwrap().outcomes[0];
+    let b = cpu32().run(&setup, &[inst], &[]).unwrap().outcomes[0];
+    let c = CpuBackend::new(Precision::F64)
+        .run(&setup, &[inst], &[])
+        .unwrap()
+        .outcomes[0];
+    eprintln!("gpu {a:?}\ncpu f32 {b:?}\ncpu f64 {c:?}");
+    assert_eq!(a.status, Status::BarrierBreached);
+    assert!(a.event_time_s.unwrap() > a.t_end_s, "inside the step");
+    for o in [&b, &c] {
+        assert_eq!((a.status, a.steps), (o.status, o.steps));
+    }
+    let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1e-9);
+    for j in 0..3 {
+        assert_eq!(a.inputs[j].sat_frac, b.inputs[j].sat_frac, "sat_frac[{j}]");
+        assert_eq!(a.channels[j].time_outside_s, b.channels[j].time_outside_s);
+        for (o, tol) in [(&b, 1e-4), (&c, 1e-3)] {
+            assert!(rel(a.inputs[j].rms, o.inputs[j].rms) < tol, "rms[{j}]");
+            assert!(rel(a.channels[j].iae, o.channels[j].iae) < tol, "iae[{j}]");
+        }
+    }
+}
+
+/// The GPU's trace of a run its barrier stops at a step point ends, as the CPU's, in a row with
+/// no command and no input (`sim::finish_trace`), every row before it finite.
+#[test]
+fn gpu_trace_at_a_breach_holds_no_command() {
+    let Some(g) = gpu() else { return };
+    let c = crate::cases::all()
+        .into_iter()
+        .find(|c| c.name == "tan breach at a step point")
+        .unwrap();
+    let traces = [TraceRequest {
+        index: 0,
+        every_steps: 7,
+    }];
+    let a = g.run(&c.setup, &[c.inst], &traces).unwrap();
+    let b = cpu32().run(&c.setup, &[c.inst], &traces).unwrap();
+    let (o, rows) = (&a.outcomes[0], &a.traces[0].1);
+    assert_eq!(o.status, Status::BarrierBreached);
+    assert_eq!(o.event_time_s, Some(o.t_end_s), "at a step point");
+    assert_eq!(
+        (o.status, o.steps),
+        (b.outcomes[0].status, b.outcomes[0].steps)
+    );
+    assert_eq!(rows.len(), b.traces[0].1.len());
+    let (last, before) = rows.split_last().unwrap();
+    assert!(last.tau.iter().chain(&last.tau_cmd).all(|v| v.is_nan()));
+    assert!(before
+        .iter()
+        .all(|r| r.tau.iter().chain(&r.tau_cmd).all(|v| v.is_finite())));
+}
+
+/// A shader defect: what it is, the edit of the source that makes it, the metric it must fail.
+type Defect = (&'static str, fn(String) -> String, &'static str);
+
+/// The RK4 step's weight `dt/6` as `dt/5.99`, in both kernels.
+fn rk4_weight_off(s: String) -> String {
+    s.replace("let w6 = dt / 6.0;", "let w6 = dt / 5.99;")
+}
+
+/// The IAE's step 0.2 % too long.
+fn iae_step_off(s: String) -> String {
+    s.replace(
+        "pend = vec2<f32>(a * dt,",
+        "pend = vec2<f32>(a * dt * 1.002,",
+    )
+}
+
+/// `auvmc verify` still fails on a real defect, its rounding rule (a miss no larger than CPU
+/// f32's own distance from CPU f64 on that sample is f32 rounding) notwithstanding: the shaders
+/// broken on purpose in the dynamics and in a metric, each on 40 samples (where the f32 rule
+/// allows no miss at all), fail on the metrics they break, while the intact shaders pass.
+#[test]
+fn gpu_verify_fails_on_a_shader_broken_on_purpose() {
+    let Some(g) = gpu() else { return };
+    let setup = short("tblf", 5.0);
+    let instances = varied(40, 11);
+    let run = |b: &GpuBackend| verify(&[("tblf".to_string(), setup)], &instances, b).unwrap();
+    let good = run(g);
+    assert!(good.passed(), "{good}");
+    let defects: [Defect; 2] = [
+        ("RK4 weight dt/5.99", rk4_weight_off, ".iae"),
+        ("IAE step 0.2 % long", iae_step_off, "theta_e.iae"),
+    ];
+    for (what, patch, metric) in defects {
+        assert_ne!(
+            patch(shader::source()),
+            shader::source(),
+            "{what}: the patch applies"
+        );
+        let report = run(&g.with_source_patch(patch).unwrap());
+        eprintln!("{what}:\n{report}");
+        let failures = report.failures();
+        assert!(
+            failures.iter().any(|f| f.contains(metric)),
+            "{what}: verify must fail on {metric}: {failures:?}"
+        );
+    }
+}

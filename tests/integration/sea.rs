@@ -97,8 +97,12 @@ fn delivered_inputs_respect_limits_and_rate_limits() {
         let setup = study.setup(c);
         for s in 0..4 {
             let inst = sampler.draw(&study, s).instance;
-            let (o, rows) = trace(&setup, &inst);
+            let (o, mut rows) = trace(&setup, &inst);
             assert!(rows.len() > 10, "controller {c} sample {s}: {:?}", o.status);
+            // The stop row of a breach at a step point has no input (`sim::finish_trace`).
+            if o.status == Status::BarrierBreached && o.event_time_s == Some(o.t_end_s) {
+                assert!(rows.pop().unwrap().tau.iter().all(|t| t.is_nan()));
+            }
             for r in &rows {
                 for j in 0..3 {
                     assert!(
@@ -631,10 +635,9 @@ fn the_report_shows_the_loop_at_sea_from_the_saved_data() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// The time beyond the limits is a fraction of the window the run integrated, so at most 1 even
-/// for a run that breaches at an inner RK4 stage of its last step (the continuous controller
-/// with saturation); and a saturated run's fraction is its steps beyond the limits over that
-/// window.
+/// The time beyond the limits is a fraction of `[0, t_end_s]`, the window the run integrated, so
+/// at most 1 even for a run that breaches at an inner RK4 stage of its last step (the continuous
+/// controller with saturation).
 #[test]
 fn time_beyond_the_limits_is_a_fraction_of_the_integrated_window() {
     let mut text = quick_text();
@@ -919,4 +922,243 @@ fn an_open_loop_run_is_the_same_sampled_or_continuous() {
     assert!(moved > 1.0, "the vehicle moved: {moved}");
     let gm_seen = a.iter().any(|r| r.disturbance[4] != a[0].disturbance[4]);
     assert!(gm_seen && a[0].current != a[400].current);
+}
+
+/// The paper's vehicle with saturation only (`tau_u` -50..100 N, `tau_q` +-20, `tau_r` -15..20
+/// N m) under tblf, continuous controller: its barrier stops the run inside an RK4 step.
+fn saturated_paper_run() -> (Setup<f64>, Instance<f64>) {
+    let mut setup = paper_setup("tblf");
+    setup.sea.actuators = true;
+    setup.steps = 400;
+    let mut inst = paper_instance();
+    let s = &mut inst.sea;
+    (s.u_min, s.u_max, s.q_min, s.q_max, s.r_min, s.r_max) =
+        (-50.0, 100.0, -20.0, 20.0, -15.0, 20.0);
+    (setup, inst)
+}
+
+/// A run that stops inside a step integrates over `[0, t_end_s]` (docs/model.md section 10.3):
+/// its IAE, time outside, RMS and `sat_frac`, recomputed by hand from its trace (the step points
+/// before `t_end_s`; the stop point's inputs enter only the peaks), are the reported ones.
+#[test]
+fn a_run_stopped_inside_a_step_integrates_over_its_own_time() {
+    let (setup, inst) = saturated_paper_run();
+    let (o, rows) = trace(&setup, &inst);
+    assert_eq!(o.status, Status::BarrierBreached, "{o:?}");
+    let n = o.steps as usize;
+    let dt = setup.dt;
+    assert_eq!(o.t_end_s, n as f64 * dt);
+    assert!(
+        o.event_time_s.unwrap() > o.t_end_s,
+        "the breach must be inside the step from t_end for this test to mean anything: {o:?}"
+    );
+    assert_eq!(
+        rows.len(),
+        n + 1,
+        "every step point, the stop point included"
+    );
+    let lim = [(-50.0, 100.0), (-20.0, 20.0), (-15.0, 20.0)];
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1e-300);
+    let before = &rows[..n];
+    let mut saturated = 0;
+    for (j, &(lo, hi)) in lim.iter().enumerate() {
+        let iae: f64 = before.iter().map(|r| r.errors[j].abs() * dt).sum();
+        let outside = before
+            .iter()
+            .filter(|r| r.errors[j].abs() / r.beta[j] >= 1.0)
+            .count();
+        let c = &o.channels[j];
+        assert!(close(c.iae, iae), "iae[{j}] {} vs {iae}", c.iae);
+        assert_eq!(c.time_outside_s, outside as f64 * dt);
+        let sq: f64 = before.iter().map(|r| r.tau[j] * r.tau[j] * dt).sum();
+        let rms = (sq / o.t_end_s).sqrt();
+        let beyond = before
+            .iter()
+            .filter(|r| r.tau_cmd[j] < lo || r.tau_cmd[j] > hi)
+            .count();
+        let peak = rows.iter().map(|r| r.tau[j].abs()).fold(0.0, f64::max);
+        let i = &o.inputs[j];
+        assert!(close(i.rms, rms), "rms[{j}] {} vs {rms}", i.rms);
+        assert_eq!(i.sat_frac, beyond as f64 / n as f64, "sat_frac[{j}]");
+        assert_eq!(i.peak_abs, peak, "peak[{j}]");
+        saturated += beyond;
+    }
+    assert!(
+        saturated > 0,
+        "the limits must bind for sat_frac to be checked"
+    );
+}
+
+/// `sat_frac_tau_*` of a sampled loop with a delay is the actuators' saturation: over each
+/// sample period, the command the actuator received (the one computed `d` samples earlier; none
+/// before the first arrives) against the limits it applied (at the surge speed of the sample it
+/// arrived at). Recomputed from a trace of every step, tblf at 20 Hz with `d = 2` and fin-like
+/// yaw limits; the controller's newest command against the limits of each step would give
+/// another fraction.
+#[test]
+fn sat_frac_with_a_delay_is_the_command_received_against_the_limits_applied() {
+    let study = sea_study(
+        "[control]\nrate_hz = 20.0\ndelay_samples = 2\n\
+         [actuators.tau_u]\nmin = -50.0\nmax = 100.0\n\
+         [actuators.tau_q]\nmin = -20.0\nmax = 20.0\n\
+         [actuators.tau_r]\nmin = -15.0\nmax = 20.0\nfin_speed_mps = 1.0\nfin_floor = 0.2\n",
+        6.0,
+    );
+    let setup = study.setup(0);
+    assert_eq!(study.controllers[0].name, "tblf");
+    let (ns, d) = (
+        setup.sea.sample_steps as usize,
+        setup.sea.delay_samples as usize,
+    );
+    assert_eq!((ns, d), (5, 2));
+    let sampler = study.sampler();
+    let mut differ = 0;
+    for s in 0..4 {
+        let inst = sampler.draw(&study, s).instance;
+        let (o, rows) = trace(&setup, &inst);
+        let n = o.steps as usize;
+        assert!(n > 2 * d * ns, "sample {s}: {o:?}");
+        for j in 0..3 {
+            let beyond = |cmd: f64, u: f64| {
+                let (lo, hi) = auvmc::sea::actuator::limits(&inst.sea, j, u);
+                cmd < lo || cmd > hi
+            };
+            let received = (0..n)
+                .filter(|&k| {
+                    let at = k / ns;
+                    at >= d && beyond(rows[(at - d) * ns].tau_cmd[j], rows[at * ns].state[5])
+                })
+                .count();
+            let newest = (0..n)
+                .filter(|&k| beyond(rows[k].tau_cmd[j], rows[k].state[5]))
+                .count();
+            assert_eq!(
+                o.inputs[j].sat_frac,
+                received as f64 / n as f64,
+                "sample {s} input {j}"
+            );
+            differ += usize::from(received != newest);
+        }
+    }
+    assert!(
+        differ > 0,
+        "the delay must change the fraction for this test to mean anything"
+    );
+}
+
+/// The stop row of a run its barrier stops at a step point holds no command and no input
+/// (`sim::finish_trace`): past its barrier the law is undefined. In `traces.parquet` those six
+/// columns are null there, and no column holds a NaN beside its numbers. A sampled controller
+/// that measures its start outside the funnel (a position fix metres off), and the continuous one
+/// at a collapsing funnel (`cases`: "tan breach at a step point").
+#[test]
+fn the_trace_at_a_measured_breach_holds_no_command() {
+    use auvmc::output::traces::{traces_frame, SampleTrace};
+    let study = sea_study(
+        "[control]\nrate_hz = 20.0\n[sensors.position]\nrate_hz = 10.0\nsigma_m = 4.0\n",
+        1.0,
+    );
+    let sampler = study.sampler();
+    let setup = study.setup(0);
+    let mut runs: Vec<(Setup<f64>, Instance<f64>)> = (0..study.samples)
+        .map(|s| (setup, sampler.draw(&study, s).instance))
+        .collect();
+    let c = crate::cases::all()
+        .into_iter()
+        .find(|c| c.name == "tan breach at a step point")
+        .unwrap();
+    runs.push((c.setup, c.inst));
+    let (mut sampled, mut continuous) = (0, 0);
+    for (setup, inst) in &runs {
+        let (o, rows) = trace(setup, inst);
+        if o.status != Status::BarrierBreached || o.event_time_s != Some(o.t_end_s) {
+            continue;
+        }
+        let (last, before) = rows.split_last().unwrap();
+        assert_eq!(last.t, o.t_end_s);
+        assert!(last.tau.iter().chain(&last.tau_cmd).all(|v| v.is_nan()));
+        for r in before {
+            assert!(r.tau.iter().chain(&r.tau_cmd).all(|v| v.is_finite()));
+        }
+        let df = traces_frame(&[SampleTrace {
+            sample: inst.sample,
+            controller: "c".into(),
+            rows: rows.clone(),
+        }])
+        .unwrap();
+        for name in [
+            "tau_u",
+            "tau_q",
+            "tau_r",
+            "tau_u_cmd",
+            "tau_q_cmd",
+            "tau_r_cmd",
+        ] {
+            let col = df.column(name).unwrap().f64().unwrap().clone();
+            assert_eq!(col.null_count(), 1, "{name}");
+            assert!(col.get(rows.len() - 1).is_none(), "{name}: the stop row");
+        }
+        for col in df.columns() {
+            if let Ok(v) = col.f64() {
+                assert!(v.iter().flatten().all(|x| !x.is_nan()), "{}", col.name());
+            }
+        }
+        if setup.sea.sampled() {
+            sampled += 1;
+        } else {
+            continuous += 1;
+        }
+    }
+    assert!(
+        sampled > 0 && continuous == 1,
+        "{sampled} sampled, {continuous} continuous"
+    );
+}
+
+/// A fin delivers no more than its authority at the speed it moves at: the deflection is
+/// rate-limited and lagged, the moment is the authority times it. A 50 Hz loop with yaw limits
+/// +-20 N m, `rate_per_s = 10`, `fin_speed_mps = 1.5`, `fin_floor = 0.1`, under backstepping,
+/// whose vehicle slows to astern: at every step point the delivered `tau_r` lies within the
+/// limits at that point's surge speed, while those limits fall faster than a rate-limited moment
+/// could follow (the case a rate limit on the moment itself fails).
+#[test]
+fn a_fin_delivers_no_more_than_its_authority_as_the_vehicle_slows() {
+    let mut setup = paper_setup("backstepping");
+    setup.sea.actuators = true;
+    setup.sea.sample_steps = 2;
+    setup.steps = 1000;
+    let mut inst = paper_instance();
+    let s = &mut inst.sea;
+    (s.r_min, s.r_max, s.r_rate, s.r_fin_speed_mps, s.r_fin_floor) = (-20.0, 20.0, 10.0, 1.5, 0.1);
+    let (o, rows) = trace(&setup, &inst);
+    let ts = 2.0 * setup.dt;
+    let mut fell = 0;
+    let mut low = 0;
+    // A rate limit on the moment itself: the command saturated at each sample's limits, then
+    // moved at most 10 N m/s; where it leaves the limits in force, the old model would have too.
+    let mut chain = 0.0f64;
+    for (k, r) in rows.iter().enumerate() {
+        let u = r.state[state::NU];
+        let (lo, hi) = auvmc::sea::actuator::limits(&inst.sea, 2, u);
+        if k % 2 == 0 {
+            chain += (r.tau_cmd[2].clamp(lo, hi) - chain).clamp(-10.0 * ts, 10.0 * ts);
+        }
+        fell += usize::from(!(lo..=hi).contains(&chain));
+        assert!(
+            lo - 1e-12 <= r.tau[2] && r.tau[2] <= hi + 1e-12,
+            "t {}: tau_r {} outside [{lo}, {hi}] at u = {u}",
+            r.t,
+            r.tau[2]
+        );
+        low += usize::from(hi < 5.0 && r.tau[2].abs() > 0.5 * hi);
+    }
+    eprintln!(
+        "{:?} after {} steps; {fell} rows where a rate-limited moment would be outside the limits, {low} at low authority",
+        o.status, o.steps
+    );
+    assert!(o.steps > 500, "{o:?}");
+    assert!(
+        fell > 0 && low > 0,
+        "the limits must shrink fast under a working fin: {fell}, {low}"
+    );
 }

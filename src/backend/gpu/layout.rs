@@ -15,7 +15,8 @@ use crate::model::{DisturbanceChannel, Funnel, Signal, Sine, Vehicle, MAX_SINES}
 use crate::sea::sensor::MEASURED_N;
 use crate::sea::{SeaParams, MAX_DELAY_SAMPLES, N_SENSOR_GROUPS};
 use crate::sim::{
-    state, Accumulator, DivergeCause, End, Instance, Limits, Outcome, Setup, Status, TraceRow,
+    state, Accumulator, DivergeCause, End, Instance, Limits, Outcome, Pending, Setup, Status,
+    TraceRow,
 };
 use bytemuck::{Pod, Zeroable};
 
@@ -316,12 +317,16 @@ gpu_structs! {
         /// oldest first) and how many it holds.
         pub line: [f32; 12],
         pub queued: u32,
-        /// The lag's target and its output at the current step point (what the plant receives).
+        /// The lag's target and its output at the current step point: deflections
+        /// (`actuator::deflection`; what the plant receives is `actuators_moment` of the output).
         pub lag_target: [f32; 3],
-        pub delivered: [f32; 3],
+        pub deflection: [f32; 3],
         /// `exp(-dt/T)` and `exp(-dt/(2T))` per input (0 without a lag).
         pub decay_full: [f32; 3],
         pub decay_half: [f32; 3],
+        /// `Actuators::saturated`: bit `j` set where actuator `j` saturated the command it
+        /// received at the last sample.
+        pub sat_bits: u32,
         /// The controller's last command and measured errors, held between samples.
         pub cmd: [f32; 3],
         pub z_meas: [f32; 3],
@@ -352,6 +357,12 @@ gpu_structs! {
         pub min_rho: f32,
         pub cmd_peak: [f32; 3],
         pub sat_steps: [u32; 3],
+        /// `Accumulator::pending`: the step's `|z| dt` and `tau^2 dt`, and its bits (`j`:
+        /// outside funnel `j`, `3 + j`: input `j` saturated), added at the step's end
+        /// (`acc_commit`).
+        pub pend_iae: [f32; 3],
+        pub pend_tau_sq: [f32; 3],
+        pub pend_bits: u32,
     }
 
     /// The control words of a batch, cleared before each `step_chunk`.
@@ -647,6 +658,8 @@ impl OutcomeGpu {
             sat_steps: self.sat_steps,
             // The shader's `min_rho` is already of rho_e (it adds the stand-off).
             rho_d: 0.0,
+            // A step still pending when the run ended is not integrated (`pend_*`).
+            pending: Pending::none(),
         }
     }
 
