@@ -513,3 +513,35 @@ fn bad_tune_input_exits_2_at_its_place_with_a_hint() {
     assert_eq!(zero.status.code(), Some(2));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_validation_size_is_the_fewest_runs_that_can_pass() {
+    // `validation_needed`'s closed form against the verdict's own limit: with no failure in n
+    // runs the one-sided upper Clopper-Pearson limit (the two-sided interval at 2c - 1) is below
+    // p at the n it gives and not one run earlier.
+    for (p, c) in [
+        (0.2, 0.95),
+        (0.05, 0.95),
+        (0.01, 0.95),
+        (0.01, 0.99),
+        (0.001, 0.9),
+        (0.3, 0.5),
+    ] {
+        let r = auvmc::study::Requirements {
+            confidence: c,
+            max_p_leave_funnel: None,
+            max_p_breach_or_diverge: Some(p),
+            max_settling_p95_s: [None; 3],
+            controllers: Vec::new(),
+            sequential: false,
+        };
+        let (n, _) = auvmc::study::tune::validation_needed(&r).unwrap();
+        let upper = |n: u64| auvmc::stats::clopper_pearson(0, n, 2.0 * c - 1.0).1;
+        assert!(upper(n) < p, "p {p} c {c}: n = {n}, upper {}", upper(n));
+        assert!(
+            upper(n - 1) >= p,
+            "p {p} c {c}: n - 1 = {} already passes",
+            n - 1
+        );
+    }
+}
