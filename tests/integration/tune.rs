@@ -525,7 +525,7 @@ fn the_validation_size_is_the_fewest_runs_that_can_pass() {
         (0.01, 0.95),
         (0.01, 0.99),
         (0.001, 0.9),
-        (0.3, 0.5),
+        (0.3, 0.8),
     ] {
         let r = auvmc::study::Requirements {
             confidence: c,
