@@ -264,7 +264,8 @@ pub fn best_cpu_rate(rows: &[BenchRow], precision: Precision, instances: u32) ->
 #[derive(Debug, Clone, clap::Args)]
 pub struct BenchOptions {
     /// The study whose first controller and draws are measured.
-    #[arg(long, default_value = "studies/paper.toml")]
+    /// (Default: studies/paper.toml, or its copy built into auvmc where that file is absent.)
+    #[arg(long, default_value = DEFAULT_STUDY)]
     pub study: PathBuf,
     /// RK4 steps per instance.
     #[arg(long, default_value_t = 200)]
@@ -462,26 +463,36 @@ pub fn run(study: &Study, opts: &BenchOptions, mut say: impl FnMut(String)) -> R
     Ok(report)
 }
 
-/// A whole small study (`studies/quick.toml` on the CPU path), start-up included: runs this very
-/// binary as a child process. The wall time [s].
+/// `studies/quick.toml` as built into the binary: the whole-study timing runs it from any
+/// directory.
+pub const QUICK_STUDY: &str = include_str!("../studies/quick.toml");
+/// `studies/paper.toml` as built into the binary: the default study of `auvmc bench` where the
+/// file is not at hand (outside the source tree).
+pub const PAPER_STUDY: &str = include_str!("../studies/paper.toml");
+/// The default `--study` of `auvmc bench`.
+pub const DEFAULT_STUDY: &str = "studies/paper.toml";
+
+/// A whole small study (`studies/quick.toml`, the copy built into the binary, on the CPU path),
+/// start-up included: runs this very binary as a child process. The wall time [s].
 fn time_quick_study(say: &mut impl FnMut(String)) -> Result<f64> {
     let exe = std::env::current_exe().context("locating the auvmc binary")?;
     let tmp = std::env::temp_dir().join(format!("auvmc-bench-{}", std::process::id()));
+    let study = std::env::temp_dir().join(format!("auvmc-bench-{}-quick", std::process::id()));
+    std::fs::create_dir_all(&study).with_context(|| format!("creating {}", study.display()))?;
+    let study_file = study.join("quick.toml");
+    std::fs::write(&study_file, QUICK_STUDY)
+        .with_context(|| format!("writing {}", study_file.display()))?;
     let t0 = Instant::now();
     let st = std::process::Command::new(&exe)
-        .args([
-            "run",
-            "studies/quick.toml",
-            "--backend",
-            "cpu",
-            "--quiet",
-            "--out",
-        ])
+        .args(["run"])
+        .arg(&study_file)
+        .args(["--backend", "cpu", "--quiet", "--out"])
         .arg(&tmp)
         .stdout(std::process::Stdio::null())
         .status();
     let wall = t0.elapsed().as_secs_f64();
     let _ = std::fs::remove_dir_all(&tmp);
+    let _ = std::fs::remove_dir_all(&study);
     match st {
         Ok(s) if matches!(s.code(), Some(0) | Some(1)) => say(format!(
             "whole study studies/quick.toml on the CPU path, start-up included: {wall:.2} s"
@@ -493,6 +504,10 @@ fn time_quick_study(say: &mut impl FnMut(String)) -> Result<f64> {
 
 /// Runs the NumPy yardstick on 10^4 instances; `None` (with a line) when python3 or numpy is missing.
 fn run_numpy(steps: u32) -> Option<serde_json::Value> {
+    if !Path::new("bench/numpy/auv_numpy.py").exists() {
+        eprintln!("bench: --numpy skipped: bench/numpy/auv_numpy.py is not here (run auvmc bench --numpy from the source tree)");
+        return None;
+    }
     let out = std::process::Command::new("python3")
         .args([
             "bench/numpy/auv_numpy.py",

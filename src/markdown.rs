@@ -139,10 +139,11 @@ pub fn summary_markdown(d: &RunData) -> Result<String> {
             for r in requirements {
                 writeln!(
                     s,
-                    "- [{}] {}: {} (measured {})",
+                    "- [{}] {}: {} ({} {})",
                     if r.pass { "pass" } else { "FAIL" },
                     r.controller,
                     r.requirement,
+                    r.value_name(),
                     fmt_opt(Some(r.value), 4)
                 )?;
             }

@@ -1,6 +1,6 @@
 //! `auvmc falsify STUDY --out DIR`: a search of the uncertain quantities for one failing run
 //! (CMA-ES against random search; falsify.csv, falsify.parquet, falsify.json, best/, falsify.html).
-//! Exit 1 when a failing run was found, 0 when none was, 2 bad input (its hint first), 3 a
+//! Exit 1 when a failing run was found, 0 when none was, 2 bad input (its hint after the error), 3 a
 //! run-time failure, 130 interrupted.
 
 use super::{search, Failure};

@@ -1,6 +1,6 @@
 //! `auvmc rare STUDY --out DIR`: a rare failure probability by subset simulation (rare.json,
 //! evaluations.csv, the failing points' pinned studies, rare.html). Exit 0 done, 2 bad input (its
-//! hint first), 3 a run-time failure, 130 interrupted (every evaluated point is on disk).
+//! hint after the error), 3 a run-time failure, 130 interrupted (every evaluated point is on disk).
 
 use super::{search, Failure};
 use clap::Args;

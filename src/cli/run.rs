@@ -12,6 +12,9 @@ use auvmc::study::{SensitivityMethod, Study};
 use clap::Args;
 use std::path::{Path, PathBuf};
 
+/// `--batch-size` when not given.
+const DEFAULT_BATCH_SIZE: u32 = 4096;
+
 #[derive(Args, Debug, Clone)]
 pub struct RunArgs {
     /// The study file (studies/*.toml).
@@ -33,7 +36,7 @@ pub struct RunArgs {
     #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
     pub backend: BackendChoice,
     /// Samples per saved batch.
-    #[arg(long, default_value_t = 4096)]
+    #[arg(long, default_value_t = DEFAULT_BATCH_SIZE)]
     pub batch_size: u32,
     /// CPU threads (default: all cores).
     #[arg(long)]
@@ -76,7 +79,7 @@ pub fn run(args: RunArgs) -> Result<u8, Failure> {
     };
     let sobol = study.sensitivity.method == SensitivityMethod::Sobol;
     if study.sweep.is_some() {
-        return sweep(&study, &study_path, backend.as_ref(), &opts);
+        return sweep(&study, &study_path, &args, backend.as_ref(), &opts);
     }
     if sobol && shard.is_none() {
         eprintln!(
@@ -90,14 +93,13 @@ pub fn run(args: RunArgs) -> Result<u8, Failure> {
     let res = run_study(&study, backend.as_ref(), &opts)?;
     if res.interrupted {
         eprintln!(
-            "interrupted after {} of {} samples; resume with: auvmc run {} --resume {}",
+            "interrupted after {} of {} samples; resume with: {}",
             res.samples_done,
             res.shard.map_or(study.samples, |s| {
                 let (a, b) = s.range(study.samples);
                 b - a
             }),
-            study_path.display(),
-            res.dir.display()
+            resume_command(&study_path, &args, &res.dir)
         );
         return Ok(130);
     }
@@ -130,6 +132,7 @@ pub fn run(args: RunArgs) -> Result<u8, Failure> {
 fn sweep(
     study: &Study,
     study_path: &Path,
+    args: &RunArgs,
     backend: &dyn Backend,
     opts: &RunOptions,
 ) -> Result<u8, Failure> {
@@ -151,10 +154,9 @@ fn sweep(
     let res = auvmc::analysis::sweep::run_sweep(study, backend, opts)?;
     if res.interrupted {
         eprintln!(
-            "interrupted after {} of {points} points; resume with: auvmc run {} --resume {}",
+            "interrupted after {} of {points} points; resume with: {}",
             res.points_done,
-            study_path.display(),
-            res.dir.display()
+            resume_command(study_path, args, &res.dir)
         );
         return Ok(130);
     }
@@ -168,4 +170,34 @@ fn sweep(
     println!("{}", res.summary_md);
     println!("results: {}", res.dir.display());
     Ok(verdict_code(res.verdict()))
+}
+
+/// The command that resumes an interrupted run in `dir`: the study file and every flag that
+/// shapes the study or the run (`--samples`, `--seed`, `--shard`, `--batch-size`, `--backend`,
+/// `--threads`, `--quiet`), so that it is the study the run started with.
+fn resume_command(study_path: &Path, args: &RunArgs, dir: &Path) -> String {
+    let q = |s: &str| auvmc::cluster::shell_quote(s);
+    let mut c = format!("auvmc run {}", q(&study_path.display().to_string()));
+    if let Some(n) = args.samples {
+        c += &format!(" --samples {n}");
+    }
+    if let Some(s) = args.seed {
+        c += &format!(" --seed {s}");
+    }
+    if let Some(s) = &args.shard {
+        c += &format!(" --shard {}", q(s));
+    }
+    if args.batch_size != DEFAULT_BATCH_SIZE {
+        c += &format!(" --batch-size {}", args.batch_size);
+    }
+    if args.backend != BackendChoice::Auto {
+        c += &format!(" --backend {}", super::slurm::backend_word(args.backend));
+    }
+    if let Some(t) = args.threads {
+        c += &format!(" --threads {t}");
+    }
+    if args.quiet {
+        c += " --quiet";
+    }
+    c + &format!(" --resume {}", q(&dir.display().to_string()))
 }

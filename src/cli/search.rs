@@ -40,12 +40,15 @@ pub fn setup(a: &SearchArgs) -> Result<(Study, u64, Box<dyn Backend>), Failure> 
     Ok((study, seed, backend))
 }
 
-/// A search's error with its exit code; bad input's hint first on stderr.
+/// A search's error with its exit code; bad input's hint follows its message (one `error:`
+/// line, then `hint:`).
 pub fn failure(e: anyhow::Error) -> Failure {
-    if let Some(r) = e.downcast_ref::<auvmc::rare::RareInputError>() {
-        if let Some(h) = &r.hint {
-            eprintln!("hint: {h}");
-        }
+    let hint = e
+        .downcast_ref::<auvmc::rare::RareInputError>()
+        .and_then(|r| r.hint.clone());
+    let mut f = Failure::from(e);
+    if let Some(h) = hint {
+        f.error = anyhow::anyhow!("{:#}\nhint: {h}", f.error);
     }
-    Failure::from(e)
+    f
 }

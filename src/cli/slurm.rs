@@ -30,6 +30,18 @@ pub struct SlurmArgs {
     /// CPUs per array task (each shard then runs that many threads).
     #[arg(long, value_name = "C")]
     pub cpus_per_task: Option<u32>,
+    /// Slurm account of both jobs (`#SBATCH --account`).
+    #[arg(long, value_name = "A")]
+    pub account: Option<String>,
+    /// Slurm QOS of both jobs (`#SBATCH --qos`).
+    #[arg(long, value_name = "Q")]
+    pub qos: Option<String>,
+    /// Memory per node of both jobs (`#SBATCH --mem`, e.g. 16G).
+    #[arg(long, value_name = "MEM")]
+    pub mem: Option<String>,
+    /// A further `#SBATCH` line of both jobs, one sbatch option (e.g. --sbatch=--constraint=a100); repeatable.
+    #[arg(long = "sbatch", value_name = "OPTION", allow_hyphen_values = true)]
+    pub sbatch: Vec<String>,
     /// Where the shards integrate.
     #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
     pub backend: BackendChoice,
@@ -63,6 +75,10 @@ pub fn run(args: SlurmArgs) -> Result<u8, Failure> {
         time: args.time,
         gpus_per_task: args.gpus_per_task,
         cpus_per_task: args.cpus_per_task,
+        account: args.account,
+        qos: args.qos,
+        mem: args.mem,
+        extra: args.sbatch,
         backend: backend_word(args.backend),
         auvmc,
     };

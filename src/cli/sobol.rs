@@ -1,5 +1,6 @@
 //! `auvmc sobol STUDY --out DIR`: Sobol' indices of the study's uncertain quantities from a
-//! Saltelli design, into `DIR/sobol.parquet`. Exit 0 done, 2 bad input (`--n-base` not a power of
+//! Saltelli design, into `DIR/sobol.parquet`, and
+//! `DIR/report.html` (the run's page when DIR is a run directory, else the indices alone). Exit 0 done, 2 bad input (`--n-base` not a power of
 //! two, no uncertain quantity), 3 a run-time failure.
 
 use super::{load, select_backend, warn_sweep, Failure};
@@ -59,5 +60,14 @@ pub fn run(args: SobolArgs) -> Result<u8, Failure> {
         res.runs,
         res.dir.join(SOBOL_FILE).display()
     );
+    // The report of the directory: the run's page with the indices when it is a run directory,
+    // else the Sobol' section alone.
+    match auvmc::report::render(&res.dir) {
+        Ok(path) => println!("report: {}", path.display()),
+        Err(e) => eprintln!(
+            "warning: report.html not written: {e:#} (retry with: auvmc report {})",
+            res.dir.display()
+        ),
+    }
     Ok(0)
 }

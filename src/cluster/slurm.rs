@@ -36,6 +36,15 @@ pub struct SlurmOptions {
     pub time: Option<String>,
     pub gpus_per_task: Option<u32>,
     pub cpus_per_task: Option<u32>,
+    /// Slurm's `--account` of both jobs (most clusters require one).
+    pub account: Option<String>,
+    /// Slurm's `--qos` of both jobs.
+    pub qos: Option<String>,
+    /// Slurm's `--mem` (memory per node, e.g. `16G`) of both jobs.
+    pub mem: Option<String>,
+    /// Further `#SBATCH` lines of both jobs, each one option as sbatch takes it (e.g.
+    /// `--constraint=a100`), written after the others.
+    pub extra: Vec<String>,
     /// `--backend` of the shard runs (`auto`, `gpu`, `cpu`).
     pub backend: String,
     /// The auvmc binary the jobs run (must be reachable from the compute nodes).
@@ -114,6 +123,40 @@ pub fn shard_dir(dir: &Path, k: u32) -> PathBuf {
     dir.join(SHARDS_DIR).join(format!("shard-{k}"))
 }
 
+/// The `#SBATCH` lines both jobs share: account, QOS, memory, then the extra lines.
+fn common_lines(o: &SlurmOptions) -> String {
+    let mut s = String::new();
+    if let Some(a) = &o.account {
+        s += &format!("#SBATCH --account={a}\n");
+    }
+    if let Some(q) = &o.qos {
+        s += &format!("#SBATCH --qos={q}\n");
+    }
+    if let Some(m) = &o.mem {
+        s += &format!("#SBATCH --mem={m}\n");
+    }
+    for e in &o.extra {
+        s += &format!("#SBATCH {e}\n");
+    }
+    s
+}
+
+/// An extra `#SBATCH` line: one sbatch option (`--name` or `--name=value`, or a short `-x`
+/// form), on one line, with no shell or comment characters that could end it early.
+fn check_extra(e: &str) -> Result<()> {
+    let ok = e.starts_with('-')
+        && e.len() > 1
+        && e.bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b"-_.,:+=/%@ ".contains(&b))
+        && !e.contains("  ");
+    if !ok {
+        refuse!(
+            "--sbatch {e:?}: expected one sbatch option such as --constraint=a100 (letters, digits, - _ . , : + = / % @ and single spaces)"
+        );
+    }
+    Ok(())
+}
+
 /// The text of `shards.sbatch`.
 fn shards_script(study: &Study, o: &SlurmOptions, dir: &Path) -> String {
     let q = |p: &Path| shell_quote(&p.display().to_string());
@@ -143,6 +186,7 @@ fn shards_script(study: &Study, o: &SlurmOptions, dir: &Path) -> String {
     if let Some(g) = o.gpus_per_task {
         s += &format!("#SBATCH --gpus-per-task={g}\n");
     }
+    s += &common_lines(o);
     s += "set -euo pipefail\n";
     s += &format!("AUVMC={}\n", q(&o.auvmc));
     s += &format!("STUDY={}\n", q(&dir.join(STUDY_FILE)));
@@ -188,6 +232,7 @@ fn merge_script(study: &Study, o: &SlurmOptions, dir: &Path) -> String {
     if let Some(t) = &o.time {
         s += &format!("#SBATCH --time={t}\n");
     }
+    s += &common_lines(o);
     s += "set -euo pipefail\n";
     s += &format!("exec {} merge {}", q(&o.auvmc), q(&dir.join(MERGED_DIR)));
     for k in 0..o.shards {
@@ -198,7 +243,8 @@ fn merge_script(study: &Study, o: &SlurmOptions, dir: &Path) -> String {
 }
 
 /// Writes the job directory: `study.toml`, `shards.sbatch`, `merge.sbatch`, `logs/`. Refuses
-/// (exit 2) bad flags and a directory that already holds shards or a merged run.
+/// (exit 2) bad flags and a directory that already holds a shard or a merged run; one whose
+/// scripts were written and never ran is written over.
 pub fn write_jobs(study: &Study, o: &SlurmOptions) -> Result<SlurmJobs> {
     super::shard::Shard::new(0, o.shards)?.check_fits(study.samples)?;
     if let Some(p) = &o.partition {
@@ -214,15 +260,40 @@ pub fn write_jobs(study: &Study, o: &SlurmOptions) -> Result<SlurmJobs> {
         refuse!("--gpus-per-task 0: leave the flag out for CPU-only tasks");
     }
     sbatch_word("--backend", &o.backend)?;
-    for sub in [SHARDS_DIR, MERGED_DIR] {
-        let p = o.out.join(sub);
-        if p.exists() {
-            refuse!(
-                "{} exists: {} holds an earlier run (choose another --out)",
-                p.display(),
-                o.out.display()
-            );
+    for (flag, v) in [
+        ("--account", &o.account),
+        ("--qos", &o.qos),
+        ("--mem", &o.mem),
+    ] {
+        if let Some(v) = v {
+            sbatch_word(flag, v)?;
         }
+    }
+    for e in &o.extra {
+        check_extra(e)?;
+    }
+    // A job directory whose scripts were written but never ran (an empty shards/, no merged/)
+    // is written again; one where a shard or the merge has started holds an earlier run.
+    let merged = o.out.join(MERGED_DIR);
+    if merged.exists() {
+        refuse!(
+            "{} exists: {} holds an earlier run (choose another --out)",
+            merged.display(),
+            o.out.display()
+        );
+    }
+    let shards = o.out.join(SHARDS_DIR);
+    if shards.exists()
+        && std::fs::read_dir(&shards)
+            .with_context(|| format!("reading {}", shards.display()))?
+            .next()
+            .is_some()
+    {
+        refuse!(
+            "{} is not empty: {} holds an earlier run whose shards have started (choose another --out)",
+            shards.display(),
+            o.out.display()
+        );
     }
     std::fs::create_dir_all(o.out.join(LOGS_DIR))
         .with_context(|| format!("creating {}", o.out.join(LOGS_DIR).display()))?;

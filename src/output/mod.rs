@@ -24,7 +24,7 @@ pub use meta::{RunMeta, RunStatus};
 pub use read::{col_f64, col_str, load, load_run_study, load_with_cap, summary_value, RunData};
 pub use run_dir::gather;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use polars::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -126,14 +126,18 @@ pub fn utc_stamp() -> String {
 }
 
 /// Creates the run directory. With `explicit`, that directory itself (refused when it exists and
-/// is not empty); otherwise a fresh `parent/<name>-<UTC stamp>` (suffixed `-2`, `-3`, ... if taken).
+/// is not empty, with a [`shard::Refused`]: exit 2); otherwise a fresh `parent/<name>-<UTC stamp>` (suffixed `-2`, `-3`, ... if taken).
 pub fn create_run_dir(explicit: Option<&Path>, parent: &Path, name: &str) -> Result<PathBuf> {
     if let Some(dir) = explicit {
         if dir.exists() {
             let mut entries =
                 std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))?;
             if entries.next().is_some() {
-                bail!("{} exists and is not empty: refusing to overwrite an earlier run (choose another --out)", dir.display());
+                // A usage error (exit 2): the flag names a folder that is taken.
+                shard::refuse!(
+                    "{} exists and is not empty: refusing to overwrite an earlier run (choose another --out)",
+                    dir.display()
+                );
             }
         } else {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -158,6 +158,16 @@ pub fn render(run_dir: &Path) -> Result<PathBuf> {
         crate::output::atomic_write(&path, html.as_bytes())?;
         return Ok(path);
     }
+    if !run_dir.join(crate::output::run_dir::SAMPLES).exists()
+        && !run_dir.join(crate::output::meta::RUN_JSON).exists()
+        && run_dir.join(crate::output::SOBOL_FILE).is_file()
+    {
+        // The output directory of `auvmc sobol --out DIR`: the Sobol' section alone.
+        let html = page::html(&sections::sobol::sobol_page(run_dir)?);
+        let path = run_dir.join(REPORT_FILE);
+        crate::output::atomic_write(&path, html.as_bytes())?;
+        return Ok(path);
+    }
     let d = data::load(run_dir)
         .with_context(|| format!("reading the run directory {}", run_dir.display()))?;
     render_data(&d)

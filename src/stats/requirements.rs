@@ -23,6 +23,19 @@ pub struct RequirementCheck {
     pub pass: bool,
 }
 
+impl RequirementCheck {
+    /// What [`RequirementCheck::value`] is, for a reader: a probability requirement's value is
+    /// the upper confidence limit of the probability (with 0 failures it is still positive: it is
+    /// no measured rate), a settling requirement's the 95th percentile of the settling times.
+    pub fn value_name(&self) -> &'static str {
+        if self.requirement.starts_with("P(") {
+            "upper limit"
+        } else {
+            "95th percentile"
+        }
+    }
+}
+
 fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     let v: Option<f64> = serde::Deserialize::deserialize(d)?;
     Ok(v.unwrap_or(f64::NAN))

@@ -324,6 +324,20 @@ impl<'a, 'i> Locator<'a, 'i> {
         (path.0.len(), span)
     }
 
+    /// The string value at `path`, if the file has one there.
+    pub fn str_at(&self, path: &Path) -> Option<String> {
+        let mut table: Option<&toml::de::DeTable<'i>> = Some(self.root);
+        let mut value: Option<&toml::Spanned<toml::de::DeValue<'i>>> = None;
+        for seg in &path.0 {
+            value = match seg {
+                Seg::Key(k) => Some(table?.get(k.as_str())?),
+                Seg::Idx(i) => Some(value?.get_ref().as_array()?.get(*i)?),
+            };
+            table = value.and_then(|v| v.get_ref().as_table());
+        }
+        value?.get_ref().as_str().map(str::to_string)
+    }
+
     /// The span for an issue: the first candidate that exists fully, else the deepest partial.
     pub fn locate(&self, issue: &Issue) -> Option<Span> {
         let mut best: Option<(usize, Span)> = None;

@@ -330,11 +330,34 @@ fn from_toml_error(
                 _ => None,
             };
             let place = match table {
-                Some(p) if !p.0.is_empty() => format!(" in [{}]", display_table(&p)),
+                Some(ref p) if !p.0.is_empty() => format!(" in [{}]", display_table(p)),
                 Some(_) => " at the top level".to_string(),
                 None => String::new(),
             };
-            let hint = if expected.is_empty() {
+            // In a los_pid controller, a gain table's or the controller's own unknown key is
+            // most likely one of [controller.los_pid]'s: suggest from that list.
+            let los_pid = match (locator, &table) {
+                (Some(l), Some(p)) => match p.0.as_slice() {
+                    [error::Seg::Key(c), error::Seg::Idx(i), rest @ ..]
+                        if c == "controller" && rest.len() <= 1 =>
+                    {
+                        l.str_at(&Path::of(&["controller"]).i(*i).k("preset"))
+                            .is_some_and(|p| p == "los_pid")
+                    }
+                    _ => false,
+                },
+                _ => false,
+            };
+            let hint = if los_pid
+                && !table
+                    .as_ref()
+                    .is_some_and(|p| p.to_string().ends_with("los_pid"))
+            {
+                Some(format!(
+                    "{} (a los_pid controller's parameters go in [controller.los_pid])",
+                    error::suggest(&name, schema::LOS_PID_KEYS.iter().copied())
+                ))
+            } else if expected.is_empty() {
                 None
             } else {
                 Some(error::suggest(&name, expected.iter().map(|s| s.as_str())))

@@ -329,6 +329,36 @@ pub(crate) fn resolve(
                     .kind(ErrorKind::UnknownName)
                     .hint(suggest(&c.preset, names.iter().copied())));
                 };
+                let law_name = match ctrl.law {
+                    crate::control::Law::Pattern => None,
+                    crate::control::Law::LosPid(_) => Some("los_pid"),
+                    crate::control::Law::OpenLoop { .. } => Some("open_loop"),
+                };
+                if let (Some(law), Some(key)) = (law_name, c.pattern_keys_given().first()) {
+                    let (what, hint) = if law == "los_pid" {
+                        (
+                            "LOS guidance with PID autopilots: no barrier, no finite-time terms, no MLP, no DSC filters",
+                            format!(
+                                "remove `{key}`; a los_pid controller's parameters go in [controller.los_pid]: {}",
+                                super::schema::LOS_PID_KEYS.join(", ")
+                            ),
+                        )
+                    } else {
+                        (
+                            "constant inputs",
+                            format!("remove `{key}`; an open_loop controller takes only open_loop_tau = [tau_u, tau_q, tau_r]"),
+                        )
+                    };
+                    return Err(Issue::invalid(
+                        at.k(*key),
+                        format!(
+                            "`{key}` does not apply to the preset `{}` ({what}); it applies only to the barrier-pattern presets (tblf, log_blf, ft_quadratic, backstepping)",
+                            c.preset
+                        ),
+                    )
+                    .on_key()
+                    .hint(hint));
+                }
                 if let Some(b) = c.barrier {
                     ctrl.barrier = b;
                 }

@@ -489,6 +489,65 @@ pub struct ControllerSection {
     pub los_pid: Option<LosPidSpec>,
 }
 
+/// The keys of `[controller.los_pid]` (a `los_pid` controller's parameters, for hints).
+pub const LOS_PID_KEYS: [&str; 14] = [
+    "lookahead_m",
+    "approach_speed_mps",
+    "max_pitch_rad",
+    "kp_u",
+    "ki_u",
+    "tt_u_s",
+    "kp_theta",
+    "ki_theta",
+    "kd_theta",
+    "tt_theta_s",
+    "kp_psi",
+    "ki_psi",
+    "kd_psi",
+    "tt_psi_s",
+];
+
+/// The keys of a `[[controller]]` table that only the pattern law (the presets `tblf`,
+/// `log_blf`, `ft_quadratic`, `backstepping`) has: refused for `los_pid` and `open_loop`.
+pub const PATTERN_ONLY_KEYS: [&str; 11] = [
+    "barrier",
+    "finite_time",
+    "mlp",
+    "nominal_compensation",
+    "exact_e1",
+    "rho_standoff_m",
+    "gains",
+    "rho",
+    "theta",
+    "psi",
+    "rbf",
+];
+
+impl ControllerSection {
+    /// The keys of [`PATTERN_ONLY_KEYS`] this table gives.
+    pub fn pattern_keys_given(&self) -> Vec<&'static str> {
+        let given = [
+            self.barrier.is_some(),
+            self.finite_time.is_some(),
+            self.mlp.is_some(),
+            self.nominal_compensation.is_some(),
+            self.exact_e1.is_some(),
+            self.rho_standoff_m.is_some(),
+            self.gains.is_some(),
+            self.rho.is_some(),
+            self.theta.is_some(),
+            self.psi.is_some(),
+            self.rbf.is_some(),
+        ];
+        PATTERN_ONLY_KEYS
+            .iter()
+            .zip(given)
+            .filter(|(_, g)| *g)
+            .map(|(k, _)| *k)
+            .collect()
+    }
+}
+
 /// Overrides of the `los_pid` preset's parameters (`[controller.los_pid]`, studies/README.md).
 #[derive(Debug, Clone, Copy, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]

@@ -738,6 +738,59 @@ pub(crate) fn warnings(s: &Study) -> Vec<String> {
                 q.dist.kind_name()
             ));
         }
+        if is_angle(&q.name) && lo.abs().max(hi.abs()) > ANGLE_WARN_RAD {
+            out.push(format!(
+                "`{}` draws values in [{lo:.6}, {hi:.6}] rad, beyond 2 pi: angles are in radians (degrees? multiply by pi/180)",
+                q.name
+            ));
+        }
+        if let Distribution::UniformPct { pct } = q.dist {
+            if pct < 1.0 {
+                out.push(format!(
+                    "`{}`: pct = {pct} is {pct} % of the nominal, not {:.0} %: pct is a percentage (10 % is pct = 10)",
+                    q.name,
+                    100.0 * pct
+                ));
+            }
+        }
+    }
+    if s.convention == crate::model::Convention::Paper {
+        for c in &s.controllers {
+            if matches!(c.controller.law, Law::LosPid(_)) {
+                out.push(format!(
+                    "controller `{}` (los_pid) runs under convention = \"paper\", where zero error puts the target dead astern: \
+                     LOS guidance steers towards the target, so its heading error stays near pi and its funnel verdicts say nothing \
+                     about tracking; for a fair funnel comparison use convention = \"mirrored\" with the start turned by pi in \
+                     heading (psi + pi) and mirrored in pitch (-theta) (studies/README.md, [study] convention)",
+                    c.name
+                ));
+            }
+        }
+    }
+    let nominal = s.nominal_instance();
+    for name in ["initial.psi", "current.direction_rad"] {
+        let Some(r) = QuantityRef::parse(name) else {
+            continue;
+        };
+        let v = r.get(&nominal);
+        if v.abs() > ANGLE_WARN_RAD {
+            out.push(format!(
+                "{name} = {v} rad is beyond 2 pi: angles are in radians (degrees? {v} deg is {:.6} rad)",
+                v.to_radians()
+            ));
+        }
     }
     out
+}
+
+/// Beyond this magnitude [rad] an angle was most likely written in degrees (2 pi plus a margin
+/// for rounding).
+const ANGLE_WARN_RAD: f64 = std::f64::consts::TAU * (1.0 + 1e-9);
+
+/// Whether the quantity `name` is an angle [rad]: a heading, a pitch, a direction or a phase.
+fn is_angle(name: &str) -> bool {
+    name == "initial.theta"
+        || name == "initial.psi"
+        || name.ends_with(".phase")
+        || name.ends_with("_rad")
 }

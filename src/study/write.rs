@@ -102,7 +102,7 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
                 levels: Some(c.rbf.levels[..c.rbf.n_levels as usize].to_vec()),
                 width: Some(c.rbf.width),
             };
-            ControllerSection {
+            let section = ControllerSection {
                 name: Some(nc.name.clone()),
                 preset: preset_of(c).to_string(),
                 barrier: Some(c.barrier),
@@ -124,6 +124,18 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
                 theta: Some(GainsSpec::from_gains(&c.channels[1])),
                 psi: Some(GainsSpec::from_gains(&c.channels[2])),
                 rbf: Some(rbf),
+            };
+            match c.law {
+                Law::Pattern => section,
+                // The keys of the pattern law do not apply to the others (and are refused):
+                // only the name, the preset and the law's own table.
+                Law::LosPid(_) | Law::OpenLoop { .. } => ControllerSection {
+                    name: section.name,
+                    preset: section.preset,
+                    open_loop_tau: section.open_loop_tau,
+                    los_pid: section.los_pid,
+                    ..Default::default()
+                },
             }
         })
         .collect();

@@ -196,7 +196,7 @@ fn run_and_validate_exit_codes() {
         2,
         "resume of another study",
     );
-    // Run-time failures: 3.
+    // A --out that names a non-empty directory is a usage error: 2.
     expect(
         &auvmc(
             &[
@@ -210,9 +210,10 @@ fn run_and_validate_exit_codes() {
             ],
             &[],
         ),
-        3,
+        2,
         "a run into a non-empty directory",
     );
+    // Run-time failures: 3.
     expect(
         &auvmc(
             &[
@@ -414,4 +415,40 @@ fn sweep_exit_codes() {
         "{err}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `auvmc bench` away from the source tree: its default study and the whole-study timing use the
+/// copies built into the binary, and nothing says a study could not be read.
+#[test]
+fn bench_runs_outside_the_source_tree() {
+    let d = temp("bench");
+    let json = d.join("bench.json");
+    let out = Command::new(env!("CARGO_BIN_EXE_auvmc"))
+        .current_dir(&d)
+        .env("NODEVICE_SELECT", "1")
+        .args([
+            "bench",
+            "--no-gpu",
+            "--steps",
+            "20",
+            "--max-instances",
+            "100",
+            "--json",
+        ])
+        .arg(&json)
+        .output()
+        .expect("running auvmc");
+    let err = expect(&out, 0, "bench outside the source tree");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(err.contains("the copy built into auvmc"), "{err}");
+    assert!(
+        !err.contains("cannot read") && !err.contains("did not run"),
+        "{err}"
+    );
+    assert!(
+        stdout.contains("whole study studies/quick.toml"),
+        "{stdout}"
+    );
+    assert!(json.exists());
+    std::fs::remove_dir_all(&d).unwrap();
 }

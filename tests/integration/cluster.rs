@@ -473,6 +473,15 @@ fn slurm_scripts_carry_the_flags() {
             "8",
             "--backend",
             "gpu",
+            "--account",
+            "proj42",
+            "--qos",
+            "normal",
+            "--mem",
+            "16G",
+            "--sbatch=--constraint=a100",
+            "--sbatch",
+            "--mail-type=END",
         ],
         &[],
     );
@@ -484,6 +493,11 @@ fn slurm_scripts_carry_the_flags() {
         "#SBATCH --time=01:30:00",
         "#SBATCH --gpus-per-task=1",
         "#SBATCH --cpus-per-task=8",
+        "#SBATCH --account=proj42",
+        "#SBATCH --qos=normal",
+        "#SBATCH --mem=16G",
+        "#SBATCH --constraint=a100",
+        "#SBATCH --mail-type=END",
         "--shard auto --out \"$SHARD\" --backend gpu",
         "--shard auto --resume \"$SHARD\" --backend gpu",
     ] {
@@ -493,6 +507,17 @@ fn slurm_scripts_carry_the_flags() {
     assert!(merge.contains(" merge "), "{merge}");
     assert!(merge.contains("shards/shard-3"), "{merge}");
     assert!(!merge.contains("gpus-per-task"), "{merge}");
+    for line in [
+        "#SBATCH --account=proj42",
+        "#SBATCH --qos=normal",
+        "#SBATCH --mem=16G",
+        "#SBATCH --constraint=a100",
+    ] {
+        assert!(merge.contains(line), "{line:?} not in\n{merge}");
+    }
+    // Every #SBATCH line comes before the first command (sbatch stops reading them there).
+    let first_cmd = shards.find("set -euo").unwrap();
+    assert!(shards.rfind("#SBATCH").unwrap() < first_cmd, "{shards}");
     // The job directory's study is the study (every default filled in).
     let back = auvmc::study::load_study(&jobs.join("study.toml")).unwrap();
     assert_eq!(
@@ -503,6 +528,10 @@ fn slurm_scripts_carry_the_flags() {
         (vec!["--time", "90 minutes"], "--time"),
         (vec!["--partition", "a b"], "--partition"),
         (vec!["--cpus-per-task", "0"], "--cpus-per-task 0"),
+        (vec!["--account", "a;b"], "--account"),
+        (vec!["--mem", "16 G"], "--mem"),
+        (vec!["--sbatch=constraint=a100"], "--sbatch"),
+        (vec!["--sbatch=--x=1; rm -rf ~"], "--sbatch"),
     ] {
         let fresh = d.join("fresh");
         let mut a = vec!["slurm", study.to_str().unwrap(), "--shards", "2", "--out"];
@@ -512,7 +541,23 @@ fn slurm_scripts_carry_the_flags() {
         let err = expect(&auvmc(&a, &[]), 2, says);
         assert!(err.contains(says), "{err}");
     }
-    // Not over an earlier job directory.
+    // Written again over a job directory whose scripts never ran (shards/ empty), with the
+    // new flags.
+    expect(
+        &auvmc(
+            &["slurm", &s(&study), "--shards", "2", "--out", &s(&jobs)],
+            &[],
+        ),
+        0,
+        "slurm again over scripts that never ran",
+    );
+    let again = std::fs::read_to_string(jobs.join("shards.sbatch")).unwrap();
+    assert!(
+        again.contains("#SBATCH --array=0-1") && !again.contains("--account"),
+        "{again}"
+    );
+    // Not over a job directory whose shards have started.
+    std::fs::create_dir_all(jobs.join("shards").join("shard-0")).unwrap();
     let err = expect(
         &auvmc(
             &["slurm", &s(&study), "--shards", "2", "--out", &s(&jobs)],

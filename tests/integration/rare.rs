@@ -384,6 +384,11 @@ fn bad_search_input_exits_2() {
         let text = expect(&o, 2, &format!("{args:?}"));
         assert!(text.contains(msg), "{args:?}: {text}");
         assert!(!text.contains("panicked"), "{text}");
+        // A hint follows the error it explains.
+        if let Some(h) = text.find("hint:") {
+            let e = text.find("error:").expect("an error line");
+            assert!(e < h, "{args:?}: the hint before its error: {text}");
+        }
     }
     assert!(!Path::new(out).exists(), "nothing written for bad input");
     std::fs::remove_dir_all(&dir).unwrap();

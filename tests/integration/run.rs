@@ -387,6 +387,7 @@ fn a_killed_study_resumes_to_identical_data() {
         let part = temp_dir(&format!("bin-{signal}"));
         let mut child = Command::new(exe)
             .args(args(&part, &["--out", part.to_str().unwrap()]))
+            .stderr(std::process::Stdio::piped())
             .spawn()
             .unwrap();
         let batches = part.join("batches");
@@ -419,21 +420,39 @@ fn a_killed_study_resumes_to_identical_data() {
             .args([&format!("-{signal}"), &child.id().to_string()])
             .status()
             .unwrap();
-        let st = child.wait().unwrap();
+        let out = child.wait_with_output().unwrap();
+        let st = out.status;
+        // After SIGTERM the run says how to resume: that very command (with --samples 60, the
+        // flag that changed the study) is the one run below.
+        let mut resume: Vec<String> = args(&part, &["--resume", part.to_str().unwrap()]);
         if signal == "TERM" {
             assert_eq!(st.code(), Some(130), "SIGTERM must stop cleanly with 130");
             let meta: serde_json::Value =
                 serde_json::from_slice(&bytes(&part.join("run.json"))).unwrap();
             assert_eq!(meta["status"], "interrupted");
+            let err = String::from_utf8_lossy(&out.stderr);
+            let hint = err
+                .lines()
+                .find_map(|l| {
+                    l.split_once("resume with: auvmc ")
+                        .map(|(_, c)| c.to_string())
+                })
+                .unwrap_or_else(|| panic!("no resume hint in {err}"));
+            resume = hint.split_whitespace().map(str::to_string).collect();
+            for flag in [
+                "--samples 60",
+                "--batch-size 3",
+                "--backend cpu",
+                "--threads 1",
+            ] {
+                assert!(hint.contains(flag), "{flag} not in the hint {hint}");
+            }
         }
         assert!(
             !part.join("samples.parquet").exists(),
             "an interrupted run must not look complete"
         );
-        let st = Command::new(exe)
-            .args(args(&part, &["--resume", part.to_str().unwrap()]))
-            .status()
-            .unwrap();
+        let st = Command::new(exe).args(&resume).status().unwrap();
         assert!(done(st), "resume failed: {st}");
         assert_eq!(
             bytes(&full.join("samples.parquet")),

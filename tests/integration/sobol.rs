@@ -244,6 +244,26 @@ fn sobol_command_writes_the_indices_and_says_the_cost() {
         assert!(v.iter().flatten().all(|x| x.is_finite()), "{c}: {v:?}");
     }
     assert!(o.join("study.resolved.toml").exists());
+    // The new directory gets a report of the indices alone, and `auvmc report` remakes it.
+    let page =
+        std::fs::read_to_string(o.join("report.html")).expect("sobol --out writes report.html");
+    assert!(
+        page.contains("data-plot=\"sobol-tblf-margin\""),
+        "no margin chart"
+    );
+    assert!(
+        page.contains("S1, first half") && page.contains("ΣST"),
+        "no convergence bars or reading"
+    );
+    std::fs::remove_file(o.join("report.html")).unwrap();
+    let again = auvmc(&["report", o.to_str().unwrap()]);
+    assert_eq!(
+        again.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    assert!(o.join("report.html").exists());
     // `auvmc run` of a study with method = "sobol": the same indices land in the run directory
     // (the cost said before running), and its report shows them.
     let run = dir.join("run");

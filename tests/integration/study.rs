@@ -72,7 +72,18 @@ fn shipped_studies_parse_validate_and_have_no_warnings() {
     for name in &names {
         let s = shipped(name);
         s.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert!(s.warnings().is_empty(), "{name}: {:?}", s.warnings());
+        // remus100.toml flies los_pid under the paper's convention on purpose (its comment
+        // says so): that warning, and no other.
+        let w = s.warnings();
+        let (paper_los, rest): (Vec<&String>, Vec<&String>) = w
+            .iter()
+            .partition(|x| x.contains("(los_pid) runs under convention = \"paper\""));
+        assert!(rest.is_empty(), "{name}: {rest:?}");
+        assert_eq!(
+            paper_los.len(),
+            usize::from(name == "remus100.toml"),
+            "{name}: {w:?}"
+        );
         assert_eq!(
             s.source_name,
             studies_dir().join(name).display().to_string()
@@ -1532,4 +1543,144 @@ fn corrupted_shipped_studies_never_panic_and_always_locate_the_error() {
             "{name}: only {rejected} corruptions rejected"
         );
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Warnings on values that parse but were most likely meant otherwise
+
+#[test]
+fn an_angle_beyond_two_pi_and_a_pct_below_one_warn() {
+    let warned = |text: &str, needle: &str| {
+        let w = parse(text).warnings();
+        assert!(
+            w.iter().any(|x| x.contains(needle)),
+            "`{needle}` not in {w:?}\n{text}"
+        );
+    };
+    let quiet = |text: &str| {
+        let w = parse(text).warnings();
+        assert!(w.is_empty(), "{w:?}\n{text}");
+    };
+    warned(
+        "[study]\nsamples = 4\n[initial]\npsi = 154.3\n[funnel]\ntheta = { beta_0 = 3.2 }\npsi = { beta_0 = 3.2 }\n",
+        "initial.psi = 154.3 rad is beyond 2 pi",
+    );
+    quiet("[study]\nsamples = 4\n[initial]\npsi = 6.28\n[funnel]\ntheta = { beta_0 = 3.2 }\npsi = { beta_0 = 3.2 }\n");
+    warned(
+        "[study]\nsamples = 4\n[uncertainty]\n\"initial.psi\" = { dist = \"uniform\", low = -30.0, high = 30.0 }\n",
+        "beyond 2 pi",
+    );
+    quiet("[study]\nsamples = 4\n[uncertainty]\n\"initial.psi\" = { dist = \"uniform\", low = -3.0, high = 3.0 }\n");
+    warned(
+        "[study]\nsamples = 4\n[uncertainty]\n\"vehicle.m11\" = { dist = \"uniform_pct\", pct = 0.1 }\n",
+        "pct = 0.1 is 0.1 % of the nominal, not 10 %",
+    );
+    quiet("[study]\nsamples = 4\n[uncertainty]\n\"vehicle.m11\" = { dist = \"uniform_pct\", pct = 1 }\n");
+    // los_pid under the paper's convention (target astern at zero error) warns; mirrored does not.
+    warned(
+        "[study]\nsamples = 4\n[[controller]]\npreset = \"los_pid\"\n",
+        "(los_pid) runs under convention = \"paper\"",
+    );
+    quiet("[study]\nsamples = 4\nconvention = \"mirrored\"\n[initial]\ntheta = 0.3141592653589793\npsi = 2.6927937030769655\n[[controller]]\npreset = \"los_pid\"\n");
+}
+
+/// studies/README.md's rule for a distribution on a positive quantity: rejected exactly when the
+/// most extreme draw the sampler can make (u = 2^-24 under `monte_carlo`, z = -5.29) is not
+/// positive. A normal of mean 25 kg passes with std 4.6 kg (25 - 5.29 * 4.6 = 0.64 > 0) and is
+/// rejected with std 4.8 kg (25 - 5.29 * 4.8 = -0.41).
+#[test]
+fn a_normal_on_a_mass_is_rejected_exactly_when_its_extreme_draw_is_not_positive() {
+    let z = normal_quantile(rng::unit_open::<f64>(0));
+    assert!((z + 5.2947).abs() < 1e-3, "{z}");
+    let text = |std: f64| {
+        format!("[study]\nsamples = 50\n[uncertainty]\n\"vehicle.m11\" = {{ dist = \"normal\", std = {std} }}\n")
+    };
+    parse(&text(4.6));
+    let e = parse_err(&text(4.8));
+    assert!(e.to_string().contains("outside (0, inf)"), "{e}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Keys by law: a los_pid or open_loop controller refuses the barrier pattern's keys
+
+#[test]
+fn keys_of_another_law_are_refused_with_hints_from_the_right_list() {
+    for (body, key) in [
+        ("barrier = \"log\"\n", "barrier"),
+        ("mlp = false\n", "mlp"),
+        ("rho_standoff_m = 1.0\n", "rho_standoff_m"),
+        ("[controller.gains]\nk = 1.0\n", "gains"),
+        ("[controller.theta]\nkc = 1.0\n", "theta"),
+        ("[controller.rbf]\nwidth = 1.0\n", "rbf"),
+    ] {
+        let text = format!("[[controller]]\npreset = \"los_pid\"\n{body}");
+        let e = assert_bad(
+            &text,
+            ErrorKind::Invalid,
+            3,
+            &format!("`{key}` does not apply to the preset `los_pid`"),
+        );
+        assert!(e.hint().unwrap().contains("kp_theta"), "{e}");
+    }
+    let e = assert_bad(
+        "[[controller]]\npreset = \"open_loop\"\nfinite_time = false\n",
+        ErrorKind::Invalid,
+        3,
+        "`finite_time` does not apply to the preset `open_loop`",
+    );
+    assert!(e.hint().unwrap().contains("open_loop_tau"), "{e}");
+    // A pattern key on a pattern preset is fine.
+    parse("[[controller]]\npreset = \"backstepping\"\nbarrier = \"log\"\n[controller.theta]\nkc = 1.0\n");
+    // A los_pid gain written where the pattern's gains go, or mistyped: suggested from
+    // [controller.los_pid]'s keys, not the pattern's (`k`, `kc`, ...).
+    for (body, want) in [
+        (
+            "[controller.theta]\nkp_thta = 3.0\n",
+            "did you mean `kp_theta`?",
+        ),
+        ("kd_psii = 3.0\n", "did you mean `kd_psi`?"),
+    ] {
+        let text = format!("[[controller]]\npreset = \"los_pid\"\n{body}");
+        let e = parse_err(&text);
+        assert_eq!(e.kind(), ErrorKind::UnknownKey, "{e}");
+        let h = e.hint().unwrap_or_default();
+        assert!(
+            h.contains(want) && h.contains("[controller.los_pid]"),
+            "{e}"
+        );
+    }
+    // Inside [controller.los_pid] serde's own list is the right one.
+    let e =
+        parse_err("[[controller]]\npreset = \"los_pid\"\n[controller.los_pid]\nkp_thta = 3.0\n");
+    assert!(e.hint().unwrap_or_default().contains("kp_theta"), "{e}");
+    // Under a pattern preset the pattern's list stays.
+    let e = parse_err("[[controller]]\npreset = \"tblf\"\n[controller.theta]\nkcc = 3.0\n");
+    assert!(e.hint().unwrap_or_default().contains("`kc`"), "{e}");
+}
+
+/// The resolved file writes a los_pid or open_loop controller by what it is: its preset and its
+/// own table, none of the barrier pattern's keys; and it reads back to the same study.
+#[test]
+fn the_resolved_file_writes_each_law_by_its_own_keys() {
+    let s = parse(
+        "[[controller]]\npreset = \"los_pid\"\nlos_pid = { kp_u = 7.0 }\n[[controller]]\npreset = \"open_loop\"\nopen_loop_tau = [1.0, 0.0, 0.0]\n[[controller]]\npreset = \"tblf\"\n",
+    );
+    let text = s.resolved_toml();
+    let tables: Vec<&str> = text.split("[[controller]]").skip(1).collect();
+    assert_eq!(tables.len(), 3, "{text}");
+    for t in &tables[..2] {
+        for key in [
+            "barrier",
+            "mlp",
+            "finite_time",
+            "[controller.rho]",
+            "[controller.rbf]",
+        ] {
+            assert!(!t.contains(key), "`{key}` written for\n{t}");
+        }
+    }
+    assert!(tables[0].contains("kp_u = 7.0"), "{}", tables[0]);
+    assert!(tables[2].contains("barrier = \"tan\""), "{}", tables[2]);
+    let back = parse_study(&text, &s.source_name).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    assert_eq!(back, s);
 }

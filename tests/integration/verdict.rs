@@ -160,6 +160,10 @@ fn zero_failures_in_24_give_the_closed_form_limit_and_its_boundary() {
             "{prefix} exactly at its limit"
         );
     }
+    // With no failure the value is an upper limit, never a measured rate of 0.117.
+    for c in &checks {
+        assert_eq!(c.value_name(), "upper limit", "{c:?}");
+    }
     // At 90 % confidence: 1 - 0.1^(1/24) = 0.0915.
     s.requirements.confidence = 0.9;
     let c = find(&check_requirements(&s, &r), "log_blf", "P(leave funnel)").clone();
@@ -228,6 +232,7 @@ fn settling_p95_counts_unsettled_runs_as_infinitely_slow() {
     )
     .clone();
     assert_eq!((c.value, c.pass), (20.0, true), "{c:?}");
+    assert_eq!(c.value_name(), "95th percentile");
     s.requirements.max_settling_p95_s[0] = Some(19.999);
     assert!(
         !find(

@@ -84,6 +84,31 @@ fn dist_text(d: &Distribution) -> String {
     }
 }
 
+/// What a controller is, by its law: the barrier pattern's switches, or the other laws' own
+/// description (a los_pid controller has no barrier, finite-time terms or MLP to list).
+pub fn describe_controller(k: &crate::control::Controller<f64>) -> String {
+    let on = |b: bool| if b { "on" } else { "off" };
+    match &k.law {
+        crate::control::Law::Pattern => format!(
+            "{:?} barrier, finite-time terms {}, MLP {}",
+            k.barrier,
+            on(k.finite_time),
+            on(k.mlp)
+        ),
+        crate::control::Law::LosPid(g) => format!(
+            "LOS guidance with PID autopilots of speed, pitch and heading, look-ahead {} m, approach {} m/s; no barrier, no MLP",
+            fmt_sig(g.lookahead_m, 3),
+            fmt_sig(g.approach_speed_mps, 3)
+        ),
+        crate::control::Law::OpenLoop { tau } => format!(
+            "open loop: constant tau_u = {} N, tau_q = {} N m, tau_r = {} N m",
+            fmt_sig(tau[0], 4),
+            fmt_sig(tau[1], 4),
+            fmt_sig(tau[2], 4)
+        ),
+    }
+}
+
 /// The controllers of the study, one per line with its colour.
 fn controller_lines(d: &RunData) -> String {
     let lines: Vec<String> = d
@@ -92,14 +117,11 @@ fn controller_lines(d: &RunData) -> String {
         .iter()
         .enumerate()
         .map(|(i, c)| {
-            let k = &c.controller;
             format!(
-                "{}<strong>{}</strong> ({:?} barrier, finite-time terms {}, MLP {})",
+                "{}<strong>{}</strong> ({})",
                 swatch(color(i)),
                 escape(&c.name),
-                k.barrier,
-                if k.finite_time { "on" } else { "off" },
-                if k.mlp { "on" } else { "off" }
+                escape(&describe_controller(&c.controller))
             )
         })
         .collect();
@@ -221,7 +243,7 @@ fn requirements(d: &RunData) -> String {
             vec![
                 Cell::Text(c.controller.clone()),
                 Cell::Text(c.requirement.clone()),
-                Cell::Num(fmt_sig(c.value, 4)),
+                Cell::Text(format!("{} {}", c.value_name(), fmt_sig(c.value, 4))),
                 Cell::Num(fmt_sig(c.limit, 4)),
                 Cell::Html(badge(Some(c.pass))),
             ]
@@ -232,7 +254,7 @@ fn requirements(d: &RunData) -> String {
         &[
             "controller".into(),
             "requirement".into(),
-            "measured".into(),
+            "value".into(),
             "limit".into(),
             "verdict".into(),
         ],

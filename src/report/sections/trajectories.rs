@@ -8,6 +8,7 @@ use super::super::page::{self, figure, grid, swatch};
 use super::super::svg::{color, decimate, escape, Layer, Path3, Plot, Plot3d, Stroke};
 use super::common::{nominal_caption, ERROR_CHANNELS, INPUTS, PLOT_POINTS, REF_COLOR};
 use super::Extras;
+use crate::control::Law;
 use crate::sim::{state, TraceRow};
 use anyhow::Result;
 use std::fmt::Write;
@@ -32,9 +33,28 @@ pub fn body(d: &RunData, x: &Extras) -> Result<String> {
     s.push_str("<h3>Control inputs</h3>");
     s.push_str(&grid("three", &inputs(d, &noms)));
     s.push_str(&page::p("The inputs of the nominal run (figure 10 of the paper); the start is usually the largest demand."));
+    // Only the barrier pattern has the MLP estimates λ̂; another law's states in those slots
+    // (los_pid's PID integrators) are no λ̂ and are not drawn under its label.
+    let (with_mlp, without): (Vec<Path>, Vec<Path>) =
+        noms.iter().cloned().partition(|(c, _, _)| {
+            d.study
+                .controller_index(c)
+                .is_some_and(|i| matches!(d.study.controllers[i].controller.law, Law::Pattern))
+        });
     s.push_str("<h3>Adaptive parameters</h3>");
-    s.push_str(&grid("three", &adaptive(d, &noms)));
-    s.push_str(&page::p("The MLP weight-norm estimates λ̂ (figure 11 of the paper); a controller without the MLP compensation keeps them at zero."));
+    if !with_mlp.is_empty() {
+        s.push_str(&grid("three", &adaptive(d, &with_mlp)));
+    }
+    let others = if without.is_empty() {
+        String::new()
+    } else {
+        let names: Vec<&str> = without.iter().map(|(c, _, _)| c.as_str()).collect();
+        format!(
+            " Not shown: {}, whose law has no MLP estimate.",
+            escape(&names.join(", "))
+        )
+    };
+    s.push_str(&page::p(&format!("The MLP weight-norm estimates λ̂ (figure 11 of the paper); a controller without the MLP compensation keeps them at zero.{others}")));
     Ok(s)
 }
 

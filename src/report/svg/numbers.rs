@@ -128,9 +128,10 @@ pub fn fmt_sig(v: f64, sig: usize) -> String {
     }
 }
 
-/// Formats a tick value of a linear axis whose ticks are `step` apart.
+/// Formats a tick value of a linear axis whose ticks are `step` apart. A value within a
+/// millionth of a step of zero is the zero tick that rounding moved (e.g. `-1.11e-16`): "0".
 pub fn fmt_tick(v: f64, step: f64) -> String {
-    if v == 0.0 {
+    if v == 0.0 || (step > 0.0 && step.is_finite() && v.abs() < 1e-6 * step) {
         return "0".into();
     }
     let a = v.abs();
@@ -311,6 +312,11 @@ mod tests {
         assert_eq!(fmt_tick(2.0, 0.5), "2.0");
         assert_eq!(fmt_tick(40.0, 20.0), "40");
         assert_eq!(fmt_tick(2e6, 1e6), "2e6");
+        // Zero reached by adding steps in floating point: 0.1 + 0.2 - 0.3 = 5.55e-17.
+        assert_eq!(fmt_tick(-1.11e-16, 0.1), "0");
+        assert_eq!(fmt_tick(0.1 + 0.2 - 0.3, 0.1), "0");
+        assert_eq!(fmt_tick(2e-9, 1e-9), "2e-9");
+        assert_eq!(fmt_tick(1e-4, 1e-4), "1e-4");
     }
 
     #[test]
