@@ -145,6 +145,7 @@ pub fn falsify(
             first_failure: res.first_failure,
             best: problem.report_point(&e.z, values, o, pin.map(|n| (opts.out.as_path(), n)))?,
             best_score_per_generation: res.best_per_generation.clone(),
+            on_edge: crate::output::search::on_edge(&names, &e.z, opts.search.z_box),
         })
     };
     let cm = summary("cmaes", &c, Some("best"))?;

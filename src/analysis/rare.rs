@@ -156,6 +156,16 @@ pub fn rare(study: &Study, backend: &dyn Backend, opts: &RareOptions) -> Result<
         }
     }
     all_failures.sort_by(|a, b| a.score.total_cmp(&b.score));
+    let bound = (!results.iter().all(|r| r.converged)).then(|| {
+        let levels: Vec<&[subset::Level]> = results.iter().map(|r| r.levels.as_slice()).collect();
+        crate::output::search::RareBound::of(&levels, study.requirements.confidence)
+    });
+    // No failing point reached: 0 is no estimate (the bound says what the runs support).
+    let p_mean = if bound.is_some() && p_mean == 0.0 {
+        f64::NAN
+    } else {
+        p_mean
+    };
     let mut result = results.swap_remove(0);
     let runs_total = replicas.iter().map(|r| r.runs).sum::<usize>();
     let converged = replicas.iter().all(|r| r.converged);
@@ -192,6 +202,7 @@ pub fn rare(study: &Study, backend: &dyn Backend, opts: &RareOptions) -> Result<
         cov_between_replicas: cov_between,
         runs: runs_total,
         converged,
+        bound,
         thresholds,
         plain_mc: PlainMc::at(runs_total, p_mean, cov),
         replicas,

@@ -65,6 +65,11 @@ pub fn run(args: FalsifyArgs) -> Result<u8, Failure> {
     if let Some(rs) = &r.random_search {
         println!("{}", line(rs));
     }
+    for s in std::iter::once(&r.cmaes).chain(r.random_search.as_ref()) {
+        if let Some(e) = s.edge_sentence(r.z_box) {
+            println!("note: {e}");
+        }
+    }
     if let Some(cmd) = &r.cmaes.best.replay {
         println!("best point: {cmd}");
     }

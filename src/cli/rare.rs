@@ -47,6 +47,50 @@ pub fn run(args: RareArgs) -> Result<u8, Failure> {
     auvmc::analysis::rare::check_rare(&study, &opts).map_err(|e| search::failure(e.into()))?;
     let r =
         auvmc::analysis::rare::rare(&study, backend.as_ref(), &opts).map_err(search::failure)?;
+    match &r.bound {
+        // Stopped before the failure domain with no failing point: no estimate, the bound.
+        Some(b) if !r.p.is_finite() => println!(
+            "P({}) of {}: not reached in {} runs ({} levels; stopped at --max-levels before the failure domain, no failing point): {}",
+            r.event.name(),
+            r.controller,
+            r.runs,
+            r.levels.len(),
+            b.sentence(r.event.name())
+        ),
+        _ => print_estimate(&r),
+    }
+    if let (Some(b), true) = (&r.bound, r.p.is_finite()) {
+        println!("not converged: {}", b.sentence(r.event.name()));
+    }
+    for w in &r.warnings {
+        eprintln!("warning: {w}");
+    }
+    if let Some(c) = r.cov_between_replicas {
+        println!(
+            "{} replicas: cov of the mean {c:.2} measured from their scatter",
+            r.replicas.len()
+        );
+    }
+    if r.p.is_finite() {
+        println!(
+            "plain Monte Carlo with {} runs: cov {:.2}, {:.2} failures expected, P(no failure) = {:.3}",
+            r.plain_mc.runs, r.plain_mc.cov, r.plain_mc.expected_failures, r.plain_mc.p_no_failure
+        );
+    }
+    if let Some(f) = r.failures.first() {
+        if let Some(cmd) = &f.replay {
+            println!(
+                "most severe failure ({}, score {:.3}): {cmd}",
+                f.status, f.score
+            );
+        }
+    }
+    println!("results: {}", args.common.out.join("rare.json").display());
+    Ok(0)
+}
+
+/// The estimate line of a subset simulation that has one.
+fn print_estimate(r: &auvmc::output::search::RareReport) {
     println!(
         "P({}) of {} = {:.3e} (cov {:.2}; Au-Beck {:.2}, up to {:.2} with correlated levels) from {} runs in {}{}",
         r.event.name(),
@@ -66,27 +110,4 @@ pub fn run(args: RareArgs) -> Result<u8, Failure> {
             " (stopped at --max-levels before the failure domain)"
         }
     );
-    for w in &r.warnings {
-        eprintln!("warning: {w}");
-    }
-    if let Some(c) = r.cov_between_replicas {
-        println!(
-            "{} replicas: cov of the mean {c:.2} measured from their scatter",
-            r.replicas.len()
-        );
-    }
-    println!(
-        "plain Monte Carlo with {} runs: cov {:.2}, {:.2} failures expected, P(no failure) = {:.3}",
-        r.plain_mc.runs, r.plain_mc.cov, r.plain_mc.expected_failures, r.plain_mc.p_no_failure
-    );
-    if let Some(f) = r.failures.first() {
-        if let Some(cmd) = &f.replay {
-            println!(
-                "most severe failure ({}, score {:.3}): {cmd}",
-                f.status, f.score
-            );
-        }
-    }
-    println!("results: {}", args.common.out.join("rare.json").display());
-    Ok(0)
 }

@@ -94,6 +94,10 @@ pub struct RareReport {
     pub runs: usize,
     /// Whether the last level of every replica reached the failure domain.
     pub converged: bool,
+    /// When a replica did not reach the failure domain: what its runs support about P(event)
+    /// (`p` is then null where no failing point was found: 0 would be no estimate).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bound: Option<RareBound>,
     /// Every replica; `p`, `cov` and `cov_upper` above are those of their mean.
     pub replicas: Vec<Replica>,
     /// The levels and thresholds of the first replica.
@@ -115,6 +119,75 @@ pub struct RareReport {
     #[serde(default)]
     pub backend_events: Vec<String>,
     pub wall_s: f64,
+}
+
+/// What a subset simulation that stopped before the failure domain supports about P(event).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RareBound {
+    /// Confidence level of `mc_upper`.
+    pub confidence: f64,
+    /// The plain Monte Carlo draws of level 0 (every replica's: independent) ...
+    pub mc_runs: usize,
+    /// ... and how many of them failed.
+    pub mc_failures: usize,
+    /// The one-sided upper Clopper-Pearson limit of P(event) at `confidence` from them.
+    pub mc_upper: f64,
+    /// The deepest intermediate level of the first replica: its threshold (score units) ...
+    pub reached_threshold: Option<f64>,
+    /// ... and the estimate of P(score <= that threshold), the product of the conditional
+    /// probabilities of the levels up to it. The event (score < 0) lies inside that set, so
+    /// P(event) is below it (an estimate, with the cov of those levels, not a confidence limit).
+    pub reached: Option<f64>,
+}
+
+impl RareBound {
+    /// The bound of subset simulations `results` (their levels) at `confidence`.
+    pub fn of(levels_of: &[&[subset::Level]], confidence: f64) -> RareBound {
+        let level0: Vec<&subset::Level> = levels_of.iter().filter_map(|l| l.first()).collect();
+        let mc_runs: usize = level0.iter().map(|l| l.points).sum();
+        let mc_failures: usize = level0.iter().map(|l| l.failing).sum();
+        let mc_upper = crate::stats::clopper_pearson(
+            mc_failures as u64,
+            mc_runs as u64,
+            2.0 * confidence - 1.0,
+        )
+        .1;
+        let first = levels_of.first().copied().unwrap_or(&[]);
+        // The intermediate levels: all but the last, which tests score < 0.
+        let inter = &first[..first.len().saturating_sub(1)];
+        let (reached_threshold, reached) = match inter.last() {
+            Some(l) => (
+                Some(l.threshold),
+                Some(inter.iter().map(|l| l.p_conditional).product()),
+            ),
+            None => (None, None),
+        };
+        RareBound {
+            confidence,
+            mc_runs,
+            mc_failures,
+            mc_upper,
+            reached_threshold,
+            reached,
+        }
+    }
+
+    /// One sentence: the bound, for stderr and the page.
+    pub fn sentence(&self, event: &str) -> String {
+        let mut s = format!(
+            "P({event}) < {:.3e} at {:.0} % confidence (one-sided Clopper-Pearson upper limit from the {} plain Monte Carlo runs of level 0, {} of them failing)",
+            self.mc_upper,
+            100.0 * self.confidence,
+            self.mc_runs,
+            self.mc_failures
+        );
+        if let (Some(p), Some(t)) = (self.reached, self.reached_threshold) {
+            s += &format!(
+                "; the deepest level reached has P(score <= {t:.3e}) = {p:.3e}, a set that contains the event (an estimate, no confidence limit)"
+            );
+        }
+        s
+    }
 }
 
 /// One independent subset simulation of `auvmc rare --replicas K`.
@@ -146,6 +219,42 @@ pub struct SearchSummary {
     pub first_failure: Option<usize>,
     pub best: PointReport,
     pub best_score_per_generation: Vec<f64>,
+    /// The quantities at which the best point lies on the edge of the search box
+    /// (`|z| = z_box`): the search stopped at the box there, and what lies beyond was not tried.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub on_edge: Vec<String>,
+}
+
+impl SearchSummary {
+    /// One sentence on the best point's coordinates at the edge of the box (`None`: none is).
+    pub fn edge_sentence(&self, z_box: f64) -> Option<String> {
+        if self.on_edge.is_empty() {
+            return None;
+        }
+        let at: Vec<String> = self
+            .on_edge
+            .iter()
+            .map(|q| match self.best.values.get(q) {
+                Some(v) => format!("{q} = {v}"),
+                None => q.clone(),
+            })
+            .collect();
+        Some(format!(
+            "the best point of {} lies on the edge of the search box (|z| = {z_box} standard deviations) at {}: the search was stopped there, and beyond it was not tried (a wider --z-box, or a wider distribution of the quantity, looks further)",
+            self.method,
+            at.join(", ")
+        ))
+    }
+}
+
+/// The names of the coordinates of `z` on the edge of the box `[-z_box, z_box]`.
+pub fn on_edge(names: &[String], z: &[f64], z_box: f64) -> Vec<String> {
+    names
+        .iter()
+        .zip(z)
+        .filter(|(_, z)| z.abs() >= z_box * (1.0 - 1e-9))
+        .map(|(n, _)| n.clone())
+        .collect()
 }
 
 /// What `auvmc falsify` writes in falsify.json.

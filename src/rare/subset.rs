@@ -115,6 +115,10 @@ pub struct Level {
     pub tied: usize,
     /// Distinct level-0 ancestors of the level's points.
     pub lineages: usize,
+    /// Points of the level whose score is below 0 (that fail); at level 0 they are plain Monte
+    /// Carlo draws.
+    #[serde(default)]
+    pub failing: usize,
 }
 
 /// Below this Metropolis acceptance a level's chains hardly move and its cov is unreliable.
@@ -317,6 +321,7 @@ pub fn subset_simulation<E>(
             acceptance,
             tied,
             lineages,
+            failing,
         });
         if last {
             if lineages < FEW_LINEAGES {

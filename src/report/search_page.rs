@@ -107,6 +107,17 @@ pub fn rare_body(r: &RareReport) -> String {
         g(r.plain_mc.p_no_failure),
         g(r.plain_mc.runs_for_same_cov),
     ));
+    if let Some(bound) = &r.bound {
+        b.push_str(&format!(
+            "<p class=\"rare-bound\"><b>{}</b> {}.</p>",
+            if r.p.is_finite() {
+                "Not converged: the estimate is biased low."
+            } else {
+                "Not reached: no failing point, so there is no estimate (0 would be none)."
+            },
+            escape(&bound.sentence(r.event.name()))
+        ));
+    }
     b.push_str(&events(&r.backend_events));
     if !r.warnings.is_empty() {
         b.push_str("<p><b>Warnings</b> (the estimate or its cov is doubtful):</p><ul class=\"rare-warnings\">");
@@ -218,6 +229,14 @@ pub fn falsify_body(r: &FalsifyReport, trace: Option<&[TraceRow]>) -> String {
         ));
     }
     b.push_str("</ul>");
+    for s in std::iter::once(&r.cmaes).chain(r.random_search.as_ref()) {
+        if let Some(e) = s.edge_sentence(r.z_box) {
+            b.push_str(&format!(
+                "<p class=\"falsify-edge\"><b>On the edge of the box:</b> {}.</p>",
+                escape(&e)
+            ));
+        }
+    }
     b.push_str(&events(&r.backend_events));
     b.push_str("<table class=\"falsify-summary\"><tr><th>method</th><th>evaluations</th><th>first failure after</th><th>generations</th><th>restarts</th><th>best score</th></tr>");
     for (name, s) in std::iter::once(("CMA-ES", &r.cmaes))

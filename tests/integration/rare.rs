@@ -559,3 +559,119 @@ fn terminate_after_lines(
     assert_eq!(child.wait().unwrap().code(), Some(130));
     std::fs::read_to_string(csv).unwrap()
 }
+
+/// A subset simulation that stops before the failure domain with no failing point writes no
+/// estimate (rare.json's p is null, never 0) and gives the bound its runs support: with no
+/// failure in the 50 plain Monte Carlo runs of level 0, the one-sided 95 % Clopper-Pearson limit
+/// 1 - 0.05^(1/50) = 0.0582; stdout and the page say it was not reached.
+#[test]
+fn rare_that_does_not_reach_the_event_gives_a_bound_not_zero() {
+    let dir = temp("bound");
+    let s = study(&dir, true);
+    let text = std::fs::read_to_string(&s)
+        .unwrap()
+        .replace("preset = \"tblf\"", "preset = \"los_pid\"");
+    std::fs::write(&s, text).unwrap();
+    let out = dir.join("out");
+    let o = auvmc(&[
+        "rare",
+        s.to_str().unwrap(),
+        "--event",
+        "breach_or_diverge",
+        "--per-level",
+        "50",
+        "--max-levels",
+        "2",
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    expect(&o, 0, "rare that stops early");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("not reached in"), "{stdout}");
+    assert!(!stdout.contains("= 0.000e0"), "{stdout}");
+    let r = json(&out.join("rare.json"));
+    assert!(r["p"].is_null(), "p {:?}", r["p"]);
+    assert_eq!(r["converged"].as_bool(), Some(false));
+    let b = &r["bound"];
+    assert_eq!(b["mc_runs"].as_u64(), Some(50));
+    assert_eq!(b["mc_failures"].as_u64(), Some(0));
+    let want = 1.0 - 0.05f64.powf(1.0 / 50.0);
+    assert!((b["mc_upper"].as_f64().unwrap() - want).abs() < 1e-9, "{b}");
+    // The deepest level's probability is the product of the levels' p0 before it.
+    let reached = b["reached"].as_f64().unwrap();
+    let levels = r["levels"].as_array().unwrap();
+    let product: f64 = levels[..levels.len() - 1]
+        .iter()
+        .map(|l| l["p_conditional"].as_f64().unwrap())
+        .product();
+    assert!((reached - product).abs() < 1e-12, "{reached} vs {product}");
+    let html = std::fs::read_to_string(out.join("rare.html")).unwrap();
+    assert!(
+        html.contains("Not reached: no failing point"),
+        "no bound on the page"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A falsification whose box is too small to hold a failure ends on its edge and says so: in
+/// falsify.json (`on_edge`, exactly the coordinates at |z| = z_box), on stdout and on the page.
+#[test]
+fn falsify_on_the_edge_of_its_box_says_so() {
+    let dir = temp("edge");
+    let s = study(&dir, true);
+    let out = dir.join("out");
+    let o = auvmc(&[
+        "falsify",
+        s.to_str().unwrap(),
+        "--z-box",
+        "0.05",
+        "--budget",
+        "48",
+        "--population",
+        "8",
+        "--no-baseline",
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    let r = json(&out.join("falsify.json"));
+    let best = &r["cmaes"]["best"];
+    let z: Vec<f64> = best["z"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let names: Vec<&str> = r["quantities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    let edge: Vec<&str> = r["cmaes"]["on_edge"]
+        .as_array()
+        .map(|a| a.iter().map(|v| v.as_str().unwrap()).collect())
+        .unwrap_or_default();
+    for (n, z) in names.iter().zip(&z) {
+        assert_eq!(
+            edge.contains(n),
+            z.abs() >= 0.05 * (1.0 - 1e-9),
+            "{n}: z = {z}, on_edge {edge:?}"
+        );
+    }
+    assert!(
+        !edge.is_empty(),
+        "a 0.05-sigma box holds no optimum inside: {z:?}\n{stdout}"
+    );
+    assert!(
+        stdout.contains("lies on the edge of the search box"),
+        "{stdout}"
+    );
+    let html = std::fs::read_to_string(out.join("falsify.html")).unwrap();
+    assert!(html.contains("On the edge of the box"), "not on the page");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
