@@ -312,6 +312,30 @@ fn acc_observe(inst: u32, k: u32, z: array<f32, 3>, beta: array<f32, 3>, tau: ar
     }
 }
 
+// `Accumulator::observe_limits`: how close the state `x` is to the divergence limits
+// (`outcome::limit_ratios`, the same comparisons; a NaN ratio never compares greater). Written
+// without loops (llvmpipe's loop budget).
+fn acc_observe_limits(inst: u32, x: array<f32, STATE_N>) {
+    var p = abs(x[0]);
+    if (abs(x[1]) > p) { p = abs(x[1]); }
+    if (abs(x[2]) > p) { p = abs(x[2]); }
+    var s = abs(x[5]);
+    if (abs(x[6]) > s) { s = abs(x[6]); }
+    if (abs(x[7]) > s) { s = abs(x[7]); }
+    var w = abs(x[8]);
+    if (abs(x[9]) > w) { w = abs(x[9]); }
+    let r = array<f32, 4>(
+        p / setup.limits.max_abs_position_m,
+        abs(x[3]) / setup.limits.max_abs_pitch_rad,
+        s / setup.limits.max_speed_mps,
+        w / setup.limits.max_rate_radps,
+    );
+    if (r[0] > outcomes[inst].limit_peak[0]) { outcomes[inst].limit_peak[0] = r[0]; }
+    if (r[1] > outcomes[inst].limit_peak[1]) { outcomes[inst].limit_peak[1] = r[1]; }
+    if (r[2] > outcomes[inst].limit_peak[2]) { outcomes[inst].limit_peak[2] = r[2]; }
+    if (r[3] > outcomes[inst].limit_peak[3]) { outcomes[inst].limit_peak[3] = r[3]; }
+}
+
 // `Simulation::done`: the run ended at step `k` with `status` (the host turns this into the
 // `Outcome` by `Accumulator::finish`).
 fn sim_done(inst: u32, status: u32, detail: u32, event_k: u32, event_frac: f32, k: u32) {
@@ -344,6 +368,7 @@ fn acc_observe_command(inst: u32, cmd: array<f32, 3>, u: f32, integrate: bool) {
 // breach bits. Returns true when the run ends there.
 fn at_point(inst: u32, k: u32, x: array<f32, STATE_N>, z: array<f32, 3>, beta: array<f32, 3>, tau: array<f32, 3>, tau_cmd: array<f32, 3>, breached: u32) -> bool {
     let dt = setup.dt;
+    acc_observe_limits(inst, x);
     if (k == 0u && (!(abs(z[0]) < beta[0]) || !(abs(z[1]) < beta[1]) || !(abs(z[2]) < beta[2]))) {
         // Not integrated: record only the errors (the inputs there are meaningless).
         acc_observe(inst, k, z, beta, array<f32, 3>(0.0, 0.0, 0.0), dt, false);
@@ -507,6 +532,7 @@ fn init(@builtin(global_invocation_id) gid: vec3<u32>) {
         o.sat_steps[j] = 0u;
     }
     o.min_rho = f32_inf();
+    o.limit_peak = array<f32, 4>(0.0, 0.0, 0.0, 0.0);
     water_new(i);
     sensors_new(i);
     actuators_new(i);

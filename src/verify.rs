@@ -87,8 +87,9 @@ pub const TOL_VS_F64: Tolerance = Tolerance {
 
 /// Whether metric `name` is judged for a run that stopped early (breach, divergence,
 /// infeasibility). Peak ratios, input peaks and RMS, command peaks and the time beyond the actuator
-/// limits of such a run are taken at the stop (a run heading into its barrier asks for ever larger
-/// commands and saturates to the end), where
+/// limits of such a run, and its divergence-limit ratios (`limit_ratio.*`, peaks that include the
+/// point where it stopped), are taken at the stop (a run heading into its barrier asks for ever
+/// larger commands and saturates to the end), where
 /// the barrier or the blow-up amplifies last-bit differences without bound (measured: CPU `f32`
 /// against CPU `f64` differ by up to 90 % there; at sea, the sampled loop's command peaks 4 % and
 /// its saturated time 5 steps), so they are reported but not judged; event time,
@@ -98,7 +99,8 @@ pub fn judged_when_stopped(name: &str) -> bool {
         || name.ends_with(".peak_abs")
         || name.ends_with(".rms")
         || name.ends_with(".peak_cmd")
-        || name.ends_with(".sat_time_s"))
+        || name.ends_with(".sat_time_s")
+        || name.starts_with("limit_ratio."))
 }
 
 /// Whether metric `name` is judged at all. The command peaks (`.peak_cmd`) are reported, never
@@ -138,6 +140,9 @@ pub fn metrics(o: &Outcome) -> Vec<(String, Option<f64>)> {
         m.push((format!("{name}.sat_time_s"), Some(i.sat_frac * o.t_end_s)));
     }
     m.push(("min_rho_e_m".to_string(), Some(o.min_rho_e_m)));
+    for (name, r) in crate::sim::outcome::LIMIT_NAMES.iter().zip(o.limit_ratio) {
+        m.push((format!("limit_ratio.{name}"), Some(r)));
+    }
     m
 }
 
@@ -700,9 +705,18 @@ mod tests {
             .metrics
             .iter()
             .all(|m| m.max_abs == 0.0 && m.beyond == 0));
-        // 24 of the ideal loop, and per input the command peak and the time beyond the limits.
-        assert_eq!(c.vs_f32.metrics.len(), 30);
+        // 24 of the ideal loop, per input the command peak and the time beyond the limits, and
+        // the four divergence-limit ratios.
+        assert_eq!(c.vs_f32.metrics.len(), 34);
         assert!(format!("{r}").contains("result: PASS"));
+    }
+
+    #[test]
+    fn limit_ratios_are_judged_on_completed_runs_only() {
+        for name in crate::sim::outcome::LIMIT_NAMES {
+            let m = format!("limit_ratio.{name}");
+            assert!(judged(&m, true) && !judged(&m, false), "{m}");
+        }
     }
 
     #[test]

@@ -13,9 +13,15 @@
 //!
 //! | run                                             | score                                   | range      |
 //! |-------------------------------------------------|-----------------------------------------|------------|
-//! | passes the event                                | `(m(r_rho) m(r_theta) m(r_psi) / (1 + e))^(1/4)` | (0, 1] |
+//! | passes the event                                | `(m(r_rho) m(r_theta) m(r_psi) g / (1 + e))^(1/4)` | (0, 1] |
 //! | has the event and reached the horizon (`bound_violated`, `leave_funnel` only) | `-(1 - 1/r)/2 - 1e-12` | (-1/2, 0) |
 //! | has the event and stopped at `t` (`barrier_breached`, `diverged`, `infeasible_at_t0`) | `-1/2 - (1 - t/T)/2` | [-1, -1/2] |
+//!
+//! with `g = m(d)` for `breach_or_diverge` and `g = 1` for `leave_funnel`, where `d = max_i
+//! limit_ratio_i` is how close the run came to the divergence limits (peak `max(|x|,|y|,|z|)`,
+//! `|theta|`, speed and rate over `max_abs_position_m`, `max_abs_pitch_rad`, `max_speed_mps`,
+//! `max_rate_radps`; [`Outcome::limit_ratio`]), so that a controller without a barrier, which
+//! fails `breach_or_diverge` only by diverging, is graded by how close it came.
 //!
 //! So every failing run ranks below every passing one; a passing run is graded by how close it
 //! came to its funnels and how hard the controller had to push, a failing run that ran to the
@@ -29,9 +35,8 @@
 //! margin is the same 0.18 over most of the uncertainty space; and a run on its way to the speed
 //! limit keeps every funnel margin until the step it diverges (studies/rare.toml: the three peak
 //! ratios stay at 0.824, 0.419 and 0.536 from m11 = 24.9 kg to 25.157 kg, the last value before
-//! the divergence, while peak |tau_u| grows from 1258 N to 4498 N). The outcome does not record
-//! how close a run came to the divergence limits (peak speeds and rates are not part of
-//! [`Outcome`]); the input effort is the stand-in, and the place to improve the grading.
+//! the divergence, while peak |tau_u| grows from 1258 N to 4498 N). The input effort and, for
+//! `breach_or_diverge`, the divergence margin `g` grade such runs.
 
 use crate::sim::{Outcome, Status};
 
@@ -123,6 +128,18 @@ pub fn effort(o: &Outcome, scale: &Scale) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The divergence margin `m(d)` of a run, `d = max_i limit_ratio_i` ([`Outcome::limit_ratio`]:
+/// how close it came to each divergence limit; NaN counts as at the limit), with the channel
+/// margin's `m`: `1 - d` while positive, then a small positive value decreasing in `d`.
+pub fn divergence_margin(o: &Outcome) -> f64 {
+    let d = o
+        .limit_ratio
+        .iter()
+        .map(|&r| if r.is_nan() { 1.0 } else { r })
+        .fold(0.0, f64::max);
+    (1.0 - d).max(2e-6 / (1.0 + d))
+}
+
 /// The score of outcome `o` for `event` (see the module documentation): `< 0` exactly when
 /// `event.fails(o.status)`.
 pub fn score(o: &Outcome, event: Event, scale: &Scale) -> f64 {
@@ -138,7 +155,11 @@ pub fn score(o: &Outcome, event: Event, scale: &Scale) -> f64 {
             (1.0 - r).max(2e-6 / (1.0 + r))
         };
         let funnels = o.channels.iter().map(m).product::<f64>();
-        let s = (funnels / (1.0 + effort(o, scale))).powf(0.25);
+        let limits = match event {
+            Event::BreachOrDiverge => divergence_margin(o),
+            Event::LeaveFunnel => 1.0,
+        };
+        let s = (funnels * limits / (1.0 + effort(o, scale))).powf(0.25);
         return if s > 0.0 { s } else { f64::MIN_POSITIVE };
     }
     match o.status {
@@ -187,6 +208,7 @@ mod tests {
             min_rho_e_m: 1.0,
             diverge_cause: None,
             breach_source: None,
+            limit_ratio: [0.0; 4],
         }
     }
 
@@ -194,6 +216,44 @@ mod tests {
         horizon_s: 60.0,
         input_scale: [1500.0, 1000.0, 1000.0],
     };
+
+    /// A run that leaves its funnels and goes on (a controller without a barrier) passes
+    /// `breach_or_diverge`; its score falls as it comes closer to any divergence limit, and
+    /// stays above every failing run's; `leave_funnel` does not look at the limits.
+    #[test]
+    fn breach_or_diverge_grades_by_the_divergence_limits() {
+        let ev = Event::BreachOrDiverge;
+        let at = |k: usize, d: f64| {
+            let mut o = outcome(Status::BoundViolated, 3.0, None);
+            o.limit_ratio[k] = d;
+            o
+        };
+        for k in 0..4 {
+            let s: Vec<f64> = [0.1, 0.5, 0.9, 0.999]
+                .iter()
+                .map(|&d| score(&at(k, d), ev, &SCALE))
+                .collect();
+            assert!(
+                s.windows(2).all(|w| w[0] > w[1] && w[1] > 0.0),
+                "{k}: {s:?}"
+            );
+            let lf: Vec<f64> = [0.1, 0.9]
+                .iter()
+                .map(|&d| score(&at(k, d), Event::LeaveFunnel, &SCALE))
+                .collect();
+            assert_eq!(lf[0], lf[1]);
+        }
+        // The largest ratio is the one that counts: pitch at 0.9 with speed at 0.5 scores as
+        // pitch at 0.9 alone.
+        let mut two = at(1, 0.9);
+        two.limit_ratio[2] = 0.5;
+        assert_eq!(score(&two, ev, &SCALE), score(&at(1, 0.9), ev, &SCALE));
+        // (1 - 0.5)^(1/4): the factor the margin takes out of the score.
+        let ratio = score(&at(0, 0.5), ev, &SCALE) / score(&at(0, 0.0), ev, &SCALE);
+        assert!((ratio - 0.5f64.powf(0.25)).abs() < 1e-12, "{ratio}");
+        let diverged = score(&outcome(Status::Diverged, 3.0, Some(59.9)), ev, &SCALE);
+        assert!(diverged < 0.0 && score(&at(1, 0.999999), ev, &SCALE) > 0.0);
+    }
 
     #[test]
     fn synthetic_ordering() {
@@ -274,13 +334,16 @@ mod tests {
                             o2.event_time_s
                         );
                     }
-                    // Of two passing runs, one closer to every funnel and pushing harder scores lower.
+                    // Of two passing runs, one closer to every funnel, pushing harder and (for
+                    // breach_or_diverge) closer to the divergence limits scores lower.
                     let worse = o1
                         .channels
                         .iter()
                         .zip(&o2.channels)
                         .all(|(a, b)| a.peak_ratio >= b.peak_ratio)
-                        && effort(o1, &scale) >= effort(o2, &scale);
+                        && effort(o1, &scale) >= effort(o2, &scale)
+                        && (ev == Event::LeaveFunnel
+                            || divergence_margin(o1) <= divergence_margin(o2));
                     if !ev.fails(o1.status) && !ev.fails(o2.status) && worse {
                         assert!(s1 <= s2, "{ev:?}: {s1} vs {s2}");
                     }

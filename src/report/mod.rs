@@ -234,6 +234,7 @@ mod tests {
                 min_rho_e_m: 0.1,
                 diverge_cause: None,
                 breach_source: None,
+                limit_ratio: [0.0; 4],
             },
         }
     }

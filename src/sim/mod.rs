@@ -625,6 +625,7 @@ impl<T: Real> Track<T> {
     ) -> Option<Outcome> {
         let k = self.k;
         let (z, beta) = (p.z, p.beta);
+        self.acc.observe_limits(x, &setup.limits);
         if k == 0 && (0..3).any(|j| !(z[j].abs() < beta[j])) {
             // Not integrated: record only the errors (the inputs there are meaningless).
             self.acc

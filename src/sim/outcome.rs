@@ -192,6 +192,40 @@ pub struct Outcome {
     /// Whether a funnel was left as the controller's barrier saw it, or only in the true errors
     /// (`None`: it never was).
     pub breach_source: Option<BreachSource>,
+    /// How close the run came to each divergence limit: the peak over its step points of
+    /// `max(|x|, |y|, |z|) / max_abs_position_m`, `|theta| / max_abs_pitch_rad`,
+    /// `max(|u|, |v|, |w|) / max_speed_mps` and `max(|q|, |r|) / max_rate_radps` ([`LIMIT_NAMES`]);
+    /// below 1 for a run that did not diverge, above 1 in the quantity that diverged (0 for a
+    /// state never finite). Not a column of samples.parquet (a row read back from it has 0); the
+    /// rare-event score grades with it.
+    #[serde(default)]
+    pub limit_ratio: [f64; 4],
+}
+
+/// The divergence limits of [`Outcome::limit_ratio`], in order.
+pub const LIMIT_NAMES: [&str; 4] = ["position", "pitch", "speed", "rate"];
+
+/// The four ratios of [`Outcome::limit_ratio`] at the state `x` (in `T`, the same operations on
+/// the CPU and in the shader's `acc_observe_limits`).
+#[inline]
+pub fn limit_ratios<T: Real>(x: &crate::sim::State<T>, l: &crate::sim::Limits<T>) -> [T; 4] {
+    // The largest `|v|` by comparisons (a NaN first stays NaN), as the shader writes it.
+    let largest = |v: &[T]| {
+        let mut m = v[0].abs();
+        for &y in &v[1..] {
+            if y.abs() > m {
+                m = y.abs();
+            }
+        }
+        m
+    };
+    let x = x.as_slice();
+    [
+        largest(&x[0..3]) / l.max_abs_position_m,
+        x[3].abs() / l.max_abs_pitch_rad,
+        largest(&x[5..8]) / l.max_speed_mps,
+        largest(&x[8..10]) / l.max_rate_radps,
+    ]
 }
 
 impl Outcome {
@@ -222,6 +256,8 @@ pub struct Accumulator<T> {
     /// The controller's stand-off `rho_d` [m] (0 but for `rho_standoff_m`): `z[0] + rho_d` is
     /// `rho_e`.
     pub rho_d: T,
+    /// Peak of each ratio of [`limit_ratios`] over the step points observed.
+    pub limit_peak: [T; 4],
 }
 
 impl<T: Real> Accumulator<T> {
@@ -238,6 +274,19 @@ impl<T: Real> Accumulator<T> {
             cmd_peak: [T::zero(); 3],
             sat_steps: [0; 3],
             rho_d: T::zero(),
+            limit_peak: [T::zero(); 4],
+        }
+    }
+
+    /// Records how close the state `x` at a step point is to the divergence limits (a NaN
+    /// ratio is skipped: it never compares greater).
+    #[inline]
+    pub fn observe_limits(&mut self, x: &crate::sim::State<T>, limits: &crate::sim::Limits<T>) {
+        let r = limit_ratios(x, limits);
+        for (p, v) in self.limit_peak.iter_mut().zip(r) {
+            if v > *p {
+                *p = v;
+            }
         }
     }
 
@@ -389,6 +438,7 @@ impl<T: Real> Accumulator<T> {
             min_rho_e_m: self.min_rho.to_f64(),
             diverge_cause,
             breach_source,
+            limit_ratio: self.limit_peak.map(|v| v.to_f64()),
         }
     }
 }
@@ -396,5 +446,35 @@ impl<T: Real> Accumulator<T> {
 impl<T: Real> Default for Accumulator<T> {
     fn default() -> Self {
         Self::new()
+    }
+}
+
+#[cfg(test)]
+mod limit_tests {
+    use super::*;
+    use crate::sim::{Limits, State};
+
+    /// Each ratio is its largest component over its limit; the accumulator keeps the peak of
+    /// each separately, and a NaN state changes nothing.
+    #[test]
+    fn limit_ratios_and_their_peaks() {
+        let l = Limits::<f64>::default();
+        let mut x = State::<f64>::from_element(0.0);
+        x[0] = 10.0;
+        x[2] = -2000.0;
+        x[3] = -0.725;
+        x[6] = 25.0;
+        x[9] = -5.0;
+        let r = limit_ratios(&x, &l);
+        assert_eq!(r, [0.2, 0.5, 0.5, 0.1]);
+        let mut acc = Accumulator::<f64>::new();
+        acc.observe_limits(&x, &l);
+        x[3] = 0.145;
+        x[8] = 40.0;
+        acc.observe_limits(&x, &l);
+        assert_eq!(acc.limit_peak, [0.2, 0.5, 0.5, 0.8]);
+        x[0] = f64::NAN;
+        acc.observe_limits(&x, &l);
+        assert_eq!(acc.limit_peak[0], 0.2);
     }
 }

@@ -415,6 +415,8 @@ pub fn outcomes_from_frame(df: &DataFrame) -> PolarsResult<Vec<SampleRow>> {
                             return Err(polars_err!(ComputeError: "row {}: unknown breach source {:?}", r, o))
                         }
                     },
+                    // Not a column of the table (Outcome::limit_ratio): 0 when read back.
+                    limit_ratio: [0.0; 4],
                 },
             })
         })
@@ -465,6 +467,7 @@ mod tests {
                 Status::BoundViolated => Some(BreachSource::True),
                 _ => None,
             },
+            limit_ratio: [0.0; 4],
         }
     }
 

@@ -30,6 +30,7 @@ fn outcome(s: Status, event: Option<f64>, fv: [Option<f64>; 3]) -> Outcome {
         min_rho_e_m: 1.0,
         diverge_cause: (s == Status::Diverged).then_some(DivergeCause::Pitch),
         breach_source: None,
+        limit_ratio: [0.0; 4],
     }
 }
 

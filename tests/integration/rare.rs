@@ -675,3 +675,71 @@ fn falsify_on_the_edge_of_its_box_says_so() {
     assert!(html.contains("On the edge of the box"), "not on the page");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Subset simulation on a controller without a barrier and a divergence of known probability:
+/// the open-loop vehicle pushed by a constant 1200 N (no disturbance, level start) is a pure
+/// surge `m11 u' = tau - d11 u` (m11 = 25 kg), which diverges (speed past 50 m/s) within the
+/// 20 s horizon exactly when its RK4 solution `u_n = (tau/d11) (1 - R^n)`, `R = 1 + h + h^2/2 +
+/// h^3/6 + h^4/24`, `h = -d11 dt/m11`, exceeds 50 m/s at the last step: when d11 < d* = 24.0 N s/m
+/// (bisection below). With d11 log-normal of median 30 and sigma 0.0722, P = Phi(ln(d*/30)/0.0722)
+/// = 1.0e-3 (brute force would need 10^5 runs for a 10 % cov). The `breach_or_diverge` score
+/// grades these runs by their peak speed (the outcome's limit ratios), and the estimate lies within
+/// three of its stated cov of P.
+#[test]
+fn rare_estimates_a_known_divergence_probability_without_a_barrier() {
+    let dir = temp("known");
+    let p = dir.join("ol.toml");
+    std::fs::write(
+        &p,
+        "[study]\nname = \"ol\"\nseed = 3\nsamples = 10\nhorizon_s = 20.0\n\n[initial]\ntheta = 0.0\n\n\
+         [disturbance.all]\nsines = []\n\n[[controller]]\npreset = \"open_loop\"\nopen_loop_tau = [1200.0, 0.0, 0.0]\n\n\
+         [uncertainty]\n\"vehicle.d11\" = { dist = \"log_normal\", sigma = 0.0722 }\n",
+    )
+    .unwrap();
+    let (tau, m, dt, n, vmax) = (1200.0f64, 25.0f64, 0.01f64, 2000i32, 50.0f64);
+    let u_end = |d: f64| {
+        let h = -d * dt / m;
+        let r = 1.0 + h + h * h / 2.0 + h.powi(3) / 6.0 + h.powi(4) / 24.0;
+        tau / d * (1.0 - r.powi(n))
+    };
+    let (mut lo, mut hi) = (10.0f64, 30.0f64);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if u_end(mid) > vmax {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let d_star = 0.5 * (lo + hi);
+    assert!((d_star - 24.0).abs() < 1e-6, "{d_star}");
+    let p_true = auvmc::study::normal_cdf((d_star / 30.0).ln() / 0.0722);
+    assert!((p_true - 1.0e-3).abs() < 2e-5, "{p_true}");
+    let out = dir.join("out");
+    let o = auvmc(&[
+        "rare",
+        p.to_str().unwrap(),
+        "--event",
+        "breach_or_diverge",
+        "--per-level",
+        "2000",
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    expect(&o, 0, "rare on the open-loop surge");
+    let r = json(&out.join("rare.json"));
+    assert_eq!(r["converged"].as_bool(), Some(true), "{r}");
+    let (est, cov) = (r["p"].as_f64().unwrap(), r["cov"].as_f64().unwrap());
+    assert!(cov > 0.0 && cov < 0.5, "cov {cov}");
+    assert!(
+        (est - p_true).abs() <= 3.0 * cov * est,
+        "estimate {est} (cov {cov}) vs the known {p_true}"
+    );
+    // Every failure is a speed divergence.
+    for f in r["failures"].as_array().unwrap() {
+        assert_eq!(f["status"], "diverged", "{f}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -108,7 +108,12 @@ fn the_driver_runs_the_cpu_backend_it_is_given() {
         .map(|i| sampler.draw(&study, i).instance)
         .collect();
     for (c, ctrl) in study.controllers.iter().enumerate() {
-        let direct = f32_backend.run(&study.setup(c), &instances, &[]).unwrap();
+        let mut direct = f32_backend.run(&study.setup(c), &instances, &[]).unwrap();
+        // samples.parquet does not store the divergence-limit ratios (read back as 0).
+        for o in &mut direct.outcomes {
+            assert!(o.limit_ratio.iter().any(|&r| r > 0.0), "{o:?}");
+            o.limit_ratio = [0.0; 4];
+        }
         let saved: Vec<_> = r32
             .iter()
             .filter(|r| r.controller == ctrl.name)

@@ -38,6 +38,7 @@ fn outcome(
         min_rho_e_m: 1.0 + peak_ratio[0],
         diverge_cause: (status == Status::Diverged).then_some(DivergeCause::Pitch),
         breach_source: None,
+        limit_ratio: [0.0; 4],
     }
 }
 

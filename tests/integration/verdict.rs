@@ -52,6 +52,7 @@ fn outcome(status: Status, rho_settle: Option<f64>) -> Outcome {
         min_rho_e_m: 0.1,
         diverge_cause: None,
         breach_source: None,
+        limit_ratio: [0.0; 4],
     }
 }
 

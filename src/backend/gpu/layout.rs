@@ -352,6 +352,8 @@ gpu_structs! {
         pub min_rho: f32,
         pub cmd_peak: [f32; 3],
         pub sat_steps: [u32; 3],
+        /// `Accumulator::limit_peak`: position, pitch, speed, rate over their limits.
+        pub limit_peak: [f32; 4],
     }
 
     /// The control words of a batch, cleared before each `step_chunk`.
@@ -647,6 +649,7 @@ impl OutcomeGpu {
             sat_steps: self.sat_steps,
             // The shader's `min_rho` is already of rho_e (it adds the stand-off).
             rho_d: 0.0,
+            limit_peak: self.limit_peak,
         }
     }
 
