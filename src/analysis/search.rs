@@ -166,6 +166,8 @@ impl<'s> Problem<'s> {
         s.requirements.max_p_leave_funnel = None;
         s.requirements.max_p_breach_or_diverge = None;
         s.requirements.max_settling_p95_s = [None; 3];
+        s.requirements.max_iae_p95 = [None; 3];
+        s.requirements.max_peak_input_p95 = [None; 3];
         s.requirements.controllers = Vec::new();
         let sampler = s.sampler();
         for (c, &v) in self.coords.iter().zip(values) {

@@ -160,6 +160,16 @@ pub fn requirement_ids(study: &Study) -> Vec<String> {
             ids.push(format!("max_settling_p95_s.{}", ch.name()));
         }
     }
+    for ch in crate::channels::ErrorChannel::ALL {
+        if r.max_iae_p95[ch.index()].is_some() {
+            ids.push(format!("max_iae_p95.{}", ch.name()));
+        }
+    }
+    for (j, input) in ["tau_u", "tau_q", "tau_r"].iter().enumerate() {
+        if r.max_peak_input_p95[j].is_some() {
+            ids.push(format!("max_peak_input_p95.{input}"));
+        }
+    }
     ids
 }
 

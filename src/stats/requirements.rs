@@ -30,6 +30,8 @@ impl RequirementCheck {
     pub fn value_name(&self) -> &'static str {
         if self.requirement.starts_with("P(") {
             "upper limit"
+        } else if self.requirement.contains("one-sided upper bound") {
+            "upper bound of the 95th percentile"
         } else {
             "95th percentile"
         }
@@ -87,6 +89,55 @@ struct Tally {
     /// Per channel with a settling requirement: every run's settling time [s], unsettled runs
     /// as infinity, sorted.
     settle: [Option<Vec<f64>>; 3],
+    /// Per channel with an IAE requirement: every run's IAE, sorted (NaN as infinity).
+    iae: [Option<Vec<f64>>; 3],
+    /// Per input with a peak requirement: every run's peak |tau|, sorted (NaN as infinity).
+    peak: [Option<Vec<f64>>; 3],
+}
+
+/// NaN as infinity: a run whose metric is not finite is the worst case.
+fn nan_inf(v: f64) -> f64 {
+    if v.is_nan() {
+        f64::INFINITY
+    } else {
+        v
+    }
+}
+
+/// A distribution-free upper confidence bound of the `p`-quantile from `sorted` (ascending):
+/// the order statistic `X_(k)` with the smallest `k` such that `P(Binomial(n, p) <= k - 1) >=
+/// confidence`, for then `P(X_(k) >= q_p) >= confidence`; with its rank `k` (1-based). `None`
+/// when even `X_(n)` does not reach that confidence (too few runs).
+pub fn quantile_upper_bound(sorted: &[f64], p: f64, confidence: f64) -> Option<(f64, usize)> {
+    let n = sorted.len();
+    if n == 0 || !(p > 0.0 && p < 1.0) {
+        return None;
+    }
+    // ln P(Bin = j), recursively; the running ln of the CDF by log-sum-exp.
+    let (lp, lq) = (p.ln(), (1.0 - p).ln());
+    let mut ln_pmf = n as f64 * lq;
+    let mut ln_cdf = ln_pmf;
+    let target = confidence.ln();
+    for k in 1..=n {
+        // ln_cdf is ln P(Bin <= k - 1).
+        if ln_cdf >= target {
+            return Some((sorted[k - 1], k));
+        }
+        let j = k - 1;
+        ln_pmf += ((n - j) as f64 / (j + 1) as f64).ln() + lp - lq;
+        let (a, b) = if ln_cdf > ln_pmf {
+            (ln_cdf, ln_pmf)
+        } else {
+            (ln_pmf, ln_cdf)
+        };
+        ln_cdf = a + (b - a).exp().ln_1p();
+    }
+    None
+}
+
+/// Every run's values of a metric, NaN as infinity, sorted.
+fn sorted_metric(v: impl Iterator<Item = f64>) -> Vec<f64> {
+    sorted(v.map(nan_inf).collect())
 }
 
 /// The study's requirements against the outcomes. Probabilities are judged by their one-sided
@@ -109,7 +160,16 @@ pub fn check_requirements(study: &Study, rows: &[SampleRow]) -> Vec<RequirementC
                 )
             })
         });
+        let (wi, wp) = (iae_wanted(study), peak_wanted(study));
+        let iae = std::array::from_fn(|j| {
+            wi[j].then(|| sorted_metric(mine.iter().map(|r| r.outcome.channels[j].iae)))
+        });
+        let peak = std::array::from_fn(|j| {
+            wp[j].then(|| sorted_metric(mine.iter().map(|r| r.outcome.inputs[j].peak_abs)))
+        });
         Ok(Tally {
+            iae,
+            peak,
             n: mine.len() as u64,
             left: mine
                 .iter()
@@ -154,17 +214,45 @@ pub fn check_requirements_table(
                 ));
             }
         }
+        let mut iae: [Option<Vec<f64>>; 3] = Default::default();
+        let mut peak: [Option<Vec<f64>>; 3] = Default::default();
+        for ch in ErrorChannel::ALL {
+            if iae_wanted(study)[ch.index()] {
+                let v = table.f64_of(ctrl, &columns::iae(ch))?;
+                iae[ch.index()] = Some(sorted_metric(
+                    v.into_iter().map(|v| v.unwrap_or(f64::INFINITY)),
+                ));
+            }
+        }
+        for (j, slot) in peak.iter_mut().enumerate() {
+            if peak_wanted(study)[j] {
+                let v = table.f64_of(ctrl, &columns::peak(j))?;
+                *slot = Some(sorted_metric(
+                    v.into_iter().map(|v| v.unwrap_or(f64::INFINITY)),
+                ));
+            }
+        }
         Ok(Tally {
             n,
             left,
             failed,
             settle,
+            iae,
+            peak,
         })
     })
 }
 
 fn settle_wanted(study: &Study) -> [bool; 3] {
     std::array::from_fn(|j| study.requirements.max_settling_p95_s[j].is_some())
+}
+
+fn iae_wanted(study: &Study) -> [bool; 3] {
+    std::array::from_fn(|j| study.requirements.max_iae_p95[j].is_some())
+}
+
+fn peak_wanted(study: &Study) -> [bool; 3] {
+    std::array::from_fn(|j| study.requirements.max_peak_input_p95[j].is_some())
 }
 
 fn sorted(mut v: Vec<f64>) -> Vec<f64> {
@@ -198,6 +286,8 @@ fn judge(
             left,
             failed,
             settle,
+            iae,
+            peak,
         } = tally_of(ctrl)?;
         if let Some(limit) = req.max_p_leave_funnel {
             let v = upper(left, n);
@@ -224,6 +314,38 @@ fn judge(
                 });
             }
         }
+        // Quantile requirements with a confidence statement: the order-statistic upper bound of
+        // the 95th percentile at `conf` must be below the limit.
+        let bounded = |what: String, unit: &str, limit: f64, v: &[f64]| {
+            let (value, how) = match quantile_upper_bound(v, 0.95, conf) {
+                Some((x, k)) => (x, format!("order statistic {k} of {}", v.len())),
+                None => (
+                    f64::INFINITY,
+                    format!("{} runs cannot show it: more are needed", v.len()),
+                ),
+            };
+            RequirementCheck {
+                controller: ctrl.into(),
+                requirement: format!(
+                    "{what}, 95th percentile < {limit}{unit} at {pct}% confidence ({how}; one-sided upper bound)"
+                ),
+                value,
+                limit,
+                pass: value < limit,
+            }
+        };
+        for ch in ErrorChannel::ALL {
+            if let (Some(limit), Some(v)) = (req.max_iae_p95[ch.index()], &iae[ch.index()]) {
+                let unit = if ch.index() == 0 { " m s" } else { " rad s" };
+                out.push(bounded(format!("IAE of {}_e", ch.name()), unit, limit, v));
+            }
+        }
+        for (j, input) in ["tau_u", "tau_q", "tau_r"].iter().enumerate() {
+            if let (Some(limit), Some(v)) = (req.max_peak_input_p95[j], &peak[j]) {
+                let unit = if j == 0 { " N" } else { " N m" };
+                out.push(bounded(format!("peak |{input}|"), unit, limit, v));
+            }
+        }
     }
     Ok(out)
 }
@@ -246,6 +368,27 @@ pub fn quantile_linear(sorted: &[f64], p: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The 95/95 order statistic against the binomial by hand: with n runs the largest value
+    /// bounds the 95th percentile at 95 % when 1 - 0.95^n >= 0.95, from n = 59 (the classic
+    /// count; 58 cannot); the second largest when 1 - 0.95^n - n 0.05 0.95^(n-1) >= 0.95, from n
+    /// = 93 (92 cannot).
+    #[test]
+    fn order_statistic_bounds_of_the_95th_percentile() {
+        let v = |n: usize| (1..=n).map(|i| i as f64).collect::<Vec<_>>();
+        assert!(1.0 - 0.95f64.powi(59) >= 0.95 && 1.0 - 0.95f64.powi(58) < 0.95);
+        assert_eq!(quantile_upper_bound(&v(58), 0.95, 0.95), None);
+        assert_eq!(quantile_upper_bound(&v(59), 0.95, 0.95), Some((59.0, 59)));
+        let two = |n: i32| 1.0 - 0.95f64.powi(n) - n as f64 * 0.05 * 0.95f64.powi(n - 1);
+        assert!(two(92) < 0.95 && two(93) >= 0.95);
+        assert_eq!(quantile_upper_bound(&v(92), 0.95, 0.95), Some((92.0, 92)));
+        assert_eq!(quantile_upper_bound(&v(93), 0.95, 0.95), Some((92.0, 92)));
+        // Large n: the bound's rank sits above 0.95 n by about 1.645 sqrt(n 0.05 0.95).
+        let n = 100_000;
+        let (_, k) = quantile_upper_bound(&v(n), 0.95, 0.95).unwrap();
+        let want = 0.95 * n as f64 + 1.645 * (n as f64 * 0.05 * 0.95).sqrt();
+        assert!((k as f64 - want).abs() < 3.0, "{k} vs {want}");
+    }
 
     #[test]
     fn linear_quantiles() {

@@ -117,6 +117,11 @@ pub struct Requirements {
     pub max_p_breach_or_diverge: Option<f64>,
     /// 95th percentile of the settling time [s] of (rho, theta, psi) must be below these.
     pub max_settling_p95_s: [Option<f64>; 3],
+    /// An upper confidence bound (at `confidence`, an order statistic) of the 95th percentile of
+    /// the IAE of (rho [m s], theta, psi [rad s]) must be below these.
+    pub max_iae_p95: [Option<f64>; 3],
+    /// The same of the peak |input| the plant received, (tau_u [N], tau_q, tau_r [N m]).
+    pub max_peak_input_p95: [Option<f64>; 3],
     /// The controllers the requirements apply to (default: all).
     pub controllers: Vec<String>,
     /// Stop sampling as soon as every probability requirement is decided by the anytime-valid
@@ -130,6 +135,8 @@ impl Requirements {
         self.max_p_leave_funnel.is_some()
             || self.max_p_breach_or_diverge.is_some()
             || self.max_settling_p95_s.iter().any(|x| x.is_some())
+            || self.max_iae_p95.iter().any(|x| x.is_some())
+            || self.max_peak_input_p95.iter().any(|x| x.is_some())
     }
 }
 

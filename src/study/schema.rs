@@ -654,8 +654,27 @@ pub struct RequirementsSection {
     pub sequential: Option<bool>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_settling_p95_s: Option<SettlingSpec>,
+    /// Per channel: the 95th percentile of the IAE (integral of |error|) must be below this,
+    /// shown at the study's confidence by an order statistic.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_iae_p95: Option<SettlingSpec>,
+    /// Per input: the 95th percentile of the peak |input| the plant received [N, N m].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_peak_input_p95: Option<InputLimitSpec>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub controllers: Option<Vec<String>>,
+}
+
+/// A limit per input (`tau_u` [N], `tau_q`, `tau_r` [N m]).
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputLimitSpec {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tau_u: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tau_q: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tau_r: Option<f64>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]

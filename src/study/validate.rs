@@ -603,6 +603,26 @@ fn requirements(s: &Study) -> Result<(), Issue> {
             )?;
         }
     }
+    for (j, ch) in FUNNEL_NAMES.iter().enumerate() {
+        if let Some(x) = r.max_iae_p95[j] {
+            positive(
+                p(&["requirements", "max_iae_p95", ch]),
+                &format!("requirements.max_iae_p95.{ch}"),
+                x,
+                if j == 0 { " m s" } else { " rad s" },
+            )?;
+        }
+    }
+    for (j, input) in ["tau_u", "tau_q", "tau_r"].iter().enumerate() {
+        if let Some(x) = r.max_peak_input_p95[j] {
+            positive(
+                p(&["requirements", "max_peak_input_p95", input]),
+                &format!("requirements.max_peak_input_p95.{input}"),
+                x,
+                if j == 0 { " N" } else { " N m" },
+            )?;
+        }
+    }
     for (k, name) in r.controllers.iter().enumerate() {
         if s.controller_index(name).is_none() {
             let names: Vec<&str> = s.controllers.iter().map(|c| c.name.as_str()).collect();
@@ -701,6 +721,17 @@ pub(crate) fn warnings(s: &Study) -> Vec<String> {
                 ));
             }
         }
+    }
+    // A percentile bound needs 1 - 0.95^n >= confidence (the largest of n runs as the bound).
+    let need = ((1.0 - r.confidence).ln() / 0.95f64.ln()).ceil();
+    let quantile_reqs = r.max_iae_p95.iter().any(|x| x.is_some())
+        || r.max_peak_input_p95.iter().any(|x| x.is_some());
+    if quantile_reqs && n < need {
+        out.push(format!(
+            "requirements.max_iae_p95 / max_peak_input_p95 cannot be shown with {} samples: an upper bound of the 95th percentile at {:.0} % confidence needs at least {need:.0}",
+            s.samples,
+            100.0 * r.confidence
+        ));
     }
     let ignored: Vec<String> = s
         .output

@@ -184,6 +184,22 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
                 psi: sp,
             },
         ),
+        max_iae_p95: r
+            .max_iae_p95
+            .iter()
+            .any(|x| x.is_some())
+            .then_some(SettlingSpec {
+                rho: r.max_iae_p95[0],
+                theta: r.max_iae_p95[1],
+                psi: r.max_iae_p95[2],
+            }),
+        max_peak_input_p95: r.max_peak_input_p95.iter().any(|x| x.is_some()).then_some(
+            super::schema::InputLimitSpec {
+                tau_u: r.max_peak_input_p95[0],
+                tau_q: r.max_peak_input_p95[1],
+                tau_r: r.max_peak_input_p95[2],
+            },
+        ),
         controllers: Some(r.controllers.clone()),
     };
     let output = OutputSection {

@@ -1684,3 +1684,35 @@ fn the_resolved_file_writes_each_law_by_its_own_keys() {
     let back = parse_study(&text, &s.source_name).unwrap_or_else(|e| panic!("{e}\n{text}"));
     assert_eq!(back, s);
 }
+
+/// The percentile requirements parse, round-trip through the resolved file, refuse a bad limit
+/// on its key, and warn when the samples cannot show them (59 at 95 %).
+#[test]
+fn percentile_requirements_parse_check_and_warn() {
+    let text = |n: u32, body: &str| format!("[study]\nsamples = {n}\n[requirements]\n{body}\n");
+    let good = "max_iae_p95 = { theta = 5.0 }\nmax_peak_input_p95 = { tau_u = 60.0, tau_r = 8.0 }";
+    let s = parse(&text(59, good));
+    assert_eq!(s.requirements.max_iae_p95, [None, Some(5.0), None]);
+    assert_eq!(
+        s.requirements.max_peak_input_p95,
+        [Some(60.0), None, Some(8.0)]
+    );
+    assert!(s.warnings().is_empty(), "{:?}", s.warnings());
+    let back = parse_study(&s.resolved_toml(), "t.toml").unwrap();
+    assert_eq!(back, s);
+    let w = parse(&text(58, good)).warnings();
+    assert!(w.iter().any(|x| x.contains("needs at least 59")), "{w:?}");
+    assert_bad(
+        &text(59, "max_iae_p95 = { rho = -1.0 }"),
+        ErrorKind::Invalid,
+        4,
+        "requirements.max_iae_p95.rho",
+    );
+    let e = assert_bad(
+        &text(59, "max_peak_input_p95 = { tau_x = 1.0 }"),
+        ErrorKind::UnknownKey,
+        4,
+        "tau_x",
+    );
+    assert!(e.hint().unwrap_or_default().contains("tau_"), "{e}");
+}

@@ -313,3 +313,41 @@ fn requirements_apply_only_to_the_named_controllers() {
     let l = find(&checks, "log_blf", "P(leave funnel)");
     assert!((l.value - (1.0 - 0.05f64.powf(1.0 / 24.0))).abs() < 1e-9);
 }
+
+/// The IAE and peak-input requirements: the 95th percentile's order-statistic upper bound at the
+/// study's confidence against the limit. 100 runs with IAE 1, 2, ..., 100: the bound is the 99th
+/// value (P(Bin(100, 0.95) <= 98) = 0.963 >= 0.95, <= 97 gives 0.882), so a limit of 99.5
+/// passes and 98.5 fails; with 50 runs no order statistic shows it (1 - 0.95^50 = 0.92).
+#[test]
+fn iae_and_peak_input_quantiles_are_judged_by_an_order_statistic() {
+    let mut s = study();
+    s.requirements.max_p_leave_funnel = None;
+    s.requirements.max_p_breach_or_diverge = None;
+    let runs = |n: usize| -> Vec<Outcome> {
+        (1..=n)
+            .map(|i| {
+                let mut o = outcome(Status::Ok, Some(1.0));
+                o.channels[1].iae = i as f64;
+                o.inputs[0].peak_abs = 10.0 * i as f64;
+                o
+            })
+            .collect()
+    };
+    for (limit, pass) in [(99.5, true), (98.5, false)] {
+        s.requirements.max_iae_p95 = [None, Some(limit), None];
+        s.requirements.max_peak_input_p95 = [Some(10.0 * limit), None, None];
+        let checks = check_requirements(&s, &rows("tblf", &runs(100)));
+        let c = find(&checks, "tblf", "IAE of theta_e");
+        assert_eq!((c.value, c.pass), (99.0, pass), "{c:?}");
+        assert!(c.requirement.contains("order statistic 99 of 100"), "{c:?}");
+        assert_eq!(c.value_name(), "upper bound of the 95th percentile");
+        let c = find(&checks, "tblf", "peak |tau_u|");
+        assert_eq!((c.value, c.pass), (990.0, pass), "{c:?}");
+    }
+    let checks = check_requirements(&s, &rows("tblf", &runs(50)));
+    let c = find(&checks, "tblf", "IAE of theta_e");
+    assert!(
+        c.value.is_infinite() && !c.pass && c.requirement.contains("more are needed"),
+        "{c:?}"
+    );
+}
