@@ -1716,3 +1716,31 @@ fn percentile_requirements_parse_check_and_warn() {
     );
     assert!(e.hint().unwrap_or_default().contains("tau_"), "{e}");
 }
+
+/// A funnel is switched off by making it wider than its error can get: `psi_e` lies in
+/// (-pi, pi], so beta_inf = 3.5 rad is never reached. los_pid under the paper's convention, whose
+/// heading error stays near pi, leaves the default psi funnel and never that one (studies/README.md,
+/// "Switching a funnel off").
+#[test]
+fn a_funnel_wider_than_its_error_can_get_is_never_left() {
+    use auvmc::backend::Backend;
+    let run = |funnel: &str| {
+        let s = parse(&format!(
+            "[study]\nsamples = 1\nhorizon_s = 10.0\n[[controller]]\npreset = \"los_pid\"\n{funnel}"
+        ));
+        let inst = s.sampler().draw(&s, 0).instance;
+        let cpu = auvmc::backend::cpu_backend(Some(1));
+        cpu.run(&s.setup(0), &[inst], &[]).unwrap().outcomes[0]
+    };
+    let default = run("");
+    assert!(
+        default.channels[2].first_violation_s.is_some(),
+        "{default:?}"
+    );
+    let off = run("[funnel]\npsi = { beta_0 = 4.0, beta_inf = 3.5 }\n");
+    assert!(off.channels[2].first_violation_s.is_none(), "{off:?}");
+    assert!(
+        off.channels[2].peak_ratio <= std::f64::consts::PI / 3.5 + 1e-12,
+        "{off:?}"
+    );
+}
