@@ -1,6 +1,6 @@
 //! `auvmc falsify STUDY --out DIR`: a search of the uncertain quantities for one failing run
 //! (CMA-ES against random search; falsify.csv, falsify.parquet, falsify.json, best/, falsify.html).
-//! Exit 1 when a failing run was found, 0 when none was, 2 bad input (its hint first), 3 a
+//! Exit 1 when a failing run was found, 0 when none was, 2 bad input (its hint after the error), 3 a
 //! run-time failure, 130 interrupted.
 
 use super::{search, Failure};
@@ -64,6 +64,11 @@ pub fn run(args: FalsifyArgs) -> Result<u8, Failure> {
     println!("{}", line(&r.cmaes));
     if let Some(rs) = &r.random_search {
         println!("{}", line(rs));
+    }
+    for s in std::iter::once(&r.cmaes).chain(r.random_search.as_ref()) {
+        if let Some(e) = s.edge_sentence(r.z_box) {
+            println!("note: {e}");
+        }
     }
     if let Some(cmd) = &r.cmaes.best.replay {
         println!("best point: {cmd}");

@@ -120,6 +120,11 @@ pub struct Requirements {
     pub max_p_breach_or_diverge: Option<f64>,
     /// 95th percentile of the settling time [s] of (rho, theta, psi) must be below these.
     pub max_settling_p95_s: [Option<f64>; 3],
+    /// An upper confidence bound (at `confidence`, an order statistic) of the 95th percentile of
+    /// the IAE of (rho [m s], theta, psi [rad s]) must be below these.
+    pub max_iae_p95: [Option<f64>; 3],
+    /// The same of the peak |input| the plant received, (tau_u [N], tau_q, tau_r [N m]).
+    pub max_peak_input_p95: [Option<f64>; 3],
     /// The controllers the requirements apply to (default: all).
     pub controllers: Vec<String>,
     /// Stop sampling as soon as every probability requirement is decided by the anytime-valid
@@ -133,6 +138,8 @@ impl Requirements {
         self.max_p_leave_funnel.is_some()
             || self.max_p_breach_or_diverge.is_some()
             || self.max_settling_p95_s.iter().any(|x| x.is_some())
+            || self.max_iae_p95.iter().any(|x| x.is_some())
+            || self.max_peak_input_p95.iter().any(|x| x.is_some())
     }
 }
 
@@ -371,11 +378,34 @@ fn from_toml_error(
                 _ => None,
             };
             let place = match table {
-                Some(p) if !p.0.is_empty() => format!(" in [{}]", display_table(&p)),
+                Some(ref p) if !p.0.is_empty() => format!(" in [{}]", display_table(p)),
                 Some(_) => " at the top level".to_string(),
                 None => String::new(),
             };
-            let hint = if expected.is_empty() {
+            // In a los_pid controller, a gain table's or the controller's own unknown key is
+            // most likely one of [controller.los_pid]'s: suggest from that list.
+            let los_pid = match (locator, &table) {
+                (Some(l), Some(p)) => match p.0.as_slice() {
+                    [error::Seg::Key(c), error::Seg::Idx(i), rest @ ..]
+                        if c == "controller" && rest.len() <= 1 =>
+                    {
+                        l.str_at(&Path::of(&["controller"]).i(*i).k("preset"))
+                            .is_some_and(|p| p == "los_pid")
+                    }
+                    _ => false,
+                },
+                _ => false,
+            };
+            let hint = if los_pid
+                && !table
+                    .as_ref()
+                    .is_some_and(|p| p.to_string().ends_with("los_pid"))
+            {
+                Some(format!(
+                    "{} (a los_pid controller's parameters go in [controller.los_pid])",
+                    error::suggest(&name, schema::LOS_PID_KEYS.iter().copied())
+                ))
+            } else if expected.is_empty() {
                 None
             } else {
                 Some(error::suggest(&name, expected.iter().map(|s| s.as_str())))

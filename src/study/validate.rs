@@ -782,6 +782,26 @@ fn requirements(s: &Study) -> Result<(), Issue> {
             )?;
         }
     }
+    for (j, ch) in FUNNEL_NAMES.iter().enumerate() {
+        if let Some(x) = r.max_iae_p95[j] {
+            positive(
+                p(&["requirements", "max_iae_p95", ch]),
+                &format!("requirements.max_iae_p95.{ch}"),
+                x,
+                if j == 0 { " m s" } else { " rad s" },
+            )?;
+        }
+    }
+    for (j, input) in ["tau_u", "tau_q", "tau_r"].iter().enumerate() {
+        if let Some(x) = r.max_peak_input_p95[j] {
+            positive(
+                p(&["requirements", "max_peak_input_p95", input]),
+                &format!("requirements.max_peak_input_p95.{input}"),
+                x,
+                if j == 0 { " N" } else { " N m" },
+            )?;
+        }
+    }
     for (k, name) in r.controllers.iter().enumerate() {
         if s.controller_index(name).is_none() {
             let names: Vec<&str> = s.controllers.iter().map(|c| c.name.as_str()).collect();
@@ -888,6 +908,17 @@ pub(crate) fn warnings(s: &Study) -> Vec<String> {
             }
         }
     }
+    // A percentile bound needs 1 - 0.95^n >= confidence (the largest of n runs as the bound).
+    let need = ((1.0 - r.confidence).ln() / 0.95f64.ln()).ceil();
+    let quantile_reqs = r.max_iae_p95.iter().any(|x| x.is_some())
+        || r.max_peak_input_p95.iter().any(|x| x.is_some());
+    if quantile_reqs && n < need {
+        out.push(format!(
+            "requirements.max_iae_p95 / max_peak_input_p95 cannot be shown with {} samples: an upper bound of the 95th percentile at {:.0} % confidence needs at least {need:.0}",
+            s.samples,
+            100.0 * r.confidence
+        ));
+    }
     let ignored: Vec<String> = s
         .output
         .trace_samples
@@ -924,6 +955,59 @@ pub(crate) fn warnings(s: &Study) -> Vec<String> {
                 q.dist.kind_name()
             ));
         }
+        if is_angle(&q.name) && lo.abs().max(hi.abs()) > ANGLE_WARN_RAD {
+            out.push(format!(
+                "`{}` draws values in [{lo:.6}, {hi:.6}] rad, beyond 2 pi: angles are in radians (degrees? multiply by pi/180)",
+                q.name
+            ));
+        }
+        if let Distribution::UniformPct { pct } = q.dist {
+            if pct < 1.0 {
+                out.push(format!(
+                    "`{}`: pct = {pct} is {pct} % of the nominal, not {:.0} %: pct is a percentage (10 % is pct = 10)",
+                    q.name,
+                    100.0 * pct
+                ));
+            }
+        }
+    }
+    if s.convention == crate::model::Convention::Paper {
+        for c in &s.controllers {
+            if matches!(c.controller.law, Law::LosPid(_)) {
+                out.push(format!(
+                    "controller `{}` (los_pid) runs under convention = \"paper\", where zero error puts the target dead astern: \
+                     LOS guidance steers towards the target, so its heading error stays near pi and its funnel verdicts say nothing \
+                     about tracking; for a fair funnel comparison use convention = \"mirrored\" with the start turned by pi in \
+                     heading (psi + pi) and mirrored in pitch (-theta) (studies/README.md, [study] convention)",
+                    c.name
+                ));
+            }
+        }
+    }
+    let nominal = s.nominal_instance();
+    for name in ["initial.psi", "current.direction_rad"] {
+        let Some(r) = QuantityRef::parse(name) else {
+            continue;
+        };
+        let v = r.get(&nominal);
+        if v.abs() > ANGLE_WARN_RAD {
+            out.push(format!(
+                "{name} = {v} rad is beyond 2 pi: angles are in radians (degrees? {v} deg is {:.6} rad)",
+                v.to_radians()
+            ));
+        }
     }
     out
+}
+
+/// Beyond this magnitude [rad] an angle was most likely written in degrees (2 pi plus a margin
+/// for rounding).
+const ANGLE_WARN_RAD: f64 = std::f64::consts::TAU * (1.0 + 1e-9);
+
+/// Whether the quantity `name` is an angle [rad]: a heading, a pitch, a direction or a phase.
+fn is_angle(name: &str) -> bool {
+    name == "initial.theta"
+        || name == "initial.psi"
+        || name.ends_with(".phase")
+        || name.ends_with("_rad")
 }

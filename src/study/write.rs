@@ -102,7 +102,7 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
                 levels: Some(c.rbf.levels[..c.rbf.n_levels as usize].to_vec()),
                 width: Some(c.rbf.width),
             };
-            ControllerSection {
+            let section = ControllerSection {
                 name: Some(nc.name.clone()),
                 preset: preset_of(c).to_string(),
                 barrier: Some(c.barrier),
@@ -124,6 +124,18 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
                 theta: Some(GainsSpec::from_gains(&c.channels[1])),
                 psi: Some(GainsSpec::from_gains(&c.channels[2])),
                 rbf: Some(rbf),
+            };
+            match c.law {
+                Law::Pattern => section,
+                // The keys of the pattern law do not apply to the others (and are refused):
+                // only the name, the preset and the law's own table.
+                Law::LosPid(_) | Law::OpenLoop { .. } => ControllerSection {
+                    name: section.name,
+                    preset: section.preset,
+                    open_loop_tau: section.open_loop_tau,
+                    los_pid: section.los_pid,
+                    ..Default::default()
+                },
             }
         })
         .collect();
@@ -170,6 +182,22 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
                 rho: sr,
                 theta: st,
                 psi: sp,
+            },
+        ),
+        max_iae_p95: r
+            .max_iae_p95
+            .iter()
+            .any(|x| x.is_some())
+            .then_some(SettlingSpec {
+                rho: r.max_iae_p95[0],
+                theta: r.max_iae_p95[1],
+                psi: r.max_iae_p95[2],
+            }),
+        max_peak_input_p95: r.max_peak_input_p95.iter().any(|x| x.is_some()).then_some(
+            super::schema::InputLimitSpec {
+                tau_u: r.max_peak_input_p95[0],
+                tau_q: r.max_peak_input_p95[1],
+                tau_r: r.max_peak_input_p95[2],
             },
         ),
         controllers: Some(r.controllers.clone()),

@@ -384,6 +384,11 @@ fn bad_search_input_exits_2() {
         let text = expect(&o, 2, &format!("{args:?}"));
         assert!(text.contains(msg), "{args:?}: {text}");
         assert!(!text.contains("panicked"), "{text}");
+        // A hint follows the error it explains.
+        if let Some(h) = text.find("hint:") {
+            let e = text.find("error:").expect("an error line");
+            assert!(e < h, "{args:?}: the hint before its error: {text}");
+        }
     }
     assert!(!Path::new(out).exists(), "nothing written for bad input");
     std::fs::remove_dir_all(&dir).unwrap();
@@ -553,4 +558,188 @@ fn terminate_after_lines(
         .unwrap();
     assert_eq!(child.wait().unwrap().code(), Some(130));
     std::fs::read_to_string(csv).unwrap()
+}
+
+/// A subset simulation that stops before the failure domain with no failing point writes no
+/// estimate (rare.json's p is null, never 0) and gives the bound its runs support: with no
+/// failure in the 50 plain Monte Carlo runs of level 0, the one-sided 95 % Clopper-Pearson limit
+/// 1 - 0.05^(1/50) = 0.0582; stdout and the page say it was not reached.
+#[test]
+fn rare_that_does_not_reach_the_event_gives_a_bound_not_zero() {
+    let dir = temp("bound");
+    let s = study(&dir, true);
+    let text = std::fs::read_to_string(&s)
+        .unwrap()
+        .replace("preset = \"tblf\"", "preset = \"los_pid\"");
+    std::fs::write(&s, text).unwrap();
+    let out = dir.join("out");
+    let o = auvmc(&[
+        "rare",
+        s.to_str().unwrap(),
+        "--event",
+        "breach_or_diverge",
+        "--per-level",
+        "50",
+        "--max-levels",
+        "2",
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    expect(&o, 0, "rare that stops early");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("not reached in"), "{stdout}");
+    assert!(!stdout.contains("= 0.000e0"), "{stdout}");
+    let r = json(&out.join("rare.json"));
+    assert!(r["p"].is_null(), "p {:?}", r["p"]);
+    assert_eq!(r["converged"].as_bool(), Some(false));
+    let b = &r["bound"];
+    assert_eq!(b["mc_runs"].as_u64(), Some(50));
+    assert_eq!(b["mc_failures"].as_u64(), Some(0));
+    let want = 1.0 - 0.05f64.powf(1.0 / 50.0);
+    assert!((b["mc_upper"].as_f64().unwrap() - want).abs() < 1e-9, "{b}");
+    // The deepest level's probability is the product of the levels' p0 before it.
+    let reached = b["reached"].as_f64().unwrap();
+    let levels = r["levels"].as_array().unwrap();
+    let product: f64 = levels[..levels.len() - 1]
+        .iter()
+        .map(|l| l["p_conditional"].as_f64().unwrap())
+        .product();
+    assert!((reached - product).abs() < 1e-12, "{reached} vs {product}");
+    let html = std::fs::read_to_string(out.join("rare.html")).unwrap();
+    assert!(
+        html.contains("Not reached: no failing point"),
+        "no bound on the page"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A falsification whose box is too small to hold a failure ends on its edge and says so: in
+/// falsify.json (`on_edge`, exactly the coordinates at |z| = z_box), on stdout and on the page.
+#[test]
+fn falsify_on_the_edge_of_its_box_says_so() {
+    let dir = temp("edge");
+    let s = study(&dir, true);
+    let out = dir.join("out");
+    let o = auvmc(&[
+        "falsify",
+        s.to_str().unwrap(),
+        "--z-box",
+        "0.05",
+        "--budget",
+        "48",
+        "--population",
+        "8",
+        "--no-baseline",
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    let r = json(&out.join("falsify.json"));
+    let best = &r["cmaes"]["best"];
+    let z: Vec<f64> = best["z"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let names: Vec<&str> = r["quantities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    let edge: Vec<&str> = r["cmaes"]["on_edge"]
+        .as_array()
+        .map(|a| a.iter().map(|v| v.as_str().unwrap()).collect())
+        .unwrap_or_default();
+    for (n, z) in names.iter().zip(&z) {
+        assert_eq!(
+            edge.contains(n),
+            z.abs() >= 0.05 * (1.0 - 1e-9),
+            "{n}: z = {z}, on_edge {edge:?}"
+        );
+    }
+    assert!(
+        !edge.is_empty(),
+        "a 0.05-sigma box holds no optimum inside: {z:?}\n{stdout}"
+    );
+    assert!(
+        stdout.contains("lies on the edge of the search box"),
+        "{stdout}"
+    );
+    let html = std::fs::read_to_string(out.join("falsify.html")).unwrap();
+    assert!(html.contains("On the edge of the box"), "not on the page");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Subset simulation on a controller without a barrier and a divergence of known probability:
+/// the open-loop vehicle pushed by a constant 1200 N (no disturbance, level start) is a pure
+/// surge `m11 u' = tau - d11 u` (m11 = 25 kg), which diverges (speed past 50 m/s) within the
+/// 20 s horizon exactly when its RK4 solution `u_n = (tau/d11) (1 - R^n)`, `R = 1 + h + h^2/2 +
+/// h^3/6 + h^4/24`, `h = -d11 dt/m11`, exceeds 50 m/s at the last step: when d11 < d* = 24.0 N s/m
+/// (bisection below). With d11 log-normal of median 30 and sigma 0.0722, P = Phi(ln(d*/30)/0.0722)
+/// = 1.0e-3 (brute force would need 10^5 runs for a 10 % cov). The `breach_or_diverge` score
+/// grades these runs by their peak speed (the outcome's limit ratios), and the estimate lies within
+/// three of its stated cov of P.
+#[test]
+fn rare_estimates_a_known_divergence_probability_without_a_barrier() {
+    let dir = temp("known");
+    let p = dir.join("ol.toml");
+    std::fs::write(
+        &p,
+        "[study]\nname = \"ol\"\nseed = 3\nsamples = 10\nhorizon_s = 20.0\n\n[initial]\ntheta = 0.0\n\n\
+         [disturbance.all]\nsines = []\n\n[[controller]]\npreset = \"open_loop\"\nopen_loop_tau = [1200.0, 0.0, 0.0]\n\n\
+         [uncertainty]\n\"vehicle.d11\" = { dist = \"log_normal\", sigma = 0.0722 }\n",
+    )
+    .unwrap();
+    let (tau, m, dt, n, vmax) = (1200.0f64, 25.0f64, 0.01f64, 2000i32, 50.0f64);
+    let u_end = |d: f64| {
+        let h = -d * dt / m;
+        let r = 1.0 + h + h * h / 2.0 + h.powi(3) / 6.0 + h.powi(4) / 24.0;
+        tau / d * (1.0 - r.powi(n))
+    };
+    let (mut lo, mut hi) = (10.0f64, 30.0f64);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if u_end(mid) > vmax {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let d_star = 0.5 * (lo + hi);
+    assert!((d_star - 24.0).abs() < 1e-6, "{d_star}");
+    let p_true = auvmc::study::normal_cdf((d_star / 30.0).ln() / 0.0722);
+    assert!((p_true - 1.0e-3).abs() < 2e-5, "{p_true}");
+    let out = dir.join("out");
+    let o = auvmc(&[
+        "rare",
+        p.to_str().unwrap(),
+        "--event",
+        "breach_or_diverge",
+        "--per-level",
+        "2000",
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    expect(&o, 0, "rare on the open-loop surge");
+    let r = json(&out.join("rare.json"));
+    assert_eq!(r["converged"].as_bool(), Some(true), "{r}");
+    let (est, cov) = (r["p"].as_f64().unwrap(), r["cov"].as_f64().unwrap());
+    assert!(cov > 0.0 && cov < 0.5, "cov {cov}");
+    assert!(
+        (est - p_true).abs() <= 3.0 * cov * est,
+        "estimate {est} (cov {cov}) vs the known {p_true}"
+    );
+    // Every failure is a speed divergence.
+    for f in r["failures"].as_array().unwrap() {
+        assert_eq!(f["status"], "diverged", "{f}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -363,6 +363,8 @@ gpu_structs! {
         pub pend_iae: [f32; 3],
         pub pend_tau_sq: [f32; 3],
         pub pend_bits: u32,
+        /// `Accumulator::limit_peak`: position, pitch, speed, rate over their limits.
+        pub limit_peak: [f32; 4],
     }
 
     /// The control words of a batch, cleared before each `step_chunk`.
@@ -660,6 +662,7 @@ impl OutcomeGpu {
             rho_d: 0.0,
             // A step still pending when the run ended is not integrated (`pend_*`).
             pending: Pending::none(),
+            limit_peak: self.limit_peak,
         }
     }
 
