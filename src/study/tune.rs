@@ -420,6 +420,17 @@ pub fn validation_needed(r: &super::Requirements) -> Option<(u64, String)> {
             out = Some((n, format!("{name} < {p} at {}% confidence", c * 100.0)));
         }
     }
+    // A 95th-percentile requirement is judged on an order-statistic upper bound, which exists
+    // once 1 - 0.95^n >= c.
+    if r.max_iae_p95.iter().chain(&r.max_peak_input_p95).any(Option::is_some) {
+        let n = ((1.0 - c).ln() / 0.95f64.ln()).ceil().max(1.0) as u64;
+        if out.as_ref().is_none_or(|(m, _)| n > *m) {
+            out = Some((
+                n,
+                format!("a 95th-percentile bound at {}% confidence", c * 100.0),
+            ));
+        }
+    }
     out
 }
 
@@ -444,6 +455,8 @@ pub fn fixed_study(
         r.max_p_leave_funnel = None;
         r.max_p_breach_or_diverge = None;
         r.max_settling_p95_s = [None; 3];
+        r.max_iae_p95 = [None; 3];
+        r.max_peak_input_p95 = [None; 3];
         r.controllers.clear();
     } else {
         r.controllers = vec![spec.controller.clone()];
