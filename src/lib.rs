@@ -16,6 +16,7 @@ pub mod cluster;
 pub mod control;
 pub mod cpu;
 pub mod lanes;
+pub mod law;
 pub mod markdown;
 pub mod model;
 pub mod output;
