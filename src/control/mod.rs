@@ -202,6 +202,10 @@ pub enum Law<T = f64> {
     /// LOS guidance with PID autopilots (docs/model.md#15-the-los-pid-baseline): no barrier, no
     /// funnel in the law; the funnel outcomes are measured on its errors all the same.
     LosPid(LosPid<T>),
+    /// A law file (docs/laws.md): its checked form and its parameters' values. Its states live
+    /// in the controller's slots of the augmented state (`sim::state::ALPHA_C ..`), in the
+    /// law's order.
+    File(crate::law::LawRef),
 }
 
 /// A fully resolved controller: the law, its switches, its gains and the nominal model it uses.
@@ -237,6 +241,7 @@ impl<T: Real> Controller<T> {
                     tau: tau.map(|x| U::c(x.to_f64())),
                 },
                 Law::LosPid(g) => Law::LosPid(g.cast()),
+                Law::File(l) => Law::File(l),
             },
             barrier: self.barrier,
             finite_time: self.finite_time,
@@ -268,7 +273,7 @@ impl<T: Real> Controller<T> {
     pub fn rho_d(&self) -> T {
         match self.law {
             Law::Pattern => self.rho_standoff_m,
-            Law::OpenLoop { .. } | Law::LosPid(_) => T::zero(),
+            Law::OpenLoop { .. } | Law::LosPid(_) | Law::File(_) => T::zero(),
         }
     }
 

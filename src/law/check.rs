@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 
 use super::error::{did_you_mean, LawError, Span};
-use super::inputs::{input_slot, INPUTS, MAX_STATES, OUTPUTS};
+use super::inputs::{input_slot, INPUTS, MAX_PARAMS, MAX_STATES, OUTPUTS};
 use super::ir::{Bin, Builder, Law, Op, ParamDef, Program, Reg, StateDef, Un};
 use super::parse::{BinOp, Expr, ExprKind, Stmt, StmtKind, UnOp};
 
@@ -169,6 +169,17 @@ pub fn check(stmts: &[Stmt], end: Span) -> Result<Law, Vec<LawError>> {
         } else {
             names.insert(name.clone(), (what, name_span));
         }
+    }
+    if d.params.len() > MAX_PARAMS {
+        errs.push(
+            LawError::new(
+                d.params[MAX_PARAMS].1,
+                format!("more than {MAX_PARAMS} parameters"),
+            )
+            .hint(format!(
+                "a law has at most {MAX_PARAMS} parameters; write fixed numbers as `let`"
+            )),
+        );
     }
     if d.states.len() > MAX_STATES {
         errs.push(

@@ -113,6 +113,9 @@ pub const OUTPUTS: [&str; 3] = ["tau_u", "tau_q", "tau_r"];
 /// The units of [`OUTPUTS`].
 pub const OUTPUT_UNITS: [&str; 3] = ["N", "N m", "N m"];
 
+/// The most parameters a law may have.
+pub const MAX_PARAMS: usize = 32;
+
 /// The most states a law may have: the controller's slots of the augmented state
 /// (`sim::state::ALPHA_C ..`, 9).
 pub const MAX_STATES: usize = 9;

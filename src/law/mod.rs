@@ -7,6 +7,7 @@
 //! never a panic.
 
 pub mod check;
+pub mod controller;
 pub mod error;
 pub mod eval;
 pub mod inputs;
@@ -14,8 +15,9 @@ pub mod ir;
 pub mod lexer;
 pub mod parse;
 
+pub use controller::{intern, Compiled, LawRef};
 pub use error::{LawError, LawErrors, Span};
-pub use inputs::{InputDef, INPUTS, MAX_STATES, N_INPUTS, OUTPUTS};
+pub use inputs::{InputDef, INPUTS, MAX_PARAMS, MAX_STATES, N_INPUTS, OUTPUTS};
 pub use ir::Law;
 
 /// Checks the law text `src`; `file` names it in the errors.

@@ -50,6 +50,19 @@ impl<T: Real> Signal<T> {
         (x, dx)
     }
 
+    /// Second time derivative at `t` [s] (the slope's is 0).
+    #[inline]
+    pub fn accel<L: Num<Scalar = T>>(&self, t: L) -> L {
+        let mut a = L::zero();
+        for s in &self.sines {
+            if s.amp != T::zero() {
+                let sn = (L::splat(s.freq) * t + L::splat(s.phase)).sin();
+                a -= L::splat(s.amp * s.freq * s.freq) * sn;
+            }
+        }
+        a
+    }
+
     pub fn cast<U: Real>(&self) -> Signal<U> {
         Signal {
             offset: U::c(self.offset.to_f64()),
@@ -102,6 +115,12 @@ impl<T: Real> Reference<T> {
         let (y, dy) = self.axes[1].eval(t);
         let (z, dz) = self.axes[2].eval(t);
         ([x, y, z], [dx, dy, dz])
+    }
+
+    /// Acceleration [m/s^2] of the target at `t` [s].
+    #[inline]
+    pub fn accel<L: Num<Scalar = T>>(&self, t: L) -> [L; 3] {
+        self.axes.map(|a| a.accel(t))
     }
 
     pub fn cast<U: Real>(&self) -> Reference<U> {

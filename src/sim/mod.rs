@@ -5,6 +5,7 @@
 //! Everything is generic over [`Real`] so that the CPU can run in `f64` (the reference) or mirror
 //! the GPU's `f32`.
 
+pub mod law_file;
 pub mod outcome;
 pub mod pack;
 pub mod sampled;
@@ -249,6 +250,8 @@ pub struct LawEval<T: Num> {
     /// Derivatives of `alpha_c`, `lambda_hat`, `h_hat` (state order from `state::ALPHA_C`).
     pub dctrl: [T; 9],
     pub channels: Option<[ChannelOutput<T>; 3]>,
+    /// A law file on a sampled loop: its states' values after this sample.
+    pub next: Option<[T; 9]>,
 }
 
 /// The controller at the time terms `tt`, reading the pose `eta`, the velocities `nu` (true or
@@ -270,8 +273,17 @@ pub fn law_at<T: Num>(
     let mut breached = [T::mask_none(); 3];
     let mut dctrl = [T::zero(); 9];
     let mut channels = None;
+    let mut next = None;
     let ctrl = &setup.controller;
     match ctrl.law {
+        Law::File(l) => {
+            let nominal = ctrl.nominal.splat::<T>();
+            let inputs = law_file::inputs(setup, sea, tt, att, eta, nu, &errors, &nominal);
+            let out = law_file::evaluate(setup, &l, &inputs, x);
+            tau = out.tau;
+            dctrl = out.der;
+            next = out.next;
+        }
         Law::OpenLoop { tau: tau_ol } => tau = tau_ol.map(T::splat),
         Law::LosPid(g) => {
             let sp = los_pid::guidance(&g, &[eta[0], eta[1], eta[2]], &tt.pd, &tt.pd_dot);
@@ -333,6 +345,7 @@ pub fn law_at<T: Num>(
         breached,
         dctrl,
         channels,
+        next,
     }
 }
 
@@ -449,6 +462,30 @@ pub fn initial_state<T: Real>(setup: &Setup<T>, inst: &Instance<T>) -> State<T> 
 /// t = 0 (true or measured): `alpha_c(0) = alpha_m(0)`, the estimates at their initial values.
 pub fn init_controller<T: Real>(setup: &Setup<T>, eta: &[T; 5], nu: &[T; 5], x: &mut State<T>) {
     let ctrl = &setup.controller;
+    if let Law::File(l) = ctrl.law {
+        let (pd, pd_dot) = setup.reference.eval(T::zero());
+        let mut beta = [T::zero(); 3];
+        let mut beta_dot = [T::zero(); 3];
+        for j in 0..3 {
+            (beta[j], beta_dot[j]) = setup.funnels.channels[j].eval(T::zero());
+        }
+        let tt = TimeTerms {
+            t: T::zero(),
+            pd,
+            pd_dot,
+            beta,
+            beta_dot,
+            d_det: [T::zero(); 5],
+        };
+        let att = Attitude::of(eta[3], eta[4]);
+        let errors = tracking_errors_at(eta, &att, &pd, setup.convention);
+        // The actuators' limits at t = 0 are the instance's; the initial values see none.
+        let sea = SeaParams::default().cast::<T>();
+        let inputs = law_file::inputs(setup, &sea, &tt, &att, eta, nu, &errors, &ctrl.nominal);
+        for (i, v) in law_file::initial(&l, &inputs).into_iter().enumerate() {
+            x[state::ALPHA_C + i] = v;
+        }
+    }
     if let Law::Pattern = ctrl.law {
         let (pd, pd_dot) = setup.reference.eval(T::zero());
         let errors = tracking_errors(eta, &pd, setup.convention);
@@ -631,7 +668,14 @@ impl<T: Real> Track<T> {
                 .observe(k, z, beta, self.band, [T::zero(); 3], setup.dt, false);
             return Some(self.done(setup, End::Infeasible, Some((0, 0.0))));
         }
+        let file_law = matches!(setup.controller.law, Law::File(_));
         if let Some(cause) = divergence(x, &setup.limits) {
+            // With a law file every non-finite value is the law's (the plant's state goes
+            // non-finite only through its inputs within the limits).
+            let cause = match cause {
+                DivergeCause::NonFinite if file_law => DivergeCause::LawNonFinite,
+                c => c,
+            };
             return Some(self.done(setup, End::Diverged(cause), Some((k, 0.0))));
         }
         // A breach before the inputs are looked at: past its barrier the law is undefined (NaN
@@ -642,11 +686,12 @@ impl<T: Real> Track<T> {
             return Some(self.done(setup, End::Breach(p.breached), Some((k, 0.0))));
         }
         if !p.tau.iter().chain(&p.tau_cmd).all(|t| t.is_finite()) {
-            return Some(self.done(
-                setup,
-                End::Diverged(DivergeCause::NonFinite),
-                Some((k, 0.0)),
-            ));
+            let cause = if file_law {
+                DivergeCause::LawNonFinite
+            } else {
+                DivergeCause::NonFinite
+            };
+            return Some(self.done(setup, End::Diverged(cause), Some((k, 0.0))));
         }
         let last = k == setup.steps;
         self.acc

@@ -71,15 +71,18 @@ pub enum DivergeCause {
     Speed,
     /// An angular rate past `max_rate_radps`.
     Rate,
+    /// NaN or Inf in a law-file controller's outputs or states (or in the state it drove).
+    LawNonFinite,
 }
 
 impl DivergeCause {
-    pub const ALL: [DivergeCause; 5] = [
+    pub const ALL: [DivergeCause; 6] = [
         DivergeCause::NonFinite,
         DivergeCause::Position,
         DivergeCause::Pitch,
         DivergeCause::Speed,
         DivergeCause::Rate,
+        DivergeCause::LawNonFinite,
     ];
 
     pub fn name(self) -> &'static str {
@@ -89,6 +92,7 @@ impl DivergeCause {
             DivergeCause::Pitch => "pitch",
             DivergeCause::Speed => "speed",
             DivergeCause::Rate => "rate",
+            DivergeCause::LawNonFinite => "law_nonfinite",
         }
     }
 

@@ -128,8 +128,9 @@ struct LoopLane<S: Real> {
     cmd: [S; 3],
     z_meas: [S; 3],
     /// The controller's state update due after this step point: the derivatives of
-    /// `alpha_c, lambda_hat, h_hat` and the filter inputs `alpha_m`.
-    pending: Option<([S; 9], Option<[S; 3]>)>,
+    /// `alpha_c, lambda_hat, h_hat`, the filter inputs `alpha_m`, and a law file's next states.
+    #[allow(clippy::type_complexity)]
+    pending: Option<([S; 9], Option<[S; 3]>, Option<[S; 9]>)>,
     rows: Option<Vec<TraceRow>>,
 }
 
@@ -313,6 +314,7 @@ pub fn run_sampled<L: Num>(
                     law.dctrl.map(|v| v.lane(i)),
                     law.channels
                         .map(|ch| std::array::from_fn(|j| ch[j].alpha_m.lane(i))),
+                    law.next.map(|n| n.map(|v| v.lane(i))),
                 ));
             }
         }
@@ -365,7 +367,14 @@ pub fn run_sampled<L: Num>(
                 continue;
             }
             // The controller's states advance once per sample.
-            if let Some((dc, alpha_m)) = lane.pending.take() {
+            if let Some((_, _, Some(next))) = lane.pending {
+                // A law file's states: its `on_sample` updates (or forward Euler of its `der`).
+                lane.pending = None;
+                for (c, v) in next.iter().enumerate() {
+                    xi[state::ALPHA_C + c] = *v;
+                }
+                set_lane(&mut x, i, &xi);
+            } else if let Some((dc, alpha_m, _)) = lane.pending.take() {
                 if let Some(a) = alpha_m {
                     for j in 0..3 {
                         let c = state::ALPHA_C + j;

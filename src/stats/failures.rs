@@ -122,6 +122,9 @@ impl Cause {
             Cause::Diverged(DivergeCause::Pitch) => "end at the pitch limit".into(),
             Cause::Diverged(DivergeCause::Speed) => "end at the speed limit".into(),
             Cause::Diverged(DivergeCause::Rate) => "end at the angular-rate limit".into(),
+            Cause::Diverged(DivergeCause::LawNonFinite) => {
+                "end in non-finite values of the law file".into()
+            }
             Cause::Barrier(ch) => format!("end at the {} barrier", CHANNELS[ch]),
             Cause::Funnel(ch) => format!("leave the {} funnel first", CHANNELS[ch]),
         }

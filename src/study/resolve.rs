@@ -201,6 +201,121 @@ fn wildcard_names() -> Vec<String> {
         .collect()
 }
 
+/// A `[[controller]]` with `law`: the law file read (relative to the study file) or its recorded
+/// text (`law_source`) checked, and its parameters set from `params`.
+fn law_controller(
+    c: &super::schema::ControllerSection,
+    at: &Path,
+    file_name: &str,
+    nominal: Vehicle<f64>,
+) -> Result<NamedController, Issue> {
+    let Some(file) = &c.law else {
+        return Err(Issue::invalid(
+            at.clone().k("law"),
+            "`law_source` and `params` need `law` (the law file's path)",
+        )
+        .hint("law = \"laws/my.law\", relative to the study file"));
+    };
+    if !c.preset.is_empty() {
+        return Err(Issue::invalid(
+            at.clone().k("preset"),
+            format!(
+                "a controller has a `preset` or a `law`, not both (preset `{}`, law `{file}`)",
+                c.preset
+            ),
+        )
+        .hint("remove one of them"));
+    }
+    let preset_only = [
+        ("barrier", c.barrier.is_some()),
+        ("finite_time", c.finite_time.is_some()),
+        ("mlp", c.mlp.is_some()),
+        ("nominal_compensation", c.nominal_compensation.is_some()),
+        ("exact_e1", c.exact_e1.is_some()),
+        ("rho_standoff_m", c.rho_standoff_m.is_some()),
+        ("open_loop_tau", c.open_loop_tau.is_some()),
+        ("gains", c.gains.is_some()),
+        ("rho", c.rho.is_some()),
+        ("theta", c.theta.is_some()),
+        ("psi", c.psi.is_some()),
+        ("rbf", c.rbf.is_some()),
+        ("los_pid", c.los_pid.is_some()),
+    ];
+    if let Some((k, _)) = preset_only.iter().find(|x| x.1) {
+        return Err(Issue::invalid(
+            at.clone().k(*k),
+            format!("`{k}` is a key of the presets, not of the law file `{file}`"),
+        )
+        .hint("a law file's own numbers are its `param`s: set them in [controller.params]"));
+    }
+    let path = std::path::Path::new(file);
+    let shown = if path.is_absolute() {
+        path.to_path_buf()
+    } else {
+        std::path::Path::new(file_name)
+            .parent()
+            .unwrap_or(std::path::Path::new(""))
+            .join(path)
+    };
+    let shown_s = shown.display().to_string();
+    let source = match &c.law_source {
+        Some(t) => t.clone(),
+        None => std::fs::read_to_string(&shown).map_err(|e| {
+            Issue::invalid(
+                at.clone().k("law"),
+                format!("cannot read the law file {shown_s}: {e}"),
+            )
+            .hint("a law path is relative to the study file, or absolute")
+        })?,
+    };
+    let compiled = crate::law::intern(file, &source).map_err(|e| {
+        let mut e = e;
+        e.file = shown_s.clone();
+        Issue::invalid(
+            at.clone().k("law"),
+            format!("the law file does not check:\n{e}"),
+        )
+        .hint("docs/laws.md is the language reference")
+    })?;
+    let mut lr = crate::law::LawRef::new(compiled);
+    for (name, &v) in c.params.iter().flatten() {
+        let law = lr.law();
+        let Some(k) = law.param(name) else {
+            let names: Vec<&str> = law.params.iter().map(|p| p.name.as_str()).collect();
+            return Err(Issue::invalid(
+                at.clone().k("params").k(name),
+                format!("the law file {shown_s} has no parameter `{name}`"),
+            )
+            .kind(ErrorKind::UnknownName)
+            .hint(suggest(name, names.iter().copied())));
+        };
+        let d = &law.params[k];
+        if !(d.lo <= v && v <= d.hi && v.is_finite()) {
+            return Err(Issue::invalid(
+                at.clone().k("params").k(name),
+                format!(
+                    "{name} = {v} is outside its range [{}, {}] in {shown_s}",
+                    d.lo, d.hi
+                ),
+            )
+            .hint("the law file's `param` line gives the range"));
+        }
+        lr.params[k] = v;
+    }
+    let mut ctrl = presets::preset(DEFAULT_PRESET, nominal).expect("the default preset exists");
+    ctrl.law = crate::control::Law::File(lr);
+    let name = c.name.clone().unwrap_or_else(|| {
+        path.file_stem()
+            .and_then(|x| x.to_str())
+            .unwrap_or("law")
+            .to_string()
+    });
+    Ok(NamedController {
+        name,
+        controller: ctrl,
+    })
+}
+
 pub(crate) fn resolve(
     f: &StudyFile,
     raw: Vec<RawQuantity>,
@@ -320,6 +435,14 @@ pub(crate) fn resolve(
         Some(list) => {
             for (i, c) in list.iter().enumerate() {
                 let at = Path::of(&["controller"]).i(i);
+                if c.law.is_some() || c.law_source.is_some() || c.params.is_some() {
+                    controllers.push(law_controller(c, &at, file_name, nominal_vehicle)?);
+                    continue;
+                }
+                if c.preset.is_empty() {
+                    return Err(Issue::invalid(at.k("preset"), "a controller needs a `preset` or a `law`")
+                        .hint("preset = \"tblf\" (studies/README.md), or law = \"laws/my.law\" (docs/laws.md)"));
+                }
                 let Some(mut ctrl) = presets::preset(&c.preset, nominal_vehicle) else {
                     let names: Vec<&str> = presets::PRESETS.iter().map(|p| p.0).collect();
                     return Err(Issue::invalid(
@@ -350,7 +473,9 @@ pub(crate) fn resolve(
                 if let Some(tau) = c.open_loop_tau {
                     match &mut ctrl.law {
                         crate::control::Law::OpenLoop { tau: t } => *t = tau,
-                        crate::control::Law::Pattern | crate::control::Law::LosPid(_) => {
+                        crate::control::Law::Pattern
+                        | crate::control::Law::LosPid(_)
+                        | crate::control::Law::File(_) => {
                             return Err(Issue::invalid(
                                 at.k("open_loop_tau"),
                                 format!(

@@ -458,7 +458,19 @@ pub struct RbfSpec {
 pub struct ControllerSection {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
+    /// A preset's name; empty for a law-file controller.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
     pub preset: String,
+    /// A law file (docs/laws.md), relative to the study file or absolute, instead of a preset.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub law: Option<String>,
+    /// The text of the law file that ran (written in study.resolved.toml; when present it is
+    /// used instead of reading `law`, so that a run is reproducible without the file).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub law_source: Option<String>,
+    /// Values of the law's parameters (`controller.<name>.params.<param>`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub params: Option<std::collections::BTreeMap<String, f64>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub barrier: Option<Barrier>,
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -335,6 +335,21 @@ fn controllers(s: &Study) -> Result<(), Issue> {
             ));
         }
         match c.law {
+            Law::File(l) => {
+                let sampled = s.sea.control_rate_hz.is_some();
+                for st in &l.law().states {
+                    if st.der.is_none() && !sampled {
+                        return Err(Issue::invalid(
+                            base.clone().k("law"),
+                            format!(
+                                "state `{}` of the law file {} has only `on_sample`, and this study's loop is continuous",
+                                st.name, l.compiled.file
+                            ),
+                        )
+                        .hint(format!("add `der {} = ...` to the law, or a sampled loop ([control] rate_hz)", st.name)));
+                    }
+                }
+            }
             Law::OpenLoop { tau } => {
                 for x in tau {
                     finite(

@@ -98,6 +98,15 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
         .iter()
         .map(|nc| {
             let c = &nc.controller;
+            if let Law::File(l) = &c.law {
+                return ControllerSection {
+                    name: Some(nc.name.clone()),
+                    law: Some(l.compiled.file.clone()),
+                    law_source: Some(l.compiled.source.clone()),
+                    params: Some(l.param_values().map(|(n, v)| (n.to_string(), v)).collect()),
+                    ..ControllerSection::default()
+                };
+            }
             let rbf = RbfSpec {
                 levels: Some(c.rbf.levels[..c.rbf.n_levels as usize].to_vec()),
                 width: Some(c.rbf.width),
@@ -113,7 +122,7 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
                 rho_standoff_m: Some(c.rho_standoff_m),
                 open_loop_tau: match c.law {
                     Law::OpenLoop { tau } => Some(tau),
-                    Law::Pattern | Law::LosPid(_) => None,
+                    Law::Pattern | Law::LosPid(_) | Law::File(_) => None,
                 },
                 los_pid: match &c.law {
                     Law::LosPid(g) => Some(LosPidSpec::from_law(g)),
@@ -124,6 +133,9 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
                 theta: Some(GainsSpec::from_gains(&c.channels[1])),
                 psi: Some(GainsSpec::from_gains(&c.channels[2])),
                 rbf: Some(rbf),
+                law: None,
+                law_source: None,
+                params: None,
             }
         })
         .collect();

@@ -20,6 +20,7 @@ mod errata;
 mod failures;
 mod golden;
 mod gpu;
+mod law;
 mod rare;
 mod report;
 mod report_numbers;

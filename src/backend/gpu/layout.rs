@@ -545,6 +545,8 @@ impl SetupGpu {
             Law::Pattern => (LAW_PATTERN, [0.0; 3]),
             Law::OpenLoop { tau } => (LAW_OPEN_LOOP, tau),
             Law::LosPid(_) => (LAW_LOS_PID, [0.0; 3]),
+            // Refused before a batch is packed (`GpuBackend::run`).
+            Law::File(_) => (LAW_PATTERN, [0.0; 3]),
         };
         let los_pid = match c.law {
             Law::LosPid(g) => LosPidGpu {

@@ -805,6 +805,12 @@ impl Backend for GpuBackend {
         instances: &[Instance<f64>],
         traces: &[TraceRequest],
     ) -> Result<BatchResult, BackendError> {
+        if let crate::control::Law::File(l) = setup.controller.law {
+            return Err(BackendError::Gpu(format!(
+                "the law file {} runs on the CPU path only (--backend cpu): the WGSL back end of law files is not built yet",
+                l.compiled.file
+            )));
+        }
         let _guard = self.lock.lock().unwrap_or_else(|e| e.into_inner());
         self.gpu.faults.check()?;
         let mut out = BatchResult::default();

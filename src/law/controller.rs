@@ -1,0 +1,128 @@
+//! A law file as a controller carries it: the checked law (interned once per text, so that the
+//! controller stays `Copy` like the presets) and the values of its parameters.
+
+use std::sync::Mutex;
+
+use super::inputs::MAX_PARAMS;
+use super::{compile, Law, LawErrors};
+use sha2::{Digest, Sha256};
+
+/// A checked law file and the text it was checked from.
+#[derive(Debug)]
+pub struct Compiled {
+    /// The file as the study names it (relative to the study file, or absolute).
+    pub file: String,
+    /// The text that runs (recorded in study.resolved.toml).
+    pub source: String,
+    /// SHA-256 of `source`, lowercase hex.
+    pub sha256: String,
+    pub law: Law,
+}
+
+static INTERNED: Mutex<Vec<&'static Compiled>> = Mutex::new(Vec::new());
+
+/// The law checked from `source` (named `file` in errors). The same text and name give the same
+/// `&'static` entry: a process holds one copy of each law it ever ran.
+pub fn intern(file: &str, source: &str) -> Result<&'static Compiled, LawErrors> {
+    let mut all = INTERNED.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(c) = all.iter().find(|c| c.source == source && c.file == file) {
+        return Ok(c);
+    }
+    let law = compile(source, file)?;
+    let sha256 = Sha256::digest(source.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    let c: &'static Compiled = Box::leak(Box::new(Compiled {
+        file: file.to_string(),
+        source: source.to_string(),
+        sha256,
+        law,
+    }));
+    all.push(c);
+    Ok(c)
+}
+
+/// A law-file controller: the law and its parameters' values (in the law's order; the rest 0).
+#[derive(Clone, Copy)]
+pub struct LawRef {
+    pub compiled: &'static Compiled,
+    pub params: [f64; MAX_PARAMS],
+}
+
+impl LawRef {
+    /// The law with every parameter at its default.
+    pub fn new(compiled: &'static Compiled) -> Self {
+        let mut params = [0.0; MAX_PARAMS];
+        for (p, d) in params.iter_mut().zip(&compiled.law.params) {
+            *p = d.default;
+        }
+        LawRef { compiled, params }
+    }
+
+    pub fn law(&self) -> &'static Law {
+        &self.compiled.law
+    }
+
+    /// `(name, value)` of every parameter, in the law's order.
+    pub fn param_values(&self) -> impl Iterator<Item = (&'static str, f64)> + '_ {
+        self.compiled
+            .law
+            .params
+            .iter()
+            .zip(self.params)
+            .map(|(d, v)| (d.name.as_str(), v))
+    }
+}
+
+impl PartialEq for LawRef {
+    fn eq(&self, o: &Self) -> bool {
+        std::ptr::eq(self.compiled, o.compiled) && self.params == o.params
+    }
+}
+
+impl std::fmt::Debug for LawRef {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LawRef")
+            .field("file", &self.compiled.file)
+            .field("sha256", &self.compiled.sha256)
+            .field("params", &self.param_values().collect::<Vec<_>>())
+            .finish()
+    }
+}
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct LawRefRepr {
+    file: String,
+    source: String,
+    params: Vec<(String, f64)>,
+}
+
+impl serde::Serialize for LawRef {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        LawRefRepr {
+            file: self.compiled.file.clone(),
+            source: self.compiled.source.clone(),
+            params: self
+                .param_values()
+                .map(|(n, v)| (n.to_string(), v))
+                .collect(),
+        }
+        .serialize(s)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for LawRef {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let r = LawRefRepr::deserialize(d)?;
+        let c = intern(&r.file, &r.source).map_err(serde::de::Error::custom)?;
+        let mut l = LawRef::new(c);
+        for (n, v) in r.params {
+            let i = c.law.param(&n).ok_or_else(|| {
+                serde::de::Error::custom(format!("the law has no parameter `{n}`"))
+            })?;
+            l.params[i] = v;
+        }
+        Ok(l)
+    }
+}

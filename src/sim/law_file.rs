@@ -1,0 +1,150 @@
+//! The closed loop's side of a law-file controller (docs/laws.md): the inputs of
+//! [`crate::law_inputs!`] assembled from what the controller reads, the law's tape evaluated by the
+//! CPU back end, and its outputs handed back as the built-in laws hand theirs.
+
+use super::{state, Setup, State, TimeTerms};
+use crate::law::inputs::{slot, N_INPUTS};
+use crate::law::{eval, LawRef, MAX_STATES};
+use crate::model::errors::{error_kinematics_at, TrackingErrors};
+use crate::model::{Attitude, Vehicle};
+use crate::sea::{actuator, SeaParams};
+use crate::Num;
+
+/// What a law file gives at one evaluation.
+#[derive(Debug, Clone, Copy)]
+pub struct FileEval<T> {
+    pub tau: [T; 3],
+    /// `der` of each state slot (0 for a state without one, and past the law's states).
+    pub der: [T; MAX_STATES],
+    /// On a sampled loop: each state slot's value after this sample (`on_sample`, or forward
+    /// Euler `x + T_s der` for a state with only `der`; unused slots keep their value).
+    pub next: Option<[T; MAX_STATES]>,
+}
+
+/// The control period [s] the law's `dt` input reads: the sample period on a sampled loop, the
+/// plant step otherwise.
+pub fn control_period<T: crate::Real>(setup: &Setup<T>) -> T {
+    match setup.sea.sample_steps {
+        0 => setup.dt,
+        n => T::of_u32(n) * setup.dt,
+    }
+}
+
+/// Every input of the law at time terms `tt`, pose `eta` and velocities `nu` (what the
+/// controller reads), with tracking errors `errors`.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn inputs<T: Num>(
+    setup: &Setup<T::Scalar>,
+    sea: &SeaParams<T>,
+    tt: &TimeTerms<T>,
+    att: &Attitude<T>,
+    eta: &[T; 5],
+    nu: &[T; 5],
+    errors: &TrackingErrors<T>,
+    nominal: &Vehicle<T>,
+) -> [T; N_INPUTS] {
+    let mut v = [T::zero(); N_INPUTS];
+    v[slot::x..slot::x + 5].copy_from_slice(eta);
+    v[slot::u..slot::u + 5].copy_from_slice(nu);
+    let acc = setup.reference.accel(tt.t);
+    for i in 0..3 {
+        v[slot::x_d + i] = tt.pd[i];
+        v[slot::x_d_dot + i] = tt.pd_dot[i];
+        v[slot::x_d_ddot + i] = acc[i];
+        v[slot::x_e + i] = errors.body[i];
+        v[slot::beta_u + i] = tt.beta[i];
+        v[slot::beta_u_dot + i] = tt.beta_dot[i];
+    }
+    v[slot::rho_e] = errors.rho_e;
+    v[slot::theta_e] = errors.theta_e;
+    v[slot::psi_e] = errors.psi_e;
+    let kin = error_kinematics_at(att, nu, &tt.pd_dot, errors, setup.convention);
+    for j in 0..3 {
+        v[slot::g_rho + j] = kin.g[j];
+        v[slot::r_rho + j] = kin.r[j];
+    }
+    let n = nominal;
+    for (s, x) in [
+        (slot::m11, n.m11),
+        (slot::m22, n.m22),
+        (slot::m33, n.m33),
+        (slot::m55, n.m55),
+        (slot::m66, n.m66),
+        (slot::d11, n.d11),
+        (slot::d22, n.d22),
+        (slot::d33, n.d33),
+        (slot::d55, n.d55),
+        (slot::d66, n.d66),
+        (slot::rho_g_gml, n.rho_g_gml),
+    ] {
+        v[s] = x;
+    }
+    let f = n.drift_actuated_at(att.sth, nu);
+    v[slot::f_u..slot::f_u + 3].copy_from_slice(&f);
+    for j in 0..3 {
+        let (lo, hi) = if setup.sea.actuators {
+            actuator::limits(sea, j, nu[0])
+        } else {
+            (T::c(f64::NEG_INFINITY), T::c(f64::INFINITY))
+        };
+        v[slot::tau_u_min + 2 * j] = lo;
+        v[slot::tau_u_min + 2 * j + 1] = hi;
+    }
+    v[slot::t] = tt.t;
+    v[slot::dt] = T::splat(control_period(setup));
+    v
+}
+
+/// The law's outputs, derivatives and (on a sampled loop) next states at `inputs`, with its
+/// states read from `x`.
+#[inline]
+pub fn evaluate<T: Num>(
+    setup: &Setup<T::Scalar>,
+    law: &LawRef,
+    inputs: &[T; N_INPUTS],
+    x: &State<T>,
+) -> FileEval<T> {
+    let l = law.law();
+    let ns = l.states.len();
+    let params: Vec<T> = law.params[..l.params.len()]
+        .iter()
+        .map(|&p| T::c(p))
+        .collect();
+    let states: [T; MAX_STATES] = std::array::from_fn(|i| x[state::ALPHA_C + i]);
+    let mut regs = Vec::new();
+    eval::run(&l.main, inputs, &params, &states[..ns], &mut regs);
+    let r = |k: usize| eval::root(&l.main, &regs, k);
+    let tau = [r(0), r(1), r(2)];
+    let mut der = [T::zero(); MAX_STATES];
+    for (i, s) in l.states.iter().enumerate() {
+        if let Some(k) = s.der {
+            der[i] = r(k);
+        }
+    }
+    let next = (setup.sea.sample_steps > 0).then(|| {
+        let ts = T::splat(control_period(setup));
+        std::array::from_fn(|i| match l.states.get(i) {
+            Some(s) => match s.on_sample {
+                Some(k) => r(k),
+                None => states[i] + ts * der[i],
+            },
+            None => states[i],
+        })
+    });
+    FileEval { tau, der, next }
+}
+
+/// The states' initial values from the inputs at t = 0 (in the law's order).
+pub fn initial<T: Num>(law: &LawRef, inputs: &[T; N_INPUTS]) -> Vec<T> {
+    let l = law.law();
+    let params: Vec<T> = law.params[..l.params.len()]
+        .iter()
+        .map(|&p| T::c(p))
+        .collect();
+    let mut regs = Vec::new();
+    eval::run(&l.init, inputs, &params, &[], &mut regs);
+    (0..l.states.len())
+        .map(|k| eval::root(&l.init, &regs, k))
+        .collect()
+}

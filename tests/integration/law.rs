@@ -1,0 +1,250 @@
+//! Law files in studies (docs/laws.md): a law-file controller against the preset it re-expresses
+//! (same outcomes, sample by sample), its parameters as study keys, its text recorded in the
+//! resolved study, and its faults.
+
+use auvmc::sim::{simulate, DivergeCause, Status};
+use auvmc::study::{parse_study, Sampler, Study};
+
+fn repo(p: &str) -> String {
+    format!("{}/{p}", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `quick.toml`'s scenario and draws with the controllers `controllers` (TOML) and `extra`
+/// tables, parsed as if it lived in studies/.
+fn study(controllers: &str, extra: &str) -> Study {
+    let quick = std::fs::read_to_string(repo("studies/quick.toml")).unwrap();
+    let start = quick.find("[[controller]]").unwrap();
+    let end = quick.find("[uncertainty]").unwrap();
+    let end_req = quick.find("[requirements]").unwrap();
+    let text = format!(
+        "{}{controllers}\n{}{extra}\n",
+        &quick[..start],
+        &quick[end..end_req]
+    );
+    parse_study(&text, &repo("studies/law_test.toml")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Every sample of `s` under controllers 0 and 1 (CPU f64, one instance at a time) gives the
+/// same outcome, bit for bit.
+fn same_outcomes(s: &Study) -> usize {
+    let sampler = Sampler::new(s);
+    let (a, b) = (s.setup(0), s.setup(1));
+    let mut ran = 0;
+    for i in 0..s.samples {
+        let inst = sampler.draw(s, i).instance;
+        let (oa, _) = simulate(&a, &inst, None);
+        let (ob, _) = simulate(&b, &inst, None);
+        assert_eq!(oa, ob, "sample {i}");
+        ran += oa.steps as usize;
+    }
+    ran
+}
+
+const LOS_PID: &str = "[[controller]]\npreset = \"los_pid\"\n\n[[controller]]\nname = \"los_pid_law\"\nlaw = \"laws/los_pid.law\"\n";
+
+/// studies/laws/los_pid.law keeps the preset's order of operations: every sample of quick.toml
+/// gives the preset's outcome bit for bit, on the continuous loop and on a sampled loop with
+/// actuators (which turns the anti-windup on).
+#[test]
+fn los_pid_law_gives_the_presets_outcomes() {
+    let s = study(LOS_PID, "");
+    assert!(same_outcomes(&s) > 1000);
+    let sea = "[actuators]\ntau_u.max = 40.0\ntau_u.min = -40.0\ntau_q.max = 8.0\ntau_q.min = -8.0\ntau_r.max = 8.0\ntau_r.min = -8.0\n\n[control]\nrate_hz = 20.0\n";
+    let s = study(LOS_PID, sea);
+    assert!(s.setup(1).sea.sampled());
+    assert!(same_outcomes(&s) > 1000);
+}
+
+/// The nominal trace of the law equals the preset's to 1e-10 relative over 20 s (here: exactly,
+/// in the plant's states and the inputs).
+#[test]
+fn los_pid_law_nominal_trace_matches() {
+    let s = study(LOS_PID, "");
+    let inst = s.nominal_instance();
+    let (_, ta) = simulate(&s.setup(0), &inst, Some(10));
+    let (_, tb) = simulate(&s.setup(1), &inst, Some(10));
+    let (ta, tb) = (ta.unwrap(), tb.unwrap());
+    assert_eq!(ta.len(), tb.len());
+    assert!(ta.len() > 150);
+    for (ra, rb) in ta.iter().zip(&tb) {
+        // The integrals sit in other slots (lambda for the preset, the first ones for the law).
+        assert_eq!(ra.t, rb.t);
+        assert_eq!(
+            ra.state[..10],
+            rb.state[..10],
+            "plant state at t = {}",
+            ra.t
+        );
+        assert_eq!(
+            ra.state[13..16],
+            rb.state[10..13],
+            "integrals at t = {}",
+            ra.t
+        );
+        assert_eq!(
+            (ra.tau, ra.tau_cmd, ra.errors),
+            (rb.tau, rb.tau_cmd, rb.errors),
+            "t = {}",
+            ra.t
+        );
+    }
+}
+
+/// An open-loop law is the open-loop preset with the same inputs.
+#[test]
+fn constant_law_is_the_open_loop_preset() {
+    let dir = tempdir("const");
+    std::fs::write(
+        dir.join("c.law"),
+        "out tau_u = 3\nout tau_q = -0.5 # moment\nout tau_r = 0.25\n",
+    )
+    .unwrap();
+    let text = format!(
+        "[study]\nsamples = 4\nhorizon_s = 5.0\n\n[[controller]]\npreset = \"open_loop\"\nopen_loop_tau = [3.0, -0.5, 0.25]\n\n[[controller]]\nlaw = \"c.law\"\n\n[uncertainty]\n\"initial.x\" = {{ dist = \"normal\", std = 0.5 }}\n"
+    );
+    let s = parse_study(&text, dir.join("s.toml").to_str().unwrap()).unwrap();
+    assert_eq!(s.controllers[1].name, "c");
+    assert!(same_outcomes(&s) >= 4 * 500);
+}
+
+fn tempdir(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("auvmc-law-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A law's parameters are study keys: overridden in [controller.params], range-checked, swept;
+/// the resolved study records the law's text, so it re-resolves without the file.
+#[test]
+fn parameters_are_study_keys_and_the_text_is_recorded() {
+    let dir = tempdir("params");
+    let law = "param k = 2 in [0, 10]\nstate s = 0\nder s = -k * s + u\nout tau_u = -k * u + s\nout tau_q = 0\nout tau_r = 0\n";
+    std::fs::write(dir.join("p.law"), law).unwrap();
+    let path = dir.join("s.toml");
+    let base = "[study]\nsamples = 2\nhorizon_s = 2.0\n\n[[controller]]\nname = \"mine\"\nlaw = \"p.law\"\n";
+    let s = parse_study(
+        &format!("{base}[controller.params]\nk = 4.5\n"),
+        path.to_str().unwrap(),
+    )
+    .unwrap();
+    let auvmc::control::Law::File(l) = s.controllers[0].controller.law else {
+        panic!("a law-file controller")
+    };
+    assert_eq!(l.param_values().collect::<Vec<_>>(), vec![("k", 4.5)]);
+    let resolved = s.resolved_toml();
+    assert!(resolved.contains("law_source"), "{resolved}");
+    // Without the file, from the resolved text alone.
+    std::fs::remove_file(dir.join("p.law")).unwrap();
+    let again = parse_study(&resolved, path.to_str().unwrap()).unwrap();
+    assert_eq!(again.controllers[0].controller, s.controllers[0].controller);
+    assert_eq!(again.resolved_toml(), resolved);
+    // Out of range, unknown parameter, missing file, a law that does not check.
+    let e = parse_study(
+        &format!("{base}law_source = \"\"\"{law}\"\"\"\n[controller.params]\nk = 11\n"),
+        path.to_str().unwrap(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("k = 11 is outside its range [0, 10]"), "{e}");
+    let e = parse_study(
+        &format!("{base}law_source = \"\"\"{law}\"\"\"\n[controller.params]\nkk = 1\n"),
+        path.to_str().unwrap(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("has no parameter `kk`") && e.contains("did you mean `k`?"),
+        "{e}"
+    );
+    let e = parse_study(base, path.to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("cannot read the law file") && e.contains("p.law"),
+        "{e}"
+    );
+    std::fs::write(
+        dir.join("p.law"),
+        "out tau_u = thetaa\nout tau_q = 0\nout tau_r = 0\n",
+    )
+    .unwrap();
+    let e = parse_study(base, path.to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("p.law:1:13: unknown name `thetaa`") && e.contains("did you mean `theta`?"),
+        "{e}"
+    );
+    let e = parse_study(
+        &format!("{base}preset = \"tblf\"\n"),
+        path.to_str().unwrap(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("a `preset` or a `law`, not both"), "{e}");
+    let e = parse_study(&format!("{base}mlp = false\n"), path.to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`mlp` is a key of the presets"), "{e}");
+    // A state with only on_sample needs a sampled loop.
+    std::fs::write(
+        dir.join("p.law"),
+        "state s = 0\non_sample s = s + dt\nout tau_u = s\nout tau_q = 0\nout tau_r = 0\n",
+    )
+    .unwrap();
+    let e = parse_study(base, path.to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("has only `on_sample`"), "{e}");
+    parse_study(
+        &format!("{base}\n[control]\nrate_hz = 10.0\n"),
+        path.to_str().unwrap(),
+    )
+    .unwrap();
+}
+
+/// A sweep of a law's parameter sets it in each point's study.
+#[test]
+fn a_law_parameter_can_be_swept() {
+    let dir = tempdir("sweep");
+    std::fs::write(
+        dir.join("p.law"),
+        "param k = 2 in [0, 10]\nout tau_u = -k * u\nout tau_q = 0\nout tau_r = 0\n",
+    )
+    .unwrap();
+    let text = "[study]\nsamples = 2\nhorizon_s = 1.0\n\n[[controller]]\nname = \"mine\"\nlaw = \"p.law\"\n\n[sweep]\n\"controller.mine.params.k\" = [1.0, 3.0]\n";
+    let s =
+        parse_study(text, dir.join("s.toml").to_str().unwrap()).unwrap_or_else(|e| panic!("{e}"));
+    for (v, want) in [(1.0, 1.0), (3.0, 3.0)] {
+        let p = auvmc::study::sweep::point_study(&s, &[v]).unwrap();
+        let auvmc::control::Law::File(l) = p.controllers[0].controller.law else {
+            panic!("a law-file controller")
+        };
+        assert_eq!(l.params[0], want);
+    }
+}
+
+/// A non-finite output ends the run as diverged with its own cause, at the step point where it
+/// first shows; the statistics see nothing non-finite.
+#[test]
+fn a_non_finite_output_ends_the_run_as_law_nonfinite() {
+    let dir = tempdir("nan");
+    std::fs::write(
+        dir.join("n.law"),
+        "out tau_u = select(t > 1.005, sqrt(-1), 0)\nout tau_q = 0\nout tau_r = 0\n",
+    )
+    .unwrap();
+    let text = "[study]\nsamples = 1\nhorizon_s = 5.0\n\n[[controller]]\nlaw = \"n.law\"\n";
+    let s = parse_study(text, dir.join("s.toml").to_str().unwrap()).unwrap();
+    let (o, _) = simulate(&s.setup(0), &s.nominal_instance(), None);
+    assert_eq!(o.status, Status::Diverged);
+    assert_eq!(o.diverge_cause, Some(DivergeCause::LawNonFinite));
+    // The stage at t = 1.005 + is the step from 1.00; the point 1.01 carries the NaN.
+    let t = o.event_time_s.unwrap();
+    assert!((t - 1.01).abs() < 1e-9, "{t}");
+    assert!(o
+        .inputs
+        .iter()
+        .all(|i| i.peak_abs.is_finite() && i.rms.is_finite()));
+}
