@@ -277,9 +277,14 @@ impl<T: Real> Controller<T> {
         }
     }
 
-    /// Whether `|z| >= beta` stops the run (the controller is undefined there).
+    /// Whether `|z| >= beta` stops the run (the controller is undefined there); for a law file,
+    /// whether it has a `breach` condition.
     pub fn has_barrier(&self) -> bool {
-        matches!(self.law, Law::Pattern) && self.barrier.constrains()
+        match self.law {
+            Law::Pattern => self.barrier.constrains(),
+            Law::File(l) => l.law().has_barrier(),
+            Law::OpenLoop { .. } | Law::LosPid(_) => false,
+        }
     }
 }
 

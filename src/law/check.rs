@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 
 use super::error::{did_you_mean, LawError, Span};
-use super::inputs::{input_slot, INPUTS, MAX_PARAMS, MAX_STATES, OUTPUTS};
+use super::inputs::{input_slot, CHANNELS, INPUTS, MAX_PARAMS, MAX_STATES, OUTPUTS};
 use super::ir::{Bin, Builder, Law, Op, ParamDef, Program, Reg, StateDef, Un};
 use super::parse::{BinOp, Expr, ExprKind, Stmt, StmtKind, UnOp};
 
@@ -48,6 +48,7 @@ struct Decls<'a> {
     ders: HashMap<&'a str, &'a Expr>,
     samples: HashMap<&'a str, &'a Expr>,
     outs: [Option<&'a Expr>; 3],
+    breach: [Option<&'a Expr>; 3],
 }
 
 /// What a name means.
@@ -78,6 +79,7 @@ pub fn check(stmts: &[Stmt], end: Span) -> Result<Law, Vec<LawError>> {
         ders: HashMap::new(),
         samples: HashMap::new(),
         outs: [None; 3],
+        breach: [None; 3],
     };
     let mut names: HashMap<String, (What, Span)> = HashMap::new();
     let fn_names: Vec<&str> = FUNCTIONS.iter().map(|f| f.0).collect();
@@ -244,6 +246,20 @@ pub fn check(stmts: &[Stmt], end: Span) -> Result<Law, Vec<LawError>> {
                     );
                 }
             }
+            StmtKind::Breach => match CHANNELS.iter().position(|o| o == name) {
+                Some(j) if d.breach[j].is_some() => errs.push(
+                    LawError::new(*name_span, format!("a second `breach {name}`"))
+                        .hint("each channel has at most one breach condition; join them with `||`"),
+                ),
+                Some(j) => d.breach[j] = Some(expr),
+                None => {
+                    let e = LawError::new(*name_span, format!("`{name}` is not a channel"));
+                    errs.push(match did_you_mean(name, CHANNELS) {
+                        Some(h) => e.hint(h),
+                        None => e.hint("a breach names the channel rho, theta or psi"),
+                    });
+                }
+            },
             StmtKind::Out => match OUTPUTS.iter().position(|o| o == name) {
                 Some(j) => {
                     if let Some(sp) = out_spans[j] {
@@ -331,6 +347,13 @@ pub fn check(stmts: &[Stmt], end: Span) -> Result<Law, Vec<LawError>> {
             on_sample,
         });
     }
+    let mut breach = [None; 3];
+    for (j, e) in d.breach.iter().enumerate() {
+        if let Some(e) = e {
+            roots.push(cx.cond(e, "a breach"));
+            breach[j] = Some(roots.len() - 1);
+        }
+    }
     let main = Program::pruned(std::mem::take(&mut cx.b.tape), roots);
     let mut errs = std::mem::take(&mut cx.errs);
 
@@ -374,6 +397,7 @@ pub fn check(stmts: &[Stmt], end: Span) -> Result<Law, Vec<LawError>> {
         params: d.params.into_iter().map(|p| p.0).collect(),
         states,
         main,
+        breach,
         init,
     })
 }

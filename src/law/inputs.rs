@@ -110,6 +110,9 @@ pub fn input_slot(name: &str) -> Option<usize> {
 /// The outputs a law must set, in the order of the plant's inputs.
 pub const OUTPUTS: [&str; 3] = ["tau_u", "tau_q", "tau_r"];
 
+/// The channels a `breach` condition names, in the order of the funnels.
+pub const CHANNELS: [&str; 3] = ["rho", "theta", "psi"];
+
 /// The units of [`OUTPUTS`].
 pub const OUTPUT_UNITS: [&str; 3] = ["N", "N m", "N m"];
 

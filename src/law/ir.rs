@@ -225,8 +225,11 @@ pub struct StateDef {
 pub struct Law {
     pub params: Vec<ParamDef>,
     pub states: Vec<StateDef>,
-    /// Roots: `tau_u, tau_q, tau_r`, then the `der` and `on_sample` updates of the states.
+    /// Roots: `tau_u, tau_q, tau_r`, then the `der` and `on_sample` updates of the states, then
+    /// the `breach` conditions.
     pub main: Program,
+    /// Index into `main.roots` of the `breach` condition of channel (rho, theta, psi), if any.
+    pub breach: [Option<usize>; 3],
     /// Roots: the initial value of each state, in state order. Reads no state.
     pub init: Program,
 }
@@ -235,5 +238,10 @@ impl Law {
     /// The slot of parameter `name`.
     pub fn param(&self, name: &str) -> Option<usize> {
         self.params.iter().position(|p| p.name == name)
+    }
+
+    /// Whether the law declares a barrier (a `breach` condition) in some channel.
+    pub fn has_barrier(&self) -> bool {
+        self.breach.iter().any(|b| b.is_some())
     }
 }

@@ -7,6 +7,7 @@
 //! der NAME = EXPR            # continuous update of a state
 //! on_sample NAME = EXPR      # discrete update of a state at each control sample
 //! out tau_u = EXPR           # also tau_q, tau_r
+//! breach rho = COND          # also theta, psi: the run stops as barrier_breached where COND
 //! ```
 //!
 //! Expressions: numbers, names, `+ - * / ^`, unary `-`, comparisons `< <= > >= == !=`, `&& || !`,
@@ -90,6 +91,7 @@ pub enum StmtKind {
     Der,
     OnSample,
     Out,
+    Breach,
 }
 
 impl StmtKind {
@@ -100,6 +102,7 @@ impl StmtKind {
             StmtKind::Der => "der",
             StmtKind::OnSample => "on_sample",
             StmtKind::Out => "out",
+            StmtKind::Breach => "breach",
         }
     }
 }
@@ -125,7 +128,7 @@ pub enum Stmt {
 }
 
 /// The statement keywords.
-pub const KEYWORDS: [&str; 6] = ["param", "let", "state", "der", "on_sample", "out"];
+pub const KEYWORDS: [&str; 7] = ["param", "let", "state", "der", "on_sample", "out", "breach"];
 
 struct Parser {
     toks: Vec<(Tok, Span)>,
@@ -177,7 +180,8 @@ impl Parser {
     }
 
     fn statement(&mut self) -> R<Stmt> {
-        let (kw, span) = self.ident("a statement (param, let, state, der, on_sample or out)")?;
+        let (kw, span) =
+            self.ident("a statement (param, let, state, der, on_sample, out or breach)")?;
         let kind = match kw.as_str() {
             "param" => return self.param(span),
             "let" => StmtKind::Let,
@@ -185,13 +189,14 @@ impl Parser {
             "der" => StmtKind::Der,
             "on_sample" => StmtKind::OnSample,
             "out" => StmtKind::Out,
+            "breach" => StmtKind::Breach,
             other => {
                 let mut e = LawError::new(span, format!("`{other}` does not start a statement"));
                 e = match super::error::did_you_mean(other, KEYWORDS) {
                     Some(h) => e.hint(h),
-                    None => {
-                        e.hint("a statement starts with param, let, state, der, on_sample or out")
-                    }
+                    None => e.hint(
+                        "a statement starts with param, let, state, der, on_sample, out or breach",
+                    ),
                 };
                 return Err(e);
             }

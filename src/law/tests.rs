@@ -410,3 +410,26 @@ fn several_problems_are_reported_in_file_order() {
     assert_eq!(e.errors[0].span, Span { line: 1, col: 9 });
     assert_eq!(e.errors[1].span, Span { line: 2, col: 9 });
 }
+
+#[test]
+fn breach_conditions_name_a_channel_once() {
+    let law = ok(&format!("breach psi = !(abs(psi_e / beta_r) < 1)\n{OUTS}"));
+    assert_eq!(law.breach, [None, None, Some(3)]);
+    assert!(law.has_barrier());
+    let inp = inputs_f64(|k| if k == slot::psi_e { 0.9 } else { 1.0 });
+    assert_eq!(eval_main(&law, &inp, &[])[3], 1.0);
+    let e = err(&format!("breach rhoo = rho_e > beta_u\n{OUTS}"));
+    assert!(
+        e.contains("t.law:1:8: `rhoo` is not a channel") && e.contains("did you mean `rho`?"),
+        "{e}"
+    );
+    let e = err(&format!("breach rho = rho_e - beta_u\n{OUTS}"));
+    assert!(
+        e.contains("t.law:1:14: a number where a breach needs a condition"),
+        "{e}"
+    );
+    let e = err(&format!(
+        "breach rho = rho_e > beta_u\nbreach rho = u > 1\n{OUTS}"
+    ));
+    assert!(e.contains("t.law:2:8: a second `breach rho`"), "{e}");
+}

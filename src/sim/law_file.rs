@@ -12,8 +12,10 @@ use crate::Num;
 
 /// What a law file gives at one evaluation.
 #[derive(Debug, Clone, Copy)]
-pub struct FileEval<T> {
+pub struct FileEval<T: Num> {
     pub tau: [T; 3],
+    /// Per channel: the lanes where the law's `breach` condition holds.
+    pub breached: [T::Mask; 3],
     /// `der` of each state slot (0 for a state without one, and past the law's states).
     pub der: [T; MAX_STATES],
     /// On a sampled loop: each state slot's value after this sample (`on_sample`, or forward
@@ -132,7 +134,16 @@ pub fn evaluate<T: Num>(
             None => states[i],
         })
     });
-    FileEval { tau, der, next }
+    let breached = std::array::from_fn(|j| match l.breach[j] {
+        Some(k) => !r(k).eq_mask(T::zero()),
+        None => T::mask_none(),
+    });
+    FileEval {
+        tau,
+        breached,
+        der,
+        next,
+    }
 }
 
 /// The states' initial values from the inputs at t = 0 (in the law's order).

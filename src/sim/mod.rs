@@ -281,6 +281,7 @@ pub fn law_at<T: Num>(
             let inputs = law_file::inputs(setup, sea, tt, att, eta, nu, &errors, &nominal);
             let out = law_file::evaluate(setup, &l, &inputs, x);
             tau = out.tau;
+            breached = out.breached;
             dctrl = out.der;
             next = out.next;
         }

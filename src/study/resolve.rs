@@ -441,6 +441,7 @@ pub(crate) fn resolve(
                 }
                 if c.preset.is_empty() {
                     return Err(Issue::invalid(at.k("preset"), "a controller needs a `preset` or a `law`")
+                        .kind(ErrorKind::MissingKey)
                         .hint("preset = \"tblf\" (studies/README.md), or law = \"laws/my.law\" (docs/laws.md)"));
                 }
                 let Some(mut ctrl) = presets::preset(&c.preset, nominal_vehicle) else {

@@ -180,6 +180,22 @@ pub fn all() -> Vec<Case> {
         Status::Diverged,
         Some(DivergeCause::Rate),
     ));
+    // A law file whose surge force turns NaN after t = 1.005 s: the RK4 stages of the step from
+    // 1.00 s see it, and the point 1.01 s ends the run with the law's own cause.
+    let (mut nan, inst) = open_loop([0.0; 3], 5.0);
+    let law = auvmc::law::intern(
+        "nan.law",
+        "out tau_u = select(t > 1.005, sqrt(-1), 0)\nout tau_q = 0\nout tau_r = 0\n",
+    )
+    .expect("the law checks");
+    nan.controller.law = Law::File(auvmc::law::LawRef::new(law));
+    out.push(case(
+        "law non-finite",
+        nan,
+        inst,
+        Status::Diverged,
+        Some(DivergeCause::LawNonFinite),
+    ));
     let (mut position, inst) = open_loop([SURGE_TAU_N, 0.0, 0.0], 10.0);
     position.limits.max_abs_position_m = POSITION_LIMIT_M;
     out.push(case(

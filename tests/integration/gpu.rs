@@ -602,6 +602,12 @@ fn gpu_classifies_breach_divergence_and_infeasibility_like_cpu() {
         assert!(all.iter().any(|c| c.cause == Some(d)), "no case of {d:?}");
     }
     for c in &all {
+        if let auvmc::control::Law::File(_) = c.setup.controller.law {
+            // Law files have no WGSL back end yet: the GPU refuses them with an error.
+            let e = g.run(&c.setup, &[c.inst], &[]).unwrap_err().to_string();
+            assert!(e.contains("CPU path only"), "{e}");
+            continue;
+        }
         let a = g.run(&c.setup, &[c.inst], &[]).unwrap().outcomes[0];
         let b = c32.run(&c.setup, &[c.inst], &[]).unwrap().outcomes[0];
         eprintln!(

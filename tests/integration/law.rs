@@ -25,19 +25,21 @@ fn study(controllers: &str, extra: &str) -> Study {
 }
 
 /// Every sample of `s` under controllers 0 and 1 (CPU f64, one instance at a time) gives the
-/// same outcome, bit for bit.
-fn same_outcomes(s: &Study) -> usize {
+/// same outcome, bit for bit: the steps integrated and the statuses met.
+fn same_outcomes(s: &Study) -> (usize, Vec<Status>) {
     let sampler = Sampler::new(s);
     let (a, b) = (s.setup(0), s.setup(1));
     let mut ran = 0;
+    let mut statuses = Vec::new();
     for i in 0..s.samples {
         let inst = sampler.draw(s, i).instance;
         let (oa, _) = simulate(&a, &inst, None);
         let (ob, _) = simulate(&b, &inst, None);
         assert_eq!(oa, ob, "sample {i}");
         ran += oa.steps as usize;
+        statuses.push(oa.status);
     }
-    ran
+    (ran, statuses)
 }
 
 const LOS_PID: &str = "[[controller]]\npreset = \"los_pid\"\n\n[[controller]]\nname = \"los_pid_law\"\nlaw = \"laws/los_pid.law\"\n";
@@ -48,11 +50,11 @@ const LOS_PID: &str = "[[controller]]\npreset = \"los_pid\"\n\n[[controller]]\nn
 #[test]
 fn los_pid_law_gives_the_presets_outcomes() {
     let s = study(LOS_PID, "");
-    assert!(same_outcomes(&s) > 1000);
+    assert!(same_outcomes(&s).0 > 1000);
     let sea = "[actuators]\ntau_u.max = 40.0\ntau_u.min = -40.0\ntau_q.max = 8.0\ntau_q.min = -8.0\ntau_r.max = 8.0\ntau_r.min = -8.0\n\n[control]\nrate_hz = 20.0\n";
     let s = study(LOS_PID, sea);
     assert!(s.setup(1).sea.sampled());
-    assert!(same_outcomes(&s) > 1000);
+    assert!(same_outcomes(&s).0 > 1000);
 }
 
 /// The nominal trace of the law equals the preset's to 1e-10 relative over 20 s (here: exactly,
@@ -104,7 +106,7 @@ fn constant_law_is_the_open_loop_preset() {
     );
     let s = parse_study(&text, dir.join("s.toml").to_str().unwrap()).unwrap();
     assert_eq!(s.controllers[1].name, "c");
-    assert!(same_outcomes(&s) >= 4 * 500);
+    assert!(same_outcomes(&s).0 >= 4 * 500);
 }
 
 fn tempdir(tag: &str) -> std::path::PathBuf {
@@ -247,4 +249,40 @@ fn a_non_finite_output_ends_the_run_as_law_nonfinite() {
         .inputs
         .iter()
         .all(|i| i.peak_abs.is_finite() && i.rms.is_finite()));
+}
+
+const TBLF: &str = "[[controller]]\npreset = \"tblf\"\n\n[[controller]]\nname = \"tblf_law\"\nlaw = \"laws/tblf.law\"\n";
+
+/// studies/laws/tblf.law, written from docs/model.md in the built-in's order of operations:
+/// every sample of quick.toml (about half of them breach the barrier) gives the preset's outcome
+/// bit for bit, on the continuous loop and on a sampled loop (exact ZOH filter step).
+#[test]
+fn tblf_law_gives_the_presets_outcomes() {
+    let s = study(TBLF, "");
+    let (steps, st) = same_outcomes(&s);
+    assert!(steps > 1000);
+    // Both the law's barrier (breach) and runs that reach the horizon are exercised.
+    assert!(st.contains(&Status::BarrierBreached), "{st:?}");
+    assert!(st.iter().any(|x| *x != Status::BarrierBreached), "{st:?}");
+    let s = study(TBLF, "[control]\nrate_hz = 20.0\n");
+    assert!(s.setup(1).sea.sampled());
+    assert!(same_outcomes(&s).0 > 1000);
+}
+
+/// The nominal trace of tblf.law is the preset's: every state (the law's states sit in the
+/// preset's slots) and every input, over the first 20 s.
+#[test]
+fn tblf_law_nominal_trace_matches() {
+    let s = study(TBLF, "");
+    let inst = s.nominal_instance();
+    let (_, ta) = simulate(&s.setup(0), &inst, Some(10));
+    let (_, tb) = simulate(&s.setup(1), &inst, Some(10));
+    let (ta, tb) = (ta.unwrap(), tb.unwrap());
+    assert_eq!(ta.len(), tb.len());
+    assert!(ta.len() > 190);
+    for (ra, rb) in ta.iter().zip(&tb) {
+        assert_eq!(ra.t, rb.t);
+        assert_eq!(ra.state, rb.state, "t = {}", ra.t);
+        assert_eq!((ra.tau, ra.errors), (rb.tau, rb.errors), "t = {}", ra.t);
+    }
 }
