@@ -416,8 +416,11 @@ fn breach_conditions_name_a_channel_once() {
     let law = ok(&format!("breach psi = !(abs(psi_e / beta_r) < 1)\n{OUTS}"));
     assert_eq!(law.breach, [None, None, Some(3)]);
     assert!(law.has_barrier());
-    let inp = inputs_f64(|k| if k == slot::psi_e { 0.9 } else { 1.0 });
-    assert_eq!(eval_main(&law, &inp, &[])[3], 1.0);
+    // |psi_e| / beta_r = 0.9 inside, 1.5 past the bound (the condition is 1 there).
+    for (psi_e, want) in [(0.9, 0.0), (1.5, 1.0), (-1.0, 1.0)] {
+        let inp = inputs_f64(|k| if k == slot::psi_e { psi_e } else { 1.0 });
+        assert_eq!(eval_main(&law, &inp, &[])[3], want, "{psi_e}");
+    }
     let e = err(&format!("breach rhoo = rho_e > beta_u\n{OUTS}"));
     assert!(
         e.contains("t.law:1:8: `rhoo` is not a channel") && e.contains("did you mean `rho`?"),
