@@ -138,4 +138,20 @@ mod tests {
         assert_eq!(INPUTS[slot::beta_q_dot].name, "beta_q_dot");
         assert!(OUTPUTS.iter().all(|o| input_slot(o).is_none()));
     }
+
+    /// docs/laws.md's table of inputs is this list: a row for every input, with its unit and
+    /// meaning, in slot order.
+    #[test]
+    fn the_docs_list_every_input() {
+        let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/laws.md"))
+            .expect("docs/laws.md");
+        let mut at = 0;
+        for d in INPUTS {
+            let row = format!("| `{}` | {} | {} |", d.name, d.unit, d.doc);
+            let i = doc[at..]
+                .find(&row)
+                .unwrap_or_else(|| panic!("docs/laws.md lacks, in order: {row}"));
+            at += i + row.len();
+        }
+    }
 }

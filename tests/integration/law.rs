@@ -286,3 +286,52 @@ fn tblf_law_nominal_trace_matches() {
         assert_eq!((ra.tau, ra.errors), (rb.tau, rb.errors), "t = {}", ra.t);
     }
 }
+
+/// studies/laws/pd_ff.law (not a preset) imposes its designed poles on the nominal plant: the
+/// surge speed follows `cruise (1 - exp(-w_u t))` from rest, and a heading error `e0` from rest
+/// decays as `e0 (1 + w t) exp(-w t)` (critical damping), to RK4's accuracy.
+#[test]
+fn pd_ff_law_has_its_designed_poles() {
+    let dir = tempdir("pdff");
+    let law = std::fs::read_to_string(repo("studies/laws/pd_ff.law")).unwrap();
+    // A target fixed far along +x (surge), or fixed at a bearing of 1 rad from a vehicle that
+    // stays put (cruise = 0: heading).
+    let run = |params: &str, x_d: f64, y_d: f64| {
+        std::fs::write(dir.join("pd.law"), &law).unwrap();
+        let text = format!(
+            "[study]\nsamples = 1\nhorizon_s = 8.0\ndt_s = 0.01\n\n[[controller]]\nname = \"pd\"\nlaw = \"pd.law\"\n[controller.params]\n{params}\n\n\
+             [initial]\nx = 0.0\ny = 0.0\nz = -10.0\ntheta = 0.0\npsi = 0.0\n\n\
+             [reference]\nx = {{ offset = {x_d}, slope = 0.0, sines = [] }}\ny = {{ offset = {y_d}, slope = 0.0, sines = [] }}\nz = {{ offset = -10.0, slope = 0.0, sines = [] }}\n\n\
+             [disturbance.all]\nsines = []\n\n\
+             [funnel]\nrho = {{ beta_0 = 1e6, beta_inf = 1e5 }}\ntheta = {{ beta_0 = 1.5, beta_inf = 1.4 }}\npsi = {{ beta_0 = 3.15, beta_inf = 3.14 }}\n"
+        );
+        let s = parse_study(&text, dir.join("s.toml").to_str().unwrap())
+            .unwrap_or_else(|e| panic!("{e}\n{text}"));
+        let (o, t) = simulate(&s.setup(0), &s.nominal_instance(), Some(1));
+        assert!(
+            matches!(o.status, Status::Ok | Status::BoundViolated),
+            "{o:?}"
+        );
+        t.unwrap()
+    };
+    let rows = run("cruise = 1.2\nw_u = 0.8", 1e4, 0.0);
+    let mut worst: f64 = 0.0;
+    for r in &rows {
+        let want = 1.2 * (1.0 - (-0.8 * r.t).exp());
+        worst = worst.max((r.state[5] - want).abs());
+        assert_eq!(r.state[4], 0.0, "psi stays 0");
+    }
+    assert!(worst < 1e-9, "surge: {worst}");
+    let rows = run(
+        "cruise = 0\nw_psi = 1.5\nzeta = 1",
+        1000.0 * 1f64.cos(),
+        1000.0 * 1f64.sin(),
+    );
+    let mut worst: f64 = 0.0;
+    for r in &rows {
+        let w = 1.5;
+        let want = 1.0 + (0.0 - 1.0) * (1.0 + w * r.t) * (-w * r.t).exp();
+        worst = worst.max((r.state[4] - want).abs());
+    }
+    assert!(worst < 1e-7, "heading: {worst}");
+}

@@ -24,7 +24,50 @@ pub fn body(d: &RunData) -> Result<String> {
     figs.extend((0..3).map(|j| peak_ratio_histogram(d, j)));
     figs.extend((0..3).map(|i| peak_input_ecdf(d, i)));
     s.push_str(&grid("three", &figs));
+    s.push_str(&law_files(d));
     Ok(s)
+}
+
+/// Each law-file controller's parameter values and source text (the text that ran, from the
+/// run's study.resolved.toml); empty when the study has none.
+fn law_files(d: &RunData) -> String {
+    let mut s = String::new();
+    for nc in &d.study.controllers {
+        let crate::control::Law::File(l) = &nc.controller.law else {
+            continue;
+        };
+        let esc = super::super::svg::escape;
+        s.push_str(&format!(
+            "<h3>Law file of {}: {}</h3>",
+            esc(&nc.name),
+            esc(&l.compiled.file)
+        ));
+        let rows: Vec<Vec<Cell>> = l
+            .law()
+            .params
+            .iter()
+            .zip(l.params)
+            .map(|(p, v)| {
+                vec![
+                    Cell::Text(p.name.clone()),
+                    Cell::Num(fmt_sig(v, 6)),
+                    Cell::Num(fmt_sig(p.default, 6)),
+                    Cell::Text(format!("[{}, {}]", p.lo, p.hi)),
+                ]
+            })
+            .collect();
+        if !rows.is_empty() {
+            let h = ["parameter", "value", "default", "range"].map(String::from);
+            s.push_str(&table("law-params", &h, &rows));
+        }
+        s.push_str(&format!(
+            "<details><summary>source ({} lines, SHA-256 {})</summary><pre>{}</pre></details>",
+            l.compiled.source.lines().count(),
+            &l.compiled.sha256,
+            esc(&l.compiled.source)
+        ));
+    }
+    s
 }
 
 /// A value of the summary table.
