@@ -393,7 +393,11 @@ pub fn check(stmts: &[Stmt], end: Span) -> Result<Law, Vec<LawError>> {
         errs.dedup();
         return Err(errs);
     }
+    let reads = (0..INPUTS.len())
+        .filter(|&i| main.reads_input(i) || init.reads_input(i))
+        .fold(0u64, |m, i| m | 1 << i);
     Ok(Law {
+        reads,
         params: d.params.into_iter().map(|p| p.0).collect(),
         states,
         main,

@@ -232,12 +232,21 @@ pub struct Law {
     pub breach: [Option<usize>; 3],
     /// Roots: the initial value of each state, in state order. Reads no state.
     pub init: Program,
+    /// Bit `i` set where `main` or `init` reads input slot `i` (the inputs a back end must
+    /// compute).
+    pub reads: u64,
 }
 
 impl Law {
     /// The slot of parameter `name`.
     pub fn param(&self, name: &str) -> Option<usize> {
         self.params.iter().position(|p| p.name == name)
+    }
+
+    /// Whether the law reads input slot `i`.
+    #[inline(always)]
+    pub fn reads(&self, i: usize) -> bool {
+        self.reads >> i & 1 == 1
     }
 
     /// Whether the law declares a barrier (a `breach` condition) in some channel.

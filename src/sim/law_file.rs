@@ -4,7 +4,7 @@
 
 use super::{state, Setup, State, TimeTerms};
 use crate::law::inputs::{slot, N_INPUTS};
-use crate::law::{eval, LawRef, MAX_STATES};
+use crate::law::{eval, LawRef, MAX_PARAMS, MAX_STATES};
 use crate::model::errors::{error_kinematics_at, TrackingErrors};
 use crate::model::{Attitude, Vehicle};
 use crate::sea::{actuator, SeaParams};
@@ -32,11 +32,14 @@ pub fn control_period<T: crate::Real>(setup: &Setup<T>) -> T {
     }
 }
 
-/// Every input of the law at time terms `tt`, pose `eta` and velocities `nu` (what the
-/// controller reads), with tracking errors `errors`.
+/// The inputs of the law at time terms `tt`, pose `eta` and velocities `nu` (what the
+/// controller reads), with tracking errors `errors`. The groups of inputs the law does not read
+/// (the reference's acceleration, the error kinematics, the nominal drift, the actuators' limits)
+/// are left 0.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn inputs<T: Num>(
+    law: &LawRef,
     setup: &Setup<T::Scalar>,
     sea: &SeaParams<T>,
     tt: &TimeTerms<T>,
@@ -46,14 +49,18 @@ pub fn inputs<T: Num>(
     errors: &TrackingErrors<T>,
     nominal: &Vehicle<T>,
 ) -> [T; N_INPUTS] {
+    let l = law.law();
+    let any = |from: usize, n: usize| (from..from + n).any(|i| l.reads(i));
     let mut v = [T::zero(); N_INPUTS];
     v[slot::x..slot::x + 5].copy_from_slice(eta);
     v[slot::u..slot::u + 5].copy_from_slice(nu);
-    let acc = setup.reference.accel(tt.t);
+    if any(slot::x_d_ddot, 3) {
+        let acc = setup.reference.accel(tt.t);
+        v[slot::x_d_ddot..slot::x_d_ddot + 3].copy_from_slice(&acc);
+    }
     for i in 0..3 {
         v[slot::x_d + i] = tt.pd[i];
         v[slot::x_d_dot + i] = tt.pd_dot[i];
-        v[slot::x_d_ddot + i] = acc[i];
         v[slot::x_e + i] = errors.body[i];
         v[slot::beta_u + i] = tt.beta[i];
         v[slot::beta_u_dot + i] = tt.beta_dot[i];
@@ -61,10 +68,12 @@ pub fn inputs<T: Num>(
     v[slot::rho_e] = errors.rho_e;
     v[slot::theta_e] = errors.theta_e;
     v[slot::psi_e] = errors.psi_e;
-    let kin = error_kinematics_at(att, nu, &tt.pd_dot, errors, setup.convention);
-    for j in 0..3 {
-        v[slot::g_rho + j] = kin.g[j];
-        v[slot::r_rho + j] = kin.r[j];
+    if any(slot::g_rho, 6) {
+        let kin = error_kinematics_at(att, nu, &tt.pd_dot, errors, setup.convention);
+        for j in 0..3 {
+            v[slot::g_rho + j] = kin.g[j];
+            v[slot::r_rho + j] = kin.r[j];
+        }
     }
     let n = nominal;
     for (s, x) in [
@@ -82,9 +91,11 @@ pub fn inputs<T: Num>(
     ] {
         v[s] = x;
     }
-    let f = n.drift_actuated_at(att.sth, nu);
-    v[slot::f_u..slot::f_u + 3].copy_from_slice(&f);
-    for j in 0..3 {
+    if any(slot::f_u, 3) {
+        let f = n.drift_actuated_at(att.sth, nu);
+        v[slot::f_u..slot::f_u + 3].copy_from_slice(&f);
+    }
+    for j in (0..3).filter(|&j| any(slot::tau_u_min + 2 * j, 2)) {
         let (lo, hi) = if setup.sea.actuators {
             actuator::limits(sea, j, nu[0])
         } else {
@@ -109,14 +120,23 @@ pub fn evaluate<T: Num>(
 ) -> FileEval<T> {
     let l = law.law();
     let ns = l.states.len();
-    let params: Vec<T> = law.params[..l.params.len()]
-        .iter()
-        .map(|&p| T::c(p))
-        .collect();
+    let params: [T; MAX_PARAMS] = std::array::from_fn(|i| T::c(law.params[i]));
     let states: [T; MAX_STATES] = std::array::from_fn(|i| x[state::ALPHA_C + i]);
-    let mut regs = Vec::new();
-    eval::run(&l.main, inputs, &params, &states[..ns], &mut regs);
-    let r = |k: usize| eval::root(&l.main, &regs, k);
+    eval::with_scratch(|regs: &mut Vec<T>| {
+        eval::run(&l.main, inputs, &params, &states[..ns], regs);
+        outputs(setup, l, regs, &states)
+    })
+}
+
+/// What the law gives from its evaluated registers `regs` and its states before the evaluation.
+#[inline]
+fn outputs<T: Num>(
+    setup: &Setup<T::Scalar>,
+    l: &crate::law::Law,
+    regs: &[T],
+    states: &[T; MAX_STATES],
+) -> FileEval<T> {
+    let r = |k: usize| eval::root(&l.main, regs, k);
     let tau = [r(0), r(1), r(2)];
     let mut der = [T::zero(); MAX_STATES];
     for (i, s) in l.states.iter().enumerate() {
@@ -149,10 +169,7 @@ pub fn evaluate<T: Num>(
 /// The states' initial values from the inputs at t = 0 (in the law's order).
 pub fn initial<T: Num>(law: &LawRef, inputs: &[T; N_INPUTS]) -> Vec<T> {
     let l = law.law();
-    let params: Vec<T> = law.params[..l.params.len()]
-        .iter()
-        .map(|&p| T::c(p))
-        .collect();
+    let params: [T; MAX_PARAMS] = std::array::from_fn(|i| T::c(law.params[i]));
     let mut regs = Vec::new();
     eval::run(&l.init, inputs, &params, &[], &mut regs);
     (0..l.states.len())

@@ -278,7 +278,7 @@ pub fn law_at<T: Num>(
     match ctrl.law {
         Law::File(l) => {
             let nominal = ctrl.nominal.splat::<T>();
-            let inputs = law_file::inputs(setup, sea, tt, att, eta, nu, &errors, &nominal);
+            let inputs = law_file::inputs(&l, setup, sea, tt, att, eta, nu, &errors, &nominal);
             let out = law_file::evaluate(setup, &l, &inputs, x);
             tau = out.tau;
             breached = out.breached;
@@ -482,7 +482,7 @@ pub fn init_controller<T: Real>(setup: &Setup<T>, eta: &[T; 5], nu: &[T; 5], x: 
         let errors = tracking_errors_at(eta, &att, &pd, setup.convention);
         // The actuators' limits at t = 0 are the instance's; the initial values see none.
         let sea = SeaParams::default().cast::<T>();
-        let inputs = law_file::inputs(setup, &sea, &tt, &att, eta, nu, &errors, &ctrl.nominal);
+        let inputs = law_file::inputs(&l, setup, &sea, &tt, &att, eta, nu, &errors, &ctrl.nominal);
         for (i, v) in law_file::initial(&l, &inputs).into_iter().enumerate() {
             x[state::ALPHA_C + i] = v;
         }
