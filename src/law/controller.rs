@@ -3,7 +3,6 @@
 
 use std::sync::Mutex;
 
-use super::inputs::MAX_PARAMS;
 use super::{compile, Law, LawErrors};
 use sha2::{Digest, Sha256};
 
@@ -43,21 +42,57 @@ pub fn intern(file: &str, source: &str) -> Result<&'static Compiled, LawErrors> 
     Ok(c)
 }
 
-/// A law-file controller: the law and its parameters' values (in the law's order; the rest 0).
+static PARAM_SETS: Mutex<Vec<&'static [f64]>> = Mutex::new(Vec::new());
+
+/// `values` as a `&'static` slice, one copy per distinct list (bit for bit) in a process.
+fn intern_params(values: &[f64]) -> &'static [f64] {
+    let mut all = PARAM_SETS.lock().unwrap_or_else(|e| e.into_inner());
+    let same = |p: &&&'static [f64]| {
+        p.len() == values.len()
+            && p.iter()
+                .zip(values)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+    };
+    if let Some(p) = all.iter().find(same) {
+        return p;
+    }
+    let p: &'static [f64] = Box::leak(values.to_vec().into_boxed_slice());
+    all.push(p);
+    p
+}
+
+/// A law-file controller: the law and its parameters' values (in the law's order). Both are
+/// interned, so that the controller stays small and `Copy` like the presets.
 #[derive(Clone, Copy)]
 pub struct LawRef {
     pub compiled: &'static Compiled,
-    pub params: [f64; MAX_PARAMS],
+    pub params: &'static [f64],
 }
 
 impl LawRef {
     /// The law with every parameter at its default.
     pub fn new(compiled: &'static Compiled) -> Self {
-        let mut params = [0.0; MAX_PARAMS];
-        for (p, d) in params.iter_mut().zip(&compiled.law.params) {
-            *p = d.default;
+        let d: Vec<f64> = compiled.law.params.iter().map(|p| p.default).collect();
+        LawRef {
+            compiled,
+            params: intern_params(&d),
         }
-        LawRef { compiled, params }
+    }
+
+    /// The same law with parameter `k` set to `v`.
+    pub fn with_param(self, k: usize, v: f64) -> Self {
+        let mut p = self.params.to_vec();
+        p[k] = v;
+        LawRef {
+            params: intern_params(&p),
+            ..self
+        }
+    }
+
+    /// Parameter `k`'s value as a lane value (0 past the law's parameters).
+    #[inline(always)]
+    pub fn param<T: crate::Num>(&self, k: usize) -> T {
+        T::c(self.params.get(k).copied().unwrap_or(0.0))
     }
 
     pub fn law(&self) -> &'static Law {
@@ -70,14 +105,20 @@ impl LawRef {
             .law
             .params
             .iter()
-            .zip(self.params)
+            .zip(self.params.iter().copied())
             .map(|(d, v)| (d.name.as_str(), v))
     }
 }
 
 impl PartialEq for LawRef {
     fn eq(&self, o: &Self) -> bool {
-        std::ptr::eq(self.compiled, o.compiled) && self.params == o.params
+        std::ptr::eq(self.compiled, o.compiled)
+            && self.params.len() == o.params.len()
+            && self
+                .params
+                .iter()
+                .zip(o.params)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
     }
 }
 
@@ -121,7 +162,7 @@ impl<'de> serde::Deserialize<'de> for LawRef {
             let i = c.law.param(&n).ok_or_else(|| {
                 serde::de::Error::custom(format!("the law has no parameter `{n}`"))
             })?;
-            l.params[i] = v;
+            l = l.with_param(i, v);
         }
         Ok(l)
     }

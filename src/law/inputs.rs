@@ -138,7 +138,7 @@ mod tests {
         assert_eq!(INPUTS[slot::beta_q_dot].name, "beta_q_dot");
         assert!(OUTPUTS.iter().all(|o| input_slot(o).is_none()));
         // The checked law keeps the inputs it reads as bits of a u64.
-        assert!(N_INPUTS <= 64);
+        const { assert!(N_INPUTS <= 64) };
     }
 
     /// docs/laws.md's table of inputs is this list: a row for every input, with its unit and

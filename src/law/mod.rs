@@ -14,6 +14,7 @@ pub mod inputs;
 pub mod ir;
 pub mod lexer;
 pub mod parse;
+pub mod wgsl;
 
 pub use controller::{intern, Compiled, LawRef};
 pub use error::{LawError, LawErrors, Span};

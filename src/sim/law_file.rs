@@ -58,22 +58,18 @@ pub fn inputs<T: Num>(
         let acc = setup.reference.accel(tt.t);
         v[slot::x_d_ddot..slot::x_d_ddot + 3].copy_from_slice(&acc);
     }
-    for i in 0..3 {
-        v[slot::x_d + i] = tt.pd[i];
-        v[slot::x_d_dot + i] = tt.pd_dot[i];
-        v[slot::x_e + i] = errors.body[i];
-        v[slot::beta_u + i] = tt.beta[i];
-        v[slot::beta_u_dot + i] = tt.beta_dot[i];
-    }
+    v[slot::x_d..slot::x_d + 3].copy_from_slice(&tt.pd);
+    v[slot::x_d_dot..slot::x_d_dot + 3].copy_from_slice(&tt.pd_dot);
+    v[slot::x_e..slot::x_e + 3].copy_from_slice(&errors.body);
+    v[slot::beta_u..slot::beta_u + 3].copy_from_slice(&tt.beta);
+    v[slot::beta_u_dot..slot::beta_u_dot + 3].copy_from_slice(&tt.beta_dot);
     v[slot::rho_e] = errors.rho_e;
     v[slot::theta_e] = errors.theta_e;
     v[slot::psi_e] = errors.psi_e;
     if any(slot::g_rho, 6) {
         let kin = error_kinematics_at(att, nu, &tt.pd_dot, errors, setup.convention);
-        for j in 0..3 {
-            v[slot::g_rho + j] = kin.g[j];
-            v[slot::r_rho + j] = kin.r[j];
-        }
+        v[slot::g_rho..slot::g_rho + 3].copy_from_slice(&kin.g);
+        v[slot::r_rho..slot::r_rho + 3].copy_from_slice(&kin.r);
     }
     let n = nominal;
     for (s, x) in [
@@ -120,7 +116,7 @@ pub fn evaluate<T: Num>(
 ) -> FileEval<T> {
     let l = law.law();
     let ns = l.states.len();
-    let params: [T; MAX_PARAMS] = std::array::from_fn(|i| T::c(law.params[i]));
+    let params: [T; MAX_PARAMS] = std::array::from_fn(|i| law.param(i));
     let states: [T; MAX_STATES] = std::array::from_fn(|i| x[state::ALPHA_C + i]);
     eval::with_scratch(|regs: &mut Vec<T>| {
         eval::run(&l.main, inputs, &params, &states[..ns], regs);
@@ -169,7 +165,7 @@ fn outputs<T: Num>(
 /// The states' initial values from the inputs at t = 0 (in the law's order).
 pub fn initial<T: Num>(law: &LawRef, inputs: &[T; N_INPUTS]) -> Vec<T> {
     let l = law.law();
-    let params: [T; MAX_PARAMS] = std::array::from_fn(|i| T::c(law.params[i]));
+    let params: [T; MAX_PARAMS] = std::array::from_fn(|i| law.param(i));
     let mut regs = Vec::new();
     eval::run(&l.init, inputs, &params, &[], &mut regs);
     (0..l.states.len())

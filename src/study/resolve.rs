@@ -300,7 +300,7 @@ fn law_controller(
             )
             .hint("the law file's `param` line gives the range"));
         }
-        lr.params[k] = v;
+        lr = lr.with_param(k, v);
     }
     let mut ctrl = presets::preset(DEFAULT_PRESET, nominal).expect("the default preset exists");
     ctrl.law = crate::control::Law::File(lr);

@@ -1528,3 +1528,128 @@ fn gpu_lift_modules_agree_with_cpu_at_sea() {
     }
     assert!(bad.is_empty(), "{bad:#?}");
 }
+
+/// A random well-formed expression of depth `d` over a few inputs, parameters and states, its
+/// every function taken where it is defined and well conditioned (so that the comparison measures
+/// the back ends, not a cancellation): arguments of `ln` and `pow` are >= 0.1, of `exp` and `tan`
+/// bounded, divisors >= 1.
+fn random_expr(p: &mut crate::common::Points, d: u32) -> String {
+    let leaf = |p: &mut crate::common::Points| -> String {
+        match p.next_u64() % 5 {
+            0 => ["u", "v", "w", "q", "r", "t", "rho_e", "beta_q"][(p.next_u64() % 8) as usize]
+                .into(),
+            1 => ["ka", "kb"][(p.next_u64() % 2) as usize].into(),
+            2 => ["s0", "s1"][(p.next_u64() % 2) as usize].into(),
+            _ => format!("{:.3}", p.uniform(-2.0, 2.0)),
+        }
+    };
+    if d == 0 {
+        return leaf(p);
+    }
+    let mut e = || random_expr(p, d - 1);
+    let (a, b) = (e(), e());
+    let c = e();
+    match p.next_u64() % 20 {
+        0 => format!("({a} + {b})"),
+        1 => format!("({a} - {b})"),
+        2 => format!("({a} * {b})"),
+        3 => format!("({a} / (1 + {b} * {b}))"),
+        4 => format!("sin({a})"),
+        5 => format!("cos({a})"),
+        6 => format!("tan(clamp({a}, -1.2, 1.2))"),
+        7 => format!("atan2({a}, {b})"),
+        8 => format!("sqrt(abs({a}))"),
+        9 => format!("exp(clamp({a}, -8, 8))"),
+        10 => format!("ln(abs({a}) + 0.1)"),
+        11 => format!("sign({a}) * {b}"),
+        12 => format!("min({a}, {b})"),
+        13 => format!("max({a}, {b})"),
+        14 => format!("clamp({a}, -1, {b} * {b})"),
+        15 => format!("tanh({a})"),
+        16 => format!("pow(abs({a}) + 0.1, clamp({b}, -2, 2))"),
+        17 => format!("select({a} < {b} && !({b} > {c}) || {a} == {c}, {b}, {c})"),
+        18 => format!("sum(i in 0..3, {a} * (i + 1))"),
+        _ => format!("({a}^2 - {b})"),
+    }
+}
+
+/// The two back ends of a law file agree: random well-formed expressions (seeded), evaluated by
+/// the CPU evaluator in f32 and by the WGSL generated from the same tape on the device, differ by
+/// at most 64 f32 ulp of the larger magnitude (with a floor of 1: absolute near 0). A case where
+/// the expression is ill-conditioned (the CPU's f32 value is itself more than 64 ulp from its f64
+/// value: a comparison, `sign` or `atan2`'s cut decided by rounding) compares the rounding, not
+/// the back ends, and is skipped; at most 2 % are. The measured worst is printed.
+#[test]
+fn law_wgsl_agrees_with_the_cpu_evaluator() {
+    use auvmc::law::{eval, MAX_PARAMS, MAX_STATES, N_INPUTS};
+    let Some(g) = gpu() else { return };
+    let mut p = crate::common::Points(34);
+    let mut worst: f64 = 0.0;
+    let mut compared = 0;
+    let mut skipped = 0;
+    for law_i in 0..12 {
+        let outs: Vec<String> = (0..3).map(|_| random_expr(&mut p, 4)).collect();
+        let text = format!(
+            "param ka = 0.7 in [-10, 10]\nparam kb = -1.3 in [-10, 10]\nstate s0 = 0\nstate s1 = 0\nder s0 = {}\nder s1 = -s1\nout tau_u = {}\nout tau_q = {}\nout tau_r = {}\n",
+            random_expr(&mut p, 3),
+            outs[0],
+            outs[1],
+            outs[2]
+        );
+        let law =
+            auvmc::law::compile(&text, "random.law").unwrap_or_else(|e| panic!("{e}\n{text}"));
+        let stride = N_INPUTS + MAX_PARAMS + MAX_STATES;
+        let n_cases = 256;
+        let mut cases = vec![0f32; n_cases * stride];
+        for c in cases.iter_mut() {
+            *c = p.uniform(-3.0, 3.0) as f32;
+        }
+        let got = g.probe_law(&law.main, &cases).unwrap();
+        let nr = law.main.roots.len();
+        let mut regs = Vec::new();
+        let mut regs64 = Vec::new();
+        for i in 0..n_cases {
+            let case = &cases[i * stride..(i + 1) * stride];
+            let (inp, rest) = case.split_at(N_INPUTS);
+            let (par, st) = rest.split_at(MAX_PARAMS);
+            eval::run(&law.main, inp, par, st, &mut regs);
+            let wide = |x: &[f32]| x.iter().map(|&v| v as f64).collect::<Vec<f64>>();
+            eval::run(&law.main, &wide(inp), &wide(par), &wide(st), &mut regs64);
+            for k in 0..nr {
+                let cpu = eval::root(&law.main, &regs, k) as f64;
+                let gpu = got[i * nr + k] as f64;
+                let exact = eval::root(&law.main, &regs64, k);
+                let ulp_of = |a: f64, b: f64| f32::EPSILON as f64 * a.abs().max(b.abs()).max(1.0);
+                if !(cpu.is_finite() && exact.is_finite())
+                    || (cpu - exact).abs() > 64.0 * ulp_of(cpu, exact)
+                {
+                    skipped += 1;
+                    continue;
+                }
+                assert_eq!(
+                    cpu.is_finite(),
+                    gpu.is_finite(),
+                    "law {law_i} case {i} root {k}: {cpu} vs {gpu}\n{text}"
+                );
+                if cpu.is_finite() {
+                    let ulp = f32::EPSILON as f64 * cpu.abs().max(gpu.abs()).max(1.0);
+                    let e = (cpu - gpu).abs() / ulp;
+                    assert!(
+                        e <= 64.0,
+                        "law {law_i} case {i} root {k}: {cpu} vs {gpu} ({e} ulp)\n{text}"
+                    );
+                    worst = worst.max(e);
+                    compared += 1;
+                }
+            }
+        }
+    }
+    eprintln!(
+        "law back ends: {compared} values, worst {worst:.2} ulp, {skipped} ill-conditioned skipped"
+    );
+    assert!(
+        skipped * 50 <= compared + skipped,
+        "{skipped} of {} skipped",
+        compared + skipped
+    );
+}

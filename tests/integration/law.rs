@@ -101,10 +101,8 @@ fn constant_law_is_the_open_loop_preset() {
         "out tau_u = 3\nout tau_q = -0.5 # moment\nout tau_r = 0.25\n",
     )
     .unwrap();
-    let text = format!(
-        "[study]\nsamples = 4\nhorizon_s = 5.0\n\n[[controller]]\npreset = \"open_loop\"\nopen_loop_tau = [3.0, -0.5, 0.25]\n\n[[controller]]\nlaw = \"c.law\"\n\n[uncertainty]\n\"initial.x\" = {{ dist = \"normal\", std = 0.5 }}\n"
-    );
-    let s = parse_study(&text, dir.join("s.toml").to_str().unwrap()).unwrap();
+    let text = "[study]\nsamples = 4\nhorizon_s = 5.0\n\n[[controller]]\npreset = \"open_loop\"\nopen_loop_tau = [3.0, -0.5, 0.25]\n\n[[controller]]\nlaw = \"c.law\"\n\n[uncertainty]\n\"initial.x\" = { dist = \"normal\", std = 0.5 }\n";
+    let s = parse_study(text, dir.join("s.toml").to_str().unwrap()).unwrap();
     assert_eq!(s.controllers[1].name, "c");
     assert!(same_outcomes(&s).0 >= 4 * 500);
 }

@@ -768,6 +768,72 @@ impl GpuBackend {
         Ok(bytemuck::pod_collect_to_vec(&bytes))
     }
 
+    /// Self-test of the law back end: `prog` (a law's tape) compiled to WGSL
+    /// ([`shader::law_probe_source`]) and evaluated on the device for each case of `cases`
+    /// (`N_INPUTS + MAX_PARAMS + MAX_STATES` numbers each: inputs, parameters, states); gives the
+    /// roots of every case in turn.
+    pub fn probe_law(
+        &self,
+        prog: &crate::law::ir::Program,
+        cases: &[f32],
+    ) -> Result<Vec<f32>, BackendError> {
+        use crate::law::{MAX_PARAMS, MAX_STATES, N_INPUTS};
+        let _guard = self.lock.lock().unwrap_or_else(|e| e.into_inner());
+        let stride = N_INPUTS + MAX_PARAMS + MAX_STATES;
+        let n_cases = cases.len() / stride;
+        let n_out = prog.roots.len().max(1);
+        if n_cases == 0 {
+            return Ok(Vec::new());
+        }
+        let d = &self.gpu.device;
+        let size = (n_cases * n_out * 4) as u64;
+        let (enc, out) = scoped(d, || {
+            let (layout, [pipeline]) = compute_kernels(
+                d,
+                shader::runtime_checks(self.gpu.info.device_type),
+                "auvmc law probe",
+                shader::law_probe_source(prog),
+                &[storage_entry(6, true), storage_entry(7, false)],
+                ["probe_law"],
+            );
+            let inp = self.storage(
+                "auvmc law probe in",
+                bytemuck::cast_slice(&cases[..n_cases * stride]),
+                wgpu::BufferUsages::empty(),
+            );
+            let out = d.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("auvmc law probe out"),
+                size,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            });
+            let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("auvmc law probe"),
+                layout: &layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 6,
+                        resource: inp.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 7,
+                        resource: out.as_entire_binding(),
+                    },
+                ],
+            });
+            let mut enc = d.create_command_encoder(&Default::default());
+            {
+                let mut pass = enc.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&pipeline);
+                pass.set_bind_group(0, &bind, &[]);
+                pass.dispatch_workgroups((n_cases as u32).div_ceil(shader::WORKGROUP_SIZE), 1, 1);
+            }
+            Ok((enc, out))
+        })?;
+        let bytes = self.submit_and_read(enc, &out, size)?;
+        Ok(bytemuck::pod_collect_to_vec(&bytes))
+    }
+
     /// Self-test: Threefry-2x32-20 on the device. Each input is `(key0, key1, counter0,
     /// counter1)`; each output `(word0, word1, bits of unit_open(word0), bits of normal(words))`.
     pub fn probe_rng(&self, input: &[[u32; 4]]) -> Result<Vec<[u32; 4]>, BackendError> {

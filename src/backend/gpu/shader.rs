@@ -156,6 +156,54 @@ pub fn probe_source() -> String {
     assemble(&parts, LAW_PATTERN, false)
 }
 
+/// A module with the kernel `probe_law` evaluating `prog` (a law's tape, `law::wgsl`) per case:
+/// case `i` reads `N_INPUTS + MAX_PARAMS + MAX_STATES` numbers of `law_in` (inputs, parameters,
+/// states) and writes the program's roots to `law_out`. The differential test of the GPU back end
+/// against the CPU evaluator runs it.
+pub fn law_probe_source(prog: &crate::law::ir::Program) -> String {
+    use crate::law::{MAX_PARAMS, MAX_STATES, N_INPUTS};
+    let n = prog.roots.len().max(1);
+    let stride = N_INPUTS + MAX_PARAMS + MAX_STATES;
+    let mut s = header();
+    let _ = write!(s, "\n// ---- shaders/real.wgsl ----\n\n{}", PARTS[0].1);
+    s.push_str("\n// ---- the law (src/law/wgsl.rs) ----\n\n");
+    s.push_str(&crate::law::wgsl::function(prog, "law_main"));
+    let _ = write!(
+        s,
+        "
+@group(0) @binding(6) var<storage, read> law_in: array<f32>;
+@group(0) @binding(7) var<storage, read_write> law_out: array<f32>;
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn probe_law(@builtin(global_invocation_id) gid: vec3<u32>) {{
+    let i = gid.x;
+    if ((i + 1u) * {stride}u > arrayLength(&law_in)) {{
+        return;
+    }}
+    let b = i * {stride}u;
+    var inp: array<f32, {N_INPUTS}>;
+    for (var k = 0u; k < {N_INPUTS}u; k = k + 1u) {{
+        inp[k] = law_in[b + k];
+    }}
+    var par: array<f32, {MAX_PARAMS}>;
+    for (var k = 0u; k < {MAX_PARAMS}u; k = k + 1u) {{
+        par[k] = law_in[b + {N_INPUTS}u + k];
+    }}
+    var st: array<f32, {MAX_STATES}>;
+    for (var k = 0u; k < {MAX_STATES}u; k = k + 1u) {{
+        st[k] = law_in[b + {}u + k];
+    }}
+    let o = law_main(inp, par, st);
+    for (var k = 0u; k < {n}u; k = k + 1u) {{
+        law_out[i * {n}u + k] = o[k];
+    }}
+}}
+",
+        N_INPUTS + MAX_PARAMS
+    );
+    s
+}
+
 /// Every compute module the host builds, by name: the simulator for each law family and the
 /// probe kernels.
 pub fn modules() -> Vec<(&'static str, String)> {
@@ -278,6 +326,18 @@ mod tests {
         )
         .validate(&module)
         .unwrap_or_else(|e| panic!("{}", e.emit_to_string(src)));
+    }
+
+    /// The WGSL generated from the shipped law files (and its probe kernel) is valid.
+    #[test]
+    fn generated_law_wgsl_validates() {
+        for f in ["tblf.law", "los_pid.law", "pd_ff.law"] {
+            let path = format!("{}/studies/laws/{f}", env!("CARGO_MANIFEST_DIR"));
+            let text = std::fs::read_to_string(&path).expect("a shipped law");
+            let law = crate::law::compile(&text, f).unwrap_or_else(|e| panic!("{e}"));
+            validate(&law_probe_source(&law.main));
+            validate(&law_probe_source(&law.init));
+        }
     }
 
     #[test]

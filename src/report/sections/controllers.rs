@@ -46,7 +46,7 @@ fn law_files(d: &RunData) -> String {
             .law()
             .params
             .iter()
-            .zip(l.params)
+            .zip(l.params.iter().copied())
             .map(|(p, v)| {
                 vec![
                     Cell::Text(p.name.clone()),
