@@ -333,3 +333,33 @@ fn pd_ff_law_has_its_designed_poles() {
     }
     assert!(worst < 1e-7, "heading: {worst}");
 }
+
+/// `--resume` refuses a law file changed since the run began (the resolved study carries the
+/// law's text, so the study no longer resolves to the saved one), and resumes with the saved
+/// text when the file is unchanged.
+#[test]
+fn resume_refuses_a_changed_law_file() {
+    let dir = tempdir("resume");
+    let run_dir = dir.join("run");
+    std::fs::create_dir_all(&run_dir).unwrap();
+    let law = "param k = 2 in [0, 10]\nout tau_u = -k * u\nout tau_q = 0\nout tau_r = 0\n";
+    std::fs::write(dir.join("p.law"), law).unwrap();
+    let path = dir.join("s.toml");
+    let text = "[study]\nsamples = 2\nhorizon_s = 1.0\n\n[[controller]]\nname = \"mine\"\nlaw = \"p.law\"\n";
+    std::fs::write(&path, text).unwrap();
+    let s = auvmc::study::load_study(&path).unwrap();
+    std::fs::write(
+        run_dir.join(auvmc::output::run_dir::STUDY_RESOLVED),
+        s.resolved_toml(),
+    )
+    .unwrap();
+    let same = auvmc::run::resume_study(&run_dir, &s, &path).unwrap();
+    assert_eq!(same.controllers[0].controller, s.controllers[0].controller);
+    std::fs::write(dir.join("p.law"), law.replace("-k * u", "-k * u - 1")).unwrap();
+    let changed = auvmc::study::load_study(&path).unwrap();
+    let e = auvmc::run::resume_study(&run_dir, &changed, &path).unwrap_err();
+    assert!(
+        e.downcast_ref::<auvmc::run::ResumeMismatch>().is_some(),
+        "{e:#}"
+    );
+}
