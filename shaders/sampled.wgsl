@@ -63,6 +63,7 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
     let sample = k % ns == 0u;
     var dctrl: array<f32, 9>;
     var alpha_m: array<f32, 3>;
+    var next: array<f32, 9>;
     if (setup.sensors != 0u) {
         sensors_update(inst, dt, k, sampled_truth(*x));
     }
@@ -89,6 +90,7 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
         actuators_sample(inst, law.tau, u_true, ts);
         dctrl = law.dctrl;
         alpha_m = law.alpha_m;
+        next = law.next;
     }
     let delivered = states[inst].delivered;
     let cmd = states[inst].cmd;
@@ -105,7 +107,12 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
     }
     // The controller's states advance once per sample: the DSC filter exactly for its held input,
     // the adaptive estimates by forward Euler.
-    if (sample) {
+    if (sample && LAW_BUILD == LAW_FILE) {
+        // A law file's states: its `on_sample` updates (or forward Euler of its `der`).
+        for (var i = 0u; i < 9u; i = i + 1u) {
+            (*x)[STATE_ALPHA_C + i] = next[i];
+        }
+    } else if (sample) {
         if (setup.law == LAW_PATTERN) {
             for (var j = 0u; j < 3u; j = j + 1u) {
                 let decay = exp_(-ts / setup.gains[j].kappa);

@@ -96,6 +96,8 @@ struct LawEval {
     dctrl: array<f32, 9>,
     // Each channel's filter input `alpha_m` (the sampled loop's exact filter step).
     alpha_m: array<f32, 3>,
+    // A law file's states after this sample (on a sampled loop).
+    next: array<f32, 9>,
 }
 
 // `law_at`: the controller of instance `inst` at the time terms `tt`, reading the pose `eta`, the
@@ -106,7 +108,9 @@ fn law_at(inst: u32, tt: TimeTerms, att: Attitude, eta: array<f32, 5>, nu: array
     let errors = tracking_errors_at(eta, att, tt.pd, setup.sign);
     var z = error_channels(errors);
     var law: LawEval;
-    if (LAW_BUILD == LAW_LOS_PID) {
+    if (LAW_BUILD == LAW_FILE) {
+        law = law_file_at(inst, tt, att, eta, nu, errors, x);
+    } else if (LAW_BUILD == LAW_LOS_PID) {
         law = los_pid_law(inst, tt, eta, nu, x);
     } else if (setup.law == LAW_OPEN_LOOP) {
         law.tau = setup.open_loop_tau;
@@ -187,6 +191,9 @@ fn dynamics_at(inst: u32, tt: TimeTerms, gm: array<f32, DIST_CHANNELS>, x: array
 // `nu` it reads at t = 0 (true or measured): alpha_c(0) = alpha_m(0), the estimates at their
 // initial values.
 fn init_controller(eta: array<f32, 5>, nu: array<f32, 5>, x: ptr<function, array<f32, STATE_N>>) {
+    if (LAW_BUILD == LAW_FILE) {
+        law_file_init(eta, nu, x);
+    }
     if (setup.law == LAW_PATTERN) {
         let re = reference_eval(0.0);
         let errors = tracking_errors(eta, re.pd, setup.sign);
@@ -350,7 +357,11 @@ fn at_point(inst: u32, k: u32, x: array<f32, STATE_N>, z: array<f32, 3>, beta: a
         sim_done(inst, STATUS_INFEASIBLE_AT_T0, 0u, 0u, 0.0, k);
         return true;
     }
-    let cause = divergence(x);
+    var cause = divergence(x);
+    // With a law file every non-finite value is the law's (`Track::at_point`).
+    if (LAW_BUILD == LAW_FILE && cause == DIVERGE_NON_FINITE) {
+        cause = DIVERGE_LAW_NONFINITE;
+    }
     if (cause != NONE_U32) {
         sim_done(inst, STATUS_DIVERGED, cause, k, 0.0, k);
         return true;
@@ -363,7 +374,7 @@ fn at_point(inst: u32, k: u32, x: array<f32, STATE_N>, z: array<f32, 3>, beta: a
         return true;
     }
     if (!(is_finite(tau[0]) && is_finite(tau[1]) && is_finite(tau[2]) && is_finite(tau_cmd[0]) && is_finite(tau_cmd[1]) && is_finite(tau_cmd[2]))) {
-        sim_done(inst, STATUS_DIVERGED, DIVERGE_NON_FINITE, k, 0.0, k);
+        sim_done(inst, STATUS_DIVERGED, select(DIVERGE_NON_FINITE, DIVERGE_LAW_NONFINITE, LAW_BUILD == LAW_FILE), k, 0.0, k);
         return true;
     }
     let last = k == setup.steps;

@@ -602,12 +602,6 @@ fn gpu_classifies_breach_divergence_and_infeasibility_like_cpu() {
         assert!(all.iter().any(|c| c.cause == Some(d)), "no case of {d:?}");
     }
     for c in &all {
-        if let auvmc::control::Law::File(_) = c.setup.controller.law {
-            // Law files have no WGSL back end yet: the GPU refuses them with an error.
-            let e = g.run(&c.setup, &[c.inst], &[]).unwrap_err().to_string();
-            assert!(e.contains("CPU path only"), "{e}");
-            continue;
-        }
         let a = g.run(&c.setup, &[c.inst], &[]).unwrap().outcomes[0];
         let b = c32.run(&c.setup, &[c.inst], &[]).unwrap().outcomes[0];
         eprintln!(
@@ -1652,4 +1646,39 @@ fn law_wgsl_agrees_with_the_cpu_evaluator() {
         "{skipped} of {} skipped",
         compared + skipped
     );
+}
+
+/// Law files on the GPU (the WGSL spliced into the simulator kernel, `shader::source_for_file`):
+/// tblf.law and los_pid.law give, sample by sample, the status of their presets on the device and
+/// of their own CPU f32 runs, continuous and sampled with actuators (the anti-windup and the
+/// exact filter step), and their metrics agree with the CPU f32 path to 1e-3 relative.
+#[test]
+fn law_files_on_the_gpu_match_their_presets_and_the_cpu() {
+    let Some(g) = gpu() else { return };
+    let c32 = cpu32();
+    let laws = env!("CARGO_MANIFEST_DIR").to_string() + "/studies/laws";
+    for sea in ["", "[actuators]\ntau_u.max = 40.0\ntau_u.min = -40.0\ntau_q.max = 8.0\ntau_q.min = -8.0\ntau_r.max = 8.0\ntau_r.min = -8.0\n[control]\nrate_hz = 20.0\n"] {
+        let text = format!(
+            "[study]\nseed = 7\nsamples = 8\nhorizon_s = 10.0\n\
+             [[controller]]\npreset = \"tblf\"\n[[controller]]\nname = \"a\"\nlaw = \"{laws}/tblf.law\"\n\
+             [[controller]]\npreset = \"los_pid\"\n[[controller]]\nname = \"b\"\nlaw = \"{laws}/los_pid.law\"\n\
+             [uncertainty]\n\"vehicle.m11\" = {{ dist = \"uniform_pct\", pct = 20 }}\n\"initial.x\" = {{ dist = \"normal\", std = 0.5 }}\n{sea}"
+        );
+        let s = auvmc::study::parse_study(&text, "gpu_law.toml").unwrap_or_else(|e| panic!("{e}"));
+        let sampler = s.sampler();
+        let inst: Vec<_> = (0..s.samples).map(|i| sampler.draw(&s, i).instance).collect();
+        for pair in [0, 2] {
+            let preset = g.run(&s.setup(pair), &inst, &[]).unwrap().outcomes;
+            let law = g.run(&s.setup(pair + 1), &inst, &[]).unwrap().outcomes;
+            let cpu = c32.run(&s.setup(pair + 1), &inst, &[]).unwrap().outcomes;
+            for i in 0..inst.len() {
+                assert_eq!(law[i].status, preset[i].status, "{} sample {i} {sea}", s.controllers[pair + 1].name);
+                assert_eq!(law[i].status, cpu[i].status, "{} sample {i} {sea}", s.controllers[pair + 1].name);
+                for j in 0..3 {
+                    let (a, b) = (law[i].channels[j].iae, cpu[i].channels[j].iae);
+                    assert!((a - b).abs() <= 1e-3 * b.abs() + 1e-4, "iae {j} sample {i}: {a} vs {b}");
+                }
+            }
+        }
+    }
 }

@@ -25,6 +25,8 @@ pub const NONE_U32: u32 = u32::MAX;
 pub const LAW_PATTERN: u32 = 0;
 /// `SetupGpu::law` of [`Law::OpenLoop`].
 pub const LAW_OPEN_LOOP: u32 = 1;
+/// `SetupGpu::law` of [`Law::File`] (its own module per law: `shader::source_for_file`).
+pub const LAW_FILE: u32 = 3;
 /// `SetupGpu::law` of [`Law::LosPid`] (its own module: `shader::source_for`).
 pub const LAW_LOS_PID: u32 = 2;
 /// `SetupGpu::loop_check`: a loop of this many iterations runs once on a driver that has cut the
@@ -545,8 +547,7 @@ impl SetupGpu {
             Law::Pattern => (LAW_PATTERN, [0.0; 3]),
             Law::OpenLoop { tau } => (LAW_OPEN_LOOP, tau),
             Law::LosPid(_) => (LAW_LOS_PID, [0.0; 3]),
-            // Refused before a batch is packed (`GpuBackend::run`).
-            Law::File(_) => (LAW_PATTERN, [0.0; 3]),
+            Law::File(_) => (LAW_FILE, [0.0; 3]),
         };
         let los_pid = match c.law {
             Law::LosPid(g) => LosPidGpu {

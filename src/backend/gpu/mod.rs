@@ -30,7 +30,7 @@ use crate::backend::{Backend, BackendError, BatchResult, TraceRequest};
 use crate::sim::{Instance, Setup};
 use std::ops::Range;
 use std::sync::atomic::{AtomicU32, Ordering};
-use std::sync::{Mutex, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 use wgpu::util::DeviceExt;
 
@@ -114,6 +114,10 @@ pub struct GpuBackend {
     /// each compiled when a batch first needs it: [`VARIANTS`] in order.
     variants: [OnceLock<Result<[wgpu::ComputePipeline; 3], String>>; 3],
     probe: OnceLock<Result<Probe, String>>,
+    /// `init`, `step_chunk`, `step_chunk_sampled` of each law-file module built so far
+    /// (`shader::source_for_file`), by its source.
+    #[allow(clippy::type_complexity)]
+    law_kernels: Mutex<Vec<(String, Arc<[wgpu::ComputePipeline; 3]>)>>,
     config: DispatchConfig,
     /// Most steps per dispatch that the driver runs without cutting loops (learnt, only shrinks).
     loop_cap: AtomicU32,
@@ -263,6 +267,7 @@ impl GpuBackend {
             step_sampled,
             variants: Default::default(),
             probe: OnceLock::new(),
+            law_kernels: Mutex::new(Vec::new()),
             config,
             loop_cap: AtomicU32::new(MAX_STEPS_PER_DISPATCH),
             lock: Mutex::new(()),
@@ -279,6 +284,7 @@ impl GpuBackend {
             step_sampled: self.step_sampled.clone(),
             variants: Default::default(),
             probe: OnceLock::new(),
+            law_kernels: Mutex::new(Vec::new()),
             config,
             loop_cap: AtomicU32::new(MAX_STEPS_PER_DISPATCH),
             lock: Mutex::new(()),
@@ -428,9 +434,11 @@ impl GpuBackend {
             })
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn run_batch(
         &self,
         setup: &SetupGpu,
+        file: Option<crate::law::LawRef>,
         instances: &[Instance<f64>],
         trace_of: &[Option<u32>],
         out: &mut BatchResult,
@@ -440,7 +448,14 @@ impl GpuBackend {
         let q = &self.gpu.queue;
         let n = instances.len();
         let lift = instances.iter().any(|i| i.vehicle.has_lift());
-        let kernels = self.kernels(setup.law, lift)?;
+        let file_kernels = match &file {
+            Some(l) => Some(self.file_kernels(l, lift)?),
+            None => None,
+        };
+        let kernels = match &file_kernels {
+            Some(k) => [&k[0], &k[1], &k[2]],
+            None => self.kernels(setup.law, lift)?,
+        };
         let mut setup = *setup;
         let mut slots = Vec::new();
         let packed: Vec<InstanceGpu> = instances
@@ -698,6 +713,34 @@ impl GpuBackend {
         }
     }
 
+    /// The kernels of a law-file controller's module (its law and parameter values baked in),
+    /// built at its first use.
+    fn file_kernels(
+        &self,
+        law: &crate::law::LawRef,
+        lift: bool,
+    ) -> Result<Arc<[wgpu::ComputePipeline; 3]>, BackendError> {
+        let src = shader::source_for_file(law, lift);
+        let mut cache = self.law_kernels.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, k)) = cache.iter().find(|(s, _)| *s == src) {
+            return Ok(k.clone());
+        }
+        let d = &self.gpu.device;
+        let k = scoped(d, || {
+            Ok(module_pipelines(
+                d,
+                shader::runtime_checks(self.gpu.info.device_type),
+                &format!("auvmc sim law file {} lift {lift}", law.compiled.file),
+                src.clone(),
+                &self.layout,
+                ["init", "step_chunk", "step_chunk_sampled"],
+            ))
+        })?;
+        let k = Arc::new(k);
+        cache.push((src, k.clone()));
+        Ok(k)
+    }
+
     fn probe(&self) -> Result<&Probe, BackendError> {
         let d = &self.gpu.device;
         let p = self.probe.get_or_init(|| {
@@ -871,12 +914,6 @@ impl Backend for GpuBackend {
         instances: &[Instance<f64>],
         traces: &[TraceRequest],
     ) -> Result<BatchResult, BackendError> {
-        if let crate::control::Law::File(l) = setup.controller.law {
-            return Err(BackendError::Gpu(format!(
-                "the law file {} runs on the CPU path only (--backend cpu): the WGSL back end of law files is not built yet",
-                l.compiled.file
-            )));
-        }
         let _guard = self.lock.lock().unwrap_or_else(|e| e.into_inner());
         self.gpu.faults.check()?;
         let mut out = BatchResult::default();
@@ -884,6 +921,10 @@ impl Backend for GpuBackend {
             return Ok(out);
         }
         let packed = SetupGpu::from_setup(setup);
+        let file = match setup.controller.law {
+            crate::control::Law::File(l) => Some(l),
+            _ => None,
+        };
         // The first request of an index counts, as on the CPU path.
         let trace_of: Vec<Option<u32>> = (0..instances.len())
             .map(|i| {
@@ -896,6 +937,7 @@ impl Backend for GpuBackend {
         for r in self.plan(instances.len(), packed.steps, &trace_of)? {
             self.run_batch(
                 &packed,
+                file,
                 &instances[r.clone()],
                 &trace_of[r.clone()],
                 &mut out,

@@ -3,7 +3,7 @@
 //! of the structs shared with the host, from [`super::layout::STRUCTS`]) followed by the parts under
 //! `shaders/`, in dependency order.
 
-use super::layout::{LAW_LOS_PID, LAW_OPEN_LOOP, LAW_PATTERN, NONE_U32, TRACE_ROW};
+use super::layout::{LAW_FILE, LAW_LOS_PID, LAW_OPEN_LOOP, LAW_PATTERN, NONE_U32, TRACE_ROW};
 use crate::control::{Barrier, MAX_RBF_LEVELS};
 use crate::model::disturbance::DISTURBANCE_CHANNELS;
 use crate::model::MAX_SINES;
@@ -78,6 +78,7 @@ pub fn header() -> String {
     u("BARRIER_QUADRATIC", Barrier::Quadratic.code());
     u("LAW_PATTERN", LAW_PATTERN);
     u("LAW_OPEN_LOOP", LAW_OPEN_LOOP);
+    u("LAW_FILE", LAW_FILE);
     u("LAW_LOS_PID", LAW_LOS_PID);
     u("STREAM_SAMPLER", Stream::Sampler as u32);
     u("STREAM_LHS", Stream::Lhs as u32);
@@ -146,14 +147,243 @@ pub fn source_for(law_build: u32, lift: bool) -> String {
     } else {
         LAW_PATTERN
     };
-    assemble(&PARTS, build, lift)
+    let mut s = assemble(&PARTS, build, lift);
+    s.push_str("\n// ---- law-file stubs (src/backend/gpu/shader.rs, law_file_part) ----\n\n");
+    s.push_str(&law_file_part(None));
+    s
 }
 
 /// The simulator plus the self-test kernels `probe_rng` and `probe_math`.
 pub fn probe_source() -> String {
     let mut parts = PARTS.to_vec();
     parts.push(PROBE);
-    assemble(&parts, LAW_PATTERN, false)
+    let mut s = assemble(&parts, LAW_PATTERN, false);
+    s.push_str(&law_file_part(None));
+    s
+}
+
+/// The law-file part of the simulator (`law_file_at`, `law_file_init`): for `Some(law)` the law's
+/// tapes as WGSL (`law::wgsl`), its parameters as constants and the assembly of its inputs from
+/// what the kernel computes (the twin of `src/sim/law_file.rs`); for `None` (every other build)
+/// stubs that the constant `LAW_BUILD` keeps from being called.
+pub fn law_file_part(law: Option<&crate::law::LawRef>) -> String {
+    use crate::law::inputs::slot;
+    use crate::law::{MAX_PARAMS, MAX_STATES, N_INPUTS};
+    let sig_at = "fn law_file_at(inst: u32, tt: TimeTerms, att: Attitude, eta: array<f32, 5>, nu: array<f32, 5>, errors: TrackingErrors, x: array<f32, STATE_N>) -> LawEval";
+    let sig_init =
+        "fn law_file_init(eta: array<f32, 5>, nu: array<f32, 5>, x: ptr<function, array<f32, STATE_N>>)";
+    let Some(l) = law else {
+        return format!(
+            "{sig_at} {{\n    var law: LawEval;\n    return law;\n}}\n\n{sig_init} {{\n}}\n"
+        );
+    };
+    let law = l.law();
+    let mut s = String::new();
+    let pars: Vec<String> = (0..MAX_PARAMS)
+        .map(|i| f32_lit(l.params.get(i).copied().unwrap_or(0.0) as f32))
+        .collect();
+    let _ = writeln!(
+        s,
+        "const LAW_PAR = array<f32, {MAX_PARAMS}>({});\n",
+        pars.join(", ")
+    );
+    s.push_str(&crate::law::wgsl::function(&law.main, "law_file_main"));
+    s.push('\n');
+    s.push_str(&crate::law::wgsl::function(&law.init, "law_file_init_main"));
+    let any = |from: usize, n: usize| (from..from + n).any(|i| law.reads(i));
+    let _ = write!(
+        s,
+        "
+// `law_file::inputs`: the law's inputs; the groups it does not read are left 0.
+fn law_file_inputs(inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, beta: array<f32, 3>, beta_dot: array<f32, 3>, att: Attitude, eta: array<f32, 5>, nu: array<f32, 5>, errors: TrackingErrors, limits: bool) -> array<f32, {N_INPUTS}> {{
+    var v: array<f32, {N_INPUTS}>;
+    for (var i = 0u; i < 5u; i = i + 1u) {{
+        v[{x}u + i] = eta[i];
+        v[{u}u + i] = nu[i];
+    }}
+    for (var i = 0u; i < 3u; i = i + 1u) {{
+        v[{xd}u + i] = pd[i];
+        v[{xdd}u + i] = pd_dot[i];
+        v[{xe}u + i] = errors.body[i];
+        v[{bu}u + i] = beta[i];
+        v[{bud}u + i] = beta_dot[i];
+    }}
+    v[{rho}u] = errors.rho_e;
+    v[{th}u] = errors.theta_e;
+    v[{ps}u] = errors.psi_e;
+    let n = setup.nominal;
+    v[{m11}u] = n.m11;
+    v[{m22}u] = n.m22;
+    v[{m33}u] = n.m33;
+    v[{m55}u] = n.m55;
+    v[{m66}u] = n.m66;
+    v[{d11}u] = n.d11;
+    v[{d22}u] = n.d22;
+    v[{d33}u] = n.d33;
+    v[{d55}u] = n.d55;
+    v[{d66}u] = n.d66;
+    v[{rgg}u] = n.rho_g_gml;
+    v[{tt}u] = t;
+    v[{dt}u] = select(setup.dt, f32(setup.sample_steps) * setup.dt, setup.sample_steps != 0u);
+",
+        x = slot::x,
+        u = slot::u,
+        xd = slot::x_d,
+        xdd = slot::x_d_dot,
+        xe = slot::x_e,
+        bu = slot::beta_u,
+        bud = slot::beta_u_dot,
+        rho = slot::rho_e,
+        th = slot::theta_e,
+        ps = slot::psi_e,
+        m11 = slot::m11,
+        m22 = slot::m22,
+        m33 = slot::m33,
+        m55 = slot::m55,
+        m66 = slot::m66,
+        d11 = slot::d11,
+        d22 = slot::d22,
+        d33 = slot::d33,
+        d55 = slot::d55,
+        d66 = slot::d66,
+        rgg = slot::rho_g_gml,
+        tt = slot::t,
+        dt = slot::dt,
+    );
+    if any(slot::x_d_ddot, 3) {
+        let _ = write!(
+            s,
+            "    for (var a = 0u; a < 3u; a = a + 1u) {{
+        let sg = setup.reference[a];
+        var acc = 0.0;
+        for (var i = 0u; i < MAX_SINES; i = i + 1u) {{
+            let sn = sg.sines[i];
+            if (sn.amp != 0.0) {{
+                acc = acc - sn.amp * sn.freq * sn.freq * sin_(sn.freq * t + sn.phase);
+            }}
+        }}
+        v[{}u + a] = acc;
+    }}
+",
+            slot::x_d_ddot
+        );
+    }
+    if any(slot::g_rho, 6) {
+        let _ = write!(
+            s,
+            "    let kin = error_kinematics_at(att, nu, pd_dot, errors, setup.sign);
+    for (var j = 0u; j < 3u; j = j + 1u) {{
+        v[{}u + j] = kin.g[j];
+        v[{}u + j] = kin.r[j];
+    }}
+",
+            slot::g_rho,
+            slot::r_rho
+        );
+    }
+    if any(slot::f_u, 3) {
+        let _ = write!(
+            s,
+            "    let f = drift_actuated_at(setup.nominal, att.sth, nu);
+    for (var j = 0u; j < 3u; j = j + 1u) {{
+        v[{}u + j] = f[j];
+    }}
+",
+            slot::f_u
+        );
+    }
+    if any(slot::tau_u_min, 6) {
+        let _ = write!(
+            s,
+            "    for (var j = 0u; j < 3u; j = j + 1u) {{
+        var lim = vec2<f32>(-f32_inf(), f32_inf());
+        if (limits && setup.actuators != 0u) {{
+            lim = actuator_limits(inst, j, nu[0]);
+        }}
+        v[{m}u + 2u * j] = lim.x;
+        v[{m}u + 2u * j + 1u] = lim.y;
+    }}
+",
+            m = slot::tau_u_min
+        );
+    }
+    s.push_str("    return v;\n}\n");
+    // law_file_at
+    let _ = write!(
+        s,
+        "
+// `law_at` for `Law::File`: outputs, derivatives, breach bits and (on a sampled loop) next states.
+{sig_at} {{
+    let inp = law_file_inputs(inst, tt.t, tt.pd, tt.pd_dot, tt.beta, tt.beta_dot, att, eta, nu, errors, true);
+    var st: array<f32, {MAX_STATES}>;
+    for (var i = 0u; i < {MAX_STATES}u; i = i + 1u) {{
+        st[i] = x[STATE_ALPHA_C + i];
+    }}
+    let o = law_file_main(inp, LAW_PAR, st);
+    var law: LawEval;
+    law.tau = array<f32, 3>(o[0], o[1], o[2]);
+    let ts = inp[{dt}u];
+    law.next = st;
+",
+        dt = slot::dt
+    );
+    for (i, st) in law.states.iter().enumerate() {
+        if let Some(k) = st.der {
+            let _ = writeln!(s, "    law.dctrl[{i}] = o[{k}];");
+        }
+        match st.on_sample {
+            Some(k) => {
+                let _ = writeln!(s, "    law.next[{i}] = o[{k}];");
+            }
+            None => {
+                let _ = writeln!(s, "    law.next[{i}] = st[{i}] + ts * law.dctrl[{i}];");
+            }
+        }
+    }
+    for (j, b) in law.breach.iter().enumerate() {
+        if let Some(k) = b {
+            let _ = writeln!(
+                s,
+                "    law.breached = law.breached | select(0u, {}u, o[{k}] != 0.0);",
+                1u32 << j
+            );
+        }
+    }
+    s.push_str("    return law;\n}\n");
+    let _ = write!(
+        s,
+        "
+// `init_controller` for `Law::File`: the states' initial values from the inputs at t = 0.
+{sig_init} {{
+    let re = reference_eval(0.0);
+    var beta: array<f32, 3>;
+    var beta_dot: array<f32, 3>;
+    for (var j = 0u; j < 3u; j = j + 1u) {{
+        let fb = funnel_eval(setup.funnels[j], 0.0);
+        beta[j] = fb.x;
+        beta_dot[j] = fb.y;
+    }}
+    let att = attitude_of(eta[3], eta[4]);
+    let errors = tracking_errors_at(eta, att, re.pd, setup.sign);
+    let inp = law_file_inputs(0u, 0.0, re.pd, re.pd_dot, beta, beta_dot, att, eta, nu, errors, false);
+    var st: array<f32, {MAX_STATES}>;
+    let o = law_file_init_main(inp, LAW_PAR, st);
+    for (var i = 0u; i < {}u; i = i + 1u) {{
+        (*x)[STATE_ALPHA_C + i] = o[i];
+    }}
+}}
+",
+        law.states.len()
+    );
+    s
+}
+
+/// The simulator's WGSL source for a law-file controller (`LAW_BUILD == LAW_FILE`).
+pub fn source_for_file(law: &crate::law::LawRef, lift: bool) -> String {
+    let mut s = assemble(&PARTS, LAW_FILE, lift);
+    s.push_str("\n// ---- the law file (src/backend/gpu/shader.rs, law_file_part) ----\n\n");
+    s.push_str(&law_file_part(Some(law)));
+    s
 }
 
 /// A module with the kernel `probe_law` evaluating `prog` (a law's tape, `law::wgsl`) per case:
@@ -337,6 +567,9 @@ mod tests {
             let law = crate::law::compile(&text, f).unwrap_or_else(|e| panic!("{e}"));
             validate(&law_probe_source(&law.main));
             validate(&law_probe_source(&law.init));
+            let lr = crate::law::LawRef::new(crate::law::intern(f, &text).expect("checks"));
+            validate(&source_for_file(&lr, false));
+            validate(&source_for_file(&lr, true));
         }
     }
 
