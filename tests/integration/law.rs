@@ -363,3 +363,23 @@ fn resume_refuses_a_changed_law_file() {
         "{e:#}"
     );
 }
+
+/// The loop at sea (studies/sea.toml: actuator limits and lags, 20 Hz control with a sample of
+/// delay, noisy sensors, a drawn current): tblf.law and los_pid.law give their presets' outcomes
+/// bit for bit over its first 16 samples (20 s).
+#[test]
+fn law_files_at_sea_give_the_presets_outcomes() {
+    let sea = std::fs::read_to_string(repo("studies/sea.toml")).unwrap();
+    // Section headers at the start of a line (a comment names `[uncertainty]` too).
+    let start = sea.find("\n[[controller]]").unwrap() + 1;
+    let end = sea.find("\n[uncertainty]").unwrap() + 1;
+    let req = sea.find("\n[requirements]").unwrap() + 1;
+    for controllers in [TBLF, LOS_PID] {
+        let text = format!("{}{controllers}\n{}", &sea[..start], &sea[end..req])
+            .replace("samples = 400", "samples = 16")
+            .replace("horizon_s = 60.0", "horizon_s = 20.0");
+        let s = parse_study(&text, &repo("studies/law_sea.toml")).unwrap_or_else(|e| panic!("{e}"));
+        assert!(s.setup(1).sea.sampled() && s.setup(1).sea.sensors());
+        assert!(same_outcomes(&s).0 > 1000);
+    }
+}
