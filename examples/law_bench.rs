@@ -2,29 +2,13 @@
 //! in SIMD packs on one thread (f64 and f32): sample-steps per second over `quick.toml`'s draws,
 //! 200 RK4 steps each. Run with `cargo run --release --example law_bench [instances]`; the numbers
 //! are in docs/performance.md.
-//!
-//! `law_bench --wgsl DIR` writes instead the simulator modules of the shipped law files
-//! (`DIR/sim_law_<law>.wgsl`), for `examples/shader_spirv.rs` and `bench/gpu/shader-stats.sh`'s
-//! tool to measure their registers. Each pair is measured alternately five times, best rate kept.
+//! Each pair is measured alternately five times, best rate kept.
 
 use auvmc::backend::cpu::{CpuBackend, Precision};
 use auvmc::bench::{measure_cpu, BenchConfig};
 use auvmc::study::parse_study;
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    if args.get(1).map(String::as_str) == Some("--wgsl") {
-        let out = std::path::PathBuf::from(args.get(2).expect("--wgsl DIR"));
-        std::fs::create_dir_all(&out).expect("the output directory");
-        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/studies/laws");
-        for name in ["tblf", "los_pid", "pd_ff"] {
-            let text = std::fs::read_to_string(format!("{dir}/{name}.law")).expect("a shipped law");
-            let law = auvmc::law::LawRef::new(auvmc::law::intern(name, &text).expect("checks"));
-            let src = auvmc::backend::gpu::shader::source_for_file(&law, false);
-            std::fs::write(out.join(format!("sim_law_{name}.wgsl")), src).expect("written");
-        }
-        return;
-    }
     let n: u32 = std::env::args()
         .nth(1)
         .and_then(|s| s.parse().ok())

@@ -434,16 +434,38 @@ fn probe_law(@builtin(global_invocation_id) gid: vec3<u32>) {{
     s
 }
 
-/// Every compute module the host builds, by name: the simulator for each law family and the
-/// probe kernels.
+/// The law files shipped in studies/laws/, by module name.
+pub const SHIPPED_LAWS: [(&str, &str); 3] = [
+    (
+        "sim_law_tblf",
+        include_str!("../../../studies/laws/tblf.law"),
+    ),
+    (
+        "sim_law_los_pid",
+        include_str!("../../../studies/laws/los_pid.law"),
+    ),
+    (
+        "sim_law_pd_ff",
+        include_str!("../../../studies/laws/pd_ff.law"),
+    ),
+];
+
+/// Every compute module the host builds, by name: the simulator for each law family, the
+/// probe kernels, and the modules of the shipped law files (a law file's module is built for
+/// its text and parameters: these are the examples `bench/gpu/shader-stats.sh` measures).
 pub fn modules() -> Vec<(&'static str, String)> {
-    vec![
+    let mut m = vec![
         ("sim", source()),
         ("sim_lift", source_for(LAW_PATTERN, true)),
         ("sim_los_pid", source_for(LAW_LOS_PID, false)),
         ("sim_los_pid_lift", source_for(LAW_LOS_PID, true)),
         ("probe", probe_source()),
-    ]
+    ];
+    for (name, text) in SHIPPED_LAWS {
+        let law = crate::law::intern(name, text).expect("a shipped law checks");
+        m.push((name, source_for_file(&crate::law::LawRef::new(law), false)));
+    }
+    m
 }
 
 /// What the host asks of wgpu's shader translation on a hardware GPU (passed to
