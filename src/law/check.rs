@@ -322,6 +322,43 @@ pub fn check(stmts: &[Stmt], end: Span) -> Result<Law, Vec<LawError>> {
         init: None,
         reads_state: &reads_state,
     };
+    // The tape in the order of the file (each value's dependencies first): a value is then made
+    // near where it is used, which keeps few values live at once in the generated WGSL (what a
+    // GPU allocates registers for). The roots are gathered below in the IR's order; lowering an
+    // expression again finds the same registers.
+    for st in stmts {
+        if let Stmt::Def {
+            kind, name, expr, ..
+        } = st
+        {
+            match kind {
+                StmtKind::Let => {
+                    if let Some((What::Let(i), _)) = names.get(name.as_str()) {
+                        cx.lower_let(*i);
+                    }
+                }
+                StmtKind::State => {}
+                StmtKind::Breach => {
+                    if CHANNELS.contains(&name.as_str()) {
+                        cx.cond(expr, "a breach");
+                    }
+                }
+                StmtKind::Out => {
+                    if OUTPUTS.contains(&name.as_str()) {
+                        cx.num(expr, "an output");
+                    }
+                }
+                StmtKind::Der | StmtKind::OnSample => {
+                    let what = if *kind == StmtKind::Der {
+                        "a state's derivative"
+                    } else {
+                        "a state's update"
+                    };
+                    cx.num(expr, what);
+                }
+            }
+        }
+    }
     for &i in &order {
         cx.lower_let(i);
     }
