@@ -17,6 +17,7 @@ pub mod cluster;
 pub mod control;
 pub mod cpu;
 pub mod engine;
+pub mod law;
 pub mod markdown;
 pub mod model;
 pub mod output;

@@ -30,7 +30,7 @@ use crate::backend::{Backend, BackendError, BatchResult, TraceRequest};
 use crate::sim::{Instance, Setup};
 use std::ops::Range;
 use std::sync::atomic::{AtomicU32, Ordering};
-use std::sync::{Mutex, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 use wgpu::util::DeviceExt;
 
@@ -114,6 +114,10 @@ pub struct GpuBackend {
     /// each compiled when a batch first needs it: [`VARIANTS`] in order.
     variants: [OnceLock<Result<[wgpu::ComputePipeline; 3], String>>; 3],
     probe: OnceLock<Result<Probe, String>>,
+    /// `init`, `step_chunk`, `step_chunk_sampled` of each law-file module built so far
+    /// (`shader::source_for_file`), by its source.
+    #[allow(clippy::type_complexity)]
+    law_kernels: Mutex<Vec<(String, Arc<[wgpu::ComputePipeline; 3]>)>>,
     config: DispatchConfig,
     /// An edit of every simulator module's source ([`GpuBackend::with_source_patch`]; `None`:
     /// the shaders as they are).
@@ -266,6 +270,7 @@ impl GpuBackend {
             step_sampled,
             variants: Default::default(),
             probe: OnceLock::new(),
+            law_kernels: Mutex::new(Vec::new()),
             config,
             patch: None,
             loop_cap: AtomicU32::new(MAX_STEPS_PER_DISPATCH),
@@ -309,6 +314,7 @@ impl GpuBackend {
             step_sampled: self.step_sampled.clone(),
             variants: Default::default(),
             probe: OnceLock::new(),
+            law_kernels: Mutex::new(Vec::new()),
             config,
             patch: self.patch,
             loop_cap: AtomicU32::new(MAX_STEPS_PER_DISPATCH),
@@ -459,9 +465,11 @@ impl GpuBackend {
             })
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn run_batch(
         &self,
         setup: &SetupGpu,
+        file: Option<crate::law::LawRef>,
         instances: &[Instance<f64>],
         trace_of: &[Option<u32>],
         out: &mut BatchResult,
@@ -471,7 +479,14 @@ impl GpuBackend {
         let q = &self.gpu.queue;
         let n = instances.len();
         let lift = instances.iter().any(|i| i.vehicle.has_lift());
-        let kernels = self.kernels(setup.law, lift)?;
+        let file_kernels = match &file {
+            Some(l) => Some(self.file_kernels(l, lift)?),
+            None => None,
+        };
+        let kernels = match &file_kernels {
+            Some(k) => [&k[0], &k[1], &k[2]],
+            None => self.kernels(setup.law, lift)?,
+        };
         let mut setup = *setup;
         let mut slots = Vec::new();
         let packed: Vec<InstanceGpu> = instances
@@ -735,6 +750,34 @@ impl GpuBackend {
         }
     }
 
+    /// The kernels of a law-file controller's module (its law and parameter values baked in),
+    /// built at its first use.
+    fn file_kernels(
+        &self,
+        law: &crate::law::LawRef,
+        lift: bool,
+    ) -> Result<Arc<[wgpu::ComputePipeline; 3]>, BackendError> {
+        let src = shader::source_for_file(law, lift);
+        let mut cache = self.law_kernels.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, k)) = cache.iter().find(|(s, _)| *s == src) {
+            return Ok(k.clone());
+        }
+        let d = &self.gpu.device;
+        let k = scoped(d, || {
+            Ok(module_pipelines(
+                d,
+                shader::runtime_checks(self.gpu.info.device_type),
+                &format!("auvmc sim law file {} lift {lift}", law.compiled.file),
+                src.clone(),
+                &self.layout,
+                ["init", "step_chunk", "step_chunk_sampled"],
+            ))
+        })?;
+        let k = Arc::new(k);
+        cache.push((src, k.clone()));
+        Ok(k)
+    }
+
     fn probe(&self) -> Result<&Probe, BackendError> {
         let d = &self.gpu.device;
         let p = self.probe.get_or_init(|| {
@@ -805,6 +848,72 @@ impl GpuBackend {
         Ok(bytemuck::pod_collect_to_vec(&bytes))
     }
 
+    /// Self-test of the law back end: `prog` (a law's tape) compiled to WGSL
+    /// ([`shader::law_probe_source`]) and evaluated on the device for each case of `cases`
+    /// (`N_INPUTS + MAX_PARAMS + MAX_STATES` numbers each: inputs, parameters, states); gives the
+    /// roots of every case in turn.
+    pub fn probe_law(
+        &self,
+        prog: &crate::law::ir::Program,
+        cases: &[f32],
+    ) -> Result<Vec<f32>, BackendError> {
+        use crate::law::{MAX_PARAMS, MAX_STATES, N_INPUTS};
+        let _guard = self.lock.lock().unwrap_or_else(|e| e.into_inner());
+        let stride = N_INPUTS + MAX_PARAMS + MAX_STATES;
+        let n_cases = cases.len() / stride;
+        let n_out = prog.roots.len().max(1);
+        if n_cases == 0 {
+            return Ok(Vec::new());
+        }
+        let d = &self.gpu.device;
+        let size = (n_cases * n_out * 4) as u64;
+        let (enc, out) = scoped(d, || {
+            let (layout, [pipeline]) = compute_kernels(
+                d,
+                shader::runtime_checks(self.gpu.info.device_type),
+                "auvmc law probe",
+                shader::law_probe_source(prog),
+                &[storage_entry(6, true), storage_entry(7, false)],
+                ["probe_law"],
+            );
+            let inp = self.storage(
+                "auvmc law probe in",
+                bytemuck::cast_slice(&cases[..n_cases * stride]),
+                wgpu::BufferUsages::empty(),
+            );
+            let out = d.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("auvmc law probe out"),
+                size,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            });
+            let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("auvmc law probe"),
+                layout: &layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 6,
+                        resource: inp.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 7,
+                        resource: out.as_entire_binding(),
+                    },
+                ],
+            });
+            let mut enc = d.create_command_encoder(&Default::default());
+            {
+                let mut pass = enc.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&pipeline);
+                pass.set_bind_group(0, &bind, &[]);
+                pass.dispatch_workgroups((n_cases as u32).div_ceil(shader::WORKGROUP_SIZE), 1, 1);
+            }
+            Ok((enc, out))
+        })?;
+        let bytes = self.submit_and_read(enc, &out, size)?;
+        Ok(bytemuck::pod_collect_to_vec(&bytes))
+    }
+
     /// Self-test: Threefry-2x32-20 on the device. Each input is `(key0, key1, counter0,
     /// counter1)`; each output `(word0, word1, bits of unit_open(word0), bits of normal(words))`.
     pub fn probe_rng(&self, input: &[[u32; 4]]) -> Result<Vec<[u32; 4]>, BackendError> {
@@ -849,6 +958,10 @@ impl Backend for GpuBackend {
             return Ok(out);
         }
         let packed = SetupGpu::from_setup(setup);
+        let file = match setup.controller.law {
+            crate::control::Law::File(l) => Some(l),
+            _ => None,
+        };
         // The first request of an index counts, as on the CPU path.
         let trace_of: Vec<Option<u32>> = (0..instances.len())
             .map(|i| {
@@ -861,6 +974,7 @@ impl Backend for GpuBackend {
         for r in self.plan(instances.len(), packed.steps, &trace_of)? {
             self.run_batch(
                 &packed,
+                file,
                 &instances[r.clone()],
                 &trace_of[r.clone()],
                 &mut out,
