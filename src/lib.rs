@@ -20,6 +20,7 @@ pub mod engine;
 pub mod law;
 pub mod markdown;
 pub mod model;
+pub mod names;
 pub mod output;
 pub mod rare;
 pub mod real;

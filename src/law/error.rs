@@ -67,5 +67,5 @@ pub fn did_you_mean<'a>(
     name: &str,
     candidates: impl IntoIterator<Item = &'a str>,
 ) -> Option<String> {
-    crate::study::error::closest(name, candidates).map(|c| format!("did you mean `{c}`?"))
+    crate::names::closest(name, candidates).map(|c| format!("did you mean `{c}`?"))
 }

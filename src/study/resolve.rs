@@ -454,7 +454,8 @@ pub(crate) fn resolve(
                     .hint(suggest(&c.preset, names.iter().copied())));
                 };
                 let law_name = match ctrl.law {
-                    crate::control::Law::Pattern => None,
+                    // A preset is never a law file.
+                    crate::control::Law::Pattern | crate::control::Law::File(_) => None,
                     crate::control::Law::LosPid(_) => Some("los_pid"),
                     crate::control::Law::OpenLoop { .. } => Some("open_loop"),
                 };

@@ -422,7 +422,11 @@ pub fn validation_needed(r: &super::Requirements) -> Option<(u64, String)> {
     }
     // A 95th-percentile requirement is judged on an order-statistic upper bound, which exists
     // once 1 - 0.95^n >= c.
-    if r.max_iae_p95.iter().chain(&r.max_peak_input_p95).any(Option::is_some) {
+    if r.max_iae_p95
+        .iter()
+        .chain(&r.max_peak_input_p95)
+        .any(Option::is_some)
+    {
         let n = ((1.0 - c).ln() / 0.95f64.ln()).ceil().max(1.0) as u64;
         if out.as_ref().is_none_or(|(m, _)| n > *m) {
             out = Some((

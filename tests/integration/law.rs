@@ -353,13 +353,14 @@ fn resume_refuses_a_changed_law_file() {
         s.resolved_toml(),
     )
     .unwrap();
-    let same = auvmc::run::resume_study(&run_dir, &s, &path).unwrap();
+    let same = auvmc::analysis::run::resume_study(&run_dir, &s, &path).unwrap();
     assert_eq!(same.controllers[0].controller, s.controllers[0].controller);
     std::fs::write(dir.join("p.law"), law.replace("-k * u", "-k * u - 1")).unwrap();
     let changed = auvmc::study::load_study(&path).unwrap();
-    let e = auvmc::run::resume_study(&run_dir, &changed, &path).unwrap_err();
+    let e = auvmc::analysis::run::resume_study(&run_dir, &changed, &path).unwrap_err();
     assert!(
-        e.downcast_ref::<auvmc::run::ResumeMismatch>().is_some(),
+        e.downcast_ref::<auvmc::analysis::run::ResumeMismatch>()
+            .is_some(),
         "{e:#}"
     );
 }

@@ -106,6 +106,10 @@ pub fn describe_controller(k: &crate::control::Controller<f64>) -> String {
             fmt_sig(tau[1], 4),
             fmt_sig(tau[2], 4)
         ),
+        crate::control::Law::File(l) => format!(
+            "the law file {} (its parameters and source: Controllers side by side)",
+            l.compiled.file
+        ),
     }
 }
 
