@@ -72,8 +72,8 @@ fn shipped_studies_parse_validate_and_have_no_warnings() {
     for name in &names {
         let s = shipped(name);
         s.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
-        // remus100.toml flies los_pid under the paper's convention on purpose (its comment
-        // says so): that warning, and no other.
+        // remus100.toml, its cross-flow variant and its tuning study fly los_pid under the
+        // paper's convention on purpose (their comments say so): that warning, and no other.
         let w = s.warnings();
         let (paper_los, rest): (Vec<&String>, Vec<&String>) = w
             .iter()
@@ -81,7 +81,14 @@ fn shipped_studies_parse_validate_and_have_no_warnings() {
         assert!(rest.is_empty(), "{name}: {rest:?}");
         assert_eq!(
             paper_los.len(),
-            usize::from(name == "remus100.toml"),
+            usize::from(
+                [
+                    "remus100.toml",
+                    "remus100_crossflow.toml",
+                    "tune_remus100.toml"
+                ]
+                .contains(&name.as_str())
+            ),
             "{name}: {w:?}"
         );
         assert_eq!(
