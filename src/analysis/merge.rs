@@ -254,6 +254,7 @@ pub fn merge(
         command_line,
         controllers: study.controllers.iter().map(|c| c.name.clone()).collect(),
         device: distinct(&|r| r.device.as_str()),
+        law_sha256: study.law_hashes(),
         extra: Extra {
             backend_events: Some(events),
             shards: Some(records),

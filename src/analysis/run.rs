@@ -188,6 +188,7 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
         command_line: opts.command_line.clone(),
         controllers: controllers.clone(),
         device: backend.device(),
+        law_sha256: study.law_hashes(),
         extra: Extra::default(),
         samples: study.samples,
         seed: study.seed,

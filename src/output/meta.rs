@@ -112,6 +112,10 @@ pub struct RunMeta {
     /// What the backend ran on, in words.
     pub device: String,
     pub extra: Extra,
+    /// Controller name -> SHA-256 (hex) of its law file's text, as it ran (the text itself is in
+    /// `study.resolved.toml`); absent when no controller is a law file.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub law_sha256: std::collections::BTreeMap<String, String>,
     pub samples: u32,
     pub seed: u64,
     /// Where the study was read from.
@@ -155,6 +159,7 @@ mod tests {
             seed: 7,
             source: "s.toml".into(),
             study: "s".into(),
+            law_sha256: Default::default(),
             ..RunMeta::default()
         };
         let v: serde_json::Value = serde_json::to_value(&m).unwrap();

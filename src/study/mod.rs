@@ -196,6 +196,18 @@ pub struct Study {
 }
 
 impl Study {
+    /// Controller name -> SHA-256 (hex) of the text of its law file, for every law-file
+    /// controller (run.json records them).
+    pub fn law_hashes(&self) -> std::collections::BTreeMap<String, String> {
+        self.controllers
+            .iter()
+            .filter_map(|c| match &c.controller.law {
+                crate::control::Law::File(l) => Some((c.name.clone(), l.compiled.sha256.clone())),
+                _ => None,
+            })
+            .collect()
+    }
+
     /// The setup of controller `controller` (an index into [`Study::controllers`]).
     pub fn setup(&self, controller: usize) -> Setup<f64> {
         Setup {

@@ -547,3 +547,78 @@ fn the_validation_size_is_the_fewest_runs_that_can_pass() {
         );
     }
 }
+
+#[test]
+fn a_law_files_parameters_are_tuned_like_any_key_and_run_json_has_its_hash() {
+    // studies/custom.toml's pd_ff law file: its surge pole `w_u` tuned on P(leave funnel) (the
+    // key `controller.pd_ff.params.w_u`, within the parameter's declared range); the validation
+    // run's run.json records the SHA-256 of the law text that ran, the text the resolved study
+    // holds.
+    use sha2::Digest;
+    let dir = temp_dir("tune-law");
+    std::fs::create_dir_all(dir.join("laws")).unwrap();
+    for f in ["pd_ff.law", "tblf.law"] {
+        std::fs::copy(format!("studies/laws/{f}"), dir.join("laws").join(f)).unwrap();
+    }
+    let text = std::fs::read_to_string("studies/custom.toml")
+        .unwrap()
+        .replace("samples = 300", "samples = 8")
+        .replace("horizon_s = 60.0", "horizon_s = 10.0");
+    let p = dir.join("custom.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "{text}\n[tune]\ncontroller = \"pd_ff\"\nobjective = \"p_leave_funnel\"\nsamples = 4\nvalidate = 8\nbudget = 8\npopulation = 4\n\n[tune.params]\n\"controller.pd_ff.params.w_u\" = {{ from = 0.1, to = 10.0, scale = \"log\" }}\n"
+        ),
+    )
+    .unwrap();
+    // A range beyond the parameter's declared one is refused at its place.
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        std::fs::read_to_string(&p)
+            .unwrap()
+            .replace("from = 0.1, to = 10.0", "from = 0.1, to = 30.0"),
+    )
+    .unwrap();
+    let r = auvmc(&["validate", bad.to_str().unwrap()]);
+    assert_eq!(
+        r.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let out = dir.join("o");
+    let r = auvmc(&[
+        "tune",
+        p.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--quiet",
+    ]);
+    assert!(
+        matches!(r.status.code(), Some(0 | 1)),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let rows = auvmc::output::tune::read_rows(
+        &out.join("tune.parquet"),
+        &["controller.pd_ff.params.w_u".to_string()],
+    )
+    .unwrap();
+    assert_eq!(rows.len(), 8);
+    assert!(rows.iter().all(|r| (0.1..=10.0).contains(&r.values[0])));
+    // Different gains, different runs: the search moved the law's parameter for real.
+    assert!(rows.iter().any(|r| r.score != rows[0].score), "{rows:?}");
+    let meta: serde_json::Value =
+        serde_json::from_slice(&bytes(&out.join("validation/run.json"))).unwrap();
+    let law = std::fs::read_to_string(dir.join("laws/pd_ff.law")).unwrap();
+    let want: String = sha2::Sha256::digest(law.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    assert_eq!(meta["law_sha256"]["pd_ff"], want.as_str(), "{meta}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

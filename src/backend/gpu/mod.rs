@@ -715,15 +715,11 @@ impl GpuBackend {
         Ok(())
     }
 
-    /// `init`, `step_chunk`, `step_chunk_sampled` for a setup of law `law` (`SetupGpu::law`): the
-    /// LOS + PID law's own module, built at its first use, or the pattern's.
-    /// The kernels for a batch of `law` whose plant has the lift terms or not (`lift`).
+    /// `init`, `step_chunk`, `step_chunk_sampled` for a setup of law `law` (`SetupGpu::law`) whose
+    /// plant has the lift terms or not (`lift`): the module of the law's family
+    /// ([`shader::family`]), built at its first use.
     fn kernels(&self, law: u32, lift: bool) -> Result<[&wgpu::ComputePipeline; 3], BackendError> {
-        let law = if law == LAW_LOS_PID {
-            LAW_LOS_PID
-        } else {
-            LAW_PATTERN
-        };
+        let law = shader::family(law);
         let Some(v) = VARIANTS.iter().position(|&b| b == (law, lift)) else {
             return Ok([&self.init, &self.step, &self.step_sampled]);
         };

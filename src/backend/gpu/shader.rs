@@ -135,6 +135,18 @@ pub fn source() -> String {
     source_for(LAW_PATTERN, false)
 }
 
+/// The module family that runs a setup of law code `law` (`SetupGpu::law`): the LOS + PID
+/// baseline's own module, or the pattern's (which also runs the open-loop law). A law file has
+/// modules of its own ([`source_for_file`]). The one place the family is chosen: the backend
+/// picks its kernels by it and [`source_for`] builds them for it.
+pub fn family(law: u32) -> u32 {
+    if law == LAW_LOS_PID {
+        LAW_LOS_PID
+    } else {
+        LAW_PATTERN
+    }
+}
+
 /// The simulator's WGSL source built for one law family, `LAW_LOS_PID` (the LOS + PID baseline
 /// alone) or any other code (the pattern and the open-loop law), with or without the plant's lift
 /// terms (`Vehicle::has_lift`; a batch where every lift coefficient is 0 runs the module without,
@@ -142,12 +154,7 @@ pub fn source() -> String {
 /// `LAW_BUILD` and `LIFT_BUILD`, so each kernel holds one law and one plant and its registers
 /// are allocated for them.
 pub fn source_for(law_build: u32, lift: bool) -> String {
-    let build = if law_build == LAW_LOS_PID {
-        LAW_LOS_PID
-    } else {
-        LAW_PATTERN
-    };
-    let mut s = assemble(&PARTS, build, lift);
+    let mut s = assemble(&PARTS, family(law_build), lift);
     s.push_str("\n// ---- law-file stubs (src/backend/gpu/shader.rs, law_file_part) ----\n\n");
     s.push_str(&law_file_part(None));
     s
