@@ -311,7 +311,7 @@ pub fn set_keys(
     Ok(s)
 }
 
-type Span = std::ops::Range<usize>;
+pub(crate) type Span = std::ops::Range<usize>;
 
 /// Reads `[sweep]` from the parsed document and checks it against `study` (which it is then
 /// attached to): every error at its key or value, with a hint.
@@ -399,11 +399,12 @@ pub(crate) fn attach(
     Ok(study)
 }
 
-type ErrFn<'a> = dyn Fn(ErrorKind, &Span, String, Option<String>) -> StudyError + 'a;
+pub(crate) type ErrFn<'a> = dyn Fn(ErrorKind, &Span, String, Option<String>) -> StudyError + 'a;
 
 const RANGE_KEYS: [&str; 5] = ["from", "to", "steps", "scale", "values"];
 
-fn number(v: &toml::Spanned<toml::de::DeValue<'_>>) -> Option<f64> {
+/// A TOML integer or float as f64 (`None` for anything else).
+pub(crate) fn number(v: &toml::Spanned<toml::de::DeValue<'_>>) -> Option<f64> {
     match v.get_ref() {
         toml::de::DeValue::Integer(_) | toml::de::DeValue::Float(_) => {
             serde::Deserialize::deserialize(toml::de::ValueDeserializer::from(v.clone())).ok()
@@ -505,38 +506,49 @@ fn list(
     Ok(values)
 }
 
+/// Checks the keys of a range table `t` (of key `name`) against `allowed` and reads its `scale`
+/// (`true`: log; default linear), every error at its place, prefixed by `what` (`[sweep]`,
+/// `[tune]`).
+pub(crate) fn range_scale(
+    t: &toml::de::DeTable<'_>,
+    name: &str,
+    allowed: &[&str],
+    what: &str,
+    err: &ErrFn,
+) -> Result<bool, StudyError> {
+    for (k, _) in t.iter() {
+        let key = k.get_ref().as_ref();
+        if !allowed.contains(&key) {
+            return Err(err(
+                ErrorKind::UnknownKey,
+                &k.span(),
+                format!("{what} `{name}`: unknown key `{key}` in a range"),
+                Some(suggest(key, allowed.iter().copied())),
+            ));
+        }
+    }
+    match t.get_key_value("scale") {
+        None => Ok(false),
+        Some((_, v)) => match v.get_ref().as_str() {
+            Some("linear") => Ok(false),
+            Some("log") => Ok(true),
+            _ => Err(err(
+                ErrorKind::UnknownName,
+                &v.span(),
+                format!("{what} `{name}`: scale must be \"linear\" or \"log\""),
+                v.get_ref().as_str().map(|s| suggest(s, ["linear", "log"])),
+            )),
+        },
+    }
+}
+
 fn range(
     t: &toml::de::DeTable<'_>,
     name: &str,
     span: &Span,
     err: &ErrFn,
 ) -> Result<SweepAxis, StudyError> {
-    for (k, _) in t.iter() {
-        let key = k.get_ref().as_ref();
-        if !RANGE_KEYS.contains(&key) {
-            return Err(err(
-                ErrorKind::UnknownKey,
-                &k.span(),
-                format!("[sweep] `{name}`: unknown key `{key}` in a range"),
-                Some(suggest(key, RANGE_KEYS)),
-            ));
-        }
-    }
-    let log = match t.get_key_value("scale") {
-        None => false,
-        Some((_, v)) => match v.get_ref().as_str() {
-            Some("linear") => false,
-            Some("log") => true,
-            _ => {
-                return Err(err(
-                    ErrorKind::UnknownName,
-                    &v.span(),
-                    format!("[sweep] `{name}`: scale must be \"linear\" or \"log\""),
-                    v.get_ref().as_str().map(|s| suggest(s, ["linear", "log"])),
-                ))
-            }
-        },
-    };
+    let log = range_scale(t, name, &RANGE_KEYS, "[sweep]", err)?;
     if let Some((_, v)) = t.get_key_value("values") {
         if t.contains_key("from") || t.contains_key("to") || t.contains_key("steps") {
             return Err(err(

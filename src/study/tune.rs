@@ -148,7 +148,7 @@ impl<'de> serde::Deserialize<'de> for Objective {
     }
 }
 
-type Span = std::ops::Range<usize>;
+use super::sweep::Span;
 
 const TUNE_KEYS: [&str; 7] = [
     "controller",
@@ -489,16 +489,7 @@ fn whole(v: &toml::Spanned<toml::de::DeValue<'_>>) -> Option<u64> {
     }
 }
 
-fn number(v: &toml::Spanned<toml::de::DeValue<'_>>) -> Option<f64> {
-    match v.get_ref() {
-        toml::de::DeValue::Integer(_) | toml::de::DeValue::Float(_) => {
-            serde::Deserialize::deserialize(toml::de::ValueDeserializer::from(v.clone())).ok()
-        }
-        _ => None,
-    }
-}
-
-type ErrFn<'a> = dyn Fn(ErrorKind, &Span, String, Option<String>) -> StudyError + 'a;
+use super::sweep::{number, ErrFn};
 
 /// The ranges of `params` (a nested table whose leaves are `{ from, to, scale }`), each with the
 /// spans of its key, `from` and `to`.
@@ -543,32 +534,7 @@ fn range(
     span: &Span,
     err: &ErrFn,
 ) -> Result<(TuneParam, Span, Span, Span), StudyError> {
-    for (k, _) in t.iter() {
-        let key = k.get_ref().as_ref();
-        if !RANGE_KEYS.contains(&key) {
-            return Err(err(
-                ErrorKind::UnknownKey,
-                &k.span(),
-                format!("[tune] `{name}`: unknown key `{key}` in a range"),
-                Some(suggest(key, RANGE_KEYS)),
-            ));
-        }
-    }
-    let log = match t.get_key_value("scale") {
-        None => false,
-        Some((_, v)) => match v.get_ref().as_str() {
-            Some("linear") => false,
-            Some("log") => true,
-            _ => {
-                return Err(err(
-                    ErrorKind::UnknownName,
-                    &v.span(),
-                    format!("[tune] `{name}`: scale must be \"linear\" or \"log\""),
-                    v.get_ref().as_str().map(|s| suggest(s, ["linear", "log"])),
-                ))
-            }
-        },
-    };
+    let log = super::sweep::range_scale(t, name, &RANGE_KEYS, "[tune]", err)?;
     let get = |key: &str| -> Result<(f64, Span), StudyError> {
         match t.get_key_value(key) {
             None => Err(err(
