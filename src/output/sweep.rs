@@ -161,6 +161,11 @@ pub fn requirement_ids(study: &Study) -> Vec<String> {
         }
     }
     for ch in crate::channels::ErrorChannel::ALL {
+        if r.max_settling_p95_bound_s[ch.index()].is_some() {
+            ids.push(format!("max_settling_p95_bound_s.{}", ch.name()));
+        }
+    }
+    for ch in crate::channels::ErrorChannel::ALL {
         if r.max_iae_p95[ch.index()].is_some() {
             ids.push(format!("max_iae_p95.{}", ch.name()));
         }

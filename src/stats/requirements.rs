@@ -244,7 +244,10 @@ pub fn check_requirements_table(
 }
 
 fn settle_wanted(study: &Study) -> [bool; 3] {
-    std::array::from_fn(|j| study.requirements.max_settling_p95_s[j].is_some())
+    let r = &study.requirements;
+    std::array::from_fn(|j| {
+        r.max_settling_p95_s[j].is_some() || r.max_settling_p95_bound_s[j].is_some()
+    })
 }
 
 fn iae_wanted(study: &Study) -> [bool; 3] {
@@ -334,6 +337,19 @@ fn judge(
                 pass: value < limit,
             }
         };
+        for ch in ErrorChannel::ALL {
+            if let (Some(limit), Some(v)) = (
+                req.max_settling_p95_bound_s[ch.index()],
+                &settle[ch.index()],
+            ) {
+                out.push(bounded(
+                    format!("settling time of {}_e (unsettled = inf)", ch.name()),
+                    " s",
+                    limit,
+                    v,
+                ));
+            }
+        }
         for ch in ErrorChannel::ALL {
             if let (Some(limit), Some(v)) = (req.max_iae_p95[ch.index()], &iae[ch.index()]) {
                 let unit = if ch.index() == 0 { " m s" } else { " rad s" };

@@ -121,6 +121,10 @@ pub struct Requirements {
     /// 95th percentile of the settling time [s] of (rho, theta, psi) must be below these.
     pub max_settling_p95_s: [Option<f64>; 3],
     /// An upper confidence bound (at `confidence`, an order statistic) of the 95th percentile of
+    /// the settling time [s] of (rho, theta, psi), unsettled and stopped runs infinitely slow,
+    /// must be below these.
+    pub max_settling_p95_bound_s: [Option<f64>; 3],
+    /// An upper confidence bound (at `confidence`, an order statistic) of the 95th percentile of
     /// the IAE of (rho [m s], theta, psi [rad s]) must be below these.
     pub max_iae_p95: [Option<f64>; 3],
     /// The same of the peak |input| the plant received, (tau_u [N], tau_q, tau_r [N m]).
@@ -138,6 +142,7 @@ impl Requirements {
         self.max_p_leave_funnel.is_some()
             || self.max_p_breach_or_diverge.is_some()
             || self.max_settling_p95_s.iter().any(|x| x.is_some())
+            || self.max_settling_p95_bound_s.iter().any(|x| x.is_some())
             || self.max_iae_p95.iter().any(|x| x.is_some())
             || self.max_peak_input_p95.iter().any(|x| x.is_some())
     }

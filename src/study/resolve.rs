@@ -682,6 +682,7 @@ pub(crate) fn resolve(
     // [requirements]
     let r = f.requirements.clone().unwrap_or_default();
     let settle = r.max_settling_p95_s.unwrap_or_default();
+    let settle_bound = r.max_settling_p95_bound_s.unwrap_or_default();
     let iae = r.max_iae_p95.unwrap_or_default();
     let peak = r.max_peak_input_p95.unwrap_or_default();
     let requirements = Requirements {
@@ -690,6 +691,7 @@ pub(crate) fn resolve(
         max_p_breach_or_diverge: r.max_p_breach_or_diverge,
         sequential: r.sequential.unwrap_or(false),
         max_settling_p95_s: [settle.rho, settle.theta, settle.psi],
+        max_settling_p95_bound_s: [settle_bound.rho, settle_bound.theta, settle_bound.psi],
         max_iae_p95: [iae.rho, iae.theta, iae.psi],
         max_peak_input_p95: [peak.tau_u, peak.tau_q, peak.tau_r],
         controllers: r.controllers.unwrap_or_else(|| {

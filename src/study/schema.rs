@@ -683,6 +683,10 @@ pub struct RequirementsSection {
     pub sequential: Option<bool>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_settling_p95_s: Option<SettlingSpec>,
+    /// Per channel: the 95th percentile of the settling time [s] must be below this, shown at the
+    /// study's confidence by an order statistic.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_settling_p95_bound_s: Option<SettlingSpec>,
     /// Per channel: the 95th percentile of the IAE (integral of |error|) must be below this,
     /// shown at the study's confidence by an order statistic.
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -422,8 +422,9 @@ pub fn validation_needed(r: &super::Requirements) -> Option<(u64, String)> {
     }
     // A 95th-percentile requirement is judged on an order-statistic upper bound, which exists
     // once 1 - 0.95^n >= c.
-    if r.max_iae_p95
+    if r.max_settling_p95_bound_s
         .iter()
+        .chain(&r.max_iae_p95)
         .chain(&r.max_peak_input_p95)
         .any(Option::is_some)
     {
@@ -459,6 +460,7 @@ pub fn fixed_study(
         r.max_p_leave_funnel = None;
         r.max_p_breach_or_diverge = None;
         r.max_settling_p95_s = [None; 3];
+        r.max_settling_p95_bound_s = [None; 3];
         r.max_iae_p95 = [None; 3];
         r.max_peak_input_p95 = [None; 3];
         r.controllers.clear();

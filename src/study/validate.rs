@@ -798,6 +798,16 @@ fn requirements(s: &Study) -> Result<(), Issue> {
         }
     }
     for (j, ch) in FUNNEL_NAMES.iter().enumerate() {
+        if let Some(x) = r.max_settling_p95_bound_s[j] {
+            positive(
+                p(&["requirements", "max_settling_p95_bound_s", ch]),
+                &format!("requirements.max_settling_p95_bound_s.{ch}"),
+                x,
+                " s",
+            )?;
+        }
+    }
+    for (j, ch) in FUNNEL_NAMES.iter().enumerate() {
         if let Some(x) = r.max_iae_p95[j] {
             positive(
                 p(&["requirements", "max_iae_p95", ch]),
@@ -926,10 +936,11 @@ pub(crate) fn warnings(s: &Study) -> Vec<String> {
     // A percentile bound needs 1 - 0.95^n >= confidence (the largest of n runs as the bound).
     let need = ((1.0 - r.confidence).ln() / 0.95f64.ln()).ceil();
     let quantile_reqs = r.max_iae_p95.iter().any(|x| x.is_some())
-        || r.max_peak_input_p95.iter().any(|x| x.is_some());
+        || r.max_peak_input_p95.iter().any(|x| x.is_some())
+        || r.max_settling_p95_bound_s.iter().any(|x| x.is_some());
     if quantile_reqs && n < need {
         out.push(format!(
-            "requirements.max_iae_p95 / max_peak_input_p95 cannot be shown with {} samples: an upper bound of the 95th percentile at {:.0} % confidence needs at least {need:.0}",
+            "requirements.max_settling_p95_bound_s / max_iae_p95 / max_peak_input_p95 cannot be shown with {} samples: an upper bound of the 95th percentile at {:.0} % confidence needs at least {need:.0}",
             s.samples,
             100.0 * r.confidence
         ));

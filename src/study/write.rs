@@ -196,6 +196,15 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
                 psi: sp,
             },
         ),
+        max_settling_p95_bound_s: r
+            .max_settling_p95_bound_s
+            .iter()
+            .any(|x| x.is_some())
+            .then_some(SettlingSpec {
+                rho: r.max_settling_p95_bound_s[0],
+                theta: r.max_settling_p95_bound_s[1],
+                psi: r.max_settling_p95_bound_s[2],
+            }),
         max_iae_p95: r
             .max_iae_p95
             .iter()

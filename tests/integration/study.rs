@@ -629,6 +629,12 @@ fn out_of_range_values_get_lines() {
         "positive",
     );
     assert_bad(
+        "[requirements]\nmax_settling_p95_bound_s = { theta = 0 }\n",
+        ErrorKind::Invalid,
+        2,
+        "positive",
+    );
+    assert_bad(
         "[disturbance.v]\ngm_sigma = -0.1\n",
         ErrorKind::Invalid,
         2,

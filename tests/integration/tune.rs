@@ -532,6 +532,7 @@ fn the_validation_size_is_the_fewest_runs_that_can_pass() {
             max_p_leave_funnel: None,
             max_p_breach_or_diverge: Some(p),
             max_settling_p95_s: [None; 3],
+            max_settling_p95_bound_s: [None; 3],
             max_iae_p95: [None; 3],
             max_peak_input_p95: [None; 3],
             controllers: Vec::new(),

@@ -351,3 +351,58 @@ fn iae_and_peak_input_quantiles_are_judged_by_an_order_statistic() {
         "{c:?}"
     );
 }
+
+#[test]
+fn a_settling_time_requirement_with_a_confidence_statement_is_an_order_statistic() {
+    // `max_settling_p95_bound_s`: the smallest order statistic X_(k) with P(Bin(n, 0.95) <= k - 1)
+    // >= 95 % bounds the 95th percentile from above; an unsettled run counts as infinitely slow.
+    let mut s = study();
+    s.requirements.max_p_leave_funnel = None;
+    s.requirements.max_p_breach_or_diverge = None;
+    let settled = |n: usize| -> Vec<Outcome> {
+        (1..=n)
+            .map(|t| outcome(Status::Ok, Some(t as f64)))
+            .collect()
+    };
+    let check = |s: &Study, o: &[Outcome]| {
+        find(
+            &check_requirements(s, &rows("tblf", o)),
+            "tblf",
+            "settling time of rho_e (unsettled = inf), 95th percentile <",
+        )
+        .clone()
+    };
+    // 59 runs settled at 1..59 s: 1 - 0.95^59 = 0.952, so the bound is the largest, 59 s.
+    s.requirements.max_settling_p95_bound_s = [Some(59.5), None, None];
+    let c = check(&s, &settled(59));
+    assert_eq!((c.value, c.pass), (59.0, true), "{c:?}");
+    assert_eq!(c.value_name(), "upper bound of the 95th percentile");
+    assert!(c.requirement.contains("order statistic 59 of 59"), "{c:?}");
+    s.requirements.max_settling_p95_bound_s = [Some(59.0), None, None];
+    assert!(
+        !check(&s, &settled(59)).pass,
+        "the bound must be below the limit"
+    );
+    // 58 runs cannot show it (1 - 0.95^58 = 0.949): infinite, fails any limit.
+    s.requirements.max_settling_p95_bound_s = [Some(1e300), None, None];
+    let c = check(&s, &settled(58));
+    assert_eq!((c.value, c.pass), (f64::INFINITY, false), "{c:?}");
+    // 100 runs: the bound is order statistic 99 (P(Bin(100, 0.95) <= 98) = 0.963 >= 0.95,
+    // P(<= 97) = 0.882); the same runs with the 99th unsettled give an infinite bound, while
+    // the plain percentile (max_settling_p95_s) stays finite.
+    let c = check(&s, &settled(100));
+    assert_eq!(c.value, 99.0, "{c:?}");
+    let mut o = settled(100);
+    o[98] = outcome(Status::Ok, None);
+    o[99] = outcome(Status::Ok, None);
+    let c = check(&s, &o);
+    assert_eq!(c.value, f64::INFINITY, "{c:?}");
+    s.requirements.max_settling_p95_s = [Some(1e300), None, None];
+    let plain = find(
+        &check_requirements(&s, &rows("tblf", &o)),
+        "tblf",
+        "settling time of rho_e, 95th percentile",
+    )
+    .clone();
+    assert!(plain.value.is_finite() && plain.pass, "{plain:?}");
+}
