@@ -799,23 +799,40 @@ impl GpuBackend {
             return Ok(Vec::new());
         }
         let p = self.probe()?;
+        let bytes = self.one_pass(
+            "auvmc probe",
+            &p.layout,
+            if rng { &p.rng } else { &p.math },
+            bytemuck::cast_slice(input),
+            (input.len() * 16) as u64,
+            input.len() as u32,
+        )?;
+        Ok(bytemuck::pod_collect_to_vec(&bytes))
+    }
+
+    /// One dispatch of a self-test kernel (`pipeline` of `layout`, binding 6 its input, 7 its
+    /// output of `out_size` bytes) over `threads` threads, and the output read back.
+    fn one_pass(
+        &self,
+        label: &str,
+        layout: &wgpu::BindGroupLayout,
+        pipeline: &wgpu::ComputePipeline,
+        input: &[u8],
+        out_size: u64,
+        threads: u32,
+    ) -> Result<Vec<u8>, BackendError> {
         let d = &self.gpu.device;
-        let size = (input.len() * 16) as u64;
         let (enc, out) = scoped(d, || {
-            let inp = self.storage(
-                "auvmc probe in",
-                bytemuck::cast_slice(input),
-                wgpu::BufferUsages::empty(),
-            );
+            let inp = self.storage(&format!("{label} in"), input, wgpu::BufferUsages::empty());
             let out = d.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("auvmc probe out"),
-                size,
+                label: Some(&format!("{label} out")),
+                size: out_size,
                 usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
                 mapped_at_creation: false,
             });
             let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("auvmc probe"),
-                layout: &p.layout,
+                label: Some(label),
+                layout,
                 entries: &[
                     wgpu::BindGroupEntry {
                         binding: 6,
@@ -830,18 +847,13 @@ impl GpuBackend {
             let mut enc = d.create_command_encoder(&Default::default());
             {
                 let mut pass = enc.begin_compute_pass(&Default::default());
-                pass.set_pipeline(if rng { &p.rng } else { &p.math });
+                pass.set_pipeline(pipeline);
                 pass.set_bind_group(0, &bind, &[]);
-                pass.dispatch_workgroups(
-                    (input.len() as u32).div_ceil(shader::WORKGROUP_SIZE),
-                    1,
-                    1,
-                );
+                pass.dispatch_workgroups(threads.div_ceil(shader::WORKGROUP_SIZE), 1, 1);
             }
             Ok((enc, out))
         })?;
-        let bytes = self.submit_and_read(enc, &out, size)?;
-        Ok(bytemuck::pod_collect_to_vec(&bytes))
+        self.submit_and_read(enc, &out, out_size)
     }
 
     /// Self-test of the law back end: `prog` (a law's tape) compiled to WGSL
@@ -862,51 +874,24 @@ impl GpuBackend {
             return Ok(Vec::new());
         }
         let d = &self.gpu.device;
-        let size = (n_cases * n_out * 4) as u64;
-        let (enc, out) = scoped(d, || {
-            let (layout, [pipeline]) = compute_kernels(
+        let (layout, [pipeline]) = scoped(d, || {
+            Ok(compute_kernels(
                 d,
                 shader::runtime_checks(self.gpu.info.device_type),
                 "auvmc law probe",
                 shader::law_probe_source(prog),
                 &[storage_entry(6, true), storage_entry(7, false)],
                 ["probe_law"],
-            );
-            let inp = self.storage(
-                "auvmc law probe in",
-                bytemuck::cast_slice(&cases[..n_cases * stride]),
-                wgpu::BufferUsages::empty(),
-            );
-            let out = d.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("auvmc law probe out"),
-                size,
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-                mapped_at_creation: false,
-            });
-            let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("auvmc law probe"),
-                layout: &layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 6,
-                        resource: inp.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 7,
-                        resource: out.as_entire_binding(),
-                    },
-                ],
-            });
-            let mut enc = d.create_command_encoder(&Default::default());
-            {
-                let mut pass = enc.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&pipeline);
-                pass.set_bind_group(0, &bind, &[]);
-                pass.dispatch_workgroups((n_cases as u32).div_ceil(shader::WORKGROUP_SIZE), 1, 1);
-            }
-            Ok((enc, out))
+            ))
         })?;
-        let bytes = self.submit_and_read(enc, &out, size)?;
+        let bytes = self.one_pass(
+            "auvmc law probe",
+            &layout,
+            &pipeline,
+            bytemuck::cast_slice(&cases[..n_cases * stride]),
+            (n_cases * n_out * 4) as u64,
+            n_cases as u32,
+        )?;
         Ok(bytemuck::pod_collect_to_vec(&bytes))
     }
 
