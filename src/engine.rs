@@ -81,11 +81,6 @@ impl<'a> Engine<'a> {
         self
     }
 
-    /// The backend asked for (the CPU fallback, if it happened, is in [`Engine::events`]).
-    pub fn backend(&self) -> &dyn Backend {
-        self.primary
-    }
-
     /// Whether the interrupt flag is set: the analysis stops before its next batch.
     pub fn interrupted(&self) -> bool {
         self.interrupt.load(Ordering::SeqCst)

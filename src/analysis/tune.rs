@@ -163,20 +163,18 @@ pub fn judge(outcomes: &[Outcome], objective: Objective, scale: &Scale) -> Judge
                 Status::BarrierBreached | Status::Diverged | Status::InfeasibleAtT0 => None,
                 _ => o.channels[ch.index()].settling_time_s,
             };
-            let mut real: Vec<f64> = outcomes
+            let times: Vec<Option<f64>> = outcomes.iter().map(settle).collect();
+            let mut real: Vec<f64> = times.iter().map(|t| t.unwrap_or(f64::INFINITY)).collect();
+            let mut capped: Vec<f64> = times
                 .iter()
-                .map(|o| settle(o).unwrap_or(f64::INFINITY))
-                .collect();
-            let mut capped: Vec<f64> = outcomes
-                .iter()
-                .map(|o| settle(o).unwrap_or(2.0 * scale.horizon_s))
+                .map(|t| t.unwrap_or(2.0 * scale.horizon_s))
                 .collect();
             real.sort_by(f64::total_cmp);
             capped.sort_by(f64::total_cmp);
             Judged {
                 objective: crate::stats::quantile_linear(&real, 0.95),
                 score: crate::stats::quantile_linear(&capped, 0.95),
-                n_fail: outcomes.iter().filter(|o| settle(o).is_none()).count() as u32,
+                n_fail: times.iter().filter(|t| t.is_none()).count() as u32,
                 n,
             }
         }
@@ -223,8 +221,8 @@ pub fn search(
         seed,
     };
     let mut rows: Vec<TuneRow> = Vec::new();
-    // The judgements of the generation in flight, from `evaluate` to `record`.
-    let judged: std::cell::RefCell<Vec<Judged>> = std::cell::RefCell::new(Vec::new());
+    // The values and judgements of the generation in flight, from `evaluate` to `record`.
+    let judged: std::cell::RefCell<Vec<(Vec<f64>, Judged)>> = std::cell::RefCell::new(Vec::new());
     let objective = spec.objective;
     let result = cmaes::cmaes(
         spec.params.len(),
@@ -234,7 +232,7 @@ pub fn search(
             let j = evaluate(&values)?;
             anyhow::ensure!(j.len() == values.len(), "one judgement per candidate");
             let f = j.iter().map(|x| x.fitness(objective)).collect();
-            *judged.borrow_mut() = j;
+            *judged.borrow_mut() = values.into_iter().zip(j).collect();
             Ok(f)
         },
         |evaluated: &[Evaluated]| {
@@ -242,10 +240,10 @@ pub fn search(
                 .iter()
                 .zip(judged.borrow().iter())
                 .enumerate()
-                .map(|(k, (e, j))| TuneRow {
+                .map(|(k, (e, (values, j)))| TuneRow {
                     generation: e.generation as u32,
                     candidate: k as u32,
-                    values: values_at(spec, &e.z),
+                    values: values.clone(),
                     objective: j.objective,
                     score: j.score,
                     n_fail: j.n_fail,
@@ -344,7 +342,8 @@ pub fn tune(study: &Study, backend: &dyn Backend, opts: &TuneOptions) -> Result<
     );
     let mut generation = 0u32;
     let mut all: Vec<TuneRow> = Vec::new();
-    let mut best_so_far = f64::INFINITY;
+    // The best row so far (the first of equal fitness), for the line of every generation.
+    let mut best: Option<TuneRow> = None;
     let searched = search(
         &spec,
         study.seed,
@@ -376,19 +375,13 @@ pub fn tune(study: &Study, backend: &dyn Backend, opts: &TuneOptions) -> Result<
         |rows| {
             all.extend_from_slice(rows);
             write_rows(&parquet, &keys, &all)?;
-            let gen_best = rows
-                .iter()
-                .map(|r| Judged::of_row(r).fitness(spec.objective))
-                .fold(f64::INFINITY, f64::min);
-            best_so_far = best_so_far.min(gen_best);
-            let best = all
-                .iter()
-                .min_by(|a, b| {
-                    Judged::of_row(a)
-                        .fitness(spec.objective)
-                        .total_cmp(&Judged::of_row(b).fitness(spec.objective))
-                })
-                .expect("a generation has candidates");
+            let fitness = |r: &TuneRow| Judged::of_row(r).fitness(spec.objective);
+            for r in rows {
+                if best.as_ref().is_none_or(|b| fitness(r) < fitness(b)) {
+                    best = Some(r.clone());
+                }
+            }
+            let best = best.as_ref().expect("a generation has candidates");
             let line = format!(
                 "tune: generation {} ({} candidates): best {} = {} (score {:.4})",
                 rows[0].generation,
@@ -404,16 +397,18 @@ pub fn tune(study: &Study, backend: &dyn Backend, opts: &TuneOptions) -> Result<
             Ok(())
         },
     );
+    // What an interrupted tune gives, after `candidates` judged candidates.
+    let interrupted = |candidates: usize| TuneResult {
+        dir: dir.clone(),
+        interrupted: true,
+        candidates,
+        report: None,
+    };
     let searched = match searched {
         Ok(s) => s,
         Err(e) if e.downcast_ref::<Interrupted>().is_some() => {
             engine.borrow().finish();
-            return Ok(TuneResult {
-                dir,
-                interrupted: true,
-                candidates: all.len(),
-                report: None,
-            });
+            return Ok(interrupted(all.len()));
         }
         Err(e) => return Err(e),
     };
@@ -426,39 +421,14 @@ pub fn tune(study: &Study, backend: &dyn Backend, opts: &TuneOptions) -> Result<
     // Validation: the tuned values and the study's own, on the same fresh samples.
     let vseed = study.seed.wrapping_add(1);
     let own: Vec<f64> = own_values(study, &keys)?;
-    let validation = validate(
-        study,
-        &spec,
-        &best.values,
-        vseed,
-        &dir.join(VALIDATION_DIR),
-        backend,
-        opts,
-    )?;
-    let Some(validation) = validation else {
-        return Ok(TuneResult {
-            dir,
-            interrupted: true,
-            candidates: searched.rows.len(),
-            report: None,
-        });
+    let run = |values: &[f64], sub: &str| {
+        validate(study, &spec, values, vseed, &dir.join(sub), backend, opts)
     };
-    let baseline = validate(
-        study,
-        &spec,
-        &own,
-        vseed,
-        &dir.join(BASELINE_DIR),
-        backend,
-        opts,
-    )?;
-    let Some(baseline) = baseline else {
-        return Ok(TuneResult {
-            dir,
-            interrupted: true,
-            candidates: searched.rows.len(),
-            report: None,
-        });
+    let Some(validation) = run(&best.values, VALIDATION_DIR)? else {
+        return Ok(interrupted(searched.rows.len()));
+    };
+    let Some(baseline) = run(&own, BASELINE_DIR)? else {
+        return Ok(interrupted(searched.rows.len()));
     };
     let conf = study.requirements.confidence;
     let training = estimate(
@@ -470,14 +440,6 @@ pub fn tune(study: &Study, backend: &dyn Backend, opts: &TuneOptions) -> Result<
     );
     let named = |v: &[f64]| -> BTreeMap<String, f64> {
         keys.iter().cloned().zip(v.iter().copied()).collect()
-    };
-    let validation = ValidationRun {
-        values: named(&best.values),
-        ..validation
-    };
-    let baseline = ValidationRun {
-        values: named(&own),
-        ..baseline
     };
     let verdict = match validation.requirements_pass {
         None => "none stated",
@@ -562,7 +524,6 @@ fn estimate(objective: Objective, value: f64, n_fail: u64, n: u64, conf: f64) ->
 
 /// Runs `values` of the tuned keys on the validation samples into `dir` (resuming a run left
 /// there), and its estimate and verdict; `None` when interrupted.
-#[allow(clippy::too_many_arguments)]
 fn validate(
     study: &Study,
     spec: &TuneSpec,
@@ -573,12 +534,10 @@ fn validate(
     opts: &TuneOptions,
 ) -> Result<Option<ValidationRun>> {
     let s = fixed_study(study, spec, values, spec.validate, seed)?;
-    let complete = crate::output::meta::RunMeta::read(dir)
-        .is_some_and(|m| m.status == crate::output::meta::RunStatus::Complete);
-    let requirements = if complete {
-        crate::output::meta::RunMeta::read(dir)
-            .and_then(|m| m.extra.requirements)
-            .unwrap_or_default()
+    let done = crate::output::meta::RunMeta::read(dir)
+        .filter(|m| m.status == crate::output::meta::RunStatus::Complete);
+    let requirements = if let Some(m) = done {
+        m.extra.requirements.unwrap_or_default()
     } else {
         let started = dir.join(STUDY_RESOLVED).is_file();
         let res = run_study(
@@ -615,7 +574,12 @@ fn validate(
         study.requirements.confidence,
     );
     Ok(Some(ValidationRun {
-        values: BTreeMap::new(),
+        values: spec
+            .params
+            .iter()
+            .map(|p| p.key.clone())
+            .zip(values.iter().copied())
+            .collect(),
         estimate: e,
         dir: dir
             .file_name()
