@@ -137,14 +137,37 @@ pub struct Requirements {
 }
 
 impl Requirements {
+    /// The fewest runs with which `P < p` can be shown at `confidence` (the one-sided upper
+    /// Clopper-Pearson limit below `p` with no failure at all): with none in `n` runs that limit
+    /// is `1 - (1 - c)^(1/n)`, below `p` exactly when `n > ln(1 - c) / ln(1 - p)`.
+    pub fn runs_to_show_below(p: f64, confidence: f64) -> u64 {
+        if p >= 1.0 {
+            return 1;
+        }
+        ((1.0 - confidence).ln() / (1.0 - p).ln()).floor() as u64 + 1
+    }
+
+    /// The fewest runs for which an order-statistic upper bound of the 95th percentile exists at
+    /// `confidence`: `1 - 0.95^n >= c` (the largest of `n` runs is then the bound).
+    pub fn runs_to_bound_p95(confidence: f64) -> u64 {
+        ((1.0 - confidence).ln() / 0.95f64.ln()).ceil().max(1.0) as u64
+    }
+
+    /// Whether a 95th-percentile requirement judged on such a bound is set.
+    pub fn has_p95_bounds(&self) -> bool {
+        self.max_settling_p95_bound_s
+            .iter()
+            .chain(&self.max_iae_p95)
+            .chain(&self.max_peak_input_p95)
+            .any(Option::is_some)
+    }
+
     /// Whether any criterion is set.
     pub fn any(&self) -> bool {
         self.max_p_leave_funnel.is_some()
             || self.max_p_breach_or_diverge.is_some()
             || self.max_settling_p95_s.iter().any(|x| x.is_some())
-            || self.max_settling_p95_bound_s.iter().any(|x| x.is_some())
-            || self.max_iae_p95.iter().any(|x| x.is_some())
-            || self.max_peak_input_p95.iter().any(|x| x.is_some())
+            || self.has_p95_bounds()
     }
 }
 

@@ -409,26 +409,13 @@ pub fn validation_needed(r: &super::Requirements) -> Option<(u64, String)> {
         (r.max_p_breach_or_diverge, "P(breach or diverge)"),
     ] {
         let Some(p) = limit else { continue };
-        // With no failure in n runs the one-sided upper limit is 1 - (1 - c)^(1/n), below p
-        // exactly when n > ln(1 - c) / ln(1 - p).
-        let n = if p >= 1.0 {
-            1
-        } else {
-            ((1.0 - c).ln() / (1.0 - p).ln()).floor() as u64 + 1
-        };
+        let n = super::Requirements::runs_to_show_below(p, c);
         if out.as_ref().is_none_or(|(m, _)| n > *m) {
             out = Some((n, format!("{name} < {p} at {}% confidence", c * 100.0)));
         }
     }
-    // A 95th-percentile requirement is judged on an order-statistic upper bound, which exists
-    // once 1 - 0.95^n >= c.
-    if r.max_settling_p95_bound_s
-        .iter()
-        .chain(&r.max_iae_p95)
-        .chain(&r.max_peak_input_p95)
-        .any(Option::is_some)
-    {
-        let n = ((1.0 - c).ln() / 0.95f64.ln()).ceil().max(1.0) as u64;
+    if r.has_p95_bounds() {
+        let n = super::Requirements::runs_to_bound_p95(c);
         if out.as_ref().is_none_or(|(m, _)| n > *m) {
             out = Some((
                 n,

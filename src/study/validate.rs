@@ -923,24 +923,20 @@ pub(crate) fn warnings(s: &Study) -> Vec<String> {
     ] {
         if let Some(x) = v {
             if best_ucl >= x {
-                let need = (alpha_half.ln() / (1.0 - x).ln()).ceil();
+                let need = super::Requirements::runs_to_show_below(x, r.confidence);
                 out.push(format!(
                     "requirements.{k} = {x} cannot hold with {} samples: even with no failure the one-sided {:.0} % upper Clopper-Pearson \
-                     limit is {best_ucl:.4}; at least {need:.0} samples are needed",
+                     limit is {best_ucl:.4}; at least {need} samples are needed",
                     s.samples,
                     100.0 * r.confidence
                 ));
             }
         }
     }
-    // A percentile bound needs 1 - 0.95^n >= confidence (the largest of n runs as the bound).
-    let need = ((1.0 - r.confidence).ln() / 0.95f64.ln()).ceil();
-    let quantile_reqs = r.max_iae_p95.iter().any(|x| x.is_some())
-        || r.max_peak_input_p95.iter().any(|x| x.is_some())
-        || r.max_settling_p95_bound_s.iter().any(|x| x.is_some());
-    if quantile_reqs && n < need {
+    let need = super::Requirements::runs_to_bound_p95(r.confidence);
+    if r.has_p95_bounds() && (s.samples as u64) < need {
         out.push(format!(
-            "requirements.max_settling_p95_bound_s / max_iae_p95 / max_peak_input_p95 cannot be shown with {} samples: an upper bound of the 95th percentile at {:.0} % confidence needs at least {need:.0}",
+            "requirements.max_settling_p95_bound_s / max_iae_p95 / max_peak_input_p95 cannot be shown with {} samples: an upper bound of the 95th percentile at {:.0} % confidence needs at least {need}",
             s.samples,
             100.0 * r.confidence
         ));
