@@ -77,7 +77,7 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
             // `run_sampled`: the start from the measured state, channel by channel where it is
             // finite (a measured start outside a funnel keeps the true state's and breaches).
             var xm = *x;
-            init_controller(eta_m, nu_m, &xm);
+            init_controller(inst, eta_m, nu_m, &xm);
             for (var c = STATE_ALPHA_C; c < STATE_N; c = c + 1u) {
                 if (is_finite(xm[c])) {
                     (*x)[c] = xm[c];

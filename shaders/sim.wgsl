@@ -197,9 +197,9 @@ fn dynamics_at(inst: u32, tt: TimeTerms, gm: array<f32, DIST_CHANNELS>, x: array
 // `init_controller`: the controller's states in `x` started from the pose `eta` and velocities
 // `nu` it reads at t = 0 (true or measured): alpha_c(0) = alpha_m(0), the estimates at their
 // initial values.
-fn init_controller(eta: array<f32, 5>, nu: array<f32, 5>, x: ptr<function, array<f32, STATE_N>>) {
+fn init_controller(inst: u32, eta: array<f32, 5>, nu: array<f32, 5>, x: ptr<function, array<f32, STATE_N>>) {
     if (LAW_BUILD == LAW_FILE) {
-        law_file_init(eta, nu, x);
+        law_file_init(inst, eta, nu, x);
     }
     if (setup.law == LAW_PATTERN) {
         let re = reference_eval(0.0);
@@ -227,7 +227,7 @@ fn initial_state(inst: u32) -> array<f32, STATE_N> {
         x[STATE_ETA + k] = eta0[k];
         x[STATE_NU + k] = nu0[k];
     }
-    init_controller(eta0, nu0, &x);
+    init_controller(inst, eta0, nu0, &x);
     return x;
 }
 

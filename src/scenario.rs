@@ -39,5 +39,6 @@ pub fn paper_instance() -> Instance<f64> {
         nu0: [0.0; 5],
         disturbance: Disturbance::paper(),
         sea: Default::default(),
+        law_draw: [0.0; crate::law::MAX_LAW_DRAWS],
     }
 }

@@ -321,7 +321,16 @@ mod tests {
             let mut path = Vec::new();
             let h = 0.01;
             for _ in 0..20_000 {
-                let ev = dynamics_at(s, &Vehicle::PAPER, &sea, &tt, &[0.0; 5], &[0.0; 3], &x);
+                let ev = dynamics_at(
+                    s,
+                    &Vehicle::PAPER,
+                    &sea,
+                    &[0.0; crate::law::MAX_LAW_DRAWS],
+                    &tt,
+                    &[0.0; 5],
+                    &[0.0; 3],
+                    &x,
+                );
                 assert_eq!(ev.tau[2], ev.tau_cmd[2].clamp(-5.0, 5.0));
                 x[state::LAMBDA + 2] += h * ev.dx[state::LAMBDA + 2];
                 path.push(x[state::LAMBDA + 2]);

@@ -3,7 +3,7 @@
 
 use std::sync::Mutex;
 
-use super::{compile, Law, LawErrors};
+use super::{compile, Law, LawErrors, MAX_LAW_DRAWS, MAX_PARAMS, NO_DRAW};
 use sha2::{Digest, Sha256};
 
 /// A checked law file and the text it was checked from.
@@ -61,12 +61,16 @@ fn intern_params(values: &[f64]) -> &'static [f64] {
     p
 }
 
-/// A law-file controller: the law and its parameters' values (in the law's order). Both are
-/// interned, so that the controller stays small and `Copy` like the presets.
+/// A law-file controller: the law, its parameters' values (in the law's order) and which of
+/// them each instance draws for itself. The law and the values are interned, so that the
+/// controller stays small and `Copy` like the presets.
 #[derive(Clone, Copy)]
 pub struct LawRef {
     pub compiled: &'static Compiled,
     pub params: &'static [f64],
+    /// Per parameter: the slot of `Instance::law_draw` it is drawn into (`[uncertainty]`), or
+    /// [`NO_DRAW`] (`params` holds its value for every instance).
+    pub drawn: [u8; MAX_PARAMS],
 }
 
 impl LawRef {
@@ -76,7 +80,32 @@ impl LawRef {
         LawRef {
             compiled,
             params: intern_params(&d),
+            drawn: [NO_DRAW; MAX_PARAMS],
         }
+    }
+
+    /// The same law with parameter `k` drawn per instance into slot `slot` of
+    /// `Instance::law_draw`.
+    pub fn with_drawn(mut self, k: usize, slot: usize) -> Self {
+        assert!(slot < MAX_LAW_DRAWS, "a draw slot below MAX_LAW_DRAWS");
+        self.drawn[k] = slot as u8;
+        self
+    }
+
+    /// Whether any parameter is drawn per instance.
+    pub fn draws_any(&self) -> bool {
+        self.drawn.iter().any(|&d| d != NO_DRAW)
+    }
+
+    /// Every parameter slot's value for the instance(s) whose drawn values are `draws` (per lane
+    /// for a pack): a drawn parameter's from `draws`, the others' from `params` (0 past the
+    /// law's parameters).
+    #[inline(always)]
+    pub fn values<T: crate::Num>(&self, draws: &[T; MAX_LAW_DRAWS]) -> [T; MAX_PARAMS] {
+        std::array::from_fn(|k| match self.drawn[k] {
+            NO_DRAW => self.param(k),
+            s => draws[s as usize],
+        })
     }
 
     /// The same law with parameter `k` set to `v`.
@@ -99,6 +128,17 @@ impl LawRef {
         &self.compiled.law
     }
 
+    /// `(name, slot)` of every parameter drawn per instance, in the law's order.
+    pub fn drawn_slots(&self) -> impl Iterator<Item = (&'static str, u8)> + '_ {
+        self.compiled
+            .law
+            .params
+            .iter()
+            .zip(self.drawn)
+            .filter(|(_, s)| *s != NO_DRAW)
+            .map(|(d, s)| (d.name.as_str(), s))
+    }
+
     /// `(name, value)` of every parameter, in the law's order.
     pub fn param_values(&self) -> impl Iterator<Item = (&'static str, f64)> + '_ {
         self.compiled
@@ -113,6 +153,7 @@ impl LawRef {
 impl PartialEq for LawRef {
     fn eq(&self, o: &Self) -> bool {
         std::ptr::eq(self.compiled, o.compiled)
+            && self.drawn == o.drawn
             && self.params.len() == o.params.len()
             && self
                 .params
@@ -128,6 +169,7 @@ impl std::fmt::Debug for LawRef {
             .field("file", &self.compiled.file)
             .field("sha256", &self.compiled.sha256)
             .field("params", &self.param_values().collect::<Vec<_>>())
+            .field("drawn", &self.drawn_slots().collect::<Vec<_>>())
             .finish()
     }
 }
@@ -137,6 +179,8 @@ struct LawRefRepr {
     file: String,
     source: String,
     params: Vec<(String, f64)>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    drawn: Vec<(String, u8)>,
 }
 
 impl serde::Serialize for LawRef {
@@ -146,6 +190,10 @@ impl serde::Serialize for LawRef {
             source: self.compiled.source.clone(),
             params: self
                 .param_values()
+                .map(|(n, v)| (n.to_string(), v))
+                .collect(),
+            drawn: self
+                .drawn_slots()
                 .map(|(n, v)| (n.to_string(), v))
                 .collect(),
         }
@@ -163,6 +211,17 @@ impl<'de> serde::Deserialize<'de> for LawRef {
                 serde::de::Error::custom(format!("the law has no parameter `{n}`"))
             })?;
             l = l.with_param(i, v);
+        }
+        for (n, slot) in r.drawn {
+            let i = c.law.param(&n).ok_or_else(|| {
+                serde::de::Error::custom(format!("the law has no parameter `{n}`"))
+            })?;
+            if slot as usize >= MAX_LAW_DRAWS {
+                return Err(serde::de::Error::custom(format!(
+                    "draw slot {slot} out of range"
+                )));
+            }
+            l = l.with_drawn(i, slot as usize);
         }
         Ok(l)
     }

@@ -119,6 +119,13 @@ pub const OUTPUT_UNITS: [&str; 3] = ["N", "N m", "N m"];
 /// The most parameters a law may have.
 pub const MAX_PARAMS: usize = 32;
 
+/// The most law parameters a study may draw in `[uncertainty]`, over all its law-file
+/// controllers: each drawn parameter has a slot of [`crate::sim::Instance::law_draw`].
+pub const MAX_LAW_DRAWS: usize = 8;
+
+/// `LawRef::drawn` of a parameter that is not drawn (the controller's value for every instance).
+pub const NO_DRAW: u8 = u8::MAX;
+
 /// The most states a law may have: the controller's slots of the augmented state
 /// (`sim::state::ALPHA_C ..`, 9).
 pub const MAX_STATES: usize = 9;

@@ -18,7 +18,9 @@ pub mod wgsl;
 
 pub use controller::{intern, Compiled, LawRef};
 pub use error::{LawError, LawErrors, Span};
-pub use inputs::{InputDef, INPUTS, MAX_PARAMS, MAX_STATES, N_INPUTS, OUTPUTS};
+pub use inputs::{
+    InputDef, INPUTS, MAX_LAW_DRAWS, MAX_PARAMS, MAX_STATES, NO_DRAW, N_INPUTS, OUTPUTS,
+};
 pub use ir::Law;
 
 /// Checks the law text `src`; `file` names it in the errors.

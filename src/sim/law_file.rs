@@ -4,7 +4,7 @@
 
 use super::{state, Setup, State, TimeTerms};
 use crate::law::inputs::{slot, N_INPUTS};
-use crate::law::{eval, LawRef, MAX_PARAMS, MAX_STATES};
+use crate::law::{eval, LawRef, MAX_LAW_DRAWS, MAX_STATES};
 use crate::model::errors::{error_kinematics_at, TrackingErrors};
 use crate::model::{Attitude, Vehicle};
 use crate::sea::{actuator, SeaParams};
@@ -106,17 +106,18 @@ pub fn inputs<T: Num>(
 }
 
 /// The law's outputs, derivatives and (on a sampled loop) next states at `inputs`, with its
-/// states read from `x`.
+/// states read from `x` and its drawn parameters from `draws` (the instances' `law_draw`).
 #[inline]
 pub fn evaluate<T: Num>(
     setup: &Setup<T::Scalar>,
     law: &LawRef,
     inputs: &[T; N_INPUTS],
+    draws: &[T; MAX_LAW_DRAWS],
     x: &State<T>,
 ) -> FileEval<T> {
     let l = law.law();
     let ns = l.states.len();
-    let params: [T; MAX_PARAMS] = std::array::from_fn(|i| law.param(i));
+    let params = law.values(draws);
     let states: [T; MAX_STATES] = std::array::from_fn(|i| x[state::ALPHA_C + i]);
     eval::with_scratch(|regs: &mut Vec<T>| {
         eval::run(&l.main, inputs, &params, &states[..ns], regs);
@@ -163,9 +164,9 @@ fn outputs<T: Num>(
 }
 
 /// The states' initial values from the inputs at t = 0 (in the law's order).
-pub fn initial<T: Num>(law: &LawRef, inputs: &[T; N_INPUTS]) -> Vec<T> {
+pub fn initial<T: Num>(law: &LawRef, inputs: &[T; N_INPUTS], draws: &[T; MAX_LAW_DRAWS]) -> Vec<T> {
     let l = law.law();
-    let params: [T; MAX_PARAMS] = std::array::from_fn(|i| law.param(i));
+    let params = law.values(draws);
     let mut regs = Vec::new();
     eval::run(&l.init, inputs, &params, &[], &mut regs);
     (0..l.states.len())

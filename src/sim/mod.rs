@@ -19,6 +19,7 @@ pub use state::State;
 
 use crate::control::channel::{channel_law, virtual_law, ChannelInput, ChannelOutput, LawFlags};
 use crate::control::{los_pid, Controller, Law};
+use crate::law::MAX_LAW_DRAWS;
 use crate::model::errors::{error_kinematics_at, tracking_errors_at};
 use crate::model::{
     error_kinematics, tracking_errors, Attitude, Convention, Disturbance, Funnels, GaussMarkov,
@@ -116,6 +117,18 @@ pub struct Instance<T = f64> {
     pub disturbance: Disturbance<T>,
     /// The loop at sea: actuator limits and lags, sensor errors, the current.
     pub sea: SeaParams<T>,
+    /// The law-file parameters this instance draws (`[uncertainty]` of a
+    /// `controller.<name>.<param>`), by the study's draw slot; a controller reads slot `s` where
+    /// its `LawRef::drawn` says so. 0 in the slots no quantity uses.
+    #[serde(
+        default = "no_draws",
+        bound(deserialize = "T: serde::Deserialize<'de> + Default + Copy")
+    )]
+    pub law_draw: [T; MAX_LAW_DRAWS],
+}
+
+fn no_draws<T: Default + Copy>() -> [T; MAX_LAW_DRAWS] {
+    [T::default(); MAX_LAW_DRAWS]
 }
 
 impl<T: Real> Instance<T> {
@@ -127,6 +140,7 @@ impl<T: Real> Instance<T> {
             nu0: self.nu0.map(|x| U::c(x.to_f64())),
             disturbance: self.disturbance.cast(),
             sea: self.sea.cast(),
+            law_draw: self.law_draw.map(|x| U::c(x.to_f64())),
         }
     }
 }
@@ -230,6 +244,7 @@ pub fn dynamics<T: Real>(
         setup,
         vehicle,
         &sea,
+        &[T::zero(); MAX_LAW_DRAWS],
         &TimeTerms::at(setup, dist, t),
         gm,
         &[T::zero(); 3],
@@ -262,6 +277,7 @@ pub struct LawEval<T: Num> {
 pub fn law_at<T: Num>(
     setup: &Setup<T::Scalar>,
     sea: &SeaParams<T>,
+    draws: &[T; MAX_LAW_DRAWS],
     tt: &TimeTerms<T>,
     att: &Attitude<T>,
     eta: &[T; 5],
@@ -280,7 +296,7 @@ pub fn law_at<T: Num>(
         Law::File(l) => {
             let nominal = ctrl.nominal.splat::<T>();
             let inputs = law_file::inputs(&l, setup, sea, tt, att, eta, nu, &errors, &nominal);
-            let out = law_file::evaluate(setup, &l, &inputs, x);
+            let out = law_file::evaluate(setup, &l, &inputs, draws, x);
             tau = out.tau;
             breached = out.breached;
             dctrl = out.der;
@@ -408,6 +424,7 @@ pub fn dynamics_at<T: Num>(
     setup: &Setup<T::Scalar>,
     vehicle: &Vehicle<T>,
     sea: &SeaParams<T>,
+    draws: &[T; MAX_LAW_DRAWS],
     tt: &TimeTerms<T>,
     gm: &[T; 5],
     vc: &[T; 3],
@@ -416,7 +433,7 @@ pub fn dynamics_at<T: Num>(
     let eta = state::eta(x);
     let nu = state::nu(x);
     let att = Attitude::of(eta[3], eta[4]);
-    let law = law_at(setup, sea, tt, &att, &eta, &nu, x);
+    let law = law_at(setup, sea, draws, tt, &att, &eta, &nu, x);
     let mut dx = State::<T>::from_element(T::zero());
     for i in 0..9 {
         dx[state::ALPHA_C + i] = law.dctrl[i];
@@ -456,13 +473,19 @@ pub fn initial_state<T: Real>(setup: &Setup<T>, inst: &Instance<T>) -> State<T> 
         x[state::ETA + k] = inst.eta0[k];
         x[state::NU + k] = inst.nu0[k];
     }
-    init_controller(setup, &inst.eta0, &inst.nu0, &mut x);
+    init_controller(setup, &inst.eta0, &inst.nu0, &inst.law_draw, &mut x);
     x
 }
 
 /// Starts the controller's states in `x` from the pose `eta` and velocities `nu` it reads at
 /// t = 0 (true or measured): `alpha_c(0) = alpha_m(0)`, the estimates at their initial values.
-pub fn init_controller<T: Real>(setup: &Setup<T>, eta: &[T; 5], nu: &[T; 5], x: &mut State<T>) {
+pub fn init_controller<T: Real>(
+    setup: &Setup<T>,
+    eta: &[T; 5],
+    nu: &[T; 5],
+    draws: &[T; MAX_LAW_DRAWS],
+    x: &mut State<T>,
+) {
     let ctrl = &setup.controller;
     if let Law::File(l) = ctrl.law {
         let (pd, pd_dot) = setup.reference.eval(T::zero());
@@ -484,7 +507,10 @@ pub fn init_controller<T: Real>(setup: &Setup<T>, eta: &[T; 5], nu: &[T; 5], x: 
         // The actuators' limits at t = 0 are the instance's; the initial values see none.
         let sea = SeaParams::default().cast::<T>();
         let inputs = law_file::inputs(&l, setup, &sea, &tt, &att, eta, nu, &errors, &ctrl.nominal);
-        for (i, v) in law_file::initial(&l, &inputs).into_iter().enumerate() {
+        for (i, v) in law_file::initial(&l, &inputs, draws)
+            .into_iter()
+            .enumerate()
+        {
             x[state::ALPHA_C + i] = v;
         }
     }
@@ -787,6 +813,7 @@ impl<'a, T: Real> Simulation<'a, T> {
             self.setup,
             &self.inst.vehicle,
             &self.inst.sea,
+            &self.inst.law_draw,
             tt,
             &self.track.gm.x,
             &vc,

@@ -12,6 +12,7 @@ use super::{
     dynamics_at, initial_state, rk4_step, state, Instance, Outcome, PointView, Setup, State,
     TimeTerms, Track,
 };
+use crate::law::MAX_LAW_DRAWS;
 use crate::model::{Disturbance, Vehicle};
 use crate::real::lanes::{from_fn, MAX_LANES};
 use crate::real::Mask as _;
@@ -61,20 +62,23 @@ pub fn simulate_pack<L: Num>(
         !setup.sea.sampled(),
         "a sampled controller runs through sim::sampled, one instance at a time"
     );
-    let gather = |lanes: &[Lane<L::Scalar>]| -> (Vehicle<L>, Disturbance<L>, SeaParams<L>) {
+    type Gathered<L> = (Vehicle<L>, Disturbance<L>, SeaParams<L>, [L; MAX_LAW_DRAWS]);
+    let gather = |lanes: &[Lane<L::Scalar>]| -> Gathered<L> {
         let vehicle = Vehicle::from_array(std::array::from_fn(|p| {
             from_fn(|i| instances[lanes[i].index].vehicle.to_array()[p])
         }));
         let sea = SeaParams::from_array(std::array::from_fn(|p| {
             from_fn(|i| instances[lanes[i].index].sea.to_array()[p])
         }));
+        let draws = std::array::from_fn(|p| from_fn(|i| instances[lanes[i].index].law_draw[p]));
         (
             vehicle,
             Disturbance::gather(|i| &instances[lanes[i].index].disturbance),
             sea,
+            draws,
         )
     };
-    let (mut vehicle, mut dist, mut sea) = gather(&lanes);
+    let (mut vehicle, mut dist, mut sea, mut draws) = gather(&lanes);
     let time_of =
         |lanes: &[Lane<L::Scalar>]| -> L { from_fn(|i| L::Scalar::of_u32(lanes[i].track.k) * dt) };
     let mut t = time_of(&lanes);
@@ -84,7 +88,7 @@ pub fn simulate_pack<L: Num>(
         let gm: [L; 5] = std::array::from_fn(|c| from_fn(|i| lanes[i].track.gm.x[c]));
         let vcs: Vec<[L::Scalar; 3]> = lanes.iter().map(|l| l.track.current()).collect();
         let vc: [L; 3] = std::array::from_fn(|c| from_fn(|i| vcs[i][c]));
-        let ev = dynamics_at(setup, &vehicle, &sea, &now, &gm, &vc, &x);
+        let ev = dynamics_at(setup, &vehicle, &sea, &draws, &now, &gm, &vc, &x);
         // Observe the step point in every lane that has not yet; a lane whose run ends there
         // takes the next instance, and the pack is evaluated again for it.
         let mut refilled = false;
@@ -113,7 +117,7 @@ pub fn simulate_pack<L: Num>(
             }
         }
         if refilled {
-            (vehicle, dist, sea) = gather(&lanes);
+            (vehicle, dist, sea, draws) = gather(&lanes);
             t = time_of(&lanes);
             now = TimeTerms::at(setup, &dist, t);
             continue;
@@ -128,7 +132,7 @@ pub fn simulate_pack<L: Num>(
             |ts, xs| {
                 let at_end = ts.eq_mask(end.t).all();
                 let tt = if at_end { &end } else { &mid };
-                let e = dynamics_at(setup, &vehicle, &sea, tt, &gm, &vc, xs);
+                let e = dynamics_at(setup, &vehicle, &sea, &draws, tt, &gm, &vc, xs);
                 if e.any_breach() {
                     let frac = L::Scalar::c(if at_end { 1.0 } else { 0.5 });
                     for (i, lane) in lanes.iter_mut().enumerate() {
@@ -162,7 +166,7 @@ pub fn simulate_pack<L: Num>(
             }
         }
         if refilled {
-            (vehicle, dist, sea) = gather(&lanes);
+            (vehicle, dist, sea, draws) = gather(&lanes);
         }
         let t_next = time_of(&lanes);
         // The next step point's terms are stage 4's where the times agree (the scalar driver's

@@ -19,6 +19,7 @@ use super::{
     breach_bits, init_controller, law_at, plant_at, rk4_step, state, trace_row, Instance, Outcome,
     PointView, Setup, State, TimeTerms, TraceRow, Track,
 };
+use crate::law::MAX_LAW_DRAWS;
 use crate::model::{Attitude, Disturbance, Vehicle};
 use crate::real::lanes::{from_fn, MAX_LANES};
 use crate::sea::sensor::{Sensors, MEASURED_N};
@@ -258,9 +259,15 @@ pub fn run_sampled<L: Num>(
         let sea = SeaParams::from_array(std::array::from_fn(|p| {
             from_fn(|i| inst(i).sea.to_array()[p])
         }));
-        (vehicle, Disturbance::gather(|i| &inst(i).disturbance), sea)
+        let draws: [L; MAX_LAW_DRAWS] = std::array::from_fn(|p| from_fn(|i| inst(i).law_draw[p]));
+        (
+            vehicle,
+            Disturbance::gather(|i| &inst(i).disturbance),
+            sea,
+            draws,
+        )
     };
-    let (mut vehicle, mut dist, mut sea_pack) = gather(&lanes);
+    let (mut vehicle, mut dist, mut sea_pack, mut draws) = gather(&lanes);
     let lane3 = |a: &[L; 3], i: usize| -> [L::Scalar; 3] { a.map(|v| v.lane(i)) };
     let mut g = 0u32; // the pack's step count: every running lane has k = g (mod ns)
     while lanes.iter().any(|l| l.active) || next < instances.len() {
@@ -276,7 +283,7 @@ pub fn run_sampled<L: Num>(
                 }
             }
             if refilled {
-                (vehicle, dist, sea_pack) = gather(&lanes);
+                (vehicle, dist, sea_pack, draws) = gather(&lanes);
             }
         }
         let t: L = from_fn(|i| L::Scalar::of_u32(lanes[i].track.k) * dt);
@@ -312,6 +319,7 @@ pub fn run_sampled<L: Num>(
                         setup,
                         &[mi[0], mi[1], mi[2], mi[3], mi[4]],
                         &[mi[5], mi[6], mi[7], mi[8], mi[9]],
+                        &instances[lane.index].law_draw,
                         &mut xm,
                     );
                     let mut xi = xi;
@@ -329,7 +337,7 @@ pub fn run_sampled<L: Num>(
             let eta_m = [m[0], m[1], m[2], m[3], m[4]];
             let nu_m = [m[5], m[6], m[7], m[8], m[9]];
             let att_m = Attitude::of(eta_m[3], eta_m[4]);
-            let law = law_at(setup, &sea_pack, &now, &att_m, &eta_m, &nu_m, &x);
+            let law = law_at(setup, &sea_pack, &draws, &now, &att_m, &eta_m, &nu_m, &x);
             for (i, lane) in lanes.iter_mut().enumerate() {
                 if !lane.active {
                     continue;

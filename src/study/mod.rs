@@ -95,12 +95,51 @@ pub struct Quantity {
     pub name: String,
     pub nominal: f64,
     pub dist: Distribution,
+    /// A law-file controller's parameter drawn per instance (`controller.<name>.<param>`, not a
+    /// catalogue name); `None` for a catalogue quantity.
+    #[serde(skip)]
+    pub law: Option<LawQuantity>,
+}
+
+/// Where a drawn law parameter goes: its draw slot (`Instance::law_draw`), the controller and
+/// parameter it belongs to, and the parameter's range from its law file.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawQuantity {
+    pub slot: u8,
+    /// Index into [`Study::controllers`].
+    pub controller: usize,
+    /// The parameter's index in its law.
+    pub param: usize,
+    pub lo: f64,
+    pub hi: f64,
 }
 
 impl Quantity {
-    /// The catalogue entry (`None` only for a name not in the catalogue, which validation rejects).
+    /// The catalogue entry, or the draw slot of a law parameter (`None` only for a name not in
+    /// the catalogue, which validation rejects).
     pub fn quantity_ref(&self) -> Option<QuantityRef> {
-        QuantityRef::parse(&self.name)
+        match self.law {
+            Some(l) => Some(QuantityRef::Law {
+                slot: l.slot,
+                id: quantity::law_param_id(&self.name),
+            }),
+            None => QuantityRef::parse(&self.name),
+        }
+    }
+
+    /// The values the quantity may take (`QuantityRef::domain`; a law parameter's range from
+    /// its law file) and what that means.
+    pub fn domain(&self, limits: &Limits<f64>) -> Option<((f64, f64, bool), &'static str)> {
+        match self.law {
+            Some(l) => Some((
+                (l.lo, l.hi, false),
+                "a law parameter's range is its `param ... in [lo, hi]` line",
+            )),
+            None => {
+                let r = QuantityRef::parse(&self.name)?;
+                Some((r.domain(limits), r.domain_reason()))
+            }
+        }
     }
 
     /// The catalogue id that keys this quantity's random numbers.
@@ -276,15 +315,21 @@ impl Study {
         self.controllers.iter().position(|c| c.name == name)
     }
 
-    /// The nominal instance (sample 0).
+    /// The nominal instance (sample 0): its drawn law parameters at their controllers' values.
     pub fn nominal_instance(&self) -> Instance<f64> {
-        quantity::nominal_instance(
+        let mut inst = quantity::nominal_instance(
             self.nominal_vehicle,
             self.eta0,
             self.nu0,
             self.disturbance,
             self.sea.params,
-        )
+        );
+        for q in &self.quantities {
+            if let Some(l) = q.law {
+                inst.law_draw[l.slot as usize] = q.nominal;
+            }
+        }
+        inst
     }
 
     pub fn sampler(&self) -> Sampler {

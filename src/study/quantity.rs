@@ -60,6 +60,25 @@ pub enum QuantityRef {
     Disturbance(usize, DistField),
     /// Index into [`SEA_FIELDS`] (`actuators.tau_u.max`, `sensors.heading.sigma_rad`, ...).
     Sea(usize),
+    /// A law-file controller's parameter drawn per instance (`controller.<name>.<param>`): not in
+    /// the catalogue, since it exists only in a study that has that controller. `slot` indexes
+    /// `Instance::law_draw`; `id` ([`law_param_id`]) keys its random numbers.
+    Law { slot: u8, id: u32 },
+}
+
+/// First id of the law parameters drawn per instance: the ids of the catalogue are all below.
+const LAW_ID_BASE: u32 = 1 << 20;
+
+/// The id that keys the random numbers of the drawn law parameter `key`
+/// (`controller.<name>.<param>`): an FNV-1a hash of the key above [`LAW_ID_BASE`], so that a
+/// parameter's draws depend on its name alone, not on the other quantities of the study.
+pub fn law_param_id(key: &str) -> u32 {
+    let mut h: u32 = 0x811c_9dc5;
+    for b in key.bytes() {
+        h ^= b as u32;
+        h = h.wrapping_mul(0x0100_0193);
+    }
+    LAW_ID_BASE + h % (u32::MAX - LAW_ID_BASE)
 }
 
 impl QuantityRef {
@@ -115,6 +134,7 @@ impl QuantityRef {
                 }
             }
             QuantityRef::Sea(i) => SEA_FIELDS[i].key.to_string(),
+            QuantityRef::Law { slot, .. } => format!("law parameter (draw slot {slot})"),
         }
     }
 
@@ -140,6 +160,7 @@ impl QuantityRef {
                 }
             }
             QuantityRef::Sea(i) => SEA_FIELDS[i].unit,
+            QuantityRef::Law { .. } => "",
         }
     }
 
@@ -159,6 +180,7 @@ impl QuantityRef {
                 DIST_BASE + c as u32 * DIST_STRIDE + off
             }
             QuantityRef::Sea(i) => SEA_BASE + i as u32,
+            QuantityRef::Law { id, .. } => id,
         }
     }
 
@@ -180,6 +202,7 @@ impl QuantityRef {
                 }
             }
             QuantityRef::Sea(i) => inst.sea.to_array()[i],
+            QuantityRef::Law { slot, .. } => inst.law_draw[slot as usize],
         }
     }
 
@@ -209,6 +232,7 @@ impl QuantityRef {
                 a[i] = value;
                 inst.sea = SeaParams::from_array(a);
             }
+            QuantityRef::Law { slot, .. } => inst.law_draw[slot as usize] = value,
         }
     }
 
@@ -303,6 +327,7 @@ pub fn nominal_instance(
         nu0,
         disturbance,
         sea,
+        law_draw: [0.0; crate::law::MAX_LAW_DRAWS],
     }
 }
 

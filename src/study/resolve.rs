@@ -580,13 +580,28 @@ pub(crate) fn resolve(
     ])?;
 
     // [uncertainty]: explicit names first, then wildcards fill the channels not given explicitly.
-    let nominal =
+    let mut nominal =
         super::quantity::nominal_instance(nominal_vehicle, eta0, nu0, disturbance, sea.params);
     let mut quantities: Vec<(QuantityRef, Quantity, Path, usize)> = Vec::new();
     let mut wild: Vec<&RawQuantity> = Vec::new();
+    let mut law_slots = 0usize;
     for rq in &raw {
         if rq.name.split('.').any(|p| p == "*") {
             wild.push(rq);
+            continue;
+        }
+        if let Some(q) = law_quantity(rq, &mut controllers, &mut law_slots, &mut nominal)? {
+            if let Some((_, _, other, _)) = quantities.iter().find(|(_, o, _, _)| o.name == q.name)
+            {
+                return Err(Issue::invalid(
+                    rq.path.clone(),
+                    format!("`{}` is given twice (also as {other})", q.name),
+                )
+                .kind(ErrorKind::Duplicate)
+                .on_key());
+            }
+            let r = q.quantity_ref().expect("a law quantity has its slot");
+            quantities.push((r, q, rq.path.clone(), rq.offset));
             continue;
         }
         let q = parse_name(&rq.name, &rq.path)?;
@@ -611,6 +626,7 @@ pub(crate) fn resolve(
                 name: q.name(),
                 nominal: q.get(&nominal),
                 dist,
+                law: None,
             },
             rq.path.clone(),
             rq.offset,
@@ -670,6 +686,7 @@ pub(crate) fn resolve(
                     name: q.name(),
                     nominal: q.get(&nominal),
                     dist,
+                    law: None,
                 },
                 rq.path.clone(),
                 rq.offset,
@@ -763,6 +780,109 @@ pub(crate) fn resolve(
         tune: None,
         source_name: file_name.to_string(),
     })
+}
+
+/// An `[uncertainty]` entry `controller.<name>.<param>` (or `controller.<name>.params.<param>`)
+/// of a law-file controller: its quantity, drawn into the next free slot of
+/// `Instance::law_draw`, which the controller then reads per instance; `None` for any other name.
+fn law_quantity(
+    rq: &RawQuantity,
+    controllers: &mut [NamedController],
+    slots: &mut usize,
+    nominal: &mut crate::sim::Instance<f64>,
+) -> Result<Option<Quantity>, Issue> {
+    let parts: Vec<&str> = rq.name.split('.').collect();
+    let (cname, pname) = match parts.as_slice() {
+        ["controller", c, "params", p] => (*c, Some(*p)),
+        ["controller", c, p] => (*c, Some(*p)),
+        ["controller", c, ..] => (*c, None),
+        _ => return Ok(None),
+    };
+    let names: Vec<String> = controllers.iter().map(|c| c.name.clone()).collect();
+    let Some(ci) = controllers.iter().position(|c| c.name == cname) else {
+        return Err(Issue::invalid(
+            rq.path.clone(),
+            format!("`{}`: the study has no controller `{cname}`", rq.name),
+        )
+        .kind(ErrorKind::UnknownName)
+        .hint(suggest(cname, names.iter().map(|s| s.as_str())))
+        .on_key());
+    };
+    let crate::control::Law::File(lr) = controllers[ci].controller.law else {
+        return Err(Issue::invalid(
+            rq.path.clone(),
+            format!("`{}`: `{cname}` is a preset, whose gains are not drawn", rq.name),
+        )
+        .hint("only a law file's parameters can be uncertain; sweep or tune a preset's gains ([sweep], [tune])")
+        .on_key());
+    };
+    let Some(pname) = pname else {
+        return Err(Issue::invalid(
+            rq.path.clone(),
+            format!(
+                "`{}` is not a parameter of the law file of `{cname}`",
+                rq.name
+            ),
+        )
+        .kind(ErrorKind::UnknownName)
+        .hint("a law-file controller's parameter is drawn as \"controller.<name>.<param>\"")
+        .on_key());
+    };
+    let law = lr.law();
+    let Some(k) = law.param(pname) else {
+        let ps: Vec<&str> = law.params.iter().map(|p| p.name.as_str()).collect();
+        return Err(Issue::invalid(
+            rq.path.clone(),
+            format!(
+                "`{}`: the law of `{cname}` has no parameter `{pname}`",
+                rq.name
+            ),
+        )
+        .kind(ErrorKind::UnknownName)
+        .hint(suggest(pname, ps.iter().copied()))
+        .on_key());
+    };
+    if lr.drawn[k] != crate::law::NO_DRAW {
+        return Err(Issue::invalid(
+            rq.path.clone(),
+            format!("`{}` is given twice", rq.name),
+        )
+        .kind(ErrorKind::Duplicate)
+        .hint("`controller.<name>.<param>` and `controller.<name>.params.<param>` are the same key")
+        .on_key());
+    }
+    if *slots >= crate::law::MAX_LAW_DRAWS {
+        return Err(Issue::invalid(
+            rq.path.clone(),
+            format!(
+                "`{}`: a study draws at most {} law parameters",
+                rq.name,
+                crate::law::MAX_LAW_DRAWS
+            ),
+        )
+        .hint("fix the others at their values, or run one study per group of parameters")
+        .on_key());
+    }
+    let slot = *slots;
+    *slots += 1;
+    let value = lr.params[k];
+    controllers[ci].controller.law = crate::control::Law::File(lr.with_drawn(k, slot));
+    nominal.law_draw[slot] = value;
+    let d = &law.params[k];
+    let name = format!("controller.{cname}.{pname}");
+    let dist = resolve_dist(&rq.spec, value, &name, &rq.path)?;
+    Ok(Some(Quantity {
+        name,
+        nominal: value,
+        dist,
+        law: Some(super::LawQuantity {
+            slot: slot as u8,
+            controller: ci,
+            param: k,
+            lo: d.lo,
+            hi: d.hi,
+        }),
+    }))
 }
 
 fn parse_name(name: &str, at: &Path) -> Result<QuantityRef, Issue> {

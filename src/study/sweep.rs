@@ -128,6 +128,9 @@ fn numeric_keys(t: &toml::Table) -> Vec<String> {
                 for c in a {
                     let name = c.get("name").and_then(|n| n.as_str()).unwrap_or_default();
                     walk(c, &format!("controller.{name}"), &mut out);
+                    if let Some(ps) = c.get("params").and_then(|p| p.as_table()) {
+                        out.extend(ps.keys().map(|p| format!("controller.{name}.{p}")));
+                    }
                 }
             }
             continue;
@@ -165,7 +168,11 @@ pub(crate) fn refusal(
             "every point runs the same samples; run the study with --samples N instead".into(),
         ));
     }
-    if study.quantities.iter().any(|q| q.name == key) {
+    if study
+        .quantities
+        .iter()
+        .any(|q| q.name == canonical_key(key))
+    {
         return Some((
             ErrorKind::Invalid,
             format!("[sweep] `{key}` is also drawn in [uncertainty]"),
@@ -202,8 +209,34 @@ pub(crate) fn value_of(t: &toml::Table, key: &str) -> Option<f64> {
     }
 }
 
-/// The value at dotted `key` (controllers by name or index).
+/// `key` as it is written in the study's table: a law-file parameter's study key
+/// `controller.<name>.<param>` is `controller.<name>.params.<param>` there (both are accepted).
+fn table_key(t: &toml::Table, key: &str) -> String {
+    let parts: Vec<&str> = key.split('.').collect();
+    if let ["controller", c, p] = parts.as_slice() {
+        let long = format!("controller.{c}.params.{p}");
+        if lookup_exact(t, key).is_none() && lookup_exact(t, &long).is_some() {
+            return long;
+        }
+    }
+    key.to_string()
+}
+
+/// The study key of a law-file parameter written `controller.<name>.params.<param>`:
+/// `controller.<name>.<param>` (the name `[uncertainty]` gives it); any other key as it is.
+pub(crate) fn canonical_key(key: &str) -> String {
+    match key.split('.').collect::<Vec<_>>().as_slice() {
+        ["controller", c, "params", p] => format!("controller.{c}.{p}"),
+        _ => key.to_string(),
+    }
+}
+
+/// The value at dotted `key` (controllers by name or index; a law parameter by either key).
 fn lookup<'t>(t: &'t toml::Table, key: &str) -> Option<&'t toml::Value> {
+    lookup_exact(t, &table_key(t, key))
+}
+
+fn lookup_exact<'t>(t: &'t toml::Table, key: &str) -> Option<&'t toml::Value> {
     let parts: Vec<&str> = key.split('.').collect();
     let mut here: &toml::Value = t.get(*parts.first()?)?;
     for (i, p) in parts.iter().enumerate().skip(1) {
@@ -223,6 +256,7 @@ fn lookup<'t>(t: &'t toml::Table, key: &str) -> Option<&'t toml::Value> {
 }
 
 fn lookup_mut<'t>(t: &'t mut toml::Table, key: &str) -> Option<&'t mut toml::Value> {
+    let key = table_key(t, key);
     let parts: Vec<&str> = key.split('.').collect();
     let mut here: &mut toml::Value = t.get_mut(*parts.first()?)?;
     for (i, p) in parts.iter().enumerate().skip(1) {

@@ -507,7 +507,8 @@ fn quantities(s: &Study) -> Result<(), Issue> {
     let nominal = s.nominal_instance();
     let (u_lo, u_hi) = unit_bounds(s.samples, s.design);
     for (n, q) in s.quantities.iter().enumerate() {
-        let Some(r) = QuantityRef::parse(&q.name) else {
+        let (Some(r), Some(((dlo, dhi, open), reason))) = (q.quantity_ref(), q.domain(&s.limits))
+        else {
             return Err(quantity_issue(
                 &q.name,
                 format!("unknown uncertain quantity `{}`", q.name),
@@ -555,7 +556,6 @@ fn quantities(s: &Study) -> Result<(), Issue> {
         }
         let lo = q.dist.quantile(q.nominal, u_lo);
         let hi = q.dist.quantile(q.nominal, u_hi);
-        let (dlo, dhi, open) = r.domain(&s.limits);
         let below = if open { lo <= dlo } else { lo < dlo };
         if below || hi > dhi || !lo.is_finite() || !hi.is_finite() {
             let hint = match q.dist {
@@ -573,7 +573,7 @@ fn quantities(s: &Study) -> Result<(), Issue> {
                     "`{}`: {} can draw values in [{lo:.6}, {hi:.6}], outside {domain} ({})",
                     q.name,
                     q.dist.kind_name(),
-                    r.domain_reason()
+                    reason
                 ),
             )
             .hint(hint));

@@ -341,6 +341,7 @@ fn the_controller_starts_on_its_filter_input_with_each_channels_initial_estimate
     let law = law_at(
         &s,
         &inst.sea,
+        &inst.law_draw,
         &tt,
         &Attitude::of(eta[3], eta[4]),
         &eta,

@@ -1797,3 +1797,55 @@ fn law_files_on_the_gpu_match_their_presets_and_the_cpu() {
         }
     }
 }
+
+/// Law parameters drawn per instance on the GPU (`InstanceGpu::law_draw`): pd_ff.law with its
+/// heading frequency and damping ratio drawn gives, sample by sample, the status of the CPU f32
+/// path and its IAE to 1e-3 relative, continuous and sampled. The parameters' values are the
+/// setup's, not the module's: two values of a law share one module (the same WGSL text).
+#[test]
+fn drawn_law_parameters_on_the_gpu_match_the_cpu() {
+    let laws = env!("CARGO_MANIFEST_DIR").to_string() + "/studies/laws";
+    let text = |sea: &str, psi: f64| {
+        format!(
+            "[study]\nseed = 5\nsamples = 16\nhorizon_s = 10.0\n\
+             [[controller]]\nname = \"pd\"\nlaw = \"{laws}/pd_ff.law\"\n[controller.params]\nw_u = {psi}\n\
+             [uncertainty]\n\"vehicle.m11\" = {{ dist = \"uniform_pct\", pct = 20 }}\n\
+             \"controller.pd.w_psi\" = {{ dist = \"uniform\", low = 0.3, high = 3.0 }}\n\
+             \"controller.pd.zeta\" = {{ dist = \"uniform\", low = 0.3, high = 2.0 }}\n{sea}"
+        )
+    };
+    let parse = |t: String| {
+        auvmc::study::parse_study(&t, "gpu_drawn.toml").unwrap_or_else(|e| panic!("{e}"))
+    };
+    let law_of = |s: &auvmc::study::Study| match s.controllers[0].controller.law {
+        auvmc::control::Law::File(l) => l,
+        _ => panic!("a law file"),
+    };
+    let (a, b) = (parse(text("", 0.5)), parse(text("", 2.0)));
+    assert_ne!(law_of(&a).params, law_of(&b).params);
+    assert_eq!(
+        shader::source_for_file(&law_of(&a), false),
+        shader::source_for_file(&law_of(&b), false)
+    );
+    let Some(g) = gpu() else { return };
+    let c32 = cpu32();
+    for sea in ["", "[control]\nrate_hz = 20.0\n"] {
+        let s = parse(text(sea, 0.5));
+        let sampler = s.sampler();
+        let inst: Vec<_> = (0..s.samples)
+            .map(|i| sampler.draw(&s, i).instance)
+            .collect();
+        let gpu = g.run(&s.setup(0), &inst, &[]).unwrap().outcomes;
+        let cpu = c32.run(&s.setup(0), &inst, &[]).unwrap().outcomes;
+        for i in 0..inst.len() {
+            assert_eq!(gpu[i].status, cpu[i].status, "sample {i} {sea}");
+            for j in 0..3 {
+                let (x, y) = (gpu[i].channels[j].iae, cpu[i].channels[j].iae);
+                assert!(
+                    (x - y).abs() <= 1e-3 * y.abs() + 1e-4,
+                    "iae {j} sample {i}: {x} vs {y}"
+                );
+            }
+        }
+    }
+}

@@ -384,3 +384,125 @@ fn law_files_at_sea_give_the_presets_outcomes() {
         assert!(same_outcomes(&s).0 > 1000);
     }
 }
+
+const PD: &str = "[[controller]]\nname = \"pd\"\nlaw = \"laws/pd_ff.law\"\n";
+const DRAWN: &str = "\"controller.pd.w_psi\" = { dist = \"uniform\", low = 0.5, high = 2.0 }\n\"controller.pd.params.zeta\" = { dist = \"uniform_pct\", pct = 30 }\n";
+
+/// The parameter values of `study`'s controller 0 with its drawn parameters set from `inst`: the
+/// setup of the same law with those values fixed (nothing drawn).
+fn fixed_setup(s: &Study, inst: &auvmc::sim::Instance<f64>) -> auvmc::sim::Setup<f64> {
+    let mut setup = s.setup(0);
+    let auvmc::control::Law::File(l) = setup.controller.law else {
+        panic!("a law-file controller")
+    };
+    let mut fixed = auvmc::law::LawRef {
+        drawn: [auvmc::law::NO_DRAW; auvmc::law::MAX_PARAMS],
+        ..l
+    };
+    for (k, &slot) in l.drawn.iter().enumerate() {
+        if slot != auvmc::law::NO_DRAW {
+            fixed = fixed.with_param(k, inst.law_draw[slot as usize]);
+        }
+    }
+    setup.controller.law = auvmc::control::Law::File(fixed);
+    setup
+}
+
+/// A law parameter drawn in `[uncertainty]` (by its study key `controller.<name>.<param>` or by
+/// `controller.<name>.params.<param>`) is a quantity of the study: every sample draws its own
+/// value within the distribution, sample 0 keeps the controller's, and a run with drawn values
+/// is, bit for bit, the run of the same law with those values fixed: alone, in the CPU's SIMD
+/// packs, and on a sampled loop. The other quantities keep their draws.
+#[test]
+fn drawn_law_parameters_run_as_their_fixed_values() {
+    use auvmc::backend::{cpu::CpuBackend, cpu::Precision, Backend};
+    for sea in ["", "[control]\nrate_hz = 10.0\n"] {
+        let s = study(PD, &format!("{DRAWN}{sea}"));
+        let plain = study(PD, sea);
+        let names: Vec<&str> = s.quantities.iter().map(|q| q.name.as_str()).collect();
+        assert!(names.contains(&"controller.pd.w_psi") && names.contains(&"controller.pd.zeta"));
+        let sampler = s.sampler();
+        let plain_sampler = plain.sampler();
+        let insts: Vec<_> = (0..s.samples)
+            .map(|i| sampler.draw(&s, i).instance)
+            .collect();
+        let slot = |name: &str| {
+            let q = s.quantities.iter().find(|q| q.name == name).unwrap();
+            q.law.expect("a law quantity").slot as usize
+        };
+        let (sw, sz) = (slot("controller.pd.w_psi"), slot("controller.pd.zeta"));
+        let (w, z) = (insts[0].law_draw[sw], insts[0].law_draw[sz]);
+        assert_eq!((w, z), (1.0, 1.0), "sample 0 is nominal");
+        let mut ws = Vec::new();
+        for (i, inst) in insts.iter().enumerate() {
+            let (w, z) = (inst.law_draw[sw], inst.law_draw[sz]);
+            assert!(
+                (0.5..=2.0).contains(&w) && (0.7..=1.3).contains(&z),
+                "{i}: {w} {z}"
+            );
+            ws.push(w);
+            let other = plain_sampler.draw(&plain, i as u32).instance;
+            assert_eq!(
+                auvmc::sim::Instance {
+                    law_draw: other.law_draw,
+                    ..*inst
+                },
+                other,
+                "sample {i}: the other quantities keep their draws"
+            );
+            let (drawn, _) = simulate(&s.setup(0), inst, None);
+            let (fixed, _) = simulate(&fixed_setup(&s, inst), inst, None);
+            assert_eq!(drawn, fixed, "sample {i} {sea}");
+        }
+        ws.sort_by(f64::total_cmp);
+        ws.dedup();
+        assert_eq!(ws.len(), insts.len(), "every sample its own value");
+        let packs = CpuBackend::new(Precision::F64)
+            .run(&s.setup(0), &insts, &[])
+            .unwrap()
+            .outcomes;
+        for (i, inst) in insts.iter().enumerate() {
+            assert_eq!(
+                packs[i],
+                simulate(&s.setup(0), inst, None).0,
+                "pack lane {i}"
+            );
+        }
+    }
+}
+
+/// Drawn law parameters that cannot be: a preset's gain, a parameter the law lacks (with a
+/// did-you-mean), a controller the study lacks, a distribution reaching outside the parameter's
+/// range; each at its line and column with a hint.
+#[test]
+fn bad_drawn_law_parameters_are_located() {
+    let quick = std::fs::read_to_string(repo("studies/quick.toml")).unwrap();
+    let end = quick.find("[uncertainty]").unwrap();
+    let base = format!("{}{PD}\n[uncertainty]\n", &quick[..end]);
+    let line = base.lines().count() + 1;
+    for (entry, want) in [
+        (
+            "\"controller.pd.w_ps\" = { dist = \"uniform_pct\", pct = 10 }",
+            "did you mean `w_psi`?",
+        ),
+        (
+            "\"controller.tblf.rho.k\" = { dist = \"uniform_pct\", pct = 10 }",
+            "is a preset",
+        ),
+        (
+            "\"controller.nope.k\" = { dist = \"uniform_pct\", pct = 10 }",
+            "no controller `nope`",
+        ),
+        (
+            "\"controller.pd.zeta\" = { dist = \"uniform\", low = 0.05, high = 1.0 }",
+            "outside [0.1, 5]",
+        ),
+    ] {
+        let text = format!("{base}{entry}\n");
+        let e = parse_study(&text, &repo("studies/bad.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(&format!("bad.toml:{line}:")), "{entry}: {e}");
+        assert!(e.contains(want), "{entry}: {e}");
+    }
+}

@@ -752,6 +752,7 @@ fn the_sampled_controller_steps_its_states_and_delays_its_commands_as_documented
                 let law = law_at(
                     &setup,
                     &inst.sea,
+                    &inst.law_draw,
                     &tt,
                     &Attitude::of(x[3], x[4]),
                     &eta,

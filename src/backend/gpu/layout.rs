@@ -10,6 +10,7 @@
 //! both paths integrate the same vehicles.
 
 use crate::control::{ChannelGains, Law, Rbf, MAX_RBF_LEVELS};
+use crate::law::{MAX_LAW_DRAWS, MAX_PARAMS};
 use crate::model::disturbance::DISTURBANCE_CHANNELS;
 use crate::model::{DisturbanceChannel, Funnel, Signal, Sine, Vehicle, MAX_SINES};
 use crate::sea::sensor::MEASURED_N;
@@ -273,6 +274,9 @@ gpu_structs! {
         /// The `los_pid` law's parameters (read only by the module built for it,
         /// `shader::source_for(LAW_LOS_PID, _)`).
         pub los_pid: LosPidGpu,
+        /// A law file's parameter values (`LawRef::params`, 0 past them); a parameter drawn per
+        /// instance reads `InstanceGpu::law_draw` instead (`shader::law_file_part`).
+        pub law_par: [f32; MAX_PARAMS],
     }
 
     /// `SeaParams` of src/sea/mod.rs, field by field from `sea_fields!`.
@@ -293,6 +297,8 @@ gpu_structs! {
         pub disturbance: [DisturbanceChannelGpu; DISTURBANCE_CHANNELS],
         /// The loop at sea's parameters.
         pub sea: SeaGpu,
+        /// `Instance::law_draw`: the law parameters this instance draws, by draw slot.
+        pub law_draw: [f32; MAX_LAW_DRAWS],
     }
 
     /// The integration state of one instance between dispatches (stays on the device).
@@ -392,6 +398,8 @@ pub fn wgsl_type(rust: &str) -> Option<String> {
             "state::N" => "STATE_N".to_string(),
             "DISTURBANCE_CHANNELS" => "DIST_CHANNELS".to_string(),
             "MAX_SINES" | "MAX_RBF_LEVELS" => len.to_string(),
+            "MAX_PARAMS" => MAX_PARAMS.to_string(),
+            "MAX_LAW_DRAWS" => MAX_LAW_DRAWS.to_string(),
             n if n.parse::<u32>().is_ok() => n.to_string(),
             _ => return None,
         };
@@ -608,6 +616,10 @@ impl SetupGpu {
             actuators: b(s.sea.actuators),
             current: b(s.sea.current),
             los_pid,
+            law_par: match c.law {
+                Law::File(l) => std::array::from_fn(|k| l.param::<f32>(k)),
+                _ => [0.0; MAX_PARAMS],
+            },
         }
     }
 }
@@ -628,6 +640,7 @@ impl InstanceGpu {
                 .channels
                 .map(|c| DisturbanceChannelGpu::from_channel(&c)),
             sea: SeaGpu::from_params(&i.sea),
+            law_draw: i.law_draw,
         }
     }
 }

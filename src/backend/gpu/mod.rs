@@ -746,7 +746,8 @@ impl GpuBackend {
         }
     }
 
-    /// The kernels of a law-file controller's module (its law and parameter values baked in),
+    /// The kernels of a law-file controller's module (its law and which parameters it draws per
+    /// instance; the values come from the setup),
     /// built at its first use.
     fn file_kernels(
         &self,

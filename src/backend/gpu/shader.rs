@@ -170,7 +170,8 @@ pub fn probe_source() -> String {
 }
 
 /// The law-file part of the simulator (`law_file_at`, `law_file_init`): for `Some(law)` the law's
-/// tapes as WGSL (`law::wgsl`), its parameters as constants and the assembly of its inputs from
+/// tapes as WGSL (`law::wgsl`), its parameters read from the setup (or, drawn, from the instance)
+/// and the assembly of its inputs from
 /// what the kernel computes (the twin of `src/sim/law_file.rs`); for `None` (every other build)
 /// stubs that the constant `LAW_BUILD` keeps from being called.
 pub fn law_file_part(law: Option<&crate::law::LawRef>) -> String {
@@ -178,7 +179,7 @@ pub fn law_file_part(law: Option<&crate::law::LawRef>) -> String {
     use crate::law::{MAX_PARAMS, MAX_STATES, N_INPUTS};
     let sig_at = "fn law_file_at(inst: u32, tt: TimeTerms, att: Attitude, eta: array<f32, 5>, nu: array<f32, 5>, errors: TrackingErrors, x: array<f32, STATE_N>) -> LawEval";
     let sig_init =
-        "fn law_file_init(eta: array<f32, 5>, nu: array<f32, 5>, x: ptr<function, array<f32, STATE_N>>)";
+        "fn law_file_init(inst: u32, eta: array<f32, 5>, nu: array<f32, 5>, x: ptr<function, array<f32, STATE_N>>)";
     let Some(l) = law else {
         return format!(
             "{sig_at} {{\n    var law: LawEval;\n    return law;\n}}\n\n{sig_init} {{\n}}\n"
@@ -186,14 +187,18 @@ pub fn law_file_part(law: Option<&crate::law::LawRef>) -> String {
     };
     let law = l.law();
     let mut s = String::new();
-    let pars: Vec<String> = (0..MAX_PARAMS)
-        .map(|i| f32_lit(l.params.get(i).copied().unwrap_or(0.0) as f32))
-        .collect();
+    // The parameters: the setup's values (one module serves every value of them), those drawn
+    // per instance from the instance's draw slots.
     let _ = writeln!(
         s,
-        "const LAW_PAR = array<f32, {MAX_PARAMS}>({});\n",
-        pars.join(", ")
+        "fn law_file_par(inst: u32) -> array<f32, {MAX_PARAMS}> {{\n    var p = setup.law_par;"
     );
+    for (k, slot) in l.drawn.iter().enumerate() {
+        if *slot != crate::law::NO_DRAW {
+            let _ = writeln!(s, "    p[{k}] = instances[inst].law_draw[{slot}];");
+        }
+    }
+    s.push_str("    return p;\n}\n\n");
     s.push_str(&crate::law::wgsl::function(&law.main, "law_file_main"));
     s.push('\n');
     s.push_str(&crate::law::wgsl::function(&law.init, "law_file_init_main"));
@@ -326,7 +331,7 @@ fn law_file_inputs(inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, 
     for (var i = 0u; i < {MAX_STATES}u; i = i + 1u) {{
         st[i] = x[STATE_ALPHA_C + i];
     }}
-    let o = law_file_main(inp, LAW_PAR, st);
+    let o = law_file_main(inp, law_file_par(inst), st);
     var law: LawEval;
     law.tau = array<f32, 3>(o[0], o[1], o[2]);
     let ts = inp[{dt}u];
@@ -374,7 +379,7 @@ fn law_file_inputs(inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, 
     let errors = tracking_errors_at(eta, att, re.pd, setup.sign);
     let inp = law_file_inputs(0u, 0.0, re.pd, re.pd_dot, beta, beta_dot, att, eta, nu, errors, false);
     var st: array<f32, {MAX_STATES}>;
-    let o = law_file_init_main(inp, LAW_PAR, st);
+    let o = law_file_init_main(inp, law_file_par(inst), st);
     for (var i = 0u; i < {}u; i = i + 1u) {{
         (*x)[STATE_ALPHA_C + i] = o[i];
     }}
