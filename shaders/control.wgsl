@@ -179,7 +179,7 @@ struct ChannelOutput {
 // `channel_law`: virtual law, DSC filter, actual law and adaptive laws of one channel. The flags
 // (`LawFlags`) are those of `setup`.
 fn channel_law(gains: GainsGpu, x: ChannelInput) -> ChannelOutput {
-    let vl = virtual_law(setup.barrier, gains, x.z, x.beta, x.beta_dot, x.g, x.r);
+    let vl = virtual_law(setups[si].barrier, gains, x.z, x.beta, x.beta_dot, x.g, x.r);
     let alpha = vl.alpha;
     let gamma = vl.gamma;
     let alpha_m = alpha - gains.kappa * gamma;
@@ -189,20 +189,20 @@ fn channel_law(gains: GainsGpu, x: ChannelInput) -> ChannelOutput {
 
     let e1_32 = abs(e1) * sqrt(abs(e1));
     var inject: f32;
-    if (setup.exact_e1 != 0u) {
+    if (setups[si].exact_e1 != 0u) {
         inject = e1_32 / e;
     } else {
         inject = e1_32 * e / (e * e + gains.eps * gains.eps);
     }
     var u = -gains.kc * e - gains.kc1 * sig_sqrt(e) - gains.kappa1 * inject + alpha_c_dot - gamma;
-    if (setup.nominal_compensation != 0u) {
+    if (setups[si].nominal_compensation != 0u) {
         u = u - x.f;
     }
     var d_mlp = 0.0;
     var lambda_dot = 0.0;
     var h_dot = 0.0;
-    if (setup.mlp != 0u) {
-        d_mlp = phi_norm2(setup.rbf, x.c, alpha_c_dot) / (2.0 * gains.mlp_b);
+    if (setups[si].mlp != 0u) {
+        d_mlp = phi_norm2(setups[si].rbf, x.c, alpha_c_dot) / (2.0 * gains.mlp_b);
         let th = tanh_(e / gains.l);
         u = u - (x.lambda_hat * d_mlp * e + th * x.h_hat);
         lambda_dot = d_mlp * e * e - gains.k_lambda * x.lambda_hat - gains.k_lambda1 * sig_sqrt(x.lambda_hat);

@@ -28,7 +28,7 @@ fn wrap_angle(x: f32) -> f32 {
 // `law_at` for `Law::LosPid`: the command and the integrals' derivatives (`dctrl[3 + j]`, the
 // `lambda` slots), with the back-calculation against the actuators' limits of instance `inst`.
 fn los_pid_law(inst: u32, tt: TimeTerms, eta: array<f32, 5>, nu: array<f32, 5>, x: array<f32, STATE_N>) -> LawEval {
-    let g = setup.los_pid;
+    let g = setups[si].los_pid;
     let sp = los_guidance(g, array<f32, 3>(eta[0], eta[1], eta[2]), tt.pd, tt.pd_dot);
     let e = array<f32, 3>(sp[0] - nu[0], sp[1] - eta[3], wrap_angle(sp[2] - eta[4]));
     let rate = array<f32, 3>(0.0, nu[3], nu[4]);
@@ -38,7 +38,7 @@ fn los_pid_law(inst: u32, tt: TimeTerms, eta: array<f32, 5>, nu: array<f32, 5>, 
         law.tau[j] = l.kp * e[j] + x[STATE_LAMBDA + j] - l.kd * rate[j];
     }
     var sat = law.tau;
-    if (setup.actuators != 0u) {
+    if (setups[si].actuators != 0u) {
         sat = actuator_saturate(inst, law.tau, nu[0]);
     }
     for (var j = 0u; j < 3u; j = j + 1u) {

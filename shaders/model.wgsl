@@ -26,7 +26,7 @@ struct RefEval {
 fn reference_eval(t: f32) -> RefEval {
     var out: RefEval;
     for (var a = 0u; a < 3u; a = a + 1u) {
-        let v = signal_eval(setup.reference[a], t);
+        let v = signal_eval(setups[si].reference[a], t);
         out.pd[a] = v.x;
         out.pd_dot[a] = v.y;
     }
@@ -268,5 +268,5 @@ fn current_counter(step: u32, ch: u32) -> u32 {
 
 // `GaussMarkov::noise`.
 fn gm_noise(sample: u32, step: u32, ch: u32) -> f32 {
-    return rng_normal(rng_words(setup.seed_lo, setup.seed_hi, STREAM_CURRENT, sample, current_counter(step, ch)));
+    return rng_normal(rng_words(setups[si].seed_lo, setups[si].seed_hi, STREAM_CURRENT, sample, current_counter(step, ch)));
 }

@@ -1,5 +1,5 @@
 // The sampled loop: the twin of src/sim/sampled.rs (`simulate_sampled`). The controller runs
-// every `setup.sample_steps` plant steps on what its sensors give; its command is delayed, held,
+// every `setups[si].sample_steps` plant steps on what its sensors give; its command is delayed, held,
 // and becomes the actuators' deflection, limited, rate-limited and lagged (`Actuators` of
 // shaders/sea.wgsl); the plant integrates the input the deflection delivers at each RK4 stage's
 // speed (`actuators_moment`) on its own step. A separate entry point from
@@ -44,8 +44,8 @@ fn sampled_disturbance(inst: u32, t: f32, gm: array<f32, DIST_CHANNELS>) -> arra
 // and the advance. Returns true when the run is over.
 fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<function, array<f32, DIST_CHANNELS>>, kp: ptr<function, u32>, traced: bool, every: u32) -> bool {
     let k = *kp;
-    let dt = setup.dt;
-    let ns = setup.sample_steps;
+    let dt = setups[si].dt;
+    let ns = setups[si].sample_steps;
     let ts = f32(ns) * dt;
     let half = dt / 2.0;
     let t = f32(k) * dt;
@@ -55,9 +55,9 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
     {
         let eta = state_eta(*x);
         let att = attitude_of(eta[3], eta[4]);
-        z_true = error_channels(tracking_errors_at(eta, att, now.pd, setup.sign));
-        if (setup.law == LAW_PATTERN && setup.rho_standoff_m != 0.0) {
-            z_true[0] = z_true[0] - setup.rho_standoff_m;
+        z_true = error_channels(tracking_errors_at(eta, att, now.pd, setups[si].sign));
+        if (setups[si].law == LAW_PATTERN && setups[si].rho_standoff_m != 0.0) {
+            z_true[0] = z_true[0] - setups[si].rho_standoff_m;
         }
         u_true = (*x)[STATE_NU];
     }
@@ -66,7 +66,7 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
     var dctrl: array<f32, 9>;
     var alpha_m: array<f32, 3>;
     var next: array<f32, 9>;
-    if (setup.sensors != 0u) {
+    if (setups[si].sensors != 0u) {
         sensors_update(inst, dt, k, sampled_truth(*x));
     }
     if (sample) {
@@ -97,7 +97,7 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
     let defl = states[inst].deflection;
     let delivered = actuators_moment(inst, defl, u_true);
     let cmd = states[inst].cmd;
-    let periodic = traced && (k % every == 0u || k == setup.steps);
+    let periodic = traced && (k % every == 0u || k == setups[si].steps);
     if (traced) {
         write_trace_row(inst, k, *x, delivered, cmd, z_true, states[inst].z_meas, now.beta, now.pd, now.d_det, *gm);
     }
@@ -116,9 +116,9 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
             (*x)[STATE_ALPHA_C + i] = next[i];
         }
     } else if (sample) {
-        if (setup.law == LAW_PATTERN) {
+        if (setups[si].law == LAW_PATTERN) {
             for (var j = 0u; j < 3u; j = j + 1u) {
-                let decay = exp_(-ts / setup.gains[j].kappa);
+                let decay = exp_(-ts / setups[si].gains[j].kappa);
                 let a = alpha_m[j];
                 (*x)[STATE_ALPHA_C + j] = a + ((*x)[STATE_ALPHA_C + j] - a) * decay;
             }
@@ -161,12 +161,12 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
     return false;
 }
 
-// The loop of `simulate_sampled` for `setup.chunk_steps` steps of every running instance: as
+// The loop of `simulate_sampled` for `setups[si].chunk_steps` steps of every running instance: as
 // `step_chunk` (the same loop-cut checks and counters), with the sampled loop's step.
 @compute @workgroup_size(WORKGROUP_SIZE)
-fn step_chunk_sampled(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if (i >= setup.n_instances) {
+fn step_chunk_sampled(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+    let i = instance_of(wid.x, lid);
+    if (i == NONE_U32) {
         return;
     }
     if (outcomes[i].status != NONE_U32) {
@@ -180,7 +180,7 @@ fn step_chunk_sampled(@builtin(global_invocation_id) gid: vec3<u32>) {
     var over = false;
     var completed = false;
     for (var c = 0u; ; c = c + 1u) {
-        if (over || c == setup.chunk_steps) {
+        if (over || c == setups[si].chunk_steps) {
             completed = true;
             break;
         }

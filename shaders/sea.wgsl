@@ -47,7 +47,7 @@ fn actuator_deflection(inst: u32, j: u32, x: f32, u: f32) -> f32 {
 // `sampled::moments`: the inputs the deflections `defl` deliver at surge speed `u`,
 // `authority(u) defl` per input (`actuator::moment`); without actuators the deflections.
 fn actuators_moment(inst: u32, defl: array<f32, 3>, u: f32) -> array<f32, 3> {
-    if (setup.actuators == 0u) {
+    if (setups[si].actuators == 0u) {
         return defl;
     }
     return array<f32, 3>(actuator_authority(inst, 0u, u) * defl[0], actuator_authority(inst, 1u, u) * defl[1], actuator_authority(inst, 2u, u) * defl[2]);
@@ -109,7 +109,7 @@ fn sensor_counter(j: u32, i: u32, kind: u32) -> u32 {
 
 // `Sensors::noise`.
 fn sensor_noise(inst: u32, counter: u32) -> f32 {
-    return rng_normal(rng_words(setup.seed_lo, setup.seed_hi, STREAM_SENSOR, instances[inst].sample, counter));
+    return rng_normal(rng_words(setups[si].seed_lo, setups[si].seed_hi, STREAM_SENSOR, instances[inst].sample, counter));
 }
 
 // `Sensors::new`: no measurement yet, zero biases, the velocity scale factor drawn.
@@ -130,7 +130,7 @@ fn sensors_new(inst: u32) {
 fn sensors_update(inst: u32, dt: f32, k: u32, truth: array<f32, MEASURED_N>) {
     for (var i = 0u; i < MEASURED_N; i = i + 1u) {
         let g = SENSOR_GROUP_OF[i];
-        let n = setup.sensor_steps[g];
+        let n = setups[si].sensor_steps[g];
         if (n == 0u || k % n != 0u) {
             continue;
         }
@@ -161,7 +161,7 @@ fn sensors_update(inst: u32, dt: f32, k: u32, truth: array<f32, MEASURED_N>) {
 fn sensors_read(inst: u32, truth: array<f32, MEASURED_N>) -> array<f32, MEASURED_N> {
     var m: array<f32, MEASURED_N>;
     for (var i = 0u; i < MEASURED_N; i = i + 1u) {
-        if (setup.sensor_steps[SENSOR_GROUP_OF[i]] > 0u) {
+        if (setups[si].sensor_steps[SENSOR_GROUP_OF[i]] > 0u) {
             m[i] = states[inst].meas[i];
         } else {
             m[i] = truth[i];
@@ -172,7 +172,7 @@ fn sensors_read(inst: u32, truth: array<f32, MEASURED_N>) -> array<f32, MEASURED
 
 // `Water::noise`.
 fn water_noise(inst: u32, step: u32, c: u32) -> f32 {
-    return rng_normal(rng_words(setup.seed_lo, setup.seed_hi, STREAM_WATER, instances[inst].sample, step * 2u + c));
+    return rng_normal(rng_words(setups[si].seed_lo, setups[si].seed_hi, STREAM_WATER, instances[inst].sample, step * 2u + c));
 }
 
 // `Water::velocity`: the current's earth-fixed velocity from the variations `dev`.
@@ -185,7 +185,7 @@ fn water_velocity(inst: u32, dev: array<f32, 2>) -> array<f32, 3> {
 
 // `Track::current`: the water current now (zero without `[current]`).
 fn track_current(inst: u32, dev: array<f32, 2>) -> array<f32, 3> {
-    if (setup.current != 0u) {
+    if (setups[si].current != 0u) {
         return water_velocity(inst, dev);
     }
     return array<f32, 3>(0.0, 0.0, 0.0);
@@ -201,7 +201,7 @@ fn water_new(inst: u32) {
         states[inst].water_a[c] = 0.0;
         states[inst].water_b[c] = 0.0;
         if (sig[c] != 0.0) {
-            let a = exp_(-setup.dt / tau[c]);
+            let a = exp_(-setups[si].dt / tau[c]);
             states[inst].water_a[c] = a;
             states[inst].water_b[c] = sig[c] * sqrt(1.0 - a * a);
             states[inst].water_dev[c] = sig[c] * water_noise(inst, 0u, c);
@@ -218,7 +218,7 @@ fn water_advance(inst: u32, step: u32) {
             states[inst].water_dev[c] = states[inst].water_a[c] * states[inst].water_dev[c] + b * water_noise(inst, step + 1u, c);
         }
     }
-    if (setup.current != 0u) {
+    if (setups[si].current != 0u) {
         states[inst].vc = water_velocity(inst, states[inst].water_dev);
     }
 }
@@ -231,11 +231,11 @@ fn actuators_new(inst: u32) {
     }
     states[inst].queued = 0u;
     states[inst].sat_bits = 0u;
-    let half = setup.dt / 2.0;
+    let half = setups[si].dt / 2.0;
     for (var j = 0u; j < 3u; j = j + 1u) {
         states[inst].lag_target[j] = 0.0;
         states[inst].deflection[j] = 0.0;
-        states[inst].decay_full[j] = actuator_lag_decay(inst, j, setup.dt);
+        states[inst].decay_full[j] = actuator_lag_decay(inst, j, setups[si].dt);
         states[inst].decay_half[j] = actuator_lag_decay(inst, j, half);
         states[inst].cmd[j] = 0.0;
         states[inst].z_meas[j] = 0.0;
@@ -247,7 +247,7 @@ fn actuators_new(inst: u32) {
 // (period `ts`) and becomes the lag's target. With no actuators in the study the due command is
 // delivered as it is.
 fn actuators_sample(inst: u32, cmd: array<f32, 3>, u: f32, ts: f32) {
-    let delay = setup.delay_samples;
+    let delay = setups[si].delay_samples;
     var due = cmd;
     if (delay != 0u) {
         let queued = states[inst].queued;
@@ -268,7 +268,7 @@ fn actuators_sample(inst: u32, cmd: array<f32, 3>, u: f32, ts: f32) {
             return; // nothing has arrived yet: the actuators stay at 0
         }
     }
-    if (setup.actuators == 0u) {
+    if (setups[si].actuators == 0u) {
         states[inst].lag_target = due;
         states[inst].deflection = due;
         return;

@@ -3,12 +3,30 @@
 // (sample, controller) instance; the state stays in `states` between dispatches, the outcome
 // accumulates in `outcomes`, and an instance that ends stops itself.
 
-@group(0) @binding(0) var<storage, read> setup: SetupGpu;
+@group(0) @binding(0) var<storage, read> setups: array<SetupGpu>;
 @group(0) @binding(1) var<storage, read> instances: array<InstanceGpu>;
 @group(0) @binding(2) var<storage, read_write> states: array<StateGpu>;
 @group(0) @binding(3) var<storage, read_write> outcomes: array<OutcomeGpu>;
 @group(0) @binding(4) var<storage, read_write> traces: array<f32>;
 @group(0) @binding(5) var<storage, read_write> control: ControlGpu;
+
+// The setup of this invocation. A batch holds one setup or several (the candidates of a tune
+// generation), each on whole workgroups of its own: setup `si` owns the workgroups
+// `si * groups_per_setup ..` and its instances `first_instance ..` (`n_instances` of them), so
+// `si` is the same across a workgroup and every setup read is uniform.
+var<private> si: u32;
+
+// Sets `si` for workgroup `wid` and gives the instance of local invocation `lid`, or NONE_U32
+// past its setup's instances.
+fn instance_of(wid: u32, lid: u32) -> u32 {
+    let gps = setups[0].groups_per_setup;
+    si = wid / gps;
+    let local = (wid - si * gps) * WORKGROUP_SIZE + lid;
+    if (local >= setups[si].n_instances) {
+        return NONE_U32;
+    }
+    return setups[si].first_instance + local;
+}
 
 // `Eval`: one evaluation of the closed loop at `(t, x)`.
 struct Eval {
@@ -55,7 +73,7 @@ fn time_terms_at(inst: u32, t: f32) -> TimeTerms {
     tt.pd = re.pd;
     tt.pd_dot = re.pd_dot;
     for (var j = 0u; j < 3u; j = j + 1u) {
-        let fb = funnel_eval(setup.funnels[j], t);
+        let fb = funnel_eval(setups[si].funnels[j], t);
         tt.beta[j] = fb.x;
         tt.beta_dot[j] = fb.y;
     }
@@ -82,7 +100,7 @@ fn channel_at(j: u32, z: array<f32, 3>, tt: TimeTerms, kin: ErrorKinematics, c: 
     input.h_hat = x[STATE_H_HAT + j];
     input.f = f[j];
     input.m = m[j];
-    return channel_law(setup.gains[j], input);
+    return channel_law(setups[si].gains[j], input);
 }
 
 // `LawEval`: what the controller computes at one evaluation.
@@ -105,22 +123,22 @@ struct LawEval {
 // module, `shader::source_for`) keeps the LOS + PID law and the pattern out of each other's
 // kernels: the compiler drops the branch the constant rules out.
 fn law_at(inst: u32, tt: TimeTerms, att: Attitude, eta: array<f32, 5>, nu: array<f32, 5>, x: array<f32, STATE_N>) -> LawEval {
-    let errors = tracking_errors_at(eta, att, tt.pd, setup.sign);
+    let errors = tracking_errors_at(eta, att, tt.pd, setups[si].sign);
     var z = error_channels(errors);
     var law: LawEval;
     if (LAW_BUILD == LAW_FILE) {
         law = law_file_at(inst, tt, att, eta, nu, errors, x);
     } else if (LAW_BUILD == LAW_LOS_PID) {
         law = los_pid_law(inst, tt, eta, nu, x);
-    } else if (setup.law == LAW_OPEN_LOOP) {
-        law.tau = setup.open_loop_tau;
+    } else if (setups[si].law == LAW_OPEN_LOOP) {
+        law.tau = setups[si].open_loop_tau;
     } else {
-        if (setup.rho_standoff_m != 0.0) {
-            z[0] = z[0] - setup.rho_standoff_m;
+        if (setups[si].rho_standoff_m != 0.0) {
+            z[0] = z[0] - setups[si].rho_standoff_m;
         }
-        let kin = error_kinematics_at(att, nu, tt.pd_dot, errors, setup.sign);
-        let f = drift_actuated_at(setup.nominal, att.sth, nu);
-        let m = inertia_actuated(setup.nominal);
+        let kin = error_kinematics_at(att, nu, tt.pd_dot, errors, setups[si].sign);
+        let f = drift_actuated_at(setups[si].nominal, att.sth, nu);
+        let m = inertia_actuated(setups[si].nominal);
         let c = array<f32, 3>(nu[0], nu[3], nu[4]);
         // The three channels written out: compilers do not unroll a loop with a body this large,
         // and the arrays such a loop fills by a dynamic index then stay live in registers whole.
@@ -131,7 +149,7 @@ fn law_at(inst: u32, tt: TimeTerms, att: Attitude, eta: array<f32, 5>, nu: array
         law.tau = array<f32, 3>(o0.tau, o1.tau, o2.tau);
         law.dctrl = array<f32, 9>(o0.alpha_c_dot, o1.alpha_c_dot, o2.alpha_c_dot, o0.lambda_dot, o1.lambda_dot, o2.lambda_dot, o0.h_dot, o1.h_dot, o2.h_dot);
         law.alpha_m = array<f32, 3>(o0.alpha_m, o1.alpha_m, o2.alpha_m);
-        if (setup.has_barrier == 0u) {
+        if (setups[si].has_barrier == 0u) {
             law.breached = 0u;
         }
     }
@@ -150,7 +168,7 @@ fn law_at(inst: u32, tt: TimeTerms, att: Attitude, eta: array<f32, 5>, nu: array
 // (docs/gpu.md).
 fn plant_at(inst: u32, att: Attitude, nu: array<f32, 5>, tau: array<f32, 3>, d: array<f32, DIST_CHANNELS>) -> Derivatives {
     var der = derivatives_at(instances[inst * u32(nu[0] == nu[0])].vehicle, att, nu, tau, d);
-    if (setup.current != 0u) {
+    if (setups[si].current != 0u) {
         for (var k = 0u; k < 3u; k = k + 1u) {
             der.eta_dot[k] = der.eta_dot[k] + states[inst].vc[k];
         }
@@ -173,7 +191,7 @@ fn dynamics_at(inst: u32, tt: TimeTerms, gm: array<f32, DIST_CHANNELS>, x: array
         ev.dx[STATE_H_HAT + i] = law.dctrl[6u + i];
     }
     var tau = law.tau;
-    if (setup.actuators != 0u) {
+    if (setups[si].actuators != 0u) {
         tau = actuator_saturate(inst, law.tau, nu[0]);
     }
     var d = tt.d_det;
@@ -201,16 +219,16 @@ fn init_controller(inst: u32, eta: array<f32, 5>, nu: array<f32, 5>, x: ptr<func
     if (LAW_BUILD == LAW_FILE) {
         law_file_init(inst, eta, nu, x);
     }
-    if (setup.law == LAW_PATTERN) {
+    if (setups[si].law == LAW_PATTERN) {
         let re = reference_eval(0.0);
-        let errors = tracking_errors(eta, re.pd, setup.sign);
-        let kin = error_kinematics(eta, nu, re.pd_dot, errors, setup.sign);
+        let errors = tracking_errors(eta, re.pd, setups[si].sign);
+        let kin = error_kinematics(eta, nu, re.pd_dot, errors, setups[si].sign);
         var z = error_channels(errors);
-        z[0] = z[0] - setup.rho_standoff_m;
+        z[0] = z[0] - setups[si].rho_standoff_m;
         for (var j = 0u; j < 3u; j = j + 1u) {
-            let gains = setup.gains[j];
-            let fb = funnel_eval(setup.funnels[j], 0.0);
-            let vl = virtual_law(setup.barrier, gains, z[j], fb.x, fb.y, kin.g[j], kin.r[j]);
+            let gains = setups[si].gains[j];
+            let fb = funnel_eval(setups[si].funnels[j], 0.0);
+            let vl = virtual_law(setups[si].barrier, gains, z[j], fb.x, fb.y, kin.g[j], kin.r[j]);
             (*x)[STATE_ALPHA_C + j] = vl.alpha - gains.kappa * vl.gamma;
             (*x)[STATE_LAMBDA + j] = gains.lambda0;
             (*x)[STATE_H_HAT + j] = gains.h0;
@@ -238,12 +256,12 @@ fn divergence(x: array<f32, STATE_N>) -> u32 {
             return DIVERGE_NON_FINITE;
         }
     }
-    let p = setup.limits.max_abs_position_m;
-    let s = setup.limits.max_speed_mps;
-    let w = setup.limits.max_rate_radps;
+    let p = setups[si].limits.max_abs_position_m;
+    let s = setups[si].limits.max_speed_mps;
+    let w = setups[si].limits.max_rate_radps;
     if (abs(x[0]) > p || abs(x[1]) > p || abs(x[2]) > p) {
         return DIVERGE_POSITION;
-    } else if (abs(x[3]) > setup.limits.max_abs_pitch_rad) {
+    } else if (abs(x[3]) > setups[si].limits.max_abs_pitch_rad) {
         return DIVERGE_PITCH;
     } else if (abs(x[5]) > s || abs(x[6]) > s || abs(x[7]) > s) {
         return DIVERGE_SPEED;
@@ -262,7 +280,7 @@ fn gm_new(inst: u32) {
         states[inst].gm_a[k] = 0.0;
         states[inst].gm_b[k] = 0.0;
         if (c.gm_sigma != 0.0) {
-            let a = exp_(-setup.dt / c.gm_tau);
+            let a = exp_(-setups[si].dt / c.gm_tau);
             states[inst].gm_a[k] = a;
             states[inst].gm_b[k] = c.gm_sigma * sqrt(1.0 - a * a);
             states[inst].gm[k] = c.gm_sigma * gm_noise(sample, 0u, k);
@@ -301,7 +319,7 @@ fn acc_observe(inst: u32, k: u32, z: array<f32, 3>, beta: array<f32, 3>, tau: ar
                 bits = bits | (1u << j);
             }
         }
-        if (a > setup.funnels[j].settle_band) {
+        if (a > setups[si].funnels[j].settle_band) {
             outcomes[inst].last_outside_band[j] = k;
         }
         let ta = abs(tau[j]);
@@ -319,8 +337,8 @@ fn acc_observe(inst: u32, k: u32, z: array<f32, 3>, beta: array<f32, 3>, tau: ar
     // `z[0]` is `rho_e - rho_d` (`rho_d`: the Pattern law's stand-off); the metric is of `rho_e`
     // itself (`Accumulator::rho_d`; the host's unpacker leaves it 0).
     var rho_d = 0.0;
-    if (setup.law == LAW_PATTERN) {
-        rho_d = setup.rho_standoff_m;
+    if (setups[si].law == LAW_PATTERN) {
+        rho_d = setups[si].rho_standoff_m;
     }
     var rho_e = z[0];
     if (rho_d != 0.0) {
@@ -344,10 +362,10 @@ fn acc_observe_limits(inst: u32, x: array<f32, STATE_N>) {
     var w = abs(x[8]);
     if (abs(x[9]) > w) { w = abs(x[9]); }
     let r = array<f32, 4>(
-        p / setup.limits.max_abs_position_m,
-        abs(x[3]) / setup.limits.max_abs_pitch_rad,
-        s / setup.limits.max_speed_mps,
-        w / setup.limits.max_rate_radps,
+        p / setups[si].limits.max_abs_position_m,
+        abs(x[3]) / setups[si].limits.max_abs_pitch_rad,
+        s / setups[si].limits.max_speed_mps,
+        w / setups[si].limits.max_rate_radps,
     );
     if (r[0] > outcomes[inst].limit_peak[0]) { outcomes[inst].limit_peak[0] = r[0]; }
     if (r[1] > outcomes[inst].limit_peak[1]) { outcomes[inst].limit_peak[1] = r[1]; }
@@ -375,7 +393,7 @@ fn acc_observe_command(inst: u32, cmd: array<f32, 3>, u: f32, sat: u32, integrat
         if (a > outcomes[inst].cmd_peak[j]) {
             outcomes[inst].cmd_peak[j] = a;
         }
-        if (integrate && setup.actuators != 0u) {
+        if (integrate && setups[si].actuators != 0u) {
             var beyond = ((sat >> j) & 1u) != 0u;
             if (sat == NONE_U32) {
                 let lim = actuator_limits(inst, j, u);
@@ -408,7 +426,7 @@ fn acc_commit(inst: u32) {
 // saturation bits `sat` (NONE_U32: from `tau_cmd`, `acc_observe_command`) and the barrier's
 // breach bits. Returns true when the run ends there.
 fn at_point(inst: u32, k: u32, x: array<f32, STATE_N>, z: array<f32, 3>, beta: array<f32, 3>, tau: array<f32, 3>, tau_cmd: array<f32, 3>, sat: u32, breached: u32) -> bool {
-    let dt = setup.dt;
+    let dt = setups[si].dt;
     acc_observe_limits(inst, x);
     if (k == 0u && (!(abs(z[0]) < beta[0]) || !(abs(z[1]) < beta[1]) || !(abs(z[2]) < beta[2]))) {
         // Not integrated: record only the errors (the inputs there are meaningless).
@@ -436,7 +454,7 @@ fn at_point(inst: u32, k: u32, x: array<f32, STATE_N>, z: array<f32, 3>, beta: a
         sim_done(inst, STATUS_DIVERGED, select(DIVERGE_NON_FINITE, DIVERGE_LAW_NONFINITE, LAW_BUILD == LAW_FILE), k, 0.0, k);
         return true;
     }
-    let last = k == setup.steps;
+    let last = k == setups[si].steps;
     acc_observe(inst, k, z, beta, tau, dt, !last);
     acc_observe_command(inst, tau_cmd, x[STATE_NU], sat, !last);
     if (last) {
@@ -462,7 +480,7 @@ fn track_advance(inst: u32, gm: ptr<function, array<f32, DIST_CHANNELS>>, k: u32
 // CPU's `Simulation::now` holds (`end` when `t_next == end.t`, the same function of the same time).
 fn sim_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<function, array<f32, DIST_CHANNELS>>, kp: ptr<function, u32>, ev: Eval) -> bool {
     let k = *kp;
-    let dt = setup.dt;
+    let dt = setups[si].dt;
     if (at_point(inst, k, *x, ev.z, ev.beta, ev.tau, ev.tau_cmd, NONE_U32, ev.breached)) {
         return true;
     }
@@ -511,11 +529,11 @@ fn sim_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<function, 
 // reference[3], disturbance[5] (`d_det + gm`), tau_cmd[3], errors_measured[3], current[3].
 fn write_trace_row(inst: u32, k: u32, x: array<f32, STATE_N>, tau: array<f32, 3>, tau_cmd: array<f32, 3>, z: array<f32, 3>, z_meas: array<f32, 3>, beta: array<f32, 3>, pd: array<f32, 3>, d_det: array<f32, DIST_CHANNELS>, gm: array<f32, DIST_CHANNELS>) {
     let row = outcomes[inst].trace_len;
-    if (row >= setup.trace_cap) {
+    if (row >= setups[si].trace_cap) {
         return;
     }
-    let t = f32(k) * setup.dt;
-    var p = (instances[inst].trace_slot * setup.trace_cap + row) * TRACE_ROW;
+    let t = f32(k) * setups[si].dt;
+    var p = (instances[inst].trace_slot * setups[si].trace_cap + row) * TRACE_ROW;
     traces[p] = t;
     p = p + 1u;
     for (var i = 0u; i < STATE_N; i = i + 1u) {
@@ -543,16 +561,16 @@ fn write_trace_row(inst: u32, k: u32, x: array<f32, STATE_N>, tau: array<f32, 3>
 // Keeps the row `write_trace_row` wrote last.
 fn keep_trace_row(inst: u32) {
     let row = outcomes[inst].trace_len;
-    if (row < setup.trace_cap) {
+    if (row < setups[si].trace_cap) {
         outcomes[inst].trace_len = row + 1u;
     }
 }
 
 // `Simulation::new` for every instance of the batch.
 @compute @workgroup_size(WORKGROUP_SIZE)
-fn init(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if (i >= setup.n_instances) {
+fn init(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+    let i = instance_of(wid.x, lid);
+    if (i == NONE_U32) {
         return;
     }
     // The state written in place, field by field (a local `StateGpu` is too large for registers
@@ -589,32 +607,32 @@ fn init(@builtin(global_invocation_id) gid: vec3<u32>) {
     outcomes[i] = o;
 }
 
-// The loop of `simulate` for `setup.chunk_steps` steps of every running instance; counts the
+// The loop of `simulate` for `setups[si].chunk_steps` steps of every running instance; counts the
 // instances still running in `control.running`.
 //
 // Some drivers cut loops that run long: llvmpipe (lavapipe) gives each invocation a budget of
 // 65535 loop iterations, all loops together, and once it is spent every loop runs its body once
 // and exits, silently, leaving half-computed steps. Two checks catch that: the step loop can only
 // reach its top again after a complete iteration with budget left (`completed`), and a loop of
-// `setup.loop_check` (= 2) iterations after it runs only once when the budget is spent (this one
+// `setups[si].loop_check` (= 2) iterations after it runs only once when the budget is spent (this one
 // also covers a budget spent in the last step, which the compiler's loop rotation can hide from
 // the first check). A cut invocation reports itself in `control.truncated`; the host then reruns
 // the chunk, shorter, from its copy of the state.
 // The end of a chunk of either entry point (`step_chunk`, `step_chunk_sampled`): the second
-// loop-cut check (the loop of `setup.loop_check` iterations), the state written back, and the
+// loop-cut check (the loop of `setups[si].loop_check` iterations), the state written back, and the
 // invocation counted as cut (`completed` false or the check cut), running or done (`over`).
 fn end_chunk(i: u32, x: array<f32, STATE_N>, gm: array<f32, DIST_CHANNELS>, k: u32, completed: bool, over: bool) {
     var turns = 0u;
     loop {
         turns = turns + 1u;
-        if (turns >= setup.loop_check) {
+        if (turns >= setups[si].loop_check) {
             break;
         }
     }
     states[i].x = x;
     states[i].gm = gm;
     states[i].k = k;
-    if (!completed || turns != setup.loop_check) {
+    if (!completed || turns != setups[si].loop_check) {
         atomicAdd(&control.truncated, 1u);
     } else if (!over) {
         atomicAdd(&control.running, 1u);
@@ -622,9 +640,9 @@ fn end_chunk(i: u32, x: array<f32, STATE_N>, gm: array<f32, DIST_CHANNELS>, k: u
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
-fn step_chunk(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if (i >= setup.n_instances) {
+fn step_chunk(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+    let i = instance_of(wid.x, lid);
+    if (i == NONE_U32) {
         return;
     }
     if (outcomes[i].status != NONE_U32) {
@@ -639,18 +657,18 @@ fn step_chunk(@builtin(global_invocation_id) gid: vec3<u32>) {
     var over = false;
     var completed = false;
     for (var c = 0u; ; c = c + 1u) {
-        if (over || c == setup.chunk_steps) {
+        if (over || c == setups[si].chunk_steps) {
             completed = true;
             break;
         }
         // The time terms of the current step point (what the CPU's `Simulation::now` holds).
-        let now = time_terms_at(i, f32(k) * setup.dt);
+        let now = time_terms_at(i, f32(k) * setups[si].dt);
         let ev = dynamics_at(i, now, gm, x);
         // A traced instance writes the row of this step point before stepping, in the slot after
         // its last row; the row is kept (`trace_len` moves on) on a periodic step point, or when
         // the run ends here (its stop point is always in the trace), and is overwritten
         // otherwise. So nothing of `ev` but its slopes stays live through the RK4 stages.
-        let periodic = traced && (k % every == 0u || k == setup.steps);
+        let periodic = traced && (k % every == 0u || k == setups[si].steps);
         if (traced) {
             // The continuous controller measures the true errors.
             write_trace_row(i, k, x, ev.tau, ev.tau_cmd, ev.z, ev.z, ev.beta, ev.pd, now.d_det, gm);

@@ -16,7 +16,7 @@
 //! backend alone (the CPU fallback is the reference path the GPU is verified against).
 
 use crate::backend::cpu::{CpuBackend, Precision};
-use crate::backend::{Backend, BackendError, BatchResult, TraceRequest};
+use crate::backend::{Backend, BackendError, BatchResult, Group, TraceRequest};
 use crate::sim::{Instance, Setup};
 use anyhow::Result;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -123,6 +123,47 @@ impl<'a> Engine<'a> {
     ) -> Result<BatchResult> {
         let r = self.run(setup, instances, traces)?;
         self.progress.inc(instances.len() as u64);
+        Ok(r)
+    }
+
+    /// Integrates the instances of several setups as one batch where the backend can (the GPU:
+    /// one dispatch sequence for the candidates of a tune generation): each group's outcomes, in
+    /// order, as [`Engine::evaluate`] gives them. A batch that does not fit runs group by group
+    /// (each then split as `evaluate` splits); any other failure moves it to the CPU reference
+    /// path as `evaluate` does.
+    pub fn evaluate_groups(&mut self, groups: &[Group<'_>]) -> Result<Vec<BatchResult>> {
+        let total: usize = groups.iter().map(|g| g.instances.len()).sum();
+        let r = if self.primary.name() == "cpu" {
+            self.primary.run_groups(groups)?
+        } else if self.on_cpu {
+            self.cpu.run_groups(groups)?
+        } else {
+            match self.primary.run_groups(groups) {
+                Ok(r) => r,
+                Err(BackendError::Interrupted) => return Err(BackendError::Interrupted.into()),
+                Err(BackendError::OutOfMemory(m)) if groups.len() > 1 => {
+                    self.say(format!(
+                        "{}: a batch of {} setups does not fit ({m}); running them one by one",
+                        self.primary.name(),
+                        groups.len()
+                    ));
+                    let mut out = Vec::with_capacity(groups.len());
+                    for g in groups {
+                        out.push(self.run(g.setup, g.instances, &[])?);
+                    }
+                    out
+                }
+                Err(e) => {
+                    self.say(format!(
+                        "{} failed ({e}); this batch and the rest run on the CPU reference path",
+                        self.primary.name()
+                    ));
+                    self.on_cpu = true;
+                    self.cpu.run_groups(groups)?
+                }
+            }
+        };
+        self.progress.inc(total as u64);
         Ok(r)
     }
 

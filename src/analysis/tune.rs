@@ -33,7 +33,7 @@
 //! uninterrupted one would be, and the result is the same.
 
 use super::run::{run_study, RunOptions};
-use crate::backend::Backend;
+use crate::backend::{Backend, Group};
 use crate::engine::Engine;
 use crate::output::tune::{
     read_rows, write_rows, Estimate, TuneReport, TuneRow, ValidationRun, BASELINE_DIR, TUNED_TOML,
@@ -294,22 +294,38 @@ pub fn judge_generation(
         .position(|nc| nc.name == spec.controller)
         .context("the tuned controller is not in the study")?;
     let scale = Scale::of(&training);
-    values
-        .iter()
-        .map(|v| {
-            let cand = crate::study::sweep::set_keys(&training, &keys, v, "[tune]")
-                .with_context(|| format!("the candidate {v:?}"))?;
-            let sampler = cand.sampler();
-            let instances: Vec<_> = (0..cand.samples)
+    // Each candidate's study, setup and instances (a candidate that moves no drawn quantity's
+    // nominal value draws the same instances as the others: common random numbers).
+    let mut setups = Vec::with_capacity(values.len());
+    let mut instances = Vec::with_capacity(values.len());
+    for v in values {
+        let cand = crate::study::sweep::set_keys(&training, &keys, v, "[tune]")
+            .with_context(|| format!("the candidate {v:?}"))?;
+        let sampler = cand.sampler();
+        instances.push(
+            (0..cand.samples)
                 .into_par_iter()
                 .map(|i| sampler.draw(&cand, i).instance)
-                .collect();
-            let res = engine
-                .evaluate(&cand.setup(c), &instances, &[])
-                .with_context(|| format!("integrating the candidate {v:?}"))?;
-            Ok(judge(&res.outcomes, spec.objective, &scale))
+                .collect::<Vec<_>>(),
+        );
+        setups.push(cand.setup(c));
+    }
+    // The whole generation as one batch (one dispatch sequence on the GPU).
+    let groups: Vec<Group<'_>> = setups
+        .iter()
+        .zip(&instances)
+        .map(|(setup, inst)| Group {
+            setup,
+            instances: inst,
         })
-        .collect()
+        .collect();
+    let res = engine
+        .evaluate_groups(&groups)
+        .context("integrating a generation of candidates")?;
+    Ok(res
+        .iter()
+        .map(|r| judge(&r.outcomes, spec.objective, &scale))
+        .collect())
 }
 
 /// Runs (or, with `opts.resume`, resumes) the tune of `study` (which has `[tune]`).

@@ -5,7 +5,7 @@
 //! Traced instances run alone through the scalar driver, which gives the same bits as a pack lane;
 //! so does the scalar mode ([`CpuBackend::scalar`]), kept as the benchmark's baseline.
 
-use super::{Backend, BackendError, BatchResult, TraceRequest};
+use super::{Backend, BackendError, BatchResult, Group, TraceRequest};
 use crate::real::lanes::{PackF32, PackF64};
 use crate::sim::pack::simulate_pack;
 use crate::sim::sampled::run_sampled;
@@ -171,5 +171,20 @@ impl Backend for CpuBackend {
             Some(pool) => pool.install(go),
             None => go(),
         })
+    }
+
+    /// The groups side by side on the pool (each as [`Backend::run`] integrates it), so that
+    /// small groups keep every thread busy.
+    fn run_groups(&self, groups: &[Group<'_>]) -> Result<Vec<BatchResult>, BackendError> {
+        let go = || {
+            groups
+                .par_iter()
+                .map(|g| self.run(g.setup, g.instances, &[]))
+                .collect()
+        };
+        match &self.pool {
+            Some(pool) => pool.install(go),
+            None => go(),
+        }
     }
 }

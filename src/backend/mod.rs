@@ -35,6 +35,13 @@ pub enum BackendError {
     Interrupted,
 }
 
+/// One setup's instances in a batch of several ([`Backend::run_groups`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Group<'a> {
+    pub setup: &'a Setup<f64>,
+    pub instances: &'a [Instance<f64>],
+}
+
 /// Anything that integrates batches.
 pub trait Backend: Sync {
     /// Short name: "cpu" or "gpu".
@@ -48,6 +55,16 @@ pub trait Backend: Sync {
         instances: &[Instance<f64>],
         traces: &[TraceRequest],
     ) -> Result<BatchResult, BackendError>;
+
+    /// Integrates the instances of several setups (the candidates of a tune generation), each
+    /// group's outcomes as [`Backend::run`] gives them. The GPU runs groups that share a module
+    /// as one batch (one dispatch sequence); the default runs one group after the other.
+    fn run_groups(&self, groups: &[Group<'_>]) -> Result<Vec<BatchResult>, BackendError> {
+        groups
+            .iter()
+            .map(|g| self.run(g.setup, g.instances, &[]))
+            .collect()
+    }
 }
 
 /// Where to integrate (`--backend`).

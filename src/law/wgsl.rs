@@ -26,14 +26,15 @@ fn lit(x: f64) -> String {
     }
 }
 
-/// The WGSL expression of one operation, its arguments named `r<i>`.
-fn expr(op: &Op) -> String {
+/// The WGSL expression of one operation, its arguments named `r<i>` and parameter `k` read as
+/// `param(k)`.
+fn expr(op: &Op, param: &dyn Fn(u16) -> String) -> String {
     let r = |k: u32| format!("r{k}");
     let t = |c: String| format!("select(0.0, 1.0, {c})");
     match *op {
         Op::Const(x) => lit(x),
         Op::Input(k) => format!("inp[{k}]"),
-        Op::Param(k) => format!("par[{k}]"),
+        Op::Param(k) => param(k),
         Op::State(k) => format!("st[{k}]"),
         Op::Un(u, a) => {
             let a = r(a);
@@ -81,12 +82,23 @@ fn expr(op: &Op) -> String {
 /// `fn <name>(inp, par, st) -> array<f32, roots>`: the program's roots from the inputs,
 /// parameters and states by slot (`N_INPUTS`, `MAX_PARAMS`, `MAX_STATES` long).
 pub fn function(prog: &Program, name: &str) -> String {
+    let sig = format!("inp: array<f32, {N_INPUTS}>, par: array<f32, {MAX_PARAMS}>");
+    function_reading(prog, name, &sig, &|k| format!("par[{k}]"))
+}
+
+/// [`function`] with its own arguments before `st` (`args`, WGSL) and parameter `k` read as
+/// `param(k)`: the simulator reads each parameter where it is used (from the setup, or drawn
+/// from the instance), which keeps no parameter in a register across the whole kernel.
+pub fn function_reading(
+    prog: &Program,
+    name: &str,
+    args: &str,
+    param: &dyn Fn(u16) -> String,
+) -> String {
     let n = prog.roots.len().max(1);
-    let mut s = format!(
-        "fn {name}(inp: array<f32, {N_INPUTS}>, par: array<f32, {MAX_PARAMS}>, st: array<f32, {MAX_STATES}>) -> array<f32, {n}> {{\n"
-    );
+    let mut s = format!("fn {name}({args}, st: array<f32, {MAX_STATES}>) -> array<f32, {n}> {{\n");
     for (i, op) in prog.tape.ops.iter().enumerate() {
-        let _ = writeln!(s, "    let r{i} = {};", expr(op));
+        let _ = writeln!(s, "    let r{i} = {};", expr(op, param));
     }
     let _ = writeln!(s, "    var out: array<f32, {n}>;");
     for (k, r) in prog.roots.iter().enumerate() {

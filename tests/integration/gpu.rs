@@ -1800,8 +1800,8 @@ fn law_files_on_the_gpu_match_their_presets_and_the_cpu() {
 
 /// Law parameters drawn per instance on the GPU (`InstanceGpu::law_draw`): pd_ff.law with its
 /// heading frequency and damping ratio drawn gives, sample by sample, the status of the CPU f32
-/// path and its IAE to 1e-3 relative, continuous and sampled. The parameters' values are the
-/// setup's, not the module's: two values of a law share one module (the same WGSL text).
+/// path and its IAE to 1e-3 relative, continuous and sampled. With `Params::FromSetup` (a tune
+/// generation's module) two values of a law share one module (the same WGSL text).
 #[test]
 fn drawn_law_parameters_on_the_gpu_match_the_cpu() {
     let laws = env!("CARGO_MANIFEST_DIR").to_string() + "/studies/laws";
@@ -1823,9 +1823,10 @@ fn drawn_law_parameters_on_the_gpu_match_the_cpu() {
     };
     let (a, b) = (parse(text("", 0.5)), parse(text("", 2.0)));
     assert_ne!(law_of(&a).params, law_of(&b).params);
+    let p = shader::Params::FromSetup;
     assert_eq!(
-        shader::source_for_file(&law_of(&a), false),
-        shader::source_for_file(&law_of(&b), false)
+        shader::source_for_file(&law_of(&a), false, p),
+        shader::source_for_file(&law_of(&b), false, p)
     );
     let Some(g) = gpu() else { return };
     let c32 = cpu32();
@@ -1844,6 +1845,72 @@ fn drawn_law_parameters_on_the_gpu_match_the_cpu() {
                 assert!(
                     (x - y).abs() <= 1e-3 * y.abs() + 1e-4,
                     "iae {j} sample {i}: {x} vs {y}"
+                );
+            }
+        }
+    }
+}
+
+/// A batch of several setups (`Backend::run_groups`, a tune generation): the GPU runs the groups
+/// that share a module as one dispatch sequence, each on workgroups of its own. Every group's
+/// outcomes are, bit for bit, those of the group run alone: setups of different gains and law
+/// parameter values, groups of 5, 64 and 70 instances (a part, a whole and more than a whole
+/// workgroup), the pattern law beside a law file (two modules in one call), continuous and
+/// sampled. The CPU's groups equal its own single runs too.
+#[test]
+fn groups_in_one_batch_give_each_groups_own_outcomes() {
+    use auvmc::backend::Group;
+    let laws = env!("CARGO_MANIFEST_DIR").to_string() + "/studies/laws";
+    let c32 = cpu32();
+    let gpu = gpu();
+    for sea in [
+        "",
+        "[actuators]\ntau_u.max = 40.0\ntau_u.min = -40.0\n[control]\nrate_hz = 20.0\n",
+    ] {
+        let text = format!(
+            "[study]\nseed = 3\nsamples = 70\nhorizon_s = 4.0\n\
+             [[controller]]\npreset = \"tblf\"\n\
+             [[controller]]\nname = \"pd\"\nlaw = \"{laws}/pd_ff.law\"\n\
+             [uncertainty]\n\"vehicle.m11\" = {{ dist = \"uniform_pct\", pct = 20 }}\n\
+             \"initial.x\" = {{ dist = \"normal\", std = 0.5 }}\n{sea}"
+        );
+        let s = auvmc::study::parse_study(&text, "groups.toml").unwrap_or_else(|e| panic!("{e}"));
+        let sampler = s.sampler();
+        let inst: Vec<_> = (0..s.samples)
+            .map(|i| sampler.draw(&s, i).instance)
+            .collect();
+        let mut setups = Vec::new();
+        for (f, n) in [(1.0, 5usize), (0.5, 64), (2.0, 70)] {
+            let mut a = s.setup(0);
+            a.controller.channels[1].k *= f;
+            setups.push((a, n));
+            let mut b = s.setup(1);
+            if let auvmc::control::Law::File(l) = b.controller.law {
+                b.controller.law = auvmc::control::Law::File(l.with_param(2, f));
+            }
+            setups.push((b, n));
+        }
+        // Pattern-law groups first, then the law files: two batches of three groups each.
+        setups.sort_by_key(|(st, _)| matches!(st.controller.law, auvmc::control::Law::File(_)));
+        let groups: Vec<Group> = setups
+            .iter()
+            .map(|(setup, n)| Group {
+                setup,
+                instances: &inst[..*n],
+            })
+            .collect();
+        let backends: Vec<(&str, &dyn Backend)> = match &gpu {
+            Some(g) => vec![("gpu", *g), ("cpu f32", &c32)],
+            None => vec![("cpu f32", &c32)],
+        };
+        for (name, b) in backends {
+            let together = b.run_groups(&groups).unwrap();
+            for (k, g) in groups.iter().enumerate() {
+                let alone = b.run(g.setup, g.instances, &[]).unwrap().outcomes;
+                assert_eq!(
+                    bits(&together[k].outcomes),
+                    bits(&alone),
+                    "{name} group {k} {sea}"
                 );
             }
         }

@@ -274,8 +274,15 @@ gpu_structs! {
         /// The `los_pid` law's parameters (read only by the module built for it,
         /// `shader::source_for(LAW_LOS_PID, _)`).
         pub los_pid: LosPidGpu,
-        /// A law file's parameter values (`LawRef::params`, 0 past them); a parameter drawn per
-        /// instance reads `InstanceGpu::law_draw` instead (`shader::law_file_part`).
+        /// The first instance of this setup in the batch's instance list (a batch of several
+        /// setups lays their instances out one setup after the other).
+        pub first_instance: u32,
+        /// Workgroups per setup, the same in every setup of a batch (setup `s` runs on the
+        /// workgroups `s * groups_per_setup ..`; read from the first).
+        pub groups_per_setup: u32,
+        /// A law file's parameter values (`LawRef::params`, 0 past them), read by a module built
+        /// with `shader::Params::FromSetup`; a parameter drawn per instance reads
+        /// `InstanceGpu::law_draw` instead (`shader::law_file_part`).
         pub law_par: [f32; MAX_PARAMS],
     }
 
@@ -616,6 +623,8 @@ impl SetupGpu {
             actuators: b(s.sea.actuators),
             current: b(s.sea.current),
             los_pid,
+            first_instance: 0,
+            groups_per_setup: 0,
             law_par: match c.law {
                 Law::File(l) => std::array::from_fn(|k| l.param::<f32>(k)),
                 _ => [0.0; MAX_PARAMS],

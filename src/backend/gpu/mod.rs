@@ -26,7 +26,7 @@ use self::layout::{
     TRACE_ROW,
 };
 use crate::backend::cpu::{CpuBackend, Precision};
-use crate::backend::{Backend, BackendError, BatchResult, TraceRequest};
+use crate::backend::{Backend, BackendError, BatchResult, Group, TraceRequest};
 use crate::sim::{Instance, Setup};
 use std::ops::Range;
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -99,6 +99,40 @@ struct Probe {
     layout: wgpu::BindGroupLayout,
     rng: wgpu::ComputePipeline,
     math: wgpu::ComputePipeline,
+}
+
+/// One setup's part of a batch ([`GpuBackend::run_batch`]): its packed setup, its instances
+/// and their trace requests, and where they start in the caller's list.
+struct Part<'a> {
+    setup: SetupGpu,
+    instances: &'a [Instance<f64>],
+    trace_of: &'a [Option<u32>],
+    offset: usize,
+}
+
+/// What decides the module and the loop a setup runs: setups with the same key can share a
+/// batch. A law file's module is its law and the parameters it draws (`LawRef::drawn`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ModuleKey {
+    family: u32,
+    file: Option<(*const crate::law::Compiled, [u8; crate::law::MAX_PARAMS])>,
+    lift: bool,
+    sampled: bool,
+}
+
+impl ModuleKey {
+    fn of(setup: &Setup<f64>, instances: &[Instance<f64>]) -> Self {
+        let packed = SetupGpu::from_setup(setup);
+        ModuleKey {
+            family: shader::family(packed.law),
+            file: match setup.controller.law {
+                crate::control::Law::File(l) => Some((l.compiled as *const _, l.drawn)),
+                _ => None,
+            },
+            lift: instances.iter().any(|i| i.vehicle.has_lift()),
+            sampled: packed.sample_steps > 0,
+        }
+    }
 }
 
 /// The wgpu backend.
@@ -465,58 +499,79 @@ impl GpuBackend {
             })
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// Integrates one batch: `parts`, each a setup with its instances, in one dispatch sequence
+    /// (every part on whole workgroups of its own, see `instance_of` in `shaders/sim.wgsl`).
+    /// Every part runs the same module (law family, law file, lift) and loop (sampled or not); the
+    /// outcomes and traces of each part go to its entry of `out`.
     fn run_batch(
         &self,
-        setup: &SetupGpu,
-        file: Option<crate::law::LawRef>,
-        instances: &[Instance<f64>],
-        trace_of: &[Option<u32>],
-        out: &mut BatchResult,
-        offset: usize,
+        parts: &[Part<'_>],
+        file: Option<(crate::law::LawRef, shader::Params)>,
+        out: &mut [BatchResult],
     ) -> Result<(), BackendError> {
         let d = &self.gpu.device;
         let q = &self.gpu.queue;
-        let n = instances.len();
-        let lift = instances.iter().any(|i| i.vehicle.has_lift());
+        let n: usize = parts.iter().map(|p| p.instances.len()).sum();
+        let lift = parts
+            .iter()
+            .any(|p| p.instances.iter().any(|i| i.vehicle.has_lift()));
         let file_kernels = match &file {
-            Some(l) => Some(self.file_kernels(l, lift)?),
+            Some((l, p)) => Some(self.file_kernels(l, lift, *p)?),
             None => None,
         };
         let kernels = match &file_kernels {
             Some(k) => [&k[0], &k[1], &k[2]],
-            None => self.kernels(setup.law, lift)?,
+            None => self.kernels(parts[0].setup.law, lift)?,
         };
-        let mut setup = *setup;
         let mut slots = Vec::new();
-        let packed: Vec<InstanceGpu> = instances
-            .iter()
-            .zip(trace_of)
-            .enumerate()
-            .map(|(i, (inst, tr))| {
+        let mut packed: Vec<InstanceGpu> = Vec::with_capacity(n);
+        for (pi, part) in parts.iter().enumerate() {
+            for (i, (inst, tr)) in part.instances.iter().zip(part.trace_of).enumerate() {
                 let mut g = InstanceGpu::from_instance(inst);
                 if let Some(every) = tr {
                     g.trace_slot = slots.len() as u32;
                     g.trace_every = (*every).max(1);
-                    slots.push(i);
+                    slots.push((pi, i, packed.len()));
                 }
-                g
-            })
-            .collect();
-        setup.n_instances = n as u32;
-        setup.trace_cap = trace_of
+                packed.push(g);
+            }
+        }
+        let widest = parts.iter().map(|p| p.instances.len()).max().unwrap_or(1);
+        let groups_per_setup = (widest as u32).div_ceil(shader::WORKGROUP_SIZE).max(1);
+        let trace_cap = parts
             .iter()
-            .flatten()
-            .map(|&e| trace_rows(setup.steps, e))
+            .flat_map(|p| {
+                p.trace_of
+                    .iter()
+                    .flatten()
+                    .map(|&e| trace_rows(p.setup.steps, e))
+            })
             .max()
             .unwrap_or(1);
-        setup.chunk_steps = 0;
-        let trace_len = (slots.len().max(1) * setup.trace_cap as usize * TRACE_ROW) as u64 * 4;
+        let mut first = 0u32;
+        let mut setups: Vec<SetupGpu> = parts
+            .iter()
+            .map(|p| {
+                let mut s = p.setup;
+                s.n_instances = p.instances.len() as u32;
+                s.first_instance = first;
+                s.groups_per_setup = groups_per_setup;
+                s.trace_cap = trace_cap;
+                s.chunk_steps = 0;
+                first += s.n_instances;
+                s
+            })
+            .collect();
+        let sampled = setups[0].sample_steps > 0;
+        debug_assert!(setups.iter().all(|s| (s.sample_steps > 0) == sampled));
+        let steps_max = setups.iter().map(|s| s.steps).max().unwrap_or(0);
+        let trace_len = (slots.len().max(1) * trace_cap as usize * TRACE_ROW) as u64 * 4;
         let copy = wgpu::BufferUsages::COPY_SRC;
+        let groups = groups_per_setup * parts.len() as u32;
         let (setup_buf, outcomes, traces, control) = scoped(d, || {
             let setup_buf = self.storage(
-                "auvmc setup",
-                bytemuck::bytes_of(&setup),
+                "auvmc setups",
+                bytemuck::cast_slice(&setups),
                 wgpu::BufferUsages::COPY_DST,
             );
             let inst_buf = self.storage(
@@ -560,7 +615,6 @@ impl GpuBackend {
                     })
                     .collect::<Vec<_>>(),
             });
-            let groups = (n as u32).div_ceil(shader::WORKGROUP_SIZE);
             let mut enc = d.create_command_encoder(&Default::default());
             {
                 let mut pass = enc.begin_compute_pass(&Default::default());
@@ -569,9 +623,10 @@ impl GpuBackend {
                 pass.dispatch_workgroups(groups, 1, 1);
             }
             q.submit([enc.finish()]);
-            Ok((setup_buf, outcomes, traces, (control, bind, groups, states)))
+            Ok((setup_buf, outcomes, traces, (control, bind, states)))
         })?;
-        let (control, bind, groups, states) = control;
+        let (control, bind, states) = control;
+        let offset = parts[0].offset;
 
         // Step chunks until every instance has stopped (at most steps + 1 step points each). Each
         // chunk first copies states and outcomes aside, so that a chunk whose loops the driver cut
@@ -594,8 +649,7 @@ impl GpuBackend {
                 mk("auvmc outcomes copy", outcome_bytes),
             ))
         })?;
-        let chunk_offset = std::mem::offset_of!(SetupGpu, chunk_steps) as u64;
-        let total = setup.steps as u64 + 1;
+        let total = steps_max as u64 + 1;
         let mut done = 0u64;
         let mut chunk = self.config.fixed_steps.unwrap_or(FIRST_STEPS_PER_DISPATCH);
         let mut retry: Option<u32> = None;
@@ -608,18 +662,17 @@ impl GpuBackend {
                 self.loop_cap.load(Ordering::Relaxed).max(1)
             };
             let steps = (chunk.min(cap) as u64).min(total - done).max(1) as u32;
-            q.write_buffer(&setup_buf, chunk_offset, bytemuck::bytes_of(&steps));
+            for st in setups.iter_mut() {
+                st.chunk_steps = steps;
+            }
+            q.write_buffer(&setup_buf, 0, bytemuck::cast_slice(&setups));
             let mut enc = d.create_command_encoder(&Default::default());
             enc.copy_buffer_to_buffer(&states, 0, &states_copy, 0, state_bytes);
             enc.copy_buffer_to_buffer(&outcomes, 0, &outcomes_copy, 0, outcome_bytes);
             enc.clear_buffer(&control, 0, None);
             {
                 let mut pass = enc.begin_compute_pass(&Default::default());
-                pass.set_pipeline(if setup.sample_steps > 0 {
-                    kernels[2]
-                } else {
-                    kernels[1]
-                });
+                pass.set_pipeline(if sampled { kernels[2] } else { kernels[1] });
                 pass.set_bind_group(0, &bind, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
             }
@@ -663,7 +716,7 @@ impl GpuBackend {
                 let ks: Vec<String> = st
                     .iter()
                     .enumerate()
-                    .filter(|(_, s)| s.k < setup.steps)
+                    .filter(|(_, s)| s.k < steps_max)
                     .take(5)
                     .map(|(i, s)| format!("#{} at step {}", offset + i, s.k))
                     .collect();
@@ -686,11 +739,14 @@ impl GpuBackend {
             outcome_bytes,
         )?;
         let raw: Vec<OutcomeGpu> = bytemuck::pod_collect_to_vec(&bytes);
-        for (i, o) in raw.iter().enumerate() {
-            let outcome = o
-                .to_outcome(&setup)
-                .map_err(|e| BackendError::Gpu(format!("instance {}: {e}", offset + i)))?;
-            out.outcomes.push(outcome);
+        for (pi, part) in parts.iter().enumerate() {
+            let base = setups[pi].first_instance as usize;
+            for (i, o) in raw[base..base + part.instances.len()].iter().enumerate() {
+                let outcome = o
+                    .to_outcome(&setups[pi])
+                    .map_err(|e| BackendError::Gpu(format!("instance {}: {e}", part.offset + i)))?;
+                out[pi].outcomes.push(outcome);
+            }
         }
         if !slots.is_empty() {
             let bytes = self.submit_and_read(
@@ -699,17 +755,17 @@ impl GpuBackend {
                 trace_len,
             )?;
             let floats: Vec<f32> = bytemuck::pod_collect_to_vec(&bytes);
-            let cap = setup.trace_cap as usize;
-            for (slot, &i) in slots.iter().enumerate() {
-                let rows = raw[i].trace_len as usize;
+            let cap = trace_cap as usize;
+            for (slot, &(pi, i, g)) in slots.iter().enumerate() {
+                let rows = raw[g].trace_len as usize;
                 let base = slot * cap * TRACE_ROW;
                 let mut trace: Vec<_> = (0..rows.min(cap))
                     .map(|r| trace_row(&floats[base + r * TRACE_ROW..base + (r + 1) * TRACE_ROW]))
                     .collect();
-                if let Ok(o) = raw[i].to_outcome(&setup) {
+                if let Ok(o) = raw[g].to_outcome(&setups[pi]) {
                     crate::sim::finish_trace(&o, &mut trace);
                 }
-                out.traces.push((offset + i, trace));
+                out[pi].traces.push((parts[pi].offset + i, trace));
             }
         }
         Ok(())
@@ -746,15 +802,15 @@ impl GpuBackend {
         }
     }
 
-    /// The kernels of a law-file controller's module (its law and which parameters it draws per
-    /// instance; the values come from the setup),
-    /// built at its first use.
+    /// The kernels of a law-file controller's module (its law, which parameters it draws per
+    /// instance and where it reads the others: `params`), built at its first use.
     fn file_kernels(
         &self,
         law: &crate::law::LawRef,
         lift: bool,
+        params: shader::Params,
     ) -> Result<Arc<[wgpu::ComputePipeline; 3]>, BackendError> {
-        let src = shader::source_for_file(law, lift);
+        let src = shader::source_for_file(law, lift, params);
         let mut cache = self.law_kernels.lock().unwrap_or_else(|e| e.into_inner());
         if let Some((_, k)) = cache.iter().find(|(s, _)| *s == src) {
             return Ok(k.clone());
@@ -954,16 +1010,97 @@ impl Backend for GpuBackend {
             })
             .collect();
         for r in self.plan(instances.len(), packed.steps, &trace_of)? {
-            self.run_batch(
-                &packed,
-                file,
-                &instances[r.clone()],
-                &trace_of[r.clone()],
-                &mut out,
-                r.start,
-            )?;
+            let part = Part {
+                setup: packed,
+                instances: &instances[r.clone()],
+                trace_of: &trace_of[r.clone()],
+                offset: r.start,
+            };
+            let file = file.map(|l| (l, shader::Params::Baked));
+            self.run_batch(&[part], file, std::slice::from_mut(&mut out))?;
         }
         self.gpu.faults.check()?;
+        Ok(out)
+    }
+
+    /// Consecutive groups that share a module ([`ModuleKey`]) run as one batch while the batch
+    /// fits [`GpuBackend::max_batch`] (counting each group's workgroups whole); a group too large
+    /// for a batch of its own runs as [`Backend::run`] cuts it.
+    fn run_groups(&self, groups: &[Group<'_>]) -> Result<Vec<BatchResult>, BackendError> {
+        let max_batch = self.max_batch();
+        let wg = shader::WORKGROUP_SIZE as usize;
+        let mut out: Vec<BatchResult> = groups.iter().map(|_| BatchResult::default()).collect();
+        let keys: Vec<ModuleKey> = groups
+            .iter()
+            .map(|g| ModuleKey::of(g.setup, g.instances))
+            .collect();
+        let mut start = 0;
+        while start < groups.len() {
+            let widest = |a: usize, b: usize| {
+                groups[a..b]
+                    .iter()
+                    .map(|g| g.instances.len().div_ceil(wg).max(1) * wg)
+                    .max()
+                    .unwrap_or(wg)
+            };
+            let mut end = start + 1;
+            while end < groups.len()
+                && keys[end] == keys[start]
+                && widest(start, end + 1) * (end + 1 - start) <= max_batch
+            {
+                end += 1;
+            }
+            if end == start + 1 && groups[start].instances.len() > max_batch {
+                let g = groups[start];
+                out[start] = self.run(g.setup, g.instances, &[])?;
+                start = end;
+                continue;
+            }
+            let _guard = self.lock.lock().unwrap_or_else(|e| e.into_inner());
+            self.gpu.faults.check()?;
+            let none: Vec<Option<u32>> = vec![None; widest(start, end)];
+            let parts: Vec<Part<'_>> = groups[start..end]
+                .iter()
+                .filter(|g| !g.instances.is_empty())
+                .map(|g| Part {
+                    setup: SetupGpu::from_setup(g.setup),
+                    instances: g.instances,
+                    trace_of: &none[..g.instances.len()],
+                    offset: 0,
+                })
+                .collect();
+            // A law file's module: its values as constants when every group has the same,
+            // else read from each group's setup.
+            let file = match groups[start].setup.controller.law {
+                crate::control::Law::File(l) => {
+                    let same = groups[start..end]
+                        .iter()
+                        .all(|g| g.setup.controller.law == groups[start].setup.controller.law);
+                    Some((
+                        l,
+                        if same {
+                            shader::Params::Baked
+                        } else {
+                            shader::Params::FromSetup
+                        },
+                    ))
+                }
+                _ => None,
+            };
+            if !parts.is_empty() {
+                let mut res: Vec<BatchResult> =
+                    parts.iter().map(|_| BatchResult::default()).collect();
+                self.run_batch(&parts, file, &mut res)?;
+                let mut res = res.into_iter();
+                for (k, g) in groups[start..end].iter().enumerate() {
+                    if !g.instances.is_empty() {
+                        out[start + k] = res.next().expect("one result per part");
+                    }
+                }
+            }
+            self.gpu.faults.check()?;
+            start = end;
+        }
         Ok(out)
     }
 }

@@ -174,34 +174,40 @@ pub fn probe_source() -> String {
 /// and the assembly of its inputs from
 /// what the kernel computes (the twin of `src/sim/law_file.rs`); for `None` (every other build)
 /// stubs that the constant `LAW_BUILD` keeps from being called.
-pub fn law_file_part(law: Option<&crate::law::LawRef>) -> String {
+pub fn law_file_part(law: Option<(&crate::law::LawRef, Params)>) -> String {
     use crate::law::inputs::slot;
-    use crate::law::{MAX_PARAMS, MAX_STATES, N_INPUTS};
+    use crate::law::{MAX_STATES, N_INPUTS};
     let sig_at = "fn law_file_at(inst: u32, tt: TimeTerms, att: Attitude, eta: array<f32, 5>, nu: array<f32, 5>, errors: TrackingErrors, x: array<f32, STATE_N>) -> LawEval";
     let sig_init =
         "fn law_file_init(inst: u32, eta: array<f32, 5>, nu: array<f32, 5>, x: ptr<function, array<f32, STATE_N>>)";
-    let Some(l) = law else {
+    let Some((l, from)) = law else {
         return format!(
             "{sig_at} {{\n    var law: LawEval;\n    return law;\n}}\n\n{sig_init} {{\n}}\n"
         );
     };
     let law = l.law();
     let mut s = String::new();
-    // The parameters: the setup's values (one module serves every value of them), those drawn
-    // per instance from the instance's draw slots.
-    let _ = writeln!(
-        s,
-        "fn law_file_par(inst: u32) -> array<f32, {MAX_PARAMS}> {{\n    var p = setup.law_par;"
-    );
-    for (k, slot) in l.drawn.iter().enumerate() {
-        if *slot != crate::law::NO_DRAW {
-            let _ = writeln!(s, "    p[{k}] = instances[inst].law_draw[{slot}];");
-        }
-    }
-    s.push_str("    return p;\n}\n\n");
-    s.push_str(&crate::law::wgsl::function(&law.main, "law_file_main"));
+    // The parameters: a drawn one from the instance's draw slot; the others as constants of the
+    // module (`Params::Baked`) or from the setup (`Params::FromSetup`, one module for every value).
+    let param = |k: u16| match (l.drawn[k as usize], from) {
+        (crate::law::NO_DRAW, Params::Baked) => f32_lit(l.param::<f32>(k as usize)),
+        (crate::law::NO_DRAW, Params::FromSetup) => format!("setups[si].law_par[{k}]"),
+        (slot, _) => format!("instances[inst].law_draw[{slot}]"),
+    };
+    let args = format!("inst: u32, inp: array<f32, {N_INPUTS}>");
+    s.push_str(&crate::law::wgsl::function_reading(
+        &law.main,
+        "law_file_main",
+        &args,
+        &param,
+    ));
     s.push('\n');
-    s.push_str(&crate::law::wgsl::function(&law.init, "law_file_init_main"));
+    s.push_str(&crate::law::wgsl::function_reading(
+        &law.init,
+        "law_file_init_main",
+        &args,
+        &param,
+    ));
     let any = |from: usize, n: usize| (from..from + n).any(|i| law.reads(i));
     let _ = write!(
         s,
@@ -223,7 +229,7 @@ fn law_file_inputs(inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, 
     v[{rho}u] = errors.rho_e;
     v[{th}u] = errors.theta_e;
     v[{ps}u] = errors.psi_e;
-    let n = setup.nominal;
+    let n = setups[si].nominal;
     v[{m11}u] = n.m11;
     v[{m22}u] = n.m22;
     v[{m33}u] = n.m33;
@@ -236,7 +242,7 @@ fn law_file_inputs(inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, 
     v[{d66}u] = n.d66;
     v[{rgg}u] = n.rho_g_gml;
     v[{tt}u] = t;
-    v[{dt}u] = select(setup.dt, f32(setup.sample_steps) * setup.dt, setup.sample_steps != 0u);
+    v[{dt}u] = select(setups[si].dt, f32(setups[si].sample_steps) * setups[si].dt, setups[si].sample_steps != 0u);
 ",
         x = slot::x,
         u = slot::u,
@@ -266,7 +272,7 @@ fn law_file_inputs(inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, 
         let _ = write!(
             s,
             "    for (var a = 0u; a < 3u; a = a + 1u) {{
-        let sg = setup.reference[a];
+        let sg = setups[si].reference[a];
         var acc = 0.0;
         for (var i = 0u; i < MAX_SINES; i = i + 1u) {{
             let sn = sg.sines[i];
@@ -283,7 +289,7 @@ fn law_file_inputs(inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, 
     if any(slot::g_rho, 6) {
         let _ = write!(
             s,
-            "    let kin = error_kinematics_at(att, nu, pd_dot, errors, setup.sign);
+            "    let kin = error_kinematics_at(att, nu, pd_dot, errors, setups[si].sign);
     for (var j = 0u; j < 3u; j = j + 1u) {{
         v[{}u + j] = kin.g[j];
         v[{}u + j] = kin.r[j];
@@ -296,7 +302,7 @@ fn law_file_inputs(inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, 
     if any(slot::f_u, 3) {
         let _ = write!(
             s,
-            "    let f = drift_actuated_at(setup.nominal, att.sth, nu);
+            "    let f = drift_actuated_at(setups[si].nominal, att.sth, nu);
     for (var j = 0u; j < 3u; j = j + 1u) {{
         v[{}u + j] = f[j];
     }}
@@ -309,7 +315,7 @@ fn law_file_inputs(inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, 
             s,
             "    for (var j = 0u; j < 3u; j = j + 1u) {{
         var lim = vec2<f32>(-f32_inf(), f32_inf());
-        if (limits && setup.actuators != 0u) {{
+        if (limits && setups[si].actuators != 0u) {{
             lim = actuator_limits(inst, j, nu[0]);
         }}
         v[{m}u + 2u * j] = lim.x;
@@ -331,7 +337,7 @@ fn law_file_inputs(inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, 
     for (var i = 0u; i < {MAX_STATES}u; i = i + 1u) {{
         st[i] = x[STATE_ALPHA_C + i];
     }}
-    let o = law_file_main(inp, law_file_par(inst), st);
+    let o = law_file_main(inst, inp, st);
     var law: LawEval;
     law.tau = array<f32, 3>(o[0], o[1], o[2]);
     let ts = inp[{dt}u];
@@ -371,15 +377,15 @@ fn law_file_inputs(inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, 
     var beta: array<f32, 3>;
     var beta_dot: array<f32, 3>;
     for (var j = 0u; j < 3u; j = j + 1u) {{
-        let fb = funnel_eval(setup.funnels[j], 0.0);
+        let fb = funnel_eval(setups[si].funnels[j], 0.0);
         beta[j] = fb.x;
         beta_dot[j] = fb.y;
     }}
     let att = attitude_of(eta[3], eta[4]);
-    let errors = tracking_errors_at(eta, att, re.pd, setup.sign);
+    let errors = tracking_errors_at(eta, att, re.pd, setups[si].sign);
     let inp = law_file_inputs(0u, 0.0, re.pd, re.pd_dot, beta, beta_dot, att, eta, nu, errors, false);
     var st: array<f32, {MAX_STATES}>;
-    let o = law_file_init_main(inp, law_file_par(inst), st);
+    let o = law_file_init_main(inst, inp, st);
     for (var i = 0u; i < {}u; i = i + 1u) {{
         (*x)[STATE_ALPHA_C + i] = o[i];
     }}
@@ -390,11 +396,22 @@ fn law_file_inputs(inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, 
     s
 }
 
+/// Where a law-file module reads the parameters that are not drawn per instance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Params {
+    /// Constants of the module: the fewest registers (a literal costs none), one module per set
+    /// of values. A batch of one setup runs this.
+    Baked,
+    /// `SetupGpu::law_par`: one module for every value, so that the candidates of a tune
+    /// generation that move law parameters share one batch.
+    FromSetup,
+}
+
 /// The simulator's WGSL source for a law-file controller (`LAW_BUILD == LAW_FILE`).
-pub fn source_for_file(law: &crate::law::LawRef, lift: bool) -> String {
+pub fn source_for_file(law: &crate::law::LawRef, lift: bool, params: Params) -> String {
     let mut s = assemble(&PARTS, LAW_FILE, lift);
     s.push_str("\n// ---- the law file (src/backend/gpu/shader.rs, law_file_part) ----\n\n");
-    s.push_str(&law_file_part(Some(law)));
+    s.push_str(&law_file_part(Some((law, params))));
     s
 }
 
@@ -464,7 +481,8 @@ pub const SHIPPED_LAWS: [(&str, &str); 3] = [
 
 /// Every compute module the host builds, by name: the simulator for each law family, the
 /// probe kernels, and the modules of the shipped law files (a law file's module is built for
-/// its text and parameters: these are the examples `bench/gpu/shader-stats.sh` measures).
+/// its text and parameters: these are the examples `bench/gpu/shader-stats.sh` measures), with
+/// tblf.law's also as a tune generation runs it (`Params::FromSetup`).
 pub fn modules() -> Vec<(&'static str, String)> {
     let mut m = vec![
         ("sim", source()),
@@ -475,7 +493,15 @@ pub fn modules() -> Vec<(&'static str, String)> {
     ];
     for (name, text) in SHIPPED_LAWS {
         let law = crate::law::intern(name, text).expect("a shipped law checks");
-        m.push((name, source_for_file(&crate::law::LawRef::new(law), false)));
+        let lr = crate::law::LawRef::new(law);
+        m.push((name, source_for_file(&lr, false, Params::Baked)));
+        if name == "sim_law_tblf" {
+            // The module a tune of tblf.law's parameters runs (every value from the setup).
+            m.push((
+                "sim_law_tblf_setup",
+                source_for_file(&lr, false, Params::FromSetup),
+            ));
+        }
     }
     m
 }
@@ -602,8 +628,10 @@ mod tests {
             validate(&law_probe_source(&law.main));
             validate(&law_probe_source(&law.init));
             let lr = crate::law::LawRef::new(crate::law::intern(f, &text).expect("checks"));
-            validate(&source_for_file(&lr, false));
-            validate(&source_for_file(&lr, true));
+            for p in [Params::Baked, Params::FromSetup] {
+                validate(&source_for_file(&lr, false, p));
+                validate(&source_for_file(&lr, true, p));
+            }
         }
     }
 
