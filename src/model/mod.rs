@@ -5,6 +5,7 @@ pub mod disturbance;
 pub mod errors;
 pub mod funnel;
 pub mod reference;
+pub mod six_dof;
 pub mod vehicle;
 
 pub use disturbance::{Disturbance, DisturbanceChannel, GaussMarkov};
