@@ -3,7 +3,7 @@
 //! function is the `Num` one the built-in laws use (the `wide` crate's), so a law written in the
 //! built-in's order of operations gives the built-in's bits.
 
-use super::ir::{Bin, Op, Program, Un};
+use super::ir::{Ins, Op, Program};
 use crate::Num;
 
 /// `1` where `m` is set, else `0`.
@@ -12,76 +12,146 @@ fn truth<L: Num>(m: L::Mask) -> L {
     L::select(m, L::one(), L::zero())
 }
 
-/// Evaluates `prog` with the inputs, parameters and states given by slot, leaving register `i`
-/// in `regs[i]` (the roots are `regs[prog.roots[k]]`).
+/// Evaluates `prog` with the inputs, parameters and states given by slot, in the operand file
+/// `regs` (resized to the program's layout); the roots are then read with [`root`].
 pub fn run<L: Num>(prog: &Program, inputs: &[L], params: &[L], states: &[L], regs: &mut Vec<L>) {
-    let ops = &prog.tape.ops;
-    regs.clear();
-    regs.resize(ops.len(), L::zero());
-    for (i, op) in ops.iter().enumerate() {
-        // SAFETY: a tape is in SSA order (`Program::pruned` and the builder only ever refer to
-        // earlier registers), so every register read is `< i < ops.len() = regs.len()`.
-        let r = |k: u32| -> L {
-            debug_assert!((k as usize) < i);
-            unsafe { *regs.get_unchecked(k as usize) }
-        };
-        let v = match *op {
+    let lay = prog.layout;
+    if regs.len() < lay.len as usize {
+        regs.resize(lay.len as usize, L::zero());
+    }
+    for &(op, at) in &prog.loads {
+        regs[at as usize] = match op {
             Op::Const(x) => L::c(x),
             Op::Input(k) => inputs[k as usize],
             Op::Param(k) => params[k as usize],
             Op::State(k) => states[k as usize],
-            Op::Un(u, a) => {
-                let a = r(a);
-                match u {
-                    Un::Neg => -a,
-                    Un::Abs => a.abs(),
-                    Un::Sqrt => a.sqrt(),
-                    Un::Exp => a.exp(),
-                    Un::Ln => a.ln(),
-                    Un::Sin => a.sin(),
-                    Un::Cos => a.cos(),
-                    Un::Tan => {
-                        let (s, c) = a.sin_cos();
-                        s / c
-                    }
-                    Un::Tanh => a.tanh(),
-                    Un::Sign => a.sign(),
-                    Un::Not => truth::<L>(a.eq_mask(L::zero())),
-                }
-            }
-            Op::Bin(b, x, y) => {
-                let (x, y) = (r(x), r(y));
-                match b {
-                    Bin::Add => x + y,
-                    Bin::Sub => x - y,
-                    Bin::Mul => x * y,
-                    Bin::Div => x / y,
-                    Bin::Min => L::select(y.lt(x), y, x),
-                    Bin::Max => L::select(x.lt(y), y, x),
-                    Bin::Atan2 => x.atan2(y),
-                    Bin::Pow => pow(x, y),
-                    Bin::Lt => truth::<L>(x.lt(y)),
-                    Bin::Le => truth::<L>(x.lt(y) | x.eq_mask(y)),
-                    Bin::Gt => truth::<L>(x.gt(y)),
-                    Bin::Ge => truth::<L>(x.gt(y) | x.eq_mask(y)),
-                    Bin::Eq => truth::<L>(x.eq_mask(y)),
-                    Bin::Ne => truth::<L>(!x.eq_mask(y)),
-                    Bin::And => L::select(
-                        x.eq_mask(L::zero()),
-                        L::zero(),
-                        truth::<L>(!y.eq_mask(L::zero())),
-                    ),
-                    Bin::Or => L::select(
-                        x.eq_mask(L::zero()),
-                        truth::<L>(!y.eq_mask(L::zero())),
-                        L::one(),
-                    ),
-                }
-            }
-            Op::Select(c, a, b) => L::select(r(c).eq_mask(L::zero()), r(b), r(a)),
+            _ => unreachable!("a load is a constant, input, parameter or state"),
         };
-        // SAFETY: `i < ops.len() = regs.len()`.
-        unsafe { *regs.get_unchecked_mut(i) = v };
+    }
+    for &(op, dst) in &prog.code {
+        // SAFETY: every operand index of `code` is `< layout.len <= regs.len()`
+        // (`ir::allocate`), and a tape is in SSA order with no slot reused before its value's
+        // last use, so every index read holds the value the operation names.
+        let r = |k: u32| -> L { unsafe { *regs.get_unchecked(k as usize) } };
+        let v = match op {
+            Ins::Neg(a) => -r(a),
+            Ins::Abs(a) => r(a).abs(),
+            Ins::Sqrt(a) => r(a).sqrt(),
+            Ins::Exp(a) => r(a).exp(),
+            Ins::Ln(a) => r(a).ln(),
+            Ins::Sin(a) => r(a).sin(),
+            Ins::Cos(a) => r(a).cos(),
+            Ins::Tan(a) => {
+                let (s, c) = r(a).sin_cos();
+                s / c
+            }
+            Ins::Tanh(a) => r(a).tanh(),
+            Ins::Sign(a) => r(a).sign(),
+            Ins::Not(a) => truth::<L>(r(a).eq_mask(L::zero())),
+            Ins::Add(x, y) => r(x) + r(y),
+            Ins::Sub(x, y) => r(x) - r(y),
+            Ins::Mul(x, y) => r(x) * r(y),
+            Ins::Div(x, y) => r(x) / r(y),
+            Ins::Min(x, y) => {
+                let (x, y) = (r(x), r(y));
+                L::select(y.lt(x), y, x)
+            }
+            Ins::Max(x, y) => {
+                let (x, y) = (r(x), r(y));
+                L::select(x.lt(y), y, x)
+            }
+            Ins::Atan2(x, y) => r(x).atan2(r(y)),
+            Ins::Pow(x, y) => pow(r(x), r(y)),
+            Ins::Lt(x, y) => truth::<L>(r(x).lt(r(y))),
+            Ins::Le(x, y) => {
+                let (x, y) = (r(x), r(y));
+                truth::<L>(x.lt(y) | x.eq_mask(y))
+            }
+            Ins::Gt(x, y) => truth::<L>(r(x).gt(r(y))),
+            Ins::Ge(x, y) => {
+                let (x, y) = (r(x), r(y));
+                truth::<L>(x.gt(y) | x.eq_mask(y))
+            }
+            Ins::Eq(x, y) => truth::<L>(r(x).eq_mask(r(y))),
+            Ins::Ne(x, y) => truth::<L>(!r(x).eq_mask(r(y))),
+            Ins::And(x, y) => L::select(
+                r(x).eq_mask(L::zero()),
+                L::zero(),
+                truth::<L>(!r(y).eq_mask(L::zero())),
+            ),
+            Ins::Or(x, y) => L::select(
+                r(x).eq_mask(L::zero()),
+                truth::<L>(!r(y).eq_mask(L::zero())),
+                L::one(),
+            ),
+            Ins::Select(c, a, b) => L::select(r(c).eq_mask(L::zero()), r(b), r(a)),
+            Ins::AddNegL(a, c) => (-r(a)) + r(c),
+            Ins::AddNegR(a, c) => r(c) + (-r(a)),
+            Ins::AddAbsL(a, c) => (r(a).abs()) + r(c),
+            Ins::AddAbsR(a, c) => r(c) + (r(a).abs()),
+            Ins::AddSqrtL(a, c) => (r(a).sqrt()) + r(c),
+            Ins::AddSqrtR(a, c) => r(c) + (r(a).sqrt()),
+            Ins::AddSignL(a, c) => (r(a).sign()) + r(c),
+            Ins::AddSignR(a, c) => r(c) + (r(a).sign()),
+            Ins::SubNegL(a, c) => (-r(a)) - r(c),
+            Ins::SubNegR(a, c) => r(c) - (-r(a)),
+            Ins::SubAbsL(a, c) => (r(a).abs()) - r(c),
+            Ins::SubAbsR(a, c) => r(c) - (r(a).abs()),
+            Ins::SubSqrtL(a, c) => (r(a).sqrt()) - r(c),
+            Ins::SubSqrtR(a, c) => r(c) - (r(a).sqrt()),
+            Ins::SubSignL(a, c) => (r(a).sign()) - r(c),
+            Ins::SubSignR(a, c) => r(c) - (r(a).sign()),
+            Ins::MulNegL(a, c) => (-r(a)) * r(c),
+            Ins::MulNegR(a, c) => r(c) * (-r(a)),
+            Ins::MulAbsL(a, c) => (r(a).abs()) * r(c),
+            Ins::MulAbsR(a, c) => r(c) * (r(a).abs()),
+            Ins::MulSqrtL(a, c) => (r(a).sqrt()) * r(c),
+            Ins::MulSqrtR(a, c) => r(c) * (r(a).sqrt()),
+            Ins::MulSignL(a, c) => (r(a).sign()) * r(c),
+            Ins::MulSignR(a, c) => r(c) * (r(a).sign()),
+            Ins::DivNegL(a, c) => (-r(a)) / r(c),
+            Ins::DivNegR(a, c) => r(c) / (-r(a)),
+            Ins::DivAbsL(a, c) => (r(a).abs()) / r(c),
+            Ins::DivAbsR(a, c) => r(c) / (r(a).abs()),
+            Ins::DivSqrtL(a, c) => (r(a).sqrt()) / r(c),
+            Ins::DivSqrtR(a, c) => r(c) / (r(a).sqrt()),
+            Ins::DivSignL(a, c) => (r(a).sign()) / r(c),
+            Ins::DivSignR(a, c) => r(c) / (r(a).sign()),
+            Ins::AddAddL(a, b, c) => (r(a) + r(b)) + r(c),
+            Ins::AddAddR(a, b, c) => r(c) + (r(a) + r(b)),
+            Ins::AddSubL(a, b, c) => (r(a) - r(b)) + r(c),
+            Ins::AddSubR(a, b, c) => r(c) + (r(a) - r(b)),
+            Ins::AddMulL(a, b, c) => (r(a) * r(b)) + r(c),
+            Ins::AddMulR(a, b, c) => r(c) + (r(a) * r(b)),
+            Ins::AddDivL(a, b, c) => (r(a) / r(b)) + r(c),
+            Ins::AddDivR(a, b, c) => r(c) + (r(a) / r(b)),
+            Ins::SubAddL(a, b, c) => (r(a) + r(b)) - r(c),
+            Ins::SubAddR(a, b, c) => r(c) - (r(a) + r(b)),
+            Ins::SubSubL(a, b, c) => (r(a) - r(b)) - r(c),
+            Ins::SubSubR(a, b, c) => r(c) - (r(a) - r(b)),
+            Ins::SubMulL(a, b, c) => (r(a) * r(b)) - r(c),
+            Ins::SubMulR(a, b, c) => r(c) - (r(a) * r(b)),
+            Ins::SubDivL(a, b, c) => (r(a) / r(b)) - r(c),
+            Ins::SubDivR(a, b, c) => r(c) - (r(a) / r(b)),
+            Ins::MulAddL(a, b, c) => (r(a) + r(b)) * r(c),
+            Ins::MulAddR(a, b, c) => r(c) * (r(a) + r(b)),
+            Ins::MulSubL(a, b, c) => (r(a) - r(b)) * r(c),
+            Ins::MulSubR(a, b, c) => r(c) * (r(a) - r(b)),
+            Ins::MulMulL(a, b, c) => (r(a) * r(b)) * r(c),
+            Ins::MulMulR(a, b, c) => r(c) * (r(a) * r(b)),
+            Ins::MulDivL(a, b, c) => (r(a) / r(b)) * r(c),
+            Ins::MulDivR(a, b, c) => r(c) * (r(a) / r(b)),
+            Ins::DivAddL(a, b, c) => (r(a) + r(b)) / r(c),
+            Ins::DivAddR(a, b, c) => r(c) / (r(a) + r(b)),
+            Ins::DivSubL(a, b, c) => (r(a) - r(b)) / r(c),
+            Ins::DivSubR(a, b, c) => r(c) / (r(a) - r(b)),
+            Ins::DivMulL(a, b, c) => (r(a) * r(b)) / r(c),
+            Ins::DivMulR(a, b, c) => r(c) / (r(a) * r(b)),
+            Ins::DivDivL(a, b, c) => (r(a) / r(b)) / r(c),
+            Ins::DivDivR(a, b, c) => r(c) / (r(a) / r(b)),
+        };
+        // SAFETY: as above.
+        unsafe { *regs.get_unchecked_mut(dst as usize) = v };
     }
 }
 
@@ -97,27 +167,26 @@ thread_local! {
         const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// Runs `f` with this thread's register file for lane type `L` (empty on the first use).
+/// Runs `f` with this thread's register file for lane type `L` (empty on the first use), in
+/// place: nothing is allocated after the first call. `f` must not call `with_scratch` again.
 pub fn with_scratch<L: Num, R>(f: impl FnOnce(&mut Vec<L>) -> R) -> R {
     let id = std::any::TypeId::of::<L>();
-    let mut regs: Vec<L> = SCRATCH.with(|s| {
+    SCRATCH.with(|s| {
         let mut s = s.borrow_mut();
-        match s.iter().position(|(t, _)| *t == id) {
-            Some(i) => *s
-                .swap_remove(i)
-                .1
-                .downcast::<Vec<L>>()
-                .expect("keyed by type"),
-            None => Vec::new(),
-        }
-    });
-    let r = f(&mut regs);
-    SCRATCH.with(|s| s.borrow_mut().push((id, Box::new(regs))));
-    r
+        let i = match s.iter().position(|(t, _)| *t == id) {
+            Some(i) => i,
+            None => {
+                s.push((id, Box::new(Vec::<L>::new())));
+                s.len() - 1
+            }
+        };
+        let regs = s[i].1.downcast_mut::<Vec<L>>().expect("keyed by type");
+        f(regs)
+    })
 }
 
 /// The value of root `k` after [`run`].
 #[inline(always)]
 pub fn root<L: Num>(prog: &Program, regs: &[L], k: usize) -> L {
-    regs[prog.roots[k] as usize]
+    regs[prog.at[prog.roots[k] as usize] as usize]
 }

@@ -148,11 +148,492 @@ impl Builder {
     }
 }
 
-/// A tape with the registers it delivers.
+/// A tape with the registers it delivers, and the form the CPU evaluator runs.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Program {
     pub tape: Tape,
     pub roots: Vec<Reg>,
+    /// Per operation, where the CPU evaluator finds its value: an index of the evaluator's
+    /// operand file `[slots | constants | inputs | parameters | states]` ([`Layout`]). A
+    /// computed value takes a slot, reused once the value in it has had its last use (so the
+    /// file holds the values live at once, a few KB that stay in L1), a root's never; a constant,
+    /// input, parameter or state is read where the evaluator puts it, with no operation of its
+    /// own.
+    pub at: Vec<u32>,
+    /// The operand file's layout.
+    pub layout: Layout,
+    /// The computing operations as the CPU evaluator runs them (one flat instruction each, its
+    /// arguments operand indices), with the slot each writes.
+    pub code: Vec<(Ins, u32)>,
+    /// The constants, inputs, parameters and states the tape reads, with where each goes in the
+    /// operand file: the evaluator writes these first, in a loop of their own.
+    pub loads: Vec<(Op, u32)>,
+}
+
+/// Where the parts of the CPU evaluator's operand file start (`Program::at`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Layout {
+    /// Slots of computed values: `0 .. consts`.
+    pub consts: u32,
+    /// The program's constants (`Program::constants` in order): `consts .. inputs`.
+    pub inputs: u32,
+    /// `N_INPUTS` inputs, then `MAX_PARAMS` parameters, then `MAX_STATES` states.
+    pub params: u32,
+    pub states: u32,
+    /// The file's length.
+    pub len: u32,
+}
+
+/// Which operations the CPU evaluator runs fused: an arithmetic operation (`+ - * /`) whose
+/// operand is another arithmetic operation (`+ - * /`, or unary `- abs sqrt sign`) used nowhere
+/// else (and not a root) computes both in one instruction, `o(i(a, b), c)` or `o(c, i(a, b))`,
+/// with the same roundings in the same order, so the same bits; the inner one is `absorbed` (no
+/// instruction, no slot).
+struct Fusion {
+    /// Per operation: its absorbed operand and whether it is the left one.
+    inner: Vec<Option<(Reg, bool)>>,
+    absorbed: Vec<bool>,
+}
+
+fn arith(b: Bin) -> bool {
+    matches!(b, Bin::Add | Bin::Sub | Bin::Mul | Bin::Div)
+}
+
+impl Fusion {
+    fn of(tape: &Tape, roots: &[Reg]) -> Fusion {
+        let n = tape.ops.len();
+        let mut uses = vec![0u32; n];
+        for op in &tape.ops {
+            for a in op.args() {
+                uses[a as usize] += 1;
+            }
+        }
+        for &r in roots {
+            uses[r as usize] += 2;
+        }
+        let mut f = Fusion {
+            inner: vec![None; n],
+            absorbed: vec![false; n],
+        };
+        for j in 0..n {
+            let Op::Bin(o, x, y) = tape.ops[j] else {
+                continue;
+            };
+            if !arith(o) {
+                continue;
+            }
+            let can = |f: &Fusion, r: Reg| {
+                let r = r as usize;
+                uses[r] == 1
+                    && f.inner[r].is_none()
+                    && !f.absorbed[r]
+                    && match tape.ops[r] {
+                        Op::Bin(i, _, _) => arith(i),
+                        Op::Un(u, _) => matches!(u, Un::Neg | Un::Abs | Un::Sqrt | Un::Sign),
+                        _ => false,
+                    }
+            };
+            let pick = if can(&f, x) {
+                Some((x, true))
+            } else if x != y && can(&f, y) {
+                Some((y, false))
+            } else {
+                None
+            };
+            if let Some((r, left)) = pick {
+                f.inner[j] = Some((r, left));
+                f.absorbed[r as usize] = true;
+            }
+        }
+        f
+    }
+
+    /// The operations operation `i` reads as it runs (an absorbed operand's own arguments in
+    /// its place).
+    fn reads(&self, tape: &Tape, i: usize) -> Vec<Reg> {
+        match (tape.ops[i], self.inner[i]) {
+            (Op::Bin(_, x, y), Some((r, left))) => {
+                let c = if left { y } else { x };
+                match tape.ops[r as usize] {
+                    Op::Bin(_, a, b) => vec![a, b, c],
+                    Op::Un(_, a) => vec![a, c],
+                    _ => unreachable!("an absorbed operand is an arithmetic operation"),
+                }
+            }
+            (op, _) => op.args().collect(),
+        }
+    }
+}
+
+/// The operand indices of [`Program::at`] and the layout.
+fn allocate(tape: &Tape, roots: &[Reg], fused: &Fusion) -> (Vec<u32>, Layout) {
+    use super::inputs::{MAX_PARAMS, MAX_STATES, N_INPUTS};
+    let n = tape.ops.len();
+    const KEEP: usize = usize::MAX;
+    let mut last = vec![None::<usize>; n];
+    for i in 0..n {
+        for a in fused.reads(tape, i) {
+            last[a as usize] = Some(i);
+        }
+    }
+    for &r in roots {
+        last[r as usize] = Some(KEEP);
+    }
+    let leaf = |op: &Op| {
+        matches!(
+            op,
+            Op::Const(_) | Op::Input(_) | Op::Param(_) | Op::State(_)
+        )
+    };
+    let mut free: std::collections::BTreeSet<u32> = Default::default();
+    let mut slot = vec![u32::MAX; n];
+    let mut n_slots = 0u32;
+    for (i, op) in tape.ops.iter().enumerate() {
+        if leaf(op) || fused.absorbed[i] {
+            continue;
+        }
+        for a in fused.reads(tape, i) {
+            if last[a as usize] == Some(i) && !leaf(&tape.ops[a as usize]) {
+                free.insert(slot[a as usize]);
+            }
+        }
+        let s = free.pop_first().unwrap_or_else(|| {
+            n_slots += 1;
+            n_slots - 1
+        });
+        slot[i] = s;
+        if last[i].is_none() {
+            free.insert(s);
+        }
+    }
+    let n_consts = tape
+        .ops
+        .iter()
+        .filter(|o| matches!(o, Op::Const(_)))
+        .count() as u32;
+    let inputs = n_slots + n_consts;
+    let layout = Layout {
+        consts: n_slots,
+        inputs,
+        params: inputs + N_INPUTS as u32,
+        states: inputs + (N_INPUTS + MAX_PARAMS) as u32,
+        len: inputs + (N_INPUTS + MAX_PARAMS + MAX_STATES) as u32,
+    };
+    let mut k = 0u32;
+    let at = tape
+        .ops
+        .iter()
+        .enumerate()
+        .map(|(i, op)| match *op {
+            Op::Const(_) => {
+                k += 1;
+                layout.consts + k - 1
+            }
+            Op::Input(j) => layout.inputs + j as u32,
+            Op::Param(j) => layout.params + j as u32,
+            Op::State(j) => layout.states + j as u32,
+            _ => slot[i],
+        })
+        .collect();
+    (at, layout)
+}
+
+impl Program {
+    /// The constants of the tape in order (`Layout::consts ..` of the operand file).
+    pub fn constants(&self) -> impl Iterator<Item = f64> + '_ {
+        self.tape.ops.iter().filter_map(|o| match o {
+            Op::Const(x) => Some(*x),
+            _ => None,
+        })
+    }
+}
+
+/// One operation of [`Program::code`]: [`Op`] flattened to one level, its arguments slots of
+/// the register file.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Ins {
+    Neg(u32),
+    Abs(u32),
+    Sqrt(u32),
+    Exp(u32),
+    Ln(u32),
+    Sin(u32),
+    Cos(u32),
+    Tan(u32),
+    Tanh(u32),
+    Sign(u32),
+    Not(u32),
+    Add(u32, u32),
+    Sub(u32, u32),
+    Mul(u32, u32),
+    Div(u32, u32),
+    Min(u32, u32),
+    Max(u32, u32),
+    Atan2(u32, u32),
+    Pow(u32, u32),
+    Lt(u32, u32),
+    Le(u32, u32),
+    Gt(u32, u32),
+    Ge(u32, u32),
+    Eq(u32, u32),
+    Ne(u32, u32),
+    And(u32, u32),
+    Or(u32, u32),
+    Select(u32, u32, u32),
+    /// `add(neg(a), c)` .
+    AddNegL(u32, u32),
+    /// `add(neg(a), c)` mirrored: `c + neg(a)`.
+    AddNegR(u32, u32),
+    /// `add(abs(a), c)` .
+    AddAbsL(u32, u32),
+    /// `add(abs(a), c)` mirrored: `c + abs(a)`.
+    AddAbsR(u32, u32),
+    /// `add(sqrt(a), c)` .
+    AddSqrtL(u32, u32),
+    /// `add(sqrt(a), c)` mirrored: `c + sqrt(a)`.
+    AddSqrtR(u32, u32),
+    /// `add(sign(a), c)` .
+    AddSignL(u32, u32),
+    /// `add(sign(a), c)` mirrored: `c + sign(a)`.
+    AddSignR(u32, u32),
+    /// `sub(neg(a), c)` .
+    SubNegL(u32, u32),
+    /// `sub(neg(a), c)` mirrored: `c - neg(a)`.
+    SubNegR(u32, u32),
+    /// `sub(abs(a), c)` .
+    SubAbsL(u32, u32),
+    /// `sub(abs(a), c)` mirrored: `c - abs(a)`.
+    SubAbsR(u32, u32),
+    /// `sub(sqrt(a), c)` .
+    SubSqrtL(u32, u32),
+    /// `sub(sqrt(a), c)` mirrored: `c - sqrt(a)`.
+    SubSqrtR(u32, u32),
+    /// `sub(sign(a), c)` .
+    SubSignL(u32, u32),
+    /// `sub(sign(a), c)` mirrored: `c - sign(a)`.
+    SubSignR(u32, u32),
+    /// `mul(neg(a), c)` .
+    MulNegL(u32, u32),
+    /// `mul(neg(a), c)` mirrored: `c * neg(a)`.
+    MulNegR(u32, u32),
+    /// `mul(abs(a), c)` .
+    MulAbsL(u32, u32),
+    /// `mul(abs(a), c)` mirrored: `c * abs(a)`.
+    MulAbsR(u32, u32),
+    /// `mul(sqrt(a), c)` .
+    MulSqrtL(u32, u32),
+    /// `mul(sqrt(a), c)` mirrored: `c * sqrt(a)`.
+    MulSqrtR(u32, u32),
+    /// `mul(sign(a), c)` .
+    MulSignL(u32, u32),
+    /// `mul(sign(a), c)` mirrored: `c * sign(a)`.
+    MulSignR(u32, u32),
+    /// `div(neg(a), c)` .
+    DivNegL(u32, u32),
+    /// `div(neg(a), c)` mirrored: `c / neg(a)`.
+    DivNegR(u32, u32),
+    /// `div(abs(a), c)` .
+    DivAbsL(u32, u32),
+    /// `div(abs(a), c)` mirrored: `c / abs(a)`.
+    DivAbsR(u32, u32),
+    /// `div(sqrt(a), c)` .
+    DivSqrtL(u32, u32),
+    /// `div(sqrt(a), c)` mirrored: `c / sqrt(a)`.
+    DivSqrtR(u32, u32),
+    /// `div(sign(a), c)` .
+    DivSignL(u32, u32),
+    /// `div(sign(a), c)` mirrored: `c / sign(a)`.
+    DivSignR(u32, u32),
+    /// `(a + b) + c`.
+    AddAddL(u32, u32, u32),
+    /// `c + (a + b)`.
+    AddAddR(u32, u32, u32),
+    /// `(a - b) + c`.
+    AddSubL(u32, u32, u32),
+    /// `c + (a - b)`.
+    AddSubR(u32, u32, u32),
+    /// `(a * b) + c`.
+    AddMulL(u32, u32, u32),
+    /// `c + (a * b)`.
+    AddMulR(u32, u32, u32),
+    /// `(a / b) + c`.
+    AddDivL(u32, u32, u32),
+    /// `c + (a / b)`.
+    AddDivR(u32, u32, u32),
+    /// `(a + b) - c`.
+    SubAddL(u32, u32, u32),
+    /// `c - (a + b)`.
+    SubAddR(u32, u32, u32),
+    /// `(a - b) - c`.
+    SubSubL(u32, u32, u32),
+    /// `c - (a - b)`.
+    SubSubR(u32, u32, u32),
+    /// `(a * b) - c`.
+    SubMulL(u32, u32, u32),
+    /// `c - (a * b)`.
+    SubMulR(u32, u32, u32),
+    /// `(a / b) - c`.
+    SubDivL(u32, u32, u32),
+    /// `c - (a / b)`.
+    SubDivR(u32, u32, u32),
+    /// `(a + b) * c`.
+    MulAddL(u32, u32, u32),
+    /// `c * (a + b)`.
+    MulAddR(u32, u32, u32),
+    /// `(a - b) * c`.
+    MulSubL(u32, u32, u32),
+    /// `c * (a - b)`.
+    MulSubR(u32, u32, u32),
+    /// `(a * b) * c`.
+    MulMulL(u32, u32, u32),
+    /// `c * (a * b)`.
+    MulMulR(u32, u32, u32),
+    /// `(a / b) * c`.
+    MulDivL(u32, u32, u32),
+    /// `c * (a / b)`.
+    MulDivR(u32, u32, u32),
+    /// `(a + b) / c`.
+    DivAddL(u32, u32, u32),
+    /// `c / (a + b)`.
+    DivAddR(u32, u32, u32),
+    /// `(a - b) / c`.
+    DivSubL(u32, u32, u32),
+    /// `c / (a - b)`.
+    DivSubR(u32, u32, u32),
+    /// `(a * b) / c`.
+    DivMulL(u32, u32, u32),
+    /// `c / (a * b)`.
+    DivMulR(u32, u32, u32),
+    /// `(a / b) / c`.
+    DivDivL(u32, u32, u32),
+    /// `c / (a / b)`.
+    DivDivR(u32, u32, u32),
+}
+
+impl Ins {
+    /// The fused instruction `o(i(a, b), c)` (`left`) or `o(c, i(a, b))`.
+    fn fused(o: Bin, i: Bin, left: bool, a: u32, b: u32, c: u32) -> Ins {
+        match (o, i, left) {
+            (Bin::Add, Bin::Add, true) => Ins::AddAddL(a, b, c),
+            (Bin::Add, Bin::Add, false) => Ins::AddAddR(a, b, c),
+            (Bin::Add, Bin::Sub, true) => Ins::AddSubL(a, b, c),
+            (Bin::Add, Bin::Sub, false) => Ins::AddSubR(a, b, c),
+            (Bin::Add, Bin::Mul, true) => Ins::AddMulL(a, b, c),
+            (Bin::Add, Bin::Mul, false) => Ins::AddMulR(a, b, c),
+            (Bin::Add, Bin::Div, true) => Ins::AddDivL(a, b, c),
+            (Bin::Add, Bin::Div, false) => Ins::AddDivR(a, b, c),
+            (Bin::Sub, Bin::Add, true) => Ins::SubAddL(a, b, c),
+            (Bin::Sub, Bin::Add, false) => Ins::SubAddR(a, b, c),
+            (Bin::Sub, Bin::Sub, true) => Ins::SubSubL(a, b, c),
+            (Bin::Sub, Bin::Sub, false) => Ins::SubSubR(a, b, c),
+            (Bin::Sub, Bin::Mul, true) => Ins::SubMulL(a, b, c),
+            (Bin::Sub, Bin::Mul, false) => Ins::SubMulR(a, b, c),
+            (Bin::Sub, Bin::Div, true) => Ins::SubDivL(a, b, c),
+            (Bin::Sub, Bin::Div, false) => Ins::SubDivR(a, b, c),
+            (Bin::Mul, Bin::Add, true) => Ins::MulAddL(a, b, c),
+            (Bin::Mul, Bin::Add, false) => Ins::MulAddR(a, b, c),
+            (Bin::Mul, Bin::Sub, true) => Ins::MulSubL(a, b, c),
+            (Bin::Mul, Bin::Sub, false) => Ins::MulSubR(a, b, c),
+            (Bin::Mul, Bin::Mul, true) => Ins::MulMulL(a, b, c),
+            (Bin::Mul, Bin::Mul, false) => Ins::MulMulR(a, b, c),
+            (Bin::Mul, Bin::Div, true) => Ins::MulDivL(a, b, c),
+            (Bin::Mul, Bin::Div, false) => Ins::MulDivR(a, b, c),
+            (Bin::Div, Bin::Add, true) => Ins::DivAddL(a, b, c),
+            (Bin::Div, Bin::Add, false) => Ins::DivAddR(a, b, c),
+            (Bin::Div, Bin::Sub, true) => Ins::DivSubL(a, b, c),
+            (Bin::Div, Bin::Sub, false) => Ins::DivSubR(a, b, c),
+            (Bin::Div, Bin::Mul, true) => Ins::DivMulL(a, b, c),
+            (Bin::Div, Bin::Mul, false) => Ins::DivMulR(a, b, c),
+            (Bin::Div, Bin::Div, true) => Ins::DivDivL(a, b, c),
+            (Bin::Div, Bin::Div, false) => Ins::DivDivR(a, b, c),
+            _ => unreachable!("only + - * / fuse"),
+        }
+    }
+
+    /// The fused instruction `o(u(a), c)` (`left`) or `o(c, u(a))`.
+    fn fused_unary(o: Bin, u: Un, left: bool, a: u32, c: u32) -> Ins {
+        match (o, u, left) {
+            (Bin::Add, Un::Neg, true) => Ins::AddNegL(a, c),
+            (Bin::Add, Un::Neg, false) => Ins::AddNegR(a, c),
+            (Bin::Add, Un::Abs, true) => Ins::AddAbsL(a, c),
+            (Bin::Add, Un::Abs, false) => Ins::AddAbsR(a, c),
+            (Bin::Add, Un::Sqrt, true) => Ins::AddSqrtL(a, c),
+            (Bin::Add, Un::Sqrt, false) => Ins::AddSqrtR(a, c),
+            (Bin::Add, Un::Sign, true) => Ins::AddSignL(a, c),
+            (Bin::Add, Un::Sign, false) => Ins::AddSignR(a, c),
+            (Bin::Sub, Un::Neg, true) => Ins::SubNegL(a, c),
+            (Bin::Sub, Un::Neg, false) => Ins::SubNegR(a, c),
+            (Bin::Sub, Un::Abs, true) => Ins::SubAbsL(a, c),
+            (Bin::Sub, Un::Abs, false) => Ins::SubAbsR(a, c),
+            (Bin::Sub, Un::Sqrt, true) => Ins::SubSqrtL(a, c),
+            (Bin::Sub, Un::Sqrt, false) => Ins::SubSqrtR(a, c),
+            (Bin::Sub, Un::Sign, true) => Ins::SubSignL(a, c),
+            (Bin::Sub, Un::Sign, false) => Ins::SubSignR(a, c),
+            (Bin::Mul, Un::Neg, true) => Ins::MulNegL(a, c),
+            (Bin::Mul, Un::Neg, false) => Ins::MulNegR(a, c),
+            (Bin::Mul, Un::Abs, true) => Ins::MulAbsL(a, c),
+            (Bin::Mul, Un::Abs, false) => Ins::MulAbsR(a, c),
+            (Bin::Mul, Un::Sqrt, true) => Ins::MulSqrtL(a, c),
+            (Bin::Mul, Un::Sqrt, false) => Ins::MulSqrtR(a, c),
+            (Bin::Mul, Un::Sign, true) => Ins::MulSignL(a, c),
+            (Bin::Mul, Un::Sign, false) => Ins::MulSignR(a, c),
+            (Bin::Div, Un::Neg, true) => Ins::DivNegL(a, c),
+            (Bin::Div, Un::Neg, false) => Ins::DivNegR(a, c),
+            (Bin::Div, Un::Abs, true) => Ins::DivAbsL(a, c),
+            (Bin::Div, Un::Abs, false) => Ins::DivAbsR(a, c),
+            (Bin::Div, Un::Sqrt, true) => Ins::DivSqrtL(a, c),
+            (Bin::Div, Un::Sqrt, false) => Ins::DivSqrtR(a, c),
+            (Bin::Div, Un::Sign, true) => Ins::DivSignL(a, c),
+            (Bin::Div, Un::Sign, false) => Ins::DivSignR(a, c),
+            _ => unreachable!("only - abs sqrt sign fuse into + - * /"),
+        }
+    }
+
+    /// `op` with its register arguments mapped to operand indices by `at`; `None` for a
+    /// constant, input, parameter or state (read in place, no instruction).
+    fn of(op: &Op, at: impl Fn(Reg) -> u32) -> Option<Ins> {
+        Some(match *op {
+            Op::Const(_) | Op::Input(_) | Op::Param(_) | Op::State(_) => return None,
+            Op::Un(u, a) => {
+                let a = at(a);
+                match u {
+                    Un::Neg => Ins::Neg(a),
+                    Un::Abs => Ins::Abs(a),
+                    Un::Sqrt => Ins::Sqrt(a),
+                    Un::Exp => Ins::Exp(a),
+                    Un::Ln => Ins::Ln(a),
+                    Un::Sin => Ins::Sin(a),
+                    Un::Cos => Ins::Cos(a),
+                    Un::Tan => Ins::Tan(a),
+                    Un::Tanh => Ins::Tanh(a),
+                    Un::Sign => Ins::Sign(a),
+                    Un::Not => Ins::Not(a),
+                }
+            }
+            Op::Bin(b, x, y) => {
+                let (x, y) = (at(x), at(y));
+                match b {
+                    Bin::Add => Ins::Add(x, y),
+                    Bin::Sub => Ins::Sub(x, y),
+                    Bin::Mul => Ins::Mul(x, y),
+                    Bin::Div => Ins::Div(x, y),
+                    Bin::Min => Ins::Min(x, y),
+                    Bin::Max => Ins::Max(x, y),
+                    Bin::Atan2 => Ins::Atan2(x, y),
+                    Bin::Pow => Ins::Pow(x, y),
+                    Bin::Lt => Ins::Lt(x, y),
+                    Bin::Le => Ins::Le(x, y),
+                    Bin::Gt => Ins::Gt(x, y),
+                    Bin::Ge => Ins::Ge(x, y),
+                    Bin::Eq => Ins::Eq(x, y),
+                    Bin::Ne => Ins::Ne(x, y),
+                    Bin::And => Ins::And(x, y),
+                    Bin::Or => Ins::Or(x, y),
+                }
+            }
+            Op::Select(c, a, b) => Ins::Select(at(c), at(a), at(b)),
+        })
+    }
 }
 
 impl Program {
@@ -186,9 +667,50 @@ impl Program {
             map[i] = ops.len() as Reg;
             ops.push(op);
         }
+        let tape = Tape { ops };
+        let roots: Vec<Reg> = roots.iter().map(|&r| map[r as usize]).collect();
+        let fused = Fusion::of(&tape, &roots);
+        let (at, layout) = allocate(&tape, &roots, &fused);
+        let code = tape
+            .ops
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !fused.absorbed[*i])
+            .filter_map(|(i, op)| {
+                let ins = match (*op, fused.inner[i]) {
+                    (Op::Bin(o, x, y), Some((r, left))) => {
+                        let c = if left { y } else { x };
+                        let g = |r: Reg| at[r as usize];
+                        match tape.ops[r as usize] {
+                            Op::Bin(inner, a, b) => Ins::fused(o, inner, left, g(a), g(b), g(c)),
+                            Op::Un(u, a) => Ins::fused_unary(o, u, left, g(a), g(c)),
+                            _ => unreachable!("an absorbed operand is an arithmetic operation"),
+                        }
+                    }
+                    _ => Ins::of(op, |r| at[r as usize])?,
+                };
+                Some((ins, at[i]))
+            })
+            .collect();
+        let loads = tape
+            .ops
+            .iter()
+            .zip(&at)
+            .filter(|(op, _)| {
+                matches!(
+                    op,
+                    Op::Const(_) | Op::Input(_) | Op::Param(_) | Op::State(_)
+                )
+            })
+            .map(|(op, &a)| (*op, a))
+            .collect();
         Program {
-            roots: roots.iter().map(|&r| map[r as usize]).collect(),
-            tape: Tape { ops },
+            roots,
+            tape,
+            at,
+            layout,
+            code,
+            loads,
         }
     }
 

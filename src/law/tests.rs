@@ -1,5 +1,5 @@
 use super::eval::{root, run};
-use super::inputs::{slot, N_INPUTS};
+use super::inputs::{slot, MAX_PARAMS, MAX_STATES, N_INPUTS};
 use super::ir::Op;
 use super::*;
 use crate::real::lanes::{PackF32, PackF64};
@@ -435,4 +435,132 @@ fn breach_conditions_name_a_channel_once() {
         "breach rho = rho_e > beta_u\nbreach rho = u > 1\n{OUTS}"
     ));
     assert!(e.contains("t.law:2:8: a second `breach rho`"), "{e}");
+}
+
+/// The reference the fast evaluator must equal: the tape in order, one register per operation,
+/// no slots, no fusion.
+fn naive<L: Num>(prog: &ir::Program, inputs: &[L], params: &[L], states: &[L]) -> Vec<L> {
+    use ir::{Bin, Un};
+    let t = |m: L::Mask| L::select(m, L::one(), L::zero());
+    let mut r: Vec<L> = Vec::with_capacity(prog.tape.ops.len());
+    for op in &prog.tape.ops {
+        let v = match *op {
+            Op::Const(x) => L::c(x),
+            Op::Input(k) => inputs[k as usize],
+            Op::Param(k) => params[k as usize],
+            Op::State(k) => states[k as usize],
+            Op::Un(u, a) => {
+                let a = r[a as usize];
+                match u {
+                    Un::Neg => -a,
+                    Un::Abs => a.abs(),
+                    Un::Sqrt => a.sqrt(),
+                    Un::Exp => a.exp(),
+                    Un::Ln => a.ln(),
+                    Un::Sin => a.sin(),
+                    Un::Cos => a.cos(),
+                    Un::Tan => {
+                        let (s, c) = a.sin_cos();
+                        s / c
+                    }
+                    Un::Tanh => a.tanh(),
+                    Un::Sign => a.sign(),
+                    Un::Not => t(a.eq_mask(L::zero())),
+                }
+            }
+            Op::Bin(b, x, y) => {
+                let (x, y) = (r[x as usize], r[y as usize]);
+                match b {
+                    Bin::Add => x + y,
+                    Bin::Sub => x - y,
+                    Bin::Mul => x * y,
+                    Bin::Div => x / y,
+                    Bin::Min => L::select(y.lt(x), y, x),
+                    Bin::Max => L::select(x.lt(y), y, x),
+                    Bin::Atan2 => x.atan2(y),
+                    Bin::Pow => (y * x.ln()).exp(),
+                    Bin::Lt => t(x.lt(y)),
+                    Bin::Le => t(x.lt(y) | x.eq_mask(y)),
+                    Bin::Gt => t(x.gt(y)),
+                    Bin::Ge => t(x.gt(y) | x.eq_mask(y)),
+                    Bin::Eq => t(x.eq_mask(y)),
+                    Bin::Ne => t(!x.eq_mask(y)),
+                    Bin::And => {
+                        L::select(x.eq_mask(L::zero()), L::zero(), t(!y.eq_mask(L::zero())))
+                    }
+                    Bin::Or => L::select(x.eq_mask(L::zero()), t(!y.eq_mask(L::zero())), L::one()),
+                }
+            }
+            Op::Select(c, a, b) => L::select(
+                r[c as usize].eq_mask(L::zero()),
+                r[b as usize],
+                r[a as usize],
+            ),
+        };
+        r.push(v);
+    }
+    prog.roots.iter().map(|&k| r[k as usize]).collect()
+}
+
+/// The CPU evaluator (slots reused once a value is dead, leaves read in place, fused
+/// arithmetic) gives the naive tape interpreter's bits, root by root, for the shipped laws'
+/// main and init tapes at 200 random points each, in f64 and f32. Slots really are reused:
+/// tblf.law's 550 operations run in far fewer slots, and fusion removes instructions.
+#[test]
+fn the_evaluator_gives_the_naive_tapes_bits() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/studies/laws");
+    // xorshift64*, seeded: uniform numbers in [0, 1).
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = move || {
+        state ^= state >> 12;
+        state ^= state << 25;
+        state ^= state >> 27;
+        (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for f in ["tblf", "los_pid", "pd_ff"] {
+        let law = compile(
+            &std::fs::read_to_string(format!("{dir}/{f}.law")).unwrap(),
+            f,
+        )
+        .unwrap();
+        for prog in [&law.main, &law.init] {
+            assert!(prog.code.len() + prog.loads.len() <= prog.tape.ops.len());
+            for _ in 0..200 {
+                let mut u = || next() * 4.0 - 2.0;
+                let inputs: Vec<f64> = (0..N_INPUTS).map(|_| u()).collect();
+                let params: Vec<f64> = (0..MAX_PARAMS).map(|_| u().abs() + 0.1).collect();
+                let states: Vec<f64> = (0..MAX_STATES).map(|_| u()).collect();
+                let mut regs = Vec::new();
+                run(prog, &inputs, &params, &states, &mut regs);
+                for (k, want) in naive(prog, &inputs, &params, &states).iter().enumerate() {
+                    let got = root(prog, &regs, k);
+                    assert_eq!(got.to_bits(), want.to_bits(), "{f} f64 root {k}");
+                }
+                let c = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
+                let (i32_, p32, s32) = (c(&inputs), c(&params), c(&states));
+                let mut regs = Vec::new();
+                run(prog, &i32_, &p32, &s32, &mut regs);
+                for (k, want) in naive(prog, &i32_, &p32, &s32).iter().enumerate() {
+                    let got = root(prog, &regs, k);
+                    assert_eq!(got.to_bits(), want.to_bits(), "{f} f32 root {k}");
+                }
+            }
+        }
+    }
+    let tblf = compile(
+        &std::fs::read_to_string(format!("{dir}/tblf.law")).unwrap(),
+        "t",
+    )
+    .unwrap();
+    assert!(
+        tblf.main.layout.consts < 64,
+        "slots {}",
+        tblf.main.layout.consts
+    );
+    let computing = tblf.main.tape.ops.len() - tblf.main.loads.len();
+    assert!(
+        tblf.main.code.len() * 4 < computing * 3,
+        "{} of {computing}",
+        tblf.main.code.len()
+    );
 }

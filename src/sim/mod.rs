@@ -273,6 +273,7 @@ pub struct LawEval<T: Num> {
 /// The controller at the time terms `tt`, reading the pose `eta`, the velocities `nu` (true or
 /// measured) and its own states from `x` (`state::ALPHA_C ..`); `sea` holds the actuators' limits
 /// the LOS + PID law's anti-windup knows (when the study has actuators).
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn law_at<T: Num>(
     setup: &Setup<T::Scalar>,
@@ -419,6 +420,7 @@ pub fn plant_at<T: Num>(
 /// a pack of instances (`vehicle`, `sea`, `tt`, `gm`, `vc` and `x` hold each lane's own): the
 /// continuous controller on the true state, its command through the actuators' limits (when the
 /// study has them), the plant.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn dynamics_at<T: Num>(
     setup: &Setup<T::Scalar>,
