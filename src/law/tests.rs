@@ -564,3 +564,32 @@ fn the_evaluator_gives_the_naive_tapes_bits() {
         tblf.main.code.len()
     );
 }
+
+/// The GPU back end computes the independent parts of a tape in blocks of their own
+/// (`wgsl::independent_parts`): tblf.law's main tape has three, its channels, each holding its
+/// output, the updates of its own states and its breach condition; what the time, the sample
+/// period and the parameters alone give (the filter's `exp(-dt / kappa)`) is shared, not a
+/// reason to join them. A law whose outputs share a value of the motion is one part.
+#[test]
+fn tblf_splits_into_its_three_channels() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/studies/laws");
+    let law = compile(
+        &std::fs::read_to_string(format!("{dir}/tblf.law")).unwrap(),
+        "t",
+    )
+    .unwrap();
+    let (owner, parts) = wgsl::independent_parts(&law.main);
+    assert_eq!(parts, 3);
+    let part = |k: usize| owner[law.main.roots[k] as usize].expect("a root of a channel");
+    assert_eq!((part(0), part(1), part(2)), (0, 1, 2));
+    for (st, ch) in law.states.iter().zip([0, 1, 2, 0, 1, 2, 0, 1, 2]) {
+        for k in [st.der, st.on_sample].into_iter().flatten() {
+            assert_eq!(part(k), ch, "{}", st.name);
+        }
+    }
+    for (ch, b) in law.breach.iter().enumerate() {
+        assert_eq!(part(b.expect("a barrier per channel")), ch);
+    }
+    let joined = ok("out tau_u = sin(x) + u\nout tau_q = sin(x)\nout tau_r = 0\n");
+    assert_eq!(wgsl::independent_parts(&joined.main).1, 0);
+}

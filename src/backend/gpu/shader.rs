@@ -176,7 +176,7 @@ pub fn probe_source() -> String {
 /// stubs that the constant `LAW_BUILD` keeps from being called.
 pub fn law_file_part(law: Option<(&crate::law::LawRef, Params)>) -> String {
     use crate::law::inputs::slot;
-    use crate::law::{MAX_STATES, N_INPUTS};
+    use crate::law::MAX_STATES;
     let sig_at = "fn law_file_at(inst: u32, tt: TimeTerms, att: Attitude, eta: array<f32, 5>, nu: array<f32, 5>, errors: TrackingErrors, x: array<f32, STATE_N>) -> LawEval";
     let sig_init =
         "fn law_file_init(inst: u32, eta: array<f32, 5>, nu: array<f32, 5>, x: ptr<function, array<f32, STATE_N>>)";
@@ -194,156 +194,135 @@ pub fn law_file_part(law: Option<(&crate::law::LawRef, Params)>) -> String {
         (crate::law::NO_DRAW, Params::FromSetup) => format!("setups[si].law_par[{k}]"),
         (slot, _) => format!("instances[inst].law_draw[{slot}]"),
     };
-    let args = format!("inst: u32, inp: array<f32, {N_INPUTS}>");
-    s.push_str(&crate::law::wgsl::function_reading(
-        &law.main,
-        "law_file_main",
-        &args,
-        &param,
-    ));
-    s.push('\n');
-    s.push_str(&crate::law::wgsl::function_reading(
-        &law.init,
-        "law_file_init_main",
-        &args,
-        &param,
-    ));
+    // The inputs: each read where the law uses it, from what the kernel has computed (the twin
+    // of `src/sim/law_file.rs::inputs`); the groups that take work (the reference's
+    // acceleration, the error kinematics, the nominal drift, the actuators' limits) are computed
+    // at the top only when the law reads them.
     let any = |from: usize, n: usize| (from..from + n).any(|i| law.reads(i));
-    let _ = write!(
-        s,
-        "
-// `law_file::inputs`: the law's inputs; the groups it does not read are left 0.
-fn law_file_inputs(inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, beta: array<f32, 3>, beta_dot: array<f32, 3>, att: Attitude, eta: array<f32, 5>, nu: array<f32, 5>, errors: TrackingErrors, limits: bool) -> array<f32, {N_INPUTS}> {{
-    var v: array<f32, {N_INPUTS}>;
-    for (var i = 0u; i < 5u; i = i + 1u) {{
-        v[{x}u + i] = eta[i];
-        v[{u}u + i] = nu[i];
-    }}
-    for (var i = 0u; i < 3u; i = i + 1u) {{
-        v[{xd}u + i] = pd[i];
-        v[{xdd}u + i] = pd_dot[i];
-        v[{xe}u + i] = errors.body[i];
-        v[{bu}u + i] = beta[i];
-        v[{bud}u + i] = beta_dot[i];
-    }}
-    v[{rho}u] = errors.rho_e;
-    v[{th}u] = errors.theta_e;
-    v[{ps}u] = errors.psi_e;
-    let n = setups[si].nominal;
-    v[{m11}u] = n.m11;
-    v[{m22}u] = n.m22;
-    v[{m33}u] = n.m33;
-    v[{m55}u] = n.m55;
-    v[{m66}u] = n.m66;
-    v[{d11}u] = n.d11;
-    v[{d22}u] = n.d22;
-    v[{d33}u] = n.d33;
-    v[{d55}u] = n.d55;
-    v[{d66}u] = n.d66;
-    v[{rgg}u] = n.rho_g_gml;
-    v[{tt}u] = t;
-    v[{dt}u] = select(setups[si].dt, f32(setups[si].sample_steps) * setups[si].dt, setups[si].sample_steps != 0u);
-",
-        x = slot::x,
-        u = slot::u,
-        xd = slot::x_d,
-        xdd = slot::x_d_dot,
-        xe = slot::x_e,
-        bu = slot::beta_u,
-        bud = slot::beta_u_dot,
-        rho = slot::rho_e,
-        th = slot::theta_e,
-        ps = slot::psi_e,
-        m11 = slot::m11,
-        m22 = slot::m22,
-        m33 = slot::m33,
-        m55 = slot::m55,
-        m66 = slot::m66,
-        d11 = slot::d11,
-        d22 = slot::d22,
-        d33 = slot::d33,
-        d55 = slot::d55,
-        d66 = slot::d66,
-        rgg = slot::rho_g_gml,
-        tt = slot::t,
-        dt = slot::dt,
-    );
+    let nominal = [
+        "m11",
+        "m22",
+        "m33",
+        "m55",
+        "m66",
+        "d11",
+        "d22",
+        "d33",
+        "d55",
+        "d66",
+        "rho_g_gml",
+    ];
+    let input = |k: u16| -> String {
+        let k = k as usize;
+        let at = |from: usize, n: usize| (from..from + n).contains(&k).then(|| k - from);
+        if let Some(i) = at(slot::x, 5) {
+            format!("eta[{i}]")
+        } else if let Some(i) = at(slot::u, 5) {
+            format!("nu[{i}]")
+        } else if let Some(i) = at(slot::x_d, 3) {
+            format!("pd[{i}]")
+        } else if let Some(i) = at(slot::x_d_dot, 3) {
+            format!("pd_dot[{i}]")
+        } else if let Some(i) = at(slot::x_d_ddot, 3) {
+            format!("acc[{i}]")
+        } else if let Some(i) = at(slot::x_e, 3) {
+            format!("errors.body[{i}]")
+        } else if k == slot::rho_e {
+            "errors.rho_e".into()
+        } else if k == slot::theta_e {
+            "errors.theta_e".into()
+        } else if k == slot::psi_e {
+            "errors.psi_e".into()
+        } else if let Some(i) = at(slot::g_rho, 3) {
+            format!("kin.g[{i}]")
+        } else if let Some(i) = at(slot::r_rho, 3) {
+            format!("kin.r[{i}]")
+        } else if let Some(i) = at(slot::beta_u, 3) {
+            format!("beta[{i}]")
+        } else if let Some(i) = at(slot::beta_u_dot, 3) {
+            format!("beta_dot[{i}]")
+        } else if let Some(i) = at(slot::m11, nominal.len()) {
+            format!("setups[si].nominal.{}", nominal[i])
+        } else if let Some(i) = at(slot::f_u, 3) {
+            format!("f[{i}]")
+        } else if let Some(i) = at(slot::tau_u_min, 6) {
+            format!("lim{}.{}", i / 2, if i % 2 == 0 { "x" } else { "y" })
+        } else if k == slot::t {
+            "t".into()
+        } else {
+            debug_assert_eq!(k, slot::dt);
+            "select(setups[si].dt, f32(setups[si].sample_steps) * setups[si].dt, setups[si].sample_steps != 0u)".into()
+        }
+    };
+    let mut prologue = String::new();
     if any(slot::x_d_ddot, 3) {
-        let _ = write!(
-            s,
-            "    for (var a = 0u; a < 3u; a = a + 1u) {{
+        prologue.push_str(
+            "    var acc: array<f32, 3>;
+    for (var a = 0u; a < 3u; a = a + 1u) {
         let sg = setups[si].reference[a];
-        var acc = 0.0;
-        for (var i = 0u; i < MAX_SINES; i = i + 1u) {{
+        var s = 0.0;
+        for (var i = 0u; i < MAX_SINES; i = i + 1u) {
             let sn = sg.sines[i];
-            if (sn.amp != 0.0) {{
-                acc = acc - sn.amp * sn.freq * sn.freq * sin_(sn.freq * t + sn.phase);
-            }}
-        }}
-        v[{}u + a] = acc;
-    }}
+            if (sn.amp != 0.0) {
+                s = s - sn.amp * sn.freq * sn.freq * sin_(sn.freq * t + sn.phase);
+            }
+        }
+        acc[a] = s;
+    }
 ",
-            slot::x_d_ddot
         );
     }
     if any(slot::g_rho, 6) {
-        let _ = write!(
-            s,
-            "    let kin = error_kinematics_at(att, nu, pd_dot, errors, setups[si].sign);
-    for (var j = 0u; j < 3u; j = j + 1u) {{
-        v[{}u + j] = kin.g[j];
-        v[{}u + j] = kin.r[j];
-    }}
-",
-            slot::g_rho,
-            slot::r_rho
+        prologue.push_str(
+            "    let kin = error_kinematics_at(att, nu, pd_dot, errors, setups[si].sign);\n",
         );
     }
     if any(slot::f_u, 3) {
+        prologue.push_str("    let f = drift_actuated_at(setups[si].nominal, att.sth, nu);\n");
+    }
+    for j in (0..3).filter(|&j| any(slot::tau_u_min + 2 * j, 2)) {
         let _ = write!(
-            s,
-            "    let f = drift_actuated_at(setups[si].nominal, att.sth, nu);
-    for (var j = 0u; j < 3u; j = j + 1u) {{
-        v[{}u + j] = f[j];
+            prologue,
+            "    var lim{j} = vec2<f32>(-f32_inf(), f32_inf());
+    if (limits && setups[si].actuators != 0u) {{
+        lim{j} = actuator_limits(inst, {j}u, nu[0]);
     }}
-",
-            slot::f_u
+"
         );
     }
-    if any(slot::tau_u_min, 6) {
-        let _ = write!(
-            s,
-            "    for (var j = 0u; j < 3u; j = j + 1u) {{
-        var lim = vec2<f32>(-f32_inf(), f32_inf());
-        if (limits && setups[si].actuators != 0u) {{
-            lim = actuator_limits(inst, j, nu[0]);
-        }}
-        v[{m}u + 2u * j] = lim.x;
-        v[{m}u + 2u * j + 1u] = lim.y;
-    }}
-",
-            m = slot::tau_u_min
-        );
+    let args = "inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, beta: array<f32, 3>, beta_dot: array<f32, 3>, att: Attitude, eta: array<f32, 5>, nu: array<f32, 5>, errors: TrackingErrors, limits: bool";
+    for (prog, name) in [
+        (&law.main, "law_file_main"),
+        (&law.init, "law_file_init_main"),
+    ] {
+        s.push_str(&crate::law::wgsl::function_reading(
+            prog,
+            name,
+            args,
+            &prologue,
+            Some("setups[si].loop_check != 0u"),
+            &input,
+            &param,
+        ));
+        s.push('\n');
     }
-    s.push_str("    return v;\n}\n");
     // law_file_at
     let _ = write!(
         s,
         "
 // `law_at` for `Law::File`: outputs, derivatives, breach bits and (on a sampled loop) next states.
 {sig_at} {{
-    let inp = law_file_inputs(inst, tt.t, tt.pd, tt.pd_dot, tt.beta, tt.beta_dot, att, eta, nu, errors, true);
+    let ts = {dts};
     var st: array<f32, {MAX_STATES}>;
     for (var i = 0u; i < {MAX_STATES}u; i = i + 1u) {{
         st[i] = x[STATE_ALPHA_C + i];
     }}
-    let o = law_file_main(inst, inp, st);
+    let o = law_file_main(inst, tt.t, tt.pd, tt.pd_dot, tt.beta, tt.beta_dot, att, eta, nu, errors, true, st);
     var law: LawEval;
     law.tau = array<f32, 3>(o[0], o[1], o[2]);
-    let ts = inp[{dt}u];
     law.next = st;
 ",
-        dt = slot::dt
+        dts = input(slot::dt as u16)
     );
     for (i, st) in law.states.iter().enumerate() {
         if let Some(k) = st.der {
@@ -383,9 +362,9 @@ fn law_file_inputs(inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, 
     }}
     let att = attitude_of(eta[3], eta[4]);
     let errors = tracking_errors_at(eta, att, re.pd, setups[si].sign);
-    let inp = law_file_inputs(0u, 0.0, re.pd, re.pd_dot, beta, beta_dot, att, eta, nu, errors, false);
+
     var st: array<f32, {MAX_STATES}>;
-    let o = law_file_init_main(inst, inp, st);
+    let o = law_file_init_main(inst, 0.0, re.pd, re.pd_dot, beta, beta_dot, att, eta, nu, errors, false, st);
     for (var i = 0u; i < {}u; i = i + 1u) {{
         (*x)[STATE_ALPHA_C + i] = o[i];
     }}
