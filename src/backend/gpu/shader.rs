@@ -214,38 +214,32 @@ pub fn law_file_part(law: Option<(&crate::law::LawRef, Params)>) -> String {
     ];
     let input = |k: u16| -> String {
         let k = k as usize;
-        let at = |from: usize, n: usize| (from..from + n).contains(&k).then(|| k - from);
-        if let Some(i) = at(slot::x, 5) {
-            format!("eta[{i}]")
-        } else if let Some(i) = at(slot::u, 5) {
-            format!("nu[{i}]")
-        } else if let Some(i) = at(slot::x_d, 3) {
-            format!("pd[{i}]")
-        } else if let Some(i) = at(slot::x_d_dot, 3) {
-            format!("pd_dot[{i}]")
-        } else if let Some(i) = at(slot::x_d_ddot, 3) {
-            format!("acc[{i}]")
-        } else if let Some(i) = at(slot::x_e, 3) {
-            format!("errors.body[{i}]")
+        // The inputs that are an element of an array the kernel has: (first slot, length, array).
+        let arrays = [
+            (slot::x, 5, "eta"),
+            (slot::u, 5, "nu"),
+            (slot::x_d, 3, "pd"),
+            (slot::x_d_dot, 3, "pd_dot"),
+            (slot::x_d_ddot, 3, "acc"),
+            (slot::x_e, 3, "errors.body"),
+            (slot::g_rho, 3, "kin.g"),
+            (slot::r_rho, 3, "kin.r"),
+            (slot::beta_u, 3, "beta"),
+            (slot::beta_u_dot, 3, "beta_dot"),
+            (slot::f_u, 3, "f"),
+        ];
+        if let Some((from, _, a)) = arrays.iter().find(|(f, n, _)| (*f..f + n).contains(&k)) {
+            format!("{a}[{}]", k - from)
         } else if k == slot::rho_e {
             "errors.rho_e".into()
         } else if k == slot::theta_e {
             "errors.theta_e".into()
         } else if k == slot::psi_e {
             "errors.psi_e".into()
-        } else if let Some(i) = at(slot::g_rho, 3) {
-            format!("kin.g[{i}]")
-        } else if let Some(i) = at(slot::r_rho, 3) {
-            format!("kin.r[{i}]")
-        } else if let Some(i) = at(slot::beta_u, 3) {
-            format!("beta[{i}]")
-        } else if let Some(i) = at(slot::beta_u_dot, 3) {
-            format!("beta_dot[{i}]")
-        } else if let Some(i) = at(slot::m11, nominal.len()) {
-            format!("setups[si].nominal.{}", nominal[i])
-        } else if let Some(i) = at(slot::f_u, 3) {
-            format!("f[{i}]")
-        } else if let Some(i) = at(slot::tau_u_min, 6) {
+        } else if (slot::m11..slot::m11 + nominal.len()).contains(&k) {
+            format!("setups[si].nominal.{}", nominal[k - slot::m11])
+        } else if (slot::tau_u_min..slot::tau_u_min + 6).contains(&k) {
+            let i = k - slot::tau_u_min;
             format!("lim{}.{}", i / 2, if i % 2 == 0 { "x" } else { "y" })
         } else if k == slot::t {
             "t".into()
