@@ -240,7 +240,11 @@ pub fn law_file_part(law: Option<(&crate::law::LawRef, Params)>) -> String {
             format!("setups[si].nominal.{}", nominal[k - slot::m11])
         } else if (slot::tau_u_min..slot::tau_u_min + 6).contains(&k) {
             let i = k - slot::tau_u_min;
-            format!("lim{}.{}", i / 2, if i % 2 == 0 { "x" } else { "y" })
+            format!(
+                "lim{}.{}",
+                i / 2,
+                if i.is_multiple_of(2) { "x" } else { "y" }
+            )
         } else if k == slot::t {
             "t".into()
         } else {
