@@ -506,3 +506,60 @@ fn bad_drawn_law_parameters_are_located() {
         assert!(e.contains(want), "{entry}: {e}");
     }
 }
+
+/// A run with a drawn law parameter: the report's law-file table says which parameter each
+/// sample draws and from what, and the samples table has the parameter's column with the
+/// draws of the instances.
+#[test]
+fn a_run_reports_its_drawn_law_parameters() {
+    use auvmc::analysis::run::{run_study, RunOptions};
+    use auvmc::backend::cpu::{CpuBackend, Precision};
+    let s = study(PD, DRAWN);
+    let dir = tempdir("drawn-run").join("run");
+    let r = run_study(
+        &s,
+        &CpuBackend::new(Precision::F64),
+        &RunOptions {
+            out: Some(dir.clone()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(!r.interrupted);
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    for name in ["controller.pd.w_psi", "controller.pd.zeta"] {
+        assert!(
+            html.contains("drawn per sample: uniform") && html.contains(name),
+            "{name} in the report"
+        );
+    }
+    let df = auvmc::output::read_parquet(&dir.join("samples.parquet")).unwrap();
+    let names: Vec<String> = df
+        .get_column_names()
+        .iter()
+        .map(|c| c.to_string())
+        .collect();
+    let col = names
+        .iter()
+        .find(|c| c.contains("controller.pd.w_psi"))
+        .unwrap_or_else(|| panic!("no column of the drawn parameter in {names:?}"));
+    let got: Vec<f64> = df
+        .column(col)
+        .unwrap()
+        .f64()
+        .unwrap()
+        .into_no_null_iter()
+        .collect();
+    let sampler = s.sampler();
+    let slot = s
+        .quantities
+        .iter()
+        .find(|q| q.name == "controller.pd.w_psi")
+        .and_then(|q| q.law)
+        .unwrap()
+        .slot as usize;
+    for (i, g) in got.iter().enumerate() {
+        let want = sampler.draw(&s, i as u32).instance.law_draw[slot];
+        assert_eq!(g.to_bits(), want.to_bits(), "sample {i}");
+    }
+}

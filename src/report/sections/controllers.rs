@@ -42,22 +42,43 @@ fn law_files(d: &RunData) -> String {
             esc(&nc.name),
             esc(&l.compiled.file)
         ));
+        // A parameter drawn per sample: the distribution of its quantity in [uncertainty].
+        let drawn = |k: usize| {
+            let slot = l.drawn[k];
+            d.study
+                .quantities
+                .iter()
+                .find(|q| q.law.is_some_and(|w| w.slot == slot))
+                .filter(|_| slot != crate::law::NO_DRAW)
+        };
         let rows: Vec<Vec<Cell>> = l
             .law()
             .params
             .iter()
             .zip(l.params.iter().copied())
-            .map(|(p, v)| {
+            .enumerate()
+            .map(|(k, (p, v))| {
                 vec![
                     Cell::Text(p.name.clone()),
                     Cell::Num(fmt_sig(v, 6)),
+                    Cell::Text(match drawn(k) {
+                        Some(q) => format!("drawn per sample: {} ({})", q.dist.kind_name(), q.name),
+                        None => "fixed".to_string(),
+                    }),
                     Cell::Num(fmt_sig(p.default, 6)),
                     Cell::Text(format!("[{}, {}]", p.lo, p.hi)),
                 ]
             })
             .collect();
         if !rows.is_empty() {
-            let h = ["parameter", "value", "default", "range"].map(String::from);
+            let h = [
+                "parameter",
+                "value (nominal)",
+                "per sample",
+                "default",
+                "range",
+            ]
+            .map(String::from);
             s.push_str(&table("law-params", &h, &rows));
         }
         s.push_str(&format!(
