@@ -85,11 +85,12 @@ pub fn function(prog: &Program, name: &str) -> String {
     let sig = format!("inp: array<f32, {N_INPUTS}>, par: array<f32, {MAX_PARAMS}>");
     let input = |k: u16| format!("inp[{k}]");
     let param = |k: u16| format!("par[{k}]");
-    function_reading(prog, name, &sig, "", None, &input, &param)
+    function_reading(prog, name, &sig, &|_| String::new(), None, &input, &param)
 }
 
-/// [`function`] with its own arguments before `st` (`args`, WGSL), `prologue` (WGSL
-/// statements) at its top, input `k` read as `input(k)` and parameter `k` as `param(k)`: the
+/// [`function`] with its own arguments before `st` (`args`, WGSL), `prologue(reads)` (WGSL
+/// statements for the operations of one scope, which read input `k` where `reads(k)`) at the
+/// top of each scope, input `k` read as `input(k)` and parameter `k` as `param(k)`: the
 /// simulator reads each input and parameter where the law uses it, from what the kernel has in
 /// hand, instead of an array of all of them made before the call. With `guard` (a condition
 /// that always holds but that the compiler cannot fold), each of [`independent_parts`] is
@@ -98,21 +99,31 @@ pub fn function_reading(
     prog: &Program,
     name: &str,
     args: &str,
-    prologue: &str,
+    prologue: &dyn Fn(&dyn Fn(usize) -> bool) -> String,
     guard: Option<&str>,
     input: &dyn Fn(u16) -> String,
     param: &dyn Fn(u16) -> String,
 ) -> String {
     let n = prog.roots.len().max(1);
-    let mut s = format!(
-        "fn {name}({args}, st: array<f32, {MAX_STATES}>) -> array<f32, {n}> {{\n{prologue}"
-    );
-    let _ = writeln!(s, "    var out: array<f32, {n}>;");
     let (owner, groups) = match guard {
         Some(_) => independent_parts(prog),
         None => (vec![None; prog.tape.ops.len()], 0),
     };
     let ops = &prog.tape.ops;
+    // The prologue of the operations of part `g` (`None`: the top): the input groups they read.
+    let scope = |g: Option<usize>| {
+        let reads = |k: usize| {
+            ops.iter()
+                .zip(&owner)
+                .any(|(op, o)| *o == g && matches!(op, Op::Input(i) if *i as usize == k))
+        };
+        prologue(&reads)
+    };
+    let mut s = format!(
+        "fn {name}({args}, st: array<f32, {MAX_STATES}>) -> array<f32, {n}> {{\n{}",
+        scope(None)
+    );
+    let _ = writeln!(s, "    var out: array<f32, {n}>;");
     let emit = |s: &mut String, i: usize, pad: &str| {
         let _ = writeln!(s, "{pad}let r{i} = {};", expr(&ops[i], input, param));
     };
@@ -128,6 +139,7 @@ pub fn function_reading(
         // A branch the kernel always takes (`guard`): a basic block of its own, which the GPU
         // compiler schedules apart from the other parts.
         let _ = writeln!(s, "    if ({}) {{", guard.unwrap_or("true"));
+        s.push_str(&scope(Some(g)));
         for i in (0..ops.len()).filter(|&i| owner[i] == Some(g)) {
             emit(&mut s, i, "        ");
         }

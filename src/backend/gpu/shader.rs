@@ -197,8 +197,7 @@ pub fn law_file_part(law: Option<(&crate::law::LawRef, Params)>) -> String {
     // The inputs: each read where the law uses it, from what the kernel has computed (the twin
     // of `src/sim/law_file.rs::inputs`); the groups that take work (the reference's
     // acceleration, the error kinematics, the nominal drift, the actuators' limits) are computed
-    // at the top only when the law reads them.
-    let any = |from: usize, n: usize| (from..from + n).any(|i| law.reads(i));
+    // in each scope that reads them (below).
     let nominal = [
         "m11",
         "m22",
@@ -252,42 +251,49 @@ pub fn law_file_part(law: Option<(&crate::law::LawRef, Params)>) -> String {
             "select(setups[si].dt, f32(setups[si].sample_steps) * setups[si].dt, setups[si].sample_steps != 0u)".into()
         }
     };
-    let mut prologue = String::new();
-    if any(slot::x_d_ddot, 3) {
-        prologue.push_str(
-            "    var acc: array<f32, 3>;
-    for (var a = 0u; a < 3u; a = a + 1u) {
-        let sg = setups[si].reference[a];
-        var s = 0.0;
-        for (var i = 0u; i < MAX_SINES; i = i + 1u) {
-            let sn = sg.sines[i];
-            if (sn.amp != 0.0) {
-                s = s - sn.amp * sn.freq * sn.freq * sin_(sn.freq * t + sn.phase);
+    // The groups of inputs that take work, for the operations of one scope (the function's
+    // top, or one part) that read `reads(slot)`: computed in that scope, so that no part keeps
+    // another part's values live.
+    let prologue = |reads: &dyn Fn(usize) -> bool| -> String {
+        let any = |from: usize, n: usize| (from..from + n).any(reads);
+        let mut prologue = String::new();
+        if any(slot::x_d_ddot, 3) {
+            prologue.push_str(
+                "    var acc: array<f32, 3>;
+        for (var a = 0u; a < 3u; a = a + 1u) {
+            let sg = setups[si].reference[a];
+            var s = 0.0;
+            for (var i = 0u; i < MAX_SINES; i = i + 1u) {
+                let sn = sg.sines[i];
+                if (sn.amp != 0.0) {
+                    s = s - sn.amp * sn.freq * sn.freq * sin_(sn.freq * t + sn.phase);
+                }
             }
+            acc[a] = s;
         }
-        acc[a] = s;
-    }
-",
-        );
-    }
-    if any(slot::g_rho, 6) {
-        prologue.push_str(
-            "    let kin = error_kinematics_at(att, nu, pd_dot, errors, setups[si].sign);\n",
-        );
-    }
-    if any(slot::f_u, 3) {
-        prologue.push_str("    let f = drift_actuated_at(setups[si].nominal, att.sth, nu);\n");
-    }
-    for j in (0..3).filter(|&j| any(slot::tau_u_min + 2 * j, 2)) {
-        let _ = write!(
-            prologue,
-            "    var lim{j} = vec2<f32>(-f32_inf(), f32_inf());
-    if (limits && setups[si].actuators != 0u) {{
-        lim{j} = actuator_limits(inst, {j}u, nu[0]);
-    }}
-"
-        );
-    }
+    ",
+            );
+        }
+        if any(slot::g_rho, 6) {
+            prologue.push_str(
+                "    let kin = error_kinematics_at(att, nu, pd_dot, errors, setups[si].sign);\n",
+            );
+        }
+        if any(slot::f_u, 3) {
+            prologue.push_str("    let f = drift_actuated_at(setups[si].nominal, att.sth, nu);\n");
+        }
+        for j in (0..3).filter(|&j| any(slot::tau_u_min + 2 * j, 2)) {
+            let _ = write!(
+                prologue,
+                "    var lim{j} = vec2<f32>(-f32_inf(), f32_inf());
+        if (limits && setups[si].actuators != 0u) {{
+            lim{j} = actuator_limits(inst, {j}u, nu[0]);
+        }}
+    "
+            );
+        }
+        prologue
+    };
     let args = "inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, beta: array<f32, 3>, beta_dot: array<f32, 3>, att: Attitude, eta: array<f32, 5>, nu: array<f32, 5>, errors: TrackingErrors, limits: bool";
     for (prog, name) in [
         (&law.main, "law_file_main"),
