@@ -85,6 +85,20 @@ pub fn run<L: Num>(prog: &Program, inputs: &[L], params: &[L], states: &[L], reg
                 L::one(),
             ),
             Ins::Select(c, a, b) => L::select(r(c).eq_mask(L::zero()), r(b), r(a)),
+            // The fused comparison's mask selects directly: `truth` and `!= 0` give the same.
+            Ins::SelLt(p, q, a, b) => L::select(r(p).lt(r(q)), r(a), r(b)),
+            Ins::SelLe(p, q, a, b) => {
+                let (p, q) = (r(p), r(q));
+                L::select(p.lt(q) | p.eq_mask(q), r(a), r(b))
+            }
+            Ins::SelGt(p, q, a, b) => L::select(r(p).gt(r(q)), r(a), r(b)),
+            Ins::SelGe(p, q, a, b) => {
+                let (p, q) = (r(p), r(q));
+                L::select(p.gt(q) | p.eq_mask(q), r(a), r(b))
+            }
+            Ins::SelEq(p, q, a, b) => L::select(r(p).eq_mask(r(q)), r(a), r(b)),
+            Ins::SelNe(p, q, a, b) => L::select(!r(p).eq_mask(r(q)), r(a), r(b)),
+            Ins::SqrtAbs(a) => r(a).abs().sqrt(),
             Ins::AddNegL(a, c) => (-r(a)) + r(c),
             Ins::AddNegR(a, c) => r(c) + (-r(a)),
             Ins::AddAbsL(a, c) => (r(a).abs()) + r(c),

@@ -187,7 +187,8 @@ pub struct Layout {
 /// Which operations the CPU evaluator runs fused: an arithmetic operation (`+ - * /`) whose
 /// operand is another arithmetic operation (`+ - * /`, or unary `- abs sqrt sign`) used nowhere
 /// else (and not a root) computes both in one instruction, `o(i(a, b), c)` or `o(c, i(a, b))`,
-/// with the same roundings in the same order, so the same bits; the inner one is `absorbed` (no
+/// with the same roundings in the same order, so the same bits; so do a select and the
+/// comparison that is its condition, and `sqrt(abs(x))`. The inner one is `absorbed` (no
 /// instruction, no slot).
 struct Fusion {
     /// Per operation: its absorbed operand and whether it is the left one.
@@ -197,6 +198,10 @@ struct Fusion {
 
 fn arith(b: Bin) -> bool {
     matches!(b, Bin::Add | Bin::Sub | Bin::Mul | Bin::Div)
+}
+
+fn compare(b: Bin) -> bool {
+    matches!(b, Bin::Lt | Bin::Le | Bin::Gt | Bin::Ge | Bin::Eq | Bin::Ne)
 }
 
 impl Fusion {
@@ -215,7 +220,27 @@ impl Fusion {
             inner: vec![None; n],
             absorbed: vec![false; n],
         };
+        let free = |f: &Fusion, r: Reg| {
+            let r = r as usize;
+            uses[r] == 1 && f.inner[r].is_none() && !f.absorbed[r]
+        };
         for j in 0..n {
+            // A select on a comparison used nowhere else: `select(a < b, x, y)` in one.
+            if let Op::Select(c, _, _) = tape.ops[j] {
+                if free(&f, c) && matches!(tape.ops[c as usize], Op::Bin(b, _, _) if compare(b)) {
+                    f.inner[j] = Some((c, true));
+                    f.absorbed[c as usize] = true;
+                }
+                continue;
+            }
+            // `sqrt(abs(x))` with the `abs` used nowhere else.
+            if let Op::Un(Un::Sqrt, a) = tape.ops[j] {
+                if free(&f, a) && matches!(tape.ops[a as usize], Op::Un(Un::Abs, _)) {
+                    f.inner[j] = Some((a, true));
+                    f.absorbed[a as usize] = true;
+                }
+                continue;
+            }
             let Op::Bin(o, x, y) = tape.ops[j] else {
                 continue;
             };
@@ -251,7 +276,14 @@ impl Fusion {
     /// The operations operation `i` reads as it runs (an absorbed operand's own arguments in
     /// its place).
     fn reads(&self, tape: &Tape, i: usize) -> Vec<Reg> {
+        let inner_args = |r: Reg| -> Vec<Reg> { tape.ops[r as usize].args().collect() };
         match (tape.ops[i], self.inner[i]) {
+            (Op::Select(_, a, b), Some((c, _))) => {
+                let mut v = inner_args(c);
+                v.extend([a, b]);
+                v
+            }
+            (Op::Un(_, _), Some((a, _))) => inner_args(a),
             (Op::Bin(_, x, y), Some((r, left))) => {
                 let c = if left { y } else { x };
                 match tape.ops[r as usize] {
@@ -380,6 +412,16 @@ pub enum Ins {
     And(u32, u32),
     Or(u32, u32),
     Select(u32, u32, u32),
+    /// `select(a < b, x, y)` (a comparison used nowhere else fused into its select); likewise
+    /// `<=`, `>`, `>=`, `==`, `!=`.
+    SelLt(u32, u32, u32, u32),
+    SelLe(u32, u32, u32, u32),
+    SelGt(u32, u32, u32, u32),
+    SelGe(u32, u32, u32, u32),
+    SelEq(u32, u32, u32, u32),
+    SelNe(u32, u32, u32, u32),
+    /// `sqrt(abs(a))`.
+    SqrtAbs(u32),
     /// `add(neg(a), c)` .
     AddNegL(u32, u32),
     /// `add(neg(a), c)` mirrored: `c + neg(a)`.
@@ -677,10 +719,30 @@ impl Program {
             .enumerate()
             .filter(|(i, _)| !fused.absorbed[*i])
             .filter_map(|(i, op)| {
+                let g = |r: Reg| at[r as usize];
                 let ins = match (*op, fused.inner[i]) {
+                    (Op::Select(_, a, b), Some((c, _))) => {
+                        let Op::Bin(cmp, p, q) = tape.ops[c as usize] else {
+                            unreachable!("a fused condition is a comparison")
+                        };
+                        let (p, q, a, b) = (g(p), g(q), g(a), g(b));
+                        match cmp {
+                            Bin::Lt => Ins::SelLt(p, q, a, b),
+                            Bin::Le => Ins::SelLe(p, q, a, b),
+                            Bin::Gt => Ins::SelGt(p, q, a, b),
+                            Bin::Ge => Ins::SelGe(p, q, a, b),
+                            Bin::Eq => Ins::SelEq(p, q, a, b),
+                            _ => Ins::SelNe(p, q, a, b),
+                        }
+                    }
+                    (Op::Un(Un::Sqrt, _), Some((a, _))) => {
+                        let Op::Un(Un::Abs, x) = tape.ops[a as usize] else {
+                            unreachable!("a fused square root reads an abs")
+                        };
+                        Ins::SqrtAbs(g(x))
+                    }
                     (Op::Bin(o, x, y), Some((r, left))) => {
                         let c = if left { y } else { x };
-                        let g = |r: Reg| at[r as usize];
                         match tape.ops[r as usize] {
                             Op::Bin(inner, a, b) => Ins::fused(o, inner, left, g(a), g(b), g(c)),
                             Op::Un(u, a) => Ins::fused_unary(o, u, left, g(a), g(c)),
