@@ -88,6 +88,10 @@ pub fn function(prog: &Program, name: &str) -> String {
     function_reading(prog, name, &sig, &|_| String::new(), None, &input, &param)
 }
 
+/// The statements at the top of a scope of the generated function, for the operations of that
+/// scope, which read input slot `k` where the argument says so.
+pub type Prologue<'a> = dyn Fn(&dyn Fn(usize) -> bool) -> String + 'a;
+
 /// [`function`] with its own arguments before `st` (`args`, WGSL), `prologue(reads)` (WGSL
 /// statements for the operations of one scope, which read input `k` where `reads(k)`) at the
 /// top of each scope, input `k` read as `input(k)` and parameter `k` as `param(k)`: the
@@ -99,7 +103,7 @@ pub fn function_reading(
     prog: &Program,
     name: &str,
     args: &str,
-    prologue: &dyn Fn(&dyn Fn(usize) -> bool) -> String,
+    prologue: &Prologue<'_>,
     guard: Option<&str>,
     input: &dyn Fn(u16) -> String,
     param: &dyn Fn(u16) -> String,
