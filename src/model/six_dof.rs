@@ -1104,6 +1104,83 @@ impl<T: Num> SixDof<T> {
     }
 }
 
+/// What the actuators are asked for to deliver a controller's demand ([`SixDof::allocate`]),
+/// and what they then deliver.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Allocation<T> {
+    /// The commands `(delta_r_c [rad], delta_s_c [rad], n_c [rpm])`, within the actuators'
+    /// limits (the order of [`SixDof::derivatives`]'s `cmd`).
+    pub cmd: [T; 3],
+    /// `(tau_u [N], tau_q [N m], tau_r [N m])` the fins and propeller give at those commands,
+    /// at the allocation's flow: the demand where no actuator saturates.
+    pub delivered: [T; 3],
+}
+
+impl<T: Num> SixDof<T> {
+    /// The fin deflections and propeller speed that deliver the demand `(tau_u [N], tau_q [N m],
+    /// tau_r [N m])` of a controller designed for the moment-input plant, at the measured surge
+    /// speed `u` [m/s]: the inverse of the fin and propeller models of [`SixDof::forces`] in
+    /// straight flow (no sway, heave or rotation at the fins, the advance speed `wake_factor |u|`),
+    /// each command clamped to its actuator's limit.
+    /// - **Rudder** (yaw): `N = x_r Y_r = -x_r q_r C_L delta_r` with `q_r = rho u^2 A_r / 2`, so
+    ///   `delta_r = -tau_r / (x_r q_r C_L)`; the stern planes (pitch) likewise with
+    ///   `M = -x_s Z_s`, `delta_s = tau_q / (x_s q_s C_L)`. Without flow (`q = 0`) a fin has no
+    ///   authority: it goes to its limit on the side of the demand (0 for none).
+    /// - **Propeller** (surge): the thrust that leaves `tau_u` after the fins' drag at their
+    ///   clamped deflections, `T = (tau_u - X_fins) / (1 - t)`, from
+    ///   `T = rho D^4 (K_T0 |n| n + K_TJ (V_a / D) |n|)` (`n` [1/s]): for `T >= 0` the positive
+    ///   root of that quadratic, for `T < 0` `n = -sqrt(-T / (rho D^4 K_T0))` (the `J` terms are
+    ///   dropped astern, as in the model); `n_c = 60 n` clamped.
+    ///
+    /// `delivered` is the forward model at the clamped commands and the same flow, so a demand
+    /// within reach is delivered to rounding and a saturated one shows what is left of it.
+    #[inline]
+    pub fn allocate(&self, demand: &[T; 3], u: T) -> Allocation<T> {
+        let p = &self.p;
+        let z = T::zero();
+        let q_dyn = T::c(0.5) * p.rho * u * u;
+        // Fin `f` for the moment `m = gain * delta` (gain = -x C_L q for the rudder's yaw,
+        // x C_L q for the stern planes' pitch).
+        let fin = |f: &Fin<T>, gain: T, m: T| -> T {
+            let lim = f.actuator.limit;
+            let ok = gain.abs().gt(T::c(1e-300));
+            let free = m / T::select(ok, gain, T::one());
+            let side = T::select(m.gt(z), lim, T::select(m.lt(z), -lim, z));
+            let stalled = T::select(gain.lt(z), -side, side);
+            clamp(T::select(ok, free, stalled), -lim, lim)
+        };
+        let g_r = -p.rudder.x * p.rudder.cl_delta * q_dyn * p.rudder.area;
+        let g_s = p.stern_plane.x * p.stern_plane.cl_delta * q_dyn * p.stern_plane.area;
+        let d_r = fin(&p.rudder, g_r, demand[2]);
+        let d_s = fin(&p.stern_plane, g_s, demand[1]);
+        let drag = |f: &Fin<T>, d: T| -q_dyn * f.area * f.cd_delta2 * d * d;
+        let x_fins = drag(&p.rudder, d_r) + drag(&p.stern_plane, d_s);
+        let pp = &p.propeller;
+        let d2 = pp.diameter * pp.diameter;
+        let k = p.rho * d2 * d2;
+        let thrust = (demand[0] - x_fins) / (T::one() - pp.thrust_deduction);
+        let b = pp.kt_j * pp.wake_factor * u.abs() / pp.diameter;
+        let a = pp.kt0;
+        let c = thrust / k;
+        let ahead = (-b + (b * b + T::c(4.0) * a * c).sqrt()) / (T::c(2.0) * a);
+        let astern = -(-c / a).sqrt();
+        let n = T::select(thrust.lt(z), astern, ahead);
+        let rpm = clamp(T::c(60.0) * n, -pp.actuator.limit, pp.actuator.limit);
+        // The forward model at the clamped commands.
+        let n = rpm * T::c(1.0 / 60.0);
+        let j = T::select(n.gt(z), b * n.abs(), z);
+        let thrust = k * (a * n.abs() * n + j);
+        Allocation {
+            cmd: [d_r, d_s, rpm],
+            delivered: [
+                (T::one() - pp.thrust_deduction) * thrust + x_fins,
+                g_s * d_s,
+                g_r * d_r,
+            ],
+        }
+    }
+}
+
 /// The zyx rotation matrix `R(phi, theta, psi)` (body to NED) from the sines and cosines.
 #[inline(always)]
 fn rzyx<T: Num>(sf: T, cf: T, st: T, ct: T, sp: T, cp: T) -> [[T; 3]; 3] {
@@ -1122,6 +1199,99 @@ pub fn speed<T: Real>(x: &[T; STATE_N]) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
+    /// The allocation is the inverse of the fin and propeller models of `forces` in straight
+    /// flow: demands within reach come back from `forces` at the allocated actuator states to
+    /// 1e-9 relative (surge, pitch and yaw), in every direction and at three speeds; a demand
+    /// beyond a fin's authority leaves it at its limit and delivers less, with the same sign;
+    /// without flow the fins go to their limits on the demand's side; astern thrust comes from a
+    /// negative rpm.
+    #[test]
+    fn allocation_inverts_the_fins_and_the_propeller() {
+        let p = SixDofParams::remus100_fossen();
+        let plant = SixDof::<f64>::new(&p);
+        // The most pitch and yaw moment the fins give at speed `u` [N m].
+        let reach = |f: &Fin<f64>, u: f64| {
+            0.5 * p.rho * u * u * f.area * f.cl_delta * f.x.abs() * f.actuator.limit
+        };
+        for u in [0.8, 1.5, 2.5] {
+            let (m, n) = (reach(&p.stern_plane, u), reach(&p.rudder, u));
+            for demand in [
+                [10.0, 0.5 * m, -0.4 * n],
+                [5.0, -0.9 * m, 0.9 * n],
+                [2.0, 0.0, 0.0],
+                [-2.0, 0.2 * m, 0.3 * n],
+            ] {
+                let al = plant.allocate(&demand, u);
+                let mut x = [0.0; STATE_N];
+                x[NU] = u;
+                x[DELTA_R] = al.cmd[0];
+                x[DELTA_S] = al.cmd[1];
+                x[N_RPM] = al.cmd[2];
+                let nu_r = [u, 0.0, 0.0, 0.0, 0.0, 0.0];
+                let f = plant.forces(&x, &nu_r, &[0.0; 3]);
+                let got = [f.propeller[0] + f.fins[0], f.fins[4], f.fins[5]];
+                let within = al.cmd[0].abs() < p.rudder.actuator.limit
+                    && al.cmd[1].abs() < p.stern_plane.actuator.limit
+                    && al.cmd[2].abs() < p.propeller.actuator.limit;
+                assert!(within, "u {u} {demand:?}: {:?}", al.cmd);
+                for k in 0..3 {
+                    let tol = 1e-9 * demand[k].abs().max(1.0);
+                    assert!(
+                        (got[k] - demand[k]).abs() <= tol,
+                        "u {u} {demand:?} {k}: {got:?}"
+                    );
+                    assert!((al.delivered[k] - got[k]).abs() <= tol, "{k}");
+                }
+                assert_eq!(al.cmd[2] < 0.0, demand[0] < 0.0 && al.delivered[0] < 0.0);
+            }
+        }
+        // Beyond the rudder's authority: at its limit, less yaw moment, same sign.
+        let big = 3.0 * reach(&p.rudder, 1.0);
+        let al = plant.allocate(&[5.0, 0.0, big], 1.0);
+        assert_eq!(al.cmd[0].abs(), p.rudder.actuator.limit);
+        assert!(al.delivered[2] > 0.0 && al.delivered[2] < big);
+        assert!((al.delivered[2] - reach(&p.rudder, 1.0)).abs() < 1e-12 * big);
+        // No flow, no authority: the fins go to their limits on the demand's side.
+        let al = plant.allocate(&[0.0, 1.0, -1.0], 0.0);
+        let still = plant.allocate(&[0.0, 0.0, 0.0], 0.0);
+        assert_eq!(al.cmd[1].abs(), p.stern_plane.actuator.limit);
+        assert_eq!(al.cmd[0].abs(), p.rudder.actuator.limit);
+        assert_eq!((still.cmd[0], still.cmd[1]), (0.0, 0.0));
+        assert_eq!((al.delivered[1], al.delivered[2]), (0.0, 0.0));
+    }
+
+    /// The allocation in a SIMD pack equals the scalar one lane by lane.
+    #[test]
+    fn allocation_in_packs_equals_scalars() {
+        use crate::real::lanes::PackF64;
+        let p = SixDofParams::remus100_fossen();
+        let s = SixDof::<f64>::new(&p);
+        let v = SixDof::<PackF64>::new(&p);
+        let lanes = PackF64::LANES;
+        let dem = |i: usize| [3.0 + i as f64, 0.3 - 0.1 * i as f64, 0.2 * i as f64 - 0.5];
+        let us = |i: usize| 0.5 + 0.3 * i as f64;
+        let pack = v.allocate(
+            &std::array::from_fn(|k| crate::real::lanes::from_fn(|i| dem(i)[k])),
+            crate::real::lanes::from_fn(us),
+        );
+        for i in 0..lanes {
+            let one = s.allocate(&dem(i), us(i));
+            for k in 0..3 {
+                assert_eq!(
+                    pack.cmd[k].lane(i).to_bits(),
+                    one.cmd[k].to_bits(),
+                    "{i} {k}"
+                );
+                assert_eq!(
+                    pack.delivered[k].lane(i).to_bits(),
+                    one.delivered[k].to_bits()
+                );
+            }
+        }
+    }
+
     use super::*;
     use crate::real::lanes::{from_fn, PackF32, PackF64};
     use std::f64::consts::PI;
