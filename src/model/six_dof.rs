@@ -1199,7 +1199,6 @@ pub fn speed<T: Real>(x: &[T; STATE_N]) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
 
     /// The allocation is the inverse of the fin and propeller models of `forces` in straight
     /// flow: demands within reach come back from `forces` at the allocated actuator states to
