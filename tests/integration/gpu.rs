@@ -154,7 +154,7 @@ fn gpu_struct_layouts_match_wgsl() {
         STRUCTS.iter().find(|d| d.name == "SetupGpu").unwrap().size,
         size_of::<SetupGpu>()
     );
-    assert_eq!(STRUCTS.len(), 16, "every shared struct is in the list");
+    assert_eq!(STRUCTS.len(), 20, "every shared struct is in the list");
     let rust: Vec<Layout> = STRUCTS
         .iter()
         .map(|d| {
@@ -1914,5 +1914,90 @@ fn groups_in_one_batch_give_each_groups_own_outcomes() {
                 );
             }
         }
+    }
+}
+
+/// The WGSL 6-DOF plant (`shaders/six_dof.wgsl`, not yet in the simulator kernels) against the
+/// CPU's `SixDof::<f32>::derivatives` at 512 seeded states of the REMUS-100 in Fossen's
+/// configuration and in the textbook one (every departure off: the Munk moments, a tilted
+/// current, the hull lift's moment), with commands and currents: every derivative within
+/// 2e-4 of the CPU's, relative to the largest of that state's derivatives over the cases (a
+/// few f32 roundings of sums of many terms; the scalar functions are the CPU's twins).
+#[test]
+fn six_dof_wgsl_agrees_with_the_cpu() {
+    use auvmc::backend::gpu::layout::SixDofGpu;
+    use auvmc::model::six_dof::{SixDof, SixDofParams, STATE_N};
+    let Some(g) = gpu() else { return };
+    let mut textbook = SixDofParams::remus100_fossen();
+    textbook.coriolis_added = [[1.0; 6]; 6];
+    textbook.current_tilt = 1.0;
+    textbook.hull.arm = 0.3;
+    textbook.hull.sway = 1.0;
+    textbook.damping_fade = [0.0; 6];
+    for params in [SixDofParams::remus100_fossen(), textbook] {
+        let cpu = SixDof::<f32>::new(&params);
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut u = move |lo: f64, hi: f64| {
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            let r = (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64;
+            (lo + r * (hi - lo)) as f32
+        };
+        let n = 512;
+        let mut cases = Vec::with_capacity(n * 21);
+        for _ in 0..n {
+            let x: [f32; STATE_N] = [
+                u(-5.0, 5.0),
+                u(-5.0, 5.0),
+                u(0.0, 20.0),
+                u(-0.5, 0.5),
+                u(-0.5, 0.5),
+                u(-3.0, 3.0),
+                u(0.3, 2.6),
+                u(-0.3, 0.3),
+                u(-0.3, 0.3),
+                u(-0.3, 0.3),
+                u(-0.3, 0.3),
+                u(-0.3, 0.3),
+                u(-200.0, 1600.0),
+                u(-0.3, 0.3),
+                u(-0.3, 0.3),
+            ];
+            cases.extend_from_slice(&x);
+            cases.extend_from_slice(&[u(-0.3, 0.3), u(-0.3, 0.3), u(0.0, 1500.0)]);
+            cases.extend_from_slice(&[u(-0.4, 0.4), u(-0.4, 0.4), u(-0.1, 0.1)]);
+        }
+        let got = g
+            .probe_six_dof(&SixDofGpu::from_params(&params), &cases)
+            .unwrap();
+        let want: Vec<[f32; STATE_N]> = cases
+            .chunks(21)
+            .map(|c| {
+                let x: [f32; STATE_N] = c[..15].try_into().unwrap();
+                cpu.derivatives(&x, &[c[15], c[16], c[17]], &[c[18], c[19], c[20]])
+            })
+            .collect();
+        let scale: Vec<f64> = (0..STATE_N)
+            .map(|k| {
+                want.iter()
+                    .map(|w| (w[k] as f64).abs())
+                    .fold(1e-6, f64::max)
+            })
+            .collect();
+        let mut worst = 0.0f64;
+        for (i, w) in want.iter().enumerate() {
+            for k in 0..STATE_N {
+                let e = (got[i * 15 + k] as f64 - w[k] as f64).abs() / scale[k];
+                worst = worst.max(e);
+                assert!(
+                    e <= 2e-4,
+                    "case {i} state {k}: gpu {} cpu {}",
+                    got[i * 15 + k],
+                    w[k]
+                );
+            }
+        }
+        eprintln!("six-dof wgsl vs cpu f32: worst {worst:.2e} of each state's scale");
     }
 }

@@ -382,6 +382,73 @@ gpu_structs! {
         pub limit_peak: [f32; 4],
     }
 
+    /// `Actuator` of src/model/six_dof.rs.
+    pub struct ActuatorGpu {
+        pub limit: f32,
+        pub rate: f32,
+        pub time_constant: f32,
+    }
+
+    /// `Propeller` of src/model/six_dof.rs.
+    pub struct PropellerGpu {
+        pub actuator: ActuatorGpu,
+        pub diameter: f32,
+        pub kt0: f32,
+        pub kt_j: f32,
+        pub kq0: f32,
+        pub kq_j: f32,
+        pub wake_factor: f32,
+        pub thrust_deduction: f32,
+        pub torque_scale: f32,
+        pub inflow_relative: f32,
+    }
+
+    /// `Fin` of src/model/six_dof.rs.
+    pub struct FinGpu {
+        pub actuator: ActuatorGpu,
+        pub area: f32,
+        pub cl_delta: f32,
+        pub cd_delta2: f32,
+        pub x: f32,
+        pub inflow: f32,
+    }
+
+    /// `SixDof` of src/model/six_dof.rs: its parameters and the mass matrices it prepares
+    /// (6x6 row-major; `rb_gain` is `coriolis_rb`).
+    pub struct SixDofGpu {
+        pub m_rb: [f32; 36],
+        pub m_a: [f32; 36],
+        pub m_inv: [f32; 36],
+        pub coriolis_added: [f32; 36],
+        pub rb_gain: f32,
+        pub rho: f32,
+        pub gravity: f32,
+        pub mass: f32,
+        pub buoyancy: f32,
+        pub r_g: [f32; 3],
+        pub r_b: [f32; 3],
+        pub damping_linear: [f32; 6],
+        pub damping_fade: [f32; 6],
+        pub damping_quadratic: [f32; 6],
+        pub cf_cd: f32,
+        pub cf_width: f32,
+        pub cf_x0: f32,
+        pub cf_dx: f32,
+        pub cf_strips: u32,
+        pub cf_dofs: [f32; 4],
+        pub hull_area: f32,
+        pub hull_cd0: f32,
+        pub hull_cl_alpha: f32,
+        pub hull_aspect: f32,
+        pub hull_oswald: f32,
+        pub hull_sway: f32,
+        pub hull_arm: f32,
+        pub propeller: PropellerGpu,
+        pub rudder: FinGpu,
+        pub stern_plane: FinGpu,
+        pub current_tilt: f32,
+    }
+
     /// The control words of a batch, cleared before each `step_chunk`.
     pub struct ControlGpu {
         /// Instances still running after the dispatch.
@@ -629,6 +696,74 @@ impl SetupGpu {
                 Law::File(l) => std::array::from_fn(|k| l.param::<f32>(k)),
                 _ => [0.0; MAX_PARAMS],
             },
+        }
+    }
+}
+
+impl SixDofGpu {
+    /// The 6-DOF plant as the shaders read it: `SixDof::<f32>::new(p)`'s numbers.
+    pub fn from_params(p: &crate::model::six_dof::SixDofParams<f64>) -> Self {
+        use crate::model::six_dof::{Actuator, Fin, SixDof};
+        let s = SixDof::<f32>::new(p);
+        let flat = |m: &[[f32; 6]; 6]| -> [f32; 36] { std::array::from_fn(|k| m[k / 6][k % 6]) };
+        let act = |a: &Actuator<f32>| ActuatorGpu {
+            limit: a.limit,
+            rate: a.rate,
+            time_constant: a.time_constant,
+        };
+        let fin = |f: &Fin<f32>| FinGpu {
+            actuator: act(&f.actuator),
+            area: f.area,
+            cl_delta: f.cl_delta,
+            cd_delta2: f.cd_delta2,
+            x: f.x,
+            inflow: f.inflow,
+        };
+        let q = &s.p;
+        let pp = &q.propeller;
+        SixDofGpu {
+            m_rb: flat(&s.m_rb),
+            m_a: flat(&s.m_a),
+            m_inv: flat(&s.m_inv),
+            coriolis_added: flat(&q.coriolis_added),
+            rb_gain: q.coriolis_rb,
+            rho: q.rho,
+            gravity: q.gravity,
+            mass: q.mass,
+            buoyancy: q.buoyancy,
+            r_g: q.r_g,
+            r_b: q.r_b,
+            damping_linear: q.damping_linear,
+            damping_fade: q.damping_fade,
+            damping_quadratic: q.damping_quadratic,
+            cf_cd: q.crossflow.cd,
+            cf_width: q.crossflow.width,
+            cf_x0: q.crossflow.x0,
+            cf_dx: q.crossflow.dx,
+            cf_strips: q.crossflow.strips as u32,
+            cf_dofs: q.crossflow.dofs,
+            hull_area: q.hull.area,
+            hull_cd0: q.hull.cd0,
+            hull_cl_alpha: q.hull.cl_alpha,
+            hull_aspect: q.hull.aspect,
+            hull_oswald: q.hull.oswald,
+            hull_sway: q.hull.sway,
+            hull_arm: q.hull.arm,
+            propeller: PropellerGpu {
+                actuator: act(&pp.actuator),
+                diameter: pp.diameter,
+                kt0: pp.kt0,
+                kt_j: pp.kt_j,
+                kq0: pp.kq0,
+                kq_j: pp.kq_j,
+                wake_factor: pp.wake_factor,
+                thrust_deduction: pp.thrust_deduction,
+                torque_scale: pp.torque_scale,
+                inflow_relative: pp.inflow_relative,
+            },
+            rudder: fin(&q.rudder),
+            stern_plane: fin(&q.stern_plane),
+            current_tilt: q.current_tilt,
         }
     }
 }

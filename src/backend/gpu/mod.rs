@@ -952,6 +952,44 @@ impl GpuBackend {
         Ok(bytemuck::pod_collect_to_vec(&bytes))
     }
 
+    /// The WGSL 6-DOF plant (`shaders/six_dof.wgsl`) at `cases` (each a state, commands and a
+    /// current: [`shader::SIX_DOF_CASE`] numbers): the state derivative of each, 15 numbers.
+    pub fn probe_six_dof(
+        &self,
+        plant: &layout::SixDofGpu,
+        cases: &[f32],
+    ) -> Result<Vec<f32>, BackendError> {
+        let _guard = self.lock.lock().unwrap_or_else(|e| e.into_inner());
+        let n_cases = cases.len() / shader::SIX_DOF_CASE;
+        if n_cases == 0 {
+            return Ok(Vec::new());
+        }
+        let d = &self.gpu.device;
+        let (layout, [pipeline]) = scoped(d, || {
+            Ok(compute_kernels(
+                d,
+                shader::runtime_checks(self.gpu.info.device_type),
+                "auvmc six-dof probe",
+                shader::six_dof_probe_source(),
+                &[storage_entry(6, true), storage_entry(7, false)],
+                ["probe_six_dof"],
+            ))
+        })?;
+        let mut input = bytemuck::bytes_of(plant).to_vec();
+        input.extend_from_slice(bytemuck::cast_slice(
+            &cases[..n_cases * shader::SIX_DOF_CASE],
+        ));
+        let bytes = self.one_pass(
+            "auvmc six-dof probe",
+            &layout,
+            &pipeline,
+            &input,
+            (n_cases * 15 * 4) as u64,
+            n_cases as u32,
+        )?;
+        Ok(bytemuck::pod_collect_to_vec(&bytes))
+    }
+
     /// Self-test: Threefry-2x32-20 on the device. Each input is `(key0, key1, counter0,
     /// counter1)`; each output `(word0, word1, bits of unit_open(word0), bits of normal(words))`.
     pub fn probe_rng(&self, input: &[[u32; 4]]) -> Result<Vec<[u32; 4]>, BackendError> {

@@ -446,6 +446,55 @@ fn probe_law(@builtin(global_invocation_id) gid: vec3<u32>) {{
     s
 }
 
+/// The 6-DOF plant core (`shaders/six_dof.wgsl`), not yet part of the simulator.
+pub const SIX_DOF: (&str, &str) = (
+    "six_dof.wgsl",
+    include_str!("../../../shaders/six_dof.wgsl"),
+);
+
+/// Numbers per case of [`six_dof_probe_source`]: the state (15), the commands (3), the current (3).
+pub const SIX_DOF_CASE: usize = 21;
+
+/// A module with the kernel `probe_six_dof`: `six_in` holds the plant (`SixDofGpu`) and then the
+/// cases, [`SIX_DOF_CASE`] numbers each; case `i` writes `six_derivatives` (15 numbers) to
+/// `six_out`. The test of the WGSL plant against `SixDof::<f32>::derivatives` runs it.
+pub fn six_dof_probe_source() -> String {
+    let mut s = header();
+    let _ = write!(s, "\n// ---- shaders/real.wgsl ----\n\n{}", PARTS[0].1);
+    let _ = write!(s, "\n// ---- shaders/{} ----\n\n{}", SIX_DOF.0, SIX_DOF.1);
+    s.push_str(
+        "
+struct SixIn {
+    p: SixDofGpu,
+    cases: array<f32>,
+}
+
+@group(0) @binding(6) var<storage, read> six_in: SixIn;
+@group(0) @binding(7) var<storage, read_write> six_out: array<f32>;
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn probe_six_dof(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if ((i + 1u) * 21u > arrayLength(&six_in.cases)) {
+        return;
+    }
+    let b = i * 21u;
+    var x: array<f32, 15>;
+    for (var k = 0u; k < 15u; k = k + 1u) {
+        x[k] = six_in.cases[b + k];
+    }
+    let cmd = array<f32, 3>(six_in.cases[b + 15u], six_in.cases[b + 16u], six_in.cases[b + 17u]);
+    let vc = array<f32, 3>(six_in.cases[b + 18u], six_in.cases[b + 19u], six_in.cases[b + 20u]);
+    let d = six_derivatives(six_in.p, x, cmd, vc);
+    for (var k = 0u; k < 15u; k = k + 1u) {
+        six_out[i * 15u + k] = d[k];
+    }
+}
+",
+    );
+    s
+}
+
 /// The law files shipped in studies/laws/, by module name.
 pub const SHIPPED_LAWS: [(&str, &str); 3] = [
     (
@@ -473,6 +522,7 @@ pub fn modules() -> Vec<(&'static str, String)> {
         ("sim_los_pid", source_for(LAW_LOS_PID, false)),
         ("sim_los_pid_lift", source_for(LAW_LOS_PID, true)),
         ("probe", probe_source()),
+        ("six_dof_probe", six_dof_probe_source()),
     ];
     for (name, text) in SHIPPED_LAWS {
         let law = crate::law::intern(name, text).expect("a shipped law checks");
