@@ -930,26 +930,40 @@ impl GpuBackend {
         if n_cases == 0 {
             return Ok(Vec::new());
         }
-        let d = &self.gpu.device;
-        let (layout, [pipeline]) = scoped(d, || {
-            Ok(compute_kernels(
-                d,
-                shader::runtime_checks(self.gpu.info.device_type),
-                "auvmc law probe",
-                shader::law_probe_source(prog),
-                &[storage_entry(6, true), storage_entry(7, false)],
-                ["probe_law"],
-            ))
-        })?;
-        let bytes = self.one_pass(
+        let bytes = self.probe_kernel(
             "auvmc law probe",
-            &layout,
-            &pipeline,
+            shader::law_probe_source(prog),
+            "probe_law",
             bytemuck::cast_slice(&cases[..n_cases * stride]),
             (n_cases * n_out * 4) as u64,
             n_cases as u32,
         )?;
         Ok(bytemuck::pod_collect_to_vec(&bytes))
+    }
+
+    /// Builds the one-kernel module `source` (its input at binding 6, its output at 7) and runs
+    /// `entry` once over `threads` invocations: the bytes of its output (`out_size`).
+    fn probe_kernel(
+        &self,
+        label: &str,
+        source: String,
+        entry: &'static str,
+        input: &[u8],
+        out_size: u64,
+        threads: u32,
+    ) -> Result<Vec<u8>, BackendError> {
+        let d = &self.gpu.device;
+        let (layout, [pipeline]) = scoped(d, || {
+            Ok(compute_kernels(
+                d,
+                shader::runtime_checks(self.gpu.info.device_type),
+                label,
+                source,
+                &[storage_entry(6, true), storage_entry(7, false)],
+                [entry],
+            ))
+        })?;
+        self.one_pass(label, &layout, &pipeline, input, out_size, threads)
     }
 
     /// The WGSL 6-DOF plant (`shaders/six_dof.wgsl`) at `cases` (each a state, commands and a
@@ -964,25 +978,14 @@ impl GpuBackend {
         if n_cases == 0 {
             return Ok(Vec::new());
         }
-        let d = &self.gpu.device;
-        let (layout, [pipeline]) = scoped(d, || {
-            Ok(compute_kernels(
-                d,
-                shader::runtime_checks(self.gpu.info.device_type),
-                "auvmc six-dof probe",
-                shader::six_dof_probe_source(),
-                &[storage_entry(6, true), storage_entry(7, false)],
-                ["probe_six_dof"],
-            ))
-        })?;
         let mut input = bytemuck::bytes_of(plant).to_vec();
         input.extend_from_slice(bytemuck::cast_slice(
             &cases[..n_cases * shader::SIX_DOF_CASE],
         ));
-        let bytes = self.one_pass(
+        let bytes = self.probe_kernel(
             "auvmc six-dof probe",
-            &layout,
-            &pipeline,
+            shader::six_dof_probe_source(),
+            "probe_six_dof",
             &input,
             (n_cases * 15 * 4) as u64,
             n_cases as u32,
