@@ -128,9 +128,9 @@ impl<'a> Engine<'a> {
 
     /// Integrates the instances of several setups as one batch where the backend can (the GPU:
     /// one dispatch sequence for the candidates of a tune generation): each group's outcomes, in
-    /// order, as [`Engine::evaluate`] gives them. A batch that does not fit runs group by group
-    /// (each then split as `evaluate` splits); any other failure moves it to the CPU reference
-    /// path as `evaluate` does.
+    /// order, as [`Engine::evaluate`] gives them. A batch that does not fit runs group by group,
+    /// each as `evaluate` runs a batch (split in halves while it does not fit); any other failure
+    /// moves it to the CPU reference path as `evaluate` does.
     pub fn evaluate_groups(&mut self, groups: &[Group<'_>]) -> Result<Vec<BatchResult>> {
         let total: usize = groups.iter().map(|g| g.instances.len()).sum();
         let r = if self.primary.name() == "cpu" {
@@ -141,7 +141,7 @@ impl<'a> Engine<'a> {
             match self.primary.run_groups(groups) {
                 Ok(r) => r,
                 Err(BackendError::Interrupted) => return Err(BackendError::Interrupted.into()),
-                Err(BackendError::OutOfMemory(m)) if groups.len() > 1 => {
+                Err(BackendError::OutOfMemory(m)) => {
                     self.say(format!(
                         "{}: a batch of {} setups does not fit ({m}); running them one by one",
                         self.primary.name(),
