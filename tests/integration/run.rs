@@ -473,3 +473,51 @@ fn a_killed_study_resumes_to_identical_data() {
     }
     let _ = std::fs::remove_dir_all(full);
 }
+
+/// `Engine::evaluate_groups` (a tune generation) on a device that runs out of memory past a few
+/// instances, or is lost after some calls: every group's outcomes are still those of the CPU
+/// reference path, in order, for groups of 2, 5 and 8 instances under three setups.
+#[test]
+fn group_batches_recover_from_device_faults() {
+    use auvmc::backend::{Backend, Group};
+    let study = small_quick();
+    let sampler = study.sampler();
+    let inst: Vec<_> = (0..study.samples.min(8))
+        .map(|i| sampler.draw(&study, i).instance)
+        .collect();
+    let setups: Vec<_> = (0..3)
+        .map(|c| study.setup(c % study.controllers.len()))
+        .collect();
+    let sizes = [2usize, 5, 8];
+    let groups: Vec<Group> = setups
+        .iter()
+        .zip(sizes)
+        .map(|(setup, n)| Group {
+            setup,
+            instances: &inst[..n.min(inst.len())],
+        })
+        .collect();
+    let cpu = CpuBackend::new(Precision::F64);
+    let want: Vec<_> = groups
+        .iter()
+        .map(|g| cpu.run(g.setup, g.instances, &[]).unwrap().outcomes)
+        .collect();
+    for (tag, max_batch, lose_at) in [
+        ("oom", 3, usize::MAX),
+        ("lost", usize::MAX, 1),
+        ("both", 3, 4),
+    ] {
+        let faulty = FaultyBackend {
+            max_batch,
+            lose_at,
+            calls: Default::default(),
+            inner: CpuBackend::new(Precision::F64),
+        };
+        let mut engine = auvmc::engine::Engine::new(&faulty, true);
+        let got = engine.evaluate_groups(&groups).unwrap();
+        for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+            assert_eq!(&g.outcomes, w, "{tag}: group {k}");
+        }
+        assert!(!engine.events.is_empty(), "{tag}: the recovery is said");
+    }
+}
