@@ -675,6 +675,7 @@ mod tests {
         validate(&source_for(LAW_PATTERN, true));
         validate(&source_for(LAW_LOS_PID, true));
         validate(&probe_source());
+        validate(&six_dof_probe_source());
     }
 
     #[test]
@@ -705,12 +706,13 @@ mod tests {
                     "probe_rng",
                     "probe_math",
                 ],
+                "six_dof_probe" => &["probe_six_dof"],
                 _ => &["init", "step_chunk", "step_chunk_sampled"],
             };
             assert_eq!(m.entries, expect, "{name}");
             assert_eq!(
                 m.storage_bindings,
-                if name == "probe" { 8 } else { 6 },
+                if name.ends_with("probe") { 8 } else { 6 },
                 "{name}"
             );
         }
