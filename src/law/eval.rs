@@ -15,18 +15,39 @@ fn truth<L: Num>(m: L::Mask) -> L {
 /// Evaluates `prog` with the inputs, parameters and states given by slot, in the operand file
 /// `regs` (resized to the program's layout); the roots are then read with [`root`].
 pub fn run<L: Num>(prog: &Program, inputs: &[L], params: &[L], states: &[L], regs: &mut Vec<L>) {
-    let lay = prog.layout;
-    if regs.len() < lay.len as usize {
-        regs.resize(lay.len as usize, L::zero());
-    }
+    prepare(prog, regs);
     for &(op, at) in &prog.loads {
-        regs[at as usize] = match op {
-            Op::Const(x) => L::c(x),
+        let v = match op {
             Op::Input(k) => inputs[k as usize],
             Op::Param(k) => params[k as usize],
             Op::State(k) => states[k as usize],
-            _ => unreachable!("a load is a constant, input, parameter or state"),
+            _ => continue,
         };
+        regs[at as usize] = v;
+    }
+    run_placed(prog, regs)
+}
+
+/// Makes `regs` an operand file of `prog`'s layout (at least `layout.len` slots).
+#[inline]
+pub fn prepare<L: Num>(prog: &Program, regs: &mut Vec<L>) {
+    let len = prog.layout.len as usize;
+    if regs.len() < len {
+        regs.resize(len, L::zero());
+    }
+}
+
+/// Evaluates `prog` in the operand file `regs` whose inputs, parameters and states the caller
+/// has written in place (`layout.inputs + k`, `layout.params + k`, `layout.states + k`): the
+/// constants are written, then the instructions run. Nothing is copied in between.
+#[inline]
+pub fn run_placed<L: Num>(prog: &Program, regs: &mut [L]) {
+    assert!(
+        regs.len() >= prog.layout.len as usize,
+        "an operand file of the layout"
+    );
+    for &(x, at) in &prog.consts {
+        regs[at as usize] = L::c(x);
     }
     for &(op, dst) in &prog.code {
         // SAFETY: every operand index of `code` is `< layout.len <= regs.len()`

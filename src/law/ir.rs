@@ -168,6 +168,8 @@ pub struct Program {
     /// The constants, inputs, parameters and states the tape reads, with where each goes in the
     /// operand file: the evaluator writes these first, in a loop of their own.
     pub loads: Vec<(Op, u32)>,
+    /// The constants of `loads` alone (`eval::run_placed` writes them; the caller the rest).
+    pub consts: Vec<(f64, u32)>,
 }
 
 /// Where the parts of the CPU evaluator's operand file start (`Program::at`).
@@ -754,7 +756,7 @@ impl Program {
                 Some((ins, at[i]))
             })
             .collect();
-        let loads = tape
+        let loads: Vec<(Op, u32)> = tape
             .ops
             .iter()
             .zip(&at)
@@ -766,6 +768,15 @@ impl Program {
             })
             .map(|(op, &a)| (*op, a))
             .collect();
+        let consts = tape
+            .ops
+            .iter()
+            .zip(&at)
+            .filter_map(|(op, &a)| match op {
+                Op::Const(x) => Some((*x, a)),
+                _ => None,
+            })
+            .collect();
         Program {
             roots,
             tape,
@@ -773,6 +784,7 @@ impl Program {
             layout,
             code,
             loads,
+            consts,
         }
     }
 

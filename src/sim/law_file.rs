@@ -47,11 +47,31 @@ pub fn inputs<T: Num>(
     eta: &[T; 5],
     nu: &[T; 5],
     errors: &TrackingErrors<T>,
-    nominal: &Vehicle<T>,
+    nominal: &Vehicle<T::Scalar>,
 ) -> [T; N_INPUTS] {
+    let mut v = [T::zero(); N_INPUTS];
+    inputs_into(&mut v, law, setup, sea, tt, att, eta, nu, errors, nominal);
+    v
+}
+
+/// [`inputs`] written into `v` (`N_INPUTS` long) in place: the slots of the groups the law does
+/// not read are left as they were.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn inputs_into<T: Num>(
+    v: &mut [T],
+    law: &LawRef,
+    setup: &Setup<T::Scalar>,
+    sea: &SeaParams<T>,
+    tt: &TimeTerms<T>,
+    att: &Attitude<T>,
+    eta: &[T; 5],
+    nu: &[T; 5],
+    errors: &TrackingErrors<T>,
+    nominal: &Vehicle<T::Scalar>,
+) {
     let l = law.law();
     let any = |from: usize, n: usize| (from..from + n).any(|i| l.reads(i));
-    let mut v = [T::zero(); N_INPUTS];
     v[slot::x..slot::x + 5].copy_from_slice(eta);
     v[slot::u..slot::u + 5].copy_from_slice(nu);
     if any(slot::x_d_ddot, 3) {
@@ -85,10 +105,12 @@ pub fn inputs<T: Num>(
         (slot::d66, n.d66),
         (slot::rho_g_gml, n.rho_g_gml),
     ] {
-        v[s] = x;
+        if l.reads(s) {
+            v[s] = T::splat(x);
+        }
     }
     if any(slot::f_u, 3) {
-        let f = n.drift_actuated_at(att.sth, nu);
+        let f = n.splat::<T>().drift_actuated_at(att.sth, nu);
         v[slot::f_u..slot::f_u + 3].copy_from_slice(&f);
     }
     for j in (0..3).filter(|&j| any(slot::tau_u_min + 2 * j, 2)) {
@@ -102,25 +124,57 @@ pub fn inputs<T: Num>(
     }
     v[slot::t] = tt.t;
     v[slot::dt] = T::splat(control_period(setup));
-    v
 }
 
-/// The law's outputs, derivatives and (on a sampled loop) next states at `inputs`, with its
-/// states read from `x` and its drawn parameters from `draws` (the instances' `law_draw`).
+/// The law's outputs, derivatives and (on a sampled loop) next states at the time terms `tt`,
+/// pose `eta` and velocities `nu` it reads (with tracking errors `errors`), its states read from
+/// `x` and its drawn parameters from `draws` (the instances' `law_draw`). The inputs, parameters
+/// and states are written straight into the evaluator's operand file ([`eval::run_placed`]).
+#[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn evaluate<T: Num>(
     setup: &Setup<T::Scalar>,
     law: &LawRef,
-    inputs: &[T; N_INPUTS],
+    sea: &SeaParams<T>,
+    tt: &TimeTerms<T>,
+    att: &Attitude<T>,
+    eta: &[T; 5],
+    nu: &[T; 5],
+    errors: &TrackingErrors<T>,
     draws: &[T; MAX_LAW_DRAWS],
     x: &State<T>,
 ) -> FileEval<T> {
     let l = law.law();
-    let ns = l.states.len();
-    let params = law.values(draws);
+    let prog = &l.main;
+    let lay = prog.layout;
     let states: [T; MAX_STATES] = std::array::from_fn(|i| x[state::ALPHA_C + i]);
     eval::with_scratch(|regs: &mut Vec<T>| {
-        eval::run(&l.main, inputs, &params, &states[..ns], regs);
+        eval::prepare(prog, regs);
+        let (i, p, st) = (
+            lay.inputs as usize,
+            lay.params as usize,
+            lay.states as usize,
+        );
+        inputs_into(
+            &mut regs[i..i + N_INPUTS],
+            law,
+            setup,
+            sea,
+            tt,
+            att,
+            eta,
+            nu,
+            errors,
+            &setup.controller.nominal,
+        );
+        for k in 0..l.params.len() {
+            regs[p + k] = match law.drawn[k] {
+                crate::law::NO_DRAW => law.param(k),
+                s => draws[s as usize],
+            };
+        }
+        regs[st..st + l.states.len()].copy_from_slice(&states[..l.states.len()]);
+        eval::run_placed(prog, regs);
         outputs(setup, l, regs, &states)
     })
 }

@@ -295,9 +295,7 @@ pub fn law_at<T: Num>(
     let ctrl = &setup.controller;
     match ctrl.law {
         Law::File(l) => {
-            let nominal = ctrl.nominal.splat::<T>();
-            let inputs = law_file::inputs(&l, setup, sea, tt, att, eta, nu, &errors, &nominal);
-            let out = law_file::evaluate(setup, &l, &inputs, draws, x);
+            let out = law_file::evaluate(setup, &l, sea, tt, att, eta, nu, &errors, draws, x);
             tau = out.tau;
             breached = out.breached;
             dctrl = out.der;
