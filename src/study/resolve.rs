@@ -580,7 +580,7 @@ pub(crate) fn resolve(
     ])?;
 
     // [uncertainty]: explicit names first, then wildcards fill the channels not given explicitly.
-    let mut nominal =
+    let nominal =
         super::quantity::nominal_instance(nominal_vehicle, eta0, nu0, disturbance, sea.params);
     let mut quantities: Vec<(QuantityRef, Quantity, Path, usize)> = Vec::new();
     let mut wild: Vec<&RawQuantity> = Vec::new();
@@ -590,7 +590,7 @@ pub(crate) fn resolve(
             wild.push(rq);
             continue;
         }
-        if let Some(q) = law_quantity(rq, &mut controllers, &mut law_slots, &mut nominal)? {
+        if let Some(q) = law_quantity(rq, &controllers, &mut law_slots)? {
             if let Some((_, _, other, _)) = quantities.iter().find(|(_, o, _, _)| o.name == q.name)
             {
                 return Err(Issue::invalid(
@@ -694,6 +694,22 @@ pub(crate) fn resolve(
         }
     }
     quantities.sort_by_key(|(q, _, _, _)| q.id());
+    // The drawn law parameters take their draw slots in this order (by the id of their name),
+    // so that either spelling of a key, and the resolved study read back, give the same slots.
+    let mut slot = 0u8;
+    for (r, q, _, _) in quantities.iter_mut() {
+        let Some(l) = q.law.as_mut() else {
+            continue;
+        };
+        l.slot = slot;
+        let (ci, k) = (l.controller, l.param);
+        *r = q.quantity_ref().expect("a law quantity has its slot");
+        let c = &mut controllers[ci].controller;
+        if let crate::control::Law::File(lr) = c.law {
+            c.law = crate::control::Law::File(lr.with_drawn(k, slot as usize));
+        }
+        slot += 1;
+    }
     let quantities = quantities.into_iter().map(|(_, q, _, _)| q).collect();
 
     // [requirements]
@@ -787,9 +803,8 @@ pub(crate) fn resolve(
 /// `Instance::law_draw`, which the controller then reads per instance; `None` for any other name.
 fn law_quantity(
     rq: &RawQuantity,
-    controllers: &mut [NamedController],
+    controllers: &[NamedController],
     slots: &mut usize,
-    nominal: &mut crate::sim::Instance<f64>,
 ) -> Result<Option<Quantity>, Issue> {
     let parts: Vec<&str> = rq.name.split('.').collect();
     let (cname, pname) = match parts.as_slice() {
@@ -842,15 +857,6 @@ fn law_quantity(
         .hint(suggest(pname, ps.iter().copied()))
         .on_key());
     };
-    if lr.drawn[k] != crate::law::NO_DRAW {
-        return Err(Issue::invalid(
-            rq.path.clone(),
-            format!("`{}` is given twice", rq.name),
-        )
-        .kind(ErrorKind::Duplicate)
-        .hint("`controller.<name>.<param>` and `controller.<name>.params.<param>` are the same key")
-        .on_key());
-    }
     if *slots >= crate::law::MAX_LAW_DRAWS {
         return Err(Issue::invalid(
             rq.path.clone(),
@@ -863,11 +869,8 @@ fn law_quantity(
         .hint("fix the others at their values, or run one study per group of parameters")
         .on_key());
     }
-    let slot = *slots;
     *slots += 1;
     let value = lr.params[k];
-    controllers[ci].controller.law = crate::control::Law::File(lr.with_drawn(k, slot));
-    nominal.law_draw[slot] = value;
     let d = &law.params[k];
     let name = format!("controller.{cname}.{pname}");
     let dist = resolve_dist(&rq.spec, value, &name, &rq.path)?;
@@ -876,7 +879,8 @@ fn law_quantity(
         nominal: value,
         dist,
         law: Some(super::LawQuantity {
-            slot: slot as u8,
+            // Set once every quantity is read (in the order of their ids).
+            slot: 0,
             controller: ci,
             param: k,
             lo: d.lo,

@@ -412,7 +412,8 @@ fn fixed_setup(s: &Study, inst: &auvmc::sim::Instance<f64>) -> auvmc::sim::Setup
 /// `controller.<name>.params.<param>`) is a quantity of the study: every sample draws its own
 /// value within the distribution, sample 0 keeps the controller's, and a run with drawn values
 /// is, bit for bit, the run of the same law with those values fixed: alone, in the CPU's SIMD
-/// packs, and on a sampled loop. The other quantities keep their draws.
+/// packs, and on a sampled loop. The other quantities keep their draws, and the resolved study
+/// reads back the same.
 #[test]
 fn drawn_law_parameters_run_as_their_fixed_values() {
     use auvmc::backend::{cpu::CpuBackend, cpu::Precision, Backend};
@@ -421,6 +422,12 @@ fn drawn_law_parameters_run_as_their_fixed_values() {
         let plain = study(PD, sea);
         let names: Vec<&str> = s.quantities.iter().map(|q| q.name.as_str()).collect();
         assert!(names.contains(&"controller.pd.w_psi") && names.contains(&"controller.pd.zeta"));
+        // The resolved study reads back to the same quantities and controllers (the draw slots
+        // and the controller's map to them included).
+        let again = parse_study(&s.resolved_toml(), &repo("studies/law_test.toml"))
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(again.quantities, s.quantities);
+        assert_eq!(again.controllers, s.controllers);
         let sampler = s.sampler();
         let plain_sampler = plain.sampler();
         let insts: Vec<_> = (0..s.samples)
@@ -473,7 +480,7 @@ fn drawn_law_parameters_run_as_their_fixed_values() {
 
 /// Drawn law parameters that cannot be: a preset's gain, a parameter the law lacks (with a
 /// did-you-mean), a controller the study lacks, a distribution reaching outside the parameter's
-/// range; each at its line and column with a hint.
+/// range, one parameter under both its keys; each at its line and column with a hint.
 #[test]
 fn bad_drawn_law_parameters_are_located() {
     let quick = std::fs::read_to_string(repo("studies/quick.toml")).unwrap();
@@ -505,6 +512,18 @@ fn bad_drawn_law_parameters_are_located() {
         assert!(e.contains(&format!("bad.toml:{line}:")), "{entry}: {e}");
         assert!(e.contains(want), "{entry}: {e}");
     }
+    let both = format!(
+        "{base}\"controller.pd.zeta\" = {{ dist = \"uniform_pct\", pct = 10 }}\n\
+         \"controller.pd.params.zeta\" = {{ dist = \"uniform_pct\", pct = 5 }}\n"
+    );
+    let e = parse_study(&both, &repo("studies/bad.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`controller.pd.zeta` is given twice"), "{e}");
+    assert!(
+        e.contains(&format!("bad.toml:{line}:")) || e.contains(&format!("bad.toml:{}:", line + 1)),
+        "{e}"
+    );
 }
 
 /// A run with a drawn law parameter: the report's law-file table says which parameter each
