@@ -33,29 +33,10 @@ pub fn control_period<T: crate::Real>(setup: &Setup<T>) -> T {
 }
 
 /// The inputs of the law at time terms `tt`, pose `eta` and velocities `nu` (what the
-/// controller reads), with tracking errors `errors`. The groups of inputs the law does not read
-/// (the reference's acceleration, the error kinematics, the nominal drift, the actuators' limits)
-/// are left 0.
-#[allow(clippy::too_many_arguments)]
-#[inline]
-pub fn inputs<T: Num>(
-    law: &LawRef,
-    setup: &Setup<T::Scalar>,
-    sea: &SeaParams<T>,
-    tt: &TimeTerms<T>,
-    att: &Attitude<T>,
-    eta: &[T; 5],
-    nu: &[T; 5],
-    errors: &TrackingErrors<T>,
-    nominal: &Vehicle<T::Scalar>,
-) -> [T; N_INPUTS] {
-    let mut v = [T::zero(); N_INPUTS];
-    inputs_into(&mut v, law, setup, sea, tt, att, eta, nu, errors, nominal);
-    v
-}
-
-/// [`inputs`] written into `v` (`N_INPUTS` long) in place: the slots of the groups the law does
-/// not read are left as they were.
+/// controller reads), with tracking errors `errors`, written into `v` (`N_INPUTS` long) in place.
+/// Only what the law reads is written: the groups it does not read (the reference's
+/// acceleration, the error kinematics, the nominal drift, the actuators' limits) and the nominal
+/// model's values it does not read are left as they were.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn inputs_into<T: Num>(

@@ -506,7 +506,19 @@ pub fn init_controller<T: Real>(
         let errors = tracking_errors_at(eta, &att, &pd, setup.convention);
         // The actuators' limits at t = 0 are the instance's; the initial values see none.
         let sea = SeaParams::default().cast::<T>();
-        let inputs = law_file::inputs(&l, setup, &sea, &tt, &att, eta, nu, &errors, &ctrl.nominal);
+        let mut inputs = [T::zero(); crate::law::N_INPUTS];
+        law_file::inputs_into(
+            &mut inputs,
+            &l,
+            setup,
+            &sea,
+            &tt,
+            &att,
+            eta,
+            nu,
+            &errors,
+            &ctrl.nominal,
+        );
         for (i, v) in law_file::initial(&l, &inputs, draws)
             .into_iter()
             .enumerate()
