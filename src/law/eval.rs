@@ -17,13 +17,12 @@ fn truth<L: Num>(m: L::Mask) -> L {
 pub fn run<L: Num>(prog: &Program, inputs: &[L], params: &[L], states: &[L], regs: &mut Vec<L>) {
     prepare(prog, regs);
     for &(op, at) in &prog.loads {
-        let v = match op {
+        regs[at as usize] = match op {
             Op::Input(k) => inputs[k as usize],
             Op::Param(k) => params[k as usize],
             Op::State(k) => states[k as usize],
-            _ => continue,
+            _ => unreachable!("a load is an input, a parameter or a state"),
         };
-        regs[at as usize] = v;
     }
     run_placed(prog, regs)
 }

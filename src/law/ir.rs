@@ -69,6 +69,14 @@ pub enum Op {
 }
 
 impl Op {
+    /// Whether the operation reads no register: a constant, an input, a parameter or a state.
+    pub fn is_leaf(&self) -> bool {
+        matches!(
+            self,
+            Op::Const(_) | Op::Input(_) | Op::Param(_) | Op::State(_)
+        )
+    }
+
     /// The registers the operation reads.
     pub fn args(&self) -> impl Iterator<Item = Reg> {
         let (n, a) = match *self {
@@ -165,10 +173,10 @@ pub struct Program {
     /// The computing operations as the CPU evaluator runs them (one flat instruction each, its
     /// arguments operand indices), with the slot each writes.
     pub code: Vec<(Ins, u32)>,
-    /// The constants, inputs, parameters and states the tape reads, with where each goes in the
-    /// operand file: the evaluator writes these first, in a loop of their own.
+    /// The inputs, parameters and states the tape reads, with where each goes in the operand
+    /// file (`eval::run` writes them from its arguments; the closed loop writes them in place).
     pub loads: Vec<(Op, u32)>,
-    /// The constants of `loads` alone (`eval::run_placed` writes them; the caller the rest).
+    /// The tape's constants, with where each goes (`eval::run_placed` writes them).
     pub consts: Vec<(f64, u32)>,
 }
 
@@ -177,7 +185,7 @@ pub struct Program {
 pub struct Layout {
     /// Slots of computed values: `0 .. consts`.
     pub consts: u32,
-    /// The program's constants (`Program::constants` in order): `consts .. inputs`.
+    /// The program's constants (`Program::consts` in order): `consts .. inputs`.
     pub inputs: u32,
     /// `N_INPUTS` inputs, then `MAX_PARAMS` parameters, then `MAX_STATES` states.
     pub params: u32,
@@ -250,11 +258,8 @@ impl Fusion {
                 continue;
             }
             let can = |f: &Fusion, r: Reg| {
-                let r = r as usize;
-                uses[r] == 1
-                    && f.inner[r].is_none()
-                    && !f.absorbed[r]
-                    && match tape.ops[r] {
+                free(f, r)
+                    && match tape.ops[r as usize] {
                         Op::Bin(i, _, _) => arith(i),
                         Op::Un(u, _) => matches!(u, Un::Neg | Un::Abs | Un::Sqrt | Un::Sign),
                         _ => false,
@@ -313,21 +318,15 @@ fn allocate(tape: &Tape, roots: &[Reg], fused: &Fusion) -> (Vec<u32>, Layout) {
     for &r in roots {
         last[r as usize] = Some(KEEP);
     }
-    let leaf = |op: &Op| {
-        matches!(
-            op,
-            Op::Const(_) | Op::Input(_) | Op::Param(_) | Op::State(_)
-        )
-    };
     let mut free: std::collections::BTreeSet<u32> = Default::default();
     let mut slot = vec![u32::MAX; n];
     let mut n_slots = 0u32;
     for (i, op) in tape.ops.iter().enumerate() {
-        if leaf(op) || fused.absorbed[i] {
+        if op.is_leaf() || fused.absorbed[i] {
             continue;
         }
         for a in fused.reads(tape, i) {
-            if last[a as usize] == Some(i) && !leaf(&tape.ops[a as usize]) {
+            if last[a as usize] == Some(i) && !tape.ops[a as usize].is_leaf() {
                 free.insert(slot[a as usize]);
             }
         }
@@ -370,16 +369,6 @@ fn allocate(tape: &Tape, roots: &[Reg], fused: &Fusion) -> (Vec<u32>, Layout) {
         })
         .collect();
     (at, layout)
-}
-
-impl Program {
-    /// The constants of the tape in order (`Layout::consts ..` of the operand file).
-    pub fn constants(&self) -> impl Iterator<Item = f64> + '_ {
-        self.tape.ops.iter().filter_map(|o| match o {
-            Op::Const(x) => Some(*x),
-            _ => None,
-        })
-    }
 }
 
 /// One operation of [`Program::code`]: [`Op`] flattened to one level, its arguments slots of
@@ -760,12 +749,7 @@ impl Program {
             .ops
             .iter()
             .zip(&at)
-            .filter(|(op, _)| {
-                matches!(
-                    op,
-                    Op::Const(_) | Op::Input(_) | Op::Param(_) | Op::State(_)
-                )
-            })
+            .filter(|(op, _)| op.is_leaf() && !matches!(op, Op::Const(_)))
             .map(|(op, &a)| (*op, a))
             .collect();
         let consts = tape

@@ -524,7 +524,7 @@ fn the_evaluator_gives_the_naive_tapes_bits() {
         )
         .unwrap();
         for prog in [&law.main, &law.init] {
-            assert!(prog.code.len() + prog.loads.len() <= prog.tape.ops.len());
+            assert!(prog.code.len() + prog.loads.len() + prog.consts.len() <= prog.tape.ops.len());
             for _ in 0..200 {
                 let mut u = || next() * 4.0 - 2.0;
                 let inputs: Vec<f64> = (0..N_INPUTS).map(|_| u()).collect();
@@ -557,7 +557,7 @@ fn the_evaluator_gives_the_naive_tapes_bits() {
         "slots {}",
         tblf.main.layout.consts
     );
-    let computing = tblf.main.tape.ops.len() - tblf.main.loads.len();
+    let computing = tblf.main.tape.ops.len() - tblf.main.loads.len() - tblf.main.consts.len();
     assert!(
         tblf.main.code.len() * 4 < computing * 3,
         "{} of {computing}",
