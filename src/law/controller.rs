@@ -92,20 +92,20 @@ impl LawRef {
         self
     }
 
-    /// Whether any parameter is drawn per instance.
-    pub fn draws_any(&self) -> bool {
-        self.drawn.iter().any(|&d| d != NO_DRAW)
-    }
-
-    /// Every parameter slot's value for the instance(s) whose drawn values are `draws` (per lane
-    /// for a pack): a drawn parameter's from `draws`, the others' from `params` (0 past the
-    /// law's parameters).
+    /// Parameter `k`'s value for the instance(s) whose drawn values are `draws` (per lane for a
+    /// pack): from `draws` where it is drawn, else from `params` (0 past the law's parameters).
     #[inline(always)]
-    pub fn values<T: crate::Num>(&self, draws: &[T; MAX_LAW_DRAWS]) -> [T; MAX_PARAMS] {
-        std::array::from_fn(|k| match self.drawn[k] {
+    pub fn value<T: crate::Num>(&self, k: usize, draws: &[T; MAX_LAW_DRAWS]) -> T {
+        match self.drawn[k] {
             NO_DRAW => self.param(k),
             s => draws[s as usize],
-        })
+        }
+    }
+
+    /// Every parameter slot's [`LawRef::value`].
+    #[inline(always)]
+    pub fn values<T: crate::Num>(&self, draws: &[T; MAX_LAW_DRAWS]) -> [T; MAX_PARAMS] {
+        std::array::from_fn(|k| self.value(k, draws))
     }
 
     /// The same law with parameter `k` set to `v`.

@@ -149,10 +149,7 @@ pub fn evaluate<T: Num>(
             &setup.controller.nominal,
         );
         for k in 0..l.params.len() {
-            regs[p + k] = match law.drawn[k] {
-                crate::law::NO_DRAW => law.param(k),
-                s => draws[s as usize],
-            };
+            regs[p + k] = law.value(k, draws);
         }
         regs[st..st + l.states.len()].copy_from_slice(&states[..l.states.len()]);
         eval::run_placed(prog, regs);
