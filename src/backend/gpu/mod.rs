@@ -121,8 +121,8 @@ struct ModuleKey {
 }
 
 impl ModuleKey {
-    fn of(setup: &Setup<f64>, instances: &[Instance<f64>]) -> Self {
-        let packed = SetupGpu::from_setup(setup);
+    /// The key of `setup` (packed as `packed`) with `instances`.
+    fn of(setup: &Setup<f64>, packed: &SetupGpu, instances: &[Instance<f64>]) -> Self {
         ModuleKey {
             family: shader::family(packed.law),
             file: match setup.controller.law {
@@ -549,7 +549,7 @@ impl GpuBackend {
             .max()
             .unwrap_or(1);
         let mut first = 0u32;
-        let mut setups: Vec<SetupGpu> = parts
+        let setups: Vec<SetupGpu> = parts
             .iter()
             .map(|p| {
                 let mut s = p.setup;
@@ -649,6 +649,7 @@ impl GpuBackend {
                 mk("auvmc outcomes copy", outcome_bytes),
             ))
         })?;
+        let chunk_offset = std::mem::offset_of!(SetupGpu, chunk_steps) as u64;
         let total = steps_max as u64 + 1;
         let mut done = 0u64;
         let mut chunk = self.config.fixed_steps.unwrap_or(FIRST_STEPS_PER_DISPATCH);
@@ -662,10 +663,15 @@ impl GpuBackend {
                 self.loop_cap.load(Ordering::Relaxed).max(1)
             };
             let steps = (chunk.min(cap) as u64).min(total - done).max(1) as u32;
-            for st in setups.iter_mut() {
-                st.chunk_steps = steps;
+            // Only each setup's `chunk_steps` changes between chunks.
+            let size = std::mem::size_of::<SetupGpu>() as u64;
+            for k in 0..setups.len() as u64 {
+                q.write_buffer(
+                    &setup_buf,
+                    k * size + chunk_offset,
+                    bytemuck::bytes_of(&steps),
+                );
             }
-            q.write_buffer(&setup_buf, 0, bytemuck::cast_slice(&setups));
             let mut enc = d.create_command_encoder(&Default::default());
             enc.copy_buffer_to_buffer(&states, 0, &states_copy, 0, state_bytes);
             enc.copy_buffer_to_buffer(&outcomes, 0, &outcomes_copy, 0, outcome_bytes);
@@ -1071,9 +1077,14 @@ impl Backend for GpuBackend {
         let max_batch = self.max_batch();
         let wg = shader::WORKGROUP_SIZE as usize;
         let mut out: Vec<BatchResult> = groups.iter().map(|_| BatchResult::default()).collect();
+        let packed: Vec<SetupGpu> = groups
+            .iter()
+            .map(|g| SetupGpu::from_setup(g.setup))
+            .collect();
         let keys: Vec<ModuleKey> = groups
             .iter()
-            .map(|g| ModuleKey::of(g.setup, g.instances))
+            .zip(&packed)
+            .map(|(g, p)| ModuleKey::of(g.setup, p, g.instances))
             .collect();
         let mut start = 0;
         while start < groups.len() {
@@ -1102,9 +1113,10 @@ impl Backend for GpuBackend {
             let none: Vec<Option<u32>> = vec![None; widest(start, end)];
             let parts: Vec<Part<'_>> = groups[start..end]
                 .iter()
-                .filter(|g| !g.instances.is_empty())
-                .map(|g| Part {
-                    setup: SetupGpu::from_setup(g.setup),
+                .zip(&packed[start..end])
+                .filter(|(g, _)| !g.instances.is_empty())
+                .map(|(g, p)| Part {
+                    setup: *p,
                     instances: g.instances,
                     trace_of: &none[..g.instances.len()],
                     offset: 0,
