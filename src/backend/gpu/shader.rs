@@ -198,19 +198,6 @@ pub fn law_file_part(law: Option<(&crate::law::LawRef, Params)>) -> String {
     // of `src/sim/law_file.rs::inputs`); the groups that take work (the reference's
     // acceleration, the error kinematics, the nominal drift, the actuators' limits) are computed
     // in each scope that reads them (below).
-    let nominal = [
-        "m11",
-        "m22",
-        "m33",
-        "m55",
-        "m66",
-        "d11",
-        "d22",
-        "d33",
-        "d55",
-        "d66",
-        "rho_g_gml",
-    ];
     let input = |k: u16| -> String {
         let k = k as usize;
         // The inputs that are an element of an array the kernel has: (first slot, length, array).
@@ -235,8 +222,9 @@ pub fn law_file_part(law: Option<(&crate::law::LawRef, Params)>) -> String {
             "errors.theta_e".into()
         } else if k == slot::psi_e {
             "errors.psi_e".into()
-        } else if (slot::m11..slot::m11 + nominal.len()).contains(&k) {
-            format!("setups[si].nominal.{}", nominal[k - slot::m11])
+        } else if (slot::m11..=slot::rho_g_gml).contains(&k) {
+            // The nominal model's field of the same name (`VehicleGpu`).
+            format!("setups[si].nominal.{}", crate::law::INPUTS[k].name)
         } else if (slot::tau_u_min..slot::tau_u_min + 6).contains(&k) {
             let i = k - slot::tau_u_min;
             format!(
@@ -714,6 +702,24 @@ mod tests {
                 m.storage_bindings,
                 if name.ends_with("probe") { 8 } else { 6 },
                 "{name}"
+            );
+        }
+    }
+
+    /// The generated law code reads the nominal model's inputs (`m11` .. `rho_g_gml`) as the
+    /// `VehicleGpu` fields of the same names: every one of them is a field.
+    #[test]
+    fn law_nominal_inputs_are_vehicle_fields() {
+        use crate::law::inputs::slot;
+        let vehicle = super::super::layout::STRUCTS
+            .iter()
+            .find(|d| d.name == "VehicleGpu")
+            .expect("VehicleGpu is shared");
+        for k in slot::m11..=slot::rho_g_gml {
+            let name = crate::law::INPUTS[k].name;
+            assert!(
+                vehicle.fields.iter().any(|f| f.name == name),
+                "VehicleGpu has no field {name}"
             );
         }
     }
