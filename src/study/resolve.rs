@@ -697,13 +697,12 @@ pub(crate) fn resolve(
     // The drawn law parameters take their draw slots in this order (by the id of their name),
     // so that either spelling of a key, and the resolved study read back, give the same slots.
     let mut slot = 0u8;
-    for (r, q, _, _) in quantities.iter_mut() {
+    for (_, q, _, _) in quantities.iter_mut() {
         let Some(l) = q.law.as_mut() else {
             continue;
         };
         l.slot = slot;
         let (ci, k) = (l.controller, l.param);
-        *r = q.quantity_ref().expect("a law quantity has its slot");
         let c = &mut controllers[ci].controller;
         if let crate::control::Law::File(lr) = c.law {
             c.law = crate::control::Law::File(lr.with_drawn(k, slot as usize));
@@ -799,8 +798,9 @@ pub(crate) fn resolve(
 }
 
 /// An `[uncertainty]` entry `controller.<name>.<param>` (or `controller.<name>.params.<param>`)
-/// of a law-file controller: its quantity, drawn into the next free slot of
-/// `Instance::law_draw`, which the controller then reads per instance; `None` for any other name.
+/// of a law-file controller: its quantity (its draw slot of `Instance::law_draw`, which the
+/// controller reads per instance, is given once every quantity is read); `None` for any other
+/// name.
 fn law_quantity(
     rq: &RawQuantity,
     controllers: &[NamedController],
