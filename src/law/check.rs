@@ -146,8 +146,7 @@ pub fn check(stmts: &[Stmt], end: Span) -> Result<Law, Vec<LawError>> {
             }
             _ => continue,
         };
-        if let Some(i) = input_slot(name) {
-            let _ = i;
+        if input_slot(name).is_some() {
             errs.push(
                 LawError::new(
                     name_span,
