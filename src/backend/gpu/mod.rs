@@ -135,6 +135,44 @@ impl ModuleKey {
     }
 }
 
+/// What a law file's module is built from (`shader::source_for_file`): the checked law, the
+/// parameters it draws, the plant's lift terms, where it reads the other parameters and, where
+/// they are constants of the module, their values (bit for bit).
+#[derive(Debug, Clone)]
+struct LawModule {
+    /// Interned: one per law text, compared by address.
+    law: &'static crate::law::Compiled,
+    drawn: [u8; crate::law::MAX_PARAMS],
+    lift: bool,
+    params: shader::Params,
+    baked: Vec<u64>,
+}
+
+impl PartialEq for LawModule {
+    fn eq(&self, o: &Self) -> bool {
+        std::ptr::eq(self.law, o.law)
+            && self.drawn == o.drawn
+            && self.lift == o.lift
+            && self.params == o.params
+            && self.baked == o.baked
+    }
+}
+
+impl LawModule {
+    fn of(law: &crate::law::LawRef, lift: bool, params: shader::Params) -> Self {
+        LawModule {
+            law: law.compiled,
+            drawn: law.drawn,
+            lift,
+            params,
+            baked: match params {
+                shader::Params::Baked => law.params.iter().map(|p| p.to_bits()).collect(),
+                shader::Params::FromSetup => Vec::new(),
+            },
+        }
+    }
+}
+
 /// The wgpu backend.
 pub struct GpuBackend {
     gpu: Gpu,
@@ -149,9 +187,9 @@ pub struct GpuBackend {
     variants: [OnceLock<Result<[wgpu::ComputePipeline; 3], String>>; 3],
     probe: OnceLock<Result<Probe, String>>,
     /// `init`, `step_chunk`, `step_chunk_sampled` of each law-file module built so far
-    /// (`shader::source_for_file`), by its source.
+    /// (`shader::source_for_file`), by what it is built from.
     #[allow(clippy::type_complexity)]
-    law_kernels: Mutex<Vec<(String, Arc<[wgpu::ComputePipeline; 3]>)>>,
+    law_kernels: Mutex<Vec<(LawModule, Arc<[wgpu::ComputePipeline; 3]>)>>,
     config: DispatchConfig,
     /// An edit of every simulator module's source ([`GpuBackend::with_source_patch`]; `None`:
     /// the shaders as they are).
@@ -816,11 +854,12 @@ impl GpuBackend {
         lift: bool,
         params: shader::Params,
     ) -> Result<Arc<[wgpu::ComputePipeline; 3]>, BackendError> {
-        let src = shader::source_for_file(law, lift, params);
+        let key = LawModule::of(law, lift, params);
         let mut cache = self.law_kernels.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some((_, k)) = cache.iter().find(|(s, _)| *s == src) {
+        if let Some((_, k)) = cache.iter().find(|(m, _)| *m == key) {
             return Ok(k.clone());
         }
+        let src = shader::source_for_file(law, lift, params);
         let d = &self.gpu.device;
         let k = scoped(d, || {
             Ok(module_pipelines(
@@ -833,7 +872,7 @@ impl GpuBackend {
             ))
         })?;
         let k = Arc::new(k);
-        cache.push((src, k.clone()));
+        cache.push((key, k.clone()));
         Ok(k)
     }
 
