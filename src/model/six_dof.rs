@@ -43,7 +43,7 @@ pub const DELTA_S: usize = 14;
 ///
 /// `x_dot = clamp((clamp(x_c, -limit, limit) - clamp(x, -limit, limit)) / time_constant,
 /// -rate, rate)`, and the forces use `clamp(x, -limit, limit)`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Actuator<T = f64> {
     /// Range `|x| <= limit` [rad for a fin, rpm for the propeller].
     pub limit: T,
@@ -62,7 +62,7 @@ pub struct Actuator<T = f64> {
 /// `J = V_a / (n_s D)`, the linear fit of a Wageningen curve), the `J` terms dropped for
 /// `n_s <= 0`. The hull gets `(1 - thrust_deduction) X_p` in surge and `torque_scale Q_p` in
 /// roll.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Propeller<T = f64> {
     /// rpm command to state `n` [rpm, rpm/s, s].
     pub actuator: Actuator<T>,
@@ -95,7 +95,7 @@ pub struct Propeller<T = f64> {
 /// effective angle `delta_e = delta + k atan2(v_f, |u_r|)` and, with `q_f = rho U_f^2 area / 2`,
 /// the fin's force is `-q_f cl_delta delta_e` in sway (heave) and `-q_f cd_delta2 delta_e^2` in
 /// surge. The rudder's yaw moment is `x Y`, the stern plane's pitch moment `-x Z`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Fin<T = f64> {
     /// Deflection command to state `delta` [rad, rad/s, s].
     pub actuator: Actuator<T>,
@@ -120,7 +120,7 @@ pub struct Fin<T = f64> {
 /// pitch): `Y = -sum_i rho/2 width cd |v_r + x_i r| (v_r + x_i r) dx`, `N = sum_i x_i (..)`,
 /// `Z = -sum_i rho/2 width cd |w_r - x_i q| (w_r - x_i q) dx`, `M = -sum_i x_i (..)` over the
 /// strips `x_i = x0 + i dx`, `i = 0 .. strips - 1`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct CrossFlow<T = f64> {
     /// 2-D cross-flow drag coefficient `C_d,2D` [-].
     pub cd: T,
@@ -143,7 +143,7 @@ pub struct CrossFlow<T = f64> {
 /// `X = q_h (-C_D cos alpha + C_L sin alpha + C_Lh sin beta)`,
 /// `Z = q_h (-C_D sin alpha - C_L cos alpha)`, `Y = -q_h C_Lh cos beta`, and the lift's moments
 /// `M = -arm Z_L`, `N = arm Y_L` (`Z_L = -q_h C_L cos alpha`, `Y_L = Y`).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct HullLift<T = f64> {
     /// Reference area `S` [m^2].
     pub area: T,
@@ -163,7 +163,7 @@ pub struct HullLift<T = f64> {
 }
 
 /// The 6-DOF vehicle: rigid body, hydrodynamics, actuators (every field with its unit).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct SixDofParams<T = f64> {
     /// Water density `rho` [kg/m^3].
     pub rho: T,
@@ -566,10 +566,29 @@ impl SixDofParams<f64> {
     /// `roll_unstable_ok`), fin limits within stall, positive time constants and rates, finite
     /// values, non-negative damping, a skew-symmetric `C_A` pattern.
     pub fn check(&self) -> Result<(), String> {
-        let mut bad = Vec::new();
+        let problems = self.problems();
+        if problems.is_empty() {
+            Ok(())
+        } else {
+            Err(problems
+                .into_iter()
+                .map(|(_, m)| m)
+                .collect::<Vec<_>>()
+                .join("; "))
+        }
+    }
+
+    /// What [`SixDofParams::check`] finds, each with the key of the study's `[vehicle.six_dof]`
+    /// table it is about (a coefficient, or the table of a group) and its message, whose hint
+    /// follows `"; hint: "`.
+    pub fn problems(&self) -> Vec<(String, String)> {
+        let mut bad: Vec<(String, String)> = Vec::new();
         let mut finite = |name: &str, x: f64| {
             if !x.is_finite() {
-                bad.push(format!("{name} = {x} is not finite"));
+                bad.push((
+                    name.to_string(),
+                    format!("{name} = {x} is not finite; hint: every coefficient must be a number"),
+                ));
             }
         };
         finite("rho", self.rho);
@@ -591,12 +610,12 @@ impl SixDofParams<f64> {
             .flatten()
             .for_each(|&x| finite("coriolis_added", x));
         finite("coriolis_rb", self.coriolis_rb);
-        for d in [
-            &self.damping_linear,
-            &self.damping_fade,
-            &self.damping_quadratic,
+        for (name, d) in [
+            ("damping_linear", &self.damping_linear),
+            ("damping_fade", &self.damping_fade),
+            ("damping_quadratic", &self.damping_quadratic),
         ] {
-            d.iter().for_each(|&x| finite("damping", x));
+            d.iter().for_each(|&x| finite(name, x));
         }
         let cf = &self.crossflow;
         for x in [cf.cd, cf.width, cf.x0, cf.dx] {
@@ -622,7 +641,7 @@ impl SixDofParams<f64> {
         ] {
             finite("propeller", x);
         }
-        for f in [&self.rudder, &self.stern_plane] {
+        for (name, f) in [("rudder", &self.rudder), ("stern_plane", &self.stern_plane)] {
             for x in [
                 f.area,
                 f.cl_delta,
@@ -633,22 +652,32 @@ impl SixDofParams<f64> {
                 f.actuator.limit,
                 f.actuator.time_constant,
             ] {
-                finite("fin", x);
+                finite(name, x);
             }
         }
         finite("current_tilt", self.current_tilt);
         if !bad.is_empty() {
-            return Err(format!(
-                "{}; hint: every coefficient must be a number",
-                bad.join(", ")
-            ));
+            return bad;
         }
-        let mut errs: Vec<String> = Vec::new();
+        let mut errs: Vec<(String, String)> = Vec::new();
+        let mut push = |key: &str, m: String| errs.push((key.to_string(), m));
         if !(self.rho > 0.0 && self.gravity > 0.0 && self.mass > 0.0 && self.buoyancy >= 0.0) {
-            errs.push(format!(
-                "rho = {}, gravity = {}, mass = {} must be > 0 and buoyancy = {} >= 0",
-                self.rho, self.gravity, self.mass, self.buoyancy
-            ));
+            let key = if !(self.rho > 0.0) {
+                "rho"
+            } else if !(self.gravity > 0.0) {
+                "gravity"
+            } else if !(self.mass > 0.0) {
+                "mass"
+            } else {
+                "buoyancy"
+            };
+            push(
+                key,
+                format!(
+                    "rho = {}, gravity = {}, mass = {} must be > 0 and buoyancy = {} >= 0",
+                    self.rho, self.gravity, self.mass, self.buoyancy
+                ),
+            );
         }
         // The mass matrix: symmetric, then positive definite (Cholesky).
         let m = self.mass_matrix();
@@ -657,17 +686,21 @@ impl SixDofParams<f64> {
             .flat_map(|i| (0..i).map(move |j| (i, j)))
             .find(|&(i, j)| (m[i][j] - m[j][i]).abs() > 1e-9 * scale);
         if let Some((i, j)) = asym {
-            errs.push(format!(
-                "the mass matrix M = M_RB + M_A is not symmetric: M[{i}][{j}] = {} but \
+            push(
+                "added_mass",
+                format!(
+                    "the mass matrix M = M_RB + M_A is not symmetric: M[{i}][{j}] = {} but \
                  M[{j}][{i}] = {}; hint: added_mass[{i}][{j}] and added_mass[{j}][{i}] are one \
                  coefficient (and inertia_cg must be symmetric)",
-                m[i][j], m[j][i]
-            ));
+                    m[i][j], m[j][i]
+                ),
+            );
         } else if nalgebra::Matrix6::from_fn(|i, j| m[i][j])
             .cholesky()
             .is_none()
         {
-            errs.push(
+            push(
+                "added_mass",
                 "the mass matrix M = M_RB + M_A is not positive definite; hint: a rigid-body \
                  mass or inertia and its added mass must sum to > 0 in every degree of freedom, \
                  and the couplings may not exceed the diagonal"
@@ -675,25 +708,31 @@ impl SixDofParams<f64> {
             );
         }
         if !self.roll_unstable_ok && !(self.roll_stiffness() > 0.0) {
-            errs.push(format!(
-                "the centre of gravity (z_g = {} m) is not below the centre of buoyancy \
+            push(
+                "r_g",
+                format!(
+                    "the centre of gravity (z_g = {} m) is not below the centre of buoyancy \
                  (z_b = {} m): roll stiffness W z_g - B z_b = {:.4} N m/rad <= 0, no roll \
                  stability; hint: z points down, so z_g must exceed z_b (W/B-weighted); set \
                  roll_unstable_ok if this is meant",
-                self.r_g[2],
-                self.r_b[2],
-                self.roll_stiffness()
-            ));
+                    self.r_g[2],
+                    self.r_b[2],
+                    self.roll_stiffness()
+                ),
+            );
         }
         for i in 0..6 {
             for j in 0..i {
                 if self.coriolis_added[i][j] != self.coriolis_added[j][i] {
-                    errs.push(format!(
+                    push(
+                        "coriolis_added",
+                        format!(
                         "coriolis_added[{i}][{j}] = {} differs from coriolis_added[{j}][{i}] = \
                          {}; hint: gain an entry and its mirror alike, or C_A stops being \
                          skew-symmetric and creates energy",
                         self.coriolis_added[i][j], self.coriolis_added[j][i]
-                    ));
+                    ),
+                    );
                 }
             }
         }
@@ -704,58 +743,87 @@ impl SixDofParams<f64> {
             .chain(&self.damping_quadratic)
             .any(|&d| d < 0.0)
         {
-            errs.push(
+            let key = if self.damping_linear.iter().any(|&d| d < 0.0) {
+                "damping_linear"
+            } else if self.damping_fade.iter().any(|&d| d < 0.0) {
+                "damping_fade"
+            } else {
+                "damping_quadratic"
+            };
+            push(
+                key,
                 "a damping coefficient or fade is negative; hint: damping_linear, damping_fade \
                  and damping_quadratic are >= 0"
                     .into(),
             );
         }
         if cf.cd < 0.0 || cf.width < 0.0 || !(cf.dx > 0.0) || (cf.cd > 0.0 && cf.strips == 0) {
-            errs.push(format!(
+            push(
+                "crossflow",
+                format!(
                 "cross-flow drag: cd = {}, width = {}, dx = {}, strips = {}; hint: cd and width \
                  >= 0, dx > 0, at least one strip where cd > 0",
                 cf.cd, cf.width, cf.dx, cf.strips
-            ));
+            ),
+            );
         }
         if h.area < 0.0 || h.cd0 < 0.0 || !(h.aspect > 0.0) || !(h.oswald > 0.0) {
-            errs.push(format!(
+            push(
+                "hull",
+                format!(
                 "hull lift: area = {}, cd0 = {}, aspect = {}, oswald = {}; hint: area, cd0 >= 0, \
                  aspect, oswald > 0",
                 h.area, h.cd0, h.aspect, h.oswald
-            ));
+            ),
+            );
         }
-        let act = |name: &str, a: &Actuator<f64>, unit: &str, errs: &mut Vec<String>| {
+        let act = |name: &str, a: &Actuator<f64>, unit: &str, errs: &mut Vec<(String, String)>| {
             if !(a.limit > 0.0 && a.rate > 0.0 && a.time_constant > 0.0) {
-                errs.push(format!(
+                let key = if !(a.limit > 0.0) {
+                    "limit"
+                } else if !(a.rate > 0.0) {
+                    "rate"
+                } else {
+                    "time_constant"
+                };
+                errs.push((
+                    format!("{name}.{key}"),
+                    format!(
                     "{name}: limit = {} {unit}, rate = {} {unit}/s, time constant = {} s; hint: \
                      all three > 0 (rate may be inf for none)",
                     a.limit, a.rate, a.time_constant
+                ),
                 ));
             }
         };
         act("propeller", &p.actuator, "rpm", &mut errs);
         if !(p.diameter > 0.0) {
-            errs.push(format!("propeller diameter = {} m; hint: > 0", p.diameter));
+            errs.push((
+                "propeller.diameter".into(),
+                format!("propeller diameter = {} m; hint: > 0", p.diameter),
+            ));
         }
-        for (name, f) in [("rudder", &self.rudder), ("stern plane", &self.stern_plane)] {
+        for (name, f) in [("rudder", &self.rudder), ("stern_plane", &self.stern_plane)] {
             act(name, &f.actuator, "rad", &mut errs);
             if f.actuator.limit > f.stall {
-                errs.push(format!(
+                errs.push((
+                    format!("{name}.limit"),
+                    format!(
                     "{name} limit {:.2} deg is beyond its stall angle {:.2} deg; hint: the fin \
                      model is linear in the deflection, so limit its travel to <= stall",
                     f.actuator.limit.to_degrees(),
                     f.stall.to_degrees()
+                ),
                 ));
             }
             if f.area < 0.0 {
-                errs.push(format!("{name} area = {} m^2; hint: >= 0", f.area));
+                errs.push((
+                    format!("{name}.area"),
+                    format!("{name} area = {} m^2; hint: >= 0", f.area),
+                ));
             }
         }
-        if errs.is_empty() {
-            Ok(())
-        } else {
-            Err(errs.join("; "))
-        }
+        errs
     }
 }
 
@@ -841,6 +909,16 @@ pub struct Forces<T> {
     pub damping: [T; 6],
     /// `-g(eta)`.
     pub restoring: [T; 6],
+}
+
+impl<T: Num> Forces<T> {
+    /// What the propeller and fins deliver in the moment-input plant's inputs: `(tau_u [N],
+    /// tau_q [N m], tau_r [N m])`, the surge force and the pitch and yaw moments of the
+    /// actuators at the state the forces are of.
+    #[inline]
+    pub fn actuation(&self) -> [T; 3] {
+        [self.propeller[0] + self.fins[0], self.fins[4], self.fins[5]]
+    }
 }
 
 impl<T: Num> SixDof<T> {
@@ -1037,6 +1115,17 @@ impl<T: Num> SixDof<T> {
     /// n_c [rpm])` in the earth-frame current `v_c` [m/s] (NED, constant).
     #[inline]
     pub fn derivatives(&self, x: &[T; STATE_N], cmd: &[T; 3], v_c: &[T; 3]) -> [T; STATE_N] {
+        self.derivatives_forces(x, cmd, v_c).0
+    }
+
+    /// [`SixDof::derivatives`] with the forces and moments it summed.
+    #[inline]
+    pub fn derivatives_forces(
+        &self,
+        x: &[T; STATE_N],
+        cmd: &[T; 3],
+        v_c: &[T; 3],
+    ) -> ([T; STATE_N], Forces<T>) {
         let p = &self.p;
         let (nu_c, nu_c_dot) = self.current_body(x, v_c);
         let nu: [T; 6] = std::array::from_fn(|i| x[NU + i]);
@@ -1074,7 +1163,7 @@ impl<T: Num> SixDof<T> {
         out[N_RPM] = actuator_rate(&p.propeller.actuator, cmd[2], x[N_RPM]);
         out[DELTA_R] = actuator_rate(&p.rudder.actuator, cmd[0], x[DELTA_R]);
         out[DELTA_S] = actuator_rate(&p.stern_plane.actuator, cmd[1], x[DELTA_S]);
-        out
+        (out, f)
     }
 
     /// One classical RK4 step of `h` [s] with the commands and the current held over it (for
@@ -1106,14 +1195,18 @@ impl<T: Num> SixDof<T> {
 
 /// What the actuators are asked for to deliver a controller's demand ([`SixDof::allocate`]),
 /// and what they then deliver.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Allocation<T> {
+#[derive(Debug, Clone, Copy)]
+pub struct Allocation<T: Num> {
     /// The commands `(delta_r_c [rad], delta_s_c [rad], n_c [rpm])`, within the actuators'
     /// limits (the order of [`SixDof::derivatives`]'s `cmd`).
     pub cmd: [T; 3],
     /// `(tau_u [N], tau_q [N m], tau_r [N m])` the fins and propeller give at those commands,
     /// at the allocation's flow: the demand where no actuator saturates.
     pub delivered: [T; 3],
+    /// Per input `(tau_u, tau_q, tau_r)`: the lanes where the command that delivers the demand
+    /// lies beyond its actuator's limit (the propeller's rpm, the stern planes', the rudder's
+    /// deflection) and was clamped to it.
+    pub saturated: [T::Mask; 3],
 }
 
 impl<T: Num> SixDof<T> {
@@ -1141,18 +1234,20 @@ impl<T: Num> SixDof<T> {
         let q_dyn = T::c(0.5) * p.rho * u * u;
         // Fin `f` for the moment `m = gain * delta` (gain = -x C_L q for the rudder's yaw,
         // x C_L q for the stern planes' pitch).
-        let fin = |f: &Fin<T>, gain: T, m: T| -> T {
+        let fin = |f: &Fin<T>, gain: T, m: T| -> (T, T::Mask) {
             let lim = f.actuator.limit;
             let ok = gain.abs().gt(T::c(1e-300));
             let free = m / T::select(ok, gain, T::one());
             let side = T::select(m.gt(z), lim, T::select(m.lt(z), -lim, z));
             let stalled = T::select(gain.lt(z), -side, side);
-            clamp(T::select(ok, free, stalled), -lim, lim)
+            let want = T::select(ok, free, stalled);
+            let beyond = want.abs().gt(lim) | (!ok & !m.eq_mask(z));
+            (clamp(want, -lim, lim), beyond)
         };
         let g_r = -p.rudder.x * p.rudder.cl_delta * q_dyn * p.rudder.area;
         let g_s = p.stern_plane.x * p.stern_plane.cl_delta * q_dyn * p.stern_plane.area;
-        let d_r = fin(&p.rudder, g_r, demand[2]);
-        let d_s = fin(&p.stern_plane, g_s, demand[1]);
+        let (d_r, sat_r) = fin(&p.rudder, g_r, demand[2]);
+        let (d_s, sat_s) = fin(&p.stern_plane, g_s, demand[1]);
         let drag = |f: &Fin<T>, d: T| -q_dyn * f.area * f.cd_delta2 * d * d;
         let x_fins = drag(&p.rudder, d_r) + drag(&p.stern_plane, d_s);
         let pp = &p.propeller;
@@ -1165,7 +1260,9 @@ impl<T: Num> SixDof<T> {
         let ahead = (-b + (b * b + T::c(4.0) * a * c).sqrt()) / (T::c(2.0) * a);
         let astern = -(-c / a).sqrt();
         let n = T::select(thrust.lt(z), astern, ahead);
-        let rpm = clamp(T::c(60.0) * n, -pp.actuator.limit, pp.actuator.limit);
+        let rpm_free = T::c(60.0) * n;
+        let sat_u = rpm_free.abs().gt(pp.actuator.limit);
+        let rpm = clamp(rpm_free, -pp.actuator.limit, pp.actuator.limit);
         // The forward model at the clamped commands.
         let n = rpm * T::c(1.0 / 60.0);
         let j = T::select(n.gt(z), b * n.abs(), z);
@@ -1177,6 +1274,7 @@ impl<T: Num> SixDof<T> {
                 g_s * d_s,
                 g_r * d_r,
             ],
+            saturated: [sat_u, sat_s, sat_r],
         }
     }
 }
@@ -1891,7 +1989,7 @@ mod tests {
             &|p| p.rudder.actuator.limit = 30.0 * D2R,
             "rudder limit 30.00 deg is beyond",
         );
-        refused(&|p| p.stern_plane.stall = 10.0 * D2R, "stern plane limit");
+        refused(&|p| p.stern_plane.stall = 10.0 * D2R, "stern_plane limit");
         refused(&|p| p.coriolis_added[3][5] = 0.0, "coriolis_added[5][3]");
         refused(&|p| p.hull.cd0 = f64::NAN, "not finite");
         refused(&|p| p.propeller.actuator.time_constant = 0.0, "propeller");
