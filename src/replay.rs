@@ -48,11 +48,13 @@ pub fn write_trace_csv(
     sample: u32,
     controller: &str,
     rows: Vec<TraceRow>,
+    six_dof: bool,
 ) -> Result<()> {
     let trace = SampleTrace {
         sample,
         controller: controller.to_string(),
         rows,
+        six_dof,
     };
     let df = traces_frame(std::slice::from_ref(&trace)).context("trace table")?;
     crate::output::write_csv(path, &df)

@@ -27,6 +27,7 @@ pub fn paper_setup(controller: &str) -> Setup<f64> {
         limits: Limits::default(),
         seed: 0,
         sea: Default::default(),
+        plant: Default::default(),
     }
 }
 

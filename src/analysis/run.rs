@@ -270,6 +270,7 @@ pub fn run_study(study: &Study, backend: &dyn Backend, opts: &RunOptions) -> Res
                     sample: start + i as u32,
                     controller: controllers[c].clone(),
                     rows: trace_rows,
+                    six_dof: study.plant.six_dof().is_some(),
                 });
             }
         }

@@ -38,7 +38,11 @@ pub fn run(args: ReplayArgs) -> Result<u8, Failure> {
         serde_json::to_string_pretty(&outcome).context("outcome")?
     );
     if let Some(path) = trace_csv {
-        auvmc::replay::write_trace_csv(&path, sample, &controller, rows)?;
+        let six_dof = auvmc::output::load_run_study(&run_dir)?
+            .plant
+            .six_dof()
+            .is_some();
+        auvmc::replay::write_trace_csv(&path, sample, &controller, rows, six_dof)?;
         println!("trace: {}", path.display());
     }
     Ok(0)

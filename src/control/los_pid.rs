@@ -324,6 +324,7 @@ mod tests {
                 let ev = dynamics_at(
                     s,
                     &Vehicle::PAPER,
+                    None,
                     &sea,
                     &[0.0; crate::law::MAX_LAW_DRAWS],
                     &tt,

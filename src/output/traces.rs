@@ -17,6 +17,9 @@ pub struct SampleTrace {
     pub sample: u32,
     pub controller: String,
     pub rows: Vec<TraceRow>,
+    /// Whether the run's plant is the 6-DOF one: its roll and actuator states
+    /// ([`ROLL_COLUMNS`]) are then columns of the table.
+    pub six_dof: bool,
 }
 
 /// The groups of value columns, in table order, each naming one field (or part) of a
@@ -29,12 +32,22 @@ const GROUPS: [&[&str]; 10] = [
     &["rho_e", "theta_e", "psi_e"],
     &["beta_u", "beta_q", "beta_r"],
     &["xd", "yd", "zd"],
-    state::NAMES.as_slice().split_at(state::ALPHA_C).1,
+    state::NAMES
+        .as_slice()
+        .split_at(state::N_PAPER)
+        .0
+        .split_at(state::ALPHA_C)
+        .1,
     &["d_u", "d_v", "d_w", "d_q", "d_r"],
     &["tau_u_cmd", "tau_q_cmd", "tau_r_cmd"],
     &["rho_e_meas", "theta_e_meas", "psi_e_meas"],
     &["current_x", "current_y", "current_z"],
 ];
+
+/// The 6-DOF plant's roll and actuator states `phi, p, n_rpm, delta_r, delta_s` [rad, rad/s,
+/// rpm, rad, rad]: value columns after [`TRACE_COLUMNS`] in a table that holds a 6-DOF trace
+/// (read as 0 where a table has none: the 5-DOF plant neither rolls nor has these actuators).
+pub const ROLL_COLUMNS: &[&str] = state::NAMES.as_slice().split_at(state::N_PAPER).1;
 
 /// Number of value columns (after `sample`, `controller`, `t`).
 pub const N_TRACE_VALUES: usize = {
@@ -74,7 +87,7 @@ fn slots(r: &mut TraceRow) -> impl Iterator<Item = &mut f64> {
         .chain(r.errors.iter_mut())
         .chain(r.beta.iter_mut())
         .chain(r.reference.iter_mut())
-        .chain(controller[..state::N - state::ALPHA_C].iter_mut())
+        .chain(controller[..state::N_PAPER - state::ALPHA_C].iter_mut())
         .chain(r.disturbance.iter_mut())
         .chain(r.tau_cmd.iter_mut())
         .chain(r.errors_measured.iter_mut())
@@ -124,11 +137,22 @@ pub fn traces_from_frame(df: &DataFrame) -> PolarsResult<BTreeMap<(String, u32),
         .iter()
         .map(|n| super::col_f64(df, n))
         .collect();
+    let names = df.get_column_names();
+    let roll: Vec<Vec<Option<f64>>> = ROLL_COLUMNS
+        .iter()
+        .filter(|n| names.iter().any(|c| c.as_str() == **n))
+        .map(|n| super::col_f64(df, n))
+        .collect();
     for r in 0..df.height() {
         let (Some(s), Some(c), Some(t)) = (sample[r], ctrl[r].clone(), t[r]) else {
             continue;
         };
-        let row = row_from_values(t, cols.iter().map(|c| c[r].unwrap_or(f64::NAN)));
+        let mut row = row_from_values(t, cols.iter().map(|c| c[r].unwrap_or(f64::NAN)));
+        if roll.len() == ROLL_COLUMNS.len() {
+            for (k, c) in roll.iter().enumerate() {
+                row.state[state::N_PAPER + k] = c[r].unwrap_or(f64::NAN);
+            }
+        }
         out.entry((c, s)).or_default().push(row);
     }
     for rows in out.values_mut() {
@@ -165,6 +189,17 @@ pub fn traces_frame(traces: &[SampleTrace]) -> PolarsResult<DataFrame> {
     let names = TRACE_COLUMNS.iter().copied();
     for (name, c) in names.zip(cols) {
         columns.push(Column::new(name.into(), c));
+    }
+    if traces.iter().any(|t| t.six_dof) {
+        for (k, name) in ROLL_COLUMNS.iter().enumerate() {
+            let c: Vec<Option<f64>> = traces
+                .iter()
+                .flat_map(|tr| tr.rows.iter())
+                .map(|r| r.state[state::N_PAPER + k])
+                .map(|v| (!v.is_nan()).then_some(v))
+                .collect();
+            columns.push(Column::new((*name).into(), c));
+        }
     }
     DataFrame::new(n, columns)
 }
@@ -226,7 +261,7 @@ mod tests {
                 errors_measured: [21.0, 22.0, 23.0],
                 current: [24.0, 25.0, 26.0],
             };
-            for (k, x) in r.state.iter_mut().enumerate() {
+            for (k, x) in r.state.iter_mut().take(state::N_PAPER).enumerate() {
                 *x = 100.0 + k as f64 + t;
             }
             r
@@ -236,11 +271,13 @@ mod tests {
                 sample: 3,
                 controller: "b".into(),
                 rows: vec![row(0.1), row(0.0)],
+                six_dof: false,
             },
             SampleTrace {
                 sample: 0,
                 controller: "a".into(),
                 rows: vec![row(0.0)],
+                six_dof: false,
             },
         ];
         let df = traces_frame(&traces).unwrap();
@@ -251,5 +288,30 @@ mod tests {
         assert!(traces_from_frame(&traces_frame(&[]).unwrap())
             .unwrap()
             .is_empty());
+    }
+
+    /// A 6-DOF trace carries its roll and actuator states as columns of their own, and they come
+    /// back; a 5-DOF table has none of them, and its rows read them as 0.
+    #[test]
+    fn six_dof_traces_carry_roll() {
+        let mut r = row_from_values(0.0, (0..N_TRACE_VALUES).map(|i| i as f64));
+        for (k, x) in r.state[state::N_PAPER..].iter_mut().enumerate() {
+            *x = -1.5 - k as f64;
+        }
+        let tr = |six_dof| SampleTrace {
+            sample: 0,
+            controller: "a".into(),
+            rows: vec![r],
+            six_dof,
+        };
+        let df = traces_frame(&[tr(true)]).unwrap();
+        assert_eq!(df.width(), 3 + N_TRACE_VALUES + ROLL_COLUMNS.len());
+        assert_eq!(ROLL_COLUMNS, ["phi", "p", "n_rpm", "delta_r", "delta_s"]);
+        assert_eq!(traces_from_frame(&df).unwrap()[&("a".into(), 0)], vec![r]);
+        let df = traces_frame(&[tr(false)]).unwrap();
+        assert_eq!(df.width(), 3 + N_TRACE_VALUES);
+        let back = &traces_from_frame(&df).unwrap()[&("a".into(), 0)][0];
+        assert_eq!(back.state[..state::N_PAPER], r.state[..state::N_PAPER]);
+        assert!(back.state[state::N_PAPER..].iter().all(|&v| v == 0.0));
     }
 }

@@ -209,6 +209,7 @@ mod tests {
             diverge_cause: None,
             breach_source: None,
             limit_ratio: [0.0; 4],
+            peak_roll_rad: None,
         }
     }
 

@@ -9,18 +9,21 @@ pub mod law_file;
 pub mod outcome;
 pub mod pack;
 pub mod sampled;
+pub mod six_dof;
 pub mod state;
 
 pub use outcome::{
     Accumulator, BreachSource, ChannelOutcome, DivergeCause, End, InputOutcome, Outcome, Pending,
     Status,
 };
+pub use six_dof::Plant;
 pub use state::State;
 
 use crate::control::channel::{channel_law, virtual_law, ChannelInput, ChannelOutput, LawFlags};
 use crate::control::{los_pid, Controller, Law};
 use crate::law::MAX_LAW_DRAWS;
 use crate::model::errors::{error_kinematics_at, tracking_errors_at};
+use crate::model::six_dof::SixDof;
 use crate::model::{
     error_kinematics, tracking_errors, Attitude, Convention, Disturbance, Funnels, GaussMarkov,
     Reference, TrackingErrors, Vehicle,
@@ -40,6 +43,19 @@ pub struct Limits<T = f64> {
     pub max_rate_radps: T,
     /// Largest `|theta|` [rad]: the 5-DOF model is singular at pi/2.
     pub max_abs_pitch_rad: T,
+    /// Largest `|phi|` [rad] (the 6-DOF plant; the 5-DOF plant does not roll).
+    #[serde(
+        default = "default_roll_limit",
+        bound(deserialize = "T: Real + serde::Deserialize<'de>")
+    )]
+    pub max_abs_roll_rad: T,
+}
+
+/// [`Limits::max_abs_roll_rad`]'s default: 60 degrees [rad].
+pub const MAX_ABS_ROLL_RAD: f64 = std::f64::consts::FRAC_PI_3;
+
+fn default_roll_limit<T: Real>() -> T {
+    T::c(MAX_ABS_ROLL_RAD)
 }
 
 impl Default for Limits<f64> {
@@ -49,6 +65,7 @@ impl Default for Limits<f64> {
             max_speed_mps: 50.0,
             max_rate_radps: 50.0,
             max_abs_pitch_rad: 1.45,
+            max_abs_roll_rad: MAX_ABS_ROLL_RAD,
         }
     }
 }
@@ -60,6 +77,7 @@ impl<T: Real> Limits<T> {
             max_speed_mps: U::c(self.max_speed_mps.to_f64()),
             max_rate_radps: U::c(self.max_rate_radps.to_f64()),
             max_abs_pitch_rad: U::c(self.max_abs_pitch_rad.to_f64()),
+            max_abs_roll_rad: U::c(self.max_abs_roll_rad.to_f64()),
         }
     }
 }
@@ -80,6 +98,8 @@ pub struct Setup<T> {
     pub seed: u64,
     /// The loop's schedule at sea (default: the ideal, continuous loop).
     pub sea: Schedule,
+    /// The plant (default: the paper's 5-DOF plant).
+    pub plant: Plant,
 }
 
 impl<T: Real> Setup<T> {
@@ -94,6 +114,7 @@ impl<T: Real> Setup<T> {
             limits: self.limits.cast(),
             seed: self.seed,
             sea: self.sea,
+            plant: self.plant,
         }
     }
 
@@ -163,6 +184,10 @@ pub struct Eval<T: Num> {
     pub breached: [T::Mask; 3],
     /// The three channel laws (closed-loop controllers only).
     pub channels: Option<[ChannelOutput<T>; 3]>,
+    /// The 6-DOF plant: per input, the lanes where the allocation clamped the command that
+    /// delivers the demand (`None` for the 5-DOF plant, whose actuators' saturation
+    /// [`Track::at_point`] judges from the limits).
+    pub saturated: Option<[T::Mask; 3]>,
 }
 
 impl<T: Num> Eval<T> {
@@ -243,6 +268,7 @@ pub fn dynamics<T: Real>(
     dynamics_at(
         setup,
         vehicle,
+        None,
         &sea,
         &[T::zero(); MAX_LAW_DRAWS],
         &TimeTerms::at(setup, dist, t),
@@ -417,12 +443,14 @@ pub fn plant_at<T: Num>(
 /// [`dynamics`] with the time-dependent terms already evaluated, for one instance or, lane by lane,
 /// a pack of instances (`vehicle`, `sea`, `tt`, `gm`, `vc` and `x` hold each lane's own): the
 /// continuous controller on the true state, its command through the actuators' limits (when the
-/// study has them), the plant.
+/// study has them), the plant. `six_dof`: the 6-DOF plant ([`Plant::prepare`]), which then
+/// replaces the 5-DOF `vehicle`; the command goes through its allocation at the surge speed.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn dynamics_at<T: Num>(
     setup: &Setup<T::Scalar>,
     vehicle: &Vehicle<T>,
+    six_dof: Option<&SixDof<T>>,
     sea: &SeaParams<T>,
     draws: &[T; MAX_LAW_DRAWS],
     tt: &TimeTerms<T>,
@@ -437,6 +465,26 @@ pub fn dynamics_at<T: Num>(
     let mut dx = State::<T>::from_element(T::zero());
     for i in 0..9 {
         dx[state::ALPHA_C + i] = law.dctrl[i];
+    }
+    if let Some(p) = six_dof {
+        let mut d = tt.d_det;
+        for k in 0..5 {
+            d[k] += gm[k];
+        }
+        let alloc = p.allocate(&law.tau, nu[0]);
+        let tau = six_dof::plant_at(p, x, &alloc.cmd, &d, vc, &mut dx);
+        return Eval {
+            dx,
+            errors: law.errors,
+            z: law.z,
+            pd: tt.pd,
+            beta: tt.beta,
+            tau,
+            tau_cmd: law.tau,
+            breached: law.breached,
+            channels: law.channels,
+            saturated: Some(alloc.saturated),
+        };
     }
     let tau = if setup.sea.actuators {
         actuator::saturate(sea, &law.tau, nu[0])
@@ -462,6 +510,7 @@ pub fn dynamics_at<T: Num>(
         tau_cmd: law.tau,
         breached: law.breached,
         channels: law.channels,
+        saturated: None,
     }
 }
 
@@ -562,9 +611,11 @@ pub fn divergence<T: Real>(x: &State<T>, limits: &Limits<T>) -> Option<DivergeCa
         Some(DivergeCause::Position)
     } else if x[3].abs() > limits.max_abs_pitch_rad {
         Some(DivergeCause::Pitch)
+    } else if x[state::PHI].abs() > limits.max_abs_roll_rad {
+        Some(DivergeCause::Roll)
     } else if x[5].abs() > s || x[6].abs() > s || x[7].abs() > s {
         Some(DivergeCause::Speed)
-    } else if x[8].abs() > w || x[9].abs() > w {
+    } else if x[8].abs() > w || x[9].abs() > w || x[state::P].abs() > w {
         Some(DivergeCause::Rate)
     } else {
         None
@@ -695,7 +746,11 @@ impl<T: Real> Track<T> {
     fn done(&self, setup: &Setup<T>, end: End, event_k: Option<(u32, f64)>) -> Outcome {
         let dt = setup.dt.to_f64();
         let event = event_k.map(|(k, frac)| (k as f64 + frac) * dt);
-        self.acc.finish(end, event, self.k, setup.steps, dt)
+        let mut o = self.acc.finish(end, event, self.k, setup.steps, dt);
+        if setup.plant.six_dof().is_some() {
+            o.peak_roll_rad = Some(self.acc.roll_peak.to_f64());
+        }
+        o
     }
 
     /// Observes step point `k` with the true state `x` and what `p` shows: the outcome when the
@@ -744,8 +799,8 @@ impl<T: Real> Track<T> {
         self.acc
             .observe(k, z, beta, self.band, p.tau, setup.dt, !last);
         let sat = match p.saturated {
-            _ if !setup.sea.actuators => [false; 3],
             Some(sat) => sat,
+            None if !setup.sea.actuators => [false; 3],
             None => {
                 let u = x[state::NU];
                 std::array::from_fn(|j| {
@@ -793,6 +848,8 @@ pub struct Simulation<'a, T: Real> {
     track: Track<T>,
     /// Time terms at the current step point.
     now: TimeTerms<T>,
+    /// The 6-DOF plant, prepared once (`None`: the 5-DOF plant).
+    six_dof: Option<SixDof<T>>,
 }
 
 impl<'a, T: Real> Simulation<'a, T> {
@@ -803,6 +860,7 @@ impl<'a, T: Real> Simulation<'a, T> {
             x: initial_state(setup, inst),
             track: Track::new(setup, inst),
             now: TimeTerms::at(setup, &inst.disturbance, T::zero()),
+            six_dof: setup.plant.prepare(),
         }
     }
 
@@ -824,6 +882,7 @@ impl<'a, T: Real> Simulation<'a, T> {
         dynamics_at(
             self.setup,
             &self.inst.vehicle,
+            self.six_dof.as_ref(),
             &self.inst.sea,
             &self.inst.law_draw,
             tt,
@@ -868,7 +927,7 @@ impl<'a, T: Real> Simulation<'a, T> {
             beta: ev.beta,
             tau: ev.tau,
             tau_cmd: ev.tau_cmd,
-            saturated: None,
+            saturated: ev.saturated,
             breached: ev.breach_bits(0),
         };
         if let Some(outcome) = self.track.at_point(setup, &self.x, &view) {

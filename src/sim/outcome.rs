@@ -73,16 +73,19 @@ pub enum DivergeCause {
     Rate,
     /// NaN or Inf in a law-file controller's outputs or states (or in the state it drove).
     LawNonFinite,
+    /// `|phi|` past `max_abs_roll_rad` (the 6-DOF plant).
+    Roll,
 }
 
 impl DivergeCause {
-    pub const ALL: [DivergeCause; 6] = [
+    pub const ALL: [DivergeCause; 7] = [
         DivergeCause::NonFinite,
         DivergeCause::Position,
         DivergeCause::Pitch,
         DivergeCause::Speed,
         DivergeCause::Rate,
         DivergeCause::LawNonFinite,
+        DivergeCause::Roll,
     ];
 
     pub fn name(self) -> &'static str {
@@ -93,6 +96,7 @@ impl DivergeCause {
             DivergeCause::Speed => "speed",
             DivergeCause::Rate => "rate",
             DivergeCause::LawNonFinite => "law_nonfinite",
+            DivergeCause::Roll => "roll",
         }
     }
 
@@ -204,9 +208,15 @@ pub struct Outcome {
     /// rare-event score grades with it.
     #[serde(default)]
     pub limit_ratio: [f64; 4],
+    /// Largest `|phi|` [rad] over the run's step points: the 6-DOF plant's roll (`None` for the
+    /// 5-DOF plant, which does not roll; the column `peak_roll_rad` of a 6-DOF study's
+    /// samples.parquet).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peak_roll_rad: Option<f64>,
 }
 
-/// The divergence limits of [`Outcome::limit_ratio`], in order.
+/// The divergence limits of [`Outcome::limit_ratio`], in order ("pitch": pitch or roll,
+/// whichever is nearer its limit).
 pub const LIMIT_NAMES: [&str; 4] = ["position", "pitch", "speed", "rate"];
 
 /// The four ratios of [`Outcome::limit_ratio`] at the state `x` (in `T`, the same operations on
@@ -226,7 +236,16 @@ pub fn limit_ratios<T: Real>(x: &crate::sim::State<T>, l: &crate::sim::Limits<T>
     let x = x.as_slice();
     [
         largest(&x[0..3]) / l.max_abs_position_m,
-        x[3].abs() / l.max_abs_pitch_rad,
+        {
+            // Pitch or, for the 6-DOF plant, roll: the larger (0 roll: pitch alone).
+            let pitch = x[3].abs() / l.max_abs_pitch_rad;
+            let roll = x[crate::sim::state::PHI].abs() / l.max_abs_roll_rad;
+            if roll > pitch {
+                roll
+            } else {
+                pitch
+            }
+        },
         largest(&x[5..8]) / l.max_speed_mps,
         largest(&x[8..10]) / l.max_rate_radps,
     ]
@@ -262,6 +281,8 @@ pub struct Accumulator<T> {
     pub rho_d: T,
     /// Peak of each ratio of [`limit_ratios`] over the step points observed.
     pub limit_peak: [T; 4],
+    /// Peak `|phi|` [rad] over the step points observed (0 for the 5-DOF plant).
+    pub roll_peak: T,
     /// The integrands of the step begun at the last recorded point, added by
     /// [`Accumulator::commit`] once that step is complete: a run that stops inside the step
     /// integrates over `[0, t_end]` alone.
@@ -307,6 +328,7 @@ impl<T: Real> Accumulator<T> {
             rho_d: T::zero(),
             pending: Pending::none(),
             limit_peak: [T::zero(); 4],
+            roll_peak: T::zero(),
         }
     }
 
@@ -315,6 +337,10 @@ impl<T: Real> Accumulator<T> {
     #[inline]
     pub fn observe_limits(&mut self, x: &crate::sim::State<T>, limits: &crate::sim::Limits<T>) {
         let r = limit_ratios(x, limits);
+        let roll = x[crate::sim::state::PHI].abs();
+        if roll > self.roll_peak {
+            self.roll_peak = roll;
+        }
         for (p, v) in self.limit_peak.iter_mut().zip(r) {
             if v > *p {
                 *p = v;
@@ -470,6 +496,7 @@ impl<T: Real> Accumulator<T> {
             diverge_cause,
             breach_source,
             limit_ratio: self.limit_peak.map(|v| v.to_f64()),
+            peak_roll_rad: None,
         }
     }
 }

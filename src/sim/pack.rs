@@ -79,6 +79,8 @@ pub fn simulate_pack<L: Num>(
         )
     };
     let (mut vehicle, mut dist, mut sea, mut draws) = gather(&lanes);
+    let six_dof = setup.plant.prepare::<L>();
+    let six_dof = six_dof.as_ref();
     let time_of =
         |lanes: &[Lane<L::Scalar>]| -> L { from_fn(|i| L::Scalar::of_u32(lanes[i].track.k) * dt) };
     let mut t = time_of(&lanes);
@@ -88,7 +90,7 @@ pub fn simulate_pack<L: Num>(
         let gm: [L; 5] = std::array::from_fn(|c| from_fn(|i| lanes[i].track.gm.x[c]));
         let vcs: Vec<[L::Scalar; 3]> = lanes.iter().map(|l| l.track.current()).collect();
         let vc: [L; 3] = std::array::from_fn(|c| from_fn(|i| vcs[i][c]));
-        let ev = dynamics_at(setup, &vehicle, &sea, &draws, &now, &gm, &vc, &x);
+        let ev = dynamics_at(setup, &vehicle, six_dof, &sea, &draws, &now, &gm, &vc, &x);
         // Observe the step point in every lane that has not yet; a lane whose run ends there
         // takes the next instance, and the pack is evaluated again for it.
         let mut refilled = false;
@@ -103,7 +105,9 @@ pub fn simulate_pack<L: Num>(
                 beta: lane_of(ev.beta),
                 tau: lane_of(ev.tau),
                 tau_cmd: lane_of(ev.tau_cmd),
-                saturated: None,
+                saturated: ev
+                    .saturated
+                    .map(|m| std::array::from_fn(|j| (L::bits(m[j]) >> i) & 1 == 1)),
                 breached: ev.breach_bits(i),
             };
             let end = lane.track.at_point(setup, &xi, &view);
@@ -132,7 +136,7 @@ pub fn simulate_pack<L: Num>(
             |ts, xs| {
                 let at_end = ts.eq_mask(end.t).all();
                 let tt = if at_end { &end } else { &mid };
-                let e = dynamics_at(setup, &vehicle, &sea, &draws, tt, &gm, &vc, xs);
+                let e = dynamics_at(setup, &vehicle, six_dof, &sea, &draws, tt, &gm, &vc, xs);
                 if e.any_breach() {
                     let frac = L::Scalar::c(if at_end { 1.0 } else { 0.5 });
                     for (i, lane) in lanes.iter_mut().enumerate() {

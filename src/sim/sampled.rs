@@ -157,6 +157,8 @@ struct LoopLane<S: Real> {
     act: Actuators<S>,
     /// The controller's last command and measured errors, held between samples.
     cmd: [S; 3],
+    /// The 6-DOF plant: whether the allocation clamped each input's command at the last sample.
+    alloc_saturated: [bool; 3],
     z_meas: [S; 3],
     /// The controller's state update due after this step point: the derivatives of
     /// `alpha_c, lambda_hat, h_hat`, the filter inputs `alpha_m`, and a law file's next states.
@@ -174,6 +176,7 @@ impl<S: Real> LoopLane<S> {
             sensors: Sensors::new(&inst.sea, setup.seed, inst.sample),
             act: Actuators::new(inst, setup.dt),
             cmd: [S::zero(); 3],
+            alloc_saturated: [false; 3],
             z_meas: [S::zero(); 3],
             pending: None,
             rows: traced.then(Vec::new),
@@ -268,6 +271,9 @@ pub fn run_sampled<L: Num>(
         )
     };
     let (mut vehicle, mut dist, mut sea_pack, mut draws) = gather(&lanes);
+    // The 6-DOF plant, for the pack and for one lane's allocation.
+    let six_dof = setup.plant.prepare::<L>();
+    let six_dof_lane = setup.plant.prepare::<L::Scalar>();
     let lane3 = |a: &[L; 3], i: usize| -> [L::Scalar; 3] { a.map(|v| v.lane(i)) };
     let mut g = 0u32; // the pack's step count: every running lane has k = g (mod ns)
     while lanes.iter().any(|l| l.active) || next < instances.len() {
@@ -346,8 +352,17 @@ pub fn run_sampled<L: Num>(
                 lane.cmd = lane3(&law.tau, i);
                 lane.z_meas = lane3(&law.z, i);
                 let u = nu[0].lane(i);
-                lane.act
-                    .sample(setup, &instances[lane.index], lane.cmd, u, ts);
+                // The 6-DOF plant: the controller's computer allocates its demand at the surge
+                // speed it measures, and the commands go out through the delay line.
+                let out = match &six_dof_lane {
+                    Some(p) => {
+                        let a = p.allocate(&lane.cmd, nu_m[0].lane(i));
+                        lane.alloc_saturated = a.saturated;
+                        a.cmd
+                    }
+                    None => lane.cmd,
+                };
+                lane.act.sample(setup, &instances[lane.index], out, u, ts);
                 lane.pending = Some((
                     law.dctrl.map(|v| v.lane(i)),
                     law.channels
@@ -356,6 +371,44 @@ pub fn run_sampled<L: Num>(
                 ));
             }
         }
+        // The plant with the inputs the deflections deliver at each stage's surge speed (the
+        // 6-DOF plant: with the commands of the deflections' slots); the controller's states are
+        // constant in between. The first stage is evaluated here, before the step point's
+        // bookkeeping (which changes only the controller's states), so that its delivered
+        // inputs are the step point's.
+        let gm: [L; 5] = std::array::from_fn(|c| from_fn(|i| lanes[i].track.gm.x[c]));
+        // Per-lane values gathered into packs (fixed arrays: this runs once per plant step).
+        let per_lane = |f: &LaneInput<'_, L::Scalar>| -> [L; 3] {
+            let mut v = [[L::Scalar::zero(); 3]; MAX_LANES];
+            for (slot, lane) in v.iter_mut().zip(&lanes) {
+                *slot = f(lane);
+            }
+            std::array::from_fn(|j| from_fn(|i| v[i][j]))
+        };
+        let vc = per_lane(&|l| l.track.current());
+        let with_gm = |det: [L; 5]| -> [L; 5] { std::array::from_fn(|c| det[c] + gm[c]) };
+        let d = with_gm(now.d_det);
+        let defl_now = per_lane(&|l| l.act.deflection);
+        let defl_mid = per_lane(&|l| l.act.at_stage(true));
+        let defl_end = per_lane(&|l| l.act.at_stage(false));
+        let plant = |defl: &[L; 3], d: &[L; 5], xs: &State<L>| -> (State<L>, [L; 3]) {
+            let mut dx = State::<L>::from_element(L::zero());
+            if let Some(p) = &six_dof {
+                let tau = super::six_dof::plant_at(p, xs, defl, d, &vc, &mut dx);
+                return (dx, tau);
+            }
+            let eta = state::eta(xs);
+            let nu = state::nu(xs);
+            let att = Attitude::of(eta[3], eta[4]);
+            let tau = moments(setup, &sea_pack, defl, nu[0]);
+            let (eta_dot, nu_dot) = plant_at(setup, &vehicle, &att, &nu, &tau, d, &vc);
+            for c in 0..5 {
+                dx[state::ETA + c] = eta_dot[c];
+                dx[state::NU + c] = nu_dot[c];
+            }
+            (dx, tau)
+        };
+        let (k1, delivered) = plant(&defl_now, &d, &x);
         // Each lane's step point: trace row, bookkeeping, the controller's state update.
         for (i, lane) in lanes.iter_mut().enumerate() {
             if !lane.active {
@@ -368,9 +421,14 @@ pub fn run_sampled<L: Num>(
             let vc = lane.track.current();
             let (zt, beta, pd) = (lane3(&z_true, i), lane3(&now.beta, i), lane3(&now.pd, i));
             let ti = t.lane(i);
-            // What the plant receives at this point: the deflection at the true surge speed.
-            let sea = &instances[lane.index].sea;
-            let tau = moments(setup, sea, &lane.act.deflection, xi[state::NU]);
+            // What the plant receives at this point: the deflection at the true surge speed (the
+            // 6-DOF plant: what its fins and propeller deliver).
+            let tau = if six_dof.is_some() {
+                lane3(&delivered, i)
+            } else {
+                let sea = &instances[lane.index].sea;
+                moments(setup, sea, &lane.act.deflection, xi[state::NU])
+            };
             let row = |lane: &LoopLane<L::Scalar>, xi: &State<L::Scalar>| {
                 trace_row(
                     ti,
@@ -395,7 +453,11 @@ pub fn run_sampled<L: Num>(
                 beta,
                 tau,
                 tau_cmd: lane.cmd,
-                saturated: Some(lane.act.saturated),
+                saturated: Some(if six_dof.is_some() {
+                    lane.alloc_saturated
+                } else {
+                    lane.act.saturated
+                }),
                 breached: breached[i],
             };
             if let Some(outcome) = lane.track.at_point(setup, &xi, &view) {
@@ -433,47 +495,16 @@ pub fn run_sampled<L: Num>(
             g += 1;
             continue;
         }
-        // The plant with the inputs the deflections deliver at each stage's surge speed; the
-        // controller's states are constant in between.
-        let gm: [L; 5] = std::array::from_fn(|c| from_fn(|i| lanes[i].track.gm.x[c]));
-        // Per-lane values gathered into packs (fixed arrays: this runs once per plant step).
-        let per_lane = |f: &LaneInput<'_, L::Scalar>| -> [L; 3] {
-            let mut v = [[L::Scalar::zero(); 3]; MAX_LANES];
-            for (slot, lane) in v.iter_mut().zip(&lanes) {
-                *slot = f(lane);
-            }
-            std::array::from_fn(|j| from_fn(|i| v[i][j]))
-        };
-        let vc = per_lane(&|l| l.track.current());
-        let with_gm = |det: [L; 5]| -> [L; 5] { std::array::from_fn(|c| det[c] + gm[c]) };
-        let d = with_gm(now.d_det);
         let d_mid = with_gm(dist.deterministic(t + L::splat(half)));
         let d_end = with_gm(dist.deterministic(t + L::splat(dt)));
-        let defl_now = per_lane(&|l| l.act.deflection);
-        let defl_mid = per_lane(&|l| l.act.at_stage(true));
-        let defl_end = per_lane(&|l| l.act.at_stage(false));
-        let plant = |defl: &[L; 3], d: &[L; 5], xs: &State<L>| -> State<L> {
-            let eta = state::eta(xs);
-            let nu = state::nu(xs);
-            let att = Attitude::of(eta[3], eta[4]);
-            let tau = moments(setup, &sea_pack, defl, nu[0]);
-            let (eta_dot, nu_dot) = plant_at(setup, &vehicle, &att, &nu, &tau, d, &vc);
-            let mut dx = State::<L>::from_element(L::zero());
-            for c in 0..5 {
-                dx[state::ETA + c] = eta_dot[c];
-                dx[state::NU + c] = nu_dot[c];
-            }
-            dx
-        };
-        let k1 = plant(&defl_now, &d, &x);
         let mut stage = 0;
         let stepped = rk4_step(
             |_, xs| {
                 stage += 1;
                 Ok::<_, std::convert::Infallible>(if stage == 3 {
-                    plant(&defl_end, &d_end, xs)
+                    plant(&defl_end, &d_end, xs).0
                 } else {
-                    plant(&defl_mid, &d_mid, xs)
+                    plant(&defl_mid, &d_mid, xs).0
                 })
             },
             t,

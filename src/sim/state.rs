@@ -11,8 +11,20 @@ pub const ALPHA_C: usize = 10;
 pub const LAMBDA: usize = 13;
 /// Robust-term estimates `h_hat` of the three channels.
 pub const H_HAT: usize = 16;
+/// Roll `phi` [rad] (the 6-DOF plant; 0 in the paper's 5-DOF plant).
+pub const PHI: usize = 19;
+/// Roll rate `p` [rad/s] (the 6-DOF plant; 0 in the 5-DOF plant).
+pub const P: usize = 20;
+/// The 6-DOF plant's actuator states: propeller speed `n` [rpm], rudder `delta_r` and stern-plane
+/// `delta_s` deflections [rad] (0 in the 5-DOF plant).
+pub const RPM: usize = 21;
+pub const DELTA_R: usize = 22;
+pub const DELTA_S: usize = 23;
 /// Length of the augmented state.
-pub const N: usize = 19;
+pub const N: usize = 24;
+/// Length of the 5-DOF plant's and the controller's part (`0..N_PAPER`): what a study of the
+/// paper's plant writes.
+pub const N_PAPER: usize = 19;
 
 /// Names of the state components, in order.
 pub const NAMES: [&str; N] = [
@@ -35,6 +47,11 @@ pub const NAMES: [&str; N] = [
     "h_rho",
     "h_theta",
     "h_psi",
+    "phi",
+    "p",
+    "n_rpm",
+    "delta_r",
+    "delta_s",
 ];
 
 /// The augmented state vector.

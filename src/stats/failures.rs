@@ -122,6 +122,7 @@ impl Cause {
             Cause::Diverged(DivergeCause::Pitch) => "end at the pitch limit".into(),
             Cause::Diverged(DivergeCause::Speed) => "end at the speed limit".into(),
             Cause::Diverged(DivergeCause::Rate) => "end at the angular-rate limit".into(),
+            Cause::Diverged(DivergeCause::Roll) => "end at the roll limit".into(),
             Cause::Diverged(DivergeCause::LawNonFinite) => {
                 "end in non-finite values of the law file".into()
             }

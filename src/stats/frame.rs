@@ -30,6 +30,9 @@ pub mod columns {
     /// Where a funnel was left: `measured` (the controller's barrier saw it), `true` (only the true
     /// errors), null (never).
     pub const BREACH_SOURCE: &str = "breach_source";
+    /// `peak_roll_rad`: largest |roll| [rad] of a 6-DOF run (a column of a 6-DOF study's table
+    /// only: [`Outcome::peak_roll_rad`]).
+    pub const PEAK_ROLL_RAD: &str = "peak_roll_rad";
 
     /// `q:<name>`.
     pub fn quantity(name: &str) -> String {
@@ -276,6 +279,11 @@ pub fn samples_frame(quantities: &[String], rows: &[SampleRow]) -> PolarsResult<
             .map(|r| r.outcome.breach_source.map(BreachSource::name))
             .collect::<Vec<Option<&str>>>(),
     ));
+    if order.iter().any(|r| r.outcome.peak_roll_rad.is_some()) {
+        cols.push(fo(columns::PEAK_ROLL_RAD.into(), &|r| {
+            r.outcome.peak_roll_rad
+        }));
+    }
     DataFrame::new(height, cols)
 }
 
@@ -371,6 +379,10 @@ pub fn outcomes_from_frame(df: &DataFrame) -> PolarsResult<Vec<SampleRow>> {
     let min_rho = req_f64(df, columns::MIN_RHO_E_M)?;
     let cause = opt_str(df, columns::DIVERGE_CAUSE)?;
     let source = opt_str(df, columns::BREACH_SOURCE)?;
+    let roll = match df.column(columns::PEAK_ROLL_RAD) {
+        Ok(_) => Some(opt_f64(df, columns::PEAK_ROLL_RAD)?),
+        Err(_) => None,
+    };
 
     (0..df.height())
         .map(|r| {
@@ -417,6 +429,7 @@ pub fn outcomes_from_frame(df: &DataFrame) -> PolarsResult<Vec<SampleRow>> {
                     },
                     // Not a column of the table (Outcome::limit_ratio): 0 when read back.
                     limit_ratio: [0.0; 4],
+                    peak_roll_rad: roll.as_ref().and_then(|c| c[r]),
                 },
             })
         })
@@ -468,6 +481,7 @@ mod tests {
                 _ => None,
             },
             limit_ratio: [0.0; 4],
+            peak_roll_rad: None,
         }
     }
 

@@ -18,6 +18,7 @@ pub mod saltelli;
 pub mod sampler;
 pub mod schema;
 pub mod sea;
+pub mod six_dof;
 pub mod sweep;
 pub mod tune;
 mod validate;
@@ -235,6 +236,9 @@ pub struct Study {
     pub horizon_s: f64,
     pub convention: Convention,
     pub limits: Limits<f64>,
+    /// `[vehicle] model`: the plant every sample integrates (default the paper's 5-DOF plant;
+    /// its `[vehicle]` parameters are then the controllers' design model alone).
+    pub plant: crate::sim::Plant,
     pub nominal_vehicle: Vehicle<f64>,
     pub eta0: [f64; 5],
     pub nu0: [f64; 5],
@@ -287,6 +291,7 @@ impl Study {
             limits: self.limits,
             seed: self.seed,
             sea: self.sea.schedule(self.dt_s),
+            plant: self.plant,
         }
     }
 

@@ -422,6 +422,9 @@ pub(crate) fn resolve(
         if let Some(x) = l.max_abs_pitch_rad {
             limits.max_abs_pitch_rad = x;
         }
+        if let Some(x) = l.max_abs_roll_rad {
+            limits.max_abs_roll_rad = x;
+        }
     }
 
     // [[controller]]
@@ -579,6 +582,21 @@ pub(crate) fn resolve(
         ("current", f.current.as_ref()),
     ])?;
 
+    // [vehicle] model, [vehicle.six_dof]
+    let plant = super::six_dof::resolve(f.vehicle.as_ref())?;
+    if plant.six_dof().is_some() && sea.actuators {
+        return Err(Issue::invalid(
+            Path::of(&["actuators"]),
+            "`[actuators]` limits the 5-DOF plant's moments; the 6-DOF plant's actuators are its \
+             propeller and fins",
+        )
+        .on_key()
+        .hint(
+            "give their limits, rates and time constants in `[vehicle.six_dof.propeller]`, \
+             `.rudder` and `.stern_plane`, and remove `[actuators]`",
+        ));
+    }
+
     // [uncertainty]: explicit names first, then wildcards fill the channels not given explicitly.
     let nominal =
         super::quantity::nominal_instance(nominal_vehicle, eta0, nu0, disturbance, sea.params);
@@ -605,6 +623,21 @@ pub(crate) fn resolve(
             continue;
         }
         let q = parse_name(&rq.name, &rq.path)?;
+        if let (QuantityRef::Vehicle(_), Some(_)) = (q, plant.six_dof()) {
+            return Err(Issue::invalid(
+                rq.path.clone(),
+                format!(
+                    "`{}` is a parameter of the 5-DOF plant; with `model = \"six_dof\"` the \
+                     `[vehicle]` parameters are the controllers' design model alone",
+                    rq.name
+                ),
+            )
+            .on_key()
+            .hint(
+                "the 6-DOF plant's coefficients (`[vehicle.six_dof]`) are the same for every \
+                 sample; draw the start, the disturbance, the sea or law parameters",
+            ));
+        }
         if let Some((_, _, other, off)) = quantities.iter().find(|(r, _, _, _)| *r == q) {
             // Point at the later of the two.
             let (here, there) = if *off > rq.offset {
@@ -758,6 +791,7 @@ pub(crate) fn resolve(
         horizon_s: s.horizon_s.unwrap_or(PAPER_HORIZON_S),
         convention: s.convention.unwrap_or(Convention::Paper),
         limits,
+        plant,
         nominal_vehicle,
         eta0,
         nu0,

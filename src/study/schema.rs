@@ -137,6 +137,12 @@ macro_rules! define_vehicle_section {
         #[derive(Debug, Clone, Default, Deserialize, Serialize)]
         #[serde(deny_unknown_fields)]
         pub struct VehicleSection {
+            /// The plant: `"paper_5dof"` (default) or `"six_dof"`.
+            #[serde(skip_serializing_if = "Option::is_none")]
+            pub model: Option<String>,
+            /// `[vehicle.six_dof]`: the 6-DOF plant's coefficients (walked by `study::six_dof`).
+            #[serde(skip_serializing_if = "Option::is_none")]
+            pub six_dof: Option<toml::Table>,
             $(
                 #[doc = concat!($doc, " [", $unit, "]")]
                 #[serde(skip_serializing_if = "Option::is_none")]
@@ -152,7 +158,7 @@ macro_rules! define_vehicle_section {
 
             pub fn from_array(a: [f64; crate::model::VEHICLE_N]) -> Self {
                 let [$($f),*] = a;
-                VehicleSection { $($f: Some($f)),* }
+                VehicleSection { model: None, six_dof: None, $($f: Some($f)),* }
             }
         }
     };
@@ -318,6 +324,8 @@ pub struct LimitsSection {
     pub max_rate_radps: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_abs_pitch_rad: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_abs_roll_rad: Option<f64>,
 }
 
 /// Overrides of `ChannelGains` fields.

@@ -139,6 +139,7 @@ fn limits(s: &Study) -> Result<(), Issue> {
         ("max_speed_mps", l.max_speed_mps, " m/s"),
         ("max_rate_radps", l.max_rate_radps, " rad/s"),
         ("max_abs_pitch_rad", l.max_abs_pitch_rad, " rad"),
+        ("max_abs_roll_rad", l.max_abs_roll_rad, " rad"),
     ] {
         positive(p(&["limits", name]), &format!("limits.{name}"), x, unit)?;
     }

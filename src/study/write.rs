@@ -231,7 +231,11 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
     };
     StudyFile {
         study: Some(study),
-        vehicle: Some(VehicleSection::from_array(s.nominal_vehicle.to_array())),
+        vehicle: Some(VehicleSection {
+            model: s.plant.six_dof().map(|_| s.plant.name().to_string()),
+            six_dof: s.plant.six_dof().map(super::six_dof::table),
+            ..VehicleSection::from_array(s.nominal_vehicle.to_array())
+        }),
         initial: Some(InitialSection::from_array(init)),
         reference: Some(ReferenceSection {
             x: signal(0),
@@ -256,6 +260,8 @@ pub(crate) fn to_file(s: &Study) -> StudyFile {
             max_speed_mps: Some(s.limits.max_speed_mps),
             max_rate_radps: Some(s.limits.max_rate_radps),
             max_abs_pitch_rad: Some(s.limits.max_abs_pitch_rad),
+            // Only where a plant rolls, so that a 5-DOF study's resolved file is as before.
+            max_abs_roll_rad: s.plant.six_dof().map(|_| s.limits.max_abs_roll_rad),
         }),
         controller: Some(controllers),
         uncertainty: Some(uncertainty),

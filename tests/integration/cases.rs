@@ -180,6 +180,18 @@ pub fn all() -> Vec<Case> {
         Status::Diverged,
         Some(DivergeCause::Rate),
     ));
+    // The 6-DOF plant (the CPU path only): a surge force spins the propeller, whose torque heels
+    // the vehicle by about 1 degree, past a roll limit of 0.01 rad.
+    let (mut roll, inst) = open_loop([40.0, 0.0, 0.0], 20.0);
+    roll.plant = auvmc::sim::Plant::SixDof(auvmc::model::six_dof::SixDofParams::remus100_fossen());
+    roll.limits.max_abs_roll_rad = 0.01;
+    out.push(case(
+        "roll",
+        roll,
+        inst,
+        Status::Diverged,
+        Some(DivergeCause::Roll),
+    ));
     // A law file whose surge force turns NaN after t = 1.005 s: the RK4 stages of the step from
     // 1.00 s see it, and the point 1.01 s ends the run with the law's own cause.
     let (mut nan, inst) = open_loop([0.0; 3], 5.0);

@@ -253,16 +253,20 @@ fn divergence_follows_the_documented_limits_and_order() {
         max_speed_mps: 2.0,
         max_rate_radps: 0.5,
         max_abs_pitch_rad: 1.25,
+        max_abs_roll_rad: 0.75,
     };
-    // Each component's limit and cause, from the documentation (state order x y z theta psi u v w q r).
+    // Each component's limit and cause, from the documentation (state order x y z theta psi u v w
+    // q r, then the 6-DOF plant's phi and p).
     let limit_of = |i: usize| match i {
         0..=2 => Some((100.0, Position)),
         3 => Some((1.25, Pitch)),
         5..=7 => Some((2.0, Speed)),
         8 | 9 => Some((0.5, Rate)),
+        state::PHI => Some((0.75, Roll)),
+        state::P => Some((0.5, Rate)),
         _ => None,
     };
-    let order = [Position, Pitch, Speed, Rate];
+    let order = [Position, Pitch, Roll, Speed, Rate];
     let rank = |c: DivergeCause| order.iter().position(|&o| o == c).unwrap();
     let zero = State::<f64>::from_element(0.0);
     assert_eq!(divergence(&zero, &limits), None);

@@ -31,6 +31,7 @@ fn outcome(s: Status, event: Option<f64>, fv: [Option<f64>; 3]) -> Outcome {
         diverge_cause: (s == Status::Diverged).then_some(DivergeCause::Pitch),
         breach_source: None,
         limit_ratio: [0.0; 4],
+        peak_roll_rad: None,
     }
 }
 

@@ -594,12 +594,19 @@ fn gpu_classifies_breach_divergence_and_infeasibility_like_cpu() {
     let c32 = cpu32();
     // Every status and every divergence cause (tests/integration/cases.rs), the log-barrier
     // breach included; each case alone and again in a batch beside others.
-    let all = crate::cases::all();
+    // The kernels integrate the 5-DOF plant only: the 6-DOF cases (roll) are the CPU's.
+    let all: Vec<_> = crate::cases::all()
+        .into_iter()
+        .filter(|c| c.setup.plant.six_dof().is_none())
+        .collect();
     for s in Status::ALL {
         assert!(all.iter().any(|c| c.status == s), "no case ends {s:?}");
     }
     for d in DivergeCause::ALL {
-        assert!(all.iter().any(|c| c.cause == Some(d)), "no case of {d:?}");
+        assert!(
+            d == DivergeCause::Roll || all.iter().any(|c| c.cause == Some(d)),
+            "no case of {d:?}"
+        );
     }
     for c in &all {
         let a = g.run(&c.setup, &[c.inst], &[]).unwrap().outcomes[0];
@@ -823,7 +830,8 @@ fn gpu_trace_matches_cpu_f32_trace() {
                 // the row's largest input.
                 let tau_scale = rb.tau.iter().fold(0.0f64, |m, t| m.max(t.abs()));
                 for (c, (x, y)) in pairs.enumerate() {
-                    let scale = if !near && (19..22).contains(&c) {
+                    let n = auvmc::sim::state::N;
+                    let scale = if !near && (n..n + 3).contains(&c) {
                         tau_scale
                     } else {
                         x.abs().max(y.abs())

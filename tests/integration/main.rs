@@ -29,6 +29,7 @@ mod report_numbers;
 mod resume;
 mod run;
 mod sea;
+mod six_dof_loop;
 mod sobol;
 mod stats;
 mod study;

@@ -1085,6 +1085,7 @@ fn the_trace_at_a_measured_breach_holds_no_command() {
             sample: inst.sample,
             controller: "c".into(),
             rows: rows.clone(),
+            six_dof: false,
         }])
         .unwrap();
         for name in [

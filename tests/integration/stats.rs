@@ -39,6 +39,7 @@ fn outcome(
         diverge_cause: (status == Status::Diverged).then_some(DivergeCause::Pitch),
         breach_source: None,
         limit_ratio: [0.0; 4],
+        peak_roll_rad: None,
     }
 }
 

@@ -72,7 +72,7 @@ fn shipped_studies_parse_validate_and_have_no_warnings() {
     for name in &names {
         let s = shipped(name);
         s.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
-        // remus100.toml, its cross-flow variant and its tuning study fly los_pid under the
+        // remus100.toml, its cross-flow and 6-DOF variants and its tuning study fly los_pid under the
         // paper's convention on purpose (their comments say so): that warning, and no other.
         let w = s.warnings();
         let (paper_los, rest): (Vec<&String>, Vec<&String>) = w
@@ -85,6 +85,7 @@ fn shipped_studies_parse_validate_and_have_no_warnings() {
                 [
                     "remus100.toml",
                     "remus100_crossflow.toml",
+                    "remus100_6dof.toml",
                     "tune_remus100.toml"
                 ]
                 .contains(&name.as_str())

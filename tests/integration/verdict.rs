@@ -53,6 +53,7 @@ fn outcome(status: Status, rho_settle: Option<f64>) -> Outcome {
         diverge_cause: None,
         breach_source: None,
         limit_ratio: [0.0; 4],
+        peak_roll_rad: None,
     }
 }
 

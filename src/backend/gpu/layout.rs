@@ -37,7 +37,7 @@ pub const LAW_LOS_PID: u32 = 2;
 pub const LOOP_CHECK: u32 = 2;
 /// Floats per trace row: t, state, tau, errors, beta, reference, disturbance, tau_cmd,
 /// errors_measured, current.
-pub const TRACE_ROW: usize = 1 + state::N + 3 + 3 + 3 + 3 + DISTURBANCE_CHANNELS + 3 + 3 + 3;
+pub const TRACE_ROW: usize = 1 + state::N_PAPER + 3 + 3 + 3 + 3 + DISTURBANCE_CHANNELS + 3 + 3 + 3;
 
 /// One field of a shared struct, as [`gpu_structs!`] records it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -310,7 +310,7 @@ gpu_structs! {
 
     /// The integration state of one instance between dispatches (stays on the device).
     pub struct StateGpu {
-        pub x: [f32; state::N],
+        pub x: [f32; state::N_PAPER],
         /// `GaussMarkov`: current values, `a = exp(-dt/T)`, `b = sigma sqrt(1 - a^2)`.
         pub gm: [f32; DISTURBANCE_CHANNELS],
         pub gm_a: [f32; DISTURBANCE_CHANNELS],
@@ -462,14 +462,14 @@ gpu_structs! {
 crate::sea_fields!(shared_structs);
 
 /// The WGSL spelling of a Rust field type of [`STRUCTS`]: scalars as they are, `[T; N]` as
-/// `array<T, N>` with `N` the header constant of the Rust one (`state::N` is `STATE_N`,
+/// `array<T, N>` with `N` the header constant of the Rust one (`state::N_PAPER` is `STATE_N`,
 /// `DISTURBANCE_CHANNELS` is `DIST_CHANNELS`). `None` for a type the shaders cannot share.
 pub fn wgsl_type(rust: &str) -> Option<String> {
     let t: String = rust.chars().filter(|c| !c.is_whitespace()).collect();
     if let Some(inner) = t.strip_prefix('[').and_then(|r| r.strip_suffix(']')) {
         let (elem, len) = inner.rsplit_once(';')?;
         let len = match len {
-            "state::N" => "STATE_N".to_string(),
+            "state::N_PAPER" => "STATE_N".to_string(),
             "DISTURBANCE_CHANNELS" => "DIST_CHANNELS".to_string(),
             "MAX_SINES" | "MAX_RBF_LEVELS" => len.to_string(),
             "MAX_PARAMS" => MAX_PARAMS.to_string(),
@@ -823,6 +823,8 @@ impl OutcomeGpu {
             // A step still pending when the run ended is not integrated (`pend_*`).
             pending: Pending::none(),
             limit_peak: self.limit_peak,
+            // The kernels integrate the 5-DOF plant, which does not roll.
+            roll_peak: 0.0,
         }
     }
 
@@ -856,10 +858,17 @@ impl OutcomeGpu {
 /// A trace row from its [`TRACE_ROW`] floats (the order of `shaders/sim.wgsl` `write_trace_row`).
 pub fn trace_row(r: &[f32]) -> TraceRow {
     let w = |a: usize, n: usize| -> Vec<f64> { r[a..a + n].iter().map(|&v| v as f64).collect() };
-    let s = 1 + state::N;
+    let s = 1 + state::N_PAPER;
     TraceRow {
         t: r[0] as f64,
-        state: std::array::from_fn(|i| r[1 + i] as f64),
+        // The kernels run the 5-DOF plant: its state is the first `N_PAPER` entries.
+        state: std::array::from_fn(|i| {
+            if i < state::N_PAPER {
+                r[1 + i] as f64
+            } else {
+                0.0
+            }
+        }),
         tau: w(s, 3).try_into().unwrap(),
         errors: w(s + 3, 3).try_into().unwrap(),
         beta: w(s + 6, 3).try_into().unwrap(),
@@ -884,7 +893,7 @@ mod tests {
             Some("array<SineGpu, MAX_SINES>")
         );
         assert_eq!(
-            wgsl_type("[f32; state :: N]").as_deref(),
+            wgsl_type("[f32; state :: N_PAPER]").as_deref(),
             Some("array<f32, STATE_N>")
         );
         assert_eq!(

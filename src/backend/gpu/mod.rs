@@ -1060,6 +1060,18 @@ impl GpuBackend {
     }
 }
 
+/// The kernels integrate the 5-DOF plant only: a 6-DOF setup is refused (the engine runs it on
+/// the CPU reference path, `Engine::cpu_for_six_dof`).
+fn refuse_six_dof(setup: &Setup<f64>) -> Result<(), BackendError> {
+    match setup.plant.six_dof() {
+        Some(_) => Err(BackendError::Gpu(
+            "the GPU kernels integrate the 5-DOF plant only; run the 6-DOF plant with --backend cpu"
+                .into(),
+        )),
+        None => Ok(()),
+    }
+}
+
 impl Backend for GpuBackend {
     fn name(&self) -> &'static str {
         "gpu"
@@ -1077,6 +1089,7 @@ impl Backend for GpuBackend {
     ) -> Result<BatchResult, BackendError> {
         let _guard = self.lock.lock().unwrap_or_else(|e| e.into_inner());
         self.gpu.faults.check()?;
+        refuse_six_dof(setup)?;
         let mut out = BatchResult::default();
         if instances.is_empty() {
             return Ok(out);
@@ -1113,6 +1126,9 @@ impl Backend for GpuBackend {
     /// fits [`GpuBackend::max_batch`] (counting each group's workgroups whole); a group too large
     /// for a batch of its own runs as [`Backend::run`] cuts it.
     fn run_groups(&self, groups: &[Group<'_>]) -> Result<Vec<BatchResult>, BackendError> {
+        for g in groups {
+            refuse_six_dof(g.setup)?;
+        }
         let max_batch = self.max_batch();
         let wg = shader::WORKGROUP_SIZE as usize;
         let mut out: Vec<BatchResult> = groups.iter().map(|_| BatchResult::default()).collect();
