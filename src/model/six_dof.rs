@@ -840,7 +840,8 @@ fn minus_skew<T: Num>(a: [T; 3]) -> [[T; 3]; 3] {
     [[z, a[2], -a[1]], [-a[2], z, a[0]], [a[1], -a[0], z]]
 }
 
-/// `C(nu) nu` with the entry-wise gains `gain`, for the Coriolis matrix of the symmetric `m`:
+/// The reference form of the Coriolis products (tests): `C(nu) nu` with the entry-wise gains
+/// `gain`, for the Coriolis matrix of the symmetric `m`:
 /// `C = [[0, -S(a1)], [-S(a1), -S(a2)]]`, `(a1, a2) = m nu` (Fossen 2021, Theorem 3.2), which is
 /// skew-symmetric (so `nu^T C nu = 0`) for any `nu`.
 #[inline(always)]
@@ -871,6 +872,40 @@ fn coriolis_times<T: Num>(m: &[[T; 6]; 6], gain: &[[T; 6]; 6], nu: &[T; 6]) -> [
     })
 }
 
+/// `C(nu) nu` of [`coriolis_times`] with every gain 1, by cross products: with
+/// `(a1, a2) = m nu`, `C nu = (nu2 x a1, nu1 x a1 + nu2 x a2)` (the same matrix, without
+/// building it).
+#[inline(always)]
+fn coriolis_cross<T: Num>(m: &[[T; 6]; 6], nu: &[T; 6]) -> [T; 6] {
+    let a: [T; 6] = std::array::from_fn(|i| {
+        let mut s = T::zero();
+        for j in 0..6 {
+            s += m[i][j] * nu[j];
+        }
+        s
+    });
+    let cross = |u: [T; 3], v: [T; 3]| {
+        [
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
+        ]
+    };
+    let (a1, a2) = ([a[0], a[1], a[2]], [a[3], a[4], a[5]]);
+    let (n1, n2) = ([nu[0], nu[1], nu[2]], [nu[3], nu[4], nu[5]]);
+    let top = cross(n2, a1);
+    let b1 = cross(n1, a1);
+    let b2 = cross(n2, a2);
+    [
+        top[0],
+        top[1],
+        top[2],
+        b1[0] + b2[0],
+        b1[1] + b2[1],
+        b1[2] + b2[2],
+    ]
+}
+
 /// An actuator's state derivative for the command `cmd` and state `x` (see [`Actuator`]).
 #[inline(always)]
 fn actuator_rate<T: Num>(a: &Actuator<T>, cmd: T, x: T) -> T {
@@ -891,8 +926,66 @@ pub struct SixDof<T> {
     pub m_a: [[T; 6]; 6],
     /// `M^-1`, `M = M_RB + M_A`.
     pub m_inv: [[T; 6]; 6],
-    /// `coriolis_rb` in every entry.
-    rb_gain: [[T; 6]; 6],
+    /// `coriolis_rb`.
+    rb_gain: T,
+    /// Which terms the parameters switch off exactly (decided once in `f64`, so that an
+    /// evaluation skips them: the same values, less work).
+    skip: Skip,
+}
+
+/// The terms of [`SixDof::forces`] whose gain is exactly 0 (or whose angle is exactly the
+/// attitude's), found once by [`SixDof::new`]: skipping one gives the value it would add (0),
+/// without its transcendental functions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Skip {
+    /// `current_tilt`: 0 (yaw alone), 1 (the attitude's own angles) or another value.
+    tilt: Tilt,
+    /// `damping_fade[i] != 0`, and whether surge's and sway's fade are one value (one `exp`).
+    fade: [bool; 6],
+    fade_01_equal: bool,
+    /// The fins' own transverse flow (`inflow != 0`): rudder, stern plane.
+    fin_inflow: [bool; 2],
+    /// Cross-flow drag in the horizontal plane (sway or yaw gain != 0), in the vertical (heave
+    /// or pitch).
+    crossflow_h: bool,
+    crossflow_v: bool,
+    /// Hull lift in sideslip (`hull.sway != 0`).
+    hull_sway: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Tilt {
+    Yaw,
+    Full,
+    Other,
+}
+
+/// `sin` and `cos` of the Euler angles of a state, computed once per evaluation.
+#[derive(Debug, Clone, Copy)]
+struct Trig<T> {
+    sf: T,
+    cf: T,
+    st: T,
+    ct: T,
+    sp: T,
+    cp: T,
+}
+
+impl<T: Num> Trig<T> {
+    #[inline(always)]
+    fn of(x: &[T; STATE_N]) -> Self {
+        let (sf, cf) = x[3].sin_cos();
+        let (st, ct) = x[4].sin_cos();
+        let (sp, cp) = x[5].sin_cos();
+        Trig {
+            sf,
+            cf,
+            st,
+            ct,
+            sp,
+            cp,
+        }
+    }
 }
 
 /// The forces and moments on the hull, split by their source (each `[X, Y, Z, K, M, N]` [N, N m],
@@ -941,7 +1034,22 @@ impl<T: Num> SixDof<T> {
             m_inv: c(std::array::from_fn(|i| {
                 std::array::from_fn(|j| inv[(i, j)])
             })),
-            rb_gain: [[T::c(p.coriolis_rb); 6]; 6],
+            rb_gain: T::c(p.coriolis_rb),
+            skip: Skip {
+                tilt: if p.current_tilt == 0.0 {
+                    Tilt::Yaw
+                } else if p.current_tilt == 1.0 {
+                    Tilt::Full
+                } else {
+                    Tilt::Other
+                },
+                fade: p.damping_fade.map(|f| f != 0.0),
+                fade_01_equal: p.damping_fade[0] == p.damping_fade[1],
+                fin_inflow: [p.rudder.inflow != 0.0, p.stern_plane.inflow != 0.0],
+                crossflow_h: p.crossflow.dofs[0] != 0.0 || p.crossflow.dofs[3] != 0.0,
+                crossflow_v: p.crossflow.dofs[1] != 0.0 || p.crossflow.dofs[2] != 0.0,
+                hull_sway: p.hull.sway != 0.0,
+            },
         }
     }
 
@@ -949,11 +1057,25 @@ impl<T: Num> SixDof<T> {
     /// the earth-frame current `v_c` [m/s] (constant) at the state `x`.
     #[inline]
     pub fn current_body(&self, x: &[T; STATE_N], v_c: &[T; 3]) -> ([T; 3], [T; 3]) {
+        self.current_body_at(x, v_c, &Trig::of(x))
+    }
+
+    /// [`SixDof::current_body`] with the attitude's sines and cosines `a` known.
+    #[inline(always)]
+    fn current_body_at(&self, x: &[T; STATE_N], v_c: &[T; 3], a: &Trig<T>) -> ([T; 3], [T; 3]) {
         let k = self.p.current_tilt;
-        let (sf, cf) = (k * x[3]).sin_cos();
-        let (st, ct) = (k * x[4]).sin_cos();
-        let (sp, cp) = x[5].sin_cos();
-        let r = rzyx(sf, cf, st, ct, sp, cp);
+        let r = match self.skip.tilt {
+            Tilt::Full => rzyx(a.sf, a.cf, a.st, a.ct, a.sp, a.cp),
+            Tilt::Yaw => {
+                let (z, o) = (T::zero(), T::one());
+                [[a.cp, -a.sp, z], [a.sp, a.cp, z], [z, z, o]]
+            }
+            Tilt::Other => {
+                let (sf, cf) = (k * x[3]).sin_cos();
+                let (st, ct) = (k * x[4]).sin_cos();
+                rzyx(sf, cf, st, ct, a.sp, a.cp)
+            }
+        };
         let nu_c: [T; 3] =
             std::array::from_fn(|i| r[0][i] * v_c[0] + r[1][i] * v_c[1] + r[2][i] * v_c[2]);
         let w = [k * x[NU + 3], k * x[NU + 4], x[NU + 5]];
@@ -968,7 +1090,14 @@ impl<T: Num> SixDof<T> {
     /// The forces and moments at state `x` for the relative velocity `nu_r`.
     #[inline]
     pub fn forces(&self, x: &[T; STATE_N], nu_r: &[T; 6], nu_c: &[T; 3]) -> Forces<T> {
+        self.forces_at(x, nu_r, nu_c, &Trig::of(x))
+    }
+
+    /// [`SixDof::forces`] with the attitude's sines and cosines `a` known.
+    #[inline(always)]
+    fn forces_at(&self, x: &[T; STATE_N], nu_r: &[T; 6], nu_c: &[T; 3], a: &Trig<T>) -> Forces<T> {
         let p = &self.p;
+        let skip = &self.skip;
         let z = T::zero();
         let half_rho = T::c(0.5) * p.rho;
         let [ur, vr, wr, _, qr, rr] = *nu_r;
@@ -1003,10 +1132,14 @@ impl<T: Num> SixDof<T> {
         ];
 
         // Fins: the rudder in the horizontal plane, the stern planes in the vertical.
-        let fin = |f: &Fin<T>, delta: T, transverse: T| -> (T, T) {
+        let fin = |f: &Fin<T>, delta: T, transverse: T, inflow: bool| -> (T, T) {
             let d = clamp(delta, -f.actuator.limit, f.actuator.limit);
             let t = transverse;
-            let d_e = d + f.inflow * t.atan2(ur.abs());
+            let d_e = if inflow {
+                d + f.inflow * t.atan2(ur.abs())
+            } else {
+                d
+            };
             let q = half_rho * (ur2 + t * t) * f.area;
             (-q * f.cl_delta * d_e, -q * f.cd_delta2 * d_e * d_e)
         };
@@ -1014,11 +1147,13 @@ impl<T: Num> SixDof<T> {
             &p.rudder,
             x[DELTA_R],
             vr + p.rudder.inflow * p.rudder.x * rr,
+            skip.fin_inflow[0],
         );
         let (z_s, x_s) = fin(
             &p.stern_plane,
             x[DELTA_S],
             wr - p.stern_plane.inflow * p.stern_plane.x * qr,
+            skip.fin_inflow[1],
         );
         let fins = [
             x_r + x_s,
@@ -1031,10 +1166,25 @@ impl<T: Num> SixDof<T> {
 
         // Hull lift and drag.
         let h = &p.hull;
+        // `sin` and `cos` of `atan2(y, u)` are `y / |(u, y)|` and `u / |(u, y)|` (both 0 at rest:
+        // no flow, no lift).
+        let unit = |y: T, u: T| -> (T, T) {
+            let r2 = y * y + u * u;
+            let flow = r2.gt(z);
+            let inv = T::one() / r2.sqrt();
+            (
+                T::select(flow, y * inv, z),
+                T::select(flow, u * inv, T::one()),
+            )
+        };
         let alpha = wr.atan2(ur);
-        let beta = vr.atan2(ur);
-        let (sa, ca) = alpha.sin_cos();
-        let (sb, cb) = beta.sin_cos();
+        let (sa, ca) = unit(wr, ur);
+        let (beta, sb, cb) = if skip.hull_sway {
+            let (sb, cb) = unit(vr, ur);
+            (vr.atan2(ur), sb, cb)
+        } else {
+            (z, z, T::one())
+        };
         let q_h = half_rho * speed_r2 * h.area;
         let cl = h.cl_alpha * alpha;
         let cl_h = h.sway * h.cl_alpha * beta;
@@ -1054,16 +1204,23 @@ impl<T: Num> SixDof<T> {
         let cf = &p.crossflow;
         let kc = half_rho * cf.width * cf.cd * cf.dx;
         let (mut yh, mut nh, mut zh, mut mh) = (z, z, z, z);
-        for i in 0..cf.strips {
-            let xi = cf.x0 + T::c(i as f64) * cf.dx;
-            let sv = vr + xi * rr;
-            let sw = wr - xi * qr;
-            let fy = sv.abs() * sv;
-            let fz = sw.abs() * sw;
-            yh += fy;
-            nh += xi * fy;
-            zh += fz;
-            mh += xi * fz;
+        if skip.crossflow_h {
+            for i in 0..cf.strips {
+                let xi = cf.x0 + T::c(i as f64) * cf.dx;
+                let sv = vr + xi * rr;
+                let fy = sv.abs() * sv;
+                yh += fy;
+                nh += xi * fy;
+            }
+        }
+        if skip.crossflow_v {
+            for i in 0..cf.strips {
+                let xi = cf.x0 + T::c(i as f64) * cf.dx;
+                let sw = wr - xi * qr;
+                let fz = sw.abs() * sw;
+                zh += fz;
+                mh += xi * fz;
+            }
         }
         let crossflow = [
             z,
@@ -1075,19 +1232,30 @@ impl<T: Num> SixDof<T> {
         ];
 
         // Coriolis and centripetal forces.
-        let crb = coriolis_times(&self.m_rb, &self.rb_gain, nu_r);
+        let crb = coriolis_cross(&self.m_rb, nu_r).map(|c| self.rb_gain * c);
         let ca_ = coriolis_times(&self.m_a, &p.coriolis_added, nu_r);
         let coriolis: [T; 6] = std::array::from_fn(|i| -(crb[i] + ca_[i]));
 
         // Damping: faded linear plus quadratic.
+        let fade0 = if skip.fade[0] {
+            (-p.damping_fade[0] * speed_r).exp()
+        } else {
+            T::one()
+        };
         let damping: [T; 6] = std::array::from_fn(|i| {
-            let lin = p.damping_linear[i] * (-p.damping_fade[i] * speed_r).exp();
+            let fade = if !skip.fade[i] {
+                T::one()
+            } else if i == 0 || (i == 1 && skip.fade_01_equal) {
+                fade0
+            } else {
+                (-p.damping_fade[i] * speed_r).exp()
+            };
+            let lin = p.damping_linear[i] * fade;
             -(lin + p.damping_quadratic[i] * nu_r[i].abs()) * nu_r[i]
         });
 
         // Restoring forces g(eta) (Fossen 2021, eq. 4.6).
-        let (sf, cf_) = x[3].sin_cos();
-        let (st, ct) = x[4].sin_cos();
+        let (sf, cf_, st, ct) = (a.sf, a.cf, a.st, a.ct);
         let w = p.mass * p.gravity;
         let b = p.buoyancy;
         let wb = w - b;
@@ -1126,11 +1294,36 @@ impl<T: Num> SixDof<T> {
         cmd: &[T; 3],
         v_c: &[T; 3],
     ) -> ([T; STATE_N], Forces<T>) {
+        self.derivatives_with(x, cmd, v_c, |f| *f)
+    }
+
+    /// [`SixDof::derivatives`] with what the propeller and fins deliver,
+    /// [`Forces::actuation`] (the closed loop's step: no copy of the whole [`Forces`]).
+    #[inline]
+    pub fn derivatives_actuation(
+        &self,
+        x: &[T; STATE_N],
+        cmd: &[T; 3],
+        v_c: &[T; 3],
+    ) -> ([T; STATE_N], [T; 3]) {
+        self.derivatives_with(x, cmd, v_c, Forces::actuation)
+    }
+
+    /// The derivative and `keep` of the forces it summed.
+    #[inline(always)]
+    fn derivatives_with<R>(
+        &self,
+        x: &[T; STATE_N],
+        cmd: &[T; 3],
+        v_c: &[T; 3],
+        keep: impl FnOnce(&Forces<T>) -> R,
+    ) -> ([T; STATE_N], R) {
         let p = &self.p;
-        let (nu_c, nu_c_dot) = self.current_body(x, v_c);
+        let a = Trig::of(x);
+        let (nu_c, nu_c_dot) = self.current_body_at(x, v_c, &a);
         let nu: [T; 6] = std::array::from_fn(|i| x[NU + i]);
         let nu_r: [T; 6] = std::array::from_fn(|i| if i < 3 { nu[i] - nu_c[i] } else { nu[i] });
-        let f = self.forces(x, &nu_r, &nu_c);
+        let f = self.forces_at(x, &nu_r, &nu_c, &a);
         let tau: [T; 6] = std::array::from_fn(|i| {
             f.propeller[i]
                 + f.fins[i]
@@ -1149,9 +1342,14 @@ impl<T: Num> SixDof<T> {
             out[NU + i] = if i < 3 { nu_c_dot[i] + s } else { s };
         }
         // Kinematics: eta_dot = [R(Theta) nu_1; T(Theta) nu_2], the velocities over ground.
-        let (sf, cf) = x[3].sin_cos();
-        let (st, ct) = x[4].sin_cos();
-        let (sp, cp) = x[5].sin_cos();
+        let Trig {
+            sf,
+            cf,
+            st,
+            ct,
+            sp,
+            cp,
+        } = a;
         let r = rzyx(sf, cf, st, ct, sp, cp);
         for i in 0..3 {
             out[i] = r[i][0] * nu[0] + r[i][1] * nu[1] + r[i][2] * nu[2];
@@ -1163,7 +1361,7 @@ impl<T: Num> SixDof<T> {
         out[N_RPM] = actuator_rate(&p.propeller.actuator, cmd[2], x[N_RPM]);
         out[DELTA_R] = actuator_rate(&p.rudder.actuator, cmd[0], x[DELTA_R]);
         out[DELTA_S] = actuator_rate(&p.stern_plane.actuator, cmd[1], x[DELTA_S]);
-        (out, f)
+        (out, keep(&f))
     }
 
     /// One classical RK4 step of `h` [s] with the commands and the current held over it (for
@@ -2028,6 +2226,45 @@ mod tests {
                 "t {t}: {} vs {d}",
                 x[DELTA_R]
             );
+        }
+    }
+
+    /// The Coriolis products by cross products, less the entries the gains take out, are the
+    /// matrix form `sum_j g_ij C_ij(nu) nu_j` (to rounding), for the anchor's gain pattern, the
+    /// textbook one and a fractional one.
+    #[test]
+    fn coriolis_by_cross_products_is_the_matrix_form() {
+        let mut rng = 0x9e3779b97f4a7c15u64;
+        let mut next = || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let anchor = SixDofParams::remus100_fossen();
+        let mut full = anchor;
+        full.coriolis_added = [[1.0; 6]; 6];
+        full.coriolis_rb = 0.7;
+        let mut frac = anchor;
+        frac.coriolis_added[3][5] = 0.25;
+        frac.coriolis_added[5][3] = 0.25;
+        for p in [anchor, full, frac] {
+            let plant = SixDof::<f64>::new(&p);
+            for _ in 0..200 {
+                let nu: [f64; 6] = std::array::from_fn(|_| 2.0 * next());
+                let x = [0.0; STATE_N];
+                let f = plant.forces(&x, &nu, &[0.0; 3]).coriolis;
+                let rb = coriolis_times(&plant.m_rb, &[[p.coriolis_rb; 6]; 6], &nu);
+                let ca = coriolis_times(&plant.m_a, &p.coriolis_added, &nu);
+                for i in 0..6 {
+                    let want = -(rb[i] + ca[i]);
+                    assert!(
+                        (f[i] - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                        "{i}: {} {want}",
+                        f[i]
+                    );
+                }
+            }
         }
     }
 }

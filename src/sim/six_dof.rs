@@ -91,14 +91,14 @@ pub fn plant_at<T: Num>(
     vc: &[T; 3],
     dx: &mut State<T>,
 ) -> [T; 3] {
-    let (der, forces) = p.derivatives_forces(&plant_state(x), cmd, vc);
+    let (der, delivered) = p.derivatives_actuation(&plant_state(x), cmd, vc);
     for (k, &c) in SLOTS.iter().enumerate() {
         dx[c] = der[k];
     }
     for k in 0..5 {
         dx[state::NU + k] += d[k];
     }
-    forces.actuation()
+    delivered
 }
 
 /// The actuator commands `(delta_r_c, delta_s_c, n_c)` of the 6-DOF model in the order of the
