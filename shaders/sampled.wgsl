@@ -21,8 +21,13 @@ fn sampled_plant(inst: u32, defl: array<f32, 3>, d: array<f32, DIST_CHANNELS>, x
     let eta = state_eta(xs);
     let nu = state_nu(xs);
     let att = attitude_of(eta[3], eta[4]);
-    let der = plant_at(inst, att, nu, actuators_moment(inst, defl, nu[0]), d);
     var dx: array<f32, STATE_N>;
+    if (SIX_DOF_BUILD) {
+        // The 6-DOF plant integrates the held commands (the deflections' slots).
+        _ = six_plant_into(inst, xs, defl, d, &dx);
+        return dx;
+    }
+    let der = plant_at(inst, att, nu, actuators_moment(inst, defl, nu[0]), d);
     for (var c = 0u; c < 5u; c = c + 1u) {
         dx[STATE_ETA + c] = der.eta_dot[c];
         dx[STATE_NU + c] = der.nu_dot[c];
@@ -89,13 +94,29 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
         breached = law.breached;
         states[inst].cmd = law.tau;
         states[inst].z_meas = law.z;
-        actuators_sample(inst, law.tau, u_true, ts);
+        if (SIX_DOF_BUILD) {
+            // The controller's computer allocates its demand at the surge speed it measures;
+            // the commands go out through the delay line.
+            let a = six_allocate(law.tau, nu_m[0]);
+            states[inst].sat_bits = a.sat;
+            actuators_sample(inst, a.cmd, u_true, ts);
+        } else {
+            actuators_sample(inst, law.tau, u_true, ts);
+        }
         dctrl = law.dctrl;
         alpha_m = law.alpha_m;
         next = law.next;
     }
     let defl = states[inst].deflection;
-    let delivered = actuators_moment(inst, defl, u_true);
+    // The 6-DOF plant's first stage here, before the step point's bookkeeping (which changes only
+    // the controller's states): what its propeller and fins deliver is the point's input.
+    var k1: array<f32, STATE_N>;
+    var delivered: array<f32, 3>;
+    if (SIX_DOF_BUILD) {
+        delivered = six_plant_into(inst, *x, defl, sampled_disturbance(inst, t, *gm), &k1);
+    } else {
+        delivered = actuators_moment(inst, defl, u_true);
+    }
     let cmd = states[inst].cmd;
     let periodic = traced && (k % every == 0u || k == setups[si].steps);
     if (traced) {
@@ -132,7 +153,9 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
     for (var c = 0u; c < DIST_CHANNELS; c = c + 1u) {
         d[c] = d[c] + (*gm)[c];
     }
-    let k1 = sampled_plant(inst, defl, d, *x);
+    if (!SIX_DOF_BUILD) {
+        k1 = sampled_plant(inst, defl, d, *x);
+    }
     let d_mid = sampled_disturbance(inst, t + half, *gm);
     let tau_mid = actuators_at_stage(inst, true);
     var xs: array<f32, STATE_N>;
@@ -172,7 +195,7 @@ fn step_chunk_sampled(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invo
     if (outcomes[i].status != NONE_U32) {
         return;
     }
-    var x = states[i].x;
+    var x = load_state(i);
     var gm = states[i].gm;
     var k = states[i].k;
     let traced = instances[i].trace_slot != NONE_U32;

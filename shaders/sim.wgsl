@@ -42,6 +42,16 @@ struct Eval {
     tau_cmd: array<f32, 3>,
     // Bit j: a barrier controller found |z_j| >= beta_j.
     breached: u32,
+    // The 6-DOF plant: bit j, the allocation clamped input j's command (`Eval::saturated`);
+    // NONE_U32 for the 5-DOF plant (saturation judged from the limits, `acc_observe_command`).
+    sat: u32,
+}
+
+// `Allocation` of src/model/six_dof.rs (shaders/six_dof_loop.wgsl): the actuators' commands
+// (delta_r_c, delta_s_c, n_c) and the bits of the inputs whose command was clamped.
+struct SixAllocation {
+    cmd: array<f32, 3>,
+    sat: u32,
 }
 
 fn state_eta(x: array<f32, STATE_N>) -> array<f32, 5> {
@@ -191,17 +201,32 @@ fn dynamics_at(inst: u32, tt: TimeTerms, gm: array<f32, DIST_CHANNELS>, x: array
         ev.dx[STATE_H_HAT + i] = law.dctrl[6u + i];
     }
     var tau = law.tau;
-    if (setups[si].actuators != 0u) {
-        tau = actuator_saturate(inst, law.tau, nu[0]);
-    }
-    var d = tt.d_det;
-    for (var k = 0u; k < DIST_CHANNELS; k = k + 1u) {
-        d[k] = d[k] + gm[k];
-    }
-    let der = plant_at(inst, att, nu, tau, d);
-    for (var k = 0u; k < 5u; k = k + 1u) {
-        ev.dx[STATE_ETA + k] = der.eta_dot[k];
-        ev.dx[STATE_NU + k] = der.nu_dot[k];
+    ev.sat = NONE_U32;
+    if (SIX_DOF_BUILD) {
+        // The demand through the allocation at the surge speed; the plant integrates the
+        // commands, and `tau` is what its propeller and fins deliver (src/sim/six_dof.rs).
+        var d = tt.d_det;
+        for (var k = 0u; k < DIST_CHANNELS; k = k + 1u) {
+            d[k] = d[k] + gm[k];
+        }
+        let a = six_allocate(law.tau, nu[0]);
+        var dx = ev.dx;
+        tau = six_plant_into(inst, x, a.cmd, d, &dx);
+        ev.dx = dx;
+        ev.sat = a.sat;
+    } else {
+        if (setups[si].actuators != 0u) {
+            tau = actuator_saturate(inst, law.tau, nu[0]);
+        }
+        var d = tt.d_det;
+        for (var k = 0u; k < DIST_CHANNELS; k = k + 1u) {
+            d[k] = d[k] + gm[k];
+        }
+        let der = plant_at(inst, att, nu, tau, d);
+        for (var k = 0u; k < 5u; k = k + 1u) {
+            ev.dx[STATE_ETA + k] = der.eta_dot[k];
+            ev.dx[STATE_NU + k] = der.nu_dot[k];
+        }
     }
     ev.z = law.z;
     ev.pd = tt.pd;
@@ -263,9 +288,11 @@ fn divergence(x: array<f32, STATE_N>) -> u32 {
         return DIVERGE_POSITION;
     } else if (abs(x[3]) > setups[si].limits.max_abs_pitch_rad) {
         return DIVERGE_PITCH;
+    } else if (SIX_DOF_BUILD && six_roll_beyond(x)) {
+        return DIVERGE_ROLL;
     } else if (abs(x[5]) > s || abs(x[6]) > s || abs(x[7]) > s) {
         return DIVERGE_SPEED;
-    } else if (abs(x[8]) > w || abs(x[9]) > w) {
+    } else if (abs(x[8]) > w || abs(x[9]) > w || (SIX_DOF_BUILD && six_p_beyond(x, w))) {
         return DIVERGE_RATE;
     }
     return NONE_U32;
@@ -361,9 +388,15 @@ fn acc_observe_limits(inst: u32, x: array<f32, STATE_N>) {
     if (abs(x[7]) > s) { s = abs(x[7]); }
     var w = abs(x[8]);
     if (abs(x[9]) > w) { w = abs(x[9]); }
+    var pitch = abs(x[3]) / setups[si].limits.max_abs_pitch_rad;
+    if (SIX_DOF_BUILD) {
+        // Pitch or roll, the larger (`limit_ratios`), and the roll's peak.
+        let roll = six_observe_roll(inst, x);
+        if (roll > pitch) { pitch = roll; }
+    }
     let r = array<f32, 4>(
         p / setups[si].limits.max_abs_position_m,
-        abs(x[3]) / setups[si].limits.max_abs_pitch_rad,
+        pitch,
         s / setups[si].limits.max_speed_mps,
         w / setups[si].limits.max_rate_radps,
     );
@@ -393,7 +426,7 @@ fn acc_observe_command(inst: u32, cmd: array<f32, 3>, u: f32, sat: u32, integrat
         if (a > outcomes[inst].cmd_peak[j]) {
             outcomes[inst].cmd_peak[j] = a;
         }
-        if (integrate && setups[si].actuators != 0u) {
+        if (integrate && (setups[si].actuators != 0u || SIX_DOF_BUILD)) {
             var beyond = ((sat >> j) & 1u) != 0u;
             if (sat == NONE_U32) {
                 let lim = actuator_limits(inst, j, u);
@@ -481,7 +514,7 @@ fn track_advance(inst: u32, gm: ptr<function, array<f32, DIST_CHANNELS>>, k: u32
 fn sim_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<function, array<f32, DIST_CHANNELS>>, kp: ptr<function, u32>, ev: Eval) -> bool {
     let k = *kp;
     let dt = setups[si].dt;
-    if (at_point(inst, k, *x, ev.z, ev.beta, ev.tau, ev.tau_cmd, NONE_U32, ev.breached)) {
+    if (at_point(inst, k, *x, ev.z, ev.beta, ev.tau, ev.tau_cmd, ev.sat, ev.breached)) {
         return true;
     }
     // `rk4_step`; a barrier breach at an inner stage stops the run at that stage's time. Stages
@@ -536,10 +569,10 @@ fn write_trace_row(inst: u32, k: u32, x: array<f32, STATE_N>, tau: array<f32, 3>
     var p = (instances[inst].trace_slot * setups[si].trace_cap + row) * TRACE_ROW;
     traces[p] = t;
     p = p + 1u;
-    for (var i = 0u; i < STATE_N; i = i + 1u) {
+    for (var i = 0u; i < STATE_N_PAPER; i = i + 1u) {
         traces[p + i] = x[i];
     }
-    p = p + STATE_N;
+    p = p + STATE_N_PAPER;
     for (var j = 0u; j < 3u; j = j + 1u) {
         traces[p + j] = tau[j];
         traces[p + 3u + j] = z[j];
@@ -555,6 +588,9 @@ fn write_trace_row(inst: u32, k: u32, x: array<f32, STATE_N>, tau: array<f32, 3>
         traces[p + j] = tau_cmd[j];
         traces[p + 3u + j] = z_meas[j];
         traces[p + 6u + j] = states[inst].vc[j];
+    }
+    if (SIX_DOF_BUILD) {
+        six_trace_tail((instances[inst].trace_slot * setups[si].trace_cap + row) * TRACE_ROW + TRACE_ROW_PAPER, x);
     }
 }
 
@@ -575,7 +611,7 @@ fn init(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
     }
     // The state written in place, field by field (a local `StateGpu` is too large for registers
     // and would live in scratch memory).
-    states[i].x = initial_state(i);
+    store_state(i, initial_state(i));
     states[i].k = 0u;
     gm_new(i);
     var o: OutcomeGpu;
@@ -601,6 +637,7 @@ fn init(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
     o.pend_bits = 0u;
     o.min_rho = f32_inf();
     o.limit_peak = array<f32, 4>(0.0, 0.0, 0.0, 0.0);
+    o.roll_peak = 0.0;
     water_new(i);
     sensors_new(i);
     actuators_new(i);
@@ -629,7 +666,7 @@ fn end_chunk(i: u32, x: array<f32, STATE_N>, gm: array<f32, DIST_CHANNELS>, k: u
             break;
         }
     }
-    states[i].x = x;
+    store_state(i, x);
     states[i].gm = gm;
     states[i].k = k;
     if (!completed || turns != setups[si].loop_check) {
@@ -649,7 +686,7 @@ fn step_chunk(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_i
         return;
     }
     // What the step needs in registers: the state, the Gauss-Markov currents and the step index.
-    var x = states[i].x;
+    var x = load_state(i);
     var gm = states[i].gm;
     var k = states[i].k;
     let traced = instances[i].trace_slot != NONE_U32;

@@ -1,7 +1,13 @@
 // The 6-DOF plant core: the twin of src/model/six_dof.rs (`SixDof::forces`, `derivatives`),
 // each function in the same order of operations, with the project's scalar functions
-// (`shaders/real.wgsl`). Not yet part of the simulator kernels (docs/model.md section 16): the
-// probe kernel `probe_six_dof` (src/backend/gpu/shader.rs) checks it against the CPU.
+// (`shaders/real.wgsl`). The simulator kernels of a 6-DOF module call it through
+// shaders/six_dof_loop.wgsl; the probe kernel `probe_six_dof` (src/backend/gpu/shader.rs) checks
+// it against the CPU.
+//
+// `SIX_P` stands for the plant's parameters (`SixDofGpu`) where they are stored, written in by
+// the assembly (`shader::six_dof_part`): `setups[si].six_dof` in the simulator, the probe's
+// input there. Every parameter is read where it is used, so that none stays live in registers
+// longer than its use (a `SixDofGpu` passed by value is 200 words).
 //
 // State `x` (15): eta (x, y, z, phi, theta, psi), nu (u, v, w, p, q, r), then n [rpm], delta_r,
 // delta_s [rad]; commands `cmd` = (delta_r_c, delta_s_c, n_c); `v_c` the earth-frame current.
@@ -24,34 +30,58 @@ fn six_rzyx(sf: f32, cf: f32, st: f32, ct: f32, sp: f32, cp: f32) -> array<f32, 
     );
 }
 
-// `coriolis_times`: `C(nu) nu` of the symmetric `m` with entry-wise gains (`gain_of(i, j)`:
-// the matrix `gain`, or every entry `rb_gain` where `scalar`).
-fn six_coriolis(m: array<f32, 36>, gain: array<f32, 36>, scalar: bool, g: f32, nu: array<f32, 6>) -> array<f32, 6> {
+// `u x v`.
+fn six_cross(u: vec3<f32>, v: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(u.y * v.z - u.z * v.y, u.z * v.x - u.x * v.z, u.x * v.y - u.y * v.x);
+}
+
+// `coriolis_cross`: `C_RB(nu) nu` of `M_RB` by cross products, `(nu2 x a1, nu1 x a1 + nu2 x a2)`
+// with `(a1, a2) = M_RB nu`.
+fn six_coriolis_rb(nu: array<f32, 6>) -> array<f32, 6> {
     var a: array<f32, 6>;
     for (var i = 0u; i < 6u; i = i + 1u) {
         var s = 0.0;
         for (var j = 0u; j < 6u; j = j + 1u) {
-            s = s + m[i * 6u + j] * nu[j];
+            s = s + SIX_P.m_rb[i * 6u + j] * nu[j];
         }
         a[i] = s;
     }
-    // -S(a1) and -S(a2) as the blocks [[0, -S(a1)], [-S(a1), -S(a2)]].
+    let a1 = vec3<f32>(a[0], a[1], a[2]);
+    let a2 = vec3<f32>(a[3], a[4], a[5]);
+    let n1 = vec3<f32>(nu[0], nu[1], nu[2]);
+    let n2 = vec3<f32>(nu[3], nu[4], nu[5]);
+    let top = six_cross(n2, a1);
+    let bot = six_cross(n1, a1) + six_cross(n2, a2);
+    return array<f32, 6>(top.x, top.y, top.z, bot.x, bot.y, bot.z);
+}
+
+// `coriolis_times` for `M_A` with the entry gains `coriolis_added`: `C = [[0, -S(a1)],
+// [-S(a1), -S(a2)]]` with `(a1, a2) = M_A nu`, entry by entry, `sum_j g_ij C_ij nu_j`.
+fn six_coriolis_a(nu: array<f32, 6>) -> array<f32, 6> {
+    var a: array<f32, 6>;
+    for (var i = 0u; i < 6u; i = i + 1u) {
+        var s = 0.0;
+        for (var j = 0u; j < 6u; j = j + 1u) {
+            s = s + SIX_P.m_a[i * 6u + j] * nu[j];
+        }
+        a[i] = s;
+    }
+    // -S(a1) and -S(a2), row-major.
     let s1 = array<f32, 9>(0.0, a[2], -a[1], -a[2], 0.0, a[0], a[1], -a[0], 0.0);
     let s2 = array<f32, 9>(0.0, a[5], -a[4], -a[5], 0.0, a[3], a[4], -a[3], 0.0);
-    var c: array<f32, 36>;
-    for (var i = 0u; i < 3u; i = i + 1u) {
-        for (var j = 0u; j < 3u; j = j + 1u) {
-            c[i * 6u + 3u + j] = s1[i * 3u + j];
-            c[(3u + i) * 6u + j] = s1[i * 3u + j];
-            c[(3u + i) * 6u + 3u + j] = s2[i * 3u + j];
-        }
-    }
     var out: array<f32, 6>;
     for (var i = 0u; i < 6u; i = i + 1u) {
         var s = 0.0;
         for (var j = 0u; j < 6u; j = j + 1u) {
-            let k = select(gain[i * 6u + j], g, scalar);
-            s = s + k * c[i * 6u + j] * nu[j];
+            var c = 0.0;
+            if (i < 3u && j >= 3u) {
+                c = s1[i * 3u + j - 3u];
+            } else if (i >= 3u && j < 3u) {
+                c = s1[(i - 3u) * 3u + j];
+            } else if (i >= 3u) {
+                c = s2[(i - 3u) * 3u + j - 3u];
+            }
+            s = s + SIX_P.coriolis_added[i * 6u + j] * c * nu[j];
         }
         out[i] = s;
     }
@@ -59,133 +89,225 @@ fn six_coriolis(m: array<f32, 36>, gain: array<f32, 36>, scalar: bool, g: f32, n
 }
 
 // `actuator_rate`.
-fn six_actuator_rate(a: ActuatorGpu, cmd: f32, x: f32) -> f32 {
-    let c = six_clamp(cmd, -a.limit, a.limit);
-    let xs = six_clamp(x, -a.limit, a.limit);
-    return six_clamp((c - xs) / a.time_constant, -a.rate, a.rate);
+fn six_actuator_rate(limit: f32, rate: f32, time_constant: f32, cmd: f32, x: f32) -> f32 {
+    let c = six_clamp(cmd, -limit, limit);
+    let xs = six_clamp(x, -limit, limit);
+    return six_clamp((c - xs) / time_constant, -rate, rate);
 }
 
-// `fin`: a fin's (transverse force, drag) at its deflection state and transverse flow.
-fn six_fin(f: FinGpu, delta: f32, transverse: f32, ur: f32, ur2: f32, half_rho: f32) -> vec2<f32> {
-    let d = six_clamp(delta, -f.actuator.limit, f.actuator.limit);
+// `fin`: a fin's (transverse force, drag) at its deflection state `delta` (clamped to `limit`)
+// and transverse flow, with its own inflow `inflow` (0: the deflection alone).
+fn six_fin(limit: f32, area: f32, cl_delta: f32, cd_delta2: f32, inflow: f32, delta: f32, transverse: f32, ur: f32, ur2: f32, half_rho: f32) -> vec2<f32> {
+    let d = six_clamp(delta, -limit, limit);
     let t = transverse;
-    let d_e = d + f.inflow * atan2_(t, abs(ur));
-    let q = half_rho * (ur2 + t * t) * f.area;
-    return vec2<f32>(-q * f.cl_delta * d_e, -q * f.cd_delta2 * d_e * d_e);
+    var d_e = d;
+    if (inflow != 0.0) {
+        d_e = d + inflow * atan2_(t, abs(ur));
+    }
+    let q = half_rho * (ur2 + t * t) * area;
+    return vec2<f32>(-q * cl_delta * d_e, -q * cd_delta2 * d_e * d_e);
 }
 
-// `SixDof::forces` summed: the right-hand side `tau` of `M nu_r_dot = tau`.
-fn six_forces(p: SixDofGpu, x: array<f32, 15>, nu_r: array<f32, 6>, nu_c: array<f32, 3>) -> array<f32, 6> {
-    let half_rho = 0.5 * p.rho;
+// `sin` and `cos` of `atan2(y, u)`: `y / |(u, y)|`, `u / |(u, y)|` (0 and 1 at rest).
+fn six_unit(y: f32, u: f32) -> vec2<f32> {
+    let r2 = y * y + u * u;
+    let inv = 1.0 / sqrt(r2);
+    return select(vec2<f32>(0.0, 1.0), vec2<f32>(y * inv, u * inv), r2 > 0.0);
+}
+
+// `SixDof::forces` summed: the right-hand side `tau` of `M nu_r_dot = tau`, and
+// `Forces::actuation` (what the propeller and fins deliver as `(tau_u, tau_q, tau_r)`). `sf`,
+// `cf`, `st`, `ct`: the roll's and pitch's sines and cosines (`Trig`).
+struct SixForces {
+    tau: array<f32, 6>,
+    act: array<f32, 3>,
+}
+
+fn six_forces(x: array<f32, 15>, nu_r: array<f32, 6>, nu_c: array<f32, 3>, sf: f32, cf_: f32, st: f32, ct: f32) -> SixForces {
+    // The terms are added to `tau` as each is computed, so that no term's six values outlive
+    // it (the CPU sums them in another order: the last bits differ, within `verify`'s
+    // tolerances).
+    var tau: array<f32, 6>;
     let ur = nu_r[0];
     let vr = nu_r[1];
     let wr = nu_r[2];
     let qr = nu_r[4];
     let rr = nu_r[5];
-    let ur2 = ur * ur;
-    let speed_r2 = ur2 + vr * vr + wr * wr;
-    let speed_r = sqrt(speed_r2);
-
-    // Propeller.
-    let pp = p.propeller;
-    let n = six_clamp(x[SIX_N_RPM], -pp.actuator.limit, pp.actuator.limit) * (1.0 / 60.0);
-    let k = pp.inflow_relative;
-    let ua = x[SIX_NU] - k * nu_c[0];
-    let va = x[SIX_NU + 1u] - k * nu_c[1];
-    let wa = x[SIX_NU + 2u] - k * nu_c[2];
-    let v_adv = pp.wake_factor * sqrt(ua * ua + va * va + wa * wa);
-    let nn = abs(n) * n;
-    let j_term = select(0.0, v_adv / pp.diameter * abs(n), n > 0.0);
-    let d2 = pp.diameter * pp.diameter;
-    let d4 = d2 * d2;
-    let thrust = p.rho * d4 * (pp.kt0 * nn + pp.kt_j * j_term);
-    let torque = p.rho * d4 * pp.diameter * (pp.kq0 * nn + pp.kq_j * j_term);
-
-    // Fins.
-    let rud = six_fin(p.rudder, x[SIX_DELTA_R], vr + p.rudder.inflow * p.rudder.x * rr, ur, ur2, half_rho);
-    let stern = six_fin(p.stern_plane, x[SIX_DELTA_S], wr - p.stern_plane.inflow * p.stern_plane.x * qr, ur, ur2, half_rho);
-
-    // Hull lift and drag.
-    let alpha = atan2_(wr, ur);
-    let beta = atan2_(vr, ur);
-    let sa = sin_(alpha);
-    let ca = cos_(alpha);
-    let sb = sin_(beta);
-    let cb = cos_(beta);
-    let q_h = half_rho * speed_r2 * p.hull_area;
-    let cl = p.hull_cl_alpha * alpha;
-    let cl_h = p.hull_sway * p.hull_cl_alpha * beta;
-    let cd = p.hull_cd0 + (cl * cl + cl_h * cl_h) / (PI * p.hull_oswald * p.hull_aspect);
-    let z_lift = -q_h * cl * ca;
-    let y_lift = -q_h * cl_h * cb;
-
-    // Cross-flow drag by strips.
-    let kc = half_rho * p.cf_width * p.cf_cd * p.cf_dx;
-    var yh = 0.0;
-    var nh = 0.0;
-    var zh = 0.0;
-    var mh = 0.0;
-    for (var i = 0u; i < p.cf_strips; i = i + 1u) {
-        let xi = p.cf_x0 + f32(i) * p.cf_dx;
-        let sv = vr + xi * rr;
-        let sw = wr - xi * qr;
-        let fy = abs(sv) * sv;
-        let fz = abs(sw) * sw;
-        yh = yh + fy;
-        nh = nh + xi * fy;
-        zh = zh + fz;
-        mh = mh + xi * fz;
-    }
-
-    let crb = six_coriolis(p.m_rb, p.coriolis_added, true, p.rb_gain, nu_r);
-    let ca_ = six_coriolis(p.m_a, p.coriolis_added, false, 0.0, nu_r);
 
     // Restoring forces.
-    let sf = sin_(x[3]);
-    let cf_ = cos_(x[3]);
-    let st = sin_(x[4]);
-    let ct = cos_(x[4]);
-    let w = p.mass * p.gravity;
-    let b = p.buoyancy;
-    let wb = w - b;
-    let g0 = p.r_g[0] * w - p.r_b[0] * b;
-    let g1 = p.r_g[1] * w - p.r_b[1] * b;
-    let g2 = p.r_g[2] * w - p.r_b[2] * b;
-
-    let propeller = array<f32, 6>((1.0 - pp.thrust_deduction) * thrust, 0.0, 0.0, pp.torque_scale * torque, 0.0, 0.0);
-    let fins = array<f32, 6>(rud.y + stern.y, rud.x, stern.x, 0.0, -p.stern_plane.x * stern.x, p.rudder.x * rud.x);
-    let hull = array<f32, 6>(
-        q_h * (-cd * ca + cl * sa + cl_h * sb),
-        y_lift,
-        -q_h * cd * sa + z_lift,
-        0.0,
-        -p.hull_arm * z_lift,
-        p.hull_arm * y_lift,
-    );
-    let crossflow = array<f32, 6>(0.0, -kc * p.cf_dofs[0] * yh, -kc * p.cf_dofs[1] * zh, 0.0, kc * p.cf_dofs[2] * mh, -kc * p.cf_dofs[3] * nh);
-    let restoring = array<f32, 6>(
-        -(wb * st),
-        wb * ct * sf,
-        wb * ct * cf_,
-        g1 * ct * cf_ - g2 * ct * sf,
-        -(g2 * st + g0 * ct * cf_),
-        g0 * ct * sf + g1 * st,
-    );
-    var tau: array<f32, 6>;
-    for (var i = 0u; i < 6u; i = i + 1u) {
-        let coriolis = -(crb[i] + ca_[i]);
-        let lin = p.damping_linear[i] * exp_(-p.damping_fade[i] * speed_r);
-        let damping = -(lin + p.damping_quadratic[i] * abs(nu_r[i])) * nu_r[i];
-        tau[i] = propeller[i] + fins[i] + hull[i] + crossflow[i] + coriolis + damping + restoring[i];
+    {
+        let w = SIX_P.mass * SIX_P.gravity;
+        let b = SIX_P.buoyancy;
+        let wb = w - b;
+        let g0 = SIX_P.r_g[0] * w - SIX_P.r_b[0] * b;
+        let g1 = SIX_P.r_g[1] * w - SIX_P.r_b[1] * b;
+        let g2 = SIX_P.r_g[2] * w - SIX_P.r_b[2] * b;
+        tau = array<f32, 6>(
+            -(wb * st),
+            wb * ct * sf,
+            wb * ct * cf_,
+            g1 * ct * cf_ - g2 * ct * sf,
+            -(g2 * st + g0 * ct * cf_),
+            g0 * ct * sf + g1 * st,
+        );
     }
-    return tau;
+
+    // Coriolis and centripetal forces.
+    {
+        let crb = six_coriolis_rb(nu_r);
+        for (var i = 0u; i < 6u; i = i + 1u) {
+            tau[i] = tau[i] - SIX_P.rb_gain * crb[i];
+        }
+    }
+    {
+        let ca_ = six_coriolis_a(nu_r);
+        for (var i = 0u; i < 6u; i = i + 1u) {
+            tau[i] = tau[i] - ca_[i];
+        }
+    }
+
+    let half_rho = 0.5 * SIX_P.rho;
+    let ur2 = ur * ur;
+    let speed_r2 = ur2 + vr * vr + wr * wr;
+
+    // Damping: faded linear plus quadratic (an exp only where the fade is not 0, `Skip::fade`).
+    {
+        let speed_r = sqrt(speed_r2);
+        var fade0 = 1.0;
+        if (SIX_P.damping_fade[0] != 0.0) {
+            fade0 = exp_(-SIX_P.damping_fade[0] * speed_r);
+        }
+        for (var i = 0u; i < 6u; i = i + 1u) {
+            let f = SIX_P.damping_fade[i];
+            var fade = 1.0;
+            if (f != 0.0) {
+                if (i == 0u || (i == 1u && f == SIX_P.damping_fade[0])) {
+                    fade = fade0;
+                } else {
+                    fade = exp_(-f * speed_r);
+                }
+            }
+            let lin = SIX_P.damping_linear[i] * fade;
+            tau[i] = tau[i] - (lin + SIX_P.damping_quadratic[i] * abs(nu_r[i])) * nu_r[i];
+        }
+    }
+
+    // Cross-flow drag by strips.
+    {
+        let kc = half_rho * SIX_P.cf_width * SIX_P.cf_cd * SIX_P.cf_dx;
+        if (SIX_P.cf_dofs[0] != 0.0 || SIX_P.cf_dofs[3] != 0.0) {
+            var yh = 0.0;
+            var nh = 0.0;
+            for (var i = 0u; i < SIX_P.cf_strips; i = i + 1u) {
+                let xi = SIX_P.cf_x0 + f32(i) * SIX_P.cf_dx;
+                let sv = vr + xi * rr;
+                let fy = abs(sv) * sv;
+                yh = yh + fy;
+                nh = nh + xi * fy;
+            }
+            tau[1] = tau[1] - kc * SIX_P.cf_dofs[0] * yh;
+            tau[5] = tau[5] - kc * SIX_P.cf_dofs[3] * nh;
+        }
+        if (SIX_P.cf_dofs[1] != 0.0 || SIX_P.cf_dofs[2] != 0.0) {
+            var zh = 0.0;
+            var mh = 0.0;
+            for (var i = 0u; i < SIX_P.cf_strips; i = i + 1u) {
+                let xi = SIX_P.cf_x0 + f32(i) * SIX_P.cf_dx;
+                let sw = wr - xi * qr;
+                let fz = abs(sw) * sw;
+                zh = zh + fz;
+                mh = mh + xi * fz;
+            }
+            tau[2] = tau[2] - kc * SIX_P.cf_dofs[1] * zh;
+            tau[4] = tau[4] + kc * SIX_P.cf_dofs[2] * mh;
+        }
+    }
+
+    // Hull lift and drag.
+    {
+        let alpha = atan2_(wr, ur);
+        let sca = six_unit(wr, ur);
+        var beta = 0.0;
+        var scb = vec2<f32>(0.0, 1.0);
+        if (SIX_P.hull_sway != 0.0) {
+            beta = atan2_(vr, ur);
+            scb = six_unit(vr, ur);
+        }
+        let q_h = half_rho * speed_r2 * SIX_P.hull_area;
+        let cl = SIX_P.hull_cl_alpha * alpha;
+        let cl_h = SIX_P.hull_sway * SIX_P.hull_cl_alpha * beta;
+        let cd = SIX_P.hull_cd0 + (cl * cl + cl_h * cl_h) / (PI * SIX_P.hull_oswald * SIX_P.hull_aspect);
+        let z_lift = -q_h * cl * sca.y;
+        let y_lift = -q_h * cl_h * scb.y;
+        tau[0] = tau[0] + q_h * (-cd * sca.y + cl * sca.x + cl_h * scb.x);
+        tau[1] = tau[1] + y_lift;
+        tau[2] = tau[2] + (-q_h * cd * sca.x + z_lift);
+        tau[4] = tau[4] - SIX_P.hull_arm * z_lift;
+        tau[5] = tau[5] + SIX_P.hull_arm * y_lift;
+    }
+
+    // Fins, and the propeller: the actuation.
+    var act: array<f32, 3>;
+    {
+        let xr = SIX_P.rudder.x;
+        let xs = SIX_P.stern_plane.x;
+        let rud = six_fin(SIX_P.rudder.actuator.limit, SIX_P.rudder.area, SIX_P.rudder.cl_delta, SIX_P.rudder.cd_delta2, SIX_P.rudder.inflow,
+            x[SIX_DELTA_R], vr + SIX_P.rudder.inflow * xr * rr, ur, ur2, half_rho);
+        let stern = six_fin(SIX_P.stern_plane.actuator.limit, SIX_P.stern_plane.area, SIX_P.stern_plane.cl_delta, SIX_P.stern_plane.cd_delta2, SIX_P.stern_plane.inflow,
+            x[SIX_DELTA_S], wr - SIX_P.stern_plane.inflow * xs * qr, ur, ur2, half_rho);
+        let lim_n = SIX_P.propeller.actuator.limit;
+        let n = six_clamp(x[SIX_N_RPM], -lim_n, lim_n) * (1.0 / 60.0);
+        let k = SIX_P.propeller.inflow_relative;
+        let ua = x[SIX_NU] - k * nu_c[0];
+        let va = x[SIX_NU + 1u] - k * nu_c[1];
+        let wa = x[SIX_NU + 2u] - k * nu_c[2];
+        let dia = SIX_P.propeller.diameter;
+        let v_adv = SIX_P.propeller.wake_factor * sqrt(ua * ua + va * va + wa * wa);
+        let nn = abs(n) * n;
+        let j_term = select(0.0, v_adv / dia * abs(n), n > 0.0);
+        let d2 = dia * dia;
+        let d4 = d2 * d2;
+        let thrust = SIX_P.rho * d4 * (SIX_P.propeller.kt0 * nn + SIX_P.propeller.kt_j * j_term);
+        let torque = SIX_P.rho * d4 * dia * (SIX_P.propeller.kq0 * nn + SIX_P.propeller.kq_j * j_term);
+        let prop_x = (1.0 - SIX_P.propeller.thrust_deduction) * thrust;
+        act = array<f32, 3>(prop_x + (rud.y + stern.y), -xs * stern.x, xr * rud.x);
+        tau[0] = tau[0] + act[0];
+        tau[1] = tau[1] + rud.x;
+        tau[2] = tau[2] + stern.x;
+        tau[3] = tau[3] + SIX_P.propeller.torque_scale * torque;
+        tau[4] = tau[4] + act[1];
+        tau[5] = tau[5] + act[2];
+    }
+    var out: SixForces;
+    out.tau = tau;
+    out.act = act;
+    return out;
 }
 
-// `SixDof::derivatives`.
-fn six_derivatives(p: SixDofGpu, x: array<f32, 15>, cmd: array<f32, 3>, v_c: array<f32, 3>) -> array<f32, 15> {
-    // `current_body`.
-    let kt = p.current_tilt;
-    let r_c = six_rzyx(sin_(kt * x[3]), cos_(kt * x[3]), sin_(kt * x[4]), cos_(kt * x[4]), sin_(x[5]), cos_(x[5]));
+// `SixDof::derivatives_actuation`: the derivative (`d`) and the actuation (`act`).
+struct SixDerivatives {
+    d: array<f32, 15>,
+    act: array<f32, 3>,
+}
+
+fn six_derivatives(x: array<f32, 15>, cmd: array<f32, 3>, v_c: array<f32, 3>) -> SixDerivatives {
+    let sf = sin_(x[3]);
+    let cf = cos_(x[3]);
+    let st = sin_(x[4]);
+    let ct = cos_(x[4]);
+    let sp = sin_(x[5]);
+    let cp = cos_(x[5]);
+    // `current_body`: the current rotated by the attitude (`current_tilt` 1), by the yaw alone
+    // (0), or by `k` times roll and pitch.
+    let kt = SIX_P.current_tilt;
+    var r_c: array<f32, 9>;
+    if (kt == 1.0) {
+        r_c = six_rzyx(sf, cf, st, ct, sp, cp);
+    } else if (kt == 0.0) {
+        r_c = array<f32, 9>(cp, -sp, 0.0, sp, cp, 0.0, 0.0, 0.0, 1.0);
+    } else {
+        r_c = six_rzyx(sin_(kt * x[3]), cos_(kt * x[3]), sin_(kt * x[4]), cos_(kt * x[4]), sp, cp);
+    }
     var nu_c: array<f32, 3>;
     for (var i = 0u; i < 3u; i = i + 1u) {
         nu_c[i] = r_c[i] * v_c[0] + r_c[3u + i] * v_c[1] + r_c[6u + i] * v_c[2];
@@ -203,24 +325,18 @@ fn six_derivatives(p: SixDofGpu, x: array<f32, 15>, cmd: array<f32, 3>, v_c: arr
             nu_r[i] = nu[i] - nu_c[i];
         }
     }
-    let tau = six_forces(p, x, nu_r, nu_c);
+    let f = six_forces(x, nu_r, nu_c, sf, cf, st, ct);
     var out: array<f32, 15>;
     for (var i = 0u; i < 6u; i = i + 1u) {
         var s = 0.0;
         for (var j = 0u; j < 6u; j = j + 1u) {
-            s = s + p.m_inv[i * 6u + j] * tau[j];
+            s = s + SIX_P.m_inv[i * 6u + j] * f.tau[j];
         }
         out[SIX_NU + i] = s;
         if (i < 3u) {
             out[SIX_NU + i] = nu_c_dot[i] + s;
         }
     }
-    let sf = sin_(x[3]);
-    let cf = cos_(x[3]);
-    let st = sin_(x[4]);
-    let ct = cos_(x[4]);
-    let sp = sin_(x[5]);
-    let cp = cos_(x[5]);
     let r = six_rzyx(sf, cf, st, ct, sp, cp);
     for (var i = 0u; i < 3u; i = i + 1u) {
         out[i] = r[i * 3u] * nu[0] + r[i * 3u + 1u] * nu[1] + r[i * 3u + 2u] * nu[2];
@@ -229,8 +345,14 @@ fn six_derivatives(p: SixDofGpu, x: array<f32, 15>, cmd: array<f32, 3>, v_c: arr
     out[3] = nu[3] + sf * tt * nu[4] + cf * tt * nu[5];
     out[4] = cf * nu[4] - sf * nu[5];
     out[5] = (sf * nu[4] + cf * nu[5]) / ct;
-    out[SIX_N_RPM] = six_actuator_rate(p.propeller.actuator, cmd[2], x[SIX_N_RPM]);
-    out[SIX_DELTA_R] = six_actuator_rate(p.rudder.actuator, cmd[0], x[SIX_DELTA_R]);
-    out[SIX_DELTA_S] = six_actuator_rate(p.stern_plane.actuator, cmd[1], x[SIX_DELTA_S]);
-    return out;
+    let pa = SIX_P.propeller.actuator;
+    let ra = SIX_P.rudder.actuator;
+    let sa = SIX_P.stern_plane.actuator;
+    out[SIX_N_RPM] = six_actuator_rate(pa.limit, pa.rate, pa.time_constant, cmd[2], x[SIX_N_RPM]);
+    out[SIX_DELTA_R] = six_actuator_rate(ra.limit, ra.rate, ra.time_constant, cmd[0], x[SIX_DELTA_R]);
+    out[SIX_DELTA_S] = six_actuator_rate(sa.limit, sa.rate, sa.time_constant, cmd[1], x[SIX_DELTA_S]);
+    var r6: SixDerivatives;
+    r6.d = out;
+    r6.act = f.act;
+    return r6;
 }

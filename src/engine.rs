@@ -28,8 +28,6 @@ pub struct Engine<'a> {
     primary: &'a dyn Backend,
     cpu: CpuBackend,
     on_cpu: bool,
-    /// Whether [`Engine::cpu_for_six_dof`] has said its line.
-    said_six_dof: bool,
     quiet: bool,
     interrupt: Arc<AtomicBool>,
     progress: indicatif::ProgressBar,
@@ -46,7 +44,6 @@ impl<'a> Engine<'a> {
             primary,
             cpu: CpuBackend::new(Precision::F64),
             on_cpu: false,
-            said_six_dof: false,
             quiet,
             interrupt: Arc::new(AtomicBool::new(false)),
             progress: indicatif::ProgressBar::hidden(),
@@ -108,19 +105,6 @@ impl<'a> Engine<'a> {
         self.progress.finish_and_clear();
     }
 
-    /// Says once that the 6-DOF plant's batches run on the CPU reference path (the kernels
-    /// integrate the 5-DOF plant only).
-    fn cpu_for_six_dof(&mut self) {
-        if !self.said_six_dof {
-            self.said_six_dof = true;
-            self.say(format!(
-                "{}: the 6-DOF plant runs on the CPU reference path (the GPU kernels integrate \
-                 the 5-DOF plant)",
-                self.primary.name()
-            ));
-        }
-    }
-
     fn say(&mut self, msg: String) {
         if !self.quiet {
             eprintln!("{msg}");
@@ -149,13 +133,9 @@ impl<'a> Engine<'a> {
     /// moves it to the CPU reference path as `evaluate` does.
     pub fn evaluate_groups(&mut self, groups: &[Group<'_>]) -> Result<Vec<BatchResult>> {
         let total: usize = groups.iter().map(|g| g.instances.len()).sum();
-        let six_dof = groups.iter().any(|g| g.setup.plant.six_dof().is_some());
-        if six_dof && self.primary.name() != "cpu" {
-            self.cpu_for_six_dof();
-        }
         let r = if self.primary.name() == "cpu" {
             self.primary.run_groups(groups)?
-        } else if self.on_cpu || six_dof {
+        } else if self.on_cpu {
             self.cpu.run_groups(groups)?
         } else {
             match self.primary.run_groups(groups) {
@@ -196,10 +176,6 @@ impl<'a> Engine<'a> {
         if self.primary.name() == "cpu" {
             // The CPU path is its own fallback (with its own threads and precision).
             return Ok(self.primary.run(setup, instances, traces)?);
-        }
-        if setup.plant.six_dof().is_some() {
-            self.cpu_for_six_dof();
-            return Ok(self.cpu.run(setup, instances, traces)?);
         }
         if self.on_cpu {
             return Ok(self.cpu.run(setup, instances, traces)?);

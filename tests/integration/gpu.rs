@@ -1833,8 +1833,8 @@ fn drawn_law_parameters_on_the_gpu_match_the_cpu() {
     assert_ne!(law_of(&a).params, law_of(&b).params);
     let p = shader::Params::FromSetup;
     assert_eq!(
-        shader::source_for_file(&law_of(&a), false, p),
-        shader::source_for_file(&law_of(&b), false, p)
+        shader::source_for_file(&law_of(&a), shader::PlantBuild::Linear, p),
+        shader::source_for_file(&law_of(&b), shader::PlantBuild::Linear, p)
     );
     let Some(g) = gpu() else { return };
     let c32 = cpu32();

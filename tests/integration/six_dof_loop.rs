@@ -251,3 +251,61 @@ fn mass_not_spd() -> String {
         .collect();
     format!("[{}]", rows.join(", "))
 }
+
+/// The GPU kernels built for the 6-DOF plant against the CPU path by `auvmc verify`'s rules, on
+/// the sampled loop at sea and the continuous loop, for LOS + PID:
+/// every status agrees with CPU f32, no metric fails, the peak roll is there and agrees; and a
+/// GPU trace carries the roll and actuator states as the CPU f32 trace does.
+#[test]
+fn the_gpu_six_dof_kernels_agree_with_the_cpu() {
+    let Some(g) = crate::gpu::gpu() else { return };
+    let sampled = parse(&variant(&[("horizon_s = 60.0", "horizon_s = 4.0")], 24));
+    let cont = parse(&continuous(&variant(
+        &[("horizon_s = 60.0", "horizon_s = 4.0")],
+        24,
+    )));
+    for s in [&sampled, &cont] {
+        let list = instances(s);
+        // LOS + PID alone: each law family's 6-DOF module takes lavapipe some 20 s to build
+        // (`auvmc verify studies/remus100_6dof.toml` runs the paper's controller too).
+        let c = s.controller_index("los_pid").unwrap();
+        let setups = vec![(s.controllers[c].name.clone(), s.setup(c))];
+        let report = auvmc::verify::verify(&setups, &list, g).unwrap();
+        eprintln!("{report}");
+        assert!(report.passed(), "{report}");
+        for c in &report.controllers {
+            assert_eq!(c.vs_f32.status_agree, list.len(), "{}", c.controller);
+        }
+        let setup = s.setup(c);
+        let gpu = g.run(&setup, &list, &[]).unwrap().outcomes;
+        let cpu = CpuBackend::new(Precision::F32)
+            .run(&setup, &list, &[])
+            .unwrap()
+            .outcomes;
+        for (a, b) in gpu.iter().zip(&cpu) {
+            let (ra, rb) = (a.peak_roll_rad.unwrap(), b.peak_roll_rad.unwrap());
+            assert!((ra - rb).abs() <= 1e-4 + 1e-3 * rb.abs(), "{ra} {rb}");
+        }
+        let req = [auvmc::backend::TraceRequest {
+            index: 1,
+            every_steps: 50,
+        }];
+        let tg = &g.run(&setup, &list, &req).unwrap().traces[0].1;
+        let tc = &CpuBackend::new(Precision::F32)
+            .run(&setup, &list, &req)
+            .unwrap()
+            .traces[0]
+            .1;
+        assert_eq!(tg.len(), tc.len());
+        let last = (tg.last().unwrap(), tc.last().unwrap());
+        for c in state::N_PAPER..state::N {
+            let (x, y) = (last.0.state[c], last.1.state[c]);
+            assert!(
+                (x - y).abs() <= 1e-3 * (1.0 + y.abs()),
+                "{}: gpu {x} cpu {y}",
+                state::NAMES[c]
+            );
+        }
+        assert!(last.1.state[state::RPM] > 100.0, "the propeller turns");
+    }
+}

@@ -35,9 +35,13 @@ pub const LAW_LOS_PID: u32 = 2;
 /// invocation's loops (see `step_chunk` in `shaders/sim.wgsl`). Read from the buffer so that no
 /// compiler can fold the loop away.
 pub const LOOP_CHECK: u32 = 2;
-/// Floats per trace row: t, state, tau, errors, beta, reference, disturbance, tau_cmd,
-/// errors_measured, current.
-pub const TRACE_ROW: usize = 1 + state::N_PAPER + 3 + 3 + 3 + 3 + DISTURBANCE_CHANNELS + 3 + 3 + 3;
+/// Floats per trace row: t, state (the 5-DOF plant's and the controller's, `N_PAPER`), tau,
+/// errors, beta, reference, disturbance, tau_cmd, errors_measured, current, then the 6-DOF
+/// plant's states (`state::PHI ..`, 0 for the 5-DOF plant).
+pub const TRACE_ROW: usize = TRACE_ROW_PAPER + state::N - state::N_PAPER;
+/// Where the 6-DOF plant's states start in a trace row.
+pub const TRACE_ROW_PAPER: usize =
+    1 + state::N_PAPER + 3 + 3 + 3 + 3 + DISTURBANCE_CHANNELS + 3 + 3 + 3;
 
 /// One field of a shared struct, as [`gpu_structs!`] records it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -222,166 +226,6 @@ gpu_structs! {
         pub gm_tau: f32,
     }
 
-    /// What every instance of a batch shares (`Setup<f32>`), plus the batch's dispatch parameters.
-    pub struct SetupGpu {
-        pub reference: [SignalGpu; 3],
-        pub funnels: [FunnelGpu; 3],
-        /// `Controller::effective_gains` of (rho, theta, psi).
-        pub gains: [GainsGpu; 3],
-        pub rbf: RbfGpu,
-        pub nominal: VehicleGpu,
-        pub limits: LimitsGpu,
-        pub open_loop_tau: [f32; 3],
-        pub dt: f32,
-        pub steps: u32,
-        pub seed_lo: u32,
-        pub seed_hi: u32,
-        /// `Convention::sign`: +1 (paper) or -1 (mirrored).
-        pub sign: f32,
-        /// `LAW_PATTERN` or `LAW_OPEN_LOOP`.
-        pub law: u32,
-        /// `Barrier::code`: `BARRIER_TAN`, `BARRIER_LOG` or `BARRIER_QUADRATIC`.
-        pub barrier: u32,
-        pub finite_time: u32,
-        pub mlp: u32,
-        pub nominal_compensation: u32,
-        pub exact_e1: u32,
-        /// `Controller::has_barrier`.
-        pub has_barrier: u32,
-        /// Instances in this batch.
-        pub n_instances: u32,
-        /// Rows per trace slot.
-        pub trace_cap: u32,
-        /// Steps of the next `step_chunk` dispatch (rewritten by the host before each).
-        pub chunk_steps: u32,
-        /// Iterations of the loop-budget check of `step_chunk`: `LOOP_CHECK` (2).
-        pub loop_check: u32,
-        /// `Controller::rho_standoff_m` (the Pattern law's `rho_d`).
-        pub rho_standoff_m: f32,
-        /// `Schedule::sample_steps` (0: continuous controller, `step_chunk`; else
-        /// `step_chunk_sampled`).
-        pub sample_steps: u32,
-        /// `Schedule::delay_samples` (at most `MAX_DELAY_SAMPLES`).
-        pub delay_samples: u32,
-        /// `Schedule::sensor_steps` per sensor group (0: the truth).
-        pub sensor_steps: [u32; 6],
-        /// `Schedule::sensors()`.
-        pub sensors: u32,
-        /// `Schedule::actuators`.
-        pub actuators: u32,
-        /// `Schedule::current`.
-        pub current: u32,
-        /// The `los_pid` law's parameters (read only by the module built for it,
-        /// `shader::source_for(LAW_LOS_PID, _)`).
-        pub los_pid: LosPidGpu,
-        /// The first instance of this setup in the batch's instance list (a batch of several
-        /// setups lays their instances out one setup after the other).
-        pub first_instance: u32,
-        /// Workgroups per setup, the same in every setup of a batch (setup `s` runs on the
-        /// workgroups `s * groups_per_setup ..`; read from the first).
-        pub groups_per_setup: u32,
-        /// A law file's parameter values (`LawRef::params`, 0 past them), read by a module built
-        /// with `shader::Params::FromSetup`; a parameter drawn per instance reads
-        /// `InstanceGpu::law_draw` instead (`shader::law_file_part`).
-        pub law_par: [f32; MAX_PARAMS],
-    }
-
-    /// `SeaParams` of src/sea/mod.rs, field by field from `sea_fields!`.
-    pub struct SeaGpu {
-        $(#[doc = $sdoc] pub $sf: f32,)*
-    }
-
-    /// What varies per instance (`Instance<f32>`), plus where its trace goes.
-    pub struct InstanceGpu {
-        pub sample: u32,
-        /// Trace slot, or `NONE_U32` for an untraced instance.
-        pub trace_slot: u32,
-        /// A trace row every `trace_every` steps (and at the last and the stop step point).
-        pub trace_every: u32,
-        pub vehicle: VehicleGpu,
-        pub eta0: [f32; 5],
-        pub nu0: [f32; 5],
-        pub disturbance: [DisturbanceChannelGpu; DISTURBANCE_CHANNELS],
-        /// The loop at sea's parameters.
-        pub sea: SeaGpu,
-        /// `Instance::law_draw`: the law parameters this instance draws, by draw slot.
-        pub law_draw: [f32; MAX_LAW_DRAWS],
-    }
-
-    /// The integration state of one instance between dispatches (stays on the device).
-    pub struct StateGpu {
-        pub x: [f32; state::N_PAPER],
-        /// `GaussMarkov`: current values, `a = exp(-dt/T)`, `b = sigma sqrt(1 - a^2)`.
-        pub gm: [f32; DISTURBANCE_CHANNELS],
-        pub gm_a: [f32; DISTURBANCE_CHANNELS],
-        pub gm_b: [f32; DISTURBANCE_CHANNELS],
-        /// Current step index.
-        pub k: u32,
-        /// `Water`: speed and direction variations at the current step, `a`, `b` of each.
-        pub water_dev: [f32; 2],
-        pub water_a: [f32; 2],
-        pub water_b: [f32; 2],
-        /// `Track::current` at the current step (`Water::velocity`, zero without `[current]`),
-        /// kept here and read where used.
-        pub vc: [f32; 3],
-        /// `Sensors` (sampled loop): the held measurements, the biases, the velocity scale.
-        pub meas: [f32; 10],
-        pub bias: [f32; 10],
-        pub vel_scale: f32,
-        /// `Actuators` (sampled loop): the delay line (`MAX_DELAY_SAMPLES` commands of 3,
-        /// oldest first) and how many it holds.
-        pub line: [f32; 12],
-        pub queued: u32,
-        /// The lag's target and its output at the current step point: deflections
-        /// (`actuator::deflection`; what the plant receives is `actuators_moment` of the output).
-        pub lag_target: [f32; 3],
-        pub deflection: [f32; 3],
-        /// `exp(-dt/T)` and `exp(-dt/(2T))` per input (0 without a lag).
-        pub decay_full: [f32; 3],
-        pub decay_half: [f32; 3],
-        /// `Actuators::saturated`: bit `j` set where actuator `j` saturated the command it
-        /// received at the last sample.
-        pub sat_bits: u32,
-        /// The controller's last command and measured errors, held between samples.
-        pub cmd: [f32; 3],
-        pub z_meas: [f32; 3],
-    }
-
-    /// The outcome of one instance as the shader leaves it (read back): how it ended and the
-    /// `Accumulator<f32>`, updated in place at every step point.
-    pub struct OutcomeGpu {
-        /// `Status::code`, or `NONE_U32` while the run goes on.
-        pub status: u32,
-        /// The breach mask (BarrierBreached) or `DivergeCause::code` (Diverged); 0 otherwise.
-        pub detail: u32,
-        /// Step of the event, or `NONE_U32` (no event: the run reached the horizon).
-        pub event_k: u32,
-        /// Fraction of dt of the event inside its step (0, 0.5 or 1).
-        pub event_frac: f32,
-        /// Step reached.
-        pub k_end: u32,
-        /// Trace rows written.
-        pub trace_len: u32,
-        pub peak_ratio: [f32; 3],
-        pub first_violation: [u32; 3],
-        pub outside_steps: [u32; 3],
-        pub last_outside_band: [u32; 3],
-        pub iae: [f32; 3],
-        pub tau_peak: [f32; 3],
-        pub tau_sq: [f32; 3],
-        pub min_rho: f32,
-        pub cmd_peak: [f32; 3],
-        pub sat_steps: [u32; 3],
-        /// `Accumulator::pending`: the step's `|z| dt` and `tau^2 dt`, and its bits (`j`:
-        /// outside funnel `j`, `3 + j`: input `j` saturated), added at the step's end
-        /// (`acc_commit`).
-        pub pend_iae: [f32; 3],
-        pub pend_tau_sq: [f32; 3],
-        pub pend_bits: u32,
-        /// `Accumulator::limit_peak`: position, pitch, speed, rate over their limits.
-        pub limit_peak: [f32; 4],
-    }
-
     /// `Actuator` of src/model/six_dof.rs.
     pub struct ActuatorGpu {
         pub limit: f32,
@@ -449,6 +293,179 @@ gpu_structs! {
         pub current_tilt: f32,
     }
 
+    /// What every instance of a batch shares (`Setup<f32>`), plus the batch's dispatch parameters.
+    pub struct SetupGpu {
+        pub reference: [SignalGpu; 3],
+        pub funnels: [FunnelGpu; 3],
+        /// `Controller::effective_gains` of (rho, theta, psi).
+        pub gains: [GainsGpu; 3],
+        pub rbf: RbfGpu,
+        pub nominal: VehicleGpu,
+        pub limits: LimitsGpu,
+        pub open_loop_tau: [f32; 3],
+        pub dt: f32,
+        pub steps: u32,
+        pub seed_lo: u32,
+        pub seed_hi: u32,
+        /// `Convention::sign`: +1 (paper) or -1 (mirrored).
+        pub sign: f32,
+        /// `LAW_PATTERN` or `LAW_OPEN_LOOP`.
+        pub law: u32,
+        /// `Barrier::code`: `BARRIER_TAN`, `BARRIER_LOG` or `BARRIER_QUADRATIC`.
+        pub barrier: u32,
+        pub finite_time: u32,
+        pub mlp: u32,
+        pub nominal_compensation: u32,
+        pub exact_e1: u32,
+        /// `Controller::has_barrier`.
+        pub has_barrier: u32,
+        /// Instances in this batch.
+        pub n_instances: u32,
+        /// Rows per trace slot.
+        pub trace_cap: u32,
+        /// Steps of the next `step_chunk` dispatch (rewritten by the host before each).
+        pub chunk_steps: u32,
+        /// Iterations of the loop-budget check of `step_chunk`: `LOOP_CHECK` (2).
+        pub loop_check: u32,
+        /// `Controller::rho_standoff_m` (the Pattern law's `rho_d`).
+        pub rho_standoff_m: f32,
+        /// `Schedule::sample_steps` (0: continuous controller, `step_chunk`; else
+        /// `step_chunk_sampled`).
+        pub sample_steps: u32,
+        /// `Schedule::delay_samples` (at most `MAX_DELAY_SAMPLES`).
+        pub delay_samples: u32,
+        /// `Schedule::sensor_steps` per sensor group (0: the truth).
+        pub sensor_steps: [u32; 6],
+        /// `Schedule::sensors()`.
+        pub sensors: u32,
+        /// `Schedule::actuators`.
+        pub actuators: u32,
+        /// `Schedule::current`.
+        pub current: u32,
+        /// The `los_pid` law's parameters (read only by the module built for it,
+        /// `shader::source_for(LAW_LOS_PID, _)`).
+        pub los_pid: LosPidGpu,
+        /// The first instance of this setup in the batch's instance list (a batch of several
+        /// setups lays their instances out one setup after the other).
+        pub first_instance: u32,
+        /// Workgroups per setup, the same in every setup of a batch (setup `s` runs on the
+        /// workgroups `s * groups_per_setup ..`; read from the first).
+        pub groups_per_setup: u32,
+        /// A law file's parameter values (`LawRef::params`, 0 past them), read by a module built
+        /// with `shader::Params::FromSetup`; a parameter drawn per instance reads
+        /// `InstanceGpu::law_draw` instead (`shader::law_file_part`).
+        pub law_par: [f32; MAX_PARAMS],
+        /// The 6-DOF plant (read only by a module built for it, `shader::source_for`'s
+        /// `six_dof`; zero for the 5-DOF plant).
+        pub six_dof: SixDofGpu,
+        /// `Limits::max_abs_roll_rad` (the 6-DOF plant).
+        pub max_abs_roll_rad: f32,
+        /// 1 for the 6-DOF plant (`Plant::SixDof`), 0 for the 5-DOF plant.
+        pub six_dof_plant: u32,
+    }
+
+    /// `SeaParams` of src/sea/mod.rs, field by field from `sea_fields!`.
+    pub struct SeaGpu {
+        $(#[doc = $sdoc] pub $sf: f32,)*
+    }
+
+    /// What varies per instance (`Instance<f32>`), plus where its trace goes.
+    pub struct InstanceGpu {
+        pub sample: u32,
+        /// Trace slot, or `NONE_U32` for an untraced instance.
+        pub trace_slot: u32,
+        /// A trace row every `trace_every` steps (and at the last and the stop step point).
+        pub trace_every: u32,
+        pub vehicle: VehicleGpu,
+        pub eta0: [f32; 5],
+        pub nu0: [f32; 5],
+        pub disturbance: [DisturbanceChannelGpu; DISTURBANCE_CHANNELS],
+        /// The loop at sea's parameters.
+        pub sea: SeaGpu,
+        /// `Instance::law_draw`: the law parameters this instance draws, by draw slot.
+        pub law_draw: [f32; MAX_LAW_DRAWS],
+    }
+
+    /// The integration state of one instance between dispatches (stays on the device).
+    pub struct StateGpu {
+        pub x: [f32; state::N_PAPER],
+        /// `GaussMarkov`: current values, `a = exp(-dt/T)`, `b = sigma sqrt(1 - a^2)`.
+        pub gm: [f32; DISTURBANCE_CHANNELS],
+        pub gm_a: [f32; DISTURBANCE_CHANNELS],
+        pub gm_b: [f32; DISTURBANCE_CHANNELS],
+        /// Current step index.
+        pub k: u32,
+        /// `Water`: speed and direction variations at the current step, `a`, `b` of each.
+        pub water_dev: [f32; 2],
+        pub water_a: [f32; 2],
+        pub water_b: [f32; 2],
+        /// `Track::current` at the current step (`Water::velocity`, zero without `[current]`),
+        /// kept here and read where used.
+        pub vc: [f32; 3],
+        /// `Sensors` (sampled loop): the held measurements, the biases, the velocity scale.
+        pub meas: [f32; 10],
+        pub bias: [f32; 10],
+        pub vel_scale: f32,
+        /// `Actuators` (sampled loop): the delay line (`MAX_DELAY_SAMPLES` commands of 3,
+        /// oldest first) and how many it holds.
+        pub line: [f32; 12],
+        pub queued: u32,
+        /// The lag's target and its output at the current step point: deflections
+        /// (`actuator::deflection`; what the plant receives is `actuators_moment` of the output).
+        pub lag_target: [f32; 3],
+        pub deflection: [f32; 3],
+        /// `exp(-dt/T)` and `exp(-dt/(2T))` per input (0 without a lag).
+        pub decay_full: [f32; 3],
+        pub decay_half: [f32; 3],
+        /// `Actuators::saturated`: bit `j` set where actuator `j` saturated the command it
+        /// received at the last sample.
+        pub sat_bits: u32,
+        /// The controller's last command and measured errors, held between samples.
+        pub cmd: [f32; 3],
+        pub z_meas: [f32; 3],
+        /// The 6-DOF plant's states past `x` (`state::PHI ..`; unused by the 5-DOF plant; last,
+        /// so that the other fields keep their offsets: moving them costs `sim_los_pid` 8 VGPRs
+        /// on navi21).
+        pub x6: [f32; 5],
+    }
+
+    /// The outcome of one instance as the shader leaves it (read back): how it ended and the
+    /// `Accumulator<f32>`, updated in place at every step point.
+    pub struct OutcomeGpu {
+        /// `Status::code`, or `NONE_U32` while the run goes on.
+        pub status: u32,
+        /// The breach mask (BarrierBreached) or `DivergeCause::code` (Diverged); 0 otherwise.
+        pub detail: u32,
+        /// Step of the event, or `NONE_U32` (no event: the run reached the horizon).
+        pub event_k: u32,
+        /// Fraction of dt of the event inside its step (0, 0.5 or 1).
+        pub event_frac: f32,
+        /// Step reached.
+        pub k_end: u32,
+        /// Trace rows written.
+        pub trace_len: u32,
+        pub peak_ratio: [f32; 3],
+        pub first_violation: [u32; 3],
+        pub outside_steps: [u32; 3],
+        pub last_outside_band: [u32; 3],
+        pub iae: [f32; 3],
+        pub tau_peak: [f32; 3],
+        pub tau_sq: [f32; 3],
+        pub min_rho: f32,
+        pub cmd_peak: [f32; 3],
+        pub sat_steps: [u32; 3],
+        /// `Accumulator::pending`: the step's `|z| dt` and `tau^2 dt`, and its bits (`j`:
+        /// outside funnel `j`, `3 + j`: input `j` saturated), added at the step's end
+        /// (`acc_commit`).
+        pub pend_iae: [f32; 3],
+        pub pend_tau_sq: [f32; 3],
+        pub pend_bits: u32,
+        /// `Accumulator::limit_peak`: position, pitch, speed, rate over their limits.
+        pub limit_peak: [f32; 4],
+        /// `Accumulator::roll_peak` (the 6-DOF plant).
+        pub roll_peak: f32,
+    }
+
     /// The control words of a batch, cleared before each `step_chunk`.
     pub struct ControlGpu {
         /// Instances still running after the dispatch.
@@ -462,14 +479,14 @@ gpu_structs! {
 crate::sea_fields!(shared_structs);
 
 /// The WGSL spelling of a Rust field type of [`STRUCTS`]: scalars as they are, `[T; N]` as
-/// `array<T, N>` with `N` the header constant of the Rust one (`state::N_PAPER` is `STATE_N`,
+/// `array<T, N>` with `N` the header constant of the Rust one (`state::N_PAPER` is `STATE_N_PAPER`,
 /// `DISTURBANCE_CHANNELS` is `DIST_CHANNELS`). `None` for a type the shaders cannot share.
 pub fn wgsl_type(rust: &str) -> Option<String> {
     let t: String = rust.chars().filter(|c| !c.is_whitespace()).collect();
     if let Some(inner) = t.strip_prefix('[').and_then(|r| r.strip_suffix(']')) {
         let (elem, len) = inner.rsplit_once(';')?;
         let len = match len {
-            "state::N_PAPER" => "STATE_N".to_string(),
+            "state::N_PAPER" => "STATE_N_PAPER".to_string(),
             "DISTURBANCE_CHANNELS" => "DIST_CHANNELS".to_string(),
             "MAX_SINES" | "MAX_RBF_LEVELS" => len.to_string(),
             "MAX_PARAMS" => MAX_PARAMS.to_string(),
@@ -696,6 +713,12 @@ impl SetupGpu {
                 Law::File(l) => std::array::from_fn(|k| l.param::<f32>(k)),
                 _ => [0.0; MAX_PARAMS],
             },
+            six_dof: setup
+                .plant
+                .six_dof()
+                .map_or_else(SixDofGpu::zeroed, SixDofGpu::from_params),
+            max_abs_roll_rad: s.limits.max_abs_roll_rad,
+            six_dof_plant: b(setup.plant.six_dof().is_some()),
         }
     }
 }
@@ -823,8 +846,7 @@ impl OutcomeGpu {
             // A step still pending when the run ended is not integrated (`pend_*`).
             pending: Pending::none(),
             limit_peak: self.limit_peak,
-            // The kernels integrate the 5-DOF plant, which does not roll.
-            roll_peak: 0.0,
+            roll_peak: self.roll_peak,
         }
     }
 
@@ -849,9 +871,13 @@ impl OutcomeGpu {
         let end = self.end()?;
         let dt = setup.dt as f64;
         let event = opt(self.event_k).map(|k| (k as f64 + self.event_frac as f64) * dt);
-        Ok(self
+        let mut o = self
             .accumulator()
-            .finish(end, event, self.k_end, setup.steps, dt))
+            .finish(end, event, self.k_end, setup.steps, dt);
+        if setup.six_dof_plant != 0 {
+            o.peak_roll_rad = Some(self.roll_peak as f64);
+        }
+        Ok(o)
     }
 }
 
@@ -861,12 +887,11 @@ pub fn trace_row(r: &[f32]) -> TraceRow {
     let s = 1 + state::N_PAPER;
     TraceRow {
         t: r[0] as f64,
-        // The kernels run the 5-DOF plant: its state is the first `N_PAPER` entries.
         state: std::array::from_fn(|i| {
             if i < state::N_PAPER {
                 r[1 + i] as f64
             } else {
-                0.0
+                r[TRACE_ROW_PAPER + i - state::N_PAPER] as f64
             }
         }),
         tau: w(s, 3).try_into().unwrap(),
@@ -894,7 +919,7 @@ mod tests {
         );
         assert_eq!(
             wgsl_type("[f32; state :: N_PAPER]").as_deref(),
-            Some("array<f32, STATE_N>")
+            Some("array<f32, STATE_N_PAPER>")
         );
         assert_eq!(
             wgsl_type("[DisturbanceChannelGpu; DISTURBANCE_CHANNELS]").as_deref(),
@@ -923,7 +948,8 @@ mod tests {
         assert_eq!(std::mem::align_of::<SetupGpu>(), 4);
         assert_eq!(std::mem::align_of::<InstanceGpu>(), 4);
         assert_eq!(std::mem::align_of::<OutcomeGpu>(), 4);
-        assert_eq!(TRACE_ROW, 46);
+        assert_eq!(TRACE_ROW_PAPER, 46);
+        assert_eq!(TRACE_ROW, 51);
     }
 
     #[test]

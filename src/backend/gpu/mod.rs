@@ -25,6 +25,7 @@ use self::layout::{
     trace_row, ControlGpu, InstanceGpu, OutcomeGpu, SetupGpu, StateGpu, LAW_LOS_PID, LAW_PATTERN,
     TRACE_ROW,
 };
+use self::shader::PlantBuild;
 use crate::backend::cpu::{CpuBackend, Precision};
 use crate::backend::{Backend, BackendError, BatchResult, Group, TraceRequest};
 use crate::sim::{Instance, Setup};
@@ -47,12 +48,14 @@ pub const FIRST_STEPS_PER_DISPATCH: u32 = 16;
 /// traces apart).
 pub const BATCH_MEMORY_BYTES: u64 = 256 << 20;
 
-/// The modules besides the one built at start (the pattern law without lift), as
-/// `(LAW_BUILD, LIFT_BUILD)` of `shader::source_for`, in the order of `GpuBackend::variants`.
-const VARIANTS: [(u32, bool); 3] = [
-    (LAW_PATTERN, true),
-    (LAW_LOS_PID, false),
-    (LAW_LOS_PID, true),
+/// The modules besides the one built at start (the pattern law without lift), as the law family
+/// and the plant of `shader::source_for`, in the order of `GpuBackend::variants`.
+const VARIANTS: [(u32, PlantBuild); 5] = [
+    (LAW_PATTERN, PlantBuild::Lift),
+    (LAW_LOS_PID, PlantBuild::Linear),
+    (LAW_LOS_PID, PlantBuild::Lift),
+    (LAW_PATTERN, PlantBuild::SixDof),
+    (LAW_LOS_PID, PlantBuild::SixDof),
 ];
 
 /// How a batch is cut into dispatches.
@@ -116,7 +119,7 @@ struct Part<'a> {
 struct ModuleKey {
     family: u32,
     file: Option<(*const crate::law::Compiled, [u8; crate::law::MAX_PARAMS])>,
-    lift: bool,
+    plant: PlantBuild,
     sampled: bool,
 }
 
@@ -129,7 +132,10 @@ impl ModuleKey {
                 crate::control::Law::File(l) => Some((l.compiled as *const _, l.drawn)),
                 _ => None,
             },
-            lift: instances.iter().any(|i| i.vehicle.has_lift()),
+            plant: PlantBuild::of(
+                packed.six_dof_plant != 0,
+                instances.iter().any(|i| i.vehicle.has_lift()),
+            ),
             sampled: packed.sample_steps > 0,
         }
     }
@@ -143,7 +149,7 @@ struct LawModule {
     /// Interned: one per law text, compared by address.
     law: &'static crate::law::Compiled,
     drawn: [u8; crate::law::MAX_PARAMS],
-    lift: bool,
+    plant: PlantBuild,
     params: shader::Params,
     baked: Vec<u64>,
 }
@@ -152,18 +158,18 @@ impl PartialEq for LawModule {
     fn eq(&self, o: &Self) -> bool {
         std::ptr::eq(self.law, o.law)
             && self.drawn == o.drawn
-            && self.lift == o.lift
+            && self.plant == o.plant
             && self.params == o.params
             && self.baked == o.baked
     }
 }
 
 impl LawModule {
-    fn of(law: &crate::law::LawRef, lift: bool, params: shader::Params) -> Self {
+    fn of(law: &crate::law::LawRef, plant: PlantBuild, params: shader::Params) -> Self {
         LawModule {
             law: law.compiled,
             drawn: law.drawn,
-            lift,
+            plant,
             params,
             baked: match params {
                 shader::Params::Baked => law.params.iter().map(|p| p.to_bits()).collect(),
@@ -184,7 +190,7 @@ pub struct GpuBackend {
     step_sampled: wgpu::ComputePipeline,
     /// `init`, `step_chunk`, `step_chunk_sampled` of the other modules (`shader::source_for`),
     /// each compiled when a batch first needs it: [`VARIANTS`] in order.
-    variants: [OnceLock<Result<[wgpu::ComputePipeline; 3], String>>; 3],
+    variants: [OnceLock<Result<[wgpu::ComputePipeline; 3], String>>; 5],
     probe: OnceLock<Result<Probe, String>>,
     /// `init`, `step_chunk`, `step_chunk_sampled` of each law-file module built so far
     /// (`shader::source_for_file`), by what it is built from.
@@ -550,16 +556,19 @@ impl GpuBackend {
         let d = &self.gpu.device;
         let q = &self.gpu.queue;
         let n: usize = parts.iter().map(|p| p.instances.len()).sum();
-        let lift = parts
-            .iter()
-            .any(|p| p.instances.iter().any(|i| i.vehicle.has_lift()));
+        let plant = PlantBuild::of(
+            parts[0].setup.six_dof_plant != 0,
+            parts
+                .iter()
+                .any(|p| p.instances.iter().any(|i| i.vehicle.has_lift())),
+        );
         let file_kernels = match &file {
-            Some((l, p)) => Some(self.file_kernels(l, lift, *p)?),
+            Some((l, p)) => Some(self.file_kernels(l, plant, *p)?),
             None => None,
         };
         let kernels = match &file_kernels {
             Some(k) => [&k[0], &k[1], &k[2]],
-            None => self.kernels(parts[0].setup.law, lift)?,
+            None => self.kernels(parts[0].setup.law, plant)?,
         };
         let mut slots = Vec::new();
         let mut packed: Vec<InstanceGpu> = Vec::with_capacity(n);
@@ -818,9 +827,13 @@ impl GpuBackend {
     /// `init`, `step_chunk`, `step_chunk_sampled` for a setup of law `law` (`SetupGpu::law`) whose
     /// plant has the lift terms or not (`lift`): the module of the law's family
     /// ([`shader::family`]), built at its first use.
-    fn kernels(&self, law: u32, lift: bool) -> Result<[&wgpu::ComputePipeline; 3], BackendError> {
+    fn kernels(
+        &self,
+        law: u32,
+        plant: PlantBuild,
+    ) -> Result<[&wgpu::ComputePipeline; 3], BackendError> {
         let law = shader::family(law);
-        let Some(v) = VARIANTS.iter().position(|&b| b == (law, lift)) else {
+        let Some(v) = VARIANTS.iter().position(|&b| b == (law, plant)) else {
             return Ok([&self.init, &self.step, &self.step_sampled]);
         };
         let d = &self.gpu.device;
@@ -829,10 +842,10 @@ impl GpuBackend {
                 Ok(module_pipelines(
                     d,
                     shader::runtime_checks(self.gpu.info.device_type),
-                    &format!("auvmc sim law {law} lift {lift}"),
+                    &format!("auvmc sim law {law} plant {plant:?}"),
                     self.patch.map_or_else(
-                        || shader::source_for(law, lift),
-                        |p| p(shader::source_for(law, lift)),
+                        || shader::source_for(law, plant),
+                        |p| p(shader::source_for(law, plant)),
                     ),
                     &self.layout,
                     ["init", "step_chunk", "step_chunk_sampled"],
@@ -851,21 +864,21 @@ impl GpuBackend {
     fn file_kernels(
         &self,
         law: &crate::law::LawRef,
-        lift: bool,
+        plant: PlantBuild,
         params: shader::Params,
     ) -> Result<Arc<[wgpu::ComputePipeline; 3]>, BackendError> {
-        let key = LawModule::of(law, lift, params);
+        let key = LawModule::of(law, plant, params);
         let mut cache = self.law_kernels.lock().unwrap_or_else(|e| e.into_inner());
         if let Some((_, k)) = cache.iter().find(|(m, _)| *m == key) {
             return Ok(k.clone());
         }
-        let src = shader::source_for_file(law, lift, params);
+        let src = shader::source_for_file(law, plant, params);
         let d = &self.gpu.device;
         let k = scoped(d, || {
             Ok(module_pipelines(
                 d,
                 shader::runtime_checks(self.gpu.info.device_type),
-                &format!("auvmc sim law file {} lift {lift}", law.compiled.file),
+                &format!("auvmc sim law file {} plant {plant:?}", law.compiled.file),
                 src.clone(),
                 &self.layout,
                 ["init", "step_chunk", "step_chunk_sampled"],
@@ -1060,18 +1073,6 @@ impl GpuBackend {
     }
 }
 
-/// The kernels integrate the 5-DOF plant only: a 6-DOF setup is refused (the engine runs it on
-/// the CPU reference path, `Engine::cpu_for_six_dof`).
-fn refuse_six_dof(setup: &Setup<f64>) -> Result<(), BackendError> {
-    match setup.plant.six_dof() {
-        Some(_) => Err(BackendError::Gpu(
-            "the GPU kernels integrate the 5-DOF plant only; run the 6-DOF plant with --backend cpu"
-                .into(),
-        )),
-        None => Ok(()),
-    }
-}
-
 impl Backend for GpuBackend {
     fn name(&self) -> &'static str {
         "gpu"
@@ -1089,7 +1090,6 @@ impl Backend for GpuBackend {
     ) -> Result<BatchResult, BackendError> {
         let _guard = self.lock.lock().unwrap_or_else(|e| e.into_inner());
         self.gpu.faults.check()?;
-        refuse_six_dof(setup)?;
         let mut out = BatchResult::default();
         if instances.is_empty() {
             return Ok(out);
@@ -1126,9 +1126,6 @@ impl Backend for GpuBackend {
     /// fits [`GpuBackend::max_batch`] (counting each group's workgroups whole); a group too large
     /// for a batch of its own runs as [`Backend::run`] cuts it.
     fn run_groups(&self, groups: &[Group<'_>]) -> Result<Vec<BatchResult>, BackendError> {
-        for g in groups {
-            refuse_six_dof(g.setup)?;
-        }
         let max_batch = self.max_batch();
         let wg = shader::WORKGROUP_SIZE as usize;
         let mut out: Vec<BatchResult> = groups.iter().map(|_| BatchResult::default()).collect();

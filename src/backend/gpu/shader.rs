@@ -3,7 +3,9 @@
 //! of the structs shared with the host, from [`super::layout::STRUCTS`]) followed by the parts under
 //! `shaders/`, in dependency order.
 
-use super::layout::{LAW_FILE, LAW_LOS_PID, LAW_OPEN_LOOP, LAW_PATTERN, NONE_U32, TRACE_ROW};
+use super::layout::{
+    LAW_FILE, LAW_LOS_PID, LAW_OPEN_LOOP, LAW_PATTERN, NONE_U32, TRACE_ROW, TRACE_ROW_PAPER,
+};
 use crate::control::{Barrier, MAX_RBF_LEVELS};
 use crate::model::disturbance::DISTURBANCE_CHANNELS;
 use crate::model::MAX_SINES;
@@ -63,7 +65,7 @@ pub fn header() -> String {
     u("STATE_ALPHA_C", state::ALPHA_C as u32);
     u("STATE_LAMBDA", state::LAMBDA as u32);
     u("STATE_H_HAT", state::H_HAT as u32);
-    u("STATE_N", state::N_PAPER as u32);
+    u("STATE_N_PAPER", state::N_PAPER as u32);
     u("MAX_SINES", MAX_SINES as u32);
     u("MAX_RBF_LEVELS", MAX_RBF_LEVELS as u32);
     u("DIST_CHANNELS", DISTURBANCE_CHANNELS as u32);
@@ -92,6 +94,7 @@ pub fn header() -> String {
     u("WORKGROUP_SIZE", WORKGROUP_SIZE);
     u("NONE_U32", NONE_U32);
     u("TRACE_ROW", TRACE_ROW as u32);
+    u("TRACE_ROW_PAPER", TRACE_ROW_PAPER as u32);
     let groups: Vec<String> = SENSOR_GROUP_OF.iter().map(|g| format!("{g}u")).collect();
     let _ = writeln!(
         h,
@@ -115,24 +118,130 @@ pub fn header() -> String {
     h
 }
 
-fn assemble(parts: &[(&str, &str)], law_build: u32, lift: bool) -> String {
+/// The plant a simulator module is built for: the 5-DOF plant without or with its lift terms
+/// (`Vehicle::has_lift`), or the 6-DOF plant (`Plant::SixDof`). A module holds one plant, so that
+/// its registers are allocated for it alone.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlantBuild {
+    Linear,
+    Lift,
+    SixDof,
+}
+
+impl PlantBuild {
+    /// The build of a batch: the 6-DOF plant, or the 5-DOF plant with lift where any instance
+    /// has it.
+    pub fn of(six_dof: bool, lift: bool) -> Self {
+        match (six_dof, lift) {
+            (true, _) => PlantBuild::SixDof,
+            (false, true) => PlantBuild::Lift,
+            (false, false) => PlantBuild::Linear,
+        }
+    }
+
+    fn lift(self) -> bool {
+        self == PlantBuild::Lift
+    }
+
+    fn six_dof(self) -> bool {
+        self == PlantBuild::SixDof
+    }
+}
+
+fn assemble(parts: &[(&str, &str)], law_build: u32, plant: PlantBuild) -> String {
     let mut s = header();
+    let six = plant.six_dof();
     let _ = writeln!(
         s,
-        "\n// The law family this module is built for, and whether its plant has the lift terms\n\
-         // (`source_for`).\nconst LAW_BUILD: u32 = {law_build}u;\nconst LIFT_BUILD: bool = {lift};"
+        "\n// The law family this module is built for, whether its plant has the lift terms, and\n\
+         // whether it is the 6-DOF plant, whose augmented state is longer (`source_for`).\n\
+         const LAW_BUILD: u32 = {law_build}u;\nconst LIFT_BUILD: bool = {};\n\
+         const SIX_DOF_BUILD: bool = {six};\nconst STATE_N: u32 = {}u;",
+        plant.lift(),
+        if six { state::N } else { state::N_PAPER },
     );
+    if six {
+        let mut u = |name: &str, v: usize| {
+            let _ = writeln!(s, "const {name}: u32 = {v}u;");
+        };
+        u("STATE_PHI", state::PHI);
+        u("STATE_P", state::P);
+        u("STATE_RPM", state::RPM);
+        u("STATE_DELTA_R", state::DELTA_R);
+        u("STATE_DELTA_S", state::DELTA_S);
+    }
     for (name, text) in parts {
         let _ = write!(s, "\n// ---- shaders/{name} ----\n\n{text}");
+    }
+    if six {
+        s.push_str(&six_dof_part(
+            &[SIX_DOF, SIX_DOF_LOOP],
+            "setups[six_at].six_dof",
+        ));
+    } else {
+        s.push_str(SIX_DOF_STUBS);
     }
     s
 }
 
+/// The 6-DOF parts `parts` with their parameters read from `at` (`SIX_P` in the files: the
+/// setup's `six_dof` in the simulator, the probe's input in its kernel).
+fn six_dof_part(parts: &[(&str, &str)], at: &str) -> String {
+    let mut s = String::new();
+    for (name, text) in parts {
+        let _ = write!(
+            s,
+            "\n// ---- shaders/{name} ----\n\n{}",
+            text.replace("SIX_P", at)
+        );
+    }
+    s
+}
+
+/// The functions of `shaders/six_dof_loop.wgsl` in a module of the 5-DOF plant, where
+/// `SIX_DOF_BUILD` keeps them from being called (the augmented state is `StateGpu::x` itself).
+const SIX_DOF_STUBS: &str = "
+// ---- 6-DOF stubs (src/backend/gpu/shader.rs: this module integrates the 5-DOF plant) ----
+
+fn load_state(i: u32) -> array<f32, STATE_N> {
+    return states[i].x;
+}
+
+fn store_state(i: u32, x: array<f32, STATE_N>) {
+    states[i].x = x;
+}
+
+fn six_plant_into(inst: u32, x: array<f32, STATE_N>, cmd: array<f32, 3>, d: array<f32, DIST_CHANNELS>, dx: ptr<function, array<f32, STATE_N>>) -> array<f32, 3> {
+    return cmd;
+}
+
+fn six_allocate(demand: array<f32, 3>, u: f32) -> SixAllocation {
+    var a: SixAllocation;
+    a.cmd = demand;
+    return a;
+}
+
+fn six_roll_beyond(x: array<f32, STATE_N>) -> bool {
+    return false;
+}
+
+fn six_p_beyond(x: array<f32, STATE_N>, w: f32) -> bool {
+    return false;
+}
+
+fn six_observe_roll(inst: u32, x: array<f32, STATE_N>) -> f32 {
+    return 0.0;
+}
+
+fn six_trace_tail(p: u32, x: array<f32, STATE_N>) {
+}
+";
+
 /// The simulator's WGSL source (entry points `init`, `step_chunk` and `step_chunk_sampled`) for
 /// the barrier family and the open-loop law, without the plant's lift terms
-/// (`source_for(LAW_PATTERN, false)`).
+/// (`source_for(LAW_PATTERN, PlantBuild::Linear)`).
 pub fn source() -> String {
-    source_for(LAW_PATTERN, false)
+    source_for(LAW_PATTERN, PlantBuild::Linear)
 }
 
 /// The module family that runs a setup of law code `law` (`SetupGpu::law`): the LOS + PID
@@ -153,8 +262,8 @@ pub fn family(law: u32) -> u32 {
 /// whose plant is the linear one's operations exactly). The modules differ only in the constants
 /// `LAW_BUILD` and `LIFT_BUILD`, so each kernel holds one law and one plant and its registers
 /// are allocated for them.
-pub fn source_for(law_build: u32, lift: bool) -> String {
-    let mut s = assemble(&PARTS, family(law_build), lift);
+pub fn source_for(law_build: u32, plant: PlantBuild) -> String {
+    let mut s = assemble(&PARTS, family(law_build), plant);
     s.push_str("\n// ---- law-file stubs (src/backend/gpu/shader.rs, law_file_part) ----\n\n");
     s.push_str(&law_file_part(None));
     s
@@ -164,7 +273,7 @@ pub fn source_for(law_build: u32, lift: bool) -> String {
 pub fn probe_source() -> String {
     let mut parts = PARTS.to_vec();
     parts.push(PROBE);
-    let mut s = assemble(&parts, LAW_PATTERN, false);
+    let mut s = assemble(&parts, LAW_PATTERN, PlantBuild::Linear);
     s.push_str(&law_file_part(None));
     s
 }
@@ -379,8 +488,8 @@ pub enum Params {
 }
 
 /// The simulator's WGSL source for a law-file controller (`LAW_BUILD == LAW_FILE`).
-pub fn source_for_file(law: &crate::law::LawRef, lift: bool, params: Params) -> String {
-    let mut s = assemble(&PARTS, LAW_FILE, lift);
+pub fn source_for_file(law: &crate::law::LawRef, plant: PlantBuild, params: Params) -> String {
+    let mut s = assemble(&PARTS, LAW_FILE, plant);
     s.push_str("\n// ---- the law file (src/backend/gpu/shader.rs, law_file_part) ----\n\n");
     s.push_str(&law_file_part(Some((law, params))));
     s
@@ -434,10 +543,16 @@ fn probe_law(@builtin(global_invocation_id) gid: vec3<u32>) {{
     s
 }
 
-/// The 6-DOF plant core (`shaders/six_dof.wgsl`), not yet part of the simulator.
+/// The 6-DOF plant core (`shaders/six_dof.wgsl`), in the 6-DOF modules and the probe.
 pub const SIX_DOF: (&str, &str) = (
     "six_dof.wgsl",
     include_str!("../../../shaders/six_dof.wgsl"),
+);
+
+/// The 6-DOF plant in the simulator (`shaders/six_dof_loop.wgsl`), in the 6-DOF modules.
+pub const SIX_DOF_LOOP: (&str, &str) = (
+    "six_dof_loop.wgsl",
+    include_str!("../../../shaders/six_dof_loop.wgsl"),
 );
 
 /// Numbers per case of [`six_dof_probe_source`]: the state (15), the commands (3), the current (3).
@@ -449,7 +564,7 @@ pub const SIX_DOF_CASE: usize = 21;
 pub fn six_dof_probe_source() -> String {
     let mut s = header();
     let _ = write!(s, "\n// ---- shaders/real.wgsl ----\n\n{}", PARTS[0].1);
-    let _ = write!(s, "\n// ---- shaders/{} ----\n\n{}", SIX_DOF.0, SIX_DOF.1);
+    s.push_str(&six_dof_part(&[SIX_DOF], "six_in.p"));
     s.push_str(
         "
 struct SixIn {
@@ -473,7 +588,7 @@ fn probe_six_dof(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let cmd = array<f32, 3>(six_in.cases[b + 15u], six_in.cases[b + 16u], six_in.cases[b + 17u]);
     let vc = array<f32, 3>(six_in.cases[b + 18u], six_in.cases[b + 19u], six_in.cases[b + 20u]);
-    let d = six_derivatives(six_in.p, x, cmd, vc);
+    let d = six_derivatives(x, cmd, vc).d;
     for (var k = 0u; k < 15u; k = k + 1u) {
         six_out[i * 15u + k] = d[k];
     }
@@ -506,21 +621,32 @@ pub const SHIPPED_LAWS: [(&str, &str); 3] = [
 pub fn modules() -> Vec<(&'static str, String)> {
     let mut m = vec![
         ("sim", source()),
-        ("sim_lift", source_for(LAW_PATTERN, true)),
-        ("sim_los_pid", source_for(LAW_LOS_PID, false)),
-        ("sim_los_pid_lift", source_for(LAW_LOS_PID, true)),
+        ("sim_lift", source_for(LAW_PATTERN, PlantBuild::Lift)),
+        ("sim_los_pid", source_for(LAW_LOS_PID, PlantBuild::Linear)),
+        (
+            "sim_los_pid_lift",
+            source_for(LAW_LOS_PID, PlantBuild::Lift),
+        ),
+        ("sim_six_dof", source_for(LAW_PATTERN, PlantBuild::SixDof)),
+        (
+            "sim_los_pid_six_dof",
+            source_for(LAW_LOS_PID, PlantBuild::SixDof),
+        ),
         ("probe", probe_source()),
         ("six_dof_probe", six_dof_probe_source()),
     ];
     for (name, text) in SHIPPED_LAWS {
         let law = crate::law::intern(name, text).expect("a shipped law checks");
         let lr = crate::law::LawRef::new(law);
-        m.push((name, source_for_file(&lr, false, Params::Baked)));
+        m.push((
+            name,
+            source_for_file(&lr, PlantBuild::Linear, Params::Baked),
+        ));
         if name == "sim_law_tblf" {
             // The module a tune of tblf.law's parameters runs (every value from the setup).
             m.push((
                 "sim_law_tblf_setup",
-                source_for_file(&lr, false, Params::FromSetup),
+                source_for_file(&lr, PlantBuild::Linear, Params::FromSetup),
             ));
         }
     }
@@ -650,8 +776,9 @@ mod tests {
             validate(&law_probe_source(&law.init));
             let lr = crate::law::LawRef::new(crate::law::intern(f, &text).expect("checks"));
             for p in [Params::Baked, Params::FromSetup] {
-                validate(&source_for_file(&lr, false, p));
-                validate(&source_for_file(&lr, true, p));
+                for b in [PlantBuild::Linear, PlantBuild::Lift, PlantBuild::SixDof] {
+                    validate(&source_for_file(&lr, b, p));
+                }
             }
         }
     }
@@ -659,9 +786,10 @@ mod tests {
     #[test]
     fn gpu_shaders_parse_and_validate() {
         validate(&source());
-        validate(&source_for(LAW_LOS_PID, false));
-        validate(&source_for(LAW_PATTERN, true));
-        validate(&source_for(LAW_LOS_PID, true));
+        for b in [PlantBuild::Linear, PlantBuild::Lift, PlantBuild::SixDof] {
+            validate(&source_for(LAW_LOS_PID, b));
+            validate(&source_for(LAW_PATTERN, b));
+        }
         validate(&probe_source());
         validate(&six_dof_probe_source());
     }
