@@ -67,6 +67,8 @@ macro_rules! law_inputs {
             tau_r_max: "N m", "highest yaw moment delivered (+inf without [actuators])";
             t: "s", "time";
             dt: "s", "the control sample period on a sampled loop; the RK4 step on the continuous loop";
+            phi: "rad", "roll of the 6-DOF plant (its true value: the sensors measure no roll; 0 for the 5-DOF plant)";
+            p: "rad/s", "roll rate of the 6-DOF plant (true; 0 for the 5-DOF plant)";
         }
     };
 }
@@ -141,7 +143,7 @@ mod tests {
             assert!(!d.unit.is_empty() && !d.doc.is_empty(), "{}", d.name);
         }
         assert_eq!(slot::x, 0);
-        assert_eq!(slot::dt, N_INPUTS - 1);
+        assert_eq!(slot::p, N_INPUTS - 1);
         assert_eq!(INPUTS[slot::beta_q_dot].name, "beta_q_dot");
         assert!(OUTPUTS.iter().all(|o| input_slot(o).is_none()));
         // The checked law keeps the inputs it reads as bits of a u64.

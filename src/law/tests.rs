@@ -306,10 +306,10 @@ fn states_need_an_initial_value_and_an_update() {
         "{e}"
     );
     let e = err(&format!(
-        "state s = 1\nstate p = s\nder s = -s\nder p = s\n{OUTS}"
+        "state s = 1\nstate s2 = s\nder s = -s\nder s2 = s\n{OUTS}"
     ));
     assert!(
-        e.contains("t.law:2:11: the initial value of state `p` reads state `s`"),
+        e.contains("t.law:2:12: the initial value of state `s2` reads state `s`"),
         "{e}"
     );
     let many: String = (0..10)

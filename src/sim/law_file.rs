@@ -50,6 +50,7 @@ pub fn inputs_into<T: Num>(
     nu: &[T; 5],
     errors: &TrackingErrors<T>,
     nominal: &Vehicle<T::Scalar>,
+    roll: &[T; 2],
 ) {
     let l = law.law();
     let any = |from: usize, n: usize| (from..from + n).any(|i| l.reads(i));
@@ -105,6 +106,8 @@ pub fn inputs_into<T: Num>(
     }
     v[slot::t] = tt.t;
     v[slot::dt] = T::splat(control_period(setup));
+    v[slot::phi] = roll[0];
+    v[slot::p] = roll[1];
 }
 
 /// The law's outputs, derivatives and (on a sampled loop) next states at the time terms `tt`,
@@ -147,6 +150,7 @@ pub fn evaluate<T: Num>(
             nu,
             errors,
             &setup.controller.nominal,
+            &[x[state::PHI], x[state::P]],
         );
         for k in 0..l.params.len() {
             regs[p + k] = law.value(k, draws);

@@ -567,6 +567,7 @@ pub fn init_controller<T: Real>(
             nu,
             &errors,
             &ctrl.nominal,
+            &[x[state::PHI], x[state::P]],
         );
         for (i, v) in law_file::initial(&l, &inputs, draws)
             .into_iter()

@@ -309,3 +309,56 @@ fn the_gpu_six_dof_kernels_agree_with_the_cpu() {
         assert!(last.1.state[state::RPM] > 100.0, "the propeller turns");
     }
 }
+
+/// A law file reads the 6-DOF plant's roll and roll rate (`phi`, `p`): its yaw command is a
+/// linear function of them, at every step point of the CPU's trace exactly that function of the
+/// traced state; on the GPU (a law-file module built for the 6-DOF plant) the run agrees with
+/// the CPU by `auvmc verify`'s rules.
+#[test]
+fn a_law_file_reads_the_roll() {
+    let law = "out tau_u = 20\nout tau_q = 0\nout tau_r = 50 * phi + 7 * p\n";
+    let text = continuous(&variant(
+        &[
+            (
+                "[[controller]]\npreset = \"tblf\"",
+                &format!(
+                    "[[controller]]\nname = \"roll\"\nlaw = \"roll.law\"\nlaw_source = \"\"\"{law}\"\"\""
+                ),
+            ),
+            ("controllers = [\"tblf\"]", "controllers = [\"roll\"]"),
+            ("horizon_s = 60.0", "horizon_s = 8.0"),
+        ],
+        4,
+    ));
+    let s = parse(&text);
+    let c = s.controller_index("roll").unwrap();
+    let mut setup = s.setup(c);
+    setup.funnels.channels.iter_mut().for_each(|f| {
+        f.beta_0 = 1e6;
+        f.beta_inf = 1e6;
+    });
+    let (o, rows) = simulate(&setup, &s.nominal_instance(), Some(10));
+    assert_eq!(o.status, Status::Ok, "{o:?}");
+    let rows = rows.unwrap();
+    let mut rolled = 0;
+    for r in &rows {
+        let want = 50.0 * r.state[state::PHI] + 7.0 * r.state[state::P];
+        assert!(
+            (r.tau_cmd[2] - want).abs() <= 1e-12 * (1.0 + want.abs()),
+            "t {}: tau_r_cmd {} for {want}",
+            r.t,
+            r.tau_cmd[2]
+        );
+        rolled += usize::from(r.state[state::PHI] != 0.0);
+    }
+    assert!(
+        rolled > rows.len() / 2,
+        "the propeller's torque rolls the vehicle"
+    );
+    if let Some(g) = crate::gpu::gpu() {
+        let list = instances(&s);
+        let report = auvmc::verify::verify(&[("roll".into(), setup)], &list, g).unwrap();
+        assert!(report.passed(), "{report}");
+        assert_eq!(report.controllers[0].vs_f32.status_agree, list.len());
+    }
+}

@@ -265,7 +265,7 @@ pub fn family(law: u32) -> u32 {
 pub fn source_for(law_build: u32, plant: PlantBuild) -> String {
     let mut s = assemble(&PARTS, family(law_build), plant);
     s.push_str("\n// ---- law-file stubs (src/backend/gpu/shader.rs, law_file_part) ----\n\n");
-    s.push_str(&law_file_part(None));
+    s.push_str(&law_file_part(None, plant.six_dof()));
     s
 }
 
@@ -274,7 +274,7 @@ pub fn probe_source() -> String {
     let mut parts = PARTS.to_vec();
     parts.push(PROBE);
     let mut s = assemble(&parts, LAW_PATTERN, PlantBuild::Linear);
-    s.push_str(&law_file_part(None));
+    s.push_str(&law_file_part(None, false));
     s
 }
 
@@ -283,7 +283,7 @@ pub fn probe_source() -> String {
 /// and the assembly of its inputs from
 /// what the kernel computes (the twin of `src/sim/law_file.rs`); for `None` (every other build)
 /// stubs that the constant `LAW_BUILD` keeps from being called.
-pub fn law_file_part(law: Option<(&crate::law::LawRef, Params)>) -> String {
+pub fn law_file_part(law: Option<(&crate::law::LawRef, Params)>, six_dof: bool) -> String {
     use crate::law::inputs::slot;
     use crate::law::MAX_STATES;
     let sig_at = "fn law_file_at(inst: u32, tt: TimeTerms, att: Attitude, eta: array<f32, 5>, nu: array<f32, 5>, errors: TrackingErrors, x: array<f32, STATE_N>) -> LawEval";
@@ -343,6 +343,10 @@ pub fn law_file_part(law: Option<(&crate::law::LawRef, Params)>) -> String {
             )
         } else if k == slot::t {
             "t".into()
+        } else if k == slot::phi {
+            "roll.x".into()
+        } else if k == slot::p {
+            "roll.y".into()
         } else {
             debug_assert_eq!(k, slot::dt);
             "select(setups[si].dt, f32(setups[si].sample_steps) * setups[si].dt, setups[si].sample_steps != 0u)".into()
@@ -391,7 +395,16 @@ pub fn law_file_part(law: Option<(&crate::law::LawRef, Params)>) -> String {
         }
         prologue
     };
-    let args = "inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, beta: array<f32, 3>, beta_dot: array<f32, 3>, att: Attitude, eta: array<f32, 5>, nu: array<f32, 5>, errors: TrackingErrors, limits: bool";
+    let args = "inst: u32, t: f32, pd: array<f32, 3>, pd_dot: array<f32, 3>, beta: array<f32, 3>, beta_dot: array<f32, 3>, att: Attitude, eta: array<f32, 5>, nu: array<f32, 5>, errors: TrackingErrors, limits: bool, roll: vec2<f32>";
+    // The 6-DOF plant's roll and roll rate from the augmented state (`x`, or `*x` in
+    // `law_file_init`); 0 for the 5-DOF plant, whose state has no such entries.
+    let roll = |x: &str| {
+        if six_dof {
+            format!("vec2<f32>({x}[STATE_PHI], {x}[STATE_P])")
+        } else {
+            "vec2<f32>(0.0, 0.0)".to_string()
+        }
+    };
     for (prog, name) in [
         (&law.main, "law_file_main"),
         (&law.init, "law_file_init_main"),
@@ -418,12 +431,13 @@ pub fn law_file_part(law: Option<(&crate::law::LawRef, Params)>) -> String {
     for (var i = 0u; i < {MAX_STATES}u; i = i + 1u) {{
         st[i] = x[STATE_ALPHA_C + i];
     }}
-    let o = law_file_main(inst, tt.t, tt.pd, tt.pd_dot, tt.beta, tt.beta_dot, att, eta, nu, errors, true, st);
+    let o = law_file_main(inst, tt.t, tt.pd, tt.pd_dot, tt.beta, tt.beta_dot, att, eta, nu, errors, true, {roll_at}, st);
     var law: LawEval;
     law.tau = array<f32, 3>(o[0], o[1], o[2]);
     law.next = st;
 ",
-        dts = input(slot::dt as u16)
+        dts = input(slot::dt as u16),
+        roll_at = roll("x"),
     );
     for (i, st) in law.states.iter().enumerate() {
         if let Some(k) = st.der {
@@ -465,13 +479,14 @@ pub fn law_file_part(law: Option<(&crate::law::LawRef, Params)>) -> String {
     let errors = tracking_errors_at(eta, att, re.pd, setups[si].sign);
 
     var st: array<f32, {MAX_STATES}>;
-    let o = law_file_init_main(inst, 0.0, re.pd, re.pd_dot, beta, beta_dot, att, eta, nu, errors, false, st);
+    let o = law_file_init_main(inst, 0.0, re.pd, re.pd_dot, beta, beta_dot, att, eta, nu, errors, false, {roll_init}, st);
     for (var i = 0u; i < {}u; i = i + 1u) {{
         (*x)[STATE_ALPHA_C + i] = o[i];
     }}
 }}
 ",
-        law.states.len()
+        law.states.len(),
+        roll_init = roll("(*x)"),
     );
     s
 }
@@ -491,7 +506,7 @@ pub enum Params {
 pub fn source_for_file(law: &crate::law::LawRef, plant: PlantBuild, params: Params) -> String {
     let mut s = assemble(&PARTS, LAW_FILE, plant);
     s.push_str("\n// ---- the law file (src/backend/gpu/shader.rs, law_file_part) ----\n\n");
-    s.push_str(&law_file_part(Some((law, params))));
+    s.push_str(&law_file_part(Some((law, params)), plant.six_dof()));
     s
 }
 
