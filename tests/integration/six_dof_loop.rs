@@ -362,3 +362,65 @@ fn a_law_file_reads_the_roll() {
         assert_eq!(report.controllers[0].vs_f32.status_agree, list.len());
     }
 }
+
+/// Every analysis runs a 6-DOF study unchanged, through the binary: sweep, Sobol', subset
+/// simulation, falsification, tuning, and shards whose merge is the whole run byte for byte (the
+/// traces' 6-DOF columns included).
+#[test]
+fn every_analysis_runs_a_six_dof_study() {
+    let dir = std::env::temp_dir().join(format!("auvmc-six-dof-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let base = variant(&[("horizon_s = 60.0", "horizon_s = 2.0")], 8);
+    let write = |name: &str, extra: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, format!("{base}\n{extra}")).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let plain = write("plain.toml", "");
+    let sweep = write("sweep.toml", "[sweep]\n\"control.rate_hz\" = [10.0, 20.0]\n");
+    let tune = write(
+        "tune.toml",
+        "[tune]\ncontroller = \"los_pid\"\nobjective = \"p_breach_or_diverge\"\nsamples = 4\n\
+         validate = 8\nbudget = 8\npopulation = 4\n[tune.params]\n\
+         \"controller.los_pid.los_pid.kp_u\" = { from = 12.5, to = 314.0, scale = \"log\" }\n",
+    );
+    let out = |d: &str| dir.join(d).to_str().unwrap().to_string();
+    let run = |args: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_auvmc"))
+            .args(args)
+            .env("NODEVICE_SELECT", "1")
+            .output()
+            .unwrap();
+        // 0: every requirement holds, 1: one failed (tblf's); never bad input or a failure.
+        assert!(
+            matches!(o.status.code(), Some(0 | 1)),
+            "{args:?}: {:?}\n{}",
+            o.status,
+            String::from_utf8_lossy(&o.stderr)
+        );
+    };
+    let cpu = ["--backend", "cpu"];
+    run(&[&["run", &sweep, "--out", &out("sweep")][..], &cpu].concat());
+    run(&[&["sobol", &plain, "--n-base", "4", "--out", &out("sobol")][..], &cpu].concat());
+    let rare = ["rare", &plain, "--controller", "los_pid", "--per-level", "20"];
+    run(&[&rare[..], &["--max-levels", "2", "--out", &out("rare")], &cpu].concat());
+    let fal = ["falsify", &plain, "--controller", "tblf", "--budget", "8"];
+    run(&[&fal[..], &["--population", "4", "--out", &out("fal")], &cpu].concat());
+    run(&[&["tune", &tune, "--out", &out("tune")][..], &cpu].concat());
+    for k in ["0/2", "1/2"] {
+        let d = out(&format!("shard{}", &k[..1]));
+        run(&[&["run", &plain, "--shard", k, "--out", &d][..], &cpu].concat());
+    }
+    run(&["merge", &out("merged"), &out("shard0"), &out("shard1")]);
+    run(&[&["run", &plain, "--out", &out("whole")][..], &cpu].concat());
+    for f in ["sweep/sweep.json", "sobol/sobol.parquet", "rare/rare.json", "fal/falsify.json"] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    for f in ["samples.parquet", "traces.parquet", "summary.csv"] {
+        let a = std::fs::read(dir.join("merged").join(f)).unwrap();
+        let b = std::fs::read(dir.join("whole").join(f)).unwrap();
+        assert!(a == b, "{f}: the merged shards differ from the whole run");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
