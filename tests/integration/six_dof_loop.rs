@@ -378,7 +378,10 @@ fn every_analysis_runs_a_six_dof_study() {
         p.to_str().unwrap().to_string()
     };
     let plain = write("plain.toml", "");
-    let sweep = write("sweep.toml", "[sweep]\n\"control.rate_hz\" = [10.0, 20.0]\n");
+    let sweep = write(
+        "sweep.toml",
+        "[sweep]\n\"control.rate_hz\" = [10.0, 20.0]\n",
+    );
     let tune = write(
         "tune.toml",
         "[tune]\ncontroller = \"los_pid\"\nobjective = \"p_breach_or_diverge\"\nsamples = 4\n\
@@ -402,9 +405,25 @@ fn every_analysis_runs_a_six_dof_study() {
     };
     let cpu = ["--backend", "cpu"];
     run(&[&["run", &sweep, "--out", &out("sweep")][..], &cpu].concat());
-    run(&[&["sobol", &plain, "--n-base", "4", "--out", &out("sobol")][..], &cpu].concat());
-    let rare = ["rare", &plain, "--controller", "los_pid", "--per-level", "20"];
-    run(&[&rare[..], &["--max-levels", "2", "--out", &out("rare")], &cpu].concat());
+    run(&[
+        &["sobol", &plain, "--n-base", "4", "--out", &out("sobol")][..],
+        &cpu,
+    ]
+    .concat());
+    let rare = [
+        "rare",
+        &plain,
+        "--controller",
+        "los_pid",
+        "--per-level",
+        "20",
+    ];
+    run(&[
+        &rare[..],
+        &["--max-levels", "2", "--out", &out("rare")],
+        &cpu,
+    ]
+    .concat());
     let fal = ["falsify", &plain, "--controller", "tblf", "--budget", "8"];
     run(&[&fal[..], &["--population", "4", "--out", &out("fal")], &cpu].concat());
     run(&[&["tune", &tune, "--out", &out("tune")][..], &cpu].concat());
@@ -414,13 +433,28 @@ fn every_analysis_runs_a_six_dof_study() {
     }
     run(&["merge", &out("merged"), &out("shard0"), &out("shard1")]);
     run(&[&["run", &plain, "--out", &out("whole")][..], &cpu].concat());
-    for f in ["sweep/sweep.json", "sobol/sobol.parquet", "rare/rare.json", "fal/falsify.json"] {
+    for f in [
+        "sweep/sweep.json",
+        "sobol/sobol.parquet",
+        "rare/rare.json",
+        "fal/falsify.json",
+    ] {
         assert!(dir.join(f).exists(), "{f}");
     }
     for f in ["samples.parquet", "traces.parquet", "summary.csv"] {
         let a = std::fs::read(dir.join("merged").join(f)).unwrap();
         let b = std::fs::read(dir.join("whole").join(f)).unwrap();
         assert!(a == b, "{f}: the merged shards differ from the whole run");
+    }
+    // The report says which actuators the loop has, plots demanded against delivered, and
+    // gives the roll.
+    let html = std::fs::read_to_string(dir.join("whole/report.html")).unwrap();
+    for want in [
+        "the 6-DOF plant&#39;s propeller (at most 1525 rpm",
+        "what the propeller and fins delivered",
+        "peak |roll| up to",
+    ] {
+        assert!(html.contains(want), "report.html lacks {want}");
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -17,7 +17,8 @@ use std::fmt::Write;
 /// The section body.
 pub fn body(d: &RunData, x: &Extras) -> Result<String> {
     let sea = &d.study.sea;
-    if !sea.any() {
+    // The 6-DOF plant always has its actuators (propeller and fins), whatever the loop.
+    if !sea.any() && d.study.plant.six_dof().is_none() {
         return Ok(page::p("This study runs the paper's ideal loop: a continuous controller on the true state whose inputs reach the plant at once and without limit, in still water. Its verdicts are about that loop; add [actuators], [control], [sensors] or [current] (studies/sea.toml is an example) for the loop a vehicle has at sea."));
     }
     let mut s = page::p(&loop_description(d));
@@ -57,7 +58,11 @@ pub fn body(d: &RunData, x: &Extras) -> Result<String> {
             s.push_str(&grid("three", &figs));
         }
     }
-    s.push_str(&page::p("Solid: what the plant received (after delay, saturation, rate limit and lag); dashed: what the controller asked for."));
+    s.push_str(&page::p(if d.study.plant.six_dof().is_some() {
+        "Solid: what the propeller and fins delivered (after the allocation, their limits, rates and time constants, at the flow they met); dashed: what the controller asked for."
+    } else {
+        "Solid: what the plant received (after delay, saturation, rate limit and lag); dashed: what the controller asked for."
+    }));
     Ok(s)
 }
 
@@ -73,6 +78,18 @@ fn loop_description(d: &RunData) -> String {
             if sea.delay_samples == 1 { "" } else { "s" }
         )),
         None => parts.push("the continuous controller".to_string()),
+    }
+    if let Some(p) = d.study.plant.six_dof() {
+        let deg = |x: f64| fmt_sig(x.to_degrees(), 3);
+        parts.push(format!(
+            "the 6-DOF plant's propeller (at most {} rpm, time constant {} s) and fins (rudder and stern planes at most {} and {} deg, {} and {} s), the controller's demand allocated to them at the surge speed it has (docs/model.md, section 16)",
+            fmt_sig(p.propeller.actuator.limit, 4),
+            fmt_sig(p.propeller.actuator.time_constant, 2),
+            deg(p.rudder.actuator.limit),
+            deg(p.stern_plane.actuator.limit),
+            fmt_sig(p.rudder.actuator.time_constant, 2),
+            fmt_sig(p.stern_plane.actuator.time_constant, 2),
+        ));
     }
     if sea.actuators {
         let lim: Vec<String> = INPUTS
@@ -118,7 +135,7 @@ fn loop_description(d: &RunData) -> String {
 fn controller_line(d: &RunData, c: &str) -> String {
     let rows: Vec<_> = d.rows.iter().filter(|r| r.controller == c).collect();
     let mut bits = Vec::new();
-    if d.study.sea.actuators {
+    if d.study.sea.actuators || d.study.plant.six_dof().is_some() {
         let sat: Vec<String> = (0..3)
             .map(|j| format!("{:.0} %", 100.0 * mean_sat_frac(&rows, j)))
             .collect();
@@ -162,6 +179,21 @@ fn controller_line(d: &RunData, c: &str) -> String {
         "{measured} of {} runs stopped on a barrier breach it measured, {unseen} left a funnel in the true errors only, {diverged} diverged",
         rows.len()
     ));
+    let rolls: Vec<f64> = rows
+        .iter()
+        .filter_map(|r| r.outcome.peak_roll_rad)
+        .collect();
+    if !rolls.is_empty() {
+        let worst = rolls.iter().copied().fold(0.0, f64::max);
+        let rolled_out = rows
+            .iter()
+            .filter(|r| r.outcome.diverge_cause == Some(crate::sim::DivergeCause::Roll))
+            .count();
+        bits.push(format!(
+            "peak |roll| up to {} deg, {rolled_out} ended at the roll limit",
+            fmt_sig(worst.to_degrees(), 3)
+        ));
+    }
     bits.join("; ")
 }
 
