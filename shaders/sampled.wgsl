@@ -108,12 +108,10 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
         next = law.next;
     }
     let defl = states[inst].deflection;
-    // The 6-DOF plant's first stage here, before the step point's bookkeeping (which changes only
-    // the controller's states): what its propeller and fins deliver is the point's input.
-    var k1: array<f32, STATE_N>;
+    // The 6-DOF plant: what its propeller and fins deliver at the step point is its input.
     var delivered: array<f32, 3>;
     if (SIX_DOF_BUILD) {
-        delivered = six_plant_into(inst, *x, defl, sampled_disturbance(inst, t, *gm), &k1);
+        delivered = six_delivered_at(inst, *x);
     } else {
         delivered = actuators_moment(inst, defl, u_true);
     }
@@ -153,9 +151,36 @@ fn sampled_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<functi
     for (var c = 0u; c < DIST_CHANNELS; c = c + 1u) {
         d[c] = d[c] + (*gm)[c];
     }
-    if (!SIX_DOF_BUILD) {
-        k1 = sampled_plant(inst, defl, d, *x);
+    if (SIX_DOF_BUILD) {
+        // The 6-DOF plant's stages as a loop (one copy of the plant in the kernel), the slopes
+        // summed as they come, as `sim_step` does (the last bits differ from the CPU's order).
+        // Each stage's disturbance and commands are evaluated where it uses them (nothing of
+        // them stays live through the other stages).
+        var slope = sampled_plant(inst, defl, d, *x);
+        var acc = slope;
+        for (var s = 1u; s < 4u; s = s + 1u) {
+            let last = s == 3u;
+            let h = select(half, dt, last);
+            var xs: array<f32, STATE_N>;
+            for (var i = 0u; i < STATE_N; i = i + 1u) {
+                xs[i] = (*x)[i] + slope[i] * h;
+            }
+            slope = sampled_plant(inst, actuators_at_stage(inst, !last), sampled_disturbance(inst, t + h, *gm), xs);
+            let w = select(2.0, 1.0, last);
+            for (var i = 0u; i < STATE_N; i = i + 1u) {
+                acc[i] = acc[i] + slope[i] * w;
+            }
+        }
+        let w6 = dt / 6.0;
+        for (var i = 0u; i < STATE_N; i = i + 1u) {
+            (*x)[i] = (*x)[i] + acc[i] * w6;
+        }
+        states[inst].deflection = actuators_at_stage(inst, false);
+        track_advance(inst, gm, k);
+        *kp = k + 1u;
+        return false;
     }
+    let k1 = sampled_plant(inst, defl, d, *x);
     let d_mid = sampled_disturbance(inst, t + half, *gm);
     let tau_mid = actuators_at_stage(inst, true);
     var xs: array<f32, STATE_N>;

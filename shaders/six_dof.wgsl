@@ -9,6 +9,10 @@
 // input there. Every parameter is read where it is used, so that none stays live in registers
 // longer than its use (a `SixDofGpu` passed by value is 200 words).
 //
+// `SIX_GUARD(v);` between the phases of an evaluation makes the next phase's parameter reads wait
+// for `v` (`six_at` from it in the simulator, nothing in the probe): the compilers otherwise issue
+// every parameter load of the evaluation at its top and keep them all live (docs/gpu.md).
+//
 // State `x` (15): eta (x, y, z, phi, theta, psi), nu (u, v, w, p, q, r), then n [rpm], delta_r,
 // delta_s [rad]; commands `cmd` = (delta_r_c, delta_s_c, n_c); `v_c` the earth-frame current.
 
@@ -66,6 +70,7 @@ fn six_coriolis_a(nu: array<f32, 6>) -> array<f32, 6> {
         }
         a[i] = s;
     }
+
     // -S(a1) and -S(a2), row-major.
     let s1 = array<f32, 9>(0.0, a[2], -a[1], -a[2], 0.0, a[0], a[1], -a[0], 0.0);
     let s2 = array<f32, 9>(0.0, a[5], -a[4], -a[5], 0.0, a[3], a[4], -a[3], 0.0);
@@ -115,6 +120,83 @@ fn six_unit(y: f32, u: f32) -> vec2<f32> {
     return select(vec2<f32>(0.0, 1.0), vec2<f32>(y * inv, u * inv), r2 > 0.0);
 }
 
+// The propeller's and fins' part of `SixDof::forces`: `act` their (X, M, N) (`Forces::actuation`),
+// `side` the rudder's sway and the stern planes' heave force, `roll` the propeller's roll moment.
+struct SixActuators {
+    act: array<f32, 3>,
+    side: vec2<f32>,
+    roll: f32,
+}
+
+fn six_actuators(x: array<f32, 15>, nu_r: array<f32, 6>, nu_c: array<f32, 3>) -> SixActuators {
+    let half_rho = 0.5 * SIX_P.rho;
+    let ur = nu_r[0];
+    let vr = nu_r[1];
+    let wr = nu_r[2];
+    let qr = nu_r[4];
+    let rr = nu_r[5];
+    let ur2 = ur * ur;
+    let xr = SIX_P.rudder.x;
+    let xs = SIX_P.stern_plane.x;
+    let rud = six_fin(SIX_P.rudder.actuator.limit, SIX_P.rudder.area, SIX_P.rudder.cl_delta, SIX_P.rudder.cd_delta2, SIX_P.rudder.inflow,
+        x[SIX_DELTA_R], vr + SIX_P.rudder.inflow * xr * rr, ur, ur2, half_rho);
+    let stern = six_fin(SIX_P.stern_plane.actuator.limit, SIX_P.stern_plane.area, SIX_P.stern_plane.cl_delta, SIX_P.stern_plane.cd_delta2, SIX_P.stern_plane.inflow,
+        x[SIX_DELTA_S], wr - SIX_P.stern_plane.inflow * xs * qr, ur, ur2, half_rho);
+    let lim_n = SIX_P.propeller.actuator.limit;
+    let n = six_clamp(x[SIX_N_RPM], -lim_n, lim_n) * (1.0 / 60.0);
+    let k = SIX_P.propeller.inflow_relative;
+    let ua = x[SIX_NU] - k * nu_c[0];
+    let va = x[SIX_NU + 1u] - k * nu_c[1];
+    let wa = x[SIX_NU + 2u] - k * nu_c[2];
+    let dia = SIX_P.propeller.diameter;
+    let v_adv = SIX_P.propeller.wake_factor * sqrt(ua * ua + va * va + wa * wa);
+    let nn = abs(n) * n;
+    let j_term = select(0.0, v_adv / dia * abs(n), n > 0.0);
+    let d2 = dia * dia;
+    let d4 = d2 * d2;
+    let thrust = SIX_P.rho * d4 * (SIX_P.propeller.kt0 * nn + SIX_P.propeller.kt_j * j_term);
+    let torque = SIX_P.rho * d4 * dia * (SIX_P.propeller.kq0 * nn + SIX_P.propeller.kq_j * j_term);
+    let prop_x = (1.0 - SIX_P.propeller.thrust_deduction) * thrust;
+    var out: SixActuators;
+    out.act = array<f32, 3>(prop_x + (rud.y + stern.y), -xs * stern.x, xr * rud.x);
+    out.side = vec2<f32>(rud.x, stern.x);
+    out.roll = SIX_P.propeller.torque_scale * torque;
+    return out;
+}
+
+// `current_body`: the current in the body frame (`nu_c`) for the attitude's sines and cosines
+// (`current_tilt` 1: the attitude's angles; 0: the yaw alone; else `k` times roll and pitch).
+fn six_current(x: array<f32, 15>, v_c: array<f32, 3>, sf: f32, cf: f32, st: f32, ct: f32, sp: f32, cp: f32) -> array<f32, 3> {
+    let kt = SIX_P.current_tilt;
+    var r_c: array<f32, 9>;
+    if (kt == 1.0) {
+        r_c = six_rzyx(sf, cf, st, ct, sp, cp);
+    } else if (kt == 0.0) {
+        r_c = array<f32, 9>(cp, -sp, 0.0, sp, cp, 0.0, 0.0, 0.0, 1.0);
+    } else {
+        r_c = six_rzyx(sin_(kt * x[3]), cos_(kt * x[3]), sin_(kt * x[4]), cos_(kt * x[4]), sp, cp);
+    }
+    var nu_c: array<f32, 3>;
+    for (var i = 0u; i < 3u; i = i + 1u) {
+        nu_c[i] = r_c[i] * v_c[0] + r_c[3u + i] * v_c[1] + r_c[6u + i] * v_c[2];
+    }
+    return nu_c;
+}
+
+// What the propeller and fins deliver at the state `x` in the current `v_c` (`Forces::actuation`
+// alone: the sampled loop's input at a step point).
+fn six_delivered(x: array<f32, 15>, v_c: array<f32, 3>) -> array<f32, 3> {
+    let nu_c = six_current(x, v_c, sin_(x[3]), cos_(x[3]), sin_(x[4]), cos_(x[4]), sin_(x[5]), cos_(x[5]));
+    var nu_r: array<f32, 6>;
+    for (var i = 0u; i < 6u; i = i + 1u) {
+        nu_r[i] = x[SIX_NU + i];
+        if (i < 3u) {
+            nu_r[i] = nu_r[i] - nu_c[i];
+        }
+    }
+    return six_actuators(x, nu_r, nu_c).act;
+}
+
 // `SixDof::forces` summed: the right-hand side `tau` of `M nu_r_dot = tau`, and
 // `Forces::actuation` (what the propeller and fins deliver as `(tau_u, tau_q, tau_r)`). `sf`,
 // `cf`, `st`, `ct`: the roll's and pitch's sines and cosines (`Trig`).
@@ -153,12 +235,14 @@ fn six_forces(x: array<f32, 15>, nu_r: array<f32, 6>, nu_c: array<f32, 3>, sf: f
     }
 
     // Coriolis and centripetal forces.
+    SIX_GUARD(tau[0]);
     {
         let crb = six_coriolis_rb(nu_r);
         for (var i = 0u; i < 6u; i = i + 1u) {
             tau[i] = tau[i] - SIX_P.rb_gain * crb[i];
         }
     }
+    SIX_GUARD(tau[1]);
     {
         let ca_ = six_coriolis_a(nu_r);
         for (var i = 0u; i < 6u; i = i + 1u) {
@@ -171,6 +255,7 @@ fn six_forces(x: array<f32, 15>, nu_r: array<f32, 6>, nu_c: array<f32, 3>, sf: f
     let speed_r2 = ur2 + vr * vr + wr * wr;
 
     // Damping: faded linear plus quadratic (an exp only where the fade is not 0, `Skip::fade`).
+    SIX_GUARD(tau[2]);
     {
         let speed_r = sqrt(speed_r2);
         var fade0 = 1.0;
@@ -193,6 +278,7 @@ fn six_forces(x: array<f32, 15>, nu_r: array<f32, 6>, nu_c: array<f32, 3>, sf: f
     }
 
     // Cross-flow drag by strips.
+    SIX_GUARD(tau[3]);
     {
         let kc = half_rho * SIX_P.cf_width * SIX_P.cf_cd * SIX_P.cf_dx;
         if (SIX_P.cf_dofs[0] != 0.0 || SIX_P.cf_dofs[3] != 0.0) {
@@ -224,6 +310,7 @@ fn six_forces(x: array<f32, 15>, nu_r: array<f32, 6>, nu_c: array<f32, 3>, sf: f
     }
 
     // Hull lift and drag.
+    SIX_GUARD(tau[4]);
     {
         let alpha = atan2_(wr, ur);
         let sca = six_unit(wr, ur);
@@ -247,37 +334,15 @@ fn six_forces(x: array<f32, 15>, nu_r: array<f32, 6>, nu_c: array<f32, 3>, sf: f
     }
 
     // Fins, and the propeller: the actuation.
-    var act: array<f32, 3>;
-    {
-        let xr = SIX_P.rudder.x;
-        let xs = SIX_P.stern_plane.x;
-        let rud = six_fin(SIX_P.rudder.actuator.limit, SIX_P.rudder.area, SIX_P.rudder.cl_delta, SIX_P.rudder.cd_delta2, SIX_P.rudder.inflow,
-            x[SIX_DELTA_R], vr + SIX_P.rudder.inflow * xr * rr, ur, ur2, half_rho);
-        let stern = six_fin(SIX_P.stern_plane.actuator.limit, SIX_P.stern_plane.area, SIX_P.stern_plane.cl_delta, SIX_P.stern_plane.cd_delta2, SIX_P.stern_plane.inflow,
-            x[SIX_DELTA_S], wr - SIX_P.stern_plane.inflow * xs * qr, ur, ur2, half_rho);
-        let lim_n = SIX_P.propeller.actuator.limit;
-        let n = six_clamp(x[SIX_N_RPM], -lim_n, lim_n) * (1.0 / 60.0);
-        let k = SIX_P.propeller.inflow_relative;
-        let ua = x[SIX_NU] - k * nu_c[0];
-        let va = x[SIX_NU + 1u] - k * nu_c[1];
-        let wa = x[SIX_NU + 2u] - k * nu_c[2];
-        let dia = SIX_P.propeller.diameter;
-        let v_adv = SIX_P.propeller.wake_factor * sqrt(ua * ua + va * va + wa * wa);
-        let nn = abs(n) * n;
-        let j_term = select(0.0, v_adv / dia * abs(n), n > 0.0);
-        let d2 = dia * dia;
-        let d4 = d2 * d2;
-        let thrust = SIX_P.rho * d4 * (SIX_P.propeller.kt0 * nn + SIX_P.propeller.kt_j * j_term);
-        let torque = SIX_P.rho * d4 * dia * (SIX_P.propeller.kq0 * nn + SIX_P.propeller.kq_j * j_term);
-        let prop_x = (1.0 - SIX_P.propeller.thrust_deduction) * thrust;
-        act = array<f32, 3>(prop_x + (rud.y + stern.y), -xs * stern.x, xr * rud.x);
-        tau[0] = tau[0] + act[0];
-        tau[1] = tau[1] + rud.x;
-        tau[2] = tau[2] + stern.x;
-        tau[3] = tau[3] + SIX_P.propeller.torque_scale * torque;
-        tau[4] = tau[4] + act[1];
-        tau[5] = tau[5] + act[2];
-    }
+    SIX_GUARD(tau[5]);
+    let a = six_actuators(x, nu_r, nu_c);
+    tau[0] = tau[0] + a.act[0];
+    tau[1] = tau[1] + a.side.x;
+    tau[2] = tau[2] + a.side.y;
+    tau[3] = tau[3] + a.roll;
+    tau[4] = tau[4] + a.act[1];
+    tau[5] = tau[5] + a.act[2];
+    let act = a.act;
     var out: SixForces;
     out.tau = tau;
     out.act = act;
@@ -297,21 +362,8 @@ fn six_derivatives(x: array<f32, 15>, cmd: array<f32, 3>, v_c: array<f32, 3>) ->
     let ct = cos_(x[4]);
     let sp = sin_(x[5]);
     let cp = cos_(x[5]);
-    // `current_body`: the current rotated by the attitude (`current_tilt` 1), by the yaw alone
-    // (0), or by `k` times roll and pitch.
+    let nu_c = six_current(x, v_c, sf, cf, st, ct, sp, cp);
     let kt = SIX_P.current_tilt;
-    var r_c: array<f32, 9>;
-    if (kt == 1.0) {
-        r_c = six_rzyx(sf, cf, st, ct, sp, cp);
-    } else if (kt == 0.0) {
-        r_c = array<f32, 9>(cp, -sp, 0.0, sp, cp, 0.0, 0.0, 0.0, 1.0);
-    } else {
-        r_c = six_rzyx(sin_(kt * x[3]), cos_(kt * x[3]), sin_(kt * x[4]), cos_(kt * x[4]), sp, cp);
-    }
-    var nu_c: array<f32, 3>;
-    for (var i = 0u; i < 3u; i = i + 1u) {
-        nu_c[i] = r_c[i] * v_c[0] + r_c[3u + i] * v_c[1] + r_c[6u + i] * v_c[2];
-    }
     let w0 = kt * x[SIX_NU + 3u];
     let w1 = kt * x[SIX_NU + 4u];
     let w2 = x[SIX_NU + 5u];
@@ -326,6 +378,7 @@ fn six_derivatives(x: array<f32, 15>, cmd: array<f32, 3>, v_c: array<f32, 3>) ->
         }
     }
     let f = six_forces(x, nu_r, nu_c, sf, cf, st, ct);
+    SIX_GUARD(f.tau[0]);
     var out: array<f32, 15>;
     for (var i = 0u; i < 6u; i = i + 1u) {
         var s = 0.0;
@@ -345,6 +398,7 @@ fn six_derivatives(x: array<f32, 15>, cmd: array<f32, 3>, v_c: array<f32, 3>) ->
     out[3] = nu[3] + sf * tt * nu[4] + cf * tt * nu[5];
     out[4] = cf * nu[4] - sf * nu[5];
     out[5] = (sf * nu[4] + cf * nu[5]) / ct;
+
     let pa = SIX_P.propeller.actuator;
     let ra = SIX_P.rudder.actuator;
     let sa = SIX_P.stern_plane.actuator;

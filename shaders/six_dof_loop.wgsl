@@ -88,6 +88,7 @@ fn six_allocate(demand: array<f32, 3>, u: f32) -> SixAllocation {
     let g_s = SIX_P.stern_plane.x * SIX_P.stern_plane.cl_delta * q_dyn * SIX_P.stern_plane.area;
     let fr = six_fin_command(SIX_P.rudder.actuator.limit, g_r, demand[2]);
     let fs = six_fin_command(SIX_P.stern_plane.actuator.limit, g_s, demand[1]);
+
     let x_fins = -q_dyn * SIX_P.rudder.area * SIX_P.rudder.cd_delta2 * fr.x * fr.x - q_dyn * SIX_P.stern_plane.area * SIX_P.stern_plane.cd_delta2 * fs.x * fs.x;
     let dia = SIX_P.propeller.diameter;
     let d2 = dia * dia;
@@ -123,6 +124,12 @@ fn six_observe_roll(inst: u32, x: array<f32, STATE_N>) -> f32 {
         outcomes[inst].roll_peak = roll;
     }
     return roll / setups[si].max_abs_roll_rad;
+}
+
+// `six_delivered` at the augmented state `x` with this step's water current.
+fn six_delivered_at(inst: u32, x: array<f32, STATE_N>) -> array<f32, 3> {
+    six_at = si * u32(x[STATE_NU] == x[STATE_NU]);
+    return six_delivered(six_plant_state(x), states[inst].vc);
 }
 
 // The 6-DOF states at the end of a trace row (`TRACE_ROW_PAPER ..`).

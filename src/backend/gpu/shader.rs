@@ -177,6 +177,7 @@ fn assemble(parts: &[(&str, &str)], law_build: u32, plant: PlantBuild) -> String
         s.push_str(&six_dof_part(
             &[SIX_DOF, SIX_DOF_LOOP],
             "setups[six_at].six_dof",
+            true,
         ));
     } else {
         s.push_str(SIX_DOF_STUBS);
@@ -186,16 +187,35 @@ fn assemble(parts: &[(&str, &str)], law_build: u32, plant: PlantBuild) -> String
 
 /// The 6-DOF parts `parts` with their parameters read from `at` (`SIX_P` in the files: the
 /// setup's `six_dof` in the simulator, the probe's input in its kernel).
-fn six_dof_part(parts: &[(&str, &str)], at: &str) -> String {
+fn six_dof_part(parts: &[(&str, &str)], at: &str, guard: bool) -> String {
     let mut s = String::new();
     for (name, text) in parts {
         let _ = write!(
             s,
             "\n// ---- shaders/{name} ----\n\n{}",
-            text.replace("SIX_P", at)
+            six_guards(&text.replace("SIX_P", at), guard)
         );
     }
     s
+}
+
+/// `SIX_GUARD(v);` of the 6-DOF parts as `six_at = si * u32(v == v);` (`guard`: the next
+/// phase's parameter reads depend on `v`; `si` where it is not NaN) or as nothing.
+fn six_guards(text: &str, guard: bool) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(i) = rest.find("SIX_GUARD(") {
+        out.push_str(&rest[..i]);
+        let after = &rest[i + "SIX_GUARD(".len()..];
+        let end = after.find(");").expect("SIX_GUARD(v); on one line");
+        let v = &after[..end];
+        if guard {
+            let _ = write!(out, "six_at = si * u32({v} == {v});");
+        }
+        rest = &after[end + 2..];
+    }
+    out.push_str(rest);
+    out
 }
 
 /// The functions of `shaders/six_dof_loop.wgsl` in a module of the 5-DOF plant, where
@@ -234,6 +254,10 @@ fn six_observe_roll(inst: u32, x: array<f32, STATE_N>) -> f32 {
 }
 
 fn six_trace_tail(p: u32, x: array<f32, STATE_N>) {
+}
+
+fn six_delivered_at(inst: u32, x: array<f32, STATE_N>) -> array<f32, 3> {
+    return array<f32, 3>(0.0, 0.0, 0.0);
 }
 ";
 
@@ -579,7 +603,7 @@ pub const SIX_DOF_CASE: usize = 21;
 pub fn six_dof_probe_source() -> String {
     let mut s = header();
     let _ = write!(s, "\n// ---- shaders/real.wgsl ----\n\n{}", PARTS[0].1);
-    s.push_str(&six_dof_part(&[SIX_DOF], "six_in.p"));
+    s.push_str(&six_dof_part(&[SIX_DOF], "six_in.p", false));
     s.push_str(
         "
 struct SixIn {
