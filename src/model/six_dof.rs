@@ -1342,15 +1342,8 @@ impl<T: Num> SixDof<T> {
             out[NU + i] = if i < 3 { nu_c_dot[i] + s } else { s };
         }
         // Kinematics: eta_dot = [R(Theta) nu_1; T(Theta) nu_2], the velocities over ground.
-        let Trig {
-            sf,
-            cf,
-            st,
-            ct,
-            sp,
-            cp,
-        } = a;
-        let r = rzyx(sf, cf, st, ct, sp, cp);
+        let (sf, cf, st, ct) = (a.sf, a.cf, a.st, a.ct);
+        let r = rzyx(sf, cf, st, ct, a.sp, a.cp);
         for i in 0..3 {
             out[i] = r[i][0] * nu[0] + r[i][1] * nu[1] + r[i][2] * nu[2];
         }

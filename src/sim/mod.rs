@@ -466,40 +466,30 @@ pub fn dynamics_at<T: Num>(
     for i in 0..9 {
         dx[state::ALPHA_C + i] = law.dctrl[i];
     }
-    if let Some(p) = six_dof {
-        let mut d = tt.d_det;
-        for k in 0..5 {
-            d[k] += gm[k];
-        }
-        let alloc = p.allocate(&law.tau, nu[0]);
-        let tau = six_dof::plant_at(p, x, &alloc.cmd, &d, vc, &mut dx);
-        return Eval {
-            dx,
-            errors: law.errors,
-            z: law.z,
-            pd: tt.pd,
-            beta: tt.beta,
-            tau,
-            tau_cmd: law.tau,
-            breached: law.breached,
-            channels: law.channels,
-            saturated: Some(alloc.saturated),
-        };
-    }
-    let tau = if setup.sea.actuators {
-        actuator::saturate(sea, &law.tau, nu[0])
-    } else {
-        law.tau
-    };
     let mut d = tt.d_det;
     for k in 0..5 {
         d[k] += gm[k];
     }
-    let (eta_dot, nu_dot) = plant_at(setup, vehicle, &att, &nu, &tau, &d, vc);
-    for k in 0..5 {
-        dx[state::ETA + k] = eta_dot[k];
-        dx[state::NU + k] = nu_dot[k];
-    }
+    let (tau, saturated) = match six_dof {
+        Some(p) => {
+            let alloc = p.allocate(&law.tau, nu[0]);
+            let tau = six_dof::plant_at(p, x, &alloc.cmd, &d, vc, &mut dx);
+            (tau, Some(alloc.saturated))
+        }
+        None => {
+            let tau = if setup.sea.actuators {
+                actuator::saturate(sea, &law.tau, nu[0])
+            } else {
+                law.tau
+            };
+            let (eta_dot, nu_dot) = plant_at(setup, vehicle, &att, &nu, &tau, &d, vc);
+            for k in 0..5 {
+                dx[state::ETA + k] = eta_dot[k];
+                dx[state::NU + k] = nu_dot[k];
+            }
+            (tau, None)
+        }
+    };
     Eval {
         dx,
         errors: law.errors,
@@ -510,7 +500,7 @@ pub fn dynamics_at<T: Num>(
         tau_cmd: law.tau,
         breached: law.breached,
         channels: law.channels,
-        saturated: None,
+        saturated,
     }
 }
 
