@@ -1299,7 +1299,7 @@ impl<T: Num> SixDof<T> {
 
     /// [`SixDof::derivatives`] with what the propeller and fins deliver,
     /// [`Forces::actuation`] (the closed loop's step: no copy of the whole [`Forces`]).
-    #[inline]
+    #[inline(always)]
     pub fn derivatives_actuation(
         &self,
         x: &[T; STATE_N],
@@ -1418,7 +1418,7 @@ impl<T: Num> SixDof<T> {
     ///
     /// `delivered` is the forward model at the clamped commands and the same flow, so a demand
     /// within reach is delivered to rounding and a saturated one shows what is left of it.
-    #[inline]
+    #[inline(always)]
     pub fn allocate(&self, demand: &[T; 3], u: T) -> Allocation<T> {
         let p = &self.p;
         let z = T::zero();
