@@ -525,6 +525,42 @@ fn sim_step(inst: u32, x: ptr<function, array<f32, STATE_N>>, gm: ptr<function, 
     // running sum, not three slopes, stays live through the later stages: the last bits differ
     // from the CPU's `x + (k1 + (k2 + k3) 2 + k4) dt/6`, within `auvmc verify`'s tolerances.
     let t = f32(k) * dt;
+    if (SIX_DOF_BUILD) {
+        // The 6-DOF plant: the step's start and its running sum wait in memory (`states`) through
+        // the stages, not in registers (the same values: 192 -> 128 VGPRs for the pattern laws'
+        // kernel on navi21, docs/gpu.md).
+        store_state(inst, *x);
+        for (var i = 0u; i < STATE_N; i = i + 1u) {
+            states[inst].rk4[i] = ev.dx[i];
+        }
+        var slope6 = ev.dx;
+        for (var s = 1u; s < 4u; s = s + 1u) {
+            let last = s == 3u;
+            let h = select(dt / 2.0, dt, last);
+            var xs = load_state(inst);
+            for (var i = 0u; i < STATE_N; i = i + 1u) {
+                xs[i] = xs[i] + slope6[i] * h;
+            }
+            let e = dynamics_at(inst, time_terms_at(inst, t + h), *gm, xs);
+            if (e.breached != 0u) {
+                sim_done(inst, STATUS_BARRIER_BREACHED, e.breached, k, select(0.5, 1.0, last), k);
+                return true;
+            }
+            let w = select(2.0, 1.0, last);
+            for (var i = 0u; i < STATE_N; i = i + 1u) {
+                states[inst].rk4[i] = states[inst].rk4[i] + e.dx[i] * w;
+            }
+            slope6 = e.dx;
+        }
+        let x0 = load_state(inst);
+        let w6 = dt / 6.0;
+        for (var i = 0u; i < STATE_N; i = i + 1u) {
+            (*x)[i] = x0[i] + states[inst].rk4[i] * w6;
+        }
+        track_advance(inst, gm, k);
+        *kp = k + 1u;
+        return false;
+    }
     var acc = ev.dx;
     var slope = ev.dx;
     for (var s = 1u; s < 4u; s = s + 1u) {

@@ -427,6 +427,9 @@ gpu_structs! {
         /// so that the other fields keep their offsets: moving them costs `sim_los_pid` 8 VGPRs
         /// on navi21).
         pub x6: [f32; 5],
+        /// The 6-DOF kernels' RK4 running sum of the slopes through a step's stages (kept here,
+        /// not in registers: `sim_step`; unused by the 5-DOF plant).
+        pub rk4: [f32; state::N],
     }
 
     /// The outcome of one instance as the shader leaves it (read back): how it ended and the
@@ -487,6 +490,7 @@ pub fn wgsl_type(rust: &str) -> Option<String> {
         let (elem, len) = inner.rsplit_once(';')?;
         let len = match len {
             "state::N_PAPER" => "STATE_N_PAPER".to_string(),
+            "state::N" => "STATE_N_FULL".to_string(),
             "DISTURBANCE_CHANNELS" => "DIST_CHANNELS".to_string(),
             "MAX_SINES" | "MAX_RBF_LEVELS" => len.to_string(),
             "MAX_PARAMS" => MAX_PARAMS.to_string(),

@@ -66,6 +66,7 @@ pub fn header() -> String {
     u("STATE_LAMBDA", state::LAMBDA as u32);
     u("STATE_H_HAT", state::H_HAT as u32);
     u("STATE_N_PAPER", state::N_PAPER as u32);
+    u("STATE_N_FULL", state::N as u32);
     u("MAX_SINES", MAX_SINES as u32);
     u("MAX_RBF_LEVELS", MAX_RBF_LEVELS as u32);
     u("DIST_CHANNELS", DISTURBANCE_CHANNELS as u32);
