@@ -93,7 +93,8 @@ fn known_keys(table: &str) -> Vec<String> {
     v
 }
 
-fn flatten(prefix: &str, t: &toml::Table, out: &mut Vec<(String, toml::Value)>) {
+/// The leaves of table `t` as `(prefix.key.subkey..., value)`.
+pub(crate) fn flatten(prefix: &str, t: &toml::Table, out: &mut Vec<(String, toml::Value)>) {
     for (k, v) in t {
         let name = format!("{prefix}.{k}");
         match v {
@@ -103,12 +104,14 @@ fn flatten(prefix: &str, t: &toml::Table, out: &mut Vec<(String, toml::Value)>) 
     }
 }
 
-fn path_of(key: &str) -> Path {
+/// The path of a dotted key.
+pub(crate) fn path_of(key: &str) -> Path {
     let parts: Vec<&str> = key.split('.').collect();
     Path::of(&parts)
 }
 
-fn number(key: &str, v: &toml::Value) -> Result<f64, Issue> {
+/// The number of key `key` (a float or an integer), or a wrong-type issue at it.
+pub(crate) fn number(key: &str, v: &toml::Value) -> Result<f64, Issue> {
     match v {
         toml::Value::Float(x) => Ok(*x),
         toml::Value::Integer(i) => Ok(*i as f64),

@@ -9,6 +9,7 @@
 
 use super::error::{suggest, ErrorKind, Issue, Path};
 use super::schema::VehicleSection;
+use super::sea::{flatten, path_of};
 use crate::model::six_dof::SixDofParams;
 use crate::sim::six_dof::{Plant, PAPER_5DOF, SIX_DOF};
 
@@ -143,6 +144,9 @@ pub fn fields() -> Vec<Field> {
     v
 }
 
+/// Where the table sits in the study file.
+const PREFIX: &str = "vehicle.six_dof";
+
 /// `base = "..."`: the parameter sets a table can start from.
 pub const BASES: [&str; 1] = ["remus100_fossen"];
 
@@ -155,27 +159,17 @@ fn unset() -> SixDofParams<f64> {
     SixDofParams::remus100_fossen().map(|_| f64::NAN)
 }
 
+/// The study's dotted name of table key `key` (`vehicle.six_dof.<key>`).
+fn full(key: &str) -> String {
+    format!("{PREFIX}.{key}")
+}
+
 fn at(key: &str) -> Path {
-    let mut p = Path::of(&["vehicle", "six_dof"]);
-    for k in key.split('.') {
-        p = p.k(k);
-    }
-    p
+    path_of(&full(key))
 }
 
 fn number(key: &str, v: &toml::Value) -> Result<f64, Issue> {
-    match v {
-        toml::Value::Float(x) => Ok(*x),
-        toml::Value::Integer(i) => Ok(*i as f64),
-        other => Err(Issue::invalid(
-            at(key),
-            format!(
-                "`vehicle.six_dof.{key}` must be a number, found a {}",
-                other.type_str()
-            ),
-        )
-        .kind(ErrorKind::WrongType)),
-    }
+    super::sea::number(&full(key), v)
 }
 
 fn numbers(key: &str, v: &toml::Value, n: usize) -> Result<Vec<f64>, Issue> {
@@ -210,20 +204,6 @@ fn matrix<const N: usize>(key: &str, v: &toml::Value) -> Result<[[f64; N]; N], I
         m[i].copy_from_slice(&r);
     }
     Ok(m)
-}
-
-fn flatten(prefix: &str, t: &toml::Table, out: &mut Vec<(String, toml::Value)>) {
-    for (k, v) in t {
-        let name = if prefix.is_empty() {
-            k.clone()
-        } else {
-            format!("{prefix}.{k}")
-        };
-        match v {
-            toml::Value::Table(inner) => flatten(&name, inner, out),
-            other => out.push((name, other.clone())),
-        }
-    }
 }
 
 /// The plant of a `[vehicle]` table as written (none: the paper's 5-DOF plant).
@@ -265,7 +245,11 @@ pub(crate) fn resolve(v: Option<&VehicleSection>) -> Result<Plant, Issue> {
     };
     let fields = fields();
     let mut leaves = Vec::new();
-    flatten("", table, &mut leaves);
+    flatten(PREFIX, table, &mut leaves);
+    let leaves: Vec<(String, toml::Value)> = leaves
+        .into_iter()
+        .map(|(k, v)| (k[PREFIX.len() + 1..].to_string(), v))
+        .collect();
     let mut p = match table.get("base") {
         None => unset(),
         Some(toml::Value::String(b)) => base_params(b).ok_or_else(|| {
