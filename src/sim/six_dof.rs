@@ -101,11 +101,6 @@ pub fn plant_at<T: Num>(
     delivered
 }
 
-/// The actuator commands `(delta_r_c, delta_s_c, n_c)` of the 6-DOF model in the order of the
-/// demands `(tau_u, tau_q, tau_r)`: `(n_c, delta_s_c, delta_r_c)` (what a trace's `tau_cmd`
-/// becomes), for the report.
-pub const COMMAND_OF_INPUT: [usize; 3] = [2, 1, 0];
-
 #[cfg(test)]
 mod tests {
     use super::*;
