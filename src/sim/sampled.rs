@@ -41,8 +41,9 @@ pub struct Actuators<T> {
     pub deflection: [T; 3],
     /// Whether each actuator saturated the command it received at the last sample (its
     /// deflection beyond the full limits: the command beyond the limits at the sample's speed;
-    /// held to the next; false before the first command arrives and without actuators): what
-    /// `sat_frac` counts.
+    /// held to the next; false before the first command arrives and without actuators; for the
+    /// 6-DOF plant, the commands its allocation clamped at the last sample): what `sat_frac`
+    /// counts.
     pub saturated: [bool; 3],
     /// `exp(-dt/T)` and `exp(-dt/(2T))` per input (0 without a lag).
     decay_full: [T; 3],
@@ -157,8 +158,6 @@ struct LoopLane<S: Real> {
     act: Actuators<S>,
     /// The controller's last command and measured errors, held between samples.
     cmd: [S; 3],
-    /// The 6-DOF plant: whether the allocation clamped each input's command at the last sample.
-    alloc_saturated: [bool; 3],
     z_meas: [S; 3],
     /// The controller's state update due after this step point: the derivatives of
     /// `alpha_c, lambda_hat, h_hat`, the filter inputs `alpha_m`, and a law file's next states.
@@ -176,7 +175,6 @@ impl<S: Real> LoopLane<S> {
             sensors: Sensors::new(&inst.sea, setup.seed, inst.sample),
             act: Actuators::new(inst, setup.dt),
             cmd: [S::zero(); 3],
-            alloc_saturated: [false; 3],
             z_meas: [S::zero(); 3],
             pending: None,
             rows: traced.then(Vec::new),
@@ -353,11 +351,12 @@ pub fn run_sampled<L: Num>(
                 lane.z_meas = lane3(&law.z, i);
                 let u = nu[0].lane(i);
                 // The 6-DOF plant: the controller's computer allocates its demand at the surge
-                // speed it measures, and the commands go out through the delay line.
+                // speed it measures, and the commands go out through the delay line; which
+                // commands it clamped is the actuators' saturation (as `sat_bits` on the GPU).
                 let out = match &six_dof_lane {
                     Some(p) => {
                         let a = p.allocate(&lane.cmd, nu_m[0].lane(i));
-                        lane.alloc_saturated = a.saturated;
+                        lane.act.saturated = a.saturated;
                         a.cmd
                     }
                     None => lane.cmd,
@@ -421,14 +420,10 @@ pub fn run_sampled<L: Num>(
             let vc = lane.track.current();
             let (zt, beta, pd) = (lane3(&z_true, i), lane3(&now.beta, i), lane3(&now.pd, i));
             let ti = t.lane(i);
-            // What the plant receives at this point: the deflection at the true surge speed (the
-            // 6-DOF plant: what its fins and propeller deliver).
-            let tau = if six_dof.is_some() {
-                lane3(&delivered, i)
-            } else {
-                let sea = &instances[lane.index].sea;
-                moments(setup, sea, &lane.act.deflection, xi[state::NU])
-            };
+            // What the plant receives at this point (the first stage's inputs, lane by lane the
+            // scalar operations): the deflection at the true surge speed, or what the 6-DOF
+            // plant's fins and propeller deliver.
+            let tau = lane3(&delivered, i);
             let row = |lane: &LoopLane<L::Scalar>, xi: &State<L::Scalar>| {
                 trace_row(
                     ti,
@@ -453,11 +448,7 @@ pub fn run_sampled<L: Num>(
                 beta,
                 tau,
                 tau_cmd: lane.cmd,
-                saturated: Some(if six_dof.is_some() {
-                    lane.alloc_saturated
-                } else {
-                    lane.act.saturated
-                }),
+                saturated: Some(lane.act.saturated),
                 breached: breached[i],
             };
             if let Some(outcome) = lane.track.at_point(setup, &xi, &view) {
