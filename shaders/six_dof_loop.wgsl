@@ -46,7 +46,7 @@ fn six_plant_state(x: array<f32, STATE_N>) -> array<f32, 15> {
 // the disturbance accelerations `d` on u, v, w, q, r, the water current of this step), and what
 // the propeller and fins deliver.
 fn six_plant_into(inst: u32, x: array<f32, STATE_N>, cmd: array<f32, 3>, d: array<f32, DIST_CHANNELS>, dx: ptr<function, array<f32, STATE_N>>) -> array<f32, 3> {
-    six_at = si * u32(x[STATE_NU] == x[STATE_NU]);
+    SIX_GUARD(x[STATE_NU]);
     let r = six_derivatives(six_plant_state(x), cmd, states[inst].vc);
     (*dx)[STATE_ETA] = r.d[0];
     (*dx)[STATE_ETA + 1u] = r.d[1];
@@ -82,7 +82,7 @@ fn six_fin_command(lim: f32, gain: f32, m: f32) -> vec2<f32> {
 // tau_r) at surge speed `u`; `sat` bit j: input j's command was clamped (u: the rpm, q: the stern
 // planes, r: the rudder).
 fn six_allocate(demand: array<f32, 3>, u: f32) -> SixAllocation {
-    six_at = si * u32(u == u);
+    SIX_GUARD(u);
     let q_dyn = 0.5 * SIX_P.rho * u * u;
     let g_r = -SIX_P.rudder.x * SIX_P.rudder.cl_delta * q_dyn * SIX_P.rudder.area;
     let g_s = SIX_P.stern_plane.x * SIX_P.stern_plane.cl_delta * q_dyn * SIX_P.stern_plane.area;
@@ -128,7 +128,7 @@ fn six_observe_roll(inst: u32, x: array<f32, STATE_N>) -> f32 {
 
 // `six_delivered` at the augmented state `x` with this step's water current.
 fn six_delivered_at(inst: u32, x: array<f32, STATE_N>) -> array<f32, 3> {
-    six_at = si * u32(x[STATE_NU] == x[STATE_NU]);
+    SIX_GUARD(x[STATE_NU]);
     return six_delivered(six_plant_state(x), states[inst].vc);
 }
 
